@@ -1,0 +1,773 @@
+"""Episode-structured, cost-aware hindsight replay buffer.
+
+Storage layout
+--------------
+All data lives in one ring of ``capacity`` *rows*. An episode of ``T`` steps occupies ``T + 1``
+contiguous rows: row ``k < T`` holds the observation ``s_k`` and the step data of the transition
+``(s_k, a_k, r_k, c_k, s_{k+1})``; row ``T`` holds only the final observation ``s_T``. So ``next_obs``
+is never stored twice, and the next observation of a transition row ``r`` is simply row ``r + 1``.
+Episodes never straddle the end of the ring: when the next episode does not fit before the end,
+writing wraps to row 0 and the rows left at the end stay unused until the ring comes round again.
+
+Episodes from ``n_envs`` parallel environments are staged per environment while they run and
+committed to the ring when they end (``terminated`` or ``truncated``), overwriting the *oldest
+whole episodes*: an episode is either fully stored and sampleable, or gone. Running episodes are
+not sampled (their future is unknown), but they are kept by :meth:`save`.
+
+The desired goal is stored once per episode, in a small episode table.
+"""
+
+from __future__ import annotations
+
+import json
+import zipfile
+from collections import deque
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = [
+    "Batch",
+    "ComputeReward",
+    "ComputeTerminated",
+    "HerReplayBuffer",
+    "RelabelFractions",
+]
+
+FloatArray = NDArray[np.float32]
+BoolArray = NDArray[np.bool_]
+IntArray = NDArray[np.int64]
+
+_FORMAT = "goal-her/replay-buffer"
+_FORMAT_VERSION = 1
+
+
+class ComputeReward(Protocol):
+    """Batched reward of reaching ``achieved_goal`` (the goal layout of ``s_{t+1}``) when the goal
+    is ``desired_goal``; GoalEnv's ``compute_reward``. ``info`` holds ``"cost"`` (float32) and
+    ``"collision"`` (bool) arrays of the same batch size."""
+
+    def __call__(
+        self, achieved_goal: FloatArray, desired_goal: FloatArray, info: dict[str, Any]
+    ) -> ArrayLike: ...
+
+
+class ComputeTerminated(Protocol):
+    """Batched termination flag for the same arguments as :class:`ComputeReward`."""
+
+    def __call__(
+        self, achieved_goal: FloatArray, desired_goal: FloatArray, info: dict[str, Any]
+    ) -> ArrayLike: ...
+
+
+@dataclass(frozen=True)
+class RelabelFractions:
+    """Which goal each sampled transition is trained with (HER relabelling).
+
+    ``original``: the episode's own desired goal; ``random``: the state of a uniformly drawn stored
+    state; ``future``: a state of the same episode strictly after the transition (``s_{t+k}``, k ≥ 1).
+    The three fractions must be non-negative and sum to 1. Defaults follow the SPEIS authors' code.
+    """
+
+    original: float = 0.2
+    random: float = 0.4
+    future: float = 0.4
+
+    def __post_init__(self) -> None:
+        for name in ("original", "random", "future"):
+            value = getattr(self, name)
+            if not isinstance(value, int | float) or not np.isfinite(value) or value < 0:
+                raise ValueError(f"RelabelFractions.{name} must be a finite number >= 0, got {value!r}")
+        total = self.original + self.random + self.future
+        if abs(total - 1.0) > 1e-6:
+            raise ValueError(
+                "RelabelFractions must sum to 1, got "
+                f"original={self.original} + random={self.random} + future={self.future} = {total}"
+            )
+
+
+@dataclass(frozen=True)
+class Batch:
+    """A batch of transitions with (possibly relabelled) goals. Arrays have leading size ``B``."""
+
+    obs: FloatArray
+    """(B, obs_dim) observation s_t."""
+    action: FloatArray
+    """(B, action_dim) action a_t."""
+    reward: FloatArray
+    """(B,) reward, recomputed for the goal below."""
+    cost: FloatArray
+    """(B,) safety cost c_t (a property of the state: kept through relabelling)."""
+    next_obs: FloatArray
+    """(B, obs_dim) observation s_{t+1}."""
+    goal: FloatArray
+    """(B, goal_dim) goal the transition is trained with."""
+    terminated: BoolArray
+    """(B,) true terminal (goal reached for this goal, or collision): do not bootstrap."""
+    truncated: BoolArray
+    """(B,) the episode was cut by a time limit here (still bootstraps)."""
+
+    def __len__(self) -> int:
+        return int(self.reward.shape[0])
+
+
+def _check_array(
+    name: str,
+    value: ArrayLike,
+    shape: tuple[int, ...],
+    *,
+    kind: str = "float",
+) -> NDArray[Any]:
+    """Validate shape, dtype and finiteness; return a float32 or bool array."""
+    arr = np.asarray(value)
+    if kind == "float":
+        if arr.dtype == np.bool_ or not (
+            np.issubdtype(arr.dtype, np.floating) or np.issubdtype(arr.dtype, np.integer)
+        ):
+            raise ValueError(f"{name} must hold real numbers, got dtype {arr.dtype}")
+    else:
+        if not (arr.dtype == np.bool_ or np.issubdtype(arr.dtype, np.integer)):
+            raise ValueError(f"{name} must be boolean, got dtype {arr.dtype}")
+    if arr.shape != shape:
+        raise ValueError(f"{name} must have shape {shape}, got {arr.shape}")
+    if kind == "float":
+        out = arr.astype(np.float32, copy=False)
+        if not np.all(np.isfinite(out)):
+            bad = np.argwhere(~np.isfinite(out))[0]
+            raise ValueError(f"{name} contains NaN or inf (first at index {tuple(int(i) for i in bad)})")
+        return out
+    if np.issubdtype(arr.dtype, np.integer) and not np.all((arr == 0) | (arr == 1)):
+        raise ValueError(f"{name} must be 0/1 or bool, got values outside {{0, 1}}")
+    return arr.astype(np.bool_, copy=False)
+
+
+def _positive_int(name: str, value: object, *, minimum: int = 1) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < minimum:
+        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    return int(value)
+
+
+class HerReplayBuffer:
+    """Replay buffer for goal-conditioned, cost-constrained off-policy RL with hindsight relabelling.
+
+    Args:
+        capacity: rows of storage, i.e. stored observations. An episode of T steps uses T + 1 rows.
+        obs_dim: size of the observation vector.
+        action_dim: size of the action vector.
+        goal_dim: size of the goal vector; defaults to ``obs_dim`` (goals in state space, where the
+            achieved goal of a state is the state itself). ``0`` for tasks without goals.
+        n_envs: number of parallel environments feeding :meth:`add`.
+        max_episode_steps: longest episode :meth:`add` may see (sizes the per-env staging area).
+        compute_reward: batched reward for relabelled goals (GoalEnv signature); required unless
+            all goals are the original ones (``relabel.original == 1``).
+        compute_terminated: batched termination for relabelled goals; same requirement.
+        relabel: goal relabelling fractions.
+        achieved_goal_fn: maps a (n, obs_dim) float32 array of states to their (n, goal_dim)
+            achieved goals. Default: identity when ``goal_dim == obs_dim``. Needed otherwise
+            (unless ``goal_dim == 0``); it must be a pure, batched function.
+
+    A collision transition (``collision=True`` when added) always stays terminal with its stored
+    reward, whatever goal it is relabelled with.
+    """
+
+    def __init__(
+        self,
+        capacity: int,
+        obs_dim: int,
+        action_dim: int,
+        *,
+        goal_dim: int | None = None,
+        n_envs: int = 1,
+        max_episode_steps: int = 1000,
+        compute_reward: ComputeReward | None = None,
+        compute_terminated: ComputeTerminated | None = None,
+        relabel: RelabelFractions | None = None,
+        achieved_goal_fn: Callable[[FloatArray], FloatArray] | None = None,
+    ) -> None:
+        self.capacity = _positive_int("capacity", capacity, minimum=2)
+        self.obs_dim = _positive_int("obs_dim", obs_dim)
+        self.action_dim = _positive_int("action_dim", action_dim)
+        self.goal_dim = self.obs_dim if goal_dim is None else _positive_int("goal_dim", goal_dim, minimum=0)
+        self.n_envs = _positive_int("n_envs", n_envs)
+        self.max_episode_steps = _positive_int("max_episode_steps", max_episode_steps)
+        if self.max_episode_steps + 1 > self.capacity:
+            raise ValueError(
+                f"capacity ({self.capacity}) must hold at least one whole episode of "
+                f"max_episode_steps + 1 = {self.max_episode_steps + 1} rows"
+            )
+        self.relabel = relabel if relabel is not None else RelabelFractions()
+        if not isinstance(self.relabel, RelabelFractions):
+            raise ValueError(f"relabel must be a RelabelFractions, got {type(self.relabel).__name__}")
+        if self.goal_dim == 0 and self.relabel.original != 1.0:
+            raise ValueError(
+                f"goal_dim is 0 (no goals), so relabel must be RelabelFractions(1, 0, 0), got {self.relabel}"
+            )
+        relabels = self.relabel.original < 1.0
+        if relabels and (compute_reward is None or compute_terminated is None):
+            raise ValueError(
+                "compute_reward and compute_terminated are required when goals are relabelled "
+                f"(relabel={self.relabel}); pass the env's batched functions"
+            )
+        self.compute_reward = compute_reward
+        self.compute_terminated = compute_terminated
+        if achieved_goal_fn is None and self.goal_dim not in (0, self.obs_dim):
+            raise ValueError(
+                f"goal_dim ({self.goal_dim}) differs from obs_dim ({self.obs_dim}): "
+                "pass achieved_goal_fn mapping states to goals"
+            )
+        self.achieved_goal_fn = achieved_goal_fn
+
+        rows = self.capacity
+        # Ring storage: one row per stored observation.
+        self._obs = np.zeros((rows, self.obs_dim), np.float32)
+        self._action = np.zeros((rows, self.action_dim), np.float32)
+        self._reward = np.zeros(rows, np.float32)
+        self._cost = np.zeros(rows, np.float32)
+        self._terminated = np.zeros(rows, np.bool_)
+        self._truncated = np.zeros(rows, np.bool_)
+        self._collision = np.zeros(rows, np.bool_)
+        self._is_transition = np.zeros(rows, np.bool_)  # False for final-observation rows
+        self._row_episode = np.full(rows, -1, np.int32)  # slot in the episode table, -1 = unused
+        # Episode table (grows on demand; slots are reused after an episode is overwritten).
+        self._ep_start = np.zeros(0, np.int64)
+        self._ep_len = np.zeros(0, np.int64)  # number of transitions T
+        self._ep_goal = np.zeros((0, self.goal_dim), np.float32)
+        self._free_slots: list[int] = []
+        self._live: deque[int] = deque()  # live episode slots, oldest first
+        self._head = 0  # next row to write
+        self._wrap_end = rows  # end of the used region before the last wrap
+        self._n_rows = 0
+        self._n_transitions = 0
+        # Per-env staging of running episodes.
+        steps = self.max_episode_steps
+        self._stage_obs = np.zeros((self.n_envs, steps + 1, self.obs_dim), np.float32)
+        self._stage_action = np.zeros((self.n_envs, steps, self.action_dim), np.float32)
+        self._stage_reward = np.zeros((self.n_envs, steps), np.float32)
+        self._stage_cost = np.zeros((self.n_envs, steps), np.float32)
+        self._stage_collision = np.zeros((self.n_envs, steps), np.bool_)
+        self._stage_goal = np.zeros((self.n_envs, self.goal_dim), np.float32)
+        self._stage_len = np.zeros(self.n_envs, np.int64)  # steps staged so far (0 = no episode)
+
+    # ------------------------------------------------------------------ sizes
+    def __len__(self) -> int:
+        """Number of sampleable transitions (in committed, whole episodes)."""
+        return self._n_transitions
+
+    @property
+    def num_states(self) -> int:
+        """Number of stored states (observation rows of committed episodes)."""
+        return self._n_rows
+
+    @property
+    def num_episodes(self) -> int:
+        """Number of committed episodes currently stored."""
+        return len(self._live)
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes held by all arrays of the buffer (storage, episode table and staging)."""
+        return sum(int(a.nbytes) for a in self._arrays().values())
+
+    # ------------------------------------------------------------------ adding
+    def add(
+        self,
+        obs: ArrayLike,
+        action: ArrayLike,
+        reward: ArrayLike,
+        cost: ArrayLike,
+        next_obs: ArrayLike,
+        terminated: ArrayLike,
+        truncated: ArrayLike,
+        desired_goal: ArrayLike | None = None,
+        *,
+        collision: ArrayLike | None = None,
+    ) -> None:
+        """Add one step from each of the ``n_envs`` environments (every array has that leading axis).
+
+        An env's episode ends with ``terminated`` or ``truncated`` and is then committed; its next
+        call starts a new episode. Within an episode ``obs`` must equal the previous ``next_obs``
+        and the desired goal must not change. ``collision`` marks collision transitions (default:
+        none). ``desired_goal`` may be omitted when ``goal_dim == 0``.
+        """
+        n, d, a, g = self.n_envs, self.obs_dim, self.action_dim, self.goal_dim
+        obs_ = _check_array("obs", obs, (n, d))
+        action_ = _check_array("action", action, (n, a))
+        reward_ = _check_array("reward", reward, (n,))
+        cost_ = _check_array("cost", cost, (n,))
+        next_obs_ = _check_array("next_obs", next_obs, (n, d))
+        terminated_ = _check_array("terminated", terminated, (n,), kind="bool")
+        truncated_ = _check_array("truncated", truncated, (n,), kind="bool")
+        if desired_goal is None:
+            if g != 0:
+                raise ValueError(f"desired_goal is required (goal_dim={g})")
+            desired_goal = np.zeros((n, 0), np.float32)
+        goal_ = _check_array("desired_goal", desired_goal, (n, g))
+        collision_ = (
+            np.zeros(n, np.bool_)
+            if collision is None
+            else _check_array("collision", collision, (n,), kind="bool")
+        )
+
+        length = self._stage_len
+        running = length > 0
+        envs = np.arange(n)
+        if np.any(running):
+            last = self._stage_obs[envs, length]
+            mismatch = running & np.any(last != obs_, axis=1)
+            if np.any(mismatch):
+                i = int(np.flatnonzero(mismatch)[0])
+                raise ValueError(
+                    f"episode boundary mismatch for env {i}: obs does not equal the previous "
+                    "next_obs of its running episode (did an episode end without terminated/truncated?)"
+                )
+            goal_changed = running & np.any(self._stage_goal != goal_, axis=1)
+            if np.any(goal_changed):
+                i = int(np.flatnonzero(goal_changed)[0])
+                raise ValueError(
+                    f"desired_goal of env {i} changed within a running episode; "
+                    "an episode has one desired goal"
+                )
+        full = length >= self.max_episode_steps
+        if np.any(full):
+            i = int(np.flatnonzero(full)[0])
+            raise ValueError(
+                f"env {i} ran more than max_episode_steps={self.max_episode_steps} steps without "
+                "terminated or truncated; raise max_episode_steps"
+            )
+        fresh = ~running
+        self._stage_obs[fresh, 0] = obs_[fresh]
+        self._stage_goal[fresh] = goal_[fresh]
+        self._stage_action[envs, length] = action_
+        self._stage_reward[envs, length] = reward_
+        self._stage_cost[envs, length] = cost_
+        self._stage_collision[envs, length] = collision_
+        self._stage_obs[envs, length + 1] = next_obs_
+        self._stage_len += 1
+        done = terminated_ | truncated_
+        for i in np.flatnonzero(done):  # loops only over envs whose episode just ended
+            steps = int(self._stage_len[i])
+            flags_term = np.zeros(steps, np.bool_)
+            flags_trunc = np.zeros(steps, np.bool_)
+            flags_term[-1] = terminated_[i]
+            flags_trunc[-1] = truncated_[i]
+            self._commit(
+                self._stage_obs[i, : steps + 1],
+                self._stage_action[i, :steps],
+                self._stage_reward[i, :steps],
+                self._stage_cost[i, :steps],
+                flags_term,
+                flags_trunc,
+                self._stage_collision[i, :steps],
+                self._stage_goal[i],
+            )
+            self._stage_len[i] = 0
+
+    def add_episode(
+        self,
+        obs: ArrayLike,
+        action: ArrayLike,
+        reward: ArrayLike,
+        cost: ArrayLike,
+        terminated: ArrayLike,
+        truncated: ArrayLike,
+        desired_goal: ArrayLike | None = None,
+        *,
+        collision: ArrayLike | None = None,
+    ) -> None:
+        """Add a whole episode of T steps: ``obs`` has T + 1 rows, the step arrays T.
+
+        Only the last step may be terminated or truncated (or neither, for an episode cut short,
+        which then bootstraps like a truncation)."""
+        obs_arr = np.asarray(obs)
+        if obs_arr.ndim != 2 or obs_arr.shape[0] < 2:
+            raise ValueError(
+                f"obs must have shape (T + 1, {self.obs_dim}) with T >= 1, got {obs_arr.shape}"
+            )
+        steps = obs_arr.shape[0] - 1
+        if steps + 1 > self.capacity:
+            raise ValueError(
+                f"episode of {steps} steps needs {steps + 1} rows, more than capacity {self.capacity}"
+            )
+        obs_ = _check_array("obs", obs_arr, (steps + 1, self.obs_dim))
+        action_ = _check_array("action", action, (steps, self.action_dim))
+        reward_ = _check_array("reward", reward, (steps,))
+        cost_ = _check_array("cost", cost, (steps,))
+        terminated_ = _check_array("terminated", terminated, (steps,), kind="bool")
+        truncated_ = _check_array("truncated", truncated, (steps,), kind="bool")
+        if desired_goal is None:
+            if self.goal_dim != 0:
+                raise ValueError(f"desired_goal is required (goal_dim={self.goal_dim})")
+            desired_goal = np.zeros(0, np.float32)
+        goal_ = _check_array("desired_goal", desired_goal, (self.goal_dim,))
+        collision_ = (
+            np.zeros(steps, np.bool_)
+            if collision is None
+            else _check_array("collision", collision, (steps,), kind="bool")
+        )
+        early = np.flatnonzero((terminated_ | truncated_)[:-1])
+        if early.size:
+            raise ValueError(
+                f"episode boundary mismatch: terminated/truncated is set at step {int(early[0])} "
+                f"before the last step {steps - 1}; add each episode separately"
+            )
+        self._commit(obs_, action_, reward_, cost_, terminated_, truncated_, collision_, goal_)
+
+    def _new_slot(self) -> int:
+        if self._free_slots:
+            return self._free_slots.pop()
+        old = self._ep_start.shape[0]
+        new = max(16, 2 * old)
+        self._ep_start = np.concatenate([self._ep_start, np.zeros(new - old, np.int64)])
+        self._ep_len = np.concatenate([self._ep_len, np.zeros(new - old, np.int64)])
+        self._ep_goal = np.concatenate(
+            [self._ep_goal, np.zeros((new - old, self.goal_dim), np.float32)]
+        )
+        self._free_slots.extend(range(new - 1, old, -1))
+        return old
+
+    def _drop_oldest(self) -> None:
+        slot = self._live.popleft()
+        start, steps = int(self._ep_start[slot]), int(self._ep_len[slot])
+        self._row_episode[start : start + steps + 1] = -1
+        self._is_transition[start : start + steps + 1] = False
+        self._n_rows -= steps + 1
+        self._n_transitions -= steps
+        self._free_slots.append(slot)
+
+    def _commit(
+        self,
+        obs: FloatArray,
+        action: FloatArray,
+        reward: FloatArray,
+        cost: FloatArray,
+        terminated: BoolArray,
+        truncated: BoolArray,
+        collision: BoolArray,
+        goal: FloatArray,
+    ) -> None:
+        """Write one whole episode into the ring, dropping the oldest whole episodes in its way."""
+        steps = action.shape[0]
+        rows = steps + 1
+        start = self._head
+        if start + rows > self.capacity:
+            # Wrap: every live episode after the head is older than those before it; drop them.
+            while self._live and int(self._ep_start[self._live[0]]) >= start:
+                self._drop_oldest()
+            self._wrap_end = start
+            start = 0
+        end = start + rows
+        while self._live:
+            oldest_start = int(self._ep_start[self._live[0]])
+            oldest_end = oldest_start + int(self._ep_len[self._live[0]]) + 1
+            if oldest_start < end and oldest_end > start:
+                self._drop_oldest()
+            else:
+                break
+        slot = self._new_slot()
+        self._obs[start:end] = obs
+        self._action[start : end - 1] = action
+        self._reward[start : end - 1] = reward
+        self._cost[start : end - 1] = cost
+        self._terminated[start : end - 1] = terminated
+        self._truncated[start : end - 1] = truncated
+        self._collision[start : end - 1] = collision
+        self._is_transition[start : end - 1] = True
+        self._is_transition[end - 1] = False
+        self._row_episode[start:end] = slot
+        self._ep_start[slot] = start
+        self._ep_len[slot] = steps
+        self._ep_goal[slot] = goal
+        self._live.append(slot)
+        self._n_rows += rows
+        self._n_transitions += steps
+        self._head = end
+        if end > self._wrap_end:
+            self._wrap_end = end
+
+    # ------------------------------------------------------------------ sampling
+    def _spans(self) -> tuple[int, int, int]:
+        """The live rows as up to two ring spans: [a, b) and [0, c). Returns (a, b, c)."""
+        if not self._live:
+            return 0, 0, 0
+        oldest = int(self._ep_start[self._live[0]])
+        if oldest < self._head:
+            return oldest, self._head, 0
+        return oldest, self._wrap_end, self._head
+
+    def _uniform_rows(self, n: int, rng: np.random.Generator, *, transitions: bool) -> IntArray:
+        """``n`` rows drawn uniformly over live states (or live transition rows), O(n) expected."""
+        a, b, c = self._spans()
+        first = b - a
+        total = first + c
+        out = np.empty(n, np.int64)
+        filled = 0
+        while filled < n:
+            # Oversample a little; rejection only removes final-observation rows.
+            want = n - filled
+            draw = rng.integers(0, total, size=want + want // 4 + 8)
+            rows = np.where(draw < first, a + draw, draw - first)
+            if transitions:
+                rows = rows[self._is_transition[rows]]
+            take = min(want, rows.shape[0])
+            out[filled : filled + take] = rows[:take]
+            filled += take
+        return out
+
+    def _achieved(self, rows: IntArray) -> FloatArray:
+        if self.goal_dim == 0:
+            return np.zeros((rows.shape[0], 0), np.float32)
+        states = self._obs[rows]
+        if self.achieved_goal_fn is None:
+            return states
+        goals = np.asarray(self.achieved_goal_fn(states), np.float32)
+        if goals.shape != (rows.shape[0], self.goal_dim):
+            raise ValueError(
+                f"achieved_goal_fn returned shape {goals.shape}, expected {(rows.shape[0], self.goal_dim)}"
+            )
+        return goals
+
+    def sample(self, batch_size: int, rng: np.random.Generator) -> Batch:
+        """Sample ``batch_size`` transitions uniformly (with replacement) and relabel their goals.
+
+        Fully vectorized and O(batch_size). Reward and termination are recomputed for the final
+        goal of every sampled transition with ``compute_reward``/``compute_terminated``; cost is
+        kept; collision transitions stay terminal with their stored reward.
+        """
+        batch_size = _positive_int("batch_size", batch_size)
+        if not isinstance(rng, np.random.Generator):
+            raise ValueError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+        if self._n_transitions == 0:
+            raise ValueError("cannot sample from an empty buffer (no whole episode stored yet)")
+        if batch_size > self._n_transitions:
+            raise ValueError(
+                f"batch_size {batch_size} is larger than the {self._n_transitions} stored transitions"
+            )
+        rows = self._uniform_rows(batch_size, rng, transitions=True)
+        slots = self._row_episode[rows]
+        next_rows = rows + 1
+        goal = self._ep_goal[slots]
+        stored_reward = self._reward[rows]
+        stored_terminated = self._terminated[rows]
+        if self.relabel.original < 1.0:
+            u = rng.random(batch_size)
+            use_random = u < self.relabel.random
+            use_future = (u >= self.relabel.random) & (u < self.relabel.random + self.relabel.future)
+            # Future: a row strictly after the transition, up to the episode's final observation.
+            final_rows = self._ep_start[slots] + self._ep_len[slots]
+            offsets = np.floor(rng.random(batch_size) * (final_rows - rows)).astype(np.int64)
+            future_rows = rows + 1 + np.minimum(offsets, final_rows - rows - 1)
+            random_rows = self._uniform_rows(batch_size, rng, transitions=False)
+            goal = goal.copy()
+            goal[use_future] = self._achieved(future_rows[use_future])
+            goal[use_random] = self._achieved(random_rows[use_random])
+        collision = self._collision[rows]
+        cost = self._cost[rows]
+        if self.compute_reward is not None and self.compute_terminated is not None:
+            achieved = self._achieved(next_rows)
+            info = {"cost": cost, "collision": collision}
+            reward = self._user_output("compute_reward", self.compute_reward(achieved, goal, info), batch_size)
+            terminated = self._user_output(
+                "compute_terminated", self.compute_terminated(achieved, goal, info), batch_size
+            ).astype(np.bool_)
+            reward = np.where(collision, stored_reward, reward).astype(np.float32)
+            terminated = terminated | collision
+        else:
+            reward, terminated = stored_reward, stored_terminated
+        return Batch(
+            obs=self._obs[rows],
+            action=self._action[rows],
+            reward=reward,
+            cost=cost,
+            next_obs=self._obs[next_rows],
+            goal=goal,
+            terminated=terminated,
+            truncated=self._truncated[rows] & ~terminated,
+        )
+
+    @staticmethod
+    def _user_output(name: str, value: ArrayLike, n: int) -> NDArray[Any]:
+        arr = np.asarray(value)
+        if arr.shape != (n,):
+            arr = arr.reshape(-1) if arr.size == n else arr
+        if arr.shape != (n,):
+            raise ValueError(f"{name} must return an array of shape ({n},), got {np.asarray(value).shape}")
+        if arr.dtype != np.bool_ and not np.all(np.isfinite(arr)):
+            raise ValueError(f"{name} returned NaN or inf")
+        return arr.astype(np.float32) if arr.dtype != np.bool_ else arr
+
+    def sample_states(self, n: int, rng: np.random.Generator) -> FloatArray:
+        """``n`` stored states, uniform over all stored states, in goal layout (subgoal candidates)."""
+        n = _positive_int("n", n)
+        if not isinstance(rng, np.random.Generator):
+            raise ValueError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+        if self._n_rows == 0:
+            raise ValueError("cannot sample states from an empty buffer (no whole episode stored yet)")
+        return self._achieved(self._uniform_rows(n, rng, transitions=False))
+
+    # ------------------------------------------------------------------ persistence
+    def _arrays(self) -> dict[str, NDArray[Any]]:
+        return {
+            "obs": self._obs,
+            "action": self._action,
+            "reward": self._reward,
+            "cost": self._cost,
+            "terminated": self._terminated,
+            "truncated": self._truncated,
+            "collision": self._collision,
+            "is_transition": self._is_transition,
+            "row_episode": self._row_episode,
+            "ep_start": self._ep_start,
+            "ep_len": self._ep_len,
+            "ep_goal": self._ep_goal,
+            "stage_obs": self._stage_obs,
+            "stage_action": self._stage_action,
+            "stage_reward": self._stage_reward,
+            "stage_cost": self._stage_cost,
+            "stage_collision": self._stage_collision,
+            "stage_goal": self._stage_goal,
+            "stage_len": self._stage_len,
+        }
+
+    def _metadata(self) -> dict[str, Any]:
+        return {
+            "format": _FORMAT,
+            "version": _FORMAT_VERSION,
+            "capacity": self.capacity,
+            "obs_dim": self.obs_dim,
+            "action_dim": self.action_dim,
+            "goal_dim": self.goal_dim,
+            "n_envs": self.n_envs,
+            "max_episode_steps": self.max_episode_steps,
+            "relabel": [self.relabel.original, self.relabel.random, self.relabel.future],
+            "head": self._head,
+            "wrap_end": self._wrap_end,
+            "n_rows": self._n_rows,
+            "n_transitions": self._n_transitions,
+            "live": list(self._live),
+            "free_slots": list(self._free_slots),
+        }
+
+    def save(self, path: str | Path) -> None:
+        """Save everything (stored and running episodes) to one ``.npz`` file, without pickle."""
+        meta = np.array(json.dumps(self._metadata()))
+        with open(path, "wb") as f:  # a file object keeps numpy from appending ".npz"
+            np.savez(f, __metadata__=meta, **self._arrays())
+
+    @classmethod
+    def load(
+        cls,
+        path: str | Path,
+        *,
+        compute_reward: ComputeReward | None = None,
+        compute_terminated: ComputeTerminated | None = None,
+        achieved_goal_fn: Callable[[FloatArray], FloatArray] | None = None,
+    ) -> HerReplayBuffer:
+        """Load a buffer written by :meth:`save`. The functions are not stored: pass them again.
+
+        The file is validated (format tag, metadata, every array's shape and dtype, internal
+        consistency); anything else raises ``ValueError`` naming the problem."""
+        path = Path(path)
+        if not path.is_file():
+            raise ValueError(f"replay buffer file {str(path)!r} does not exist")
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                contents = {k: data[k] for k in data.files}
+        except (zipfile.BadZipFile, EOFError, OSError, ValueError) as err:
+            raise ValueError(
+                f"{str(path)!r} is not a readable goal-her buffer file (truncated or foreign?): {err}"
+            ) from err
+        if "__metadata__" not in contents:
+            raise ValueError(f"{str(path)!r} is not a goal-her buffer file: no __metadata__ entry")
+        try:
+            meta = json.loads(str(contents.pop("__metadata__")))
+        except json.JSONDecodeError as err:
+            raise ValueError(f"{str(path)!r}: metadata is not valid JSON: {err}") from err
+        if not isinstance(meta, Mapping) or meta.get("format") != _FORMAT:
+            raise ValueError(f"{str(path)!r} is not a goal-her buffer file (format tag missing)")
+        if meta.get("version") != _FORMAT_VERSION:
+            raise ValueError(
+                f"{str(path)!r}: unsupported goal-her format version {meta.get('version')!r} "
+                f"(this library reads version {_FORMAT_VERSION})"
+            )
+        try:
+            relabel = RelabelFractions(*meta["relabel"])
+            buf = cls(
+                meta["capacity"],
+                meta["obs_dim"],
+                meta["action_dim"],
+                goal_dim=meta["goal_dim"],
+                n_envs=meta["n_envs"],
+                max_episode_steps=meta["max_episode_steps"],
+                compute_reward=compute_reward,
+                compute_terminated=compute_terminated,
+                relabel=relabel,
+                achieved_goal_fn=achieved_goal_fn,
+            )
+        except (KeyError, TypeError) as err:
+            raise ValueError(f"{str(path)!r}: metadata is incomplete or malformed: {err!r}") from err
+        n_slots = contents.get("ep_start", np.zeros(0)).shape[0]
+        expected = buf._arrays()
+        for name, ref in expected.items():
+            if name not in contents:
+                raise ValueError(f"{str(path)!r}: array {name!r} is missing")
+            arr = contents[name]
+            shape = ref.shape if not name.startswith("ep_") else (n_slots, *ref.shape[1:])
+            if arr.shape != shape or arr.dtype != ref.dtype:
+                raise ValueError(
+                    f"{str(path)!r}: array {name!r} has shape {arr.shape} and dtype {arr.dtype}, "
+                    f"expected {shape} and {ref.dtype}"
+                )
+        extra = sorted(set(contents) - set(expected))
+        if extra:
+            raise ValueError(f"{str(path)!r}: unexpected arrays {extra}")
+        for name, arr in contents.items():
+            if arr.dtype == np.float32 and not np.all(np.isfinite(arr)):
+                raise ValueError(f"{str(path)!r}: array {name!r} contains NaN or inf")
+        buf._obs, buf._action = contents["obs"], contents["action"]
+        buf._reward, buf._cost = contents["reward"], contents["cost"]
+        buf._terminated, buf._truncated = contents["terminated"], contents["truncated"]
+        buf._collision, buf._is_transition = contents["collision"], contents["is_transition"]
+        buf._row_episode = contents["row_episode"]
+        buf._ep_start, buf._ep_len, buf._ep_goal = (
+            contents["ep_start"],
+            contents["ep_len"],
+            contents["ep_goal"],
+        )
+        buf._stage_obs, buf._stage_action = contents["stage_obs"], contents["stage_action"]
+        buf._stage_reward, buf._stage_cost = contents["stage_reward"], contents["stage_cost"]
+        buf._stage_collision, buf._stage_goal = contents["stage_collision"], contents["stage_goal"]
+        buf._stage_len = contents["stage_len"]
+        try:
+            buf._head = int(meta["head"])
+            buf._wrap_end = int(meta["wrap_end"])
+            buf._n_rows = int(meta["n_rows"])
+            buf._n_transitions = int(meta["n_transitions"])
+            buf._live = deque(int(s) for s in meta["live"])
+            buf._free_slots = [int(s) for s in meta["free_slots"]]
+        except (KeyError, TypeError, ValueError) as err:
+            raise ValueError(f"{str(path)!r}: metadata is incomplete or malformed: {err!r}") from err
+        buf._check_consistency(str(path))
+        return buf
+
+    def _check_consistency(self, where: str) -> None:
+        """Cheap structural checks after loading, so corrupt files fail here, not in sample()."""
+        live = np.fromiter(self._live, np.int64, len(self._live))
+        n_slots = self._ep_start.shape[0]
+        if live.size and (live.min() < 0 or live.max() >= n_slots):
+            raise ValueError(f"{where}: episode table refers to slots outside 0..{n_slots - 1}")
+        lengths = self._ep_len[live]
+        starts = self._ep_start[live]
+        if np.any(lengths < 1) or np.any(starts < 0) or np.any(starts + lengths + 1 > self.capacity):
+            raise ValueError(f"{where}: episode table holds episodes outside the ring")
+        if int(lengths.sum()) != self._n_transitions or int((lengths + 1).sum()) != self._n_rows:
+            raise ValueError(f"{where}: stored counts disagree with the episode table")
+        if not (0 <= self._head <= self.capacity and 0 <= self._wrap_end <= self.capacity):
+            raise ValueError(f"{where}: ring positions out of range")
+        if int(np.count_nonzero(self._is_transition)) != self._n_transitions:
+            raise ValueError(f"{where}: transition flags disagree with the episode table")
+        if np.any(self._stage_len < 0) or np.any(self._stage_len > self.max_episode_steps):
+            raise ValueError(f"{where}: staged episode lengths out of range")

@@ -1,0 +1,332 @@
+"""Example tests of goal-her: layout, parallel adding, relabelling rules and bad input."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from goal_her_strategies import (
+    ACTION_DIM,
+    OBS_DIM,
+    compute_reward,
+    compute_terminated,
+    make_episode,
+)
+
+from goal_her import Batch, HerReplayBuffer, RelabelFractions
+
+
+def make_buffer(capacity: int = 100, **kwargs: object) -> HerReplayBuffer:
+    kwargs.setdefault("max_episode_steps", 20)
+    return HerReplayBuffer(
+        capacity,
+        OBS_DIM,
+        ACTION_DIM,
+        compute_reward=compute_reward,
+        compute_terminated=compute_terminated,
+        **kwargs,  # type: ignore[arg-type]
+    )
+
+
+def test_episode_of_t_steps_uses_t_plus_one_rows() -> None:
+    rng = np.random.default_rng(0)
+    buf = make_buffer()
+    buf.add_episode(**make_episode(0, 7, rng))
+    assert len(buf) == 7
+    assert buf.num_states == 8
+    assert buf.num_episodes == 1
+
+
+def test_batch_is_frozen_with_named_fields() -> None:
+    rng = np.random.default_rng(0)
+    buf = make_buffer()
+    buf.add_episode(**make_episode(0, 5, rng))
+    batch = buf.sample(4, rng)
+    assert isinstance(batch, Batch)
+    assert [f.name for f in dataclasses.fields(batch)] == [
+        "obs", "action", "reward", "cost", "next_obs", "goal", "terminated", "truncated",
+    ]
+    assert batch.obs.shape == (4, OBS_DIM) and batch.goal.shape == (4, OBS_DIM)
+    assert batch.obs.dtype == np.float32 and batch.terminated.dtype == np.bool_
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        batch.obs = batch.obs  # type: ignore[misc]
+
+
+def test_next_obs_is_the_following_state_of_the_same_episode() -> None:
+    rng = np.random.default_rng(1)
+    buf = make_buffer()
+    for ep in range(4):
+        buf.add_episode(**make_episode(ep, 6, rng))
+    batch = buf.sample(24, rng)
+    np.testing.assert_array_equal(batch.next_obs[:, 0], batch.obs[:, 0])
+    np.testing.assert_array_equal(batch.next_obs[:, 1], batch.obs[:, 1] + 1)
+
+
+def test_overwrites_oldest_whole_episodes_only() -> None:
+    rng = np.random.default_rng(2)
+    buf = make_buffer(capacity=30, max_episode_steps=9)
+    for ep in range(20):
+        buf.add_episode(**make_episode(ep, 9, rng))  # 10 rows each: 3 fit
+        batch = buf.sample(min(len(buf), 50), rng)
+        ids = set(batch.obs[:, 0].astype(int).tolist())
+        assert ids <= {ep - 2, ep - 1, ep}
+        # every sampled transition is intact: its next state is from the same episode
+        np.testing.assert_array_equal(batch.next_obs[:, 0], batch.obs[:, 0])
+    assert buf.num_episodes == 3
+
+
+def test_ring_wraps_episodes_that_do_not_fit_at_the_end() -> None:
+    rng = np.random.default_rng(3)
+    buf = make_buffer(capacity=25, max_episode_steps=9)
+    lengths = [9, 5, 7, 9, 3, 9, 9, 1, 2, 8]
+    for ep, steps in enumerate(lengths):
+        buf.add_episode(**make_episode(ep, steps, rng))
+        assert buf.num_states <= 25
+        batch = buf.sample(len(buf), rng)
+        np.testing.assert_array_equal(batch.next_obs[:, 1], batch.obs[:, 1] + 1)
+        # the newest episode is always kept
+        states = buf.sample_states(200, rng)
+        assert ep in set(states[:, 0].astype(int).tolist())
+
+
+def test_parallel_add_matches_add_episode() -> None:
+    rng = np.random.default_rng(4)
+    episodes = [[make_episode(10 * e + k, 3 + e + k, rng) for k in range(3)] for e in range(2)]
+    par = make_buffer(n_envs=2)
+    ser = make_buffer()
+    step = [0, 0]
+    index = [0, 0]
+    while index[0] < 3 or index[1] < 3:
+        active = [e for e in range(2) if index[e] < 3]
+        if len(active) < 2:
+            break
+        rows = [episodes[e][index[e]] for e in range(2)]
+        t = step
+        par.add(
+            obs=np.stack([rows[e]["obs"][t[e]] for e in range(2)]),
+            action=np.stack([rows[e]["action"][t[e]] for e in range(2)]),
+            reward=np.array([rows[e]["reward"][t[e]] for e in range(2)]),
+            cost=np.array([rows[e]["cost"][t[e]] for e in range(2)]),
+            next_obs=np.stack([rows[e]["obs"][t[e] + 1] for e in range(2)]),
+            terminated=np.array([rows[e]["terminated"][t[e]] for e in range(2)]),
+            truncated=np.array([rows[e]["truncated"][t[e]] for e in range(2)]),
+            desired_goal=np.stack([rows[e]["desired_goal"] for e in range(2)]),
+            collision=np.array([rows[e]["collision"][t[e]] for e in range(2)]),
+        )
+        for e in range(2):
+            step[e] += 1
+            if step[e] == len(rows[e]["reward"]):
+                ser.add_episode(**rows[e])
+                index[e] += 1
+                step[e] = 0
+    assert len(par) == len(ser) and par.num_episodes == ser.num_episodes
+    a = par.sample_states(500, np.random.default_rng(0))
+    b = ser.sample_states(500, np.random.default_rng(0))
+    assert {tuple(r) for r in a[:, :2].tolist()} == {tuple(r) for r in b[:, :2].tolist()}
+
+
+def test_running_episodes_are_not_sampled() -> None:
+    rng = np.random.default_rng(5)
+    buf = make_buffer(n_envs=1)
+    ep = make_episode(0, 4, rng)
+    for t in range(3):
+        buf.add(
+            ep["obs"][t : t + 1], ep["action"][t : t + 1], ep["reward"][t : t + 1], ep["cost"][t : t + 1],
+            ep["obs"][t + 1 : t + 2], [False], [False], ep["desired_goal"][None],
+        )
+    assert len(buf) == 0
+    with pytest.raises(ValueError, match="empty buffer"):
+        buf.sample(1, rng)
+
+
+def test_terminated_and_truncated_kept_apart() -> None:
+    rng = np.random.default_rng(6)
+    buf = make_buffer(relabel=RelabelFractions(1.0, 0.0, 0.0))
+    ep = make_episode(0, 1, rng)
+    ep["terminated"][:] = False
+    ep["truncated"][:] = True
+    buf.add_episode(**ep)
+    batch = buf.sample(1, rng)
+    assert not batch.terminated[0] and batch.truncated[0]
+
+
+def test_collision_stays_terminal_with_its_reward_whatever_the_goal() -> None:
+    rng = np.random.default_rng(7)
+    buf = make_buffer(relabel=RelabelFractions(0.0, 0.0, 1.0))
+    for ep in range(16):
+        buf.add_episode(**make_episode(ep, 1, rng, collide=True))
+    batch = buf.sample(16, rng)
+    # the future goal is the collision state itself (reached), yet the reward stays -100
+    assert np.all(batch.terminated) and np.all(batch.reward == -100.0)
+
+
+def test_reached_relabelled_goal_terminates_with_reward_zero() -> None:
+    rng = np.random.default_rng(8)
+    buf = make_buffer(relabel=RelabelFractions(0.0, 0.0, 1.0))
+    for ep_id in range(8):
+        buf.add_episode(**make_episode(ep_id, 1, rng))
+    batch = buf.sample(8, rng)
+    np.testing.assert_array_equal(batch.goal, batch.next_obs)
+    assert np.all(batch.reward == 0.0) and np.all(batch.terminated) and not np.any(batch.truncated)
+
+
+def test_goalless_task_returns_stored_reward() -> None:
+    rng = np.random.default_rng(9)
+    buf = HerReplayBuffer(50, 3, 1, goal_dim=0, relabel=RelabelFractions(1.0, 0.0, 0.0), max_episode_steps=10)
+    buf.add_episode(
+        obs=rng.normal(size=(6, 3)), action=rng.normal(size=(5, 1)), reward=np.arange(5.0),
+        cost=np.zeros(5), terminated=np.zeros(5, bool), truncated=[0, 0, 0, 0, 1],
+    )
+    batch = buf.sample(5, rng)
+    assert batch.goal.shape == (5, 0)
+    assert set(batch.reward.tolist()) <= {0.0, 1.0, 2.0, 3.0, 4.0}
+
+
+def test_sample_is_reproducible_for_the_same_rng() -> None:
+    rng = np.random.default_rng(10)
+    buf = make_buffer()
+    for ep in range(5):
+        buf.add_episode(**make_episode(ep, 8, rng))
+    a = buf.sample(32, np.random.default_rng(42))
+    b = buf.sample(32, np.random.default_rng(42))
+    for field in dataclasses.fields(a):
+        np.testing.assert_array_equal(getattr(a, field.name), getattr(b, field.name))
+
+
+def test_achieved_goal_fn_for_goals_smaller_than_states() -> None:
+    rng = np.random.default_rng(11)
+
+    def reward2(ach: np.ndarray, des: np.ndarray, info: dict) -> np.ndarray:
+        return -np.linalg.norm(ach - des, axis=1)
+
+    buf = HerReplayBuffer(
+        60, OBS_DIM, ACTION_DIM, goal_dim=2, max_episode_steps=10,
+        compute_reward=reward2, compute_terminated=lambda a, d, i: np.zeros(len(a), bool),
+        achieved_goal_fn=lambda s: s[:, :2],
+    )
+    ep = make_episode(0, 6, rng)
+    ep["desired_goal"] = np.zeros(2, np.float32)
+    buf.add_episode(**ep)
+    batch = buf.sample(6, rng)
+    assert batch.goal.shape == (6, 2)
+    np.testing.assert_allclose(batch.reward, -np.linalg.norm(batch.next_obs[:, :2] - batch.goal, axis=1), rtol=1e-6)
+
+
+# ---------------------------------------------------------------------- bad input
+def _one_step(**overrides: object) -> dict[str, object]:
+    step: dict[str, object] = {
+        "obs": np.zeros((2, OBS_DIM)),
+        "action": np.zeros((2, ACTION_DIM)),
+        "reward": np.zeros(2),
+        "cost": np.zeros(2),
+        "next_obs": np.zeros((2, OBS_DIM)),
+        "terminated": np.zeros(2, bool),
+        "truncated": np.zeros(2, bool),
+        "desired_goal": np.zeros((2, OBS_DIM)),
+    }
+    step.update(overrides)
+    return step
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "message"),
+    [
+        ("obs", np.zeros((2, OBS_DIM + 1)), "obs must have shape"),
+        ("obs", np.zeros((3, OBS_DIM)), "obs must have shape"),
+        ("action", np.full((2, ACTION_DIM), np.nan), "action contains NaN"),
+        ("reward", np.array([0.0, np.inf]), "reward contains NaN or inf"),
+        ("cost", np.array(["a", "b"]), "cost must hold real numbers"),
+        ("next_obs", np.full((2, OBS_DIM), -np.inf), "next_obs contains NaN"),
+        ("terminated", np.array([0.5, 0.0]), "terminated must be boolean"),
+        ("truncated", np.array([2, 0]), "truncated must be 0/1"),
+        ("desired_goal", np.zeros((2, 1)), "desired_goal must have shape"),
+        ("desired_goal", None, "desired_goal is required"),
+    ],
+)
+def test_add_rejects_bad_input_naming_the_field(field: str, value: object, message: str) -> None:
+    buf = make_buffer(n_envs=2)
+    with pytest.raises(ValueError, match=message):
+        buf.add(**_one_step(**{field: value}))  # type: ignore[arg-type]
+    assert len(buf) == 0
+
+
+def test_boundary_mismatch_is_an_error() -> None:
+    buf = make_buffer(n_envs=2)
+    buf.add(**_one_step())  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="episode boundary mismatch for env 1"):
+        buf.add(**_one_step(obs=np.array([[0.0] * OBS_DIM, [1.0] * OBS_DIM])))  # type: ignore[arg-type]
+
+
+def test_goal_change_within_episode_is_an_error() -> None:
+    buf = make_buffer(n_envs=2)
+    buf.add(**_one_step())  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="desired_goal of env 0 changed"):
+        buf.add(**_one_step(desired_goal=np.array([[1.0] * OBS_DIM, [0.0] * OBS_DIM])))  # type: ignore[arg-type]
+
+
+def test_episode_longer_than_max_steps_is_an_error() -> None:
+    buf = make_buffer(n_envs=2, max_episode_steps=2)
+    buf.add(**_one_step())  # type: ignore[arg-type]
+    buf.add(**_one_step())  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="max_episode_steps=2"):
+        buf.add(**_one_step())  # type: ignore[arg-type]
+
+
+def test_add_episode_with_early_termination_is_an_error() -> None:
+    rng = np.random.default_rng(0)
+    ep = make_episode(0, 4, rng)
+    ep["terminated"][1] = True
+    with pytest.raises(ValueError, match="boundary mismatch: terminated/truncated is set at step 1"):
+        make_buffer().add_episode(**ep)
+
+
+def test_sampling_errors() -> None:
+    rng = np.random.default_rng(0)
+    buf = make_buffer()
+    with pytest.raises(ValueError, match="empty buffer"):
+        buf.sample(1, rng)
+    with pytest.raises(ValueError, match="empty buffer"):
+        buf.sample_states(1, rng)
+    buf.add_episode(**make_episode(0, 3, rng))
+    with pytest.raises(ValueError, match="batch_size 4 is larger than the 3 stored transitions"):
+        buf.sample(4, rng)
+    with pytest.raises(ValueError, match="batch_size must be an integer"):
+        buf.sample(0, rng)
+    with pytest.raises(ValueError, match="rng must be a numpy.random.Generator"):
+        buf.sample(1, 0)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    ("fractions", "message"),
+    [((0.5, 0.5, 0.5), "must sum to 1"), ((-0.2, 0.6, 0.6), "original must be a finite number >= 0"),
+     ((0.2, float("nan"), 0.8), "random must be a finite number")],
+)
+def test_relabel_fractions_validated(fractions: tuple[float, float, float], message: str) -> None:
+    with pytest.raises(ValueError, match=message):
+        RelabelFractions(*fractions)
+
+
+def test_constructor_validation() -> None:
+    with pytest.raises(ValueError, match="capacity"):
+        HerReplayBuffer(0, 3, 1)
+    with pytest.raises(ValueError, match="compute_reward and compute_terminated are required"):
+        HerReplayBuffer(100, 3, 1, max_episode_steps=10)
+    with pytest.raises(ValueError, match="must hold at least one whole episode"):
+        make_buffer(capacity=10, max_episode_steps=10)
+    with pytest.raises(ValueError, match="pass achieved_goal_fn"):
+        HerReplayBuffer(100, 3, 1, goal_dim=2, max_episode_steps=10,
+                        compute_reward=compute_reward, compute_terminated=compute_terminated)
+    with pytest.raises(ValueError, match="goal_dim is 0"):
+        HerReplayBuffer(100, 3, 1, goal_dim=0, max_episode_steps=10)
+
+
+def test_user_function_with_wrong_output_shape_is_reported() -> None:
+    rng = np.random.default_rng(0)
+    buf = HerReplayBuffer(
+        100, OBS_DIM, ACTION_DIM, max_episode_steps=10,
+        compute_reward=lambda a, d, i: np.zeros(3), compute_terminated=compute_terminated,
+    )
+    buf.add_episode(**make_episode(0, 5, rng))
+    with pytest.raises(ValueError, match=r"compute_reward must return an array of shape \(5,\)"):
+        buf.sample(5, rng)
