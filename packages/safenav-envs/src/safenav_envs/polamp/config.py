@@ -1,0 +1,174 @@
+"""Typed, frozen configuration of the POLAMP car environment (all units SI: m, s, rad).
+
+The defaults are the POLAMP / SPEIS values (paper, section "POLAMP environment"): a 4.2 m × 1.8 m
+car with wheelbase 2.85 m, steering ≤ 28°, |a| ≤ 1.5 m/s², |ω| ≤ 1 rad/s, speed ≤ 2 m/s, dt 0.1 s,
+39 lidar beams over 360° with 10 m range and the safety radius r_safety = 0.3 m.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+
+__all__ = [
+    "DEFAULT_MAX_EPISODE_STEPS",
+    "LidarConfig",
+    "PolampConfig",
+    "TaskConfig",
+    "VehicleConfig",
+]
+
+DEFAULT_MAX_EPISODE_STEPS: dict[int, int] = {1: 250, 2: 400}
+"""Step limit per level (registered as gymnasium's ``max_episode_steps``).
+
+Sized to the longest task: ``tests/test_polamp_dataset.py`` checks that every train and
+validation task's route, driven at the speed limit after accelerating from rest, takes at most
+half of the limit (so a policy twice slower than the ideal still fits)."""
+
+
+def _check_positive(obj: object, *names: str) -> None:
+    for name in names:
+        value = getattr(obj, name)
+        if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+            raise ValueError(f"{type(obj).__name__}.{name} must be finite and > 0, got {value!r}")
+
+
+def _check_non_negative(obj: object, *names: str) -> None:
+    for name in names:
+        value = getattr(obj, name)
+        if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
+            raise ValueError(f"{type(obj).__name__}.{name} must be finite and >= 0, got {value!r}")
+
+
+@dataclass(frozen=True)
+class VehicleConfig:
+    """Kinematic bicycle car, reference point = middle of the rear axle.
+
+    The body is a ``length`` × ``width`` rectangle whose rear edge is ``rear_overhang`` behind the
+    rear axle; its centre is therefore ``length / 2 - rear_overhang`` ahead of the rear axle.
+    """
+
+    length: float = 4.2
+    """Body length, m."""
+    width: float = 1.8
+    """Body width, m."""
+    wheelbase: float = 2.85
+    """Distance rear axle → front axle (L in θ̇ = v tan(γ) / L), m."""
+    rear_overhang: float = 0.675
+    """Distance rear bumper → rear axle, m (default: (length − wheelbase) / 2)."""
+    max_steer: float = math.radians(28.0)
+    """Steering angle limit |γ| ≤ max_steer, rad."""
+    max_accel: float = 1.5
+    """Linear acceleration for action[0] = ±1, m/s²."""
+    max_steer_rate: float = 1.0
+    """Steering rate for action[1] = ±1, rad/s."""
+    max_speed: float = 2.0
+    """Forward speed limit, m/s (the paper's v_max; configurable)."""
+    max_reverse_speed: float = 2.0
+    """Reverse speed limit (v ≥ −max_reverse_speed), m/s; 0 forbids reversing."""
+    dt: float = 0.1
+    """Integration step = env step, s."""
+
+    def __post_init__(self) -> None:
+        _check_positive(
+            self,
+            "length",
+            "width",
+            "wheelbase",
+            "max_steer",
+            "max_accel",
+            "max_steer_rate",
+            "max_speed",
+            "dt",
+        )
+        _check_non_negative(self, "rear_overhang", "max_reverse_speed")
+        if self.max_steer >= math.pi / 2:
+            raise ValueError(f"VehicleConfig.max_steer must be < π/2 rad, got {self.max_steer}")
+        if self.rear_overhang >= self.length:
+            raise ValueError(
+                f"VehicleConfig.rear_overhang must be < length ({self.length}), "
+                f"got {self.rear_overhang}"
+            )
+
+    @property
+    def center_offset(self) -> float:
+        """Distance from the rear axle to the body centre along the heading, m."""
+        return self.length / 2.0 - self.rear_overhang
+
+    @property
+    def min_turning_radius(self) -> float:
+        """Rear-axle turning radius at full steering, m (L / tan γ_max)."""
+        return self.wheelbase / math.tan(self.max_steer)
+
+
+@dataclass(frozen=True)
+class LidarConfig:
+    """Pseudo-lidar: ``n_beams`` rays evenly over 360° around the heading, from the body centre.
+
+    Beam i points at heading + i · 2π / n_beams (beam 0 straight ahead, counter-clockwise). A
+    reading is the exact distance from the body centre to the first obstacle or world wall,
+    capped at ``max_range``.
+    """
+
+    n_beams: int = 39
+    """Number of beams (paper: N_beams = 39)."""
+    max_range: float = 10.0
+    """Range, m (paper: beam_max = 10 m)."""
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.n_beams, int) or self.n_beams < 1:
+            raise ValueError(f"LidarConfig.n_beams must be an int >= 1, got {self.n_beams!r}")
+        _check_positive(self, "max_range")
+
+
+@dataclass(frozen=True)
+class TaskConfig:
+    """Success, safety and collision rules.
+
+    Success (``compute_terminated``) is ‖(x, y) − (x_g, y_g)‖ ≤ ``goal_tolerance`` measured at the
+    rear axle, and, when ``heading_tolerance`` is not None, |wrap(θ − θ_g)| ≤ ``heading_tolerance``.
+
+    Why 1.0 m and no heading test by default (the paper uses 0.3 m): corridors are 4 m wide and the
+    car 1.8 m, so the car's lateral freedom in a corridor is ±1.1 m; a 1 m disc therefore still
+    means "arrive at that place of that corridor" (it cannot be met from a neighbouring corridor,
+    which is ≥ 10 m away), while 0.3 m asks for centimetre-level lateral control that makes
+    sparse-reward successes, and so HER's learning signal, much rarer early in training. Goals lie
+    in straight corridor pieces with the heading of the corridor, so driving there forwards gives
+    the right heading anyway. For the paper's setting use ``TaskConfig(goal_tolerance=0.3)``.
+    """
+
+    goal_tolerance: float = 1.0
+    """Position tolerance of success, m (paper: 0.3 m)."""
+    heading_tolerance: float | None = None
+    """Heading tolerance of success, rad; None: heading is not checked."""
+    safety_radius: float = 0.3
+    """r_safety: cost = 1 when the lidar clearance (beam distance − the car's own extent along the
+    beam) is ≤ this, m."""
+
+    def __post_init__(self) -> None:
+        _check_positive(self, "goal_tolerance")
+        _check_non_negative(self, "safety_radius")
+        if self.heading_tolerance is not None:
+            _check_positive(self, "heading_tolerance")
+
+
+@dataclass(frozen=True)
+class PolampConfig:
+    """Everything that defines a POLAMP env except the map and its tasks."""
+
+    vehicle: VehicleConfig = field(default_factory=VehicleConfig)
+    lidar: LidarConfig = field(default_factory=LidarConfig)
+    task: TaskConfig = field(default_factory=TaskConfig)
+
+    def __post_init__(self) -> None:
+        for f, kind in zip(fields(self), (VehicleConfig, LidarConfig, TaskConfig), strict=True):
+            if not isinstance(getattr(self, f.name), kind):
+                raise ValueError(
+                    f"PolampConfig.{f.name} must be a {kind.__name__}, "
+                    f"got {type(getattr(self, f.name)).__name__}"
+                )
+
+    @property
+    def obs_dim(self) -> int:
+        """Length of the state vector: n_beams lidar values + (x, y, θ, v, γ)."""
+        return self.lidar.n_beams + 5

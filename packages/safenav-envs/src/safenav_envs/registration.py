@@ -1,0 +1,75 @@
+"""Gymnasium registration of every SafeNav env id (lazy ``"module:Class"`` entry points).
+
+:func:`register_envs` is called from ``safenav_envs/__init__.py`` and from the ``gymnasium.envs``
+entry point declared in the package's ``pyproject.toml``, so ``gymnasium.make("SafeNav/...")`` works
+without importing ``safenav_envs`` first. It is idempotent and imports no env module: the env
+classes are loaded only when an env is made.
+
+Each half of the package owns one block below (``_polamp_specs`` and ``_mujoco_specs``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import gymnasium
+
+__all__ = ["EnvRegistration", "register_envs", "registered_ids"]
+
+
+@dataclass(frozen=True)
+class EnvRegistration:
+    """Arguments of one ``gymnasium.register`` call."""
+
+    id: str
+    """Env id, ``"SafeNav/<Name>-v<version>"``."""
+    entry_point: str
+    """``"module:Class"`` of the single env."""
+    vector_entry_point: str | None = None
+    """``"module:Class"`` of the natively batched ``gymnasium.vector.VectorEnv`` (or None)."""
+    max_episode_steps: int | None = None
+    """Step limit (gymnasium's ``TimeLimit`` for single envs; passed as a kwarg to vector envs)."""
+    kwargs: dict[str, Any] = field(default_factory=dict)
+    """Constructor kwargs (both entry points receive them)."""
+
+
+# ---------------------------------------------------------------- POLAMP block (POLAMP contributor)
+def _polamp_specs() -> list[EnvRegistration]:
+    from safenav_envs.polamp.config import DEFAULT_MAX_EPISODE_STEPS
+
+    return [
+        EnvRegistration(
+            id=f"SafeNav/PolampLevel{level}-v0",
+            entry_point="safenav_envs.polamp.env:PolampEnv",
+            vector_entry_point="safenav_envs.polamp.vector:PolampVectorEnv",
+            max_episode_steps=DEFAULT_MAX_EPISODE_STEPS[level],
+            kwargs={"level": level},
+        )
+        for level in (1, 2)
+    ]
+
+
+# ---------------------------------------------------------------- MuJoCo block (MuJoCo contributor)
+def _mujoco_specs() -> list[EnvRegistration]:
+    return []
+
+
+# ----------------------------------------------------------------------------------------- shared
+def registered_ids() -> list[str]:
+    """Every env id this package registers."""
+    return [spec.id for spec in (*_polamp_specs(), *_mujoco_specs())]
+
+
+def register_envs() -> None:
+    """Register every SafeNav id with gymnasium; ids already registered are left alone."""
+    for spec in (*_polamp_specs(), *_mujoco_specs()):
+        if spec.id in gymnasium.registry:
+            continue
+        gymnasium.register(
+            id=spec.id,
+            entry_point=spec.entry_point,
+            vector_entry_point=spec.vector_entry_point,
+            max_episode_steps=spec.max_episode_steps,
+            kwargs=dict(spec.kwargs),
+        )
