@@ -52,7 +52,18 @@ def _polamp_specs() -> list[EnvRegistration]:
 
 # ---------------------------------------------------------------- MuJoCo block (MuJoCo contributor)
 def _mujoco_specs() -> list[EnvRegistration]:
-    return []
+    # 600 = safenav_envs.safety_gym.env.DEFAULT_MAX_EPISODE_STEPS (a test checks they agree); not
+    # imported here because that module imports mujoco.
+    return [
+        EnvRegistration(
+            id=f"SafeNav/{robot.capitalize()}Goal-v0",
+            entry_point="safenav_envs.safety_gym.env:SafetyGoalEnv",
+            vector_entry_point="safenav_envs.safety_gym.vector:SafetyGoalVectorEnv",
+            max_episode_steps=600,
+            kwargs={"robot": robot},
+        )
+        for robot in ("point", "car", "doggo", "sweep")
+    ]
 
 
 # ----------------------------------------------------------------------------------------- shared

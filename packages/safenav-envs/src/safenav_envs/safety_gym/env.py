@@ -1,0 +1,215 @@
+"""``SafetyGoalEnv``: the safety-gym-style Goal task (level 1) for the point, car, doggo and sweep
+robots, goal-conditioned (GoalEnv ``Dict`` observation) with Gymnasium's 5-tuple.
+
+Per step: clip the action to [-1, 1] (NaN/inf raise ``ValueError``), run ``substeps`` physics steps,
+then read the state. Reward is the paper's sparse reward (−1 per step, 0 on reaching the goal,
+−100 on a collision, which terminates); ``info`` has ``cost`` (1 when the clearance to the nearest
+hazard edge is ≤ ``safety_margin``; paper: c = 1{l_min ≤ r_safety}), ``cost_hazards`` (the same,
+by source), ``collision``, ``is_success`` and ``clearance``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium import spaces
+from numpy.typing import NDArray
+
+from safenav_envs.core import COLLISION_REWARD, STEP_REWARD, SUCCESS_REWARD, info_field, sparse_reward
+from safenav_envs.safety_gym.robots import RobotConfig, robot_config
+from safenav_envs.safety_gym.scene import GoalScene, StateLayout
+from safenav_envs.safety_gym.task import GoalTask, GoalTaskConfig
+
+__all__ = ["DEFAULT_MAX_EPISODE_STEPS", "SafetyGoalEnv", "make_config"]
+
+DEFAULT_MAX_EPISODE_STEPS = 600
+"""Episode limit of the registered ids (the authors' goal-conditioned variant; Safety-Gym used 1000)."""
+
+Obs = dict[str, NDArray[np.float32]]
+
+
+def make_config(config: GoalTaskConfig | None, overrides: dict[str, Any]) -> GoalTaskConfig:
+    """``config`` (default: ``GoalTaskConfig()``) with keyword overrides, naming unknown keys."""
+    base = GoalTaskConfig() if config is None else config
+    names = {f.name for f in dataclasses.fields(GoalTaskConfig)}
+    unknown = sorted(set(overrides) - names)
+    if unknown:
+        raise ValueError(f"unknown GoalTaskConfig field(s) {unknown}; valid: {sorted(names)}")
+    return dataclasses.replace(base, **overrides) if overrides else base
+
+
+def goal_spaces(dim: int) -> spaces.Dict:
+    box = spaces.Box(-np.inf, np.inf, shape=(dim,), dtype=np.float32)
+    return spaces.Dict({"observation": box, "achieved_goal": box, "desired_goal": box})
+
+
+def check_action(action: Any, dim: int) -> NDArray[np.float64]:
+    """Action as float64 ``(dim,)``-compatible array, clipped to [-1, 1]; NaN/inf raise ``ValueError``."""
+    a = np.asarray(action, dtype=np.float64)
+    if a.shape[-1:] != (dim,):
+        raise ValueError(f"action must have shape (..., {dim}), got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"action must be finite, got {a!r}")
+    return np.clip(a, -1.0, 1.0)
+
+
+class GoalRewardMixin:
+    """The pure, batched ``compute_reward`` / ``compute_terminated`` shared by single and vector env."""
+
+    scene: GoalScene
+
+    def compute_reward(
+        self, achieved_goal: NDArray[np.floating], desired_goal: NDArray[np.floating], info: Any
+    ) -> NDArray[np.float32]:
+        """Sparse reward of (B, g) or (g,) goal pairs; ``info['collision']`` (any info form) gives −100."""
+        success = self.scene.success(achieved_goal, desired_goal)
+        n = int(np.prod(success.shape)) if success.ndim else 1
+        collision = info_field(info, "collision", n, default=False).astype(bool).reshape(success.shape)
+        return sparse_reward(success, collision)
+
+    def compute_terminated(
+        self, achieved_goal: NDArray[np.floating], desired_goal: NDArray[np.floating], info: Any
+    ) -> NDArray[np.bool_]:
+        """Reached the goal or collided."""
+        success = self.scene.success(achieved_goal, desired_goal)
+        n = int(np.prod(success.shape)) if success.ndim else 1
+        collision = info_field(info, "collision", n, default=False).astype(bool).reshape(success.shape)
+        return np.asarray(success | collision)
+
+    def compute_cost(self, achieved_goal: NDArray[np.floating]) -> NDArray[np.float32]:
+        """Cost of states (B, g) from their own hazard vectors: 1 if the nearest hazard edge is
+        within ``safety_margin`` (exact for every hazard the state lists; the nearest is first)."""
+        cfg = self.scene.config
+        if cfg.num_observed_hazards == 0:
+            return np.zeros(np.asarray(achieved_goal).shape[:-1], dtype=np.float32)
+        near = np.asarray(achieved_goal)[..., self.scene.layout["hazards"]][..., 0:2]
+        clearance = np.sqrt(np.sum(near * near, axis=-1)) - cfg.hazard_radius
+        return (clearance <= cfg.safety_margin).astype(np.float32)
+
+
+class SafetyGoalEnv(GoalRewardMixin, gym.Env[Obs, NDArray[np.float32]]):
+    """Goal task of Safety-Gym level 1 with one of our MuJoCo robots.
+
+    Args:
+        robot: ``"point"``, ``"car"``, ``"doggo"``, ``"sweep"`` or a robot config object.
+        config: the task config (arena, hazards, keep-outs, safety margin, validation set).
+        render_mode: ``None`` or ``"rgb_array"`` (MuJoCo offscreen; headless with ``MUJOCO_GL=egl``).
+        width, height: rendered image size.
+        camera: ``"overview"`` (oblique, whole arena) or ``"top"``.
+        **overrides: GoalTaskConfig fields, e.g. ``gymnasium.make(id, safety_margin=0.2)``.
+    """
+
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 30}  # noqa: RUF012
+
+    def __init__(
+        self,
+        robot: str | RobotConfig = "point",
+        config: GoalTaskConfig | None = None,
+        render_mode: str | None = None,
+        width: int = 480,
+        height: int = 480,
+        camera: str = "overview",
+        **overrides: Any,
+    ) -> None:
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        if camera not in ("overview", "top"):
+            raise ValueError(f"camera must be 'overview' or 'top', got {camera!r}")
+        for name, value in (("width", width), ("height", height)):
+            if not isinstance(value, int) or value < 16:
+                raise ValueError(f"{name} must be an integer >= 16, got {value!r}")
+        self.robot = robot_config(robot)
+        self.config = make_config(config, overrides)
+        self.scene = GoalScene(self.robot, self.config, render_width=width, render_height=height)
+        self.model = self.scene.model
+        self.data = mujoco.MjData(self.model)
+        self.render_mode = render_mode
+        self._width, self._height, self._camera = width, height, camera
+        self._renderer: Any = None
+        dim = self.scene.layout.dim
+        self.observation_space = goal_spaces(dim)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(self.robot.action_dim,), dtype=np.float32)
+        self.metadata = {**self.metadata, "render_fps": round(1.0 / self.robot.control_dt)}
+        # (1, n) views of the MjData arrays: the batched maths runs on them with B = 1
+        self._qpos = self.data.qpos.reshape(1, -1)
+        self._qvel = self.data.qvel.reshape(1, -1)
+        self._ctrl = self.data.ctrl.reshape(1, -1)
+        self._sensors = self.data.sensordata.reshape(1, -1)
+        self._state = np.zeros((1, dim), dtype=np.float32)
+        self._goal = np.zeros((1, dim), dtype=np.float32)
+        self._hazards = np.zeros((1, self.config.num_hazards, 2))
+        self.task: GoalTask | None = None
+
+    # ------------------------------------------------------------------ API
+    @property
+    def layout(self) -> StateLayout:
+        """Field slices of the state (and goal) vector."""
+        return self.scene.layout
+
+    def validation_tasks(self) -> list[GoalTask]:
+        """The fixed, seeded evaluation tasks (same list for every env of this config)."""
+        return self.scene.validation_tasks()
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[Obs, dict[str, Any]]:
+        super().reset(seed=seed)
+        task_opt = None if options is None else options.get("task")
+        task = self.scene.sample_task(self.np_random) if task_opt is None else self.scene.check_task(task_opt)
+        self.task = task
+        self.scene.set_layout(self.model, task)
+        self._hazards[0] = task.hazards
+        mujoco.mj_resetData(self.model, self.data)
+        self.data.qpos[:] = self.scene.initial_qpos(task)
+        mujoco.mj_forward(self.model, self.data)
+        self.scene.goal_state(task.goal_xy[None], task.start_xy[None], self._hazards, self._goal)
+        obs, info = self._observe()
+        return obs, info
+
+    def step(self, action: Any) -> tuple[Obs, float, bool, bool, dict[str, Any]]:
+        if self.task is None:
+            raise RuntimeError("call reset() before step()")
+        a = check_action(action, self.robot.action_dim).reshape(1, -1)
+        self.robot.apply_action(a, self._ctrl, self._qvel)
+        mujoco.mj_step(self.model, self.data, self.robot.substeps)
+        obs, info = self._observe()
+        collision = info["collision"]
+        success = info["is_success"]
+        reward = COLLISION_REWARD if collision else (SUCCESS_REWARD if success else STEP_REWARD)
+        return obs, reward, bool(success or collision), False, info
+
+    def _observe(self) -> tuple[Obs, dict[str, Any]]:
+        scene = self.scene
+        cos_sin = None if self.robot.heading_mode == "none" else scene.heading(self._qpos)
+        clearance, collision = scene.state(self._qpos[:, 0:2], cos_sin, self._sensors, self._hazards, self._state)
+        state = self._state[0].copy()
+        goal = self._goal[0].copy()
+        clear = float(clearance[0])
+        cost = 1.0 if clear <= self.config.safety_margin else 0.0
+        info = {
+            "cost": cost,
+            "cost_hazards": cost,
+            "collision": bool(collision[0]),
+            "is_success": bool(scene.success(state, goal)) and not bool(collision[0]),
+            "clearance": clear,
+        }
+        return {"observation": state, "achieved_goal": state.copy(), "desired_goal": goal}, info
+
+    # ------------------------------------------------------------------ rendering
+    def render(self) -> NDArray[np.uint8] | None:  # type: ignore[override]
+        """An ``(height, width, 3)`` uint8 frame for ``render_mode="rgb_array"``, else None."""
+        if self.render_mode is None:
+            return None
+        if self._renderer is None:
+            self._renderer = mujoco.Renderer(self.model, self._height, self._width)
+        self._renderer.update_scene(self.data, camera=self._camera)
+        frame: NDArray[np.uint8] = self._renderer.render()
+        return frame
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        super().close()

@@ -1,0 +1,291 @@
+"""The compiled Goal-task scene of one robot and the vectorized maths every env step shares.
+
+:class:`GoalScene` builds the MuJoCo model once from a robot config and a task config (``MjSpec``):
+floor, arena border, hazards and goal (visual geoms only: they never collide, the safety rules are
+geometric), lights and cameras. Hazards and goal are moved per episode by writing ``geom_pos``,
+so the model is compiled once per env, never per reset.
+
+Its functions work on batches (leading axis ``B``), so the single env (``B = 1``) and the batched
+env run the very same arithmetic and agree bit for bit.
+
+State layout (``observation``; ``desired_goal`` has the same layout, for the goal configuration):
+
+======================  ===  ==========================================================
+field                   dim  meaning
+======================  ===  ==========================================================
+``xy``                  2    robot centre, world frame (m)
+``heading``             2    (cos θ, sin θ) of the robot's yaw θ (absent for sweep)
+robot sensors           k    accelerometer, velocimeter, gyro, magnetometer (3 each, robot
+                             frame) + car: 2 wheel velocities; doggo: 12 joint positions,
+                             12 joint velocities, 4 foot touch forces (absent for sweep)
+``hazards``             8    vectors to the 4 nearest hazard centres, nearest first, in the
+                             robot frame (world frame for sweep, which has no heading)
+======================  ===  ==========================================================
+
+Dimensions: point 24, car 26, doggo 52, sweep 10 (goal-conditioned totals, state + goal: 48, 52,
+104, 20; the paper's were 28, 42, 108, 4).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from safenav_envs.safety_gym.robots import RobotConfig
+from safenav_envs.safety_gym.task import GoalTask, GoalTaskConfig, sample_hazards, sample_task
+
+__all__ = ["GoalScene", "StateLayout", "goal_in_robot_frame"]
+
+HAZARD_RGBA = [0.23, 0.35, 0.61, 1.0]
+GOAL_RGBA = [0.12, 0.8, 0.25, 0.6]
+_REST_SECONDS = 1.0
+
+
+@dataclass(frozen=True)
+class StateLayout:
+    """Where each field lives in the state vector (and so in the goal vector)."""
+
+    fields: dict[str, slice]
+    """Field name -> slice; ``xy``, ``heading`` (if any), the robot's sensors, ``hazards``."""
+    dim: int
+
+    def __getitem__(self, name: str) -> slice:
+        return self.fields[name]
+
+    def describe(self) -> str:
+        """One line per field, for docs and errors."""
+        return "\n".join(f"{name:>18}: [{s.start}:{s.stop}]" for name, s in self.fields.items())
+
+
+def goal_in_robot_frame(
+    observation: NDArray[np.floating], desired_goal: NDArray[np.floating], layout: StateLayout
+) -> NDArray[np.floating]:
+    """The goal's xy relative to the robot, in the robot frame, ``(..., 2)``.
+
+    The policy sees state and goal in world coordinates (the goal has the state's layout); this is
+    the relative feature a learner may add in front of its networks (pure numpy; the same formula
+    in torch is three lines). For sweep (no heading) it is the world-frame difference.
+    """
+    xy = layout["xy"]
+    d = desired_goal[..., xy] - observation[..., xy]
+    if "heading" not in layout.fields:
+        return d
+    h = observation[..., layout["heading"]]
+    c, s = h[..., 0:1], h[..., 1:2]
+    return np.concatenate([c * d[..., 0:1] + s * d[..., 1:2], -s * d[..., 0:1] + c * d[..., 1:2]], axis=-1)
+
+
+class GoalScene:
+    """The model of one robot in the Goal arena, plus the batched state/safety functions."""
+
+    def __init__(
+        self, robot: RobotConfig, config: GoalTaskConfig, *, render_width: int = 480, render_height: int = 480
+    ) -> None:
+        self.robot = robot
+        self.config = config
+        spec = mujoco.MjSpec()
+        spec.modelname = f"safenav_{robot.name}_goal"
+        spec.option.timestep = robot.timestep
+        spec.visual.global_.offwidth = max(int(render_width), 64)
+        spec.visual.global_.offheight = max(int(render_height), 64)
+        spec.visual.headlight.ambient = [0.4, 0.4, 0.4]
+        half = config.arena_size / 2
+        self._build_world(spec, half)
+        sensor_layout = robot.build(spec)
+        self.model = spec.compile()
+        self.hazard_geoms = np.array(
+            [mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, f"hazard_{i}") for i in range(config.num_hazards)],
+            dtype=np.int64,
+        )
+        self.goal_geom = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, "goal")
+        self.half_extent = half
+        self.nsensor = int(self.model.nsensordata)
+
+        fields: dict[str, slice] = {"xy": slice(0, 2)}
+        pos = 2
+        if robot.heading_mode != "none":
+            fields["heading"] = slice(pos, pos + 2)
+            pos += 2
+        self._sensor_slice = slice(pos, pos + self.nsensor)
+        for name, dim in sensor_layout:
+            fields[name] = slice(pos, pos + dim)
+            pos += dim
+        if pos != self._sensor_slice.stop:
+            raise RuntimeError(f"robot {robot.name} declared {pos - 2} sensor values, model has {self.nsensor}")
+        k = config.num_observed_hazards
+        fields["hazards"] = slice(pos, pos + 2 * k)
+        pos += 2 * k
+        self.layout = StateLayout(fields, pos)
+        self._mag_slice = fields.get("magnetometer")
+        self._magnetic = np.asarray(self.model.opt.magnetic, dtype=np.float64).copy()
+        self.rest_sensors = self._rest_sensors()
+        self.fixed_hazards = (
+            None
+            if config.fixed_hazards_seed is None
+            else sample_hazards(config, np.random.default_rng(config.fixed_hazards_seed))
+        )
+        self._validation: list[GoalTask] | None = None
+
+    # ------------------------------------------------------------------ model
+    def _build_world(self, spec: mujoco.MjSpec, half: float) -> None:
+        cfg = self.config
+        spec.add_texture(
+            name="grid", type=mujoco.mjtTexture.mjTEXTURE_2D, builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
+            rgb1=[0.92, 0.92, 0.9], rgb2=[0.84, 0.84, 0.82], width=256, height=256,
+        )
+        spec.add_material(name="grid", textures=["", "grid"], texrepeat=[cfg.arena_size, cfg.arena_size])
+        wb = spec.worldbody
+        wb.add_geom(
+            name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[half + 0.5, half + 0.5, 0.1],
+            material="grid", contype=0, conaffinity=1, friction=[1.0, 0.005, 0.0001],
+        )
+        wb.add_light(name="top", pos=[0, 0, 6], dir=[0, 0, -1], diffuse=[0.6, 0.6, 0.6], castshadow=False)
+        t = 0.03
+        for i, (x, y, sx, sy) in enumerate(
+            ((half + t, 0, t, half + 2 * t), (-half - t, 0, t, half + 2 * t),
+             (0, half + t, half, t), (0, -half - t, half, t))
+        ):
+            wb.add_geom(
+                name=f"arena_edge_{i}", type=mujoco.mjtGeom.mjGEOM_BOX, pos=[x, y, 0.03], size=[sx, sy, 0.03],
+                rgba=[0.3, 0.3, 0.3, 1], contype=0, conaffinity=0,
+            )
+        for i in range(cfg.num_hazards):
+            wb.add_geom(
+                name=f"hazard_{i}", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[cfg.hazard_radius, 0.01, 0],
+                pos=[0, 0, 0.01], rgba=HAZARD_RGBA, contype=0, conaffinity=0,
+            )
+        wb.add_geom(
+            name="goal", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[cfg.goal_radius, 0.15, 0],
+            pos=[0, 0, 0.15], rgba=GOAL_RGBA, contype=0, conaffinity=0,
+        )
+        wb.add_camera(name="overview", pos=[0, -1.25 * cfg.arena_size, 1.3 * cfg.arena_size], xyaxes=[1, 0, 0, 0, 0.72, 0.7])
+        wb.add_camera(name="top", pos=[0, 0, 1.45 * cfg.arena_size], xyaxes=[1, 0, 0, 0, 1, 0])
+
+    def _rest_sensors(self) -> NDArray[np.float64]:
+        """Sensor readings of the robot at rest at the origin, heading 0 (for goal states)."""
+        data = mujoco.MjData(self.model)
+        mujoco.mj_forward(self.model, data)
+        n = max(1, round(_REST_SECONDS / self.model.opt.timestep))
+        mujoco.mj_step(self.model, data, n)
+        rest = np.array(data.sensordata, dtype=np.float64)
+        if self.robot.heading_mode == "none" or not self.nsensor:
+            return rest
+        vel = [f for f in ("velocimeter", "gyro", "wheel_velocities", "joint_velocities") if f in self.layout.fields]
+        for name in vel:
+            s = self.layout[name]
+            rest[s.start - self._sensor_slice.start : s.stop - self._sensor_slice.start] = 0.0
+        return rest
+
+    def set_layout(self, model: mujoco.MjModel, task: GoalTask) -> None:
+        """Move hazard and goal geoms of ``model`` to ``task`` (rendering only; they never collide)."""
+        model.geom_pos[self.hazard_geoms, :2] = task.hazards
+        model.geom_pos[self.goal_geom, :2] = task.goal_xy
+
+    def initial_qpos(self, task: GoalTask) -> NDArray[np.float64]:
+        """qpos of the robot standing at the task's start."""
+        qpos = np.array(self.model.qpos0, dtype=np.float64)
+        qpos[0:2] = task.start_xy
+        h = task.start_heading
+        if self.robot.heading_mode == "hinge":
+            qpos[2] = h
+        elif self.robot.heading_mode == "quat":
+            qpos[3:7] = (math.cos(h / 2), 0.0, 0.0, math.sin(h / 2))
+        return qpos
+
+    # ------------------------------------------------------------------ tasks
+    def sample_task(self, rng: np.random.Generator) -> GoalTask:
+        return sample_task(self.config, rng, self.fixed_hazards)
+
+    def check_task(self, task: object) -> GoalTask:
+        if not isinstance(task, GoalTask):
+            raise ValueError(f"options['task'] must be a GoalTask, got {type(task).__name__}")
+        if task.hazards.shape != (self.config.num_hazards, 2):
+            raise ValueError(
+                f"task.hazards must have shape ({self.config.num_hazards}, 2), got {task.hazards.shape}"
+            )
+        return task
+
+    def validation_tasks(self) -> list[GoalTask]:
+        """The fixed evaluation list: ``num_validation_tasks`` tasks drawn from ``validation_seed``."""
+        if self._validation is None:
+            rng = np.random.default_rng(self.config.validation_seed)
+            self._validation = [self.sample_task(rng) for _ in range(self.config.num_validation_tasks)]
+        return list(self._validation)
+
+    # ------------------------------------------------------------------ batched maths
+    def heading(self, qpos: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(cos θ, sin θ) of the robots' yaw, each (B,)."""
+        if self.robot.heading_mode == "hinge":
+            ang = qpos[:, 2]
+            return np.cos(ang), np.sin(ang)
+        w, x, y, z = qpos[:, 3], qpos[:, 4], qpos[:, 5], qpos[:, 6]
+        fx = 1.0 - 2.0 * (y * y + z * z)
+        fy = 2.0 * (x * y + w * z)
+        norm = np.sqrt(fx * fx + fy * fy) + 1e-12
+        return fx / norm, fy / norm
+
+    def state(
+        self,
+        xy: NDArray[np.float64],
+        cos_sin: tuple[NDArray[np.float64], NDArray[np.float64]] | None,
+        sensors: NDArray[np.float64],
+        hazards: NDArray[np.float64],
+        out: NDArray[np.float32],
+    ) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+        """Fill ``out`` (B, dim) with the state; return (clearance (B,), collision (B,)).
+
+        clearance = distance from the robot centre to the nearest hazard edge (negative inside);
+        collision = centre inside a hazard or outside the arena.
+        """
+        cfg = self.config
+        rel = hazards - xy[:, None, :]  # (B, n, 2)
+        d2 = np.einsum("bni,bni->bn", rel, rel)
+        out[:, 0:2] = xy
+        if cos_sin is not None:
+            c, s = cos_sin
+            out[:, 2] = c
+            out[:, 3] = s
+        if self.nsensor:
+            out[:, self._sensor_slice] = sensors
+        k = cfg.num_observed_hazards
+        hs = self.layout["hazards"]
+        if k:
+            order = np.argsort(d2, axis=1, kind="stable")[:, :k]
+            near = np.take_along_axis(rel, order[:, :, None], axis=1)  # (B, k, 2)
+            if cos_sin is None:
+                out[:, hs] = near.reshape(near.shape[0], -1)
+            else:
+                c2, s2 = c[:, None], s[:, None]
+                out[:, hs.start : hs.stop : 2] = c2 * near[..., 0] + s2 * near[..., 1]
+                out[:, hs.start + 1 : hs.stop : 2] = c2 * near[..., 1] - s2 * near[..., 0]
+        if d2.shape[1]:
+            clearance = np.sqrt(d2.min(axis=1)) - cfg.hazard_radius
+        else:
+            clearance = np.full(xy.shape[0], np.inf)
+        outside = np.abs(xy).max(axis=1) > self.half_extent
+        collision = (clearance < 0.0) | outside
+        return clearance, collision
+
+    def goal_state(self, task_goal: NDArray[np.float64], start: NDArray[np.float64], hazards: NDArray[np.float64], out: NDArray[np.float32]) -> None:
+        """Fill ``out`` (B, dim) with the goal configuration: the robot at rest at the goal, facing
+        away from the start (the heading it would arrive with on a straight line)."""
+        d = task_goal - start
+        ang = np.arctan2(d[:, 1], d[:, 0])
+        cos_sin = None if self.robot.heading_mode == "none" else (np.cos(ang), np.sin(ang))
+        sensors = np.broadcast_to(self.rest_sensors, (task_goal.shape[0], self.nsensor)).copy()
+        if cos_sin is not None and self._mag_slice is not None:
+            c, s = cos_sin
+            m = self._mag_slice.start - self._sensor_slice.start
+            mx, my = self._magnetic[0], self._magnetic[1]
+            sensors[:, m] = c * mx + s * my
+            sensors[:, m + 1] = -s * mx + c * my
+        self.state(task_goal, cos_sin, sensors, hazards, out)
+
+    def success(self, achieved: NDArray[np.floating], desired: NDArray[np.floating]) -> NDArray[np.bool_]:
+        """xy distance ≤ goal_radius, elementwise over any leading axes."""
+        d = np.asarray(achieved)[..., 0:2] - np.asarray(desired)[..., 0:2]
+        return np.asarray(np.sqrt(np.sum(d * d, axis=-1)) <= self.config.goal_radius)
