@@ -99,7 +99,7 @@ class SafetyGoalEnv(GoalRewardMixin, gym.Env[Obs, NDArray[np.float32]]):
         config: the task config (arena, hazards, keep-outs, safety margin, validation set).
         render_mode: ``None`` or ``"rgb_array"`` (MuJoCo offscreen; headless with ``MUJOCO_GL=egl``).
         width, height: rendered image size.
-        camera: ``"overview"`` (oblique, whole arena) or ``"top"``.
+        camera: ``"overview"`` (oblique, whole arena), ``"top"`` or ``"track"`` (follows the robot).
         **overrides: GoalTaskConfig fields, e.g. ``gymnasium.make(id, safety_margin=0.2)``.
     """
 
@@ -117,8 +117,8 @@ class SafetyGoalEnv(GoalRewardMixin, gym.Env[Obs, NDArray[np.float32]]):
     ) -> None:
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
-        if camera not in ("overview", "top"):
-            raise ValueError(f"camera must be 'overview' or 'top', got {camera!r}")
+        if camera not in ("overview", "top", "track"):
+            raise ValueError(f"camera must be 'overview', 'top' or 'track', got {camera!r}")
         for name, value in (("width", width), ("height", height)):
             if not isinstance(value, int) or value < 16:
                 raise ValueError(f"{name} must be an integer >= 16, got {value!r}")
@@ -198,13 +198,14 @@ class SafetyGoalEnv(GoalRewardMixin, gym.Env[Obs, NDArray[np.float32]]):
         return {"observation": state, "achieved_goal": state.copy(), "desired_goal": goal}, info
 
     # ------------------------------------------------------------------ rendering
-    def render(self) -> NDArray[np.uint8] | None:  # type: ignore[override]
-        """An ``(height, width, 3)`` uint8 frame for ``render_mode="rgb_array"``, else None."""
+    def render(self, camera: str | None = None) -> NDArray[np.uint8] | None:  # type: ignore[override]
+        """An ``(height, width, 3)`` uint8 frame for ``render_mode="rgb_array"``, else None
+        (``camera`` overrides the env's camera for this frame)."""
         if self.render_mode is None:
             return None
         if self._renderer is None:
             self._renderer = mujoco.Renderer(self.model, self._height, self._width)
-        self._renderer.update_scene(self.data, camera=self._camera)
+        self._renderer.update_scene(self.data, camera=self._camera if camera is None else camera)
         frame: NDArray[np.uint8] = self._renderer.render()
         return frame
 

@@ -96,6 +96,11 @@ class GoalScene:
         half = config.arena_size / 2
         self._build_world(spec, half)
         sensor_layout = robot.build(spec)
+        # a camera that follows the robot from behind-left, looking at its centre of mass
+        spec.body("robot").add_camera(
+            name="track", mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM, pos=[-0.6, -0.6, 0.7],
+            xyaxes=[0.707, -0.707, 0, 0.45, 0.45, 0.77],
+        )
         self.model = spec.compile()
         self.hazard_geoms = np.array(
             [mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, f"hazard_{i}") for i in range(config.num_hazards)],
