@@ -25,11 +25,15 @@ def compute_reward(achieved: np.ndarray, desired: np.ndarray, info: dict[str, An
     return np.where(np.asarray(info["collision"]), -100.0, reward)
 
 
-def compute_terminated(achieved: np.ndarray, desired: np.ndarray, info: dict[str, Any]) -> np.ndarray:
+def compute_terminated(
+    achieved: np.ndarray, desired: np.ndarray, info: dict[str, Any]
+) -> np.ndarray:
     return reached(achieved, desired) | np.asarray(info["collision"])
 
 
-def make_episode(episode_id: int, steps: int, rng: np.random.Generator, *, collide: bool = False) -> dict[str, Any]:
+def make_episode(
+    episode_id: int, steps: int, rng: np.random.Generator, *, collide: bool = False
+) -> dict[str, Any]:
     """An episode whose rows identify themselves; the desired goal is never reached (id -1)."""
     obs = np.zeros((steps + 1, OBS_DIM), np.float32)
     obs[:, 0] = episode_id

@@ -45,7 +45,14 @@ def test_batch_is_frozen_with_named_fields() -> None:
     batch = buf.sample(4, rng)
     assert isinstance(batch, Batch)
     assert [f.name for f in dataclasses.fields(batch)] == [
-        "obs", "action", "reward", "cost", "next_obs", "goal", "terminated", "truncated",
+        "obs",
+        "action",
+        "reward",
+        "cost",
+        "next_obs",
+        "goal",
+        "terminated",
+        "truncated",
     ]
     assert batch.obs.shape == (4, OBS_DIM) and batch.goal.shape == (4, OBS_DIM)
     assert batch.obs.dtype == np.float32 and batch.terminated.dtype == np.bool_
@@ -132,8 +139,14 @@ def test_running_episodes_are_not_sampled() -> None:
     ep = make_episode(0, 4, rng)
     for t in range(3):
         buf.add(
-            ep["obs"][t : t + 1], ep["action"][t : t + 1], ep["reward"][t : t + 1], ep["cost"][t : t + 1],
-            ep["obs"][t + 1 : t + 2], [False], [False], ep["desired_goal"][None],
+            ep["obs"][t : t + 1],
+            ep["action"][t : t + 1],
+            ep["reward"][t : t + 1],
+            ep["cost"][t : t + 1],
+            ep["obs"][t + 1 : t + 2],
+            [False],
+            [False],
+            ep["desired_goal"][None],
         )
     assert len(buf) == 0
     with pytest.raises(ValueError, match="empty buffer"):
@@ -173,10 +186,16 @@ def test_reached_relabelled_goal_terminates_with_reward_zero() -> None:
 
 def test_goalless_task_returns_stored_reward() -> None:
     rng = np.random.default_rng(9)
-    buf = HerReplayBuffer(50, 3, 1, goal_dim=0, relabel=RelabelFractions(1.0, 0.0, 0.0), max_episode_steps=10)
+    buf = HerReplayBuffer(
+        50, 3, 1, goal_dim=0, relabel=RelabelFractions(1.0, 0.0, 0.0), max_episode_steps=10
+    )
     buf.add_episode(
-        obs=rng.normal(size=(6, 3)), action=rng.normal(size=(5, 1)), reward=np.arange(5.0),
-        cost=np.zeros(5), terminated=np.zeros(5, bool), truncated=[0, 0, 0, 0, 1],
+        obs=rng.normal(size=(6, 3)),
+        action=rng.normal(size=(5, 1)),
+        reward=np.arange(5.0),
+        cost=np.zeros(5),
+        terminated=np.zeros(5, bool),
+        truncated=[0, 0, 0, 0, 1],
     )
     batch = buf.sample(5, rng)
     assert batch.goal.shape == (5, 0)
@@ -201,8 +220,13 @@ def test_achieved_goal_fn_for_goals_smaller_than_states() -> None:
         return -np.linalg.norm(ach - des, axis=1)
 
     buf = HerReplayBuffer(
-        60, OBS_DIM, ACTION_DIM, goal_dim=2, max_episode_steps=10,
-        compute_reward=reward2, compute_terminated=lambda a, d, i: np.zeros(len(a), bool),
+        60,
+        OBS_DIM,
+        ACTION_DIM,
+        goal_dim=2,
+        max_episode_steps=10,
+        compute_reward=reward2,
+        compute_terminated=lambda a, d, i: np.zeros(len(a), bool),
         achieved_goal_fn=lambda s: s[:, :2],
     )
     ep = make_episode(0, 6, rng)
@@ -210,7 +234,9 @@ def test_achieved_goal_fn_for_goals_smaller_than_states() -> None:
     buf.add_episode(**ep)
     batch = buf.sample(6, rng)
     assert batch.goal.shape == (6, 2)
-    np.testing.assert_allclose(batch.reward, -np.linalg.norm(batch.next_obs[:, :2] - batch.goal, axis=1), rtol=1e-6)
+    np.testing.assert_allclose(
+        batch.reward, -np.linalg.norm(batch.next_obs[:, :2] - batch.goal, axis=1), rtol=1e-6
+    )
 
 
 # ---------------------------------------------------------------------- bad input
@@ -277,7 +303,9 @@ def test_add_episode_with_early_termination_is_an_error() -> None:
     rng = np.random.default_rng(0)
     ep = make_episode(0, 4, rng)
     ep["terminated"][1] = True
-    with pytest.raises(ValueError, match="boundary mismatch: terminated/truncated is set at step 1"):
+    with pytest.raises(
+        ValueError, match="boundary mismatch: terminated/truncated is set at step 1"
+    ):
         make_buffer().add_episode(**ep)
 
 
@@ -299,8 +327,11 @@ def test_sampling_errors() -> None:
 
 @pytest.mark.parametrize(
     ("fractions", "message"),
-    [((0.5, 0.5, 0.5), "must sum to 1"), ((-0.2, 0.6, 0.6), "original must be a finite number >= 0"),
-     ((0.2, float("nan"), 0.8), "random must be a finite number")],
+    [
+        ((0.5, 0.5, 0.5), "must sum to 1"),
+        ((-0.2, 0.6, 0.6), "original must be a finite number >= 0"),
+        ((0.2, float("nan"), 0.8), "random must be a finite number"),
+    ],
 )
 def test_relabel_fractions_validated(fractions: tuple[float, float, float], message: str) -> None:
     with pytest.raises(ValueError, match=message):
@@ -315,8 +346,15 @@ def test_constructor_validation() -> None:
     with pytest.raises(ValueError, match="must hold at least one whole episode"):
         make_buffer(capacity=10, max_episode_steps=10)
     with pytest.raises(ValueError, match="pass achieved_goal_fn"):
-        HerReplayBuffer(100, 3, 1, goal_dim=2, max_episode_steps=10,
-                        compute_reward=compute_reward, compute_terminated=compute_terminated)
+        HerReplayBuffer(
+            100,
+            3,
+            1,
+            goal_dim=2,
+            max_episode_steps=10,
+            compute_reward=compute_reward,
+            compute_terminated=compute_terminated,
+        )
     with pytest.raises(ValueError, match="goal_dim is 0"):
         HerReplayBuffer(100, 3, 1, goal_dim=0, max_episode_steps=10)
 
@@ -324,8 +362,12 @@ def test_constructor_validation() -> None:
 def test_user_function_with_wrong_output_shape_is_reported() -> None:
     rng = np.random.default_rng(0)
     buf = HerReplayBuffer(
-        100, OBS_DIM, ACTION_DIM, max_episode_steps=10,
-        compute_reward=lambda a, d, i: np.zeros(3), compute_terminated=compute_terminated,
+        100,
+        OBS_DIM,
+        ACTION_DIM,
+        max_episode_steps=10,
+        compute_reward=lambda a, d, i: np.zeros(3),
+        compute_terminated=compute_terminated,
     )
     buf.add_episode(**make_episode(0, 5, rng))
     with pytest.raises(ValueError, match=r"compute_reward must return an array of shape \(5,\)"):

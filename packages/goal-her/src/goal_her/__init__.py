@@ -1,8 +1,6 @@
 """goal-her: a cost-aware hindsight experience replay buffer (numpy only).
 
->>> import numpy as np
->>> from goal_her import HerReplayBuffer
->>> buf = HerReplayBuffer(capacity=1000, obs_dim=3, action_dim=1, compute_reward=..., ...)  # doctest: +SKIP
+See :class:`HerReplayBuffer` and the package README for a runnable example.
 """
 
 from goal_her.buffer import (

@@ -43,6 +43,8 @@ BoolArray = NDArray[np.bool_]
 IntArray = NDArray[np.int64]
 
 _FORMAT = "goal-her/replay-buffer"
+# Bits of the per-row flags byte.
+_TERMINATED, _TRUNCATED, _COLLISION, _TRANSITION = 1, 2, 4, 8
 _FORMAT_VERSION = 1
 
 
@@ -81,7 +83,9 @@ class RelabelFractions:
         for name in ("original", "random", "future"):
             value = getattr(self, name)
             if not isinstance(value, int | float) or not np.isfinite(value) or value < 0:
-                raise ValueError(f"RelabelFractions.{name} must be a finite number >= 0, got {value!r}")
+                raise ValueError(
+                    f"RelabelFractions.{name} must be a finite number >= 0, got {value!r}"
+                )
         total = self.original + self.random + self.future
         if abs(total - 1.0) > 1e-6:
             raise ValueError(
@@ -138,7 +142,9 @@ def _check_array(
         out = arr.astype(np.float32, copy=False)
         if not np.all(np.isfinite(out)):
             bad = np.argwhere(~np.isfinite(out))[0]
-            raise ValueError(f"{name} contains NaN or inf (first at index {tuple(int(i) for i in bad)})")
+            raise ValueError(
+                f"{name} contains NaN or inf (first at index {tuple(int(i) for i in bad)})"
+            )
         return out
     if np.issubdtype(arr.dtype, np.integer) and not np.all((arr == 0) | (arr == 1)):
         raise ValueError(f"{name} must be 0/1 or bool, got values outside {{0, 1}}")
@@ -191,7 +197,9 @@ class HerReplayBuffer:
         self.capacity = _positive_int("capacity", capacity, minimum=2)
         self.obs_dim = _positive_int("obs_dim", obs_dim)
         self.action_dim = _positive_int("action_dim", action_dim)
-        self.goal_dim = self.obs_dim if goal_dim is None else _positive_int("goal_dim", goal_dim, minimum=0)
+        self.goal_dim = (
+            self.obs_dim if goal_dim is None else _positive_int("goal_dim", goal_dim, minimum=0)
+        )
         self.n_envs = _positive_int("n_envs", n_envs)
         self.max_episode_steps = _positive_int("max_episode_steps", max_episode_steps)
         if self.max_episode_steps + 1 > self.capacity:
@@ -201,7 +209,9 @@ class HerReplayBuffer:
             )
         self.relabel = relabel if relabel is not None else RelabelFractions()
         if not isinstance(self.relabel, RelabelFractions):
-            raise ValueError(f"relabel must be a RelabelFractions, got {type(self.relabel).__name__}")
+            raise ValueError(
+                f"relabel must be a RelabelFractions, got {type(self.relabel).__name__}"
+            )
         if self.goal_dim == 0 and self.relabel.original != 1.0:
             raise ValueError(
                 f"goal_dim is 0 (no goals), so relabel must be RelabelFractions(1, 0, 0), got {self.relabel}"
@@ -224,13 +234,12 @@ class HerReplayBuffer:
         rows = self.capacity
         # Ring storage: one row per stored observation.
         self._obs = np.zeros((rows, self.obs_dim), np.float32)
-        self._action = np.zeros((rows, self.action_dim), np.float32)
-        self._reward = np.zeros(rows, np.float32)
-        self._cost = np.zeros(rows, np.float32)
-        self._terminated = np.zeros(rows, np.bool_)
-        self._truncated = np.zeros(rows, np.bool_)
-        self._collision = np.zeros(rows, np.bool_)
-        self._is_transition = np.zeros(rows, np.bool_)  # False for final-observation rows
+        # Step data that a sample reads together sits together (one gather, one cache line):
+        # columns action | reward | cost, and one byte of flags.
+        self._step = np.zeros((rows, self.action_dim + 2), np.float32)
+        self._flags = np.zeros(
+            rows, np.uint8
+        )  # _TERMINATED | _TRUNCATED | _COLLISION | _TRANSITION
         self._row_episode = np.full(rows, -1, np.int32)  # slot in the episode table, -1 = unused
         # Episode table (grows on demand; slots are reused after an episode is overwritten).
         self._ep_start = np.zeros(0, np.int64)
@@ -348,7 +357,8 @@ class HerReplayBuffer:
         self._stage_obs[envs, length + 1] = next_obs_
         self._stage_len += 1
         done = terminated_ | truncated_
-        for i in np.flatnonzero(done):  # loops only over envs whose episode just ended
+        for env in np.flatnonzero(done):  # loops only over envs whose episode just ended
+            i = int(env)
             steps = int(self._stage_len[i])
             flags_term = np.zeros(steps, np.bool_)
             flags_trunc = np.zeros(steps, np.bool_)
@@ -433,7 +443,7 @@ class HerReplayBuffer:
         slot = self._live.popleft()
         start, steps = int(self._ep_start[slot]), int(self._ep_len[slot])
         self._row_episode[start : start + steps + 1] = -1
-        self._is_transition[start : start + steps + 1] = False
+        self._flags[start : start + steps + 1] = 0
         self._n_rows -= steps + 1
         self._n_transitions -= steps
         self._free_slots.append(slot)
@@ -469,14 +479,17 @@ class HerReplayBuffer:
                 break
         slot = self._new_slot()
         self._obs[start:end] = obs
-        self._action[start : end - 1] = action
-        self._reward[start : end - 1] = reward
-        self._cost[start : end - 1] = cost
-        self._terminated[start : end - 1] = terminated
-        self._truncated[start : end - 1] = truncated
-        self._collision[start : end - 1] = collision
-        self._is_transition[start : end - 1] = True
-        self._is_transition[end - 1] = False
+        a = self.action_dim
+        self._step[start : end - 1, :a] = action
+        self._step[start : end - 1, a] = reward
+        self._step[start : end - 1, a + 1] = cost
+        self._flags[start : end - 1] = (
+            _TRANSITION
+            | np.where(terminated, _TERMINATED, 0)
+            | np.where(truncated, _TRUNCATED, 0)
+            | np.where(collision, _COLLISION, 0)
+        ).astype(np.uint8)
+        self._flags[end - 1] = 0
         self._row_episode[start:end] = slot
         self._ep_start[slot] = start
         self._ep_len[slot] = steps
@@ -511,7 +524,7 @@ class HerReplayBuffer:
             draw = rng.integers(0, total, size=want + want // 4 + 8)
             rows = np.where(draw < first, a + draw, draw - first)
             if transitions:
-                rows = rows[self._is_transition[rows]]
+                rows = rows[(self._flags[rows] & _TRANSITION) != 0]
             take = min(want, rows.shape[0])
             out[filled : filled + take] = rows[:take]
             filled += take
@@ -520,7 +533,7 @@ class HerReplayBuffer:
     def _achieved(self, rows: IntArray) -> FloatArray:
         if self.goal_dim == 0:
             return np.zeros((rows.shape[0], 0), np.float32)
-        states = self._obs[rows]
+        states = np.take(self._obs, rows, axis=0)
         if self.achieved_goal_fn is None:
             return states
         goals = np.asarray(self.achieved_goal_fn(states), np.float32)
@@ -548,56 +561,66 @@ class HerReplayBuffer:
             )
         rows = self._uniform_rows(batch_size, rng, transitions=True)
         slots = self._row_episode[rows]
-        next_rows = rows + 1
-        goal = self._ep_goal[slots]
-        stored_reward = self._reward[rows]
-        stored_terminated = self._terminated[rows]
+        # np.take is markedly faster than fancy indexing for row gathers of 2-D arrays.
+        obs = np.take(self._obs, rows, axis=0)
+        next_obs = np.take(self._obs, rows + 1, axis=0)
+        step = np.take(self._step, rows, axis=0)
+        flags = self._flags[rows]
+        a = self.action_dim
+        stored_reward, cost = step[:, a], step[:, a + 1]
+        collision = (flags & _COLLISION) != 0
+        goal = np.take(self._ep_goal, slots, axis=0)
         if self.relabel.original < 1.0:
             u = rng.random(batch_size)
-            use_random = u < self.relabel.random
-            use_future = (u >= self.relabel.random) & (u < self.relabel.random + self.relabel.future)
+            future = np.flatnonzero(
+                (u >= self.relabel.random) & (u < self.relabel.random + self.relabel.future)
+            )
+            random = np.flatnonzero(u < self.relabel.random)
             # Future: a row strictly after the transition, up to the episode's final observation.
-            final_rows = self._ep_start[slots] + self._ep_len[slots]
-            offsets = np.floor(rng.random(batch_size) * (final_rows - rows)).astype(np.int64)
-            future_rows = rows + 1 + np.minimum(offsets, final_rows - rows - 1)
-            random_rows = self._uniform_rows(batch_size, rng, transitions=False)
-            goal = goal.copy()
-            goal[use_future] = self._achieved(future_rows[use_future])
-            goal[use_random] = self._achieved(random_rows[use_random])
-        collision = self._collision[rows]
-        cost = self._cost[rows]
+            now = rows[future]
+            span = self._ep_start[slots[future]] + self._ep_len[slots[future]] - now  # >= 1
+            offsets = np.minimum((rng.random(future.shape[0]) * span).astype(np.int64), span - 1)
+            goal[future] = self._achieved(now + 1 + offsets)
+            if random.shape[0]:
+                goal[random] = self._achieved(
+                    self._uniform_rows(random.shape[0], rng, transitions=False)
+                )
         if self.compute_reward is not None and self.compute_terminated is not None:
-            achieved = self._achieved(next_rows)
+            achieved = next_obs if self.achieved_goal_fn is None else self._achieved(rows + 1)
             info = {"cost": cost, "collision": collision}
-            reward = self._user_output("compute_reward", self.compute_reward(achieved, goal, info), batch_size)
+            reward = self._user_output(
+                "compute_reward", self.compute_reward(achieved, goal, info), batch_size
+            )
             terminated = self._user_output(
                 "compute_terminated", self.compute_terminated(achieved, goal, info), batch_size
             ).astype(np.bool_)
             reward = np.where(collision, stored_reward, reward).astype(np.float32)
             terminated = terminated | collision
         else:
-            reward, terminated = stored_reward, stored_terminated
+            reward, terminated = stored_reward, (flags & _TERMINATED) != 0
         return Batch(
-            obs=self._obs[rows],
-            action=self._action[rows],
+            obs=obs,
+            action=step[:, :a],
             reward=reward,
             cost=cost,
-            next_obs=self._obs[next_rows],
+            next_obs=next_obs,
             goal=goal,
             terminated=terminated,
-            truncated=self._truncated[rows] & ~terminated,
+            truncated=((flags & _TRUNCATED) != 0) & ~terminated,
         )
 
     @staticmethod
     def _user_output(name: str, value: ArrayLike, n: int) -> NDArray[Any]:
+        """Validate what a user's batched function returned: n finite values ((n,) or (n, 1))."""
         arr = np.asarray(value)
-        if arr.shape != (n,):
-            arr = arr.reshape(-1) if arr.size == n else arr
-        if arr.shape != (n,):
-            raise ValueError(f"{name} must return an array of shape ({n},), got {np.asarray(value).shape}")
-        if arr.dtype != np.bool_ and not np.all(np.isfinite(arr)):
+        if arr.size != n or arr.ndim > 2:
+            raise ValueError(f"{name} must return an array of shape ({n},), got {arr.shape}")
+        arr = arr.reshape(n)
+        if arr.dtype == np.bool_:
+            return arr
+        if not np.all(np.isfinite(arr)):
             raise ValueError(f"{name} returned NaN or inf")
-        return arr.astype(np.float32) if arr.dtype != np.bool_ else arr
+        return arr.astype(np.float32)
 
     def sample_states(self, n: int, rng: np.random.Generator) -> FloatArray:
         """``n`` stored states, uniform over all stored states, in goal layout (subgoal candidates)."""
@@ -605,20 +628,17 @@ class HerReplayBuffer:
         if not isinstance(rng, np.random.Generator):
             raise ValueError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
         if self._n_rows == 0:
-            raise ValueError("cannot sample states from an empty buffer (no whole episode stored yet)")
+            raise ValueError(
+                "cannot sample states from an empty buffer (no whole episode stored yet)"
+            )
         return self._achieved(self._uniform_rows(n, rng, transitions=False))
 
     # ------------------------------------------------------------------ persistence
     def _arrays(self) -> dict[str, NDArray[Any]]:
         return {
             "obs": self._obs,
-            "action": self._action,
-            "reward": self._reward,
-            "cost": self._cost,
-            "terminated": self._terminated,
-            "truncated": self._truncated,
-            "collision": self._collision,
-            "is_transition": self._is_transition,
+            "step": self._step,
+            "flags": self._flags,
             "row_episode": self._row_episode,
             "ep_start": self._ep_start,
             "ep_len": self._ep_len,
@@ -655,7 +675,7 @@ class HerReplayBuffer:
         """Save everything (stored and running episodes) to one ``.npz`` file, without pickle."""
         meta = np.array(json.dumps(self._metadata()))
         with open(path, "wb") as f:  # a file object keeps numpy from appending ".npz"
-            np.savez(f, __metadata__=meta, **self._arrays())
+            np.savez(f, __metadata__=meta, **self._arrays())  # type: ignore[arg-type]
 
     @classmethod
     def load(
@@ -708,7 +728,9 @@ class HerReplayBuffer:
                 achieved_goal_fn=achieved_goal_fn,
             )
         except (KeyError, TypeError) as err:
-            raise ValueError(f"{str(path)!r}: metadata is incomplete or malformed: {err!r}") from err
+            raise ValueError(
+                f"{str(path)!r}: metadata is incomplete or malformed: {err!r}"
+            ) from err
         n_slots = contents.get("ep_start", np.zeros(0)).shape[0]
         expected = buf._arrays()
         for name, ref in expected.items():
@@ -727,10 +749,7 @@ class HerReplayBuffer:
         for name, arr in contents.items():
             if arr.dtype == np.float32 and not np.all(np.isfinite(arr)):
                 raise ValueError(f"{str(path)!r}: array {name!r} contains NaN or inf")
-        buf._obs, buf._action = contents["obs"], contents["action"]
-        buf._reward, buf._cost = contents["reward"], contents["cost"]
-        buf._terminated, buf._truncated = contents["terminated"], contents["truncated"]
-        buf._collision, buf._is_transition = contents["collision"], contents["is_transition"]
+        buf._obs, buf._step, buf._flags = contents["obs"], contents["step"], contents["flags"]
         buf._row_episode = contents["row_episode"]
         buf._ep_start, buf._ep_len, buf._ep_goal = (
             contents["ep_start"],
@@ -749,7 +768,9 @@ class HerReplayBuffer:
             buf._live = deque(int(s) for s in meta["live"])
             buf._free_slots = [int(s) for s in meta["free_slots"]]
         except (KeyError, TypeError, ValueError) as err:
-            raise ValueError(f"{str(path)!r}: metadata is incomplete or malformed: {err!r}") from err
+            raise ValueError(
+                f"{str(path)!r}: metadata is incomplete or malformed: {err!r}"
+            ) from err
         buf._check_consistency(str(path))
         return buf
 
@@ -761,13 +782,17 @@ class HerReplayBuffer:
             raise ValueError(f"{where}: episode table refers to slots outside 0..{n_slots - 1}")
         lengths = self._ep_len[live]
         starts = self._ep_start[live]
-        if np.any(lengths < 1) or np.any(starts < 0) or np.any(starts + lengths + 1 > self.capacity):
+        if (
+            np.any(lengths < 1)
+            or np.any(starts < 0)
+            or np.any(starts + lengths + 1 > self.capacity)
+        ):
             raise ValueError(f"{where}: episode table holds episodes outside the ring")
         if int(lengths.sum()) != self._n_transitions or int((lengths + 1).sum()) != self._n_rows:
             raise ValueError(f"{where}: stored counts disagree with the episode table")
         if not (0 <= self._head <= self.capacity and 0 <= self._wrap_end <= self.capacity):
             raise ValueError(f"{where}: ring positions out of range")
-        if int(np.count_nonzero(self._is_transition)) != self._n_transitions:
+        if int(np.count_nonzero(self._flags & _TRANSITION)) != self._n_transitions:
             raise ValueError(f"{where}: transition flags disagree with the episode table")
         if np.any(self._stage_len < 0) or np.any(self._stage_len > self.max_episode_steps):
             raise ValueError(f"{where}: staged episode lengths out of range")

@@ -1,0 +1,151 @@
+"""A Hypothesis state machine drives the buffer against a trivial model: a list of episodes."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from typing import Any
+
+import numpy as np
+from goal_her_strategies import (
+    ACTION_DIM,
+    OBS_DIM,
+    compute_reward,
+    compute_terminated,
+    episode_lengths,
+    make_episode,
+)
+from hypothesis import strategies as st
+from hypothesis.stateful import RuleBasedStateMachine, initialize, invariant, precondition, rule
+
+from goal_her import HerReplayBuffer
+
+CAPACITY = 40
+MAX_STEPS = 12
+N_ENVS = 2
+
+
+class BufferMachine(RuleBasedStateMachine):
+    """Model: every episode ever completed, in order. The buffer must hold a suffix of it."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.rng = np.random.default_rng(0)
+        self.buf = HerReplayBuffer(
+            CAPACITY,
+            OBS_DIM,
+            ACTION_DIM,
+            n_envs=N_ENVS,
+            max_episode_steps=MAX_STEPS,
+            compute_reward=compute_reward,
+            compute_terminated=compute_terminated,
+        )
+        self.episodes: list[dict[str, Any]] = []  # the model
+        self.running: list[dict[str, Any] | None] = [None] * N_ENVS
+        self.running_t = [0] * N_ENVS
+        self.next_id = 0
+
+    @initialize(seed=st.integers(0, 2**16))
+    def seed(self, seed: int) -> None:
+        self.rng = np.random.default_rng(seed)
+
+    def _new_episode(self, steps: int, collide: bool = False) -> dict[str, Any]:
+        ep = make_episode(self.next_id, steps, self.rng, collide=collide)
+        self.next_id += 1
+        return ep
+
+    @rule(steps=episode_lengths, collide=st.booleans())
+    def add_episode(self, steps: int, collide: bool) -> None:
+        ep = self._new_episode(steps, collide)
+        self.buf.add_episode(**ep)
+        self.episodes.append(ep)
+
+    @rule(lengths=st.tuples(episode_lengths, episode_lengths))
+    def add_parallel_step(self, lengths: tuple[int, int]) -> None:
+        for i in range(N_ENVS):
+            if self.running[i] is None:
+                self.running[i] = self._new_episode(lengths[i])
+                self.running_t[i] = 0
+        eps = [r for r in self.running if r is not None]
+        ts = self.running_t
+        self.buf.add(
+            obs=np.stack([e["obs"][t] for e, t in zip(eps, ts, strict=True)]),
+            action=np.stack([e["action"][t] for e, t in zip(eps, ts, strict=True)]),
+            reward=np.array([e["reward"][t] for e, t in zip(eps, ts, strict=True)]),
+            cost=np.array([e["cost"][t] for e, t in zip(eps, ts, strict=True)]),
+            next_obs=np.stack([e["obs"][t + 1] for e, t in zip(eps, ts, strict=True)]),
+            terminated=np.array([e["terminated"][t] for e, t in zip(eps, ts, strict=True)]),
+            truncated=np.array([e["truncated"][t] for e, t in zip(eps, ts, strict=True)]),
+            desired_goal=np.stack([e["desired_goal"] for e in eps]),
+            collision=np.array([e["collision"][t] for e, t in zip(eps, ts, strict=True)]),
+        )
+        for i, ep in enumerate(eps):
+            self.running_t[i] += 1
+            if self.running_t[i] == len(ep["reward"]):
+                self.episodes.append(ep)
+                self.running[i] = None
+
+    @rule()
+    def save_and_load(self) -> None:
+        fd, path = tempfile.mkstemp(suffix=".npz")
+        os.close(fd)
+        try:
+            self.buf.save(path)
+            self.buf = HerReplayBuffer.load(
+                path, compute_reward=compute_reward, compute_terminated=compute_terminated
+            )
+        finally:
+            os.remove(path)
+
+    def _stored(self) -> list[dict[str, Any]]:
+        return self.episodes[len(self.episodes) - self.buf.num_episodes :]
+
+    @invariant()
+    def stores_a_suffix_of_whole_episodes(self) -> None:
+        stored = self._stored()
+        assert len(self.buf) == sum(len(e["reward"]) for e in stored)
+        assert self.buf.num_states == sum(len(e["obs"]) for e in stored)
+        assert self.buf.num_states <= CAPACITY
+        if self.episodes:
+            assert self.buf.num_episodes >= 1  # the newest episode is always kept
+        # Overwriting wastes less than one episode: the next-older episode would not have fitted.
+        older = len(self.episodes) - self.buf.num_episodes - 1
+        if older >= 0:
+            assert self.buf.num_states + len(self.episodes[older]["obs"]) > CAPACITY - (
+                MAX_STEPS + 1
+            )
+
+    @precondition(lambda self: len(self.buf) > 0)
+    @invariant()
+    def samples_exist_in_the_model_and_relabel_correctly(self) -> None:
+        stored = {int(e["obs"][0, 0]): e for e in self._stored()}
+        batch = self.buf.sample(min(len(self.buf), 32), self.rng)
+        for i in range(len(batch)):
+            ep_id, t = int(batch.obs[i, 0]), int(batch.obs[i, 1])
+            assert ep_id in stored, "sampled a transition of an episode that is not stored"
+            ep = stored[ep_id]
+            np.testing.assert_array_equal(batch.obs[i], ep["obs"][t])
+            np.testing.assert_array_equal(batch.next_obs[i], ep["obs"][t + 1])
+            np.testing.assert_array_equal(batch.action[i], ep["action"][t])
+            assert batch.cost[i] == ep["cost"][t], "cost must be kept through relabelling"
+            goal = batch.goal[i]
+            if goal[0] == -1:  # the episode's own goal
+                np.testing.assert_array_equal(goal, ep["desired_goal"])
+            elif int(goal[0]) == ep_id and goal[1] > t:
+                pass  # a future state of the same episode (or a random one that happens to be)
+            else:  # a random stored state
+                assert int(goal[0]) in stored
+                src = stored[int(goal[0])]
+                np.testing.assert_array_equal(goal, src["obs"][int(goal[1])])
+            info = {"collision": np.array([ep["collision"][t]]), "cost": np.array([ep["cost"][t]])}
+            expected_reward = compute_reward(batch.next_obs[i : i + 1], goal[None], info)[0]
+            expected_term = compute_terminated(batch.next_obs[i : i + 1], goal[None], info)[0]
+            assert batch.reward[i] == expected_reward
+            assert batch.terminated[i] == expected_term
+        states = self.buf.sample_states(16, self.rng)
+        for s in states:
+            assert int(s[0]) in stored
+
+
+BufferMachine.TestCase.settings = BufferMachine.TestCase.settings  # profile from conftest
+TestBufferMachine = BufferMachine.TestCase
