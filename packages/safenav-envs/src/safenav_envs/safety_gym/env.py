@@ -11,6 +11,7 @@ by source), ``collision``, ``is_success`` and ``clearance``.
 from __future__ import annotations
 
 import dataclasses
+import os
 from typing import Any
 
 import gymnasium as gym
@@ -204,7 +205,14 @@ class SafetyGoalEnv(GoalRewardMixin, gym.Env[Obs, NDArray[np.float32]]):
         if self.render_mode is None:
             return None
         if self._renderer is None:
-            self._renderer = mujoco.Renderer(self.model, self._height, self._width)
+            try:
+                self._renderer = mujoco.Renderer(self.model, self._height, self._width)
+            except Exception as exc:  # no OpenGL context: say how to get one
+                raise RuntimeError(
+                    "MuJoCo could not create an OpenGL context. Headless, set MUJOCO_GL=egl (or osmesa) "
+                    "before mujoco is first imported; EGL needs libEGL (Mesa's software EGL works "
+                    f"without a GPU). MUJOCO_GL is {os.environ.get('MUJOCO_GL')!r}."
+                ) from exc
         self._renderer.update_scene(self.data, camera=self._camera if camera is None else camera)
         frame: NDArray[np.uint8] = self._renderer.render()
         return frame

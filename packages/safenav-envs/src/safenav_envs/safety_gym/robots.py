@@ -229,6 +229,9 @@ class CarConfig(RobotConfig):
 
     def build(self, spec: mujoco.MjSpec) -> list[tuple[str, int]]:
         r = self.wheel_radius
+        # Pyramidal friction cones make a differential drive veer (~0.5 rad/s under equal wheel
+        # torques); elliptic cones drive it straight at a similar cost.
+        spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
         body = spec.worldbody.add_body(name="robot", pos=[0, 0, r])
         body.add_freejoint(name="root")
         body.add_geom(
