@@ -1,0 +1,35 @@
+"""safe-sac: SAC, SAC-Lagrangian and the one shared goal-conditioned off-policy trainer.
+
+Shared primitives (reused by SPEIS and later baselines): :class:`SquashedGaussianActor`,
+:class:`EnsembleCritic` (stacked weights), :func:`polyak_update`, :class:`Lagrange`.
+The trainer/learner seam is the :class:`Learner` protocol.
+"""
+
+from safe_sac.lagrange import Lagrange, per_step_cost_limit
+from safe_sac.learner import BatchRequest, EnvDims, Learner, TrainBatch
+from safe_sac.nets import MLP, EnsembleCritic, SquashedGaussianActor, freeze, polyak_update
+from safe_sac.sac import SAC, SACConfig, SACLosses, SACNets, aggregate, compute_losses
+from safe_sac.sac_lag import SACLag, SACLagConfig
+
+__all__ = [
+    "MLP",
+    "SAC",
+    "BatchRequest",
+    "EnsembleCritic",
+    "EnvDims",
+    "Lagrange",
+    "Learner",
+    "SACConfig",
+    "SACLag",
+    "SACLagConfig",
+    "SACLosses",
+    "SACNets",
+    "SquashedGaussianActor",
+    "TrainBatch",
+    "aggregate",
+    "compute_losses",
+    "freeze",
+    "per_step_cost_limit",
+    "polyak_update",
+]
+__version__ = "0.1.0"

@@ -1,0 +1,238 @@
+"""Shared network primitives: the squashed Gaussian actor, the stacked-weight ensemble critic and
+the polyak update. SAC, SAC-Lagrangian and SPEIS all build on these (never copies of them).
+
+Initialisation takes an explicit ``torch.Generator`` so that one seed fixes the weights without
+touching torch's global RNG.
+
+Small networks on a CPU are bound by per-op dispatch, not FLOPs, so the ensemble critic keeps the
+weights of all heads stacked as ``(heads, in, out)`` tensors and evaluates every head with one
+batched matmul per layer (``torch.baddbmm``) instead of one module per head.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Sequence
+
+import torch
+from torch import Tensor, nn
+
+LOG_2PI = math.log(2.0 * math.pi)
+LOG_2 = math.log(2.0)
+
+
+def _check_sizes(name: str, sizes: Sequence[int]) -> tuple[int, ...]:
+    out = tuple(int(s) for s in sizes)
+    if any(s < 1 for s in out) or len(out) != len(sizes):
+        raise ValueError(f"{name} must be positive integers, got {tuple(sizes)!r}")
+    return out
+
+
+def _uniform_(tensor: Tensor, bound: float, generator: torch.Generator) -> Tensor:
+    """In-place U(-bound, bound), the default init of ``nn.Linear`` (bound = 1/sqrt(fan_in))."""
+    with torch.no_grad():
+        return tensor.uniform_(-bound, bound, generator=generator)
+
+
+class MLP(nn.Module):
+    """Plain ReLU multilayer perceptron with explicit parameters (``F.linear``/``addmm``)."""
+
+    def __init__(
+        self, in_dim: int, hidden_sizes: Sequence[int], out_dim: int, *, generator: torch.Generator
+    ) -> None:
+        super().__init__()
+        sizes = (
+            _check_sizes("in_dim", [in_dim])
+            + _check_sizes("hidden_sizes", hidden_sizes)
+            + _check_sizes("out_dim", [out_dim])
+        )
+        self.weights = nn.ParameterList()
+        self.biases = nn.ParameterList()
+        for fan_in, fan_out in itertools.pairwise(sizes):
+            bound = 1.0 / math.sqrt(fan_in)
+            self.weights.append(
+                nn.Parameter(_uniform_(torch.empty(fan_in, fan_out), bound, generator))
+            )
+            self.biases.append(nn.Parameter(_uniform_(torch.empty(fan_out), bound, generator)))
+
+    def forward(self, x: Tensor) -> Tensor:
+        n = len(self.weights)
+        for i, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
+            x = torch.addmm(b, x, w)
+            if i < n - 1:
+                x = torch.relu(x)
+        return x
+
+
+class SquashedGaussianActor(nn.Module):
+    """π(a | s, g) = tanh(N(μ(x), diag σ(x)²)) with x = s ‖ g; actions lie in (-1, 1)^action_dim.
+
+    ``log_std`` is clamped to ``log_std_bounds`` (SB3 uses (-20, 2)). The log-probability includes
+    the tanh change-of-variables correction log(1 - tanh(u)²) = 2 (log 2 - u - softplus(-2u)),
+    written in its numerically stable form.
+    """
+
+    def __init__(
+        self,
+        in_dim: int,
+        action_dim: int,
+        hidden_sizes: Sequence[int] = (256, 256),
+        *,
+        log_std_bounds: tuple[float, float] = (-20.0, 2.0),
+        generator: torch.Generator,
+    ) -> None:
+        super().__init__()
+        lo, hi = (float(v) for v in log_std_bounds)
+        if not lo < hi:
+            raise ValueError(
+                f"log_std_bounds must be (low, high) with low < high, got {log_std_bounds!r}"
+            )
+        self.in_dim = int(in_dim)
+        self.action_dim = _check_sizes("action_dim", [action_dim])[0]
+        self.log_std_bounds = (lo, hi)
+        self.net = MLP(in_dim, hidden_sizes, 2 * self.action_dim, generator=generator)
+
+    def distribution_params(self, x: Tensor) -> tuple[Tensor, Tensor]:
+        """Mean and clamped log-std of the pre-tanh Gaussian, each (B, action_dim)."""
+        out = self.net(x)
+        mean, log_std = out.split(self.action_dim, dim=-1)
+        return mean, log_std.clamp(*self.log_std_bounds)
+
+    def forward(
+        self, x: Tensor, *, deterministic: bool = False, generator: torch.Generator | None = None
+    ) -> tuple[Tensor, Tensor]:
+        """Reparameterised sample a = tanh(μ + σ ε) and its log-probability log π(a | x), shape (B,).
+
+        With ``deterministic`` the action is tanh(μ) (log-prob of the mode, for diagnostics)."""
+        mean, log_std = self.distribution_params(x)
+        if deterministic:
+            eps = torch.zeros_like(mean)
+        else:
+            eps = torch.randn(mean.shape, generator=generator, dtype=mean.dtype, device=mean.device)
+        u = mean + log_std.exp() * eps
+        return torch.tanh(u), squashed_log_prob(u, eps, log_std)
+
+    def log_prob(self, x: Tensor, action: Tensor, *, eps: float = 1e-6) -> Tensor:
+        """log π(action | x) of given squashed actions (used e.g. by SPEIS' KL/prior terms)."""
+        mean, log_std = self.distribution_params(x)
+        a = action.clamp(-1.0 + eps, 1.0 - eps)
+        u = torch.atanh(a)
+        noise = (u - mean) / log_std.exp()
+        return squashed_log_prob(u, noise, log_std)
+
+
+def squashed_log_prob(u: Tensor, noise: Tensor, log_std: Tensor) -> Tensor:
+    """log-density of tanh(u) for u = μ + σ·noise ~ N(μ, σ²): Gaussian term minus the tanh Jacobian."""
+    gaussian = -0.5 * noise.square() - log_std - 0.5 * LOG_2PI
+    jacobian = 2.0 * (LOG_2 - u - nn.functional.softplus(-2.0 * u))
+    return (gaussian - jacobian).sum(dim=-1)
+
+
+class EnsembleCritic(nn.Module):
+    """``heads`` independent Q(x, a) networks evaluated together: weights are stacked as
+    ``(heads, in, out)`` and each layer is one ``torch.baddbmm`` for all heads.
+
+    SAC uses 2 heads (twin reward critics); SAC-Lagrangian uses 4 (2 reward + 2 cost critics) in
+    one ensemble, so one forward, one backward and one optimizer cover all of them.
+    Returns ``(heads, B)``.
+    """
+
+    def __init__(
+        self,
+        in_dim: int,
+        action_dim: int,
+        heads: int,
+        hidden_sizes: Sequence[int] = (256, 256),
+        *,
+        generator: torch.Generator,
+    ) -> None:
+        super().__init__()
+        self.heads = _check_sizes("heads", [heads])[0]
+        self.in_dim = int(in_dim)
+        self.action_dim = _check_sizes("action_dim", [action_dim])[0]
+        sizes = (
+            _check_sizes("in_dim + action_dim", [self.in_dim + self.action_dim])
+            + _check_sizes("hidden_sizes", hidden_sizes)
+            + (1,)
+        )
+        self.weights = nn.ParameterList()
+        self.biases = nn.ParameterList()
+        for fan_in, fan_out in itertools.pairwise(sizes):
+            bound = 1.0 / math.sqrt(fan_in)
+            w = _uniform_(torch.empty(self.heads, fan_in, fan_out), bound, generator)
+            b = _uniform_(torch.empty(self.heads, 1, fan_out), bound, generator)
+            self.weights.append(nn.Parameter(w))
+            self.biases.append(nn.Parameter(b))
+
+    def input_projection(self, x: Tensor, params: Sequence[Tensor] | None = None) -> Tensor:
+        """The first layer's state-goal part x @ W0[:, :in_dim] for all heads, ``(heads, B, hidden)``.
+
+        Q(s, a) and Q(s, π(s)) share it, so an update computes it once (see :meth:`forward`)."""
+        w0 = self.weights[0] if params is None else params[0]
+        return torch.matmul(x, w0[:, : self.in_dim])
+
+    def forward(
+        self,
+        x: Tensor,
+        action: Tensor,
+        params: Sequence[Tensor] | None = None,
+        *,
+        projection: Tensor | None = None,
+    ) -> Tensor:
+        """Q-values of every head, ``(heads, B)``.
+
+        ``params`` (weights then biases, as :meth:`flat_params`) replaces the module's own tensors;
+        pass detached ones to differentiate only through the inputs (the actor loss).
+        ``projection`` is a precomputed :meth:`input_projection` of ``x`` (detach it together
+        with ``params``)."""
+        if params is None:
+            weights: Sequence[Tensor] = list(self.weights)
+            biases: Sequence[Tensor] = list(self.biases)
+        else:
+            n = len(self.weights)
+            weights, biases = params[:n], params[n:]
+        if projection is None:
+            projection = torch.matmul(x, weights[0][:, : self.in_dim])
+        h = torch.relu(
+            projection
+            + torch.baddbmm(
+                biases[0],
+                action.unsqueeze(0).expand(self.heads, *action.shape),
+                weights[0][:, self.in_dim :],
+            )
+        )
+        last = len(weights) - 1
+        for i in range(1, last + 1):
+            h = torch.baddbmm(biases[i], h, weights[i])
+            if i < last:
+                h = torch.relu(h)
+        return h.squeeze(-1)
+
+    def flat_params(self) -> list[Tensor]:
+        """Weights then biases, the order :meth:`forward`'s ``params`` expects."""
+        return [*self.weights, *self.biases]
+
+    def detached_params(self) -> list[Tensor]:
+        """The parameters detached from autograd (the critic seen as a fixed function)."""
+        return [p.detach() for p in self.flat_params()]
+
+
+@torch.no_grad()
+def polyak_update(target: Sequence[Tensor], source: Sequence[Tensor], tau: float) -> None:
+    """θ_target ← (1 - τ) θ_target + τ θ_source, for all tensors in one fused foreach call."""
+    if not 0.0 <= tau <= 1.0:
+        raise ValueError(f"tau must be in [0, 1], got {tau!r}")
+    target_list, source_list = list(target), list(source)
+    if len(target_list) != len(source_list):
+        raise ValueError(
+            f"polyak_update: {len(target_list)} target tensors but {len(source_list)} source tensors"
+        )
+    torch._foreach_lerp_(target_list, source_list, tau)
+
+
+def freeze(module: nn.Module) -> nn.Module:
+    """Turn off gradients of a module's parameters (target networks) and return it."""
+    for p in module.parameters():
+        p.requires_grad_(False)
+    return module
