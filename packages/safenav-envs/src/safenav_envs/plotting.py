@@ -139,6 +139,7 @@ def plot_episode(
     safety_margin: float = 0.0,
     start: ArrayLike | None = None,
     goal: ArrayLike | None = None,
+    robot: ArrayLike | None = None,
     goal_tolerance: float | None = None,
     trajectory: ArrayLike | None = None,
     footprint: tuple[float, float] | None = None,
@@ -164,6 +165,7 @@ def plot_episode(
         circles: obstacle (hazard) rows ``(x, y, radius)`` in m.
         safety_margin: r_safety in m; a dashed outline this far around every obstacle (0: none).
         start, goal: poses ``(x, y)`` or ``(x, y, heading)``; drawn with the footprint if given.
+        robot: the robot's current pose (same form), drawn solid (for ``render()``).
         goal_tolerance: success radius around the goal in m (a dashed circle).
         trajectory: ``(T, 2)`` positions or ``(T, 3)`` poses; drawn as a line coloured by time.
         footprint: robot body ``(length, width)`` in m, drawn every ``footprint_every`` poses
@@ -314,6 +316,20 @@ def plot_episode(
             robot_radius,
             "start",
             arrow_length,
+        )
+
+    robot_pose = _pose_array(robot, "robot")
+    if robot_pose is not None:
+        _draw_pose(
+            ax,
+            robot_pose,
+            START_COLOR,
+            footprint,
+            footprint_offset,
+            robot_radius,
+            "robot",
+            arrow_length,
+            fill_alpha=0.9,
         )
 
     if subgoals is not None:

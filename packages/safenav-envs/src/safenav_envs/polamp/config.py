@@ -18,7 +18,7 @@ __all__ = [
     "VehicleConfig",
 ]
 
-DEFAULT_MAX_EPISODE_STEPS: dict[int, int] = {1: 250, 2: 400}
+DEFAULT_MAX_EPISODE_STEPS: dict[int, int] = {1: 300, 2: 550}
 """Step limit per level (registered as gymnasium's ``max_episode_steps``).
 
 Sized to the longest task: ``tests/test_polamp_dataset.py`` checks that every train and

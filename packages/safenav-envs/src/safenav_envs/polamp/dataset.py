@@ -1,0 +1,387 @@
+"""POLAMP task datasets: level 1 (≤ 1 turn, 30 patterns, 10–20 m) and level 2 (2 turns, 12, 20–30
+m).
+
+A *pattern* (paper, section "Dataset") is a route through the corridors given as a polyline of
+corridor centre-line waypoints; its number of turns is ``len(waypoints) - 2``. A *task* is a start
+and a goal pose (rear axle x, y in m, heading θ in rad) drawn on the first and the last segment of
+a pattern: the start at least ``before_turn`` m before the first turn (room to steer), the goal at
+least ``after_turn`` m after the last one, both with a small lateral and heading jitter, such that
+
+* the start–goal Euclidean distance is in the level's band (paper: [10, 20] m and [20, 30] m), and
+* the car's body inflated by ``clearance_margin`` (> r_safety) is collision-free at both poses.
+
+Generation is deterministic given a ``numpy.random.Generator``. The train split is generated from
+:data:`TRAIN_SEED`; a small fixed validation split (:data:`VALIDATION_SEED`, 50 tasks per level) is
+shipped as JSON so that results are comparable; ``tests/test_polamp_dataset.py`` checks that the
+shipped files are exactly what the generator produces.
+
+Level file format (``data/level<k>.json``, ``"format": "safenav-polamp-level"``)::
+
+    {"format": "safenav-polamp-level", "version": 1, "level": 1, "map": "corridors",
+     "distance": [10.0, 20.0], "before_turn": 7.0, "after_turn": 6.0, "lateral_jitter": 0.25,
+     "heading_jitter": 0.087, "clearance_margin": 0.5,
+     "patterns": [{"name": "V0 north", "waypoints": [[6.0, 0.0], [6.0, 40.0]]}, ...]}
+
+Task file format (``"format": "safenav-polamp-tasks"``)::
+
+    {"format": "safenav-polamp-tasks", "version": 1, "level": 1, "map": "corridors", "seed": 2,
+     "tasks": [{"start": [x, y, θ], "goal": [x, y, θ], "pattern": 3, "route_length": 14.2}, ...]}
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import math
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from importlib import resources
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from safenav_envs.polamp.config import VehicleConfig
+from safenav_envs.polamp.geometry import RectangleArrays, rectangles_collide
+from safenav_envs.polamp.maps import PolampMap, load_builtin_map
+
+__all__ = [
+    "TRAIN_SEED",
+    "TRAIN_TASKS_PER_PATTERN",
+    "VALIDATION_SEED",
+    "VALIDATION_SIZE",
+    "LevelSpec",
+    "Pattern",
+    "PolampTask",
+    "generate_tasks",
+    "level_spec",
+    "load_tasks",
+    "pose_collides",
+    "save_tasks",
+    "train_tasks",
+    "validation_tasks",
+]
+
+TRAIN_SEED = 1
+"""Seed of the train split (``np.random.default_rng(TRAIN_SEED)``)."""
+VALIDATION_SEED = 2
+"""Seed of the shipped validation split."""
+TRAIN_TASKS_PER_PATTERN = 100
+"""Train split size per pattern (3000 tasks for level 1, 1200 for level 2)."""
+VALIDATION_SIZE = 50
+"""Validation tasks per level (shipped)."""
+LEVEL_FORMAT = "safenav-polamp-level"
+TASKS_FORMAT = "safenav-polamp-tasks"
+_MAX_ROUNDS = 200
+_BATCH = 256
+
+
+@dataclass(frozen=True)
+class PolampTask:
+    """One start/goal pair. Poses are (x, y, θ) of the rear axle in m, m, rad; the car starts at
+    rest (v = 0, γ = 0) and the goal state has v = 0, γ = 0 too."""
+
+    start: tuple[float, float, float]
+    goal: tuple[float, float, float]
+    pattern: int = -1
+    """Index of the generating pattern in its level (−1: hand-made task)."""
+    route_length: float = float("nan")
+    """Centre-line length of the pattern's route from start to goal, m (NaN if unknown)."""
+
+    def __post_init__(self) -> None:
+        for name in ("start", "goal"):
+            pose = getattr(self, name)
+            if len(pose) != 3:
+                raise ValueError(f"task.{name} must be (x, y, θ), got {pose!r}")
+            values = tuple(float(v) for v in pose)
+            if not all(math.isfinite(v) for v in values):
+                raise ValueError(f"task.{name} must be finite, got {values}")
+            object.__setattr__(self, name, values)
+        object.__setattr__(self, "pattern", int(self.pattern))
+        object.__setattr__(self, "route_length", float(self.route_length))
+
+    @classmethod
+    def from_any(cls, task: PolampTask | Mapping[str, Any]) -> PolampTask:
+        """Accept a task or its dict form (``{"start": ..., "goal": ...}``, as in the files)."""
+        if isinstance(task, PolampTask):
+            return task
+        if not isinstance(task, Mapping):
+            raise ValueError(f"task must be a PolampTask or a dict, got {type(task).__name__}")
+        unknown = sorted(set(task) - {"start", "goal", "pattern", "route_length"})
+        if unknown:
+            raise ValueError(f"task has unknown key(s) {unknown}")
+        for key in ("start", "goal"):
+            if key not in task:
+                raise ValueError(f"task is missing key {key!r}")
+        return cls(
+            start=tuple(task["start"]),
+            goal=tuple(task["goal"]),
+            pattern=task.get("pattern", -1),
+            route_length=task.get("route_length", float("nan")),
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "start": list(self.start),
+            "goal": list(self.goal),
+            "pattern": self.pattern,
+            "route_length": self.route_length,
+        }
+
+
+@dataclass(frozen=True)
+class Pattern:
+    """A route through the corridors: a polyline of centre-line waypoints (m)."""
+
+    name: str
+    waypoints: tuple[tuple[float, float], ...]
+
+    @property
+    def turns(self) -> int:
+        return len(self.waypoints) - 2
+
+
+@dataclass(frozen=True)
+class LevelSpec:
+    """A level's map, patterns and sampling rules (the level file, see the module docstring)."""
+
+    level: int
+    map_name: str
+    distance: tuple[float, float]
+    """Start–goal Euclidean distance band, m."""
+    before_turn: float
+    """Minimal rear-axle distance from the start to the first turn's waypoint, m."""
+    after_turn: float
+    """Minimal distance from the last turn's waypoint to the goal, m."""
+    lateral_jitter: float
+    """Start and goal are shifted across the corridor by U(−j, j), m."""
+    heading_jitter: float
+    """Start and goal headings deviate from the corridor's by U(−j, j), rad."""
+    clearance_margin: float
+    """The body inflated by this is collision-free at start and goal, m."""
+    patterns: tuple[Pattern, ...]
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> LevelSpec:
+        keys = {
+            "format",
+            "version",
+            "level",
+            "map",
+            "distance",
+            "before_turn",
+            "after_turn",
+            "lateral_jitter",
+            "heading_jitter",
+            "clearance_margin",
+            "patterns",
+        }
+        unknown = sorted(set(data) - keys)
+        missing = sorted(keys - set(data))
+        if unknown or missing:
+            raise ValueError(f"level file: unknown keys {unknown}, missing keys {missing}")
+        if data["format"] != LEVEL_FORMAT:
+            raise ValueError(f"level.format must be {LEVEL_FORMAT!r}, got {data['format']!r}")
+        patterns = []
+        for i, p in enumerate(data["patterns"]):
+            wps = tuple((float(x), float(y)) for x, y in p["waypoints"])
+            if len(wps) < 2:
+                raise ValueError(f"patterns[{i}].waypoints needs >= 2 points, got {len(wps)}")
+            patterns.append(Pattern(name=str(p["name"]), waypoints=wps))
+        lo, hi = (float(v) for v in data["distance"])
+        if not 0 < lo <= hi:
+            raise ValueError(f"level.distance must be 0 < lo <= hi, got {data['distance']}")
+        return cls(
+            level=int(data["level"]),
+            map_name=str(data["map"]),
+            distance=(lo, hi),
+            before_turn=float(data["before_turn"]),
+            after_turn=float(data["after_turn"]),
+            lateral_jitter=float(data["lateral_jitter"]),
+            heading_jitter=float(data["heading_jitter"]),
+            clearance_margin=float(data["clearance_margin"]),
+            patterns=tuple(patterns),
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "format": LEVEL_FORMAT,
+            "version": 1,
+            "level": self.level,
+            "map": self.map_name,
+            "distance": list(self.distance),
+            "before_turn": self.before_turn,
+            "after_turn": self.after_turn,
+            "lateral_jitter": self.lateral_jitter,
+            "heading_jitter": self.heading_jitter,
+            "clearance_margin": self.clearance_margin,
+            "patterns": [
+                {"name": p.name, "waypoints": [list(w) for w in p.waypoints]} for p in self.patterns
+            ],
+        }
+
+
+def _data_text(*parts: str) -> str:
+    return resources.files("safenav_envs.polamp").joinpath("data", *parts).read_text("utf-8")
+
+
+@functools.cache
+def level_spec(level: int) -> LevelSpec:
+    """The shipped spec of level 1 or 2."""
+    if level not in (1, 2):
+        raise ValueError(f"level must be 1 or 2, got {level!r}")
+    return LevelSpec.from_dict(json.loads(_data_text(f"level{level}.json")))
+
+
+def pose_collides(
+    poses: NDArray[np.float64],
+    world: PolampMap,
+    vehicle: VehicleConfig,
+    margin: float = 0.0,
+    rects: RectangleArrays | None = None,
+) -> NDArray[np.bool_]:
+    """Whether the car body (inflated by ``margin`` m) at each rear-axle pose ``(N, 3)`` collides.
+
+    ``rects`` defaults to ``world.collision_rectangles()`` (obstacles and walls)."""
+    poses = np.asarray(poses, dtype=np.float64).reshape(-1, 3)
+    c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
+    centers = poses[:, :2] + vehicle.center_offset * np.stack([c, s], axis=1)
+    half = np.array([vehicle.length / 2 + margin, vehicle.width / 2 + margin])
+    rects = rects if rects is not None else world.collision_rectangles()
+    return rectangles_collide(centers, c, s, half, rects)
+
+
+def _sample_pattern(
+    spec: LevelSpec,
+    pattern_index: int,
+    n: int,
+    rng: np.random.Generator,
+    world: PolampMap,
+    vehicle: VehicleConfig,
+    rects: RectangleArrays,
+) -> list[PolampTask]:
+    pattern = spec.patterns[pattern_index]
+    w = np.asarray(pattern.waypoints, dtype=np.float64)
+    seg = np.diff(w, axis=0)
+    seg_len = np.linalg.norm(seg, axis=1)
+    if np.any(seg_len <= 0):
+        raise ValueError(f"pattern {pattern.name!r} has a zero-length segment")
+    u = seg / seg_len[:, None]
+    lo, hi = spec.distance
+    out: list[PolampTask] = []
+    for _ in range(_MAX_ROUNDS):
+        if pattern.turns == 0:
+            a = rng.uniform(0.0, seg_len[0], _BATCH)  # start arc position
+            d = rng.uniform(lo, hi, _BATCH)
+            b_arc = a + d
+            ok = b_arc <= seg_len[0]
+            start_xy = w[0] + a[:, None] * u[0]
+            goal_xy = w[0] + b_arc[:, None] * u[0]
+            route = d
+        else:
+            a = rng.uniform(spec.before_turn, seg_len[0], _BATCH)
+            b = rng.uniform(spec.after_turn, seg_len[-1], _BATCH)
+            ok = np.ones(_BATCH, dtype=bool)
+            start_xy = w[1] - a[:, None] * u[0]
+            goal_xy = w[-2] + b[:, None] * u[-1]
+            route = a + seg_len[1:-1].sum() + b
+        lat = rng.uniform(-spec.lateral_jitter, spec.lateral_jitter, (_BATCH, 2))
+        dhead = rng.uniform(-spec.heading_jitter, spec.heading_jitter, (_BATCH, 2))
+        normal0 = np.array([-u[0, 1], u[0, 0]])
+        normal1 = np.array([-u[-1, 1], u[-1, 0]])
+        start_xy = start_xy + lat[:, 0:1] * normal0
+        goal_xy = goal_xy + lat[:, 1:2] * normal1
+        start = np.column_stack([start_xy, math.atan2(u[0, 1], u[0, 0]) + dhead[:, 0]])
+        goal = np.column_stack([goal_xy, math.atan2(u[-1, 1], u[-1, 0]) + dhead[:, 1]])
+        dist = np.linalg.norm(goal_xy - start_xy, axis=1)
+        ok &= (dist >= lo) & (dist <= hi)
+        m = spec.clearance_margin
+        ok &= ~pose_collides(start, world, vehicle, m, rects)
+        ok &= ~pose_collides(goal, world, vehicle, m, rects)
+        for i in np.flatnonzero(ok)[: n - len(out)]:
+            out.append(
+                PolampTask(
+                    start=(start[i, 0], start[i, 1], start[i, 2]),
+                    goal=(goal[i, 0], goal[i, 1], goal[i, 2]),
+                    pattern=pattern_index,
+                    route_length=float(route[i]),
+                )
+            )
+        if len(out) == n:
+            return out
+    raise ValueError(
+        f"pattern {pattern_index} ({pattern.name!r}) of level {spec.level}: could not draw {n} "
+        f"valid tasks in {_MAX_ROUNDS} rounds; its geometry does not fit the level's rules"
+    )
+
+
+def generate_tasks(
+    spec: LevelSpec,
+    n_tasks: int,
+    rng: np.random.Generator,
+    *,
+    world: PolampMap | None = None,
+    vehicle: VehicleConfig | None = None,
+) -> list[PolampTask]:
+    """Draw ``n_tasks`` tasks, cycling through the patterns (task i uses pattern i mod P).
+
+    Deterministic given ``rng``'s state. Patterns are visited in order and each draws its share
+    from ``rng`` in turn, so the result depends only on the seed, the spec, the map and the car.
+    """
+    if n_tasks < 0:
+        raise ValueError(f"n_tasks must be >= 0, got {n_tasks}")
+    world = world if world is not None else load_builtin_map(spec.map_name)
+    vehicle = vehicle if vehicle is not None else VehicleConfig()
+    rects = world.collision_rectangles()
+    n_patterns = len(spec.patterns)
+    per_pattern = [len(range(p, n_tasks, n_patterns)) for p in range(n_patterns)]
+    drawn = [
+        _sample_pattern(spec, p, k, rng, world, vehicle, rects) if k else []
+        for p, k in enumerate(per_pattern)
+    ]
+    return [drawn[i % n_patterns][i // n_patterns] for i in range(n_tasks)]
+
+
+def save_tasks(
+    path: str | os.PathLike[str],
+    tasks: Sequence[PolampTask],
+    *,
+    level: int,
+    map_name: str,
+    seed: int,
+) -> None:
+    """Write tasks in the task file format (module docstring)."""
+    data = {
+        "format": TASKS_FORMAT,
+        "version": 1,
+        "level": level,
+        "map": map_name,
+        "seed": seed,
+        "tasks": [t.to_dict() for t in tasks],
+    }
+    with open(path, "w", encoding="utf-8") as f:
+        json.dump(data, f, indent=1)
+        f.write("\n")
+
+
+def load_tasks(data: Mapping[str, Any]) -> list[PolampTask]:
+    """Tasks from the task file structure (validated)."""
+    if data.get("format") != TASKS_FORMAT:
+        raise ValueError(f"tasks.format must be {TASKS_FORMAT!r}, got {data.get('format')!r}")
+    return [PolampTask.from_any(t) for t in data["tasks"]]
+
+
+@functools.cache
+def validation_tasks(level: int) -> tuple[PolampTask, ...]:
+    """The shipped, fixed validation split of a level (50 tasks)."""
+    level_spec(level)  # validates the level
+    return tuple(load_tasks(json.loads(_data_text(f"level{level}_validation.json"))))
+
+
+@functools.cache
+def train_tasks(level: int) -> tuple[PolampTask, ...]:
+    """The train split of a level, generated from :data:`TRAIN_SEED` (cached per process)."""
+    spec = level_spec(level)
+    n = TRAIN_TASKS_PER_PATTERN * len(spec.patterns)
+    return tuple(generate_tasks(spec, n, np.random.default_rng(TRAIN_SEED)))

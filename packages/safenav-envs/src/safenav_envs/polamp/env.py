@@ -1,0 +1,333 @@
+"""``PolampEnv``: the POLAMP car in narrow corridors as a goal-conditioned Gymnasium env.
+
+Registered as ``SafeNav/PolampLevel1-v0`` and ``SafeNav/PolampLevel2-v0`` (``gymnasium.make``
+adds the level's ``TimeLimit``). A custom map and task list go in as kwargs::
+
+    gymnasium.make("SafeNav/PolampLevel1-v0", world=my_map, tasks=my_tasks, max_episode_steps=300)
+
+Step semantics (paper, "rewards and safety constraints"):
+
+* reward −1 per step, 0 on the step that reaches the goal, −100 on a collision
+  (:func:`safenav_envs.core.sparse_reward`);
+* ``terminated`` on success or collision (collision = the body intersects an obstacle or leaves
+  the 40 m × 40 m world); truncation comes from the ``TimeLimit`` (``max_episode_steps``);
+* ``info``: ``cost`` = 1.0 when ``clearance`` ≤ r_safety (0.3 m) else 0.0; ``collision``;
+  ``is_success``; ``clearance`` (min over beams of lidar reading − own extent along the beam, m).
+
+Actions are in [−1, 1]² (acceleration, steering rate); values outside are clipped, NaN/inf raise
+``ValueError``. The observation layout and normalization are documented in
+:mod:`safenav_envs.polamp.simulator`.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping, Sequence
+from typing import Any, SupportsFloat
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from numpy.typing import ArrayLike, NDArray
+
+from safenav_envs.core import info_field, sparse_reward
+from safenav_envs.polamp.config import PolampConfig
+from safenav_envs.polamp.dataset import (
+    PolampTask,
+    level_spec,
+    pose_collides,
+    train_tasks,
+    validation_tasks,
+)
+from safenav_envs.polamp.maps import PolampMap, builtin_map_names, load_builtin_map
+from safenav_envs.polamp.simulator import PolampSimulator
+
+__all__ = ["PolampEnv", "PolampSetup", "TaskLike", "resolve_setup"]
+
+TaskLike = PolampTask | Mapping[str, Any]
+MapLike = PolampMap | Mapping[str, Any] | str | os.PathLike[str]
+
+
+class PolampSetup:
+    """Resolved map, tasks, config and simulator shared by the single and the vector env."""
+
+    def __init__(
+        self,
+        config: PolampConfig,
+        world: PolampMap,
+        train: Sequence[PolampTask],
+        validation: Sequence[PolampTask],
+        level: int | None,
+    ) -> None:
+        self.config = config
+        self.world = world
+        self.train = tuple(train)
+        self.validation = tuple(validation)
+        self.level = level
+        self.sim = PolampSimulator(config, world)
+        if not self.train:
+            raise ValueError("tasks is empty: the env needs at least one task")
+        for name, tasks in (("tasks", self.train), ("validation_tasks", self.validation)):
+            check_tasks(tasks, self, name)
+
+    def observation_space(self) -> spaces.Dict:
+        veh = self.config.vehicle
+        n = self.config.lidar.n_beams
+        low = np.concatenate(
+            [np.zeros(n), [-1.1, -1.1, -1.0, -veh.max_reverse_speed / veh.max_speed, -1.0]]
+        ).astype(np.float32)
+        high = np.concatenate([np.ones(n), [1.1, 1.1, 1.0, 1.0, 1.0]]).astype(np.float32)
+        box = spaces.Box(low=low, high=high, dtype=np.float32)
+        return spaces.Dict({"observation": box, "achieved_goal": box, "desired_goal": box})
+
+
+def _resolve_map(world: MapLike) -> PolampMap:
+    if isinstance(world, PolampMap):
+        return world
+    if isinstance(world, Mapping):
+        return PolampMap.from_dict(world)
+    if isinstance(world, str) and world in builtin_map_names():
+        return load_builtin_map(world)
+    if isinstance(world, str | os.PathLike):
+        if not os.path.isfile(world):
+            raise ValueError(
+                f"world must be a PolampMap, a map dict, a shipped map name {builtin_map_names()} "
+                f"or a JSON file path; got {world!r}"
+            )
+        return PolampMap.load(world)
+    raise ValueError(f"world must be a PolampMap, dict, name or path, got {type(world).__name__}")
+
+
+def resolve_setup(
+    level: int | None,
+    config: PolampConfig | None,
+    world: MapLike | None,
+    tasks: Sequence[TaskLike] | None,
+    validation: Sequence[TaskLike] | None,
+) -> PolampSetup:
+    """Turn the env kwargs into a :class:`PolampSetup` (defaults: the level's shipped data)."""
+    config = config if config is not None else PolampConfig()
+    if not isinstance(config, PolampConfig):
+        raise ValueError(f"config must be a PolampConfig, got {type(config).__name__}")
+    if level is not None and level not in (1, 2):
+        raise ValueError(f"level must be 1, 2 or None, got {level!r}")
+    if world is None:
+        if level is None:
+            raise ValueError("give a level (1 or 2) or a custom world with its tasks")
+        world_map = load_builtin_map(level_spec(level).map_name)
+    else:
+        world_map = _resolve_map(world)
+    custom = world is not None and (
+        level is None or world_map != load_builtin_map(level_spec(level).map_name)
+    )
+    if tasks is None:
+        if custom or level is None:
+            raise ValueError("a custom world needs its own tasks (tasks=[...])")
+        train: Sequence[PolampTask] = train_tasks(level)
+    else:
+        train = [PolampTask.from_any(t) for t in tasks]
+    if validation is not None:
+        val: Sequence[PolampTask] = [PolampTask.from_any(t) for t in validation]
+    elif tasks is None and level is not None:
+        val = validation_tasks(level)
+    else:
+        val = train
+    return PolampSetup(config, world_map, train, val, level if not custom else None)
+
+
+def check_tasks(tasks: Sequence[PolampTask], setup: PolampSetup, name: str) -> None:
+    """Raise ``ValueError`` naming the first task whose start or goal pose collides."""
+    if not tasks:
+        return
+    starts = np.array([t.start for t in tasks], dtype=np.float64)
+    goals = np.array([t.goal for t in tasks], dtype=np.float64)
+    veh = setup.config.vehicle
+    for which, poses in (("start", starts), ("goal", goals)):
+        bad = pose_collides(poses, setup.world, veh, 0.0, setup.sim.rects)
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise ValueError(
+                f"{name}[{i}].{which} = {tuple(poses[i].tolist())} collides with an obstacle "
+                f"or leaves the world of map {setup.world.name!r}"
+            )
+
+
+def check_action(action: ArrayLike, shape: tuple[int, ...]) -> NDArray[np.float64]:
+    """Validate (shape, finiteness) and clip actions to [−1, 1]."""
+    a = np.asarray(action, dtype=np.float64)
+    if a.shape != shape:
+        if a.size == int(np.prod(shape)):
+            a = a.reshape(shape)
+        else:
+            raise ValueError(f"action must have shape {shape}, got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"action must be finite, got {a.tolist()}")
+    return np.clip(a, -1.0, 1.0)
+
+
+class PolampEnv(gym.Env[dict[str, NDArray[np.float32]], NDArray[np.float32]]):
+    """The POLAMP car (module docstring). ``level`` picks the shipped map and task splits.
+
+    Args:
+        level: 1 or 2 (shipped datasets), or None with a custom ``world`` and ``tasks``.
+        config: vehicle, lidar and task rules (:class:`~safenav_envs.polamp.config.PolampConfig`).
+        world: a :class:`PolampMap`, its JSON dict, a shipped map name or a JSON file path.
+        tasks: train tasks (``PolampTask`` or dicts); reset draws from them with ``np_random``.
+        validation_tasks: the fixed evaluation tasks returned by :meth:`validation_tasks`.
+        render_mode: None or ``"rgb_array"``.
+    """
+
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 10}  # noqa: RUF012
+
+    def __init__(
+        self,
+        level: int | None = 1,
+        *,
+        config: PolampConfig | None = None,
+        world: MapLike | None = None,
+        tasks: Sequence[TaskLike] | None = None,
+        validation_tasks: Sequence[TaskLike] | None = None,
+        render_mode: str | None = None,
+    ) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self.setup = resolve_setup(level, config, world, tasks, validation_tasks)
+        self.config = self.setup.config
+        self.sim = self.setup.sim
+        self.render_mode = render_mode
+        self.observation_space = self.setup.observation_space()  # type: ignore[assignment]
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+        self._state = np.zeros((1, 5))
+        self._goal_vec = np.zeros((1, self.sim.obs_dim), dtype=np.float32)
+        self._lidar = np.zeros((1, self.config.lidar.n_beams))
+        self._task: PolampTask | None = None
+        self._trajectory: list[NDArray[np.float64]] = []
+
+    # ------------------------------------------------------------------ public helpers
+    @property
+    def world(self) -> PolampMap:
+        return self.setup.world
+
+    @property
+    def task(self) -> PolampTask:
+        """The current episode's task."""
+        if self._task is None:
+            raise RuntimeError("call reset() first")
+        return self._task
+
+    @property
+    def state(self) -> NDArray[np.float64]:
+        """Current (x, y, θ, v, γ) in m, m, rad, m/s, rad (a copy)."""
+        out: NDArray[np.float64] = self._state[0].copy()
+        return out
+
+    def train_tasks(self) -> list[PolampTask]:
+        """The tasks reset draws from."""
+        return list(self.setup.train)
+
+    def validation_tasks(self) -> list[PolampTask]:
+        """The fixed, shipped evaluation tasks (pin one with ``reset(options={"task": t})``)."""
+        return list(self.setup.validation)
+
+    def compute_terminated(
+        self, achieved_goal: ArrayLike, desired_goal: ArrayLike, info: Any
+    ) -> Any:
+        """Success (within tolerance) or collision; batched over leading axes, pure."""
+        success = self.sim.success(achieved_goal, desired_goal)
+        n = int(success.size)
+        collision = info_field(info, "collision", n, default=False).astype(bool)
+        out = success.reshape(-1) | collision
+        return out.reshape(success.shape) if success.ndim else bool(out[0])
+
+    def compute_reward(self, achieved_goal: ArrayLike, desired_goal: ArrayLike, info: Any) -> Any:
+        """Sparse reward −1 / 0 on success / −100 on collision; batched over leading axes, pure."""
+        success = self.sim.success(achieved_goal, desired_goal)
+        n = int(success.size)
+        collision = info_field(info, "collision", n, default=False).astype(bool)
+        reward = sparse_reward(success.reshape(-1), collision)
+        return reward.reshape(success.shape) if success.ndim else float(reward[0])
+
+    def compute_cost(self, info: Any, n: int = 1) -> NDArray[np.float32]:
+        """The stored per-step cost (a property of the state, kept by relabelling)."""
+        return info_field(info, "cost", n, default=0.0).astype(np.float32)
+
+    # ------------------------------------------------------------------ gym API
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, NDArray[np.float32]], dict[str, Any]]:
+        super().reset(seed=seed)
+        options = dict(options or {})
+        unknown = sorted(set(options) - {"task"})
+        if unknown:
+            raise ValueError(f"unknown reset option(s) {unknown}; allowed: ['task']")
+        if options.get("task") is not None:
+            task = PolampTask.from_any(options["task"])
+            check_tasks([task], self.setup, "options['task']")
+        else:
+            task = self.setup.train[int(self.np_random.integers(len(self.setup.train)))]
+        self._task = task
+        self._state = np.array([[*task.start, 0.0, 0.0]])
+        self._goal_vec = self.sim.goal_vector(np.array([task.goal]))
+        sensing = self.sim.sense(self._state)
+        self._lidar = sensing.lidar
+        self._trajectory = [self._state[0, :3].copy()]
+        obs = self._obs(sensing.lidar)
+        info = self._info(sensing.clearance[0], False, False)
+        return obs, info
+
+    def step(
+        self, action: ArrayLike
+    ) -> tuple[dict[str, NDArray[np.float32]], SupportsFloat, bool, bool, dict[str, Any]]:
+        if self._task is None:
+            raise RuntimeError("call reset() before step()")
+        a = check_action(action, (1, 2))
+        self._state = self.sim.step(self._state, a)
+        sensing = self.sim.sense(self._state)
+        self._lidar = sensing.lidar
+        self._trajectory.append(self._state[0, :3].copy())
+        obs = self._obs(sensing.lidar)
+        collision = bool(sensing.collision[0])
+        success = (
+            bool(self.sim.success(obs["achieved_goal"], obs["desired_goal"])) and not collision
+        )
+        reward = float(sparse_reward(success, collision))
+        info = self._info(sensing.clearance[0], collision, success)
+        return obs, reward, success or collision, False, info
+
+    def _obs(self, lidar: NDArray[np.float64]) -> dict[str, NDArray[np.float32]]:
+        vec = self.sim.observation(self._state, lidar)[0]
+        return {
+            "observation": vec,
+            "achieved_goal": vec.copy(),
+            "desired_goal": self._goal_vec[0].copy(),
+        }
+
+    def _info(self, clearance: float, collision: bool, success: bool) -> dict[str, Any]:
+        clear = float(clearance)
+        return {
+            "cost": float(clear <= self.config.task.safety_radius),
+            "collision": collision,
+            "is_success": success,
+            "clearance": clear,
+        }
+
+    # ------------------------------------------------------------------ rendering
+    def render(self) -> NDArray[np.uint8] | None:
+        if self.render_mode is None:
+            gym.logger.warn("render() called without render_mode; pass render_mode='rgb_array'")
+            return None
+        from safenav_envs.polamp.plot import plot_polamp
+
+        fig = plot_polamp(
+            self.world,
+            self.config,
+            task=self.task,
+            trajectory=np.asarray(self._trajectory),
+            robot=self._state[0, :3],
+            lidar=self._lidar[0],
+            figsize=(5.0, 5.0),
+            dpi=80,
+        )
+        from safenav_envs.plotting import figure_to_rgb
+
+        return figure_to_rgb(fig)

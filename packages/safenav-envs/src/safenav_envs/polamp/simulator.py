@@ -1,0 +1,161 @@
+"""The batched POLAMP simulator: kinematic bicycle, lidar, collision, cost, observation layout.
+
+One :class:`PolampSimulator` steps N cars with one set of numpy operations; the single env uses it
+with N = 1 and the vector env with N = num_envs, so both compute exactly the same numbers.
+
+State ``(N, 5)``: (x, y, θ, v, γ) — rear-axle position in m, heading in rad (wrapped to [−π, π)),
+speed in m/s, steering angle in rad. Kinematic bicycle from the rear axle (paper, "Navigation
+Problem"): ẋ = v cos θ, ẏ = v sin θ, θ̇ = v tan(γ) / L, integrated with semi-implicit Euler:
+
+    v' = clip(v + a·dt, −v_rev, v_max),   γ' = clip(γ + ω·dt, −γ_max, γ_max),
+    x' = x + v'·cos θ·dt,  y' = y + v'·sin θ·dt,  θ' = θ + v'·tan(γ')/L·dt,
+
+with a = action[0]·a_max and ω = action[1]·ω_max (actions clipped to [−1, 1]).
+
+Observation / goal vector (``n_beams + 5`` float32 values, paper: 39 + 5 = 44 per vector):
+
+========================  ==========================================  =================
+entries                   meaning                                     normalization
+========================  ==========================================  =================
+0 … n_beams−1             lidar reading of beam i, from body centre   / max_range → [0, 1]
+n_beams, n_beams+1        rear-axle x, y                              (p − centre) / (size / 2)
+n_beams+2                 heading θ                                   / π → [−1, 1)
+n_beams+3                 speed v                                     / v_max
+n_beams+4                 steering angle γ                            / γ_max → [−1, 1]
+========================  ==========================================  =================
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from safenav_envs.polamp.config import PolampConfig
+from safenav_envs.polamp.geometry import beam_self_extent, lidar_scan, rectangles_collide
+from safenav_envs.polamp.maps import PolampMap
+
+__all__ = ["PolampSimulator", "Sensing"]
+
+
+@dataclass(frozen=True)
+class Sensing:
+    """What the car senses in N states."""
+
+    lidar: NDArray[np.float64]
+    """(N, B) beam distances from the body centre, m."""
+    clearance: NDArray[np.float64]
+    """(N,) min over beams of (reading − the car's own extent along the beam), m (paper: l_min)."""
+    collision: NDArray[np.bool_]
+    """(N,) body intersects an obstacle or is not inside the world."""
+
+
+class PolampSimulator:
+    """Vectorized POLAMP physics and sensing for one map and one configuration."""
+
+    def __init__(self, config: PolampConfig, world: PolampMap) -> None:
+        self.config = config
+        self.world = world
+        self.rects = world.collision_rectangles()
+        veh = config.vehicle
+        n = config.lidar.n_beams
+        self.beam_angles = 2.0 * np.pi * np.arange(n) / n
+        self._beam_cos = np.cos(self.beam_angles)
+        self._beam_sin = np.sin(self.beam_angles)
+        self.half_extents = np.array([veh.length / 2.0, veh.width / 2.0])
+        self.self_extent = beam_self_extent(self.beam_angles, veh.length / 2.0, veh.width / 2.0)
+        x_min, y_min, x_max, y_max = world.bounds
+        self.world_center = np.array([(x_min + x_max) / 2.0, (y_min + y_max) / 2.0])
+        self.world_half = np.array([(x_max - x_min) / 2.0, (y_max - y_min) / 2.0])
+        self.obs_dim = config.obs_dim
+        # obs = (raw - offset) * scale, raw = (lidar..., x, y, θ, v, γ)
+        self._obs_offset = np.concatenate([np.zeros(n), self.world_center, [0.0, 0.0, 0.0]])
+        self._obs_scale = np.concatenate(
+            [
+                np.full(n, 1.0 / config.lidar.max_range),
+                1.0 / self.world_half,
+                [1.0 / math.pi, 1.0 / veh.max_speed, 1.0 / veh.max_steer],
+            ]
+        )
+
+    # ------------------------------------------------------------------ dynamics
+    def step(self, state: NDArray[np.float64], action: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Next states ``(N, 5)`` from states ``(N, 5)`` and actions ``(N, 2)`` in [−1, 1]."""
+        veh = self.config.vehicle
+        x, y, theta, v, gamma = state.T
+        v_new = np.clip(
+            v + action[:, 0] * veh.max_accel * veh.dt, -veh.max_reverse_speed, veh.max_speed
+        )
+        g_new = np.clip(
+            gamma + action[:, 1] * veh.max_steer_rate * veh.dt, -veh.max_steer, veh.max_steer
+        )
+        ds = v_new * veh.dt
+        x_new = x + ds * np.cos(theta)
+        y_new = y + ds * np.sin(theta)
+        t_new = wrap_angle(theta + ds * np.tan(g_new) / veh.wheelbase)
+        return np.stack([x_new, y_new, t_new, v_new, g_new], axis=1)
+
+    # ------------------------------------------------------------------ sensing
+    def body_centers(self, poses: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Body centres ``(N, 2)`` of rear-axle poses ``(N, ≥3)``."""
+        off = self.config.vehicle.center_offset
+        return poses[:, :2] + off * np.stack([np.cos(poses[:, 2]), np.sin(poses[:, 2])], axis=1)
+
+    def sense(self, poses: NDArray[np.float64]) -> Sensing:
+        """Lidar, clearance and collision at rear-axle poses ``(N, ≥3)``."""
+        c = np.cos(poses[:, 2])
+        s = np.sin(poses[:, 2])
+        off = self.config.vehicle.center_offset
+        centers = poses[:, :2] + off * np.stack([c, s], axis=1)
+        # beam directions: heading rotated by the beam angles, (N, B, 2)
+        dirs = np.empty((poses.shape[0], self.beam_angles.shape[0], 2))
+        dirs[:, :, 0] = c[:, None] * self._beam_cos - s[:, None] * self._beam_sin
+        dirs[:, :, 1] = s[:, None] * self._beam_cos + c[:, None] * self._beam_sin
+        lidar = lidar_scan(centers, dirs, self.rects, self.config.lidar.max_range)
+        clearance = (lidar - self.self_extent).min(axis=1)
+        collision = rectangles_collide(centers, c, s, self.half_extents, self.rects)
+        return Sensing(lidar=lidar, clearance=clearance, collision=collision)
+
+    # ------------------------------------------------------------------ observation layout
+    def observation(
+        self, state: NDArray[np.float64], lidar: NDArray[np.float64]
+    ) -> NDArray[np.float32]:
+        """Normalized state vectors ``(N, obs_dim)`` (module docstring)."""
+        raw = np.concatenate([lidar, state], axis=1)
+        n = lidar.shape[1]
+        raw[:, n + 2] = wrap_angle(raw[:, n + 2])  # task headings may come unwrapped
+        out: NDArray[np.float32] = ((raw - self._obs_offset) * self._obs_scale).astype(np.float32)
+        return out
+
+    def decode_poses(self, vectors: ArrayLike) -> NDArray[np.float64]:
+        """Rear-axle (x, y, θ) in m and rad from observation/goal vectors ``(..., obs_dim)``."""
+        vec = np.asarray(vectors, dtype=np.float64)
+        n = self.config.lidar.n_beams
+        if vec.shape[-1] != self.obs_dim:
+            raise ValueError(f"vectors must have {self.obs_dim} entries, got shape {vec.shape}")
+        raw: NDArray[np.float64] = (
+            vec[..., n : n + 3] / self._obs_scale[n : n + 3] + self._obs_offset[n : n + 3]
+        )
+        return raw
+
+    def goal_vector(self, goal_poses: NDArray[np.float64]) -> NDArray[np.float32]:
+        """Goal vectors ``(N, obs_dim)``: lidar at the goal pose and the goal state at rest."""
+        state = np.concatenate([goal_poses[:, :3], np.zeros((goal_poses.shape[0], 2))], axis=1)
+        return self.observation(state, self.sense(state).lidar)
+
+    def success(self, achieved: ArrayLike, desired: ArrayLike) -> NDArray[np.bool_]:
+        """Whether achieved vectors are within the goal tolerance of the desired ones."""
+        a = self.decode_poses(achieved)
+        d = self.decode_poses(desired)
+        task = self.config.task
+        ok = np.hypot(a[..., 0] - d[..., 0], a[..., 1] - d[..., 1]) <= task.goal_tolerance
+        if task.heading_tolerance is not None:
+            ok &= np.abs(wrap_angle(a[..., 2] - d[..., 2])) <= task.heading_tolerance
+        return np.asarray(ok)
+
+
+def wrap_angle(angle: ArrayLike) -> NDArray[np.float64]:
+    """Angles wrapped to [−π, π)."""
+    return np.asarray((np.asarray(angle) + np.pi) % (2.0 * np.pi) - np.pi, dtype=np.float64)

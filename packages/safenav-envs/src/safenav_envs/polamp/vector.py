@@ -1,0 +1,229 @@
+"""``PolampVectorEnv``: N POLAMP cars stepped together in one set of numpy operations.
+
+``gymnasium.make_vec("SafeNav/PolampLevel1-v0", num_envs=64)`` builds it (the registered
+``vector_entry_point``). Kinematics, lidar, collision, cost and rewards of all N cars are computed
+by one :class:`~safenav_envs.polamp.simulator.PolampSimulator` call each, so a step costs about as
+much as a few single-env steps. Sub-env i behaves exactly like a single ``PolampEnv`` (plus its
+``TimeLimit``) seeded with ``seed + i``: same task draws from its own ``np_random``, same numbers.
+
+Autoreset is gymnasium's default ``NEXT_STEP``: the step after sub-env i terminated or truncated
+resets it (a new train task) and returns its reset observation with reward 0, terminated and
+truncated False, and its reset info. ``info`` is a dict of arrays (``cost``, ``collision``,
+``is_success``, ``clearance``) with gymnasium's ``_<key>`` masks. Tasks cannot be pinned here:
+evaluation uses single envs and ``validation_tasks()``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+from numpy.typing import ArrayLike, NDArray
+
+from safenav_envs.core import info_field, sparse_reward
+from safenav_envs.polamp.config import DEFAULT_MAX_EPISODE_STEPS, PolampConfig
+from safenav_envs.polamp.dataset import PolampTask
+from safenav_envs.polamp.env import MapLike, TaskLike, check_action, resolve_setup
+
+__all__ = ["PolampVectorEnv"]
+
+
+class PolampVectorEnv(VectorEnv[dict[str, NDArray[np.float32]], NDArray[np.float32], Any]):
+    """Natively batched POLAMP env (module docstring). Arguments as :class:`PolampEnv`, plus:
+
+    Args:
+        num_envs: number of cars N.
+        max_episode_steps: truncation limit per sub-env (default: the level's registered limit;
+            required for a custom world without a level).
+    """
+
+    metadata: dict[str, Any] = {  # noqa: RUF012
+        "autoreset_mode": AutoresetMode.NEXT_STEP,
+        "render_modes": [],
+    }
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        level: int | None = 1,
+        *,
+        config: PolampConfig | None = None,
+        world: MapLike | None = None,
+        tasks: Sequence[TaskLike] | None = None,
+        validation_tasks: Sequence[TaskLike] | None = None,
+        max_episode_steps: int | None = None,
+        render_mode: str | None = None,
+    ) -> None:
+        if not isinstance(num_envs, int) or num_envs < 1:
+            raise ValueError(f"num_envs must be an int >= 1, got {num_envs!r}")
+        if render_mode is not None:
+            raise ValueError(f"PolampVectorEnv does not render; got render_mode={render_mode!r}")
+        self.setup = resolve_setup(level, config, world, tasks, validation_tasks)
+        if max_episode_steps is None:
+            if level is None:
+                raise ValueError("max_episode_steps is required when level is None")
+            max_episode_steps = DEFAULT_MAX_EPISODE_STEPS[level]
+        if not isinstance(max_episode_steps, int) or max_episode_steps < 1:
+            raise ValueError(f"max_episode_steps must be an int >= 1, got {max_episode_steps!r}")
+        self.max_episode_steps = max_episode_steps
+        self.config = self.setup.config
+        self.sim = self.setup.sim
+        self.num_envs = num_envs
+        self.render_mode = None
+        self.single_observation_space = self.setup.observation_space()
+        self.single_action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+        self.observation_space = batch_space(self.single_observation_space, num_envs)
+        self.action_space = batch_space(self.single_action_space, num_envs)
+        n, d = num_envs, self.sim.obs_dim
+        self._rngs: list[np.random.Generator] = [seeding.np_random(None)[0] for _ in range(n)]
+        self._state = np.zeros((n, 5))
+        self._goal_vec = np.zeros((n, d), dtype=np.float32)
+        self._goal_pose = np.zeros((n, 3))
+        self._elapsed = np.zeros(n, dtype=np.int64)
+        self._needs_reset = np.ones(n, dtype=bool)
+        self._tasks: list[PolampTask | None] = [None] * n
+        self._train_starts = np.array([[*t.start, 0.0, 0.0] for t in self.setup.train])
+        self._train_goals = np.array([t.goal for t in self.setup.train])
+        # goal vectors of every train task, computed once (lidar at the goal pose)
+        self._train_goal_vecs = self.sim.goal_vector(self._train_goals)
+
+    # ------------------------------------------------------------------ GoalEnv-style helpers
+    def validation_tasks(self) -> list[PolampTask]:
+        return list(self.setup.validation)
+
+    def compute_terminated(
+        self, achieved_goal: ArrayLike, desired_goal: ArrayLike, info: Any
+    ) -> Any:
+        """As :meth:`PolampEnv.compute_terminated`."""
+        success = self.sim.success(achieved_goal, desired_goal)
+        collision = info_field(info, "collision", int(success.size), default=False).astype(bool)
+        out = success.reshape(-1) | collision
+        return out.reshape(success.shape) if success.ndim else bool(out[0])
+
+    def compute_reward(self, achieved_goal: ArrayLike, desired_goal: ArrayLike, info: Any) -> Any:
+        """As :meth:`PolampEnv.compute_reward`."""
+        success = self.sim.success(achieved_goal, desired_goal)
+        collision = info_field(info, "collision", int(success.size), default=False).astype(bool)
+        reward = sparse_reward(success.reshape(-1), collision)
+        return reward.reshape(success.shape) if success.ndim else float(reward[0])
+
+    @property
+    def tasks(self) -> list[PolampTask | None]:
+        """The current task of every sub-env."""
+        return list(self._tasks)
+
+    @property
+    def states(self) -> NDArray[np.float64]:
+        """(N, 5) current states (x, y, θ, v, γ) (a copy)."""
+        out: NDArray[np.float64] = self._state.copy()
+        return out
+
+    # ------------------------------------------------------------------ API
+    def reset(
+        self,
+        *,
+        seed: int | Sequence[int | None] | None = None,
+        options: dict[str, Any] | None = None,
+    ) -> tuple[dict[str, NDArray[np.float32]], dict[str, Any]]:
+        """Reset all sub-envs, or those in ``options["reset_mask"]`` (a (N,) bool array).
+
+        ``seed``: an int seeds sub-env i with ``seed + i`` (like gymnasium's sync vector env);
+        a list gives one seed (or None) per sub-env.
+        """
+        options = dict(options or {})
+        unknown = sorted(set(options) - {"reset_mask"})
+        if unknown:
+            raise ValueError(f"unknown reset option(s) {unknown}; allowed: ['reset_mask']")
+        n = self.num_envs
+        mask = np.ones(n, dtype=bool)
+        if options.get("reset_mask") is not None:
+            mask = np.asarray(options["reset_mask"], dtype=bool)
+            if mask.shape != (n,):
+                raise ValueError(f"options['reset_mask'] must have shape ({n},), got {mask.shape}")
+        if seed is not None:
+            seeds = [seed + i for i in range(n)] if isinstance(seed, int) else list(seed)
+            if len(seeds) != n:
+                raise ValueError(f"seed must be an int or {n} seeds, got {len(seeds)}")
+            for i in np.flatnonzero(mask):
+                if seeds[i] is not None:
+                    self._rngs[i] = seeding.np_random(seeds[i])[0]
+        self._reset_rows(mask)
+        sensing = self.sim.sense(self._state)
+        obs = self._obs(sensing.lidar)
+        zeros = np.zeros(n, dtype=bool)
+        info = self._info(sensing.clearance, zeros, zeros, mask)
+        return obs, info
+
+    def _reset_rows(self, mask: NDArray[np.bool_]) -> None:
+        rows = np.flatnonzero(mask)
+        if rows.size == 0:
+            return
+        # one task draw per resetting sub-env from its own generator (as the single env does)
+        picks = np.array([int(self._rngs[i].integers(len(self.setup.train))) for i in rows])
+        self._state[rows] = self._train_starts[picks]
+        self._goal_pose[rows] = self._train_goals[picks]
+        self._goal_vec[rows] = self._train_goal_vecs[picks]
+        self._elapsed[rows] = 0
+        self._needs_reset[rows] = False
+        for i, p in zip(rows, picks, strict=True):
+            self._tasks[i] = self.setup.train[p]
+
+    def step(
+        self, actions: ArrayLike
+    ) -> tuple[
+        dict[str, NDArray[np.float32]],
+        NDArray[np.float64],
+        NDArray[np.bool_],
+        NDArray[np.bool_],
+        dict[str, Any],
+    ]:
+        n = self.num_envs
+        a = check_action(actions, (n, 2))
+        resetting = self._needs_reset.copy()
+        stepping = ~resetting
+        self._state = np.where(stepping[:, None], self.sim.step(self._state, a), self._state)
+        self._reset_rows(resetting)
+        sensing = self.sim.sense(self._state)
+        obs = self._obs(sensing.lidar)
+        collision = sensing.collision & stepping
+        success = self.sim.success(obs["achieved_goal"], obs["desired_goal"]) & ~collision
+        success &= stepping
+        reward = np.where(stepping, sparse_reward(success, collision), 0.0).astype(np.float64)
+        terminated = success | collision
+        self._elapsed += stepping
+        truncated = stepping & ~terminated & (self._elapsed >= self.max_episode_steps)
+        self._needs_reset = terminated | truncated
+        info = self._info(sensing.clearance, collision, success, np.ones(n, dtype=bool))
+        return obs, reward, terminated, truncated, info
+
+    def _obs(self, lidar: NDArray[np.float64]) -> dict[str, NDArray[np.float32]]:
+        vec = self.sim.observation(self._state, lidar)
+        return {
+            "observation": vec,
+            "achieved_goal": vec.copy(),
+            "desired_goal": self._goal_vec.copy(),
+        }
+
+    def _info(
+        self,
+        clearance: NDArray[np.float64],
+        collision: NDArray[np.bool_],
+        success: NDArray[np.bool_],
+        mask: NDArray[np.bool_],
+    ) -> dict[str, Any]:
+        cost = (clearance <= self.config.task.safety_radius).astype(np.float64)
+        return {
+            "cost": np.where(mask, cost, 0.0),
+            "_cost": mask.copy(),
+            "collision": collision & mask,
+            "_collision": mask.copy(),
+            "is_success": success & mask,
+            "_is_success": mask.copy(),
+            "clearance": np.where(mask, clearance, 0.0),
+            "_clearance": mask.copy(),
+        }
