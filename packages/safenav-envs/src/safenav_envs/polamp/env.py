@@ -135,7 +135,9 @@ def resolve_setup(
     return PolampSetup(config, world_map, train, val, level if not custom else None)
 
 
-def check_tasks(tasks: Sequence[PolampTask], setup: PolampSetup, name: str) -> None:
+def check_tasks(
+    tasks: Sequence[PolampTask], setup: PolampSetup, name: str, indexed: bool = True
+) -> None:
     """Raise ``ValueError`` naming the first task whose start or goal pose collides."""
     if not tasks:
         return
@@ -146,8 +148,9 @@ def check_tasks(tasks: Sequence[PolampTask], setup: PolampSetup, name: str) -> N
         bad = pose_collides(poses, setup.world, veh, 0.0, setup.sim.rects)
         if bad.any():
             i = int(np.flatnonzero(bad)[0])
+            where = f"{name}[{i}]" if indexed else name
             raise ValueError(
-                f"{name}[{i}].{which} = {tuple(poses[i].tolist())} collides with an obstacle "
+                f"{where}.{which} = {tuple(poses[i].tolist())} collides with an obstacle "
                 f"or leaves the world of map {setup.world.name!r}"
             )
 
@@ -262,7 +265,7 @@ class PolampEnv(gym.Env[dict[str, NDArray[np.float32]], NDArray[np.float32]]):
             raise ValueError(f"unknown reset option(s) {unknown}; allowed: ['task']")
         if options.get("task") is not None:
             task = PolampTask.from_any(options["task"])
-            check_tasks([task], self.setup, "options['task']")
+            check_tasks([task], self.setup, "options['task']", indexed=False)
         else:
             task = self.setup.train[int(self.np_random.integers(len(self.setup.train)))]
         self._task = task

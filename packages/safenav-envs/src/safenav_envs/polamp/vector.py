@@ -196,7 +196,8 @@ class PolampVectorEnv(VectorEnv[dict[str, NDArray[np.float32]], NDArray[np.float
         reward = np.where(stepping, sparse_reward(success, collision), 0.0).astype(np.float64)
         terminated = success | collision
         self._elapsed += stepping
-        truncated = stepping & ~terminated & (self._elapsed >= self.max_episode_steps)
+        # as gymnasium's TimeLimit: the limit truncates even a step that also terminates
+        truncated = stepping & (self._elapsed >= self.max_episode_steps)
         self._needs_reset = terminated | truncated
         info = self._info(sensing.clearance, collision, success, np.ones(n, dtype=bool))
         return obs, reward, terminated, truncated, info

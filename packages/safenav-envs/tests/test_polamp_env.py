@@ -1,0 +1,292 @@
+"""The single POLAMP env: gymnasium contract, rewards, costs, goals, tasks, rendering."""
+
+from __future__ import annotations
+
+import math
+import warnings
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import safenav_envs
+from safenav_envs import COLLISION_REWARD, STEP_REWARD, SUCCESS_REWARD, SafetyGymnasiumStepWrapper
+from safenav_envs.polamp.config import DEFAULT_MAX_EPISODE_STEPS, PolampConfig, TaskConfig
+from safenav_envs.polamp.dataset import PolampTask, validation_tasks
+from safenav_envs.polamp.env import PolampEnv
+from safenav_envs.polamp.maps import PolampMap
+
+IDS = ["SafeNav/PolampLevel1-v0", "SafeNav/PolampLevel2-v0"]
+# straight up the x = 6 street: 10 m to drive
+STRAIGHT = PolampTask(start=(6.0, 10.0, math.pi / 2), goal=(6.0, 20.0, math.pi / 2))
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_check_env_passes_without_warnings(env_id: str) -> None:
+    env = gym.make(env_id)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(env.unwrapped, skip_render_check=False)
+    assert [str(w.message) for w in caught] == []
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_registered_spec(env_id: str) -> None:
+    assert env_id in safenav_envs.registered_ids()
+    spec = gym.spec(env_id)
+    level = int(env_id[len("SafeNav/PolampLevel")])
+    assert spec.max_episode_steps == DEFAULT_MAX_EPISODE_STEPS[level]
+    assert spec.vector_entry_point is not None
+    safenav_envs.register_envs()  # idempotent
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_same_seed_same_rollout(env_id: str) -> None:
+    def rollout() -> list[Any]:
+        env = gym.make(env_id)
+        obs, _ = env.reset(seed=123)
+        env.action_space.seed(7)
+        out = [obs["observation"].copy(), obs["desired_goal"].copy()]
+        for _ in range(150):
+            obs, r, term, trunc, info = env.step(env.action_space.sample())
+            out += [obs["observation"].copy(), r, term, trunc, info["cost"]]
+            if term or trunc:
+                obs, _ = env.reset()
+                out.append(obs["desired_goal"].copy())
+        return out
+
+    a, b = rollout(), rollout()
+    assert len(a) == len(b)
+    for x, y in zip(a, b, strict=True):
+        np.testing.assert_array_equal(x, y)
+
+
+def test_different_seeds_draw_different_tasks() -> None:
+    env = PolampEnv(1)
+    goals = {tuple(env.reset(seed=s)[0]["desired_goal"]) for s in range(10)}
+    assert len(goals) > 5
+
+
+def test_observation_layout_and_goal_vector() -> None:
+    env = PolampEnv(2)
+    task = validation_tasks(2)[3]
+    obs, info = env.reset(seed=0, options={"task": task})
+    assert set(obs) == {"observation", "achieved_goal", "desired_goal"}
+    assert obs["observation"].shape == (44,) and obs["observation"].dtype == np.float32
+    np.testing.assert_array_equal(obs["observation"], obs["achieved_goal"])
+    assert env.observation_space.contains(obs)
+    start = env.sim.decode_poses(obs["observation"])
+    goal = env.sim.decode_poses(obs["desired_goal"])
+    np.testing.assert_allclose(start, np.array(task.start), atol=1e-4)
+    np.testing.assert_allclose(goal[:2], task.goal[:2], atol=1e-4)
+    # desired goal = the state vector at the goal pose, at rest
+    goal_state = np.array([[*task.goal, 0.0, 0.0]])
+    expected = env.sim.observation(goal_state, env.sim.sense(goal_state).lidar)[0]
+    np.testing.assert_array_equal(obs["desired_goal"], expected)
+    assert obs["desired_goal"][-2:].tolist() == [0.0, 0.0]
+    lidar = obs["observation"][:39]
+    assert lidar.min() >= 0 and lidar.max() <= 1
+    assert set(info) == {"cost", "collision", "is_success", "clearance"}
+
+
+def drive(env: PolampEnv, action: tuple[float, float], limit: int = 400) -> list[tuple[Any, ...]]:
+    out = []
+    for _ in range(limit):
+        obs, r, term, trunc, info = env.step(np.array(action, dtype=np.float32))
+        out.append((obs, r, term, trunc, info))
+        if term:
+            break
+    return out
+
+
+def test_reaching_the_goal_gives_zero_and_terminates() -> None:
+    env = PolampEnv(1)
+    env.reset(seed=0, options={"task": STRAIGHT})
+    steps = drive(env, (1.0, 0.0))
+    *before, last = steps
+    assert all(s[1] == STEP_REWARD and not s[2] for s in before)
+    obs, r, term, _, info = last
+    assert r == SUCCESS_REWARD and term and info["is_success"] and not info["collision"]
+    assert env.state[1] >= 20.0 - TaskConfig().goal_tolerance
+    assert env.compute_reward(obs["achieved_goal"], obs["desired_goal"], info) == SUCCESS_REWARD
+    assert env.compute_terminated(obs["achieved_goal"], obs["desired_goal"], info) is True
+    # ideal time: ≈ (9 m + ramp) at 2 m/s, well under the limit
+    assert len(steps) < DEFAULT_MAX_EPISODE_STEPS[1] / 4
+
+
+def test_heading_tolerance_is_optional() -> None:
+    strict = PolampConfig(task=TaskConfig(heading_tolerance=0.1))
+    env = PolampEnv(1, config=strict)
+    reversed_goal = PolampTask(start=STRAIGHT.start, goal=(6.0, 20.0, -math.pi / 2))
+    env.reset(seed=0, options={"task": reversed_goal})
+    steps = drive(env, (1.0, 0.0), limit=80)
+    assert not any(s[4]["is_success"] for s in steps)  # passes the point with the wrong heading
+
+
+def test_collision_terminates_with_minus_100() -> None:
+    env = PolampEnv(1)
+    env.reset(seed=0, options={"task": STRAIGHT})
+    *before, last = drive(env, (1.0, -1.0))  # full right lock into the block at x ≥ 8
+    _, r, term, trunc, info = last
+    assert r == COLLISION_REWARD and term and not trunc and info["collision"]
+    assert not info["is_success"] and info["cost"] == 1.0
+    assert before and all(not s[4]["collision"] for s in before)
+
+
+def test_leaving_the_world_is_a_collision() -> None:
+    env = PolampEnv(1)
+    env.reset(
+        seed=0, options={"task": PolampTask(start=(6.0, 35.0, math.pi / 2), goal=(6.0, 20.0, 0.0))}
+    )
+    _, r, term, _, info = drive(env, (1.0, 0.0))[-1]
+    assert r == COLLISION_REWARD and term and info["collision"]
+    assert env.state[1] > 36.0  # reached the top wall at y = 40
+
+
+def test_cost_is_clearance_under_safety_radius() -> None:
+    env = gym.make("SafeNav/PolampLevel1-v0")
+    env.reset(seed=4)
+    env.action_space.seed(4)
+    seen = set()
+    for _ in range(600):
+        _, _, term, trunc, info = env.step(env.action_space.sample())
+        assert info["cost"] == float(info["clearance"] <= 0.3)
+        seen.add(info["cost"])
+        if term or trunc:
+            env.reset()
+    assert seen == {0.0, 1.0}
+
+
+def test_compute_reward_and_terminated_are_batched_and_accept_every_info_form() -> None:
+    env = PolampEnv(1)
+    obs, _ = env.reset(seed=1, options={"task": STRAIGHT})
+    traj = [obs["achieved_goal"]]
+    for obs, *_ in drive(env, (1.0, 0.0)):
+        traj.append(obs["achieved_goal"])
+    achieved = np.array(traj)
+    desired = np.repeat(obs["desired_goal"][None], len(achieved), axis=0)
+    n = len(achieved)
+    collision = np.zeros(n, dtype=bool)
+    collision[3] = True
+    forms: list[Any] = [
+        {"collision": collision, "cost": np.zeros(n)},
+        [{"collision": bool(c), "cost": 0.0} for c in collision],
+        np.array([{"collision": bool(c)} for c in collision], dtype=object),
+    ]
+    expected_r = np.where(collision, -100.0, np.where(np.arange(n) == n - 1, 0.0, -1.0))
+    for info in forms:
+        r = env.compute_reward(achieved, desired, info)
+        t = env.compute_terminated(achieved, desired, info)
+        np.testing.assert_array_equal(r, expected_r)
+        np.testing.assert_array_equal(t, collision | (np.arange(n) == n - 1))
+    # single vectors, single dict; no info at all means no collision
+    assert env.compute_reward(achieved[0], desired[0], {"collision": False}) == -1.0
+    assert env.compute_reward(achieved[0], desired[0], {"collision": True}) == -100.0
+    assert env.compute_reward(achieved[-1], desired[-1], None) == 0.0
+    # relabelling: the goal is reached when the achieved goal is the desired one
+    np.testing.assert_array_equal(env.compute_terminated(achieved, achieved, {}), np.ones(n, bool))
+    # wrong sizes are errors, not silent broadcasts
+    with pytest.raises(ValueError, match="44"):
+        env.compute_reward(achieved[:, :40], desired[:, :40], {})
+    with pytest.raises(ValueError, match="entries"):
+        env.compute_reward(achieved, desired, {"collision": collision[:2]})
+
+
+def test_pinned_tasks_and_bad_tasks() -> None:
+    env = PolampEnv(1)
+    for task in env.validation_tasks()[:5]:
+        env.reset(options={"task": task})
+        np.testing.assert_allclose(env.state[:3], task.start)
+        assert env.task == task
+    env.reset(options={"task": {"start": [6.0, 10.0, 1.57], "goal": [6.0, 20.0, 1.57]}})
+    with pytest.raises(ValueError, match=r"options\['task'\].start = \(12.0, 12.0, 0.0\) collides"):
+        env.reset(options={"task": PolampTask(start=(12.0, 12.0, 0.0), goal=(6.0, 20.0, 0.0))})
+    with pytest.raises(ValueError, match="goal"):
+        env.reset(options={"task": PolampTask(start=STRAIGHT.start, goal=(6.0, 39.0, math.pi / 2))})
+    with pytest.raises(ValueError, match="finite"):
+        env.reset(options={"task": PolampTask(start=(6.0, math.nan, 0.0), goal=(6.0, 20.0, 0.0))})
+    with pytest.raises(ValueError, match="unknown reset option"):
+        env.reset(options={"goal": 1})
+    with pytest.raises(ValueError, match=r"tasks\[1\].goal"):
+        PolampEnv(1, tasks=[STRAIGHT, PolampTask(start=STRAIGHT.start, goal=(1.0, 1.0, 0.0))])
+
+
+def test_validation_tasks_are_the_shipped_ones() -> None:
+    for level in (1, 2):
+        env = gym.make(f"SafeNav/PolampLevel{level}-v0")
+        assert env.unwrapped.validation_tasks() == list(validation_tasks(level))  # type: ignore[attr-defined]
+        assert len(env.unwrapped.validation_tasks()) == 50  # type: ignore[attr-defined]
+
+
+def test_custom_map_and_tasks_through_make() -> None:
+    world = PolampMap(
+        name="one box",
+        bounds=(0.0, 0.0, 40.0, 40.0),
+        obstacles=np.array([[20.0, 20.0, 0.4, 4.0, 8.0]]),
+    )
+    tasks = [PolampTask(start=(5.0, 5.0, 0.0), goal=(15.0, 5.0, 0.0))]
+    env = gym.make("SafeNav/PolampLevel1-v0", world=world, tasks=tasks, max_episode_steps=50)
+    obs, _ = env.reset(seed=0)
+    np.testing.assert_allclose(
+        env.unwrapped.sim.decode_poses(obs["observation"]), tasks[0].start, atol=1e-4
+    )  # type: ignore[attr-defined]
+    assert env.unwrapped.validation_tasks() == tasks  # type: ignore[attr-defined]
+    n = 0
+    while True:
+        n += 1
+        *_, term, trunc, _ = env.step(np.zeros(2, dtype=np.float32))
+        if term or trunc:
+            break
+    assert trunc and n == 50
+    world_dict = world.to_dict()
+    PolampEnv(None, world=world_dict, tasks=[t.to_dict() for t in tasks])
+    with pytest.raises(ValueError, match="custom world needs its own tasks"):
+        PolampEnv(1, world=world)
+    with pytest.raises(ValueError, match="world must be"):
+        PolampEnv(1, world="no-such-map")
+    with pytest.raises(ValueError, match="level"):
+        PolampEnv(3)
+
+
+def test_render_rgb_array() -> None:
+    env = PolampEnv(1, render_mode="rgb_array")
+    env.reset(seed=0)
+    for _ in range(5):
+        env.step(np.array([1.0, 0.3], dtype=np.float32))
+    img = env.render()
+    assert img is not None and img.ndim == 3 and img.shape[2] == 3 and img.dtype == np.uint8
+    assert len(np.unique(img.reshape(-1, 3), axis=0)) > 10
+    with pytest.raises(ValueError, match="render_mode"):
+        PolampEnv(1, render_mode="human")
+
+
+def test_safety_gymnasium_wrapper_returns_six_tuple() -> None:
+    env = SafetyGymnasiumStepWrapper(gym.make("SafeNav/PolampLevel1-v0"))
+    env.reset(seed=0)
+    obs, reward, cost, term, trunc, info = env.step(np.zeros(2, dtype=np.float32))
+    assert cost == info["cost"] and isinstance(cost, float)
+    assert isinstance(term, bool) and isinstance(trunc, bool) and "observation" in obs
+    assert reward == -1.0
+
+
+def test_sb3_her_trains_on_the_env() -> None:
+    pytest.importorskip("stable_baselines3")
+    from stable_baselines3 import SAC, HerReplayBuffer
+
+    env = gym.make("SafeNav/PolampLevel1-v0", max_episode_steps=40)
+    model = SAC(
+        "MultiInputPolicy",
+        env,
+        replay_buffer_class=HerReplayBuffer,
+        replay_buffer_kwargs={"n_sampled_goal": 4, "goal_selection_strategy": "future"},
+        learning_starts=50,
+        batch_size=32,
+        policy_kwargs={"net_arch": [32, 32]},
+        seed=0,
+        device="cpu",
+    )
+    model.learn(total_timesteps=100)
+    batch = model.replay_buffer.sample(16)  # type: ignore[union-attr]
+    assert set(np.unique(batch.rewards.numpy())) <= {-100.0, -1.0, 0.0}

@@ -1,0 +1,131 @@
+"""Kinematic bicycle properties of the POLAMP simulator."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from safenav_envs_strategies import actions, poses
+
+from safenav_envs.polamp.config import PolampConfig, VehicleConfig
+from safenav_envs.polamp.env import PolampEnv
+from safenav_envs.polamp.maps import load_builtin_map
+from safenav_envs.polamp.simulator import PolampSimulator
+
+SIM = PolampSimulator(PolampConfig(), load_builtin_map("corridors"))
+VEH = SIM.config.vehicle
+
+states = st.tuples(
+    poses(),
+    st.floats(-VEH.max_reverse_speed, VEH.max_speed),
+    st.floats(-VEH.max_steer, VEH.max_steer),
+).map(lambda t: np.array([[*t[0], t[1], t[2]]]))
+
+
+@given(pose=poses(), steer=st.floats(-VEH.max_steer, VEH.max_steer), n=st.integers(1, 30))
+def test_zero_action_at_rest_stays_at_rest(
+    pose: tuple[float, float, float], steer: float, n: int
+) -> None:
+    state = np.array([[*pose, 0.0, steer]])
+    for _ in range(n):
+        state = SIM.step(state, np.zeros((1, 2)))
+    np.testing.assert_array_equal(state[0, [0, 1, 3, 4]], [pose[0], pose[1], 0.0, steer])
+    assert state[0, 2] == pytest.approx(math.remainder(pose[2], 2 * math.pi), abs=1e-12)
+
+
+@given(state=states, seq=st.lists(actions, min_size=1, max_size=40))
+def test_speed_and_steering_stay_within_limits(
+    state: np.ndarray, seq: list[tuple[float, float]]
+) -> None:
+    for a in seq:
+        state = SIM.step(state, np.clip(np.array([a]), -1, 1))
+        assert -VEH.max_reverse_speed <= state[0, 3] <= VEH.max_speed
+        assert -VEH.max_steer <= state[0, 4] <= VEH.max_steer
+        assert -math.pi <= state[0, 2] < math.pi
+
+
+@given(state=states, action=actions)
+def test_heading_changes_only_when_moving(state: np.ndarray, action: tuple[float, float]) -> None:
+    nxt = SIM.step(state, np.clip(np.array([action]), -1, 1))
+    moved = nxt[0, 3] != 0.0
+    turned = abs(math.remainder(nxt[0, 2] - state[0, 2], 2 * math.pi)) > 1e-12
+    assert turned <= moved  # turning implies moving
+    if nxt[0, 4] == 0.0:
+        assert not turned
+
+
+@given(state=states, action=actions)
+def test_one_step_matches_the_bicycle_equations(
+    state: np.ndarray, action: tuple[float, float]
+) -> None:
+    a = np.clip(np.array(action), -1, 1)
+    x, y, th, v, g = state[0]
+    v1 = min(max(v + a[0] * VEH.max_accel * VEH.dt, -VEH.max_reverse_speed), VEH.max_speed)
+    g1 = min(max(g + a[1] * VEH.max_steer_rate * VEH.dt, -VEH.max_steer), VEH.max_steer)
+    expected = [
+        x + v1 * math.cos(th) * VEH.dt,
+        y + v1 * math.sin(th) * VEH.dt,
+        math.remainder(th + v1 * math.tan(g1) / VEH.wheelbase * VEH.dt, 2 * math.pi),
+        v1,
+        g1,
+    ]
+    got = SIM.step(state, a[None])[0]
+    np.testing.assert_allclose(got[:2], expected[:2], atol=1e-12)
+    assert math.remainder(got[2] - expected[2], 2 * math.pi) == pytest.approx(0, abs=1e-12)
+    np.testing.assert_allclose(got[3:], expected[3:], atol=1e-12)
+
+
+def test_full_lock_circle_has_the_minimum_turning_radius() -> None:
+    state = np.array([[20.0, 20.0, 0.0, 0.0, 0.0]])
+    xs = []
+    for _ in range(2000):
+        state = SIM.step(state, np.array([[1.0, 1.0]]))
+        xs.append(state[0, :2].copy())
+    pts = np.array(xs[-300:])  # steady state: v = 2 m/s, γ = 28°
+    center = pts.mean(axis=0)
+    radius = np.linalg.norm(pts - center, axis=1)
+    assert radius.mean() == pytest.approx(VEH.min_turning_radius, rel=0.01)
+
+
+@settings(max_examples=10)
+@given(big=st.floats(1.0, 1e6), sign=st.sampled_from([-1.0, 1.0]))
+def test_out_of_range_actions_are_clipped(big: float, sign: float) -> None:
+    e1, e2 = PolampEnv(1), PolampEnv(1)
+    e1.reset(seed=0)
+    e2.reset(seed=0)
+    o1 = e1.step(np.array([sign * big, -sign * big]))[0]
+    o2 = e2.step(np.array([sign, -sign]))[0]
+    np.testing.assert_array_equal(o1["observation"], o2["observation"])
+
+
+@pytest.mark.parametrize("bad", [[math.nan, 0.0], [0.0, math.inf], [-math.inf, 1.0]])
+def test_non_finite_actions_raise(bad: list[float]) -> None:
+    env = PolampEnv(1)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="finite"):
+        env.step(np.array(bad, dtype=np.float32))
+
+
+def test_wrong_action_shape_raises() -> None:
+    env = PolampEnv(1)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="shape"):
+        env.step(np.zeros(3))
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"length": -1.0}, "length"),
+        ({"max_steer": math.nan}, "max_steer"),
+        ({"dt": 0.0}, "dt"),
+        ({"max_reverse_speed": -1.0}, "max_reverse_speed"),
+        ({"rear_overhang": 5.0}, "rear_overhang"),
+    ],
+)
+def test_bad_vehicle_config_raises(kwargs: dict[str, float], field: str) -> None:
+    with pytest.raises(ValueError, match=field):
+        VehicleConfig(**kwargs)
