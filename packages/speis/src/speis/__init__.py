@@ -1,0 +1,54 @@
+"""SPEIS: Safe Policy Exploration Improvement via Subgoals.
+
+The learner (:class:`SPEIS`) reuses safe-sac's SAC-Lagrangian critics, multiplier and trainer
+seam, and the ``subgoals`` package's Laplace subgoal policy; its actor replaces SAC's entropy term
+by α·KL(π(·|s,g) ‖ π_prior(·|s,g)) with a subgoal prior from a polyak-averaged target actor.
+``SPEISConfig(safety=False)`` is SPEIS-noSAFETY (= RIS).
+"""
+
+from speis.config import (
+    ALPHA_CODE_POLAMP,
+    ALPHA_CODE_SAFETY_GYM,
+    ALPHA_PAPER,
+    PRESETS,
+    PRIOR_SAMPLES_POLAMP,
+    PRIOR_SAMPLES_SAFETY_GYM,
+    Preset,
+    SPEISConfig,
+    family_of_env,
+    get_preset,
+)
+from speis.learner import SPEIS
+from speis.losses import (
+    PolicyValue,
+    SPEISActorLoss,
+    SPEISLosses,
+    compute_actor_loss,
+    compute_critic_losses,
+    compute_losses,
+    sample_subgoals,
+    subgoal_prior_log_prob,
+)
+
+__all__ = [
+    "ALPHA_CODE_POLAMP",
+    "ALPHA_CODE_SAFETY_GYM",
+    "ALPHA_PAPER",
+    "PRESETS",
+    "PRIOR_SAMPLES_POLAMP",
+    "PRIOR_SAMPLES_SAFETY_GYM",
+    "SPEIS",
+    "PolicyValue",
+    "Preset",
+    "SPEISActorLoss",
+    "SPEISConfig",
+    "SPEISLosses",
+    "compute_actor_loss",
+    "compute_critic_losses",
+    "compute_losses",
+    "family_of_env",
+    "get_preset",
+    "sample_subgoals",
+    "subgoal_prior_log_prob",
+]
+__version__ = "0.1.0"

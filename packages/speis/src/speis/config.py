@@ -1,0 +1,192 @@
+"""Configuration of the SPEIS learner and its per-family presets.
+
+:class:`SPEISConfig` extends safe-sac's :class:`~safe_sac.SACLagConfig` (critics, λ, limits) with
+the subgoal prior of the actor and the subgoal policy's own :class:`~subgoals.SubgoalConfig`.
+``safety=False`` is SPEIS-noSAFETY, i.e. RIS (Chane-Sane et al. 2021): the same learner with no
+cost critics and no multiplier.
+
+Presets (:data:`PRESETS`) come in two sources per env family, each value labelled in
+:attr:`Preset.sources`:
+
+* ``paper``: the values the SPEIS paper states (α = 0.5, d = 3.0, λ0 = 0.5); values the paper does
+  not state (temperature, K, learning rates) fall back to the authors' public code and say so.
+* ``authors-code``: the values of the authors' public training scripts (α 0.05 Safety-Gym /
+  1.76 POLAMP, AWR temperature 0.05 / 0.29, K = 20 / 10 prior samples, lr actor 1e-4,
+  critic 1e-3, subgoal 1e-4, τ 0.005, γ 0.99).
+
+Network widths and the batch size are *compute scale*, not algorithm: every preset keeps this
+repo's CPU scale (``SACConfig`` defaults unless overridden); the authors used 256×256 and batch
+2048 (4096 car) on GPUs (see ``Preset.sources``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+from safe_sac import SACLagConfig
+from subgoals import SubgoalConfig
+
+Family = Literal["safety-gym", "polamp"]
+Source = Literal["paper", "authors-code"]
+
+PRIOR_SAMPLES_SAFETY_GYM = 20
+"""K, subgoal samples per state for the prior (authors' Safety-Gym scripts)."""
+PRIOR_SAMPLES_POLAMP = 10
+"""K for POLAMP (authors' POLAMP scripts)."""
+ALPHA_PAPER = 0.5
+"""α of the KL term as the paper states it."""
+ALPHA_CODE_SAFETY_GYM = 0.05
+"""α of the authors' Safety-Gym scripts (their ablation grid: 0.05 / 0.1 / 1.0)."""
+ALPHA_CODE_POLAMP = 1.76
+"""α of the authors' POLAMP scripts."""
+
+
+@dataclass(frozen=True)
+class SPEISConfig(SACLagConfig):
+    """SAC-Lag hyper-parameters (``alpha`` is the KL coefficient α here, not an entropy weight)
+    plus the subgoal prior and the subgoal policy.
+
+    Paper Eq. ``safe_policy_improvement``: the actor maximises
+    E[Q_r − λ Q_c − α KL(π(·|s,g) ‖ π_prior(·|s,g))]; the entropy term of SAC is replaced by the KL.
+    """
+
+    safety: bool = True
+    """True: SPEIS (cost critics + λ). False: SPEIS-noSAFETY (= RIS): no cost critics, no λ."""
+    prior_samples: int = PRIOR_SAMPLES_SAFETY_GYM
+    """K: subgoals s_g^k ~ π^H(·|s,g) per state; prior(a) = log mean_k π_target(a | s, s_g^k)
+    (authors: 20 Safety-Gym, 10 POLAMP)."""
+    prior_tau: float | None = None
+    """Polyak coefficient of the target actor that evaluates the prior; None = ``tau``
+    (authors and RIS: the critics' τ)."""
+    subgoal: SubgoalConfig = field(default_factory=SubgoalConfig)
+    """The subgoal policy π^H and its AWR update (temperature, V clip, lr, widths)."""
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.learn_alpha:
+            raise ValueError(
+                "learn_alpha must be False for SPEIS: alpha weighs the KL to the subgoal prior, "
+                "it is not an entropy temperature"
+            )
+        if (
+            isinstance(self.prior_samples, bool)
+            or not isinstance(self.prior_samples, int)
+            or self.prior_samples < 1
+        ):
+            raise ValueError(f"prior_samples must be an int >= 1, got {self.prior_samples!r}")
+        if self.prior_tau is not None and not (
+            math.isfinite(self.prior_tau) and 0.0 <= self.prior_tau <= 1.0
+        ):
+            raise ValueError(f"prior_tau must be None or in [0, 1], got {self.prior_tau!r}")
+        if not isinstance(self.subgoal, SubgoalConfig):
+            raise ValueError(f"subgoal must be a SubgoalConfig, got {type(self.subgoal).__name__}")
+
+    @property
+    def target_actor_tau(self) -> float:
+        """τ of the target actor's polyak update."""
+        return float(self.tau if self.prior_tau is None else self.prior_tau)
+
+    def to_json(self) -> dict[str, Any]:
+        out = super().to_json()
+        out["subgoal"] = self.subgoal.to_dict()
+        return out
+
+    @classmethod
+    def from_json(cls, data: Mapping[str, Any]) -> SPEISConfig:
+        """Rebuild from :meth:`to_json`; unknown fields raise ``ValueError``."""
+        from safe_sac.sac import config_from_json
+
+        rest = dict(data)
+        sub = rest.pop("subgoal", None)
+        base = config_from_json(cls, rest)
+        if sub is None:
+            return base
+        if not isinstance(sub, Mapping):
+            raise ValueError(f"subgoal must be a JSON object, got {sub!r}")
+        return dataclasses.replace(base, subgoal=SubgoalConfig.from_dict(sub))
+
+
+@dataclass(frozen=True)
+class Preset:
+    """A named SPEIS configuration for one env family, with the source of every value."""
+
+    name: str
+    family: Family
+    source: Source
+    config: SPEISConfig
+    sources: dict[str, str]
+    """field → where its value comes from ("paper", "authors' code", "this repo")."""
+
+
+_CODE_COMMON: dict[str, Any] = {
+    "actor_lr": 1e-4,  # authors' scripts
+    "critic_lr": 1e-3,
+    "tau": 0.005,
+    "gamma": 0.99,
+    "cost_limit": 3.0,
+    "lambda_init": 0.5,
+    "lambda_lr": 5e-4,
+    "lambda_rule": "per_step",
+    "lambda_interval_steps": 1000,
+    "cost_aggregation": "min",
+}
+
+
+def _preset(family: Family, source: Source, **overrides: Any) -> Preset:
+    sg = family == "safety-gym"
+    subgoal = SubgoalConfig.speis_safety_gym() if sg else SubgoalConfig.speis_polamp()
+    alpha_code = ALPHA_CODE_SAFETY_GYM if sg else ALPHA_CODE_POLAMP
+    k = PRIOR_SAMPLES_SAFETY_GYM if sg else PRIOR_SAMPLES_POLAMP
+    values: dict[str, Any] = dict(_CODE_COMMON)
+    values.update(
+        alpha=ALPHA_PAPER if source == "paper" else alpha_code,
+        prior_samples=k,
+        subgoal=subgoal,
+    )
+    code = "authors' code"
+    sources = {name: code for name in values}
+    if source == "paper":
+        for name in ("alpha", "cost_limit", "lambda_init"):
+            sources[name] = "paper"
+        sources["prior_samples"] = f"{code} (not stated in the paper)"
+        sources["subgoal"] = f"{code} (temperature not stated in the paper)"
+    sources["hidden_sizes"] = "this repo's CPU scale (authors: 256x256)"
+    sources["batch_size"] = "this repo's CPU scale (authors: 2048, car 4096)"
+    values.update(overrides)
+    for name in overrides:
+        sources[name] = "this repo"
+    return Preset(
+        name=f"{family}/{source}",
+        family=family,
+        source=source,
+        config=SPEISConfig(**values),
+        sources=sources,
+    )
+
+
+PRESETS: dict[str, Preset] = {
+    p.name: p
+    for p in (
+        _preset("safety-gym", "paper"),
+        _preset("safety-gym", "authors-code"),
+        _preset("polamp", "paper"),
+        _preset("polamp", "authors-code"),
+    )
+}
+"""Every preset by name: ``"<family>/<source>"``."""
+
+
+def family_of_env(env_id: str) -> Family:
+    """The preset family of a SafeNav env id (POLAMP levels vs the Safety-Gym-style robots)."""
+    return "polamp" if "polamp" in env_id.lower() else "safety-gym"
+
+
+def get_preset(name: str) -> Preset:
+    """The preset called ``name``; ``ValueError`` listing the valid names otherwise."""
+    if name not in PRESETS:
+        raise ValueError(f"unknown SPEIS preset {name!r}; valid: {sorted(PRESETS)}")
+    return PRESETS[name]

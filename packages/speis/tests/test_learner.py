@@ -1,0 +1,178 @@
+"""The SPEIS learner: updates, the safety switch, checkpoints, inference."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+import torch
+from hypothesis import given
+from hypothesis import strategies as st
+from speis_strategies import EnvDims, hand_batch, make_learner, small_config
+
+from safe_sac import SAC, Learner, SACConfig
+from speis import PRESETS, SPEIS, SPEISConfig, family_of_env, get_preset
+
+
+def _params(learner: SPEIS) -> list[torch.Tensor]:
+    mods = [learner.nets.actor, learner.nets.critic, learner.target_actor, learner.subgoal_policy]
+    return [p.detach().clone() for m in mods for p in m.parameters()]
+
+
+def test_is_a_learner_and_requests_subgoal_candidates() -> None:
+    learner = make_learner()
+    assert isinstance(learner, Learner)
+    assert learner.batch_request.state_samples == learner.batch_request.batch_size == 8
+
+
+@pytest.mark.parametrize("safety", [True, False])
+def test_update_returns_finite_namespaced_metrics(safety: bool) -> None:
+    learner = make_learner(safety=safety)
+    before = _params(learner)
+    metrics = learner.update(hand_batch(8, 5, 2))
+    assert all(k.startswith(("train/", "subgoal/")) for k in metrics)
+    assert all(math.isfinite(v) for v in metrics.values())
+    for key in ("train/kl", "train/actor_loss", "train/critic_loss", "subgoal/loss"):
+        assert key in metrics
+    assert ("train/lambda" in metrics) is safety
+    assert ("train/cost_critic_loss" in metrics) is safety
+    after = _params(learner)
+    assert all(not torch.equal(a, b) for a, b in zip(before, after, strict=True))
+
+
+def test_safety_off_has_no_cost_critic_and_no_multiplier() -> None:
+    learner = make_learner(safety=False)
+    assert learner.nets.cost_heads == 0
+    assert learner._lambda() is None
+    learner.update(hand_batch(8, 5, 2))
+    learner.on_env_steps(10_000)
+    assert learner.on_epoch_end(50.0) == {}
+    tensors, meta = learner.state_dict()
+    assert not any(k.startswith("lagrange.") for k in tensors)
+    assert "lagrange" not in meta
+
+
+@given(st.integers(0, 10_000))
+def test_safety_off_ignores_costs_and_safety_on_does_not(seed: int) -> None:
+    """Two batches that differ only in cost: identical updates without safety, different with."""
+    a = hand_batch(8, 5, 2, seed=seed, cost_p=0.0)
+    b = dataclasses.replace(a, cost=torch.ones(8))
+    for safety in (False, True):
+        la, lb = make_learner(safety=safety), make_learner(safety=safety)
+        for _ in range(2):
+            la.update(a)
+            lb.update(b)
+        same = all(torch.equal(x, y) for x, y in zip(_params(la), _params(lb), strict=True))
+        assert same is (not safety)
+
+
+def test_per_step_lambda_rule_moves_lambda_every_k_steps() -> None:
+    learner = make_learner(lambda_interval_steps=10, lambda_lr=0.5)
+    batch = dataclasses.replace(hand_batch(8, 5, 2), cost=torch.ones(8))
+    lam0 = float(learner.lagrange.value)
+    learner.update(batch)
+    assert float(learner.lagrange.value) == lam0  # not due yet
+    learner.on_env_steps(10)
+    learner.update(batch)
+    assert learner.lambda_updates == 1
+    assert float(learner.lagrange.value) != lam0
+
+
+def test_inference_is_one_actor_forward_pass() -> None:
+    learner = make_learner()
+    calls: dict[str, int] = {"actor": 0, "target": 0, "subgoal": 0, "critic": 0}
+
+    def hook(name: str):  # type: ignore[no-untyped-def]
+        def count(*_: object) -> None:
+            calls[name] += 1
+
+        return count
+
+    learner.nets.actor.net.register_forward_hook(hook("actor"))
+    learner.target_actor.net.register_forward_hook(hook("target"))
+    learner.subgoal_policy.register_forward_hook(hook("subgoal"))
+    learner.nets.critic.register_forward_hook(hook("critic"))
+    action = learner.act(
+        np.zeros((1, 5), np.float32), np.ones((1, 5), np.float32), deterministic=True
+    )
+    assert action.shape == (1, 2) and np.all(np.abs(action) <= 1.0)
+    assert calls == {"actor": 1, "target": 0, "subgoal": 0, "critic": 0}
+
+
+@pytest.mark.parametrize("safety", [True, False])
+def test_save_load_round_trip_resumes_bit_exactly(tmp_path, safety: bool) -> None:  # type: ignore[no-untyped-def]
+    learner = make_learner(safety=safety)
+    for i in range(3):
+        learner.on_env_steps(10 * (i + 1))
+        learner.update(hand_batch(8, 5, 2, seed=i))
+    learner.save(tmp_path / "ck")
+    assert (tmp_path / "ck.safetensors").is_file() and (tmp_path / "ck.json").is_file()
+    loaded = SPEIS.load(tmp_path / "ck")
+    assert loaded.config == learner.config
+    assert all(torch.equal(x, y) for x, y in zip(_params(learner), _params(loaded), strict=True))
+    batch = hand_batch(8, 5, 2, seed=99)
+    learner.on_env_steps(40)
+    loaded.on_env_steps(40)
+    assert learner.update(batch) == loaded.update(batch)
+    assert all(torch.equal(x, y) for x, y in zip(_params(learner), _params(loaded), strict=True))
+
+
+def test_load_rejects_foreign_and_mismatched_checkpoints(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    SAC(EnvDims(5, 5, 2), SACConfig(hidden_sizes=(8,))).save(tmp_path / "sac")
+    with pytest.raises(ValueError, match="learner/sac"):
+        SPEIS.load(tmp_path / "sac")
+    with pytest.raises(ValueError, match="does not exist"):
+        SPEIS.load(tmp_path / "missing")
+    on = make_learner(safety=True)
+    tensors, meta = on.state_dict()
+    off = make_learner(safety=False)
+    with pytest.raises(ValueError, match="safety"):
+        off.load_state_dict(tensors, meta)
+
+
+def test_rejects_goals_not_in_state_layout_and_missing_candidates() -> None:
+    with pytest.raises(ValueError, match="goal_dim must equal obs_dim"):
+        SPEIS(EnvDims(5, 3, 2), small_config())
+    learner = make_learner()
+    with pytest.raises(ValueError, match="state_samples"):
+        learner.update(dataclasses.replace(hand_batch(8, 5, 2), state_samples=None))
+
+
+def test_config_validation_and_json_round_trip() -> None:
+    with pytest.raises(ValueError, match="learn_alpha"):
+        SPEISConfig(learn_alpha=True)
+    with pytest.raises(ValueError, match="prior_samples"):
+        SPEISConfig(prior_samples=0)
+    with pytest.raises(ValueError, match="prior_tau"):
+        SPEISConfig(prior_tau=1.5)
+    cfg = small_config(safety=False, prior_tau=0.01)
+    assert SPEISConfig.from_json(cfg.to_json()) == cfg
+    with pytest.raises(ValueError, match="unknown"):
+        SPEISConfig.from_json({**cfg.to_json(), "entropy": 1})
+
+
+def test_presets_carry_the_paper_and_code_values_with_sources() -> None:
+    assert set(PRESETS) == {
+        "safety-gym/paper",
+        "safety-gym/authors-code",
+        "polamp/paper",
+        "polamp/authors-code",
+    }
+    expected = {  # (alpha, temperature, K)
+        "safety-gym/paper": (0.5, 0.05, 20),
+        "safety-gym/authors-code": (0.05, 0.05, 20),
+        "polamp/paper": (0.5, 0.29, 10),
+        "polamp/authors-code": (1.76, 0.29, 10),
+    }
+    for name, (alpha, temperature, k) in expected.items():
+        preset = get_preset(name)
+        cfg = preset.config
+        assert (cfg.alpha, cfg.subgoal.temperature, cfg.prior_samples) == (alpha, temperature, k)
+        assert (cfg.cost_limit, cfg.lambda_init) == (3.0, 0.5)
+        assert preset.sources["alpha"] == ("paper" if preset.source == "paper" else "authors' code")
+    with pytest.raises(ValueError, match="valid"):
+        get_preset("doggo")
+    assert family_of_env("SafeNav/PolampLevel2-v0") == "polamp"
+    assert family_of_env("SafeNav/PointGoal-v0") == "safety-gym"
