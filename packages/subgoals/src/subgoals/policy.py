@@ -59,14 +59,17 @@ class LaplaceSubgoalPolicy(nn.Module):
         self.hidden_sizes = hidden
         self.log_scale_min = float(log_scale_min)
         self.log_scale_max = float(log_scale_max)
-        layers: list[nn.Module] = []
-        width = 2 * state_dim
-        for h in hidden:
-            layers += [nn.Linear(width, h), nn.ReLU()]
-            width = h
-        self.trunk = nn.Sequential(*layers)
-        # One head for mean and log-scale (the two linear maps of RIS, fused into one matmul).
-        self.head = nn.Linear(width, 2 * state_dim)
+        # nn.Linear draws a default initialisation from the global RNG; fork_rng restores that
+        # state afterwards, and reset_parameters re-draws every weight from ``seed``.
+        with torch.random.fork_rng(devices=[]):
+            layers: list[nn.Module] = []
+            width = 2 * state_dim
+            for h in hidden:
+                layers += [nn.Linear(width, h), nn.ReLU()]
+                width = h
+            self.trunk = nn.Sequential(*layers)
+            # One head for mean and log-scale (RIS's two linear maps fused into one matmul).
+            self.head = nn.Linear(width, 2 * state_dim)
         self.reset_parameters(seed)
 
     @classmethod
