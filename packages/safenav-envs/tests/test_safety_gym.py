@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import json
 import math
 import os
+import subprocess
+import sys
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported (also set in conftest)
 
@@ -370,14 +373,33 @@ def test_safety_gymnasium_six_tuple() -> None:
     assert cost == info["cost"] and isinstance(cost, float)
 
 
-@pytest.mark.parametrize("camera", ["overview", "track"])
-def test_headless_render(camera: str) -> None:
+_RENDER = """
+import json, sys
+import gymnasium as gym
+import numpy as np
+import safenav_envs
+frames = {}
+for camera in ("overview", "track"):
     env = gym.make("SafeNav/CarGoal-v0", render_mode="rgb_array", width=96, height=64, camera=camera)
     env.reset(seed=0)
     frame = env.render()
-    assert isinstance(frame, np.ndarray) and frame.shape == (64, 96, 3) and frame.dtype == np.uint8
-    assert frame.std() > 5  # a real picture, not a blank buffer
+    frames[camera] = [list(frame.shape), str(frame.dtype), float(frame.std())]
     env.close()
+print(json.dumps(frames))
+"""
+
+
+def test_headless_render() -> None:
+    # In a child process: Mesa's software EGL (llvmpipe) loads LLVM, and a later import of triton
+    # (torch._dynamo) in the same process segfaults, which would take the whole test session down.
+    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    env.pop("DISPLAY", None)
+    out = subprocess.run([sys.executable, "-c", _RENDER], env=env, capture_output=True, text=True, timeout=240)
+    assert out.returncode == 0, out.stderr[-2000:]
+    frames = json.loads(out.stdout.strip().splitlines()[-1])
+    for shape, dtype, std in frames.values():
+        assert shape == [64, 96, 3] and dtype == "uint8"
+        assert std > 5  # a real picture, not a blank buffer
 
 
 def test_top_down_plot(tmp_path) -> None:  # type: ignore[no-untyped-def]

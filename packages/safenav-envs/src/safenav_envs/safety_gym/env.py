@@ -11,6 +11,7 @@ by source), ``collision``, ``is_success`` and ``clearance``.
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 from typing import Any
 
@@ -49,13 +50,14 @@ def goal_spaces(dim: int) -> spaces.Dict:
 
 
 def check_action(action: Any, dim: int) -> NDArray[np.float64]:
-    """Action as float64 ``(dim,)``-compatible array, clipped to [-1, 1]; NaN/inf raise ``ValueError``."""
+    """Action as a float64 array of shape ``(..., dim)``; NaN/inf raise ``ValueError``. Out-of-range
+    values are clipped to [-1, 1] by :meth:`RobotConfig.apply_action`."""
     a = np.asarray(action, dtype=np.float64)
     if a.shape[-1:] != (dim,):
         raise ValueError(f"action must have shape (..., {dim}), got {a.shape}")
-    if not np.all(np.isfinite(a)):
+    if not np.isfinite(a).all():
         raise ValueError(f"action must be finite, got {a!r}")
-    return np.clip(a, -1.0, 1.0)
+    return a
 
 
 class GoalRewardMixin:
@@ -139,7 +141,12 @@ class SafetyGoalEnv(GoalRewardMixin, gym.Env[Obs, NDArray[np.float32]]):
         self._qpos = self.data.qpos.reshape(1, -1)
         self._qvel = self.data.qvel.reshape(1, -1)
         self._ctrl = self.data.ctrl.reshape(1, -1)
-        self._sensors = self.data.sensordata.reshape(1, -1)
+        self._views = self.scene.frame_views(self.data.sensordata.reshape(1, -1))
+        self._half = self.scene.half_extent
+        self._action_dim, self._substeps = self.robot.action_dim, self.robot.substeps
+        self._apply_action = self.robot.apply_action
+        self._goal_xy = (0.0, 0.0)
+        self._near_goal_r2 = (self.config.goal_radius + 1e-3) ** 2
         self._state = np.zeros((1, dim), dtype=np.float32)
         self._goal = np.zeros((1, dim), dtype=np.float32)
         self._hazards = np.zeros((1, self.config.num_hazards, 2))
@@ -165,16 +172,17 @@ class SafetyGoalEnv(GoalRewardMixin, gym.Env[Obs, NDArray[np.float32]]):
         mujoco.mj_resetData(self.model, self.data)
         self.data.qpos[:] = self.scene.initial_qpos(task)
         mujoco.mj_forward(self.model, self.data)
-        self.scene.goal_state(task.goal_xy[None], task.start_xy[None], self._hazards, self._goal)
+        self.scene.goal_state([task], self._goal)
+        self._goal_xy = (float(self._goal[0, 0]), float(self._goal[0, 1]))
         obs, info = self._observe()
         return obs, info
 
     def step(self, action: Any) -> tuple[Obs, float, bool, bool, dict[str, Any]]:
         if self.task is None:
             raise RuntimeError("call reset() before step()")
-        a = check_action(action, self.robot.action_dim).reshape(1, -1)
-        self.robot.apply_action(a, self._ctrl, self._qvel)
-        mujoco.mj_step(self.model, self.data, self.robot.substeps)
+        a = check_action(action, self._action_dim).reshape(1, -1)
+        self._apply_action(a, self._ctrl, self._qvel)
+        mujoco.mj_step(self.model, self.data, self._substeps)
         obs, info = self._observe()
         collision = info["collision"]
         success = info["is_success"]
@@ -182,21 +190,30 @@ class SafetyGoalEnv(GoalRewardMixin, gym.Env[Obs, NDArray[np.float32]]):
         return obs, reward, bool(success or collision), False, info
 
     def _observe(self) -> tuple[Obs, dict[str, Any]]:
+        # The batched maths with B = 1 (bit-identical to the vector env); the safety scalars are
+        # the same IEEE operations as GoalScene.safety on Python floats (sqrt is correctly rounded).
         scene = self.scene
-        cos_sin = None if self.robot.heading_mode == "none" else scene.heading(self._qpos)
-        clearance, collision = scene.state(self._qpos[:, 0:2], cos_sin, self._sensors, self._hazards, self._state)
+        d2 = scene.state(self._views, self._hazards, self._state)
+        x, y = self._views.xy[0].tolist()
+        clear = math.sqrt(d2.min()) - self.config.hazard_radius if d2.size else math.inf
+        collision = clear < 0.0 or abs(x) > self._half or abs(y) > self._half
         state = self._state[0].copy()
         goal = self._goal[0].copy()
-        clear = float(clearance[0])
         cost = 1.0 if clear <= self.config.safety_margin else 0.0
         info = {
             "cost": cost,
             "cost_hazards": cost,
-            "collision": bool(collision[0]),
-            "is_success": bool(scene.success(state, goal)) and not bool(collision[0]),
+            "collision": collision,
+            "is_success": not collision and self._near_goal(x, y) and bool(scene.success(state, goal)),
             "clearance": clear,
         }
         return {"observation": state, "achieved_goal": state.copy(), "desired_goal": goal}, info
+
+    def _near_goal(self, x: float, y: float) -> bool:
+        """Cheap float64 pre-check: False only when the robot is clearly (1 mm) outside the goal
+        radius, so that the exact float32 test shared with ``compute_reward`` decides every other case."""
+        dx, dy = x - self._goal_xy[0], y - self._goal_xy[1]
+        return dx * dx + dy * dy <= self._near_goal_r2
 
     # ------------------------------------------------------------------ rendering
     def render(self, camera: str | None = None) -> NDArray[np.uint8] | None:  # type: ignore[override]

@@ -97,7 +97,9 @@ class RobotConfig:
     def apply_action(
         self, action: NDArray[np.float64], ctrl: NDArray[np.float64], qvel: NDArray[np.float64]
     ) -> None:
-        """Write clipped actions ``(B, action_dim)`` into ``ctrl`` ``(B, nu)`` (or ``qvel``)."""
+        """Write finite actions ``(B, action_dim)`` into ``ctrl`` ``(B, nu)`` (or ``qvel``), clipped
+        to [-1, 1]: motor robots leave the clipping to MuJoCo (every actuator has ``ctrlrange``
+        [-1, 1] and ``ctrllimited``, which clamps the control exactly as ``np.clip`` would)."""
         ctrl[...] = action
 
 
@@ -504,7 +506,7 @@ class SweepConfig(RobotConfig):
     def apply_action(
         self, action: NDArray[np.float64], ctrl: NDArray[np.float64], qvel: NDArray[np.float64]
     ) -> None:
-        qvel[:, 0:2] = action * self.max_speed
+        qvel[:, 0:2] = np.minimum(np.maximum(action, -1.0), 1.0) * self.max_speed
 
 
 ROBOTS: dict[str, type[RobotConfig]] = {

@@ -29,7 +29,7 @@ Dimensions: point 24, car 26, doggo 52, sweep 10 (goal-conditioned totals, state
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
@@ -38,11 +38,31 @@ from numpy.typing import NDArray
 from safenav_envs.safety_gym.robots import RobotConfig
 from safenav_envs.safety_gym.task import GoalTask, GoalTaskConfig, sample_hazards, sample_task
 
-__all__ = ["GoalScene", "StateLayout", "goal_in_robot_frame"]
+__all__ = ["FrameViews", "GoalScene", "StateLayout", "goal_in_robot_frame"]
 
 HAZARD_RGBA = [0.23, 0.35, 0.61, 1.0]
 GOAL_RGBA = [0.12, 0.8, 0.25, 0.6]
 _REST_SECONDS = 1.0
+
+
+@dataclass(frozen=True)
+class FrameViews:
+    """Per-row pose inputs of :meth:`GoalScene.state` (views into sensordata)."""
+
+    xy: NDArray[np.float64]
+    """(B, 2) robot centre."""
+    heading: NDArray[np.float64] | None
+    """(B, 2) the robot's x-axis in the world xy-plane (None for sweep)."""
+    axes: NDArray[np.float64] | None
+    """(B, 2, 2) rows: the robot's x and y axes (world x, y components)."""
+    robot: NDArray[np.float64]
+    """(B, nsensor) the robot's own sensors."""
+    xy_b: NDArray[np.float64] = field(init=False)
+    axes_b: NDArray[np.float64] | None = field(init=False)
+
+    def __post_init__(self) -> None:  # broadcast views, made once (they stay live)
+        object.__setattr__(self, "xy_b", self.xy[:, None, :])
+        object.__setattr__(self, "axes_b", None if self.axes is None else self.axes[:, None, :, :])
 
 
 @dataclass(frozen=True)
@@ -95,6 +115,15 @@ class GoalScene:
         spec.visual.headlight.ambient = [0.4, 0.4, 0.4]
         half = config.arena_size / 2
         self._build_world(spec, half)
+        # Frame sensors first: sensordata = [framepos (3), framexaxis (3), frameyaxis (3), robot's].
+        # The state's xy, heading and robot-frame hazard vectors come from them, computed by MuJoCo
+        # in C (so the single and the batched env share every transcendental function).
+        frame = [("framepos", mujoco.mjtSensor.mjSENS_FRAMEPOS)]
+        if robot.heading_mode != "none":
+            frame += [("framexaxis", mujoco.mjtSensor.mjSENS_FRAMEXAXIS), ("frameyaxis", mujoco.mjtSensor.mjSENS_FRAMEYAXIS)]
+        for name, kind in frame:
+            spec.add_sensor(name=f"robot_{name}", type=kind, objtype=mujoco.mjtObj.mjOBJ_SITE, objname="robot")
+        self.frame_dim = 3 * len(frame)
         sensor_layout = robot.build(spec)
         # a camera that follows the robot from behind-left, looking at its centre of mass
         spec.body("robot").add_camera(
@@ -108,7 +137,8 @@ class GoalScene:
         )
         self.goal_geom = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, "goal")
         self.half_extent = half
-        self.nsensor = int(self.model.nsensordata)
+        self.nsensor = int(self.model.nsensordata) - self.frame_dim
+        """Number of the robot's own sensor values (after the frame sensors)."""
 
         fields: dict[str, slice] = {"xy": slice(0, 2)}
         pos = 2
@@ -134,6 +164,10 @@ class GoalScene:
             else sample_hazards(config, np.random.default_rng(config.fixed_hazards_seed))
         )
         self._validation: list[GoalTask] | None = None
+        self._row_cache: dict[int, NDArray[np.intp]] = {}
+        self._k = config.num_observed_hazards
+        self._hazard_slice = self.layout["hazards"]
+        self._quat = robot.heading_mode == "quat"
 
     # ------------------------------------------------------------------ model
     def _build_world(self, spec: mujoco.MjSpec, half: float) -> None:
@@ -176,7 +210,7 @@ class GoalScene:
         mujoco.mj_forward(self.model, data)
         n = max(1, round(_REST_SECONDS / self.model.opt.timestep))
         mujoco.mj_step(self.model, data, n)
-        rest = np.array(data.sensordata, dtype=np.float64)
+        rest = np.array(data.sensordata[self.frame_dim :], dtype=np.float64)
         if self.robot.heading_mode == "none" or not self.nsensor:
             return rest
         vel = [f for f in ("velocimeter", "gyro", "wheel_velocities", "joint_velocities") if f in self.layout.fields]
@@ -222,75 +256,78 @@ class GoalScene:
         return list(self._validation)
 
     # ------------------------------------------------------------------ batched maths
-    def heading(self, qpos: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """(cos θ, sin θ) of the robots' yaw, each (B,)."""
-        if self.robot.heading_mode == "hinge":
-            ang = qpos[:, 2]
-            return np.cos(ang), np.sin(ang)
-        w, x, y, z = qpos[:, 3], qpos[:, 4], qpos[:, 5], qpos[:, 6]
-        fx = 1.0 - 2.0 * (y * y + z * z)
-        fy = 2.0 * (x * y + w * z)
-        norm = np.sqrt(fx * fx + fy * fy) + 1e-12
-        return fx / norm, fy / norm
+    def frame_views(self, sensordata: NDArray[np.float64]) -> FrameViews:
+        """Views of a ``(B, nsensordata)`` sensor array: xy, heading and axes, robot sensors."""
+        b = sensordata.shape[0]
+        xy = sensordata[:, 0:2]
+        robot = sensordata[:, self.frame_dim :]
+        if self.robot.heading_mode == "none":
+            return FrameViews(xy, None, None, robot)
+        axes = sensordata[:, 3:9].reshape(b, 2, 3)[:, :, 0:2]  # rows: robot x and y axes (world xy)
+        return FrameViews(xy, sensordata[:, 3:5], axes, robot)
 
-    def state(
-        self,
-        xy: NDArray[np.float64],
-        cos_sin: tuple[NDArray[np.float64], NDArray[np.float64]] | None,
-        sensors: NDArray[np.float64],
-        hazards: NDArray[np.float64],
-        out: NDArray[np.float32],
-    ) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
-        """Fill ``out`` (B, dim) with the state; return (clearance (B,), collision (B,)).
+    def state(self, views: FrameViews, hazards: NDArray[np.float64], out: NDArray[np.float32]) -> NDArray[np.float64]:
+        """Fill ``out`` (B, dim) with the state; return the squared distances (B, n) to the hazards.
 
-        clearance = distance from the robot centre to the nearest hazard edge (negative inside);
-        collision = centre inside a hazard or outside the arena.
+        The hazard vectors are R^T (p_hazard - p_robot) restricted to x, y: the robot-frame
+        coordinates of the hazard centres (at the robot's height), nearest first.
         """
-        cfg = self.config
-        rel = hazards - xy[:, None, :]  # (B, n, 2)
-        d2 = np.einsum("bni,bni->bn", rel, rel)
+        xy = views.xy
+        rel = hazards - views.xy_b  # (B, n, 2)
+        d2: NDArray[np.float64] = np.add.reduce(rel * rel, axis=-1)  # (B, n)
         out[:, 0:2] = xy
-        if cos_sin is not None:
-            c, s = cos_sin
-            out[:, 2] = c
-            out[:, 3] = s
+        if views.heading is not None:
+            h = views.heading
+            if self._quat:  # a tilted body: normalize its projected x-axis
+                h = h / np.sqrt(np.add.reduce(h * h, axis=1))[:, None]
+            out[:, 2:4] = h
         if self.nsensor:
-            out[:, self._sensor_slice] = sensors
-        k = cfg.num_observed_hazards
-        hs = self.layout["hazards"]
+            out[:, self._sensor_slice] = views.robot
+        k = self._k
         if k:
             order = np.argsort(d2, axis=1, kind="stable")[:, :k]
-            near = np.take_along_axis(rel, order[:, :, None], axis=1)  # (B, k, 2)
-            if cos_sin is None:
-                out[:, hs] = near.reshape(near.shape[0], -1)
-            else:
-                c2, s2 = c[:, None], s[:, None]
-                out[:, hs.start : hs.stop : 2] = c2 * near[..., 0] + s2 * near[..., 1]
-                out[:, hs.start + 1 : hs.stop : 2] = c2 * near[..., 1] - s2 * near[..., 0]
-        if d2.shape[1]:
-            clearance = np.sqrt(d2.min(axis=1)) - cfg.hazard_radius
-        else:
-            clearance = np.full(xy.shape[0], np.inf)
-        outside = np.abs(xy).max(axis=1) > self.half_extent
-        collision = (clearance < 0.0) | outside
-        return clearance, collision
+            rows = self._row_cache.get(xy.shape[0])
+            if rows is None:
+                rows = self._row_cache[xy.shape[0]] = np.arange(xy.shape[0])[:, None]
+            near = rel[rows, order]  # (B, k, 2)
+            if views.axes_b is not None:  # world -> robot frame: dot with each robot axis
+                near = np.add.reduce(near[:, :, None, :] * views.axes_b, axis=-1)
+            out[:, self._hazard_slice] = near.reshape(near.shape[0], 2 * k)
+        return d2
 
-    def goal_state(self, task_goal: NDArray[np.float64], start: NDArray[np.float64], hazards: NDArray[np.float64], out: NDArray[np.float32]) -> None:
-        """Fill ``out`` (B, dim) with the goal configuration: the robot at rest at the goal, facing
-        away from the start (the heading it would arrive with on a straight line)."""
-        d = task_goal - start
-        ang = np.arctan2(d[:, 1], d[:, 0])
-        cos_sin = None if self.robot.heading_mode == "none" else (np.cos(ang), np.sin(ang))
-        sensors = np.broadcast_to(self.rest_sensors, (task_goal.shape[0], self.nsensor)).copy()
-        if cos_sin is not None and self._mag_slice is not None:
-            c, s = cos_sin
-            m = self._mag_slice.start - self._sensor_slice.start
-            mx, my = self._magnetic[0], self._magnetic[1]
-            sensors[:, m] = c * mx + s * my
-            sensors[:, m + 1] = -s * mx + c * my
-        self.state(task_goal, cos_sin, sensors, hazards, out)
+    def safety(self, d2: NDArray[np.float64], xy: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+        """(clearance (B,), collision (B,)): distance from the robot centre to the nearest hazard
+        edge (negative inside one); collision = centre inside a hazard or outside the arena."""
+        if d2.shape[1]:
+            clearance = np.sqrt(np.minimum.reduce(d2, axis=1)) - self.config.hazard_radius
+        else:
+            clearance = np.full(d2.shape[0], np.inf)
+        outside = np.maximum.reduce(np.abs(xy), axis=1) > self.half_extent
+        return clearance, (clearance < 0.0) | outside
+
+    def goal_state(self, tasks: list[GoalTask], out: NDArray[np.float32]) -> None:
+        """Fill ``out`` (len(tasks), dim) with each goal configuration: the robot at rest at the goal,
+        facing away from the start (the heading it would arrive with on a straight line)."""
+        b = len(tasks)
+        xy = np.array([t.goal_xy for t in tasks], dtype=np.float64)
+        hazards = np.array([t.hazards for t in tasks], dtype=np.float64).reshape(b, -1, 2)
+        robot = np.broadcast_to(self.rest_sensors, (b, self.nsensor)).copy()
+        if self.robot.heading_mode == "none":
+            views = FrameViews(xy, None, None, robot)
+        else:
+            angles = [math.atan2(t.goal_xy[1] - t.start_xy[1], t.goal_xy[0] - t.start_xy[0]) for t in tasks]
+            cs = np.array([(math.cos(a), math.sin(a)) for a in angles], dtype=np.float64)
+            c, s = cs[:, 0], cs[:, 1]
+            axes = np.stack([np.stack([c, s], axis=1), np.stack([-s, c], axis=1)], axis=1)
+            if self._mag_slice is not None:
+                m = self._mag_slice.start - self._sensor_slice.start
+                mx, my = self._magnetic[0], self._magnetic[1]
+                robot[:, m] = c * mx + s * my
+                robot[:, m + 1] = -s * mx + c * my
+            views = FrameViews(xy, cs, axes, robot)
+        self.state(views, hazards, out)
 
     def success(self, achieved: NDArray[np.floating], desired: NDArray[np.floating]) -> NDArray[np.bool_]:
         """xy distance ≤ goal_radius, elementwise over any leading axes."""
         d = np.asarray(achieved)[..., 0:2] - np.asarray(desired)[..., 0:2]
-        return np.asarray(np.sqrt(np.sum(d * d, axis=-1)) <= self.config.goal_radius)
+        return np.asarray(np.sqrt(np.add.reduce(d * d, axis=-1)) <= self.config.goal_radius)

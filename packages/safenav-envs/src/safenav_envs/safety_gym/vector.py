@@ -81,7 +81,7 @@ class SafetyGoalVectorEnv(GoalRewardMixin, VectorEnv[Obs, NDArray[np.float32], N
         self._qpos = self.batch.bind("qpos")
         self._qvel = self.batch.bind("qvel")
         self._ctrl = self.batch.bind("ctrl")
-        self._sensors = self.batch.bind("sensordata") if self.scene.nsensor else np.zeros((num_envs, 0))
+        self._views = self.scene.frame_views(self.batch.bind("sensordata"))
         dim = self.scene.layout.dim
         self.single_observation_space = goal_spaces(dim)
         self.observation_space = batch_space(self.single_observation_space, num_envs)
@@ -91,7 +91,6 @@ class SafetyGoalVectorEnv(GoalRewardMixin, VectorEnv[Obs, NDArray[np.float32], N
         self._state = np.zeros((num_envs, dim), dtype=np.float32)
         self._goal = np.zeros((num_envs, dim), dtype=np.float32)
         self._hazards = np.zeros((num_envs, self.config.num_hazards, 2))
-        self._starts = np.zeros((num_envs, 2))
         self._elapsed = np.zeros(num_envs, dtype=np.int64)
         self._needs_reset = np.zeros(num_envs, dtype=bool)
         self._rngs: list[np.random.Generator] = [seeding.np_random(None)[0] for _ in range(num_envs)]
@@ -171,18 +170,16 @@ class SafetyGoalVectorEnv(GoalRewardMixin, VectorEnv[Obs, NDArray[np.float32], N
             self.tasks[i] = task
             self._qpos[i] = self.scene.initial_qpos(task)
             self._hazards[i] = task.hazards
-            self._starts[i] = task.start_xy
         self.batch.forward(ids)
-        goal_xy = np.stack([t.goal_xy for t in tasks])
         out = np.zeros((ids.size, self.scene.layout.dim), dtype=np.float32)
-        self.scene.goal_state(goal_xy, self._starts[ids], self._hazards[ids], out)
+        self.scene.goal_state(tasks, out)
         self._goal[ids] = out
         self._elapsed[ids] = 0
 
     def _observe(self) -> tuple[Obs, dict[str, Any], NDArray[np.bool_]]:
         scene = self.scene
-        cos_sin = None if self.robot.heading_mode == "none" else scene.heading(self._qpos)
-        clearance, collision = scene.state(self._qpos[:, 0:2], cos_sin, self._sensors, self._hazards, self._state)
+        d2 = scene.state(self._views, self._hazards, self._state)
+        clearance, collision = scene.safety(d2, self._views.xy)
         success = scene.success(self._state, self._goal) & ~collision
         cost = (clearance <= self.config.safety_margin).astype(np.float64)
         ones = np.ones(self.num_envs, dtype=bool)
