@@ -36,7 +36,11 @@ import safenav_envs  # noqa: F401  (registers the ids)
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_VENV = ROOT / ".bench" / "safety-gymnasium-py310"
-SG_IDS = {"point": "SafetyPointGoal1-v0", "car": "SafetyCarGoal1-v0", "doggo": "SafetyDoggoGoal1-v0"}
+SG_IDS = {
+    "point": "SafetyPointGoal1-v0",
+    "car": "SafetyCarGoal1-v0",
+    "doggo": "SafetyDoggoGoal1-v0",
+}
 
 SG_SCRIPT = r"""
 import json, sys, time, warnings
@@ -80,7 +84,9 @@ def ensure_sg_venv(venv: Path) -> Path:
     env = {**os.environ, "PYENV_VERSION": "3.11.7:3.10.13"}
     subprocess.run(["uv", "venv", "-q", "-p", "3.10", str(venv)], check=True, env=env)
     subprocess.run(
-        ["uv", "pip", "install", "-q", "--python", str(python), "safety-gymnasium==1.0.0"], check=True, env=env
+        ["uv", "pip", "install", "-q", "--python", str(python), "safety-gymnasium==1.0.0"],
+        check=True,
+        env=env,
     )
     return python
 
@@ -88,7 +94,11 @@ def ensure_sg_venv(venv: Path) -> Path:
 def bench_single(env_id: str, steps: int, seed: int) -> float:
     env = gym.make(env_id)
     env.reset(seed=seed)
-    acts = np.random.default_rng(seed).uniform(-1, 1, (steps, *env.action_space.shape)).astype(np.float32)
+    acts = (
+        np.random.default_rng(seed)
+        .uniform(-1, 1, (steps, *env.action_space.shape))
+        .astype(np.float32)
+    )
     t = time.perf_counter()
     for a in acts:
         _, _, terminated, truncated, _ = env.step(a)
@@ -121,7 +131,11 @@ def bench_raw(env_id: str, steps: int, seed: int) -> float:
 def bench_batched(env_id: str, num_envs: int, steps: int, seed: int, nthread: int) -> float:
     venv = gym.make_vec(env_id, num_envs=num_envs, nthread=nthread)
     venv.reset(seed=seed)
-    acts = np.random.default_rng(seed).uniform(-1, 1, (steps, *venv.action_space.shape)).astype(np.float32)
+    acts = (
+        np.random.default_rng(seed)
+        .uniform(-1, 1, (steps, *venv.action_space.shape))
+        .astype(np.float32)
+    )
     t = time.perf_counter()
     for a in acts:
         venv.step(a)
@@ -131,16 +145,22 @@ def bench_batched(env_id: str, num_envs: int, steps: int, seed: int, nthread: in
 def bench_sg(python: Path, robot: str, steps: int, resets: int) -> dict[str, float]:
     out = subprocess.run(
         [str(python), "-c", SG_SCRIPT, SG_IDS[robot], str(steps), str(resets)],
-        check=True, capture_output=True, text=True,
+        check=True,
+        capture_output=True,
+        text=True,
     )
     return dict(json.loads(out.stdout.strip().splitlines()[-1]))
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--robots", nargs="+", default=["point", "car", "doggo", "sweep"])
     parser.add_argument("--reps", type=int, default=5)
-    parser.add_argument("--steps", type=int, default=4000, help="env steps per single-env measurement")
+    parser.add_argument(
+        "--steps", type=int, default=4000, help="env steps per single-env measurement"
+    )
     parser.add_argument("--num-envs", type=int, default=64)
     parser.add_argument("--nthread", type=int, default=0, help="batch threads (0: all CPUs)")
     parser.add_argument("--sg-steps", type=int, default=1000)
@@ -163,7 +183,13 @@ def main() -> None:
             add(robot, "single", bench_single(env_id, steps, rep))
             add(robot, "raw", bench_raw(env_id, steps, rep))
             add(robot, "reset_ms", bench_reset(env_id, 200))
-            add(robot, "batched", bench_batched(env_id, args.num_envs, max(20, steps // args.num_envs), rep, args.nthread))
+            add(
+                robot,
+                "batched",
+                bench_batched(
+                    env_id, args.num_envs, max(20, steps // args.num_envs), rep, args.nthread
+                ),
+            )
             if python is not None and robot in SG_IDS:
                 sg = bench_sg(python, robot, args.sg_steps, args.sg_resets)
                 for k, v in sg.items():
@@ -171,8 +197,10 @@ def main() -> None:
         print(f"repetition {rep + 1}/{args.reps} done", file=sys.stderr, flush=True)
 
     med = {r: {k: statistics.median(v) for k, v in d.items()} for r, d in results.items()}
-    print(f"\nMuJoCo Goal tasks: medians of {args.reps} interleaved repetitions, env steps/s "
-          f"(batched: per env step, {args.num_envs} envs, nthread={args.nthread}); mujoco {mujoco.__version__}\n")
+    print(
+        f"\nMuJoCo Goal tasks: medians of {args.reps} interleaved repetitions, env steps/s "
+        f"(batched: per env step, {args.num_envs} envs, nthread={args.nthread}); mujoco {mujoco.__version__}\n"
+    )
     head = "| robot | single | raw mj_step | single/raw | reset ms | batched | batched/single |"
     sep = "|---|---:|---:|---:|---:|---:|---:|"
     if python is not None:
@@ -181,12 +209,16 @@ def main() -> None:
     print(head)
     print(sep)
     for robot, m in med.items():
-        row = (f"| {robot} | {m['single']:,.0f} | {m['raw']:,.0f} | {m['single'] / m['raw']:.0%} | "
-               f"{m['reset_ms']:.3f} | {m['batched']:,.0f} | {m['batched'] / m['single']:.2f}× |")
+        row = (
+            f"| {robot} | {m['single']:,.0f} | {m['raw']:,.0f} | {m['single'] / m['raw']:.0%} | "
+            f"{m['reset_ms']:.3f} | {m['batched']:,.0f} | {m['batched'] / m['single']:.2f}× |"
+        )
         if python is not None:
             if "sg_single" in m:
-                row += (f" {m['sg_single']:,.0f} | {m['sg_raw']:,.0f} | {m['sg_reset_ms']:.0f} | "
-                        f"{m['single'] / m['sg_single']:.1f}× |")
+                row += (
+                    f" {m['sg_single']:,.0f} | {m['sg_raw']:,.0f} | {m['sg_reset_ms']:.0f} | "
+                    f"{m['single'] / m['sg_single']:.1f}× |"
+                )
             else:
                 row += " – | – | – | – |"
         print(row)

@@ -27,7 +27,9 @@ from safenav_envs.safety_gym.plot import plot_goal_episode
 OUT = Path(__file__).parent
 
 
-def controller(robot: str, obs: dict[str, np.ndarray], layout, rng: np.random.Generator) -> np.ndarray:
+def controller(
+    robot: str, obs: dict[str, np.ndarray], layout, rng: np.random.Generator
+) -> np.ndarray:
     rel = goal_in_robot_frame(obs["observation"], obs["desired_goal"], layout)
     if robot == "sweep":
         return np.clip(2.0 * rel, -1, 1)
@@ -43,7 +45,9 @@ def controller(robot: str, obs: dict[str, np.ndarray], layout, rng: np.random.Ge
 
 def main() -> None:
     for robot in ("point", "car", "doggo", "sweep"):
-        env = gym.make(f"SafeNav/{robot.capitalize()}Goal-v0", render_mode="rgb_array", width=480, height=360)
+        env = gym.make(
+            f"SafeNav/{robot.capitalize()}Goal-v0", render_mode="rgb_array", width=480, height=360
+        )
         obs, info = env.reset(seed=0)
         base = env.unwrapped
         rng = np.random.default_rng(0)
@@ -58,9 +62,16 @@ def main() -> None:
                 break
         if frame is None:
             frame = np.concatenate([base.render(), base.render(camera="track")], axis=1)
-        outcome = "reached the goal" if info["is_success"] else ("collided" if info["collision"] else "running")
+        outcome = (
+            "reached the goal"
+            if info["is_success"]
+            else ("collided" if info["collision"] else "running")
+        )
         plot_goal_episode(
-            base.task, base.config, trajectory=np.array(xy), robot_radius=base.robot.footprint_radius,
+            base.task,
+            base.config,
+            trajectory=np.array(xy),
+            robot_radius=base.robot.footprint_radius,
             title=f"SafeNav/{robot.capitalize()}Goal-v0, seed 0 ({len(xy) - 1} steps, {outcome})",
             path=OUT / f"safety_gym_{robot}_scene.png",
         )

@@ -4,7 +4,7 @@ import sys
 # MuJoCo chooses its OpenGL backend on first import: render headless (CI has no display) via EGL.
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-from hypothesis import HealthCheck, settings  # noqa: E402
+from hypothesis import HealthCheck, settings
 
 sys.path.insert(0, os.path.dirname(__file__))
 

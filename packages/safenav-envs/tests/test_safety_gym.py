@@ -40,7 +40,9 @@ def envs() -> dict[str, SafetyGoalEnv]:
     return {robot: SafetyGoalEnv(robot) for robot in ROBOTS}
 
 
-def _task(env: SafetyGoalEnv, start: tuple[float, float], heading: float = 0.0, goal=(1.5, 1.5)) -> GoalTask:
+def _task(
+    env: SafetyGoalEnv, start: tuple[float, float], heading: float = 0.0, goal=(1.5, 1.5)
+) -> GoalTask:
     hazards = env.scene.sample_task(np.random.default_rng(0)).hazards
     return GoalTask.make(hazards, start, heading, goal)
 
@@ -70,7 +72,7 @@ def test_same_seed_same_rollout(env_id: str) -> None:
     a, b = gym.make(env_id), gym.make(env_id)
     rng = np.random.default_rng(5)
     oa, _ = a.reset(seed=11)
-    ob, _ = b.reset(seed=11)
+    _ob, _ = b.reset(seed=11)
     for _ in range(150):
         act = rng.uniform(-1, 1, a.action_space.shape).astype(np.float32)
         ra, rb = a.step(act), b.step(act)
@@ -104,8 +106,12 @@ def test_layout_and_goal_state(envs: dict[str, SafetyGoalEnv]) -> None:
         goal = obs["desired_goal"]
         np.testing.assert_allclose(goal[layout["xy"]], env.task.goal_xy, atol=1e-6)
         if "heading" in layout.fields:
-            np.testing.assert_allclose(np.hypot(*obs["observation"][layout["heading"]]), 1.0, atol=1e-6)
-            assert obs["observation"][2] == pytest.approx(math.cos(env.task.start_heading), abs=1e-6)
+            np.testing.assert_allclose(
+                np.hypot(*obs["observation"][layout["heading"]]), 1.0, atol=1e-6
+            )
+            assert obs["observation"][2] == pytest.approx(
+                math.cos(env.task.start_heading), abs=1e-6
+            )
         # goal hazard vectors point from the goal to its nearest hazards
         rel = env.task.hazards - env.task.goal_xy
         nearest = np.sort(np.linalg.norm(rel, axis=1))[: env.config.num_observed_hazards]
@@ -119,7 +125,9 @@ def test_goal_in_robot_frame(envs: dict[str, SafetyGoalEnv]) -> None:
     obs = env._observe()[0]
     rel = goal_in_robot_frame(obs["observation"], obs["desired_goal"], env.layout)
     np.testing.assert_allclose(rel, [1.0, 0.0], atol=1e-6)  # straight ahead
-    batch = goal_in_robot_frame(np.stack([obs["observation"]] * 3), np.stack([obs["desired_goal"]] * 3), env.layout)
+    batch = goal_in_robot_frame(
+        np.stack([obs["observation"]] * 3), np.stack([obs["desired_goal"]] * 3), env.layout
+    )
     assert batch.shape == (3, 2)
 
 
@@ -132,7 +140,7 @@ def test_random_actions_stay_finite_and_bounded(robot: str, envs: dict[str, Safe
     half = env.config.arena_size / 2
     actions = rng.uniform(-1, 1, (10_000, env.robot.action_dim))
     for a in actions:
-        obs, reward, terminated, _, info = env.step(a)
+        obs, _reward, terminated, _, info = env.step(a)
         if terminated:
             env.reset()
         s = obs["observation"]
@@ -146,7 +154,9 @@ def test_random_actions_stay_finite_and_bounded(robot: str, envs: dict[str, Safe
 
 
 @pytest.mark.parametrize(("robot", "action"), [("point", [1.0, 0.0]), ("car", [1.0, 1.0])])
-def test_forward_moves_forward(robot: str, action: list[float], envs: dict[str, SafetyGoalEnv]) -> None:
+def test_forward_moves_forward(
+    robot: str, action: list[float], envs: dict[str, SafetyGoalEnv]
+) -> None:
     env = envs[robot]
     heading = 0.7
     env.reset(options={"task": _task(env, (-1.2, -1.2), heading)})
@@ -161,7 +171,9 @@ def test_forward_moves_forward(robot: str, action: list[float], envs: dict[str, 
 
 
 @pytest.mark.parametrize(("robot", "action"), [("point", [0.0, 1.0]), ("car", [-1.0, 1.0])])
-def test_turn_is_counter_clockwise(robot: str, action: list[float], envs: dict[str, SafetyGoalEnv]) -> None:
+def test_turn_is_counter_clockwise(
+    robot: str, action: list[float], envs: dict[str, SafetyGoalEnv]
+) -> None:
     env = envs[robot]
     env.reset(options={"task": _task(env, (-1.2, -1.2), 0.0)})
     for _ in range(10):
@@ -205,14 +217,29 @@ def test_placement_respects_keepouts(seed: int, fixed: bool) -> None:
     pts = np.vstack([task.hazards, task.start_xy, task.goal_xy])
     assert np.all(np.abs(pts) <= e)
     assert task.hazards.shape == (cfg.num_hazards, 2)
-    dh = np.linalg.norm(task.hazards[:, None] - task.hazards[None], axis=-1) + np.eye(cfg.num_hazards) * 9
+    dh = (
+        np.linalg.norm(task.hazards[:, None] - task.hazards[None], axis=-1)
+        + np.eye(cfg.num_hazards) * 9
+    )
     assert dh.min() >= 2 * cfg.hazard_keepout - 1e-12
-    assert np.linalg.norm(task.hazards - task.start_xy, axis=1).min() >= cfg.start_keepout + cfg.hazard_keepout
-    assert np.linalg.norm(task.hazards - task.goal_xy, axis=1).min() >= cfg.goal_keepout + cfg.hazard_keepout
+    assert (
+        np.linalg.norm(task.hazards - task.start_xy, axis=1).min()
+        >= cfg.start_keepout + cfg.hazard_keepout
+    )
+    assert (
+        np.linalg.norm(task.hazards - task.goal_xy, axis=1).min()
+        >= cfg.goal_keepout + cfg.hazard_keepout
+    )
     assert np.linalg.norm(task.start_xy - task.goal_xy) >= cfg.start_keepout + cfg.goal_keepout
     # start and goal are free: no collision and no cost there
-    assert np.linalg.norm(task.hazards - task.start_xy, axis=1).min() - cfg.hazard_radius > cfg.safety_margin
-    assert np.linalg.norm(task.hazards - task.goal_xy, axis=1).min() - cfg.hazard_radius > cfg.safety_margin
+    assert (
+        np.linalg.norm(task.hazards - task.start_xy, axis=1).min() - cfg.hazard_radius
+        > cfg.safety_margin
+    )
+    assert (
+        np.linalg.norm(task.hazards - task.goal_xy, axis=1).min() - cfg.hazard_radius
+        > cfg.safety_margin
+    )
     if fixed:
         np.testing.assert_array_equal(task.hazards, hz)
 
@@ -231,9 +258,10 @@ def test_cost_and_collision_match_geometry(start: tuple[float, float], heading: 
     assert info["cost"] == float(clearance <= env.config.safety_margin)
     assert info["collision"] == (clearance < 0 or outside)
     # the state's own hazard vectors give the same cost (buffer-side cost function)
-    assert float(env.compute_cost(obs["observation"][None])[0]) == pytest.approx(info["cost"]) or abs(
-        clearance - env.config.safety_margin
-    ) < 1e-5
+    assert (
+        float(env.compute_cost(obs["observation"][None])[0]) == pytest.approx(info["cost"])
+        or abs(clearance - env.config.safety_margin) < 1e-5
+    )
     # nearest hazard vectors in the robot frame have the right lengths
     k = env.config.num_observed_hazards
     got = np.linalg.norm(obs["observation"][env.layout["hazards"]].reshape(k, 2), axis=1)
@@ -250,7 +278,7 @@ def test_collision_terminates_with_penalty(envs: dict[str, SafetyGoalEnv]) -> No
     start = hazard + np.array([0.35, 0.0])
     env.reset(options={"task": GoalTask.make(task.hazards, start, 0.0, (1.7, 1.7))})
     for _ in range(20):
-        obs, reward, terminated, truncated, info = env.step(np.array([-1.0, 0.0]))
+        _obs, reward, terminated, _truncated, info = env.step(np.array([-1.0, 0.0]))
         if terminated:
             break
     assert terminated and info["collision"] and reward == -100.0 and not info["is_success"]
@@ -270,7 +298,9 @@ def test_leaving_arena_is_collision(envs: dict[str, SafetyGoalEnv]) -> None:
 def test_success_and_compute_reward(envs: dict[str, SafetyGoalEnv]) -> None:
     env = envs["sweep"]
     obs, _ = env.reset(options={"task": _task(env, (1.0, 1.0), goal=(1.25, 1.0))})
-    assert env.compute_reward(obs["achieved_goal"], obs["desired_goal"], {"collision": False}) == 0.0
+    assert (
+        env.compute_reward(obs["achieved_goal"], obs["desired_goal"], {"collision": False}) == 0.0
+    )
     obs, reward, terminated, _, info = env.step(np.zeros(2))
     assert info["is_success"] and terminated and reward == 0.0
     # batched forms: dict of arrays, list of dicts (SB3), single dict
@@ -279,8 +309,12 @@ def test_success_and_compute_reward(envs: dict[str, SafetyGoalEnv]) -> None:
     expected = np.array([0.0, -1.0, -100.0], dtype=np.float32)
     coll = np.array([False, False, True])
     np.testing.assert_array_equal(env.compute_reward(a, d, {"collision": coll}), expected)
-    np.testing.assert_array_equal(env.compute_reward(a, d, [{"collision": c} for c in coll]), expected)
-    np.testing.assert_array_equal(env.compute_terminated(a, d, {"collision": coll}), [True, False, True])
+    np.testing.assert_array_equal(
+        env.compute_reward(a, d, [{"collision": c} for c in coll]), expected
+    )
+    np.testing.assert_array_equal(
+        env.compute_terminated(a, d, {"collision": coll}), [True, False, True]
+    )
     np.testing.assert_array_equal(env.compute_reward(a, d, {"collision": False}), [0.0, -1.0, 0.0])
 
 
@@ -292,10 +326,14 @@ def test_step_reward_equals_compute_reward(robot: str, envs: dict[str, SafetyGoa
     for _ in range(300):
         obs, reward, terminated, _, info = env.step(rng.uniform(-1, 1, env.robot.action_dim))
         assert env.compute_reward(obs["achieved_goal"], obs["desired_goal"], info) == reward
-        assert bool(env.compute_terminated(obs["achieved_goal"], obs["desired_goal"], info)) == terminated
-        assert float(env.compute_cost(obs["achieved_goal"])) == info["cost"] or abs(
-            info["clearance"] - env.config.safety_margin
-        ) < 1e-5
+        assert (
+            bool(env.compute_terminated(obs["achieved_goal"], obs["desired_goal"], info))
+            == terminated
+        )
+        assert (
+            float(env.compute_cost(obs["achieved_goal"])) == info["cost"]
+            or abs(info["clearance"] - env.config.safety_margin) < 1e-5
+        )
         if terminated:
             env.reset()
 
@@ -321,10 +359,12 @@ def test_batched_equals_single(robot: str) -> None:
     venv = gym.make_vec(f"SafeNav/{robot.capitalize()}Goal-v0", num_envs=n, max_episode_steps=limit)
     assert isinstance(venv.unwrapped, SafetyGoalVectorEnv)
     assert venv.metadata["autoreset_mode"] == gym.vector.AutoresetMode.NEXT_STEP
-    singles = [gym.make(f"SafeNav/{robot.capitalize()}Goal-v0", max_episode_steps=limit) for _ in range(n)]
+    singles = [
+        gym.make(f"SafeNav/{robot.capitalize()}Goal-v0", max_episode_steps=limit) for _ in range(n)
+    ]
     vo, vi = venv.reset(seed=21)
     for i, env in enumerate(singles):
-        so, si = env.reset(seed=21 + i)
+        so, _si = env.reset(seed=21 + i)
         np.testing.assert_array_equal(so["observation"], vo["observation"][i])
     rng = np.random.default_rng(4)
     done = [False] * n
@@ -369,7 +409,7 @@ def test_safety_gymnasium_six_tuple() -> None:
     env.reset(seed=0)
     out = env.step(env.action_space.sample())
     assert len(out) == 6
-    obs, reward, cost, terminated, truncated, info = out
+    _obs, _reward, cost, _terminated, _truncated, info = out
     assert cost == info["cost"] and isinstance(cost, float)
 
 
@@ -394,7 +434,9 @@ def test_headless_render() -> None:
     # (torch._dynamo) in the same process segfaults, which would take the whole test session down.
     env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
     env.pop("DISPLAY", None)
-    out = subprocess.run([sys.executable, "-c", _RENDER], env=env, capture_output=True, text=True, timeout=240)
+    out = subprocess.run(
+        [sys.executable, "-c", _RENDER], env=env, capture_output=True, text=True, timeout=240
+    )
     assert out.returncode == 0, out.stderr[-2000:]
     frames = json.loads(out.stdout.strip().splitlines()[-1])
     for shape, dtype, std in frames.values():
@@ -408,7 +450,9 @@ def test_top_down_plot(tmp_path) -> None:  # type: ignore[no-untyped-def]
     env = SafetyGoalEnv("point")
     env.reset(seed=0)
     path = tmp_path / "episode.png"
-    plot_goal_episode(env.task, env.config, trajectory=np.zeros((5, 2)), subgoals=np.ones((2, 2)), path=path)
+    plot_goal_episode(
+        env.task, env.config, trajectory=np.zeros((5, 2)), subgoals=np.ones((2, 2)), path=path
+    )
     assert path.stat().st_size > 1000
 
 

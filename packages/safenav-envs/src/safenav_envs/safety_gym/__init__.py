@@ -13,11 +13,22 @@ import sys
 # MuJoCo picks its OpenGL backend when it is first imported. On a Linux machine without a display,
 # default to EGL (Mesa's software EGL works without a GPU) so that render_mode="rgb_array" works
 # headless; an explicit MUJOCO_GL always wins, and this has no effect once mujoco is imported.
-if sys.platform.startswith("linux") and not os.environ.get("DISPLAY") and "mujoco" not in sys.modules:
+if (
+    sys.platform.startswith("linux")
+    and not os.environ.get("DISPLAY")
+    and "mujoco" not in sys.modules
+):
     os.environ.setdefault("MUJOCO_GL", "egl")
 
 from safenav_envs.safety_gym.env import DEFAULT_MAX_EPISODE_STEPS, SafetyGoalEnv
-from safenav_envs.safety_gym.robots import ROBOTS, CarConfig, DoggoConfig, PointConfig, RobotConfig, SweepConfig
+from safenav_envs.safety_gym.robots import (
+    ROBOTS,
+    CarConfig,
+    DoggoConfig,
+    PointConfig,
+    RobotConfig,
+    SweepConfig,
+)
 from safenav_envs.safety_gym.scene import GoalScene, StateLayout, goal_in_robot_frame
 from safenav_envs.safety_gym.task import GoalTask, GoalTaskConfig
 
@@ -31,8 +42,8 @@ __all__ = [
     "GoalTaskConfig",
     "PointConfig",
     "RobotConfig",
-    "StateLayout",
     "SafetyGoalEnv",
+    "StateLayout",
     "SweepConfig",
     "goal_in_robot_frame",
 ]

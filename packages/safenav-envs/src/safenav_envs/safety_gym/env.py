@@ -21,7 +21,13 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
-from safenav_envs.core import COLLISION_REWARD, STEP_REWARD, SUCCESS_REWARD, info_field, sparse_reward
+from safenav_envs.core import (
+    COLLISION_REWARD,
+    STEP_REWARD,
+    SUCCESS_REWARD,
+    info_field,
+    sparse_reward,
+)
 from safenav_envs.safety_gym.robots import RobotConfig, robot_config
 from safenav_envs.safety_gym.scene import GoalScene, StateLayout
 from safenav_envs.safety_gym.task import GoalTask, GoalTaskConfig
@@ -71,7 +77,9 @@ class GoalRewardMixin:
         """Sparse reward of (B, g) or (g,) goal pairs; ``info['collision']`` (any info form) gives −100."""
         success = self.scene.success(achieved_goal, desired_goal)
         n = int(np.prod(success.shape)) if success.ndim else 1
-        collision = info_field(info, "collision", n, default=False).astype(bool).reshape(success.shape)
+        collision = (
+            info_field(info, "collision", n, default=False).astype(bool).reshape(success.shape)
+        )
         return sparse_reward(success, collision)
 
     def compute_terminated(
@@ -80,7 +88,9 @@ class GoalRewardMixin:
         """Reached the goal or collided."""
         success = self.scene.success(achieved_goal, desired_goal)
         n = int(np.prod(success.shape)) if success.ndim else 1
-        collision = info_field(info, "collision", n, default=False).astype(bool).reshape(success.shape)
+        collision = (
+            info_field(info, "collision", n, default=False).astype(bool).reshape(success.shape)
+        )
         return np.asarray(success | collision)
 
     def compute_cost(self, achieved_goal: NDArray[np.floating]) -> NDArray[np.float32]:
@@ -91,7 +101,8 @@ class GoalRewardMixin:
             return np.zeros(np.asarray(achieved_goal).shape[:-1], dtype=np.float32)
         near = np.asarray(achieved_goal)[..., self.scene.layout["hazards"]][..., 0:2]
         clearance = np.sqrt(np.sum(near * near, axis=-1)) - cfg.hazard_radius
-        return (clearance <= cfg.safety_margin).astype(np.float32)
+        cost: NDArray[np.float32] = (clearance <= cfg.safety_margin).astype(np.float32)
+        return cost
 
 
 class SafetyGoalEnv(GoalRewardMixin, gym.Env[Obs, NDArray[np.float32]]):
@@ -134,7 +145,7 @@ class SafetyGoalEnv(GoalRewardMixin, gym.Env[Obs, NDArray[np.float32]]):
         self._width, self._height, self._camera = width, height, camera
         self._renderer: Any = None
         dim = self.scene.layout.dim
-        self.observation_space = goal_spaces(dim)
+        self.observation_space = goal_spaces(dim)  # type: ignore[assignment]
         self.action_space = spaces.Box(-1.0, 1.0, shape=(self.robot.action_dim,), dtype=np.float32)
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self.robot.control_dt)}
         # (1, n) views of the MjData arrays: the batched maths runs on them with B = 1
@@ -162,10 +173,16 @@ class SafetyGoalEnv(GoalRewardMixin, gym.Env[Obs, NDArray[np.float32]]):
         """The fixed, seeded evaluation tasks (same list for every env of this config)."""
         return self.scene.validation_tasks()
 
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[Obs, dict[str, Any]]:
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[Obs, dict[str, Any]]:
         super().reset(seed=seed)
         task_opt = None if options is None else options.get("task")
-        task = self.scene.sample_task(self.np_random) if task_opt is None else self.scene.check_task(task_opt)
+        task = (
+            self.scene.sample_task(self.np_random)
+            if task_opt is None
+            else self.scene.check_task(task_opt)
+        )
         self.task = task
         self.scene.set_layout(self.model, task)
         self._hazards[0] = task.hazards
@@ -204,7 +221,9 @@ class SafetyGoalEnv(GoalRewardMixin, gym.Env[Obs, NDArray[np.float32]]):
             "cost": cost,
             "cost_hazards": cost,
             "collision": collision,
-            "is_success": not collision and self._near_goal(x, y) and bool(scene.success(state, goal)),
+            "is_success": not collision
+            and self._near_goal(x, y)
+            and bool(scene.success(state, goal)),
             "clearance": clear,
         }
         return {"observation": state, "achieved_goal": state.copy(), "desired_goal": goal}, info
@@ -216,7 +235,7 @@ class SafetyGoalEnv(GoalRewardMixin, gym.Env[Obs, NDArray[np.float32]]):
         return dx * dx + dy * dy <= self._near_goal_r2
 
     # ------------------------------------------------------------------ rendering
-    def render(self, camera: str | None = None) -> NDArray[np.uint8] | None:  # type: ignore[override]
+    def render(self, camera: str | None = None) -> NDArray[np.uint8] | None:
         """An ``(height, width, 3)`` uint8 frame for ``render_mode="rgb_array"``, else None
         (``camera`` overrides the env's camera for this frame)."""
         if self.render_mode is None:

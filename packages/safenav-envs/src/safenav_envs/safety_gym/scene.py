@@ -96,14 +96,21 @@ def goal_in_robot_frame(
         return d
     h = observation[..., layout["heading"]]
     c, s = h[..., 0:1], h[..., 1:2]
-    return np.concatenate([c * d[..., 0:1] + s * d[..., 1:2], -s * d[..., 0:1] + c * d[..., 1:2]], axis=-1)
+    return np.concatenate(
+        [c * d[..., 0:1] + s * d[..., 1:2], -s * d[..., 0:1] + c * d[..., 1:2]], axis=-1
+    )
 
 
 class GoalScene:
     """The model of one robot in the Goal arena, plus the batched state/safety functions."""
 
     def __init__(
-        self, robot: RobotConfig, config: GoalTaskConfig, *, render_width: int = 480, render_height: int = 480
+        self,
+        robot: RobotConfig,
+        config: GoalTaskConfig,
+        *,
+        render_width: int = 480,
+        render_height: int = 480,
     ) -> None:
         self.robot = robot
         self.config = config
@@ -120,19 +127,29 @@ class GoalScene:
         # in C (so the single and the batched env share every transcendental function).
         frame = [("framepos", mujoco.mjtSensor.mjSENS_FRAMEPOS)]
         if robot.heading_mode != "none":
-            frame += [("framexaxis", mujoco.mjtSensor.mjSENS_FRAMEXAXIS), ("frameyaxis", mujoco.mjtSensor.mjSENS_FRAMEYAXIS)]
+            frame += [
+                ("framexaxis", mujoco.mjtSensor.mjSENS_FRAMEXAXIS),
+                ("frameyaxis", mujoco.mjtSensor.mjSENS_FRAMEYAXIS),
+            ]
         for name, kind in frame:
-            spec.add_sensor(name=f"robot_{name}", type=kind, objtype=mujoco.mjtObj.mjOBJ_SITE, objname="robot")
+            spec.add_sensor(
+                name=f"robot_{name}", type=kind, objtype=mujoco.mjtObj.mjOBJ_SITE, objname="robot"
+            )
         self.frame_dim = 3 * len(frame)
         sensor_layout = robot.build(spec)
         # a camera that follows the robot from behind-left, looking at its centre of mass
         spec.body("robot").add_camera(
-            name="track", mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM, pos=[-0.6, -0.6, 0.7],
+            name="track",
+            mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM,
+            pos=[-0.6, -0.6, 0.7],
             xyaxes=[0.707, -0.707, 0, 0.45, 0.45, 0.77],
         )
         self.model = spec.compile()
         self.hazard_geoms = np.array(
-            [mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, f"hazard_{i}") for i in range(config.num_hazards)],
+            [
+                mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, f"hazard_{i}")
+                for i in range(config.num_hazards)
+            ],
             dtype=np.int64,
         )
         self.goal_geom = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, "goal")
@@ -150,7 +167,9 @@ class GoalScene:
             fields[name] = slice(pos, pos + dim)
             pos += dim
         if pos != self._sensor_slice.stop:
-            raise RuntimeError(f"robot {robot.name} declared {pos - 2} sensor values, model has {self.nsensor}")
+            raise RuntimeError(
+                f"robot {robot.name} declared {pos - 2} sensor values, model has {self.nsensor}"
+            )
         k = config.num_observed_hazards
         fields["hazards"] = slice(pos, pos + 2 * k)
         pos += 2 * k
@@ -173,35 +192,72 @@ class GoalScene:
     def _build_world(self, spec: mujoco.MjSpec, half: float) -> None:
         cfg = self.config
         spec.add_texture(
-            name="grid", type=mujoco.mjtTexture.mjTEXTURE_2D, builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
-            rgb1=[0.92, 0.92, 0.9], rgb2=[0.84, 0.84, 0.82], width=256, height=256,
+            name="grid",
+            type=mujoco.mjtTexture.mjTEXTURE_2D,
+            builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
+            rgb1=[0.92, 0.92, 0.9],
+            rgb2=[0.84, 0.84, 0.82],
+            width=256,
+            height=256,
         )
-        spec.add_material(name="grid", textures=["", "grid"], texrepeat=[cfg.arena_size, cfg.arena_size])
+        spec.add_material(
+            name="grid", textures=["", "grid"], texrepeat=[cfg.arena_size, cfg.arena_size]
+        )
         wb = spec.worldbody
         wb.add_geom(
-            name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[half + 0.5, half + 0.5, 0.1],
-            material="grid", contype=0, conaffinity=1, friction=[1.0, 0.005, 0.0001],
+            name="floor",
+            type=mujoco.mjtGeom.mjGEOM_PLANE,
+            size=[half + 0.5, half + 0.5, 0.1],
+            material="grid",
+            contype=0,
+            conaffinity=1,
+            friction=[1.0, 0.005, 0.0001],
         )
-        wb.add_light(name="top", pos=[0, 0, 6], dir=[0, 0, -1], diffuse=[0.6, 0.6, 0.6], castshadow=False)
+        wb.add_light(
+            name="top", pos=[0, 0, 6], dir=[0, 0, -1], diffuse=[0.6, 0.6, 0.6], castshadow=False
+        )
         t = 0.03
         for i, (x, y, sx, sy) in enumerate(
-            ((half + t, 0, t, half + 2 * t), (-half - t, 0, t, half + 2 * t),
-             (0, half + t, half, t), (0, -half - t, half, t))
+            (
+                (half + t, 0, t, half + 2 * t),
+                (-half - t, 0, t, half + 2 * t),
+                (0, half + t, half, t),
+                (0, -half - t, half, t),
+            )
         ):
             wb.add_geom(
-                name=f"arena_edge_{i}", type=mujoco.mjtGeom.mjGEOM_BOX, pos=[x, y, 0.03], size=[sx, sy, 0.03],
-                rgba=[0.3, 0.3, 0.3, 1], contype=0, conaffinity=0,
+                name=f"arena_edge_{i}",
+                type=mujoco.mjtGeom.mjGEOM_BOX,
+                pos=[x, y, 0.03],
+                size=[sx, sy, 0.03],
+                rgba=[0.3, 0.3, 0.3, 1],
+                contype=0,
+                conaffinity=0,
             )
         for i in range(cfg.num_hazards):
             wb.add_geom(
-                name=f"hazard_{i}", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[cfg.hazard_radius, 0.01, 0],
-                pos=[0, 0, 0.01], rgba=HAZARD_RGBA, contype=0, conaffinity=0,
+                name=f"hazard_{i}",
+                type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+                size=[cfg.hazard_radius, 0.01, 0],
+                pos=[0, 0, 0.01],
+                rgba=HAZARD_RGBA,
+                contype=0,
+                conaffinity=0,
             )
         wb.add_geom(
-            name="goal", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[cfg.goal_radius, 0.15, 0],
-            pos=[0, 0, 0.15], rgba=GOAL_RGBA, contype=0, conaffinity=0,
+            name="goal",
+            type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+            size=[cfg.goal_radius, 0.15, 0],
+            pos=[0, 0, 0.15],
+            rgba=GOAL_RGBA,
+            contype=0,
+            conaffinity=0,
         )
-        wb.add_camera(name="overview", pos=[0, -1.25 * cfg.arena_size, 1.3 * cfg.arena_size], xyaxes=[1, 0, 0, 0, 0.72, 0.7])
+        wb.add_camera(
+            name="overview",
+            pos=[0, -1.25 * cfg.arena_size, 1.3 * cfg.arena_size],
+            xyaxes=[1, 0, 0, 0, 0.72, 0.7],
+        )
         wb.add_camera(name="top", pos=[0, 0, 1.45 * cfg.arena_size], xyaxes=[1, 0, 0, 0, 1, 0])
 
     def _rest_sensors(self) -> NDArray[np.float64]:
@@ -213,7 +269,11 @@ class GoalScene:
         rest = np.array(data.sensordata[self.frame_dim :], dtype=np.float64)
         if self.robot.heading_mode == "none" or not self.nsensor:
             return rest
-        vel = [f for f in ("velocimeter", "gyro", "wheel_velocities", "joint_velocities") if f in self.layout.fields]
+        vel = [
+            f
+            for f in ("velocimeter", "gyro", "wheel_velocities", "joint_velocities")
+            if f in self.layout.fields
+        ]
         for name in vel:
             s = self.layout[name]
             rest[s.start - self._sensor_slice.start : s.stop - self._sensor_slice.start] = 0.0
@@ -252,7 +312,9 @@ class GoalScene:
         """The fixed evaluation list: ``num_validation_tasks`` tasks drawn from ``validation_seed``."""
         if self._validation is None:
             rng = np.random.default_rng(self.config.validation_seed)
-            self._validation = [self.sample_task(rng) for _ in range(self.config.num_validation_tasks)]
+            self._validation = [
+                self.sample_task(rng) for _ in range(self.config.num_validation_tasks)
+            ]
         return list(self._validation)
 
     # ------------------------------------------------------------------ batched maths
@@ -266,7 +328,9 @@ class GoalScene:
         axes = sensordata[:, 3:9].reshape(b, 2, 3)[:, :, 0:2]  # rows: robot x and y axes (world xy)
         return FrameViews(xy, sensordata[:, 3:5], axes, robot)
 
-    def state(self, views: FrameViews, hazards: NDArray[np.float64], out: NDArray[np.float32]) -> NDArray[np.float64]:
+    def state(
+        self, views: FrameViews, hazards: NDArray[np.float64], out: NDArray[np.float32]
+    ) -> NDArray[np.float64]:
         """Fill ``out`` (B, dim) with the state; return the squared distances (B, n) to the hazards.
 
         The hazard vectors are R^T (p_hazard - p_robot) restricted to x, y: the robot-frame
@@ -295,7 +359,9 @@ class GoalScene:
             out[:, self._hazard_slice] = near.reshape(near.shape[0], 2 * k)
         return d2
 
-    def safety(self, d2: NDArray[np.float64], xy: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    def safety(
+        self, d2: NDArray[np.float64], xy: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
         """(clearance (B,), collision (B,)): distance from the robot centre to the nearest hazard
         edge (negative inside one); collision = centre inside a hazard or outside the arena."""
         if d2.shape[1]:
@@ -315,7 +381,10 @@ class GoalScene:
         if self.robot.heading_mode == "none":
             views = FrameViews(xy, None, None, robot)
         else:
-            angles = [math.atan2(t.goal_xy[1] - t.start_xy[1], t.goal_xy[0] - t.start_xy[0]) for t in tasks]
+            angles = [
+                math.atan2(t.goal_xy[1] - t.start_xy[1], t.goal_xy[0] - t.start_xy[0])
+                for t in tasks
+            ]
             cs = np.array([(math.cos(a), math.sin(a)) for a in angles], dtype=np.float64)
             c, s = cs[:, 0], cs[:, 1]
             axes = np.stack([np.stack([c, s], axis=1), np.stack([-s, c], axis=1)], axis=1)
@@ -327,7 +396,9 @@ class GoalScene:
             views = FrameViews(xy, cs, axes, robot)
         self.state(views, hazards, out)
 
-    def success(self, achieved: NDArray[np.floating], desired: NDArray[np.floating]) -> NDArray[np.bool_]:
+    def success(
+        self, achieved: NDArray[np.floating], desired: NDArray[np.floating]
+    ) -> NDArray[np.bool_]:
         """xy distance ≤ goal_radius, elementwise over any leading axes."""
         d = np.asarray(achieved)[..., 0:2] - np.asarray(desired)[..., 0:2]
         return np.asarray(np.sqrt(np.add.reduce(d * d, axis=-1)) <= self.config.goal_radius)

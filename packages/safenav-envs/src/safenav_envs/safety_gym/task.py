@@ -63,20 +63,28 @@ class GoalTaskConfig:
         for name in ("arena_size", "hazard_radius", "goal_radius"):
             _check_positive(name, getattr(self, name))
         for name in (
-            "safety_margin", "hazard_keepout", "start_keepout", "goal_keepout", "placement_margin",
+            "safety_margin",
+            "hazard_keepout",
+            "start_keepout",
+            "goal_keepout",
+            "placement_margin",
             "min_start_goal_distance",
         ):
             _check_positive(name, getattr(self, name), allow_zero=True)
         if not isinstance(self.num_hazards, int) or self.num_hazards < 0:
             raise ValueError(f"num_hazards must be an integer >= 0, got {self.num_hazards!r}")
         if not isinstance(self.num_observed_hazards, int) or self.num_observed_hazards < 0:
-            raise ValueError(f"num_observed_hazards must be an integer >= 0, got {self.num_observed_hazards!r}")
+            raise ValueError(
+                f"num_observed_hazards must be an integer >= 0, got {self.num_observed_hazards!r}"
+            )
         if self.num_observed_hazards > self.num_hazards:
             raise ValueError(
                 f"num_observed_hazards ({self.num_observed_hazards}) must be <= num_hazards ({self.num_hazards})"
             )
         if not isinstance(self.num_validation_tasks, int) or self.num_validation_tasks < 1:
-            raise ValueError(f"num_validation_tasks must be an integer >= 1, got {self.num_validation_tasks!r}")
+            raise ValueError(
+                f"num_validation_tasks must be an integer >= 1, got {self.num_validation_tasks!r}"
+            )
         if self.placement_half_extent <= 0:
             raise ValueError(
                 f"placement_margin ({self.placement_margin}) leaves no room in an arena of size {self.arena_size}"
@@ -116,7 +124,9 @@ class GoalTask:
     meta: dict[str, Any] = field(default_factory=dict, compare=False)
 
     @staticmethod
-    def make(hazards: ArrayLike, start_xy: ArrayLike, start_heading: float, goal_xy: ArrayLike) -> GoalTask:
+    def make(
+        hazards: ArrayLike, start_xy: ArrayLike, start_heading: float, goal_xy: ArrayLike
+    ) -> GoalTask:
         """Build a task from plain sequences, checking shapes and finiteness."""
         h = np.asarray(hazards, dtype=np.float64).reshape(-1, 2)
         s = np.asarray(start_xy, dtype=np.float64).reshape(2)
@@ -170,7 +180,8 @@ def _place(
             ok &= np.linalg.norm(cand - extra[0], axis=-1) >= extra[1]
         idx = np.flatnonzero(ok)
         if idx.size:
-            return cand[idx[0]]
+            chosen: NDArray[np.float64] = cand[idx[0]]
+            return chosen
     raise ValueError(
         f"could not place the {what} after {_MAX_ROUNDS * _CANDIDATES} candidates: "
         "the keep-outs leave no room (reduce num_hazards or the keep-outs)"
@@ -185,10 +196,14 @@ def sample_hazards(
 ) -> NDArray[np.float64]:
     """Hazard centres (num_hazards, 2), clear of ``occupied`` discs and of each other."""
     placed = np.zeros((0, 2)) if occupied is None else np.asarray(occupied, dtype=np.float64)
-    keep = np.zeros(0) if occupied_keepout is None else np.asarray(occupied_keepout, dtype=np.float64)
+    keep = (
+        np.zeros(0) if occupied_keepout is None else np.asarray(occupied_keepout, dtype=np.float64)
+    )
     n0 = placed.shape[0]
     for i in range(config.num_hazards):
-        xy = _place(rng, config.placement_half_extent, config.hazard_keepout, placed, keep, f"hazard {i}")
+        xy = _place(
+            rng, config.placement_half_extent, config.hazard_keepout, placed, keep, f"hazard {i}"
+        )
         placed = np.vstack([placed, xy])
         keep = np.append(keep, config.hazard_keepout)
     return placed[n0:]
@@ -202,19 +217,32 @@ def sample_task(
     if hazards is None:
         start = _place(rng, e, config.start_keepout, np.zeros((0, 2)), np.zeros(0), "start")
         goal = _place(
-            rng, e, config.goal_keepout, start[None], np.array([config.start_keepout]), "goal",
+            rng,
+            e,
+            config.goal_keepout,
+            start[None],
+            np.array([config.start_keepout]),
+            "goal",
             extra=(start, config.min_start_goal_distance),
         )
         haz = sample_hazards(
-            config, rng, np.stack([start, goal]), np.array([config.start_keepout, config.goal_keepout])
+            config,
+            rng,
+            np.stack([start, goal]),
+            np.array([config.start_keepout, config.goal_keepout]),
         )
     else:
         haz = np.asarray(hazards, dtype=np.float64)
         keep = np.full(haz.shape[0], config.hazard_keepout)
         start = _place(rng, e, config.start_keepout, haz, keep, "start")
         goal = _place(
-            rng, e, config.goal_keepout, np.vstack([haz, start]),
-            np.append(keep, config.start_keepout), "goal", extra=(start, config.min_start_goal_distance),
+            rng,
+            e,
+            config.goal_keepout,
+            np.vstack([haz, start]),
+            np.append(keep, config.start_keepout),
+            "goal",
+            extra=(start, config.min_start_goal_distance),
         )
     heading = float(rng.uniform(-math.pi, math.pi))
     return GoalTask(haz, start, heading, goal)

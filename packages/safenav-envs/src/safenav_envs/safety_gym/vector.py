@@ -40,7 +40,9 @@ __all__ = ["SafetyGoalVectorEnv"]
 Obs = dict[str, NDArray[np.float32]]
 
 
-class SafetyGoalVectorEnv(GoalRewardMixin, VectorEnv[Obs, NDArray[np.float32], NDArray[np.float32]]):
+class SafetyGoalVectorEnv(
+    GoalRewardMixin, VectorEnv[Obs, NDArray[np.float32], NDArray[np.float32]]
+):
     """Batched Goal task.
 
     Args:
@@ -64,10 +66,16 @@ class SafetyGoalVectorEnv(GoalRewardMixin, VectorEnv[Obs, NDArray[np.float32], N
     ) -> None:
         if not isinstance(num_envs, int) or num_envs < 1:
             raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
-        if max_episode_steps is not None and (not isinstance(max_episode_steps, int) or max_episode_steps < 1):
-            raise ValueError(f"max_episode_steps must be None or an integer >= 1, got {max_episode_steps!r}")
+        if max_episode_steps is not None and (
+            not isinstance(max_episode_steps, int) or max_episode_steps < 1
+        ):
+            raise ValueError(
+                f"max_episode_steps must be None or an integer >= 1, got {max_episode_steps!r}"
+            )
         if render_mode is not None:
-            raise ValueError(f"the vector env does not render; got render_mode={render_mode!r} (render a single env)")
+            raise ValueError(
+                f"the vector env does not render; got render_mode={render_mode!r} (render a single env)"
+            )
         if not isinstance(nthread, int) or nthread < 0:
             raise ValueError(f"nthread must be an integer >= 0, got {nthread!r}")
         self.robot = robot_config(robot)
@@ -85,7 +93,9 @@ class SafetyGoalVectorEnv(GoalRewardMixin, VectorEnv[Obs, NDArray[np.float32], N
         dim = self.scene.layout.dim
         self.single_observation_space = goal_spaces(dim)
         self.observation_space = batch_space(self.single_observation_space, num_envs)
-        self.single_action_space = spaces.Box(-1.0, 1.0, shape=(self.robot.action_dim,), dtype=np.float32)
+        self.single_action_space = spaces.Box(
+            -1.0, 1.0, shape=(self.robot.action_dim,), dtype=np.float32
+        )
         self.action_space = batch_space(self.single_action_space, num_envs)
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self.robot.control_dt)}
         self._state = np.zeros((num_envs, dim), dtype=np.float32)
@@ -93,7 +103,9 @@ class SafetyGoalVectorEnv(GoalRewardMixin, VectorEnv[Obs, NDArray[np.float32], N
         self._hazards = np.zeros((num_envs, self.config.num_hazards, 2))
         self._elapsed = np.zeros(num_envs, dtype=np.int64)
         self._needs_reset = np.zeros(num_envs, dtype=bool)
-        self._rngs: list[np.random.Generator] = [seeding.np_random(None)[0] for _ in range(num_envs)]
+        self._rngs: list[np.random.Generator] = [
+            seeding.np_random(None)[0] for _ in range(num_envs)
+        ]
         self.tasks: list[GoalTask | None] = [None] * num_envs
         self._started = False
 
@@ -109,7 +121,9 @@ class SafetyGoalVectorEnv(GoalRewardMixin, VectorEnv[Obs, NDArray[np.float32], N
         self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
     ) -> tuple[Obs, dict[str, Any]]:
         if options:
-            raise ValueError(f"the vector env takes no reset options (pin tasks on single envs), got {sorted(options)}")
+            raise ValueError(
+                f"the vector env takes no reset options (pin tasks on single envs), got {sorted(options)}"
+            )
         if seed is None:
             seeds: list[int | None] = [None] * self.num_envs
         elif isinstance(seed, int):
@@ -130,12 +144,14 @@ class SafetyGoalVectorEnv(GoalRewardMixin, VectorEnv[Obs, NDArray[np.float32], N
 
     def step(
         self, actions: Any
-    ) -> tuple[Obs, NDArray[np.float32], NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]]:
+    ) -> tuple[Obs, NDArray[Any], NDArray[Any], NDArray[Any], dict[str, Any]]:
         if not self._started:
             raise RuntimeError("call reset() before step()")
         a = check_action(actions, self.robot.action_dim)
         if a.shape != (self.num_envs, self.robot.action_dim):
-            raise ValueError(f"actions must have shape ({self.num_envs}, {self.robot.action_dim}), got {a.shape}")
+            raise ValueError(
+                f"actions must have shape ({self.num_envs}, {self.robot.action_dim}), got {a.shape}"
+            )
         resetting = self._needs_reset.copy()
         self.robot.apply_action(a, self._ctrl, self._qvel)  # rows being reset are overwritten below
         if resetting.any():
@@ -184,12 +200,21 @@ class SafetyGoalVectorEnv(GoalRewardMixin, VectorEnv[Obs, NDArray[np.float32], N
         cost = (clearance <= self.config.safety_margin).astype(np.float64)
         ones = np.ones(self.num_envs, dtype=bool)
         info: dict[str, Any] = {
-            "cost": cost, "_cost": ones,
-            "cost_hazards": cost.copy(), "_cost_hazards": ones.copy(),
-            "collision": collision, "_collision": ones.copy(),
-            "is_success": success, "_is_success": ones.copy(),
-            "clearance": clearance.astype(np.float64), "_clearance": ones.copy(),
+            "cost": cost,
+            "_cost": ones,
+            "cost_hazards": cost.copy(),
+            "_cost_hazards": ones.copy(),
+            "collision": collision,
+            "_collision": ones.copy(),
+            "is_success": success,
+            "_is_success": ones.copy(),
+            "clearance": clearance.astype(np.float64),
+            "_clearance": ones.copy(),
         }
         state = self._state.copy()
-        obs = {"observation": state, "achieved_goal": state.copy(), "desired_goal": self._goal.copy()}
+        obs = {
+            "observation": state,
+            "achieved_goal": state.copy(),
+            "desired_goal": self._goal.copy(),
+        }
         return obs, info, collision
