@@ -227,6 +227,9 @@ def test_bad_batches_are_named(field: str) -> None:
     bad[field] = torch.zeros(4, 3)
     with pytest.raises(ValueError, match=field):
         compute_subgoal_loss(policy, distance_value, config=config, **bad)
+    bad[field] = inputs[field].double()
+    with pytest.raises(ValueError, match=f"{field} must be torch.float32"):
+        compute_subgoal_loss(policy, distance_value, config=config, **bad)
 
 
 @given(

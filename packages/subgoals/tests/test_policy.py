@@ -132,6 +132,10 @@ def test_bad_input() -> None:
         policy(state[:0], goal[:0])
     with pytest.raises(ValueError, match="floating-point"):
         policy(state.long(), goal.long())
+    with pytest.raises(ValueError, match="state must be torch.float32 on cpu like the policy"):
+        policy(state.double(), goal)
+    with pytest.raises(ValueError, match="subgoal must be torch.float32"):
+        policy.log_prob(state, goal, subgoal.double())
     with pytest.raises(TypeError, match=r"torch\.as_tensor"):
         policy(state.tolist(), goal)
     with pytest.raises(ValueError, match="n must be an int >= 1"):
@@ -142,3 +146,5 @@ def test_bad_input() -> None:
         LaplaceSubgoalPolicy(3, ())
     with pytest.raises(ValueError, match="log_scale_min"):
         LaplaceSubgoalPolicy(3, log_scale_min=2.0, log_scale_max=-20.0)
+    as_double = small_policy(3).double()
+    assert as_double(state.double(), goal.double())[0].dtype == torch.float64

@@ -42,3 +42,12 @@ def check_positive_int(name: str, value: object) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or value < 1:
         raise ValueError(f"{name} must be an int >= 1, got {value!r}")
     return value
+
+
+def check_like(name: str, value: torch.Tensor, reference: torch.Tensor) -> None:
+    """Require ``value`` to share ``reference``'s dtype and device (the policy's parameters)."""
+    if value.dtype != reference.dtype or value.device != reference.device:
+        raise ValueError(
+            f"{name} must be {reference.dtype} on {reference.device} like the policy, got "
+            f"{value.dtype} on {value.device}; use .to(dtype=..., device=...) or move the policy"
+        )

@@ -27,7 +27,7 @@ from typing import Protocol, runtime_checkable
 
 import torch
 
-from subgoals._checks import check_batch, require_finite
+from subgoals._checks import check_batch, check_like, require_finite
 from subgoals.config import SubgoalConfig
 from subgoals.policy import LaplaceSubgoalPolicy, draw_laplace, laplace_log_prob
 
@@ -171,6 +171,7 @@ def compute_subgoal_loss(
     batch = state.shape[0]
     check_batch("goal", goal, d, batch=batch)
     check_batch("candidates", candidates, d, batch=batch)
+    check_like("candidates", candidates, policy.head.weight)
     require_finite(state=state, goal=goal, candidates=candidates)
 
     mean, log_scale = policy(state, goal)

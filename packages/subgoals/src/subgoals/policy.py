@@ -14,7 +14,7 @@ import torch
 from torch import nn
 from torch.distributions import Independent, Laplace
 
-from subgoals._checks import check_batch, check_positive_int
+from subgoals._checks import check_batch, check_like, check_positive_int
 from subgoals.config import SubgoalConfig
 
 
@@ -100,6 +100,8 @@ class LaplaceSubgoalPolicy(nn.Module):
         """Mean μ(s, g) and clamped log-scale log b(s, g), each (B, state_dim)."""
         check_batch("state", state, self.state_dim)
         check_batch("goal", goal, self.state_dim, batch=state.shape[0])
+        check_like("state", state, self.head.weight)
+        check_like("goal", goal, self.head.weight)
         out = self.head(self.trunk(torch.cat([state, goal], dim=-1)))
         mean, log_scale = out.chunk(2, dim=-1)
         return mean, log_scale.clamp(self.log_scale_min, self.log_scale_max)
@@ -121,6 +123,7 @@ class LaplaceSubgoalPolicy(nn.Module):
     ) -> torch.Tensor:
         """log π^H(subgoal | s, g), summed over dimensions: (B,)."""
         check_batch("subgoal", subgoal, self.state_dim, batch=state.shape[0])
+        check_like("subgoal", subgoal, self.head.weight)
         mean, log_scale = self(state, goal)
         return laplace_log_prob(subgoal, mean, log_scale)
 
