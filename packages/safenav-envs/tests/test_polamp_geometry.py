@@ -13,7 +13,7 @@ from safenav_envs_strategies import maps, poses
 
 from safenav_envs.plotting import rectangle_corners
 from safenav_envs.polamp.config import LidarConfig, PolampConfig
-from safenav_envs.polamp.geometry import beam_self_extent
+from safenav_envs.polamp.geometry import beam_self_extent, lidar_scan
 from safenav_envs.polamp.maps import PolampMap, load_builtin_map
 from safenav_envs.polamp.simulator import PolampSimulator
 
@@ -52,10 +52,17 @@ def test_lidar_equals_shapely_oracle(
     lidar = sim.sense(p).lidar
     assert lidar.shape == (len(p), 39)
     centers = sim.body_centers(p)
+    angles = p[:, 2:3] + sim.beam_angles
+    dirs = np.stack([np.cos(angles), np.sin(angles)], axis=2)
+    # both code paths: all rectangles, and the per-car selection of those within range
+    culled = lidar_scan(centers, dirs, sim.rects, 10.0, cull=True)
+    dense = lidar_scan(centers, dirs, sim.rects, 10.0, cull=False)
     inside = np.all((centers > 0) & (centers < 40), axis=1)
     for i in np.flatnonzero(inside):
         ref = shapely_lidar(world, centers[i], p[i, 2], sim.config.lidar)
         np.testing.assert_allclose(lidar[i], ref, atol=1e-6, rtol=0)
+        np.testing.assert_allclose(culled[i], ref, atol=1e-6, rtol=0)
+        np.testing.assert_allclose(dense[i], ref, atol=1e-6, rtol=0)
 
 
 @settings(max_examples=40)

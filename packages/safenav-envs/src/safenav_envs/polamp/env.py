@@ -21,6 +21,7 @@ Actions are in [−1, 1]² (acceleration, steering rate); values outside are cli
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Mapping, Sequence
 from typing import Any, SupportsFloat
@@ -159,13 +160,14 @@ def check_action(action: ArrayLike, shape: tuple[int, ...]) -> NDArray[np.float6
     """Validate (shape, finiteness) and clip actions to [−1, 1]."""
     a = np.asarray(action, dtype=np.float64)
     if a.shape != shape:
-        if a.size == int(np.prod(shape)):
+        if a.size == math.prod(shape):
             a = a.reshape(shape)
         else:
             raise ValueError(f"action must have shape {shape}, got {a.shape}")
-    if not np.all(np.isfinite(a)):
+    if not np.isfinite(a).all():
         raise ValueError(f"action must be finite, got {a.tolist()}")
-    return np.clip(a, -1.0, 1.0)
+    clipped: NDArray[np.float64] = np.minimum(np.maximum(a, -1.0), 1.0)
+    return clipped
 
 
 class PolampEnv(gym.Env[dict[str, NDArray[np.float32]], NDArray[np.float32]]):

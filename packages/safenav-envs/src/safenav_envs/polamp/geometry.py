@@ -95,6 +95,8 @@ def lidar_scan(
     directions: NDArray[np.float64],
     rects: RectangleArrays,
     max_range: float,
+    *,
+    cull: bool | None = None,
 ) -> NDArray[np.float64]:
     """Exact distance along each ray to the first rectangle, capped at ``max_range``.
 
@@ -103,30 +105,58 @@ def lidar_scan(
         directions: ``(N, B, 2)`` unit ray directions in the world frame.
         rects: the K rectangles (obstacles and walls).
         max_range: lidar range, m.
+        cull: first keep, per car, only the rectangles within ``max_range`` of its origin (the
+            rays of a car are then tested against a padded ``(N, K')`` selection, K' = the largest
+            count over the cars). Same result, less work for large batches; default: on when
+            N · K ≥ 256.
 
     Returns:
         ``(N, B)`` distances in ``[0, max_range]``; 0 when the origin is inside a rectangle.
 
     Slab method in every rectangle's frame: with o' = Rᵀ(o − c) and d' = Rᵀd, the ray is inside
-    the rectangle for t in [max_i(−o'_i/d'_i − h_i/|d'_i|), min_i(−o'_i/d'_i + h_i/|d'_i|)].
+    the rectangle for t in [max_i min(t1_i, t2_i), min_i max(t1_i, t2_i)], t1,2 = (∓h_i − o'_i)/d'_i.
     """
     n, b = directions.shape[:2]
     k = len(rects)
     if k == 0:
         return np.full((n, b), float(max_range))
-    local_o = rects.local(origins)[:, None, :, :]  # (N, 1, K, 2)
-    local_d = (directions @ rects.axes).reshape(n, b, k, 2)  # (N, B, K, 2)
+    local_o = rects.local(origins)  # (N, K, 2)
+    half = rects.half_extents  # (K, 2)
+    if cull is None:
+        cull = n * k >= 256
+    valid = None
+    if cull:
+        gap = np.maximum(np.abs(local_o) - half, 0.0)
+        near = gap[..., 0] ** 2 + gap[..., 1] ** 2 <= max_range**2  # (N, K)
+        k_sel = int(near.sum(axis=1).max())
+        if k_sel == 0:
+            return np.full((n, b), float(max_range))
+        order = np.argsort(~near, axis=1, kind="stable")[:, :k_sel]  # relevant ones first
+        valid = np.take_along_axis(near, order, axis=1)[:, None, :]  # (N, 1, K')
+        local_o = np.take_along_axis(local_o, order[:, :, None], axis=1)
+        half = half[order]  # (N, K', 2)
+        axes = rects.axes.reshape(2, k, 2)[:, order, :]  # (2, N, K', 2)
+        axes = axes.transpose(1, 0, 2, 3).reshape(n, 2, 2 * k_sel)
+        local_d = (directions @ axes).reshape(n, b, k_sel, 2)  # (N, B, K', 2)
+        half = half[:, None, :, :]
+    else:
+        local_d = (directions @ rects.axes).reshape(n, b, k, 2)  # (N, B, K, 2)
+    local_o = local_o[:, None, :, :]  # (N, 1, K, 2)
     local_d[np.abs(local_d) < _TINY] = _TINY
     inv = 1.0 / local_d
-    mid = -local_o * inv
-    spread = rects.half_extents * np.abs(inv)
-    lo = mid - spread
-    hi = mid + spread
+    # slab entry/exit parameters; the numerators are small (N, 1, K, 2) arrays
+    t1 = (-half - local_o) * inv
+    t2 = (half - local_o) * inv
+    lo = np.minimum(t1, t2)
+    hi = np.maximum(t1, t2, out=t1)
     # reductions over the length-2 axis as elementwise ops (numpy's reduce is slow on tiny axes)
     t_near = np.maximum(lo[..., 0], lo[..., 1])
     t_far = np.minimum(hi[..., 0], hi[..., 1])
-    t_hit = np.where((t_far >= t_near) & (t_far >= 0.0), t_near, np.inf)
-    out: NDArray[np.float64] = np.clip(t_hit.min(axis=2), 0.0, max_range)
+    hit = (t_far >= t_near) & (t_far >= 0.0)
+    if valid is not None:
+        hit &= valid
+    t_hit = np.where(hit, t_near, np.inf)
+    out: NDArray[np.float64] = np.minimum(np.maximum(t_hit.min(axis=2), 0.0), max_range)
     return out
 
 

@@ -65,6 +65,8 @@ class PolampSimulator:
         self._beam_cos = np.cos(self.beam_angles)
         self._beam_sin = np.sin(self.beam_angles)
         self.half_extents = np.array([veh.length / 2.0, veh.width / 2.0])
+        self._accel_step = veh.max_accel * veh.dt
+        self._steer_step = veh.max_steer_rate * veh.dt
         self.self_extent = beam_self_extent(self.beam_angles, veh.length / 2.0, veh.width / 2.0)
         x_min, y_min, x_max, y_max = world.bounds
         self.world_center = np.array([(x_min + x_max) / 2.0, (y_min + y_max) / 2.0])
@@ -84,18 +86,24 @@ class PolampSimulator:
     def step(self, state: NDArray[np.float64], action: NDArray[np.float64]) -> NDArray[np.float64]:
         """Next states ``(N, 5)`` from states ``(N, 5)`` and actions ``(N, 2)`` in [−1, 1]."""
         veh = self.config.vehicle
-        x, y, theta, v, gamma = state.T
-        v_new = np.clip(
-            v + action[:, 0] * veh.max_accel * veh.dt, -veh.max_reverse_speed, veh.max_speed
+        theta = state[:, 2]
+        out = np.empty_like(state)
+        # (np.minimum/np.maximum: np.clip's Python overhead dominates at N = 1)
+        v_new = np.minimum(
+            np.maximum(state[:, 3] + action[:, 0] * self._accel_step, -veh.max_reverse_speed),
+            veh.max_speed,
         )
-        g_new = np.clip(
-            gamma + action[:, 1] * veh.max_steer_rate * veh.dt, -veh.max_steer, veh.max_steer
+        g_new = np.minimum(
+            np.maximum(state[:, 4] + action[:, 1] * self._steer_step, -veh.max_steer),
+            veh.max_steer,
         )
         ds = v_new * veh.dt
-        x_new = x + ds * np.cos(theta)
-        y_new = y + ds * np.sin(theta)
-        t_new = wrap_angle(theta + ds * np.tan(g_new) / veh.wheelbase)
-        return np.stack([x_new, y_new, t_new, v_new, g_new], axis=1)
+        out[:, 0] = state[:, 0] + ds * np.cos(theta)
+        out[:, 1] = state[:, 1] + ds * np.sin(theta)
+        out[:, 2] = np.mod(theta + ds * np.tan(g_new) / veh.wheelbase + np.pi, 2 * np.pi) - np.pi
+        out[:, 3] = v_new
+        out[:, 4] = g_new
+        return out
 
     # ------------------------------------------------------------------ sensing
     def body_centers(self, poses: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -108,7 +116,9 @@ class PolampSimulator:
         c = np.cos(poses[:, 2])
         s = np.sin(poses[:, 2])
         off = self.config.vehicle.center_offset
-        centers = poses[:, :2] + off * np.stack([c, s], axis=1)
+        centers = np.empty((poses.shape[0], 2))
+        centers[:, 0] = poses[:, 0] + off * c
+        centers[:, 1] = poses[:, 1] + off * s
         # beam directions: heading rotated by the beam angles, (N, B, 2)
         dirs = np.empty((poses.shape[0], self.beam_angles.shape[0], 2))
         dirs[:, :, 0] = c[:, None] * self._beam_cos - s[:, None] * self._beam_sin
