@@ -73,6 +73,10 @@ def test_psi_by_hand() -> None:
     assert float(clipped) == pytest.approx(2 / 10)  # V(s, c) = −200 and V(c, g) = −190
     cost_ris, _ = subgoal_cost(distance_value, state, goal, subgoals, SubgoalConfig.ris())
     assert float(cost_ris[-1, 0]) == pytest.approx(100.0)
+    with pytest.raises(ValueError, match="subgoals must have shape"):
+        subgoal_cost(distance_value, state, goal, subgoals[:, 0], SubgoalConfig())
+    with pytest.raises(ValueError, match="state and goal"):
+        subgoal_cost(distance_value, state, goal[:, :1], subgoals, SubgoalConfig())
 
 
 def test_value_function_is_called_once_with_all_pairs() -> None:

@@ -247,6 +247,12 @@ def test_load_errors(tmp_path: Path) -> None:
     write(good | {"config": good["config"] | {"temperature": -1.0}})
     with pytest.raises(ValueError, match="temperature"):
         SubgoalTrainer.load(tmp_path)
+    write(good | {"seed": "zero"})
+    with pytest.raises(ValueError, match="seed must be an int"):
+        SubgoalTrainer.load(tmp_path)
+    write(good | {"state_dim": 0})
+    with pytest.raises(ValueError, match="state_dim"):
+        SubgoalTrainer.load(tmp_path)
     write(good | {"num_updates": -1})
     with pytest.raises(ValueError, match="num_updates"):
         SubgoalTrainer.load(tmp_path)

@@ -99,7 +99,8 @@ class SubgoalLoss:
 def evaluate_values(
     value_fn: ValueFunction, state: torch.Tensor, goal: torch.Tensor
 ) -> torch.Tensor:
-    """Call ``value_fn`` on (N, d) inputs and check its answer: a finite (N,) tensor."""
+    """Call ``value_fn`` on (N, d) inputs and check the answer's type and shape: a floating
+    (N,) tensor ((N, 1) is flattened). Finiteness is left to the caller (one sync for all)."""
     n = state.shape[0]
     values = value_fn(state, goal)
     if not isinstance(values, torch.Tensor):
@@ -130,6 +131,11 @@ def subgoal_cost(
     Returns ψ of shape (M, B) and the fraction of V values that the clip changed (a scalar).
     Runs without gradient.
     """
+    if state.ndim != 2 or goal.shape != state.shape:
+        raise ValueError(
+            f"state and goal must both have shape (B, d), got {tuple(state.shape)} and "
+            f"{tuple(goal.shape)}"
+        )
     if subgoals.ndim != 3 or subgoals.shape[1:] != state.shape:
         raise ValueError(
             f"subgoals must have shape (M, {state.shape[0]}, {state.shape[1]}), "

@@ -221,6 +221,10 @@ class SubgoalTrainer:
         for key in ("state_dim", "seed", "num_updates", "config"):
             if key not in meta:
                 raise ValueError(f"{path / METADATA_FILE} lacks the field {key!r}")
+        if isinstance(meta["seed"], bool) or not isinstance(meta["seed"], int):
+            raise ValueError(f"seed must be an int, got {meta['seed']!r}")
+        if not isinstance(meta["config"], dict):
+            raise ValueError(f"config must be a JSON object, got {meta['config']!r}")
         config = SubgoalConfig.from_dict(meta["config"])
         trainer = cls.create(meta["state_dim"], config, seed=meta["seed"], device=device)
         trainer.load_state_dict(load_file(str(path / TENSORS_FILE)))
