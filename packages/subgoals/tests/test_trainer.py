@@ -1,5 +1,6 @@
 import json
 import math
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -7,7 +8,7 @@ import torch
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from safetensors import safe_open
-from subgoals_strategies import distance_value, random_batch, small_policy
+from subgoals_strategies import configs, dims, distance_value, random_batch, seeds, small_policy
 
 from subgoals import LaplaceSubgoalPolicy, SubgoalConfig, SubgoalTrainer, subgoal_cost
 
@@ -198,6 +199,24 @@ def test_save_load_round_trip(tmp_path: Path, baseline: str) -> None:
     for batch in batches[2:]:
         assert trainer.update(distance_value, *batch) == loaded.update(distance_value, *batch)
     assert all(torch.equal(a, b) for a, b in zip(params(trainer), params(loaded), strict=True))
+
+
+@settings(max_examples=12)
+@given(config=configs(), dim=dims, seed=seeds, n_updates=st.integers(0, 3))
+def test_round_trip_property(config: SubgoalConfig, dim: int, seed: int, n_updates: int) -> None:
+    trainer = SubgoalTrainer.create(dim, config, seed=seed)
+    for i in range(n_updates):
+        trainer.update(distance_value, *random_batch(seed + i, 6, dim))
+    with tempfile.TemporaryDirectory() as directory:
+        trainer.save(directory)
+        loaded = SubgoalTrainer.load(directory)
+    assert loaded.config == config
+    assert (loaded.num_updates, loaded.seed) == (n_updates, seed)
+    original, restored = trainer.state_dict(), loaded.state_dict()
+    assert original.keys() == restored.keys()
+    assert all(torch.equal(original[k], restored[k]) for k in original)
+    state, goal, _ = random_batch(seed, 4, dim)
+    assert torch.equal(trainer.policy.mean(state, goal), loaded.policy.mean(state, goal))
 
 
 def test_checkpoint_is_plain_safetensors_and_json(tmp_path: Path) -> None:
