@@ -1,0 +1,263 @@
+"""Train SPEIS, SPEIS-noSAFETY (= RIS), SAC-Lag or SAC on a SafeNav env.
+
+    uv run apps/train.py                       # the embedded default (SPEIS, see DEFAULT_*)
+    uv run apps/train.py --algo sac-lag --env SafeNav/PolampLevel1-v0 --total-env-steps 500000
+    uv run apps/train.py --resume runs/<run-folder>  [--total-env-steps 800000]
+
+Thin wiring: envs (safenav-envs) + HER buffer and trainer (safe-sac, goal-her) + learner (speis /
+safe-sac). Writes ``<out>/<env>__<algo>__seed<seed>__<time>/`` with ``app.json``, ``config.json``,
+``progress.csv``, ``eval.csv``, TensorBoard scalars, ``checkpoints/``, ``learning_curve.png``,
+``trajectory.png`` and ``results.md``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+import time
+from dataclasses import dataclass
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import gymnasium as gym
+import torch
+import tyro
+from _common import (
+    build_config,
+    check_algo,
+    check_env,
+    env_slug,
+    learner_from_json,
+    make_vector_env,
+    metrics_table,
+    plot_learning_curve,
+    plot_trajectory,
+    read_app_meta,
+    rollout,
+    subgoals_along,
+    write_app_meta,
+)
+
+from safe_sac.trainer import OffPolicyTrainer, TrainerConfig
+
+DEFAULT_ENV = "SafeNav/SweepGoal-v0"
+"""The embedded default task (holonomic disc among 8 hazards: the cheapest SafeNav task)."""
+DEFAULT_TOTAL_ENV_STEPS = 60_000
+"""The embedded default budget (sized for <= 15 min on a 2-core CPU; see docs/RESULTS.md)."""
+
+
+@dataclass(frozen=True)
+class Args:
+    """Train one learner on one SafeNav env (no arguments: the embedded default run)."""
+
+    algo: str = "speis"
+    """One of: speis, speis-nosafety (= RIS), sac, sac-lag."""
+    env: str = DEFAULT_ENV
+    """A SafeNav env id (SafeNav/PointGoal-v0, SafeNav/PolampLevel1-v0, ...)."""
+    total_env_steps: int | None = None
+    """Env-step budget (default: the embedded default's; with --resume: the saved budget)."""
+    seed: int = 0
+    """The one seed of the run."""
+    preset: str | None = None
+    """SPEIS preset: safety-gym/paper, safety-gym/authors-code, polamp/paper,
+    polamp/authors-code (default: the env family's authors-code preset)."""
+    out: str = "runs"
+    """Parent folder of the run folder."""
+    resume: str | None = None
+    """Continue the run in this folder from its latest checkpoint (other options are read
+    from the run's app.json, except --total-env-steps and --progress-bar)."""
+    num_envs: int = 4
+    """Parallel envs of the native vector env."""
+    hidden_sizes: tuple[int, ...] = (128, 128)
+    """Hidden widths of actor, critics (and the subgoal policy) — this repo's CPU scale."""
+    batch_size: int = 256
+    """Transitions per update (authors: 2048 on a GPU)."""
+    prior_samples: int | None = None
+    """SPEIS: override K, the subgoal samples of the prior (preset: 20 Safety-Gym, 10 POLAMP)."""
+    alpha: float | None = None
+    """Override α (SPEIS: the KL weight; SAC/SAC-Lag: the entropy weight, default 0.2)."""
+    lambda_rule: str | None = None
+    """SAC-Lag/SPEIS: 'per_step' (authors, default) or 'per_epoch' (OmniSafe style)."""
+    lambda_lr: float | None = None
+    """SAC-Lag/SPEIS: learning rate of λ (authors: 5e-4)."""
+    learning_starts: int = 5_000
+    """Random actions and no updates before this many env steps."""
+    updates_per_step: float = 0.5
+    """Gradient updates per env step after learning_starts."""
+    eval_interval: int = 10_000
+    """Env steps between evaluations on the validation tasks."""
+    eval_max_tasks: int | None = None
+    """Evaluate on the first N validation tasks only (None: all)."""
+    checkpoint_interval: int = 50_000
+    """Env steps between checkpoints (and one at the end)."""
+    plot_task: int = 0
+    """Validation task index drawn in trajectory.png."""
+    tensorboard: bool = True
+    """Also write TensorBoard scalars."""
+    progress_bar: bool = True
+    """Show a progress bar."""
+    torch_threads: int = 1
+    """torch intra-op threads (1 is fastest for small nets on a shared 2-core CPU)."""
+
+
+def _overrides(args: Args, cls_name: str) -> dict[str, Any]:
+    out: dict[str, Any] = {"hidden_sizes": tuple(args.hidden_sizes), "batch_size": args.batch_size}
+    if args.alpha is not None:
+        out["alpha"] = args.alpha
+    lag = cls_name != "sac"
+    for name in ("lambda_rule", "lambda_lr"):
+        value = getattr(args, name)
+        if value is not None:
+            if not lag:
+                raise ValueError(f"--{name.replace('_', '-')} applies to sac-lag / speis, not sac")
+            out[name] = value
+    if args.prior_samples is not None:
+        if not cls_name.startswith("speis"):
+            raise ValueError("--prior-samples applies to speis / speis-nosafety only")
+        out["prior_samples"] = args.prior_samples
+    return out
+
+
+@dataclass(frozen=True)
+class TrainOutcome:
+    run_dir: Path
+    checkpoint: Path
+    metrics_csv: Path
+    learning_curve: Path | None
+    trajectory: Path
+    results: Path
+    table: str
+    wall_s: float
+
+
+def run(args: Args, print_fn: Any = print) -> TrainOutcome:
+    """Train (or resume) and write the run folder; raises ``ValueError`` on bad options."""
+    t0 = time.perf_counter()
+    torch.set_num_threads(int(args.torch_threads))
+    if args.resume is not None:
+        run_dir = Path(args.resume)
+        meta = read_app_meta(run_dir)
+        env_id, algo = meta["env"], meta["algo"]
+        cls, config = learner_from_json(meta["learner"])
+        trainer_overrides = dict(meta["trainer_overrides"])
+        num_envs = int(meta["num_envs"])
+    else:
+        algo, env_id = check_algo(args.algo), check_env(args.env)
+        sub_overrides = {"hidden_sizes": tuple(args.hidden_sizes)}
+        cls, config, preset = build_config(
+            algo,
+            env_id,
+            preset=args.preset,
+            overrides=_overrides(args, algo),
+            subgoal_overrides=sub_overrides if algo.startswith("speis") else {},
+        )
+        num_envs = args.num_envs
+        trainer_overrides = {
+            "learning_starts": args.learning_starts,
+            "updates_per_step": args.updates_per_step,
+            "eval_interval": args.eval_interval,
+            "eval_max_tasks": args.eval_max_tasks,
+            "checkpoint_interval": args.checkpoint_interval,
+            "tensorboard": args.tensorboard,
+        }
+    envs = make_vector_env(env_id, num_envs)
+    eval_env = gym.make(env_id)
+
+    def make_learner(dims: Any, seed: int) -> Any:
+        return cls(dims, config, seed=seed)
+
+    if args.resume is not None:
+        trainer = OffPolicyTrainer.resume(
+            run_dir, envs, make_learner, eval_env=eval_env, total_env_steps=args.total_env_steps
+        )
+        trainer.config = dataclasses.replace(trainer.config, progress_bar=args.progress_bar)
+    else:
+        stamp = datetime.now(UTC).strftime("%Y%m%d-%H%M%S")
+        total = DEFAULT_TOTAL_ENV_STEPS if args.total_env_steps is None else args.total_env_steps
+        tcfg = TrainerConfig(
+            total_env_steps=int(total),
+            seed=args.seed,
+            runs_dir=args.out,
+            env_name=env_slug(env_id),
+            run_name=f"{env_slug(env_id)}__{algo}__seed{args.seed}__{stamp}",
+            progress_bar=args.progress_bar,
+            **trainer_overrides,
+        )
+        trainer = OffPolicyTrainer(envs, make_learner, tcfg, eval_env=eval_env)
+        run_dir = trainer.run_dir
+        write_app_meta(
+            run_dir,
+            {
+                "env": env_id,
+                "algo": algo,
+                "preset": preset,
+                "num_envs": num_envs,
+                "learner": {"algo": cls.algo, "config": config.to_json()},
+                "trainer_overrides": trainer_overrides,
+                "command": " ".join(sys.argv),
+            },
+        )
+    print_fn(f"training {algo} on {env_id} -> {run_dir}")
+    result = trainer.train()
+    envs.close()
+
+    learner: Any = trainer.learner
+    unwrapped: Any = eval_env.unwrapped
+    tasks = unwrapped.validation_tasks()
+    if not 0 <= args.plot_task < len(tasks):
+        raise ValueError(f"plot_task must be in [0, {len(tasks)}), got {args.plot_task}")
+    states, goal, _ = rollout(
+        learner, eval_env, tasks[args.plot_task], seed=10_000 + args.plot_task
+    )
+    trajectory = plot_trajectory(
+        eval_env,
+        states,
+        subgoals_along(learner, states, goal, 6),
+        title=f"{algo} on {env_id}, validation task {args.plot_task}",
+        path=run_dir / "trajectory.png",
+    )
+    curve = plot_learning_curve(run_dir, run_dir / "learning_curve.png", f"{algo} on {env_id}")
+    eval_env.close()
+    table = ""
+    if result.final_eval is not None:
+        table = metrics_table([(f"{algo} seed {trainer.config.seed}", result.final_eval, None)])
+    results = run_dir / "results.md"
+    results.write_text(
+        f"# {algo} on {env_id}\n\n{result.env_steps} env steps, {result.updates} updates.\n\n{table}"
+    )
+    latest = sorted((run_dir / "checkpoints").glob("step_*"))[-1]
+    outcome = TrainOutcome(
+        run_dir=run_dir,
+        checkpoint=latest,
+        metrics_csv=run_dir / "eval.csv",
+        learning_curve=curve,
+        trajectory=trajectory,
+        results=results,
+        table=table,
+        wall_s=time.perf_counter() - t0,
+    )
+    print_fn("")
+    print_fn(table)
+    print_fn(f"wall time     {outcome.wall_s:.0f} s")
+    print_fn(f"checkpoint    {outcome.checkpoint}")
+    print_fn(f"metrics       {outcome.metrics_csv} (and progress.csv)")
+    print_fn(f"curve         {outcome.learning_curve}")
+    print_fn(f"trajectory    {outcome.trajectory}")
+    print_fn(f"results       {outcome.results}")
+    return outcome
+
+
+def main() -> None:
+    args = tyro.cli(Args, description=__doc__)
+    try:
+        run(args)
+    except ValueError as err:
+        print(f"error: {err}", file=sys.stderr)
+        raise SystemExit(2) from err
+
+
+if __name__ == "__main__":
+    main()

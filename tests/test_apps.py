@@ -1,0 +1,145 @@
+"""In-process smoke tests of apps/train.py and apps/eval.py with a tiny budget."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import shutil
+import sys
+from pathlib import Path
+from types import ModuleType
+
+import pytest
+
+APPS = Path(__file__).resolve().parents[1] / "apps"
+pytest.importorskip("tyro")
+pytest.importorskip("safenav_envs")
+pytest.importorskip("speis")
+
+
+def _load(name: str) -> ModuleType:
+    sys.path.insert(0, str(APPS))
+    spec = importlib.util.spec_from_file_location(f"safenav_app_{name}", APPS / f"{name}.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # dataclasses look their module up while building classes
+    spec.loader.exec_module(module)
+    return module
+
+
+train = _load("train")
+evaluate = _load("eval")
+common = _load("_common")
+ENV = "SafeNav/SweepGoal-v0"
+TINY = {
+    "env": ENV,
+    "total_env_steps": 600,
+    "learning_starts": 200,
+    "num_envs": 2,
+    "hidden_sizes": (16, 16),
+    "batch_size": 16,
+    "prior_samples": 2,
+    "eval_interval": 400,
+    "eval_max_tasks": 2,
+    "checkpoint_interval": 400,
+    "tensorboard": False,
+    "progress_bar": False,
+}
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyped-def]
+    out = tmp_path_factory.mktemp("runs")
+    lines: list[str] = []
+    outcome = train.run(train.Args(out=str(out), **TINY), print_fn=lines.append)  # type: ignore[arg-type]
+    return outcome, "\n".join(lines)
+
+
+def test_default_args_are_the_embedded_default_run() -> None:
+    args = train.tyro.cli(train.Args, args=[])
+    assert args.algo == "speis" and args.env == train.DEFAULT_ENV and args.resume is None
+    assert args.env in common.valid_env_ids()
+
+
+def test_train_writes_the_run_folder_and_prints_table_and_paths(trained) -> None:  # type: ignore[no-untyped-def]
+    outcome, printed = trained
+    for path in (outcome.checkpoint, outcome.metrics_csv, outcome.trajectory, outcome.results):
+        assert path.exists(), path
+        assert str(path) in printed
+    assert outcome.learning_curve is not None and outcome.learning_curve.is_file()
+    assert (outcome.checkpoint / "learner.safetensors").is_file()
+    for header in ("SR %", "CR %", "MTSC", "TTR"):
+        assert header in printed
+    meta = json.loads((outcome.run_dir / "app.json").read_text())
+    assert meta["env"] == ENV and meta["algo"] == "speis" and meta["learner"]["algo"] == "speis"
+    assert meta["learner"]["config"]["safety"] is True
+
+
+def test_resume_continues_the_run(trained) -> None:  # type: ignore[no-untyped-def]
+    outcome, _ = trained
+    rows_before = len(outcome.metrics_csv.read_text().splitlines())
+    resumed = train.run(
+        train.Args(resume=str(outcome.run_dir), total_env_steps=900, progress_bar=False),
+        print_fn=lambda _: None,
+    )
+    assert resumed.run_dir == outcome.run_dir
+    assert int(resumed.checkpoint.name.removeprefix("step_")) >= 900
+    assert len(outcome.metrics_csv.read_text().splitlines()) > rows_before
+
+
+def test_eval_on_the_run_writes_table_and_plots(trained, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    outcome, _ = trained
+    result = evaluate.run(
+        evaluate.Args(path=str(outcome.run_dir), max_tasks=2, plots=1, out=str(tmp_path)),
+        print_fn=lambda _: None,
+    )
+    assert result.markdown.is_file() and "SR %" in result.markdown.read_text()
+    assert len(result.plots) == 1 and result.plots[0].is_file()
+    assert 0.0 < result.inference_ms < 100.0
+
+
+def test_bad_names_list_the_valid_ones(tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match="valid: speis, speis-nosafety, sac, sac-lag"):
+        train.run(train.Args(algo="ppo", out=str(tmp_path)))
+    with pytest.raises(ValueError, match="SafeNav/PointGoal-v0"):
+        train.run(train.Args(env="Nope-v0", out=str(tmp_path)))
+    with pytest.raises(ValueError, match="valid"):
+        train.run(train.Args(preset="doggo/x", out=str(tmp_path)))
+
+
+@pytest.mark.parametrize("algo", ["speis", "speis-nosafety", "sac", "sac-lag"])
+def test_every_algo_builds_its_learner(algo: str) -> None:
+    cls, config, preset = common.build_config(
+        algo, "SafeNav/PolampLevel1-v0", preset=None, overrides={}, subgoal_overrides={}
+    )
+    assert (
+        cls.algo
+        == {"speis": "speis", "speis-nosafety": "speis", "sac": "sac", "sac-lag": "sac_lag"}[algo]
+    )
+    if algo.startswith("speis"):
+        assert preset == "polamp/authors-code"
+        assert config.safety is (algo == "speis")  # type: ignore[attr-defined]
+
+
+def test_eval_errors_are_clear(trained, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    outcome, _ = trained
+    with pytest.raises(ValueError, match="does not exist"):
+        evaluate.run(evaluate.Args(path=str(tmp_path / "missing")))
+    (tmp_path / "foreign.json").write_text('{"hello": 1}')
+    (tmp_path / "foreign.safetensors").write_bytes(b"x")
+    with pytest.raises(ValueError, match="not a learner checkpoint"):
+        evaluate.run(evaluate.Args(path=str(tmp_path / "foreign.json"), env=ENV))
+    with pytest.raises(ValueError, match="mismatch"):
+        evaluate.run(evaluate.Args(path=str(outcome.run_dir), env="SafeNav/PointGoal-v0"))
+    bare = tmp_path / "bare"
+    bare.mkdir()
+    _, stem = common.resolve_checkpoint(outcome.run_dir)  # the latest (resume may have moved it)
+    for suffix in (".json", ".safetensors"):
+        shutil.copy(stem.with_name(f"learner{suffix}"), bare / f"learner{suffix}")
+    with pytest.raises(ValueError, match="pass --env"):
+        evaluate.run(evaluate.Args(path=str(bare)))
+    with pytest.raises(ValueError, match="env/checkpoint mismatch"):
+        evaluate.run(evaluate.Args(path=str(bare), env="SafeNav/PointGoal-v0", max_tasks=1))
+    (bare / "learner.safetensors").write_bytes(b"tampered")
+    with pytest.raises(ValueError, match="SHA-256"):
+        evaluate.run(evaluate.Args(path=str(bare), env=ENV, max_tasks=1))
