@@ -1,0 +1,678 @@
+"""The one off-policy trainer: collect from a gymnasium vector env → store in goal-her → update
+any :class:`~safe_sac.learner.Learner` → evaluate, log, checkpoint, resume.
+
+Collection handles gymnasium 1.x autoreset in all three modes: NEXT_STEP (gymnasium's default and
+our native vector envs: the step after a done only returns the reset observation, it is not a
+transition and is not stored), SAME_STEP (the final observation and info are read from
+``info["final_obs"]`` / ``info["final_info"]``, where the episode's last ``cost`` lives), and
+DISABLED (done envs are reset with ``reset_mask``). Episodes are staged per env and committed
+whole with ``buffer.add_episode``.
+
+Seeding: ``TrainerConfig.seed`` alone fixes env resets, warm-up actions, buffer sampling and the
+learner's init and policy noise (``make_learner(dims, seed)``).
+
+Checkpoints (every ``checkpoint_interval`` env steps) hold the learner (weights, optimizers, λ,
+its RNG), the buffer (goal-her's npz), the trainer's RNG states, counters, unfinished log windows
+and CSV row counts. To make a resumed run *identical* to an uninterrupted one without pickling env
+state, every checkpoint step ends the running training episodes (stored as truncated, so they
+still bootstrap) and resets all envs with a seed derived from (seed, checkpoint index); the
+uninterrupted run does exactly the same. With the default interval (50k steps) this cuts a
+negligible number of episodes.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import shutil
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv
+
+from goal_her import HerReplayBuffer, RelabelFractions
+from safe_sac.checkpoint import numpy_rng_state, set_numpy_rng_state
+from safe_sac.evaluation import ActionScaler, EvalResult, ObsLayout, evaluate
+from safe_sac.learner import EnvDims, Learner, TrainBatch
+from safe_sac.runlog import RunLogger
+
+MakeLearner = Callable[[EnvDims, int], Learner]
+"""Builds a fresh learner for the env's dims with the given seed."""
+
+_STATE_FORMAT = "safe-sac-trainer-state"
+_STATE_VERSION = 1
+
+
+@dataclass(frozen=True)
+class TrainerConfig:
+    """Settings of one training run (all counts are env steps = transitions over all envs)."""
+
+    total_env_steps: int = 100_000
+    """Stop after this many env steps."""
+    seed: int = 0
+    """The one seed of the run (envs, warm-up actions, buffer sampling, learner init/noise)."""
+    learning_starts: int = 10_000
+    """Uniform random actions and no updates before this many env steps (authors: 10k)."""
+    updates_per_step: float = 1.0
+    """Update-to-data ratio: gradient updates per env step once learning has started."""
+    buffer_capacity: int = 500_000
+    """Replay capacity in stored observations (authors: 5e5)."""
+    her_fractions: tuple[float, float, float] = (0.2, 0.4, 0.4)
+    """HER relabelling (original, random, future) for goal tasks (paper: 20/40/40)."""
+    max_episode_steps: int | None = None
+    """Longest episode; None = the env spec's ``max_episode_steps``."""
+    log_interval: int = 1_000
+    """Env steps between two rows of progress.csv / TensorBoard."""
+    epoch_env_steps: int = 5_000
+    """Env steps per epoch; ``learner.on_epoch_end`` gets the epoch's mean episode cost."""
+    eval_interval: int = 10_000
+    """Env steps between evaluations (0 = only at the end)."""
+    eval_episodes: int = 20
+    """Evaluation episodes for envs without ``validation_tasks()``."""
+    eval_max_tasks: int | None = None
+    """Use only the first N validation tasks (None = all)."""
+    eval_seed: int = 10_000
+    """Evaluation episode k resets with eval_seed + k (fixed across evaluations and runs)."""
+    checkpoint_interval: int = 50_000
+    """Env steps between checkpoints (0 = only the final one)."""
+    keep_checkpoints: int = 2
+    """How many recent checkpoints to keep."""
+    runs_dir: str = "runs"
+    """Parent folder of run folders."""
+    env_name: str = "env"
+    """Env name used in the run folder name ``<env>__<algo>__<seed>__<time>``."""
+    run_name: str | None = None
+    """Explicit run folder name (default: the pattern above)."""
+    tensorboard: bool = True
+    """Also write TensorBoard scalars."""
+    progress_bar: bool = True
+    """Show a tqdm bar with live SR / CR / steps per second."""
+
+    def __post_init__(self) -> None:
+        positive = (
+            "total_env_steps",
+            "buffer_capacity",
+            "log_interval",
+            "epoch_env_steps",
+            "keep_checkpoints",
+        )
+        for name in positive:
+            if int(getattr(self, name)) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)!r}")
+        for name in ("learning_starts", "eval_interval", "checkpoint_interval"):
+            if int(getattr(self, name)) < 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
+        if not (self.updates_per_step >= 0.0 and math.isfinite(self.updates_per_step)):
+            raise ValueError(
+                f"updates_per_step must be finite and >= 0, got {self.updates_per_step!r}"
+            )
+        if len(self.her_fractions) != 3:
+            raise ValueError(
+                f"her_fractions must be (original, random, future), got {self.her_fractions!r}"
+            )
+        RelabelFractions(*self.her_fractions)  # validates the sum
+
+    def to_json(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_json(cls, data: Mapping[str, Any]) -> TrainerConfig:
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(data) - names)
+        if unknown:
+            raise ValueError(f"unknown TrainerConfig field(s) {unknown}")
+        kwargs = dict(data)
+        if "her_fractions" in kwargs:
+            kwargs["her_fractions"] = tuple(kwargs["her_fractions"])
+        return cls(**kwargs)
+
+
+@dataclass(frozen=True)
+class TrainResult:
+    """Where the run lives and how it ended."""
+
+    run_dir: Path
+    env_steps: int
+    updates: int
+    final_eval: EvalResult | None
+
+
+def derived_seed(seed: int, index: int) -> int:
+    """A 31-bit seed for reset number ``index`` of a run (distinct streams per index)."""
+    return int(np.random.SeedSequence([int(seed), int(index)]).generate_state(1)[0] & 0x7FFFFFFF)
+
+
+def _vec_field(
+    info: Mapping[str, Any], key: str, n: int, dtype: Any, default: Any = 0
+) -> np.ndarray:
+    """A per-env field from a vector env info dict (with gymnasium's ``_key`` masks)."""
+    if key not in info:
+        return np.full(n, default, dtype=dtype)
+    values = np.asarray(info[key])
+    if values.shape[:1] != (n,):
+        values = np.broadcast_to(values.reshape(-1)[:1], (n,)) if values.size == 1 else values
+    if values.shape[:1] != (n,):
+        raise ValueError(
+            f"info[{key!r}] must have a leading axis of {n} envs, got shape {values.shape}"
+        )
+    mask = np.asarray(info.get(f"_{key}", np.ones(n, bool)), bool)
+    out = np.where(mask, values.astype(dtype), np.asarray(default, dtype=dtype))
+    return out
+
+
+class OffPolicyTrainer:
+    """Trains a learner on a vector env; see the module docstring for the guarantees.
+
+    Args:
+        envs: the training vector env (our batched envs or any ``gymnasium.make_vec``).
+        make_learner: ``(dims, seed) -> Learner``.
+        config: run settings.
+        eval_env: a single env for evaluation (None = no evaluation).
+        compute_reward / compute_terminated: the batched goal functions for HER; by default
+            taken from ``eval_env.unwrapped``, ``envs.unwrapped`` or a SyncVectorEnv's first env
+            (needed for Dict-goal envs).
+    """
+
+    def __init__(
+        self,
+        envs: VectorEnv[Any, Any, Any],
+        make_learner: MakeLearner,
+        config: TrainerConfig,
+        *,
+        eval_env: gym.Env[Any, Any] | None = None,
+        compute_reward: Any = None,
+        compute_terminated: Any = None,
+        run_dir: str | Path | None = None,
+    ) -> None:
+        self.envs = envs
+        self.config = config
+        self.eval_env = eval_env
+        self.n_envs = int(envs.num_envs)
+        self.layout = ObsLayout.from_space(envs.single_observation_space)
+        self.scaler = ActionScaler.from_space(envs.single_action_space)
+        if self.layout.goal_dim not in (0, self.layout.obs_dim):
+            raise ValueError(
+                f"goal_dim ({self.layout.goal_dim}) must equal obs_dim ({self.layout.obs_dim}): "
+                "SafeNav goals live in state space (achieved_goal == observation)"
+            )
+        self.dims = EnvDims(self.layout.obs_dim, self.layout.goal_dim, self.scaler.dim)
+        mode = envs.metadata.get("autoreset_mode", AutoresetMode.NEXT_STEP)
+        self.autoreset_mode = AutoresetMode(mode) if not isinstance(mode, AutoresetMode) else mode
+        self.max_episode_steps = self._episode_limit()
+
+        goal_task = self.layout.goal_dim > 0
+        if goal_task:
+            sub_envs = getattr(envs, "envs", None)  # SyncVectorEnv keeps its envs
+            first = getattr(sub_envs[0], "unwrapped", None) if sub_envs else None
+            candidates = (
+                getattr(eval_env, "unwrapped", None),
+                getattr(envs, "unwrapped", None),
+                first,
+            )
+            sources = [s for s in candidates if s is not None]
+            if compute_reward is None:
+                compute_reward = next(
+                    (s.compute_reward for s in sources if hasattr(s, "compute_reward")),
+                    None,
+                )
+            if compute_terminated is None:
+                compute_terminated = next(
+                    (s.compute_terminated for s in sources if hasattr(s, "compute_terminated")),
+                    None,
+                )
+            relabel = RelabelFractions(*config.her_fractions)
+        else:
+            compute_reward = compute_terminated = None
+            relabel = RelabelFractions(1.0, 0.0, 0.0)
+        self._compute_reward = compute_reward
+        self._compute_terminated = compute_terminated
+        self.buffer = HerReplayBuffer(
+            config.buffer_capacity,
+            self.dims.obs_dim,
+            self.dims.action_dim,
+            goal_dim=self.dims.goal_dim,
+            n_envs=1,
+            max_episode_steps=self.max_episode_steps,
+            compute_reward=compute_reward,
+            compute_terminated=compute_terminated,
+            relabel=relabel,
+        )
+        self.learner = make_learner(self.dims, derived_seed(config.seed, 1 << 20))
+        if not isinstance(self.learner, Learner):
+            raise ValueError(
+                f"make_learner returned {type(self.learner).__name__}, which is not a Learner"
+            )
+        seeds = np.random.SeedSequence(int(config.seed)).spawn(2)
+        self.action_rng = np.random.default_rng(seeds[0])
+        self.sample_rng = np.random.default_rng(seeds[1])
+
+        if run_dir is None:
+            stamp = datetime.now(UTC).strftime("%Y%m%d-%H%M%S")
+            name = (
+                config.run_name or f"{config.env_name}__{self.learner.algo}__{config.seed}__{stamp}"
+            )
+            run_dir = Path(config.runs_dir) / name
+        self.run_dir = Path(run_dir)
+        self.checkpoint_dir = self.run_dir / "checkpoints"
+
+        # counters and accumulators (all part of the trainer state)
+        self.env_steps = 0
+        self.updates = 0
+        self.episodes = 0
+        self.reset_index = 0
+        self.elapsed = 0.0
+        self._window: dict[str, list[float]] = {}
+        self._window_episodes: list[list[float]] = []  # [return, cost, length, success, collision]
+        self._epoch_costs: list[float] = []
+        self._last_eval: dict[str, float] = {}
+        self._logger: RunLogger | None = None
+        # per-env staging of running episodes
+        n, T = self.n_envs, self.max_episode_steps
+        self._ep_obs = np.zeros((n, T + 1, self.dims.obs_dim), np.float32)
+        self._ep_action = np.zeros((n, T, self.dims.action_dim), np.float32)
+        self._ep_reward = np.zeros((n, T), np.float32)
+        self._ep_cost = np.zeros((n, T), np.float32)
+        self._ep_collision = np.zeros((n, T), bool)
+        self._ep_success = np.zeros(n, bool)
+        self._ep_goal = np.zeros((n, self.dims.goal_dim), np.float32)
+        self._ep_len = np.zeros(n, np.int64)
+        self._pending_reset = np.zeros(n, bool)
+        self._obs: Any = None
+
+    # ------------------------------------------------------------------ construction helpers
+    def _episode_limit(self) -> int:
+        if self.config.max_episode_steps is not None:
+            return int(self.config.max_episode_steps)
+        spec = getattr(self.envs, "spec", None)
+        limit = getattr(spec, "max_episode_steps", None) if spec is not None else None
+        if limit is None:
+            raise ValueError(
+                "the env spec has no max_episode_steps: set TrainerConfig.max_episode_steps"
+            )
+        return int(limit)
+
+    @classmethod
+    def resume(
+        cls,
+        run_dir: str | Path,
+        envs: VectorEnv[Any, Any, Any],
+        make_learner: MakeLearner,
+        *,
+        eval_env: gym.Env[Any, Any] | None = None,
+        total_env_steps: int | None = None,
+        **kwargs: Any,
+    ) -> OffPolicyTrainer:
+        """Continue a run from its latest checkpoint (config from ``run_dir/config.json``;
+        ``total_env_steps`` may extend the budget)."""
+        run_dir = Path(run_dir)
+        config_path = run_dir / "config.json"
+        if not config_path.is_file():
+            raise ValueError(f"{str(run_dir)!r} is not a run folder (no config.json)")
+        data = json.loads(config_path.read_text())
+        config = TrainerConfig.from_json(data["trainer"])
+        if total_env_steps is not None:
+            config = dataclasses.replace(config, total_env_steps=int(total_env_steps))
+        trainer = cls(envs, make_learner, config, eval_env=eval_env, run_dir=run_dir, **kwargs)
+        trainer._restore_latest()
+        return trainer
+
+    # ------------------------------------------------------------------ collection
+    def _start_episodes(self, obs: Any, which: np.ndarray) -> None:
+        """Begin staging new episodes for envs ``which`` (bool mask) from their reset obs."""
+        if not np.any(which):
+            return
+        state, goal = self.layout.split(obs)
+        self._ep_obs[which, 0] = state[which]
+        self._ep_goal[which] = goal[which]
+        self._ep_len[which] = 0
+        self._ep_success[which] = False
+
+    def _reset_all(self) -> None:
+        obs, _ = self.envs.reset(seed=derived_seed(self.config.seed, self.reset_index))
+        self._obs = obs
+        self._pending_reset[:] = False
+        self._start_episodes(obs, np.ones(self.n_envs, bool))
+
+    def _commit(self, i: int, terminated: bool, truncated: bool) -> None:
+        T = int(self._ep_len[i])
+        term = np.zeros(T, bool)
+        trunc = np.zeros(T, bool)
+        term[-1] = terminated
+        trunc[-1] = truncated and not terminated
+        self.buffer.add_episode(
+            self._ep_obs[i, : T + 1],
+            self._ep_action[i, :T],
+            self._ep_reward[i, :T],
+            self._ep_cost[i, :T],
+            term,
+            trunc,
+            self._ep_goal[i] if self.dims.goal_dim else None,
+            collision=self._ep_collision[i, :T],
+        )
+        self._ep_len[i] = 0
+
+    def _collect_step(self) -> int:
+        """One vector step; returns the number of real transitions it produced."""
+        n = self.n_envs
+        state, goal = self.layout.split(self._obs)
+        if self.env_steps < self.config.learning_starts:
+            action = self.action_rng.uniform(-1.0, 1.0, (n, self.dims.action_dim)).astype(
+                np.float32
+            )
+        else:
+            action = np.asarray(self.learner.act(state, goal, deterministic=False), np.float32)
+        next_obs, reward, terminated, truncated, info = self.envs.step(self.scaler.to_env(action))
+        reward = np.asarray(reward, np.float32).reshape(n)
+        terminated = np.asarray(terminated, bool).reshape(n)
+        truncated = np.asarray(truncated, bool).reshape(n)
+        valid = ~self._pending_reset
+        done = (terminated | truncated) & valid
+        cost = _vec_field(info, "cost", n, np.float32, 0.0)
+        collision = _vec_field(info, "collision", n, bool, False)
+        success = _vec_field(info, "is_success", n, bool, False)
+        next_state, _ = self.layout.split(next_obs)
+        if self.autoreset_mode == AutoresetMode.SAME_STEP and np.any(done):
+            # The returned obs/info of done envs already belong to the next episode.
+            final_obs = info["final_obs"]
+            final_info = info.get("final_info", {})
+            next_state = next_state.copy()
+            for i in np.flatnonzero(done):  # only the envs whose episode just ended
+                s, _ = self.layout.split(final_obs[i])
+                next_state[i] = s[0]
+            f_cost = _vec_field(final_info, "cost", n, np.float32, 0.0)
+            f_coll = _vec_field(final_info, "collision", n, bool, False)
+            f_succ = _vec_field(final_info, "is_success", n, bool, False)
+            cost = np.where(done, f_cost, cost)
+            collision = np.where(done, f_coll, collision)
+            success = np.where(done, f_succ, success)
+
+        idx = np.flatnonzero(valid)
+        t = self._ep_len[idx]
+        if np.any(t >= self.max_episode_steps):
+            first = int(idx[np.argmax(t >= self.max_episode_steps)])
+            raise ValueError(
+                f"env {first} ran more than max_episode_steps={self.max_episode_steps} steps without a done; "
+                "set TrainerConfig.max_episode_steps"
+            )
+        self._ep_action[idx, t] = action[idx]
+        self._ep_reward[idx, t] = reward[idx]
+        self._ep_cost[idx, t] = cost[idx]
+        self._ep_collision[idx, t] = collision[idx]
+        self._ep_obs[idx, t + 1] = next_state[idx]
+        self._ep_len[idx] += 1
+        self._ep_success[idx] = success[idx]
+
+        for i in np.flatnonzero(done):  # loops only over finished episodes
+            T = int(self._ep_len[i])
+            stats = [
+                float(self._ep_reward[i, :T].sum()),
+                float(self._ep_cost[i, :T].sum()),
+                float(T),
+                float(self._ep_success[i] and not self._ep_collision[i, :T].any()),
+                float(self._ep_collision[i, :T].any()),
+            ]
+            self._window_episodes.append(stats)
+            self._epoch_costs.append(stats[1])
+            self.episodes += 1
+            self._commit(int(i), bool(terminated[i]), bool(truncated[i]))
+
+        # Which envs start a new episode, and from which observation.
+        new_pending = np.zeros(n, bool)
+        if self.autoreset_mode == AutoresetMode.NEXT_STEP:
+            self._start_episodes(
+                next_obs, self._pending_reset
+            )  # this step returned their reset obs
+            new_pending = done
+        elif self.autoreset_mode == AutoresetMode.SAME_STEP:
+            self._start_episodes(next_obs, done)
+        else:  # DISABLED: reset the finished envs ourselves
+            if np.any(done):
+                reset_obs, _ = self.envs.reset(options={"reset_mask": done})
+                next_obs = reset_obs
+                self._start_episodes(reset_obs, done)
+        self._pending_reset = new_pending
+        self._obs = next_obs
+        return int(valid.sum())
+
+    # ------------------------------------------------------------------ updates
+    def _run_updates(self) -> None:
+        cfg = self.config
+        if self.env_steps < cfg.learning_starts:
+            return
+        target = math.floor(cfg.updates_per_step * (self.env_steps - cfg.learning_starts))
+        request = self.learner.batch_request
+        if len(self.buffer) < request.batch_size:
+            return
+        while self.updates < target:
+            batch = self.buffer.sample(request.batch_size, self.sample_rng)
+            states = (
+                self.buffer.sample_states(request.state_samples, self.sample_rng)
+                if request.state_samples
+                else None
+            )
+            device = getattr(self.learner, "device", "cpu")
+            metrics = self.learner.update(TrainBatch.from_numpy(batch, states, device=device))
+            self.updates += 1
+            for key, value in metrics.items():
+                self._window.setdefault(key, []).append(float(value))
+
+    # ------------------------------------------------------------------ logging / eval
+    def _progress_row(self, sps: float) -> dict[str, Any]:
+        eps = np.asarray(self._window_episodes, np.float64).reshape(-1, 5)
+        nan = math.nan
+        row: dict[str, Any] = {
+            "updates": self.updates,
+            "episodes": self.episodes,
+            "time_s": round(self.elapsed, 3),
+            "perf/sps": sps,
+            "charts/episode_return": float(eps[:, 0].mean()) if len(eps) else nan,
+            "charts/episode_cost": float(eps[:, 1].mean()) if len(eps) else nan,
+            "charts/episode_length": float(eps[:, 2].mean()) if len(eps) else nan,
+            "charts/success_rate": float(eps[:, 3].mean()) if len(eps) else nan,
+            "charts/collision_rate": float(eps[:, 4].mean()) if len(eps) else nan,
+            "charts/window_episodes": len(eps),
+        }
+        for key, values in sorted(self._window.items()):
+            row[key] = float(np.mean(values))
+        self._window = {}
+        self._window_episodes = []
+        return row
+
+    def evaluate(self) -> EvalResult | None:
+        """One deterministic evaluation round on the fixed task set (None without an eval env)."""
+        if self.eval_env is None:
+            return None
+        learner = self.learner
+        return evaluate(
+            lambda s, g: learner.act(s, g, deterministic=True),
+            self.eval_env,
+            n_episodes=self.config.eval_episodes,
+            seed=self.config.eval_seed,
+            max_tasks=self.config.eval_max_tasks,
+        )
+
+    # ------------------------------------------------------------------ checkpoints
+    def _cut_running_episodes(self) -> None:
+        """End every running training episode as truncated (checkpoint boundary)."""
+        for i in np.flatnonzero((self._ep_len > 0) & ~self._pending_reset):
+            self._commit(int(i), False, True)
+
+    def _trainer_state(self) -> dict[str, Any]:
+        assert self._logger is not None
+        return {
+            "format": _STATE_FORMAT,
+            "version": _STATE_VERSION,
+            "env_steps": self.env_steps,
+            "updates": self.updates,
+            "episodes": self.episodes,
+            "reset_index": self.reset_index,
+            "elapsed": self.elapsed,
+            "action_rng": numpy_rng_state(self.action_rng),
+            "sample_rng": numpy_rng_state(self.sample_rng),
+            "window": self._window,
+            "window_episodes": self._window_episodes,
+            "epoch_costs": self._epoch_costs,
+            "last_eval": self._last_eval,
+            "logs": self._logger.state(),
+        }
+
+    def save_checkpoint(self) -> Path:
+        """Write a complete checkpoint atomically and point ``checkpoints/latest.json`` at it."""
+        name = f"step_{self.env_steps:010d}"
+        final = self.checkpoint_dir / name
+        tmp = self.checkpoint_dir / f".tmp_{name}"
+        if tmp.exists():
+            shutil.rmtree(tmp)
+        tmp.mkdir(parents=True)
+        from safe_sac.checkpoint import save_checkpoint
+
+        tensors, meta = self.learner.state_dict()
+        save_checkpoint(tmp / "learner", tensors, meta, kind=f"learner/{self.learner.algo}")
+        self.buffer.save(tmp / "buffer.npz")
+        (tmp / "trainer.json").write_text(json.dumps(self._trainer_state()))
+        if final.exists():
+            shutil.rmtree(final)
+        os.replace(tmp, final)
+        latest = self.checkpoint_dir / "latest.json"
+        latest_tmp = self.checkpoint_dir / "latest.json.tmp"
+        latest_tmp.write_text(json.dumps({"checkpoint": name, "env_steps": self.env_steps}))
+        os.replace(latest_tmp, latest)
+        kept = sorted(p for p in self.checkpoint_dir.glob("step_*") if p.is_dir())
+        for old in kept[: -self.config.keep_checkpoints]:
+            shutil.rmtree(old, ignore_errors=True)
+        return final
+
+    def _restore_latest(self) -> None:
+        from safe_sac.checkpoint import load_checkpoint
+
+        latest = self.checkpoint_dir / "latest.json"
+        if not latest.is_file():
+            raise ValueError(
+                f"{str(self.run_dir)!r} has no checkpoint to resume from (no checkpoints/latest.json)"
+            )
+        pointer = json.loads(latest.read_text())
+        folder = self.checkpoint_dir / str(pointer.get("checkpoint", ""))
+        if not folder.is_dir():
+            raise ValueError(f"latest checkpoint {str(folder)!r} is missing")
+        tensors, meta = load_checkpoint(folder / "learner", kind=f"learner/{self.learner.algo}")
+        self.learner.load_state_dict(tensors, meta)
+        self.buffer = HerReplayBuffer.load(
+            folder / "buffer.npz",
+            compute_reward=self._compute_reward,
+            compute_terminated=self._compute_terminated,
+        )
+        state = json.loads((folder / "trainer.json").read_text())
+        if state.get("format") != _STATE_FORMAT or state.get("version") != _STATE_VERSION:
+            raise ValueError(f"{str(folder / 'trainer.json')!r} is not a safe-sac trainer state")
+        self.env_steps = int(state["env_steps"])
+        self.updates = int(state["updates"])
+        self.episodes = int(state["episodes"])
+        self.reset_index = int(state["reset_index"])
+        self.elapsed = float(state["elapsed"])
+        set_numpy_rng_state(self.action_rng, state["action_rng"], "action_rng")
+        set_numpy_rng_state(self.sample_rng, state["sample_rng"], "sample_rng")
+        self._window = {k: list(v) for k, v in state["window"].items()}
+        self._window_episodes = [list(e) for e in state["window_episodes"]]
+        self._epoch_costs = list(state["epoch_costs"])
+        self._last_eval = dict(state["last_eval"])
+        self._resume_logs = state["logs"]
+
+    # ------------------------------------------------------------------ main loop
+    def train(self, callback: Callable[[OffPolicyTrainer], None] | None = None) -> TrainResult:
+        """Run until ``total_env_steps``; ``callback(trainer)`` is called after every vector step."""
+        cfg = self.config
+        resumed = hasattr(self, "_resume_logs")
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        config_doc = {
+            "trainer": cfg.to_json(),
+            "algo": self.learner.algo,
+            "learner": self.learner.state_dict()[1].get("config") if not resumed else None,
+            "dims": dataclasses.asdict(self.dims),
+        }
+        if not resumed:
+            (self.run_dir / "config.json").write_text(json.dumps(config_doc, indent=1))
+        self._logger = RunLogger(
+            self.run_dir,
+            tensorboard=cfg.tensorboard,
+            purge_step=self.env_steps if resumed else None,
+        )
+        if resumed:
+            self._logger.resume(self._resume_logs)
+        from tqdm.auto import tqdm  # type: ignore[import-untyped]
+
+        bar = tqdm(
+            total=cfg.total_env_steps,
+            initial=self.env_steps,
+            disable=not cfg.progress_bar,
+            unit="step",
+        )
+        self._reset_all()
+        final_eval: EvalResult | None = None
+        t_window = time.perf_counter()
+        steps_window = 0
+        t_last = time.perf_counter()
+        try:
+            while self.env_steps < cfg.total_env_steps:
+                before = self.env_steps
+                produced = self._collect_step()
+                self.env_steps += produced
+                steps_window += produced
+                self.learner.on_env_steps(self.env_steps)
+                self._run_updates()
+                now = time.perf_counter()
+                self.elapsed += now - t_last
+                t_last = now
+                bar.update(produced)
+                after = self.env_steps
+                done = after >= cfg.total_env_steps
+
+                def crossed(interval: int, before: int = before, after: int = after) -> bool:
+                    return interval > 0 and after // interval > before // interval
+
+                if crossed(cfg.epoch_env_steps):
+                    started = before >= cfg.learning_starts
+                    mean_cost = (
+                        float(np.mean(self._epoch_costs))
+                        if (self._epoch_costs and started)
+                        else None
+                    )
+                    for key, value in self.learner.on_epoch_end(mean_cost).items():
+                        self._window.setdefault(key, []).append(float(value))
+                    self._epoch_costs = []
+                if crossed(cfg.log_interval) or done:
+                    sps = steps_window / max(time.perf_counter() - t_window, 1e-9)
+                    self._logger.log("progress", after, self._progress_row(sps))
+                    t_window, steps_window = time.perf_counter(), 0
+                    bar.set_postfix(
+                        SR=f"{self._last_eval.get('eval/success_rate', math.nan):.2f}",
+                        CR=f"{self._last_eval.get('eval/collision_rate', math.nan):.2f}",
+                        sps=f"{sps:.0f}",
+                    )
+                if crossed(cfg.eval_interval) or done:
+                    result = self.evaluate()
+                    if result is not None:
+                        final_eval = result
+                        self._last_eval = result.metrics()
+                        self._logger.log(
+                            "eval", after, {"updates": self.updates, **self._last_eval}
+                        )
+                if crossed(cfg.checkpoint_interval) or done:
+                    self._cut_running_episodes()
+                    self.reset_index += 1
+                    self._reset_all()
+                    self._logger.flush()
+                    self.save_checkpoint()
+                if callback is not None:
+                    callback(self)
+        finally:
+            bar.close()
+            self._logger.close()
+        return TrainResult(self.run_dir, self.env_steps, self.updates, final_eval)

@@ -1,0 +1,79 @@
+"""Tiny deterministic envs for trainer tests (episode bookkeeping is visible in the obs)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+
+class CountingEnv(gym.Env[Any, np.ndarray]):
+    """obs = [episode uid, t, x, last]; episodes end (terminated) after a random 3..9 steps, or are
+    truncated at ``limit``. Cost 1 only on an episode's last step (so a missed final info shows).
+    Reward -|x - a| rewards tracking x, so a learner has something to learn.
+    ``goal=True`` gives a GoalEnv Dict obs whose goal is [uid, 0, 0, 0] (compute_* provided)."""
+
+    def __init__(self, env_index: int = 0, *, goal: bool = False, limit: int = 12) -> None:
+        self.env_index = env_index
+        self.goal = goal
+        self.limit = limit
+        box = gym.spaces.Box(-1e6, 1e6, (4,), np.float32)
+        self.observation_space: gym.Space[Any] = (
+            gym.spaces.Dict({"observation": box, "achieved_goal": box, "desired_goal": box})
+            if goal
+            else box
+        )
+        self.action_space = gym.spaces.Box(-2.0, 2.0, (1,), np.float32)
+        self._episode = 0
+
+    def _obs(self) -> Any:
+        last = float(self._t >= min(self._length, self.limit))
+        s = np.array([self.env_index * 100_000 + self._episode, self._t, self._x, last], np.float32)
+        if not self.goal:
+            return s
+        return {
+            "observation": s,
+            "achieved_goal": s.copy(),
+            "desired_goal": np.array([s[0], 0, 0, 0], np.float32),
+        }
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[Any, dict[str, Any]]:
+        super().reset(seed=seed)
+        # uid from the env's RNG (not a counter): after reset(seed=...) the env is fully determined
+        self._episode = int(self.np_random.integers(1, 100_000))
+        self._t = 0
+        self._length = int(self.np_random.integers(3, 10))
+        self._x = float(self.np_random.uniform(-1, 1))
+        return self._obs(), {}
+
+    def step(self, action: np.ndarray) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        reward = -abs(self._x - float(np.asarray(action).reshape(-1)[0]))
+        self._t += 1
+        self._x = float(self.np_random.uniform(-1, 1))
+        terminated = self._t >= self._length
+        truncated = (not terminated) and self._t >= self.limit
+        cost = 1.0 if (terminated or truncated) else 0.0
+        info = {"cost": cost, "collision": False, "is_success": terminated}
+        return self._obs(), reward, terminated, truncated, info
+
+    @staticmethod
+    def compute_reward(achieved: np.ndarray, desired: np.ndarray, info: Any) -> np.ndarray:
+        return -np.ones(np.asarray(achieved).reshape(-1, 4).shape[0], np.float32)
+
+    @staticmethod
+    def compute_terminated(achieved: np.ndarray, desired: np.ndarray, info: Any) -> np.ndarray:
+        return np.zeros(np.asarray(achieved).reshape(-1, 4).shape[0], bool)
+
+
+def counting_vec(
+    n: int = 3, *, goal: bool = False, mode: str = "next_step", limit: int = 12
+) -> gym.vector.SyncVectorEnv:
+    return gym.vector.SyncVectorEnv(
+        [lambda i=i: CountingEnv(i, goal=goal, limit=limit) for i in range(n)],  # type: ignore[misc]
+        autoreset_mode={"next_step": "NextStep", "same_step": "SameStep", "disabled": "Disabled"}[
+            mode
+        ],
+    )

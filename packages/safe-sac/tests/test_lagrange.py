@@ -1,0 +1,151 @@
+"""The Lagrange multiplier object and both SAC-Lag update rules."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import torch
+from hypothesis import given
+from hypothesis import strategies as st
+from safe_sac_strategies import random_batch
+
+from safe_sac import EnvDims, Lagrange, SACLag, SACLagConfig, per_step_cost_limit
+
+
+def test_per_step_limit_formula() -> None:
+    # authors' setting: d = 3, γ = 0.99, T = 1000
+    assert per_step_cost_limit(3.0, 0.99, 1000) == pytest.approx(
+        3.0 * (1 - 0.99**1000) / (0.01 * 1000)
+    )
+    assert per_step_cost_limit(3.0, 0.5, 1) == pytest.approx(
+        3.0
+    )  # one-step episodes: the limit is d
+    assert per_step_cost_limit(3.0, 1.0, 10) == 3.0
+
+
+@given(d=st.floats(0.0, 100.0), gamma=st.floats(0.5, 0.999), T=st.integers(1, 2000))
+def test_per_step_limit_is_discounted_share_of_d(d: float, gamma: float, T: int) -> None:
+    limit = per_step_cost_limit(d, gamma, T)
+    assert limit == pytest.approx(sum(gamma**t * d / T for t in range(T)), rel=1e-6, abs=1e-9)
+    assert limit <= d + 1e-9
+
+
+def test_bad_limits_raise() -> None:
+    with pytest.raises(ValueError, match="cost_limit"):
+        per_step_cost_limit(-1.0, 0.99, 10)
+    with pytest.raises(ValueError, match="horizon"):
+        per_step_cost_limit(1.0, 0.99, 0)
+    with pytest.raises(ValueError, match="lambda_init"):
+        Lagrange(0.0, 1e-3, 1.0)
+    with pytest.raises(ValueError, match="lambda_lr"):
+        Lagrange(0.5, 0.0, 1.0)
+
+
+@given(init=st.floats(0.01, 10.0))
+def test_initial_value(init: float) -> None:
+    assert float(Lagrange(init, 1e-3, 1.0).value) == pytest.approx(init, rel=1e-5)
+
+
+@given(measured=st.floats(-10, 10), limit=st.floats(-10, 10))
+def test_lambda_moves_towards_the_constraint(measured: float, limit: float) -> None:
+    lag = Lagrange(0.5, 1e-2, limit)
+    before = float(lag.value)
+    after = lag.update(measured)
+    if measured > limit + 1e-6:
+        assert after > before
+    elif measured < limit - 1e-6:
+        assert after < before
+
+
+def test_lambda_max_clamps() -> None:
+    lag = Lagrange(0.5, 1.0, 0.0, max_value=0.6)
+    for _ in range(50):
+        lag.update(10.0)
+    assert float(lag.value) <= 0.6 + 1e-6
+
+
+def test_state_round_trip() -> None:
+    lag = Lagrange(0.5, 1e-2, 1.0)
+    for c in (2.0, 3.0, 0.0):
+        lag.update(c)
+    tensors, meta = lag.state()
+    other = Lagrange(0.5, 1e-2, 1.0)
+    other.load_state(tensors, meta)
+    assert float(other.value) == float(lag.value)
+    assert lag.update(5.0) == other.update(5.0)
+
+
+def _learner(**kw: object) -> SACLag:
+    cfg = SACLagConfig(hidden_sizes=(8,), batch_size=8, **kw)  # type: ignore[arg-type]
+    return SACLag(EnvDims(3, 3, 2), cfg, seed=0)
+
+
+def test_per_step_rule_steps_every_k_env_steps() -> None:
+    learner = _learner(lambda_interval_steps=10)
+    batch = random_batch(8, 3, 3, 2)
+    learner.on_env_steps(5)
+    learner.update(batch)
+    assert learner.lambda_updates == 0
+    for total in (9, 10, 11):
+        learner.on_env_steps(total)
+        learner.update(batch)
+    assert learner.lambda_updates == 1
+    learner.on_env_steps(35)  # two blocks crossed in one call still give one step
+    learner.update(batch)
+    learner.update(batch)
+    assert learner.lambda_updates == 2
+    learner.on_epoch_end(100.0)  # the epoch hook does nothing under the per-step rule
+    assert learner.lambda_updates == 2
+
+
+def test_per_epoch_rule_uses_episode_cost_against_d() -> None:
+    learner = _learner(lambda_rule="per_epoch", cost_limit=3.0, lambda_lr=0.1)
+    assert learner.lagrange.limit == 3.0
+    lam0 = float(learner.lagrange.value)
+    learner.on_env_steps(10_000)
+    learner.update(random_batch(8, 3, 3, 2))
+    assert learner.lambda_updates == 0
+    metrics = learner.on_epoch_end(10.0)
+    assert metrics["train/lambda"] > lam0
+    for _ in range(5):  # Adam has momentum: a few epochs under the limit turn λ around
+        low = learner.on_epoch_end(0.0)["train/lambda"]
+    assert low < metrics["train/lambda"]
+    before = learner.lambda_updates
+    learner.on_epoch_end(None)
+    assert learner.lambda_updates == before
+
+
+def test_default_config_follows_the_paper() -> None:
+    cfg = SACLagConfig()
+    assert (cfg.cost_limit, cfg.lambda_init, cfg.lambda_lr, cfg.lambda_interval_steps) == (
+        3.0,
+        0.5,
+        5e-4,
+        1000,
+    )
+    assert cfg.alpha == 0.2 and not cfg.learn_alpha and cfg.cost_aggregation == "min"
+    assert cfg.lambda_limit == pytest.approx(3.0 * (1 - 0.99**1000) / (0.01 * 1000))
+    assert math.isclose(float(_learner().lagrange.value), 0.5, rel_tol=1e-6)
+
+
+def test_config_validation() -> None:
+    with pytest.raises(ValueError, match="lambda_rule"):
+        SACLagConfig(lambda_rule="sometimes")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="cost_aggregation"):
+        SACLagConfig(cost_aggregation="median")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="gamma"):
+        SACLagConfig(gamma=1.5)
+
+
+def test_update_metrics_are_namespaced_floats() -> None:
+    m = _learner().update(random_batch(8, 3, 3, 2))
+    assert {
+        "train/critic_loss",
+        "train/cost_critic_loss",
+        "train/actor_loss",
+        "train/lambda",
+        "train/q_cost",
+    } <= set(m)
+    assert all(isinstance(v, float) and k.startswith("train/") for k, v in m.items())
+    _ = torch  # keep import for type checkers

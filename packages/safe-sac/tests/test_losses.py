@@ -1,0 +1,132 @@
+"""The pure loss function on hand-made batches with constant critics (exact targets)."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+from hypothesis import given
+from hypothesis import strategies as st
+from safe_sac_strategies import random_batch
+
+from safe_sac import EnvDims, SACNets, aggregate, compute_losses
+
+
+def make_nets(
+    reward: list[float], cost: list[float], target_reward: list[float], target_cost: list[float]
+) -> SACNets:
+    nets = SACNets.build(
+        EnvDims(3, 3, 2),
+        (8,),
+        reward_heads=len(reward),
+        cost_heads=len(cost),
+        log_std_bounds=(-20.0, 2.0),
+        generator=torch.Generator().manual_seed(0),
+    )
+    with torch.no_grad():
+        for critic, values in (
+            (nets.critic, reward + cost),
+            (nets.target_critic, target_reward + target_cost),
+        ):
+            critic.weights[-1].zero_()
+            critic.biases[-1].copy_(torch.tensor(values).view(-1, 1, 1))
+    return nets
+
+
+@given(
+    gamma=st.floats(0.5, 1.0), how=st.sampled_from(["min", "max", "mean"]), lam=st.floats(0.0, 5.0)
+)
+def test_targets_and_losses_with_constant_critics(gamma: float, how: str, lam: float) -> None:
+    nets = make_nets([1.0, 2.0], [0.5, 0.3], [-3.0, -4.0], [-10.0, 2.0])
+    batch = random_batch(32, 3, 3, 2, seed=1, terminal_frac=0.5)
+    losses = compute_losses(
+        nets,
+        batch,
+        gamma=gamma,
+        alpha=torch.tensor(0.0),
+        lagrange_lambda=torch.tensor(lam),
+        cost_aggregation=how,  # type: ignore[arg-type]
+    )
+    not_done = 1 - batch.terminated
+    y_r = batch.reward + gamma * not_done * -4.0
+    expected_critic = 0.5 * (((1.0 - y_r) ** 2).mean() + ((2.0 - y_r) ** 2).mean())
+    torch.testing.assert_close(losses.critic, expected_critic)
+    agg_target = {"min": -10.0, "max": 2.0, "mean": -4.0}[how]
+    y_c = (batch.cost + gamma * not_done * agg_target).clamp_min(0.0)
+    assert torch.all(y_c >= 0)
+    expected_cost = 0.5 * (((0.5 - y_c) ** 2).mean() + ((0.3 - y_c) ** 2).mean())
+    assert losses.cost_critic is not None
+    torch.testing.assert_close(losses.cost_critic, expected_cost)
+    agg_online = {"min": 0.3, "max": 0.5, "mean": 0.4}[how]
+    torch.testing.assert_close(losses.actor, torch.tensor(-1.0 + lam * agg_online))
+    assert losses.q_cost is not None
+    torch.testing.assert_close(losses.q_cost, torch.tensor(agg_online))
+
+
+def test_entropy_term_enters_target_and_actor() -> None:
+    nets = make_nets([0.0, 0.0], [], [0.0, 0.0], [])
+    batch = random_batch(16, 3, 3, 2, terminal_frac=0.0)
+    g = torch.Generator().manual_seed(5)
+    losses = compute_losses(nets, batch, gamma=0.9, alpha=torch.tensor(0.5), generator=g)
+    # actor: mean(α log π − Q) with Q = 0
+    torch.testing.assert_close(losses.actor, 0.5 * losses.log_prob)
+    assert losses.cost_critic is None and losses.q_cost is None and losses.alpha is None
+
+
+def test_losses_touch_only_their_own_parameters() -> None:
+    nets = make_nets([1.0, 2.0], [0.5, 0.3], [0.0, 0.0], [0.0, 0.0])
+    with torch.no_grad():  # non-constant critics so that gradients are informative
+        for w in nets.critic.weights:
+            w.normal_(generator=torch.Generator().manual_seed(3))
+    batch = random_batch(16, 3, 3, 2)
+    losses = compute_losses(
+        nets, batch, gamma=0.99, alpha=torch.tensor(0.2), lagrange_lambda=torch.tensor(1.0)
+    )
+    losses.actor.backward()
+    assert all(p.grad is None for p in nets.critic.parameters())
+    assert any(p.grad is not None for p in nets.actor.parameters())
+    nets.actor.zero_grad(set_to_none=True)
+    losses = compute_losses(
+        nets, batch, gamma=0.99, alpha=torch.tensor(0.2), lagrange_lambda=torch.tensor(1.0)
+    )
+    (losses.critic + losses.cost_critic).backward()  # type: ignore[operator]
+    assert all(p.grad is None for p in nets.actor.parameters())
+    assert all(p.grad is not None for p in nets.critic.parameters())
+    assert all(p.grad is None for p in nets.target_critic.parameters())
+
+
+def test_alpha_loss_sign() -> None:
+    nets = make_nets([0.0, 0.0], [], [0.0, 0.0], [])
+    log_alpha = torch.zeros((), requires_grad=True)
+    losses = compute_losses(
+        nets,
+        random_batch(16, 3, 3, 2),
+        gamma=0.99,
+        alpha=log_alpha.exp(),
+        log_alpha=log_alpha,
+        target_entropy=100.0,
+    )
+    assert losses.alpha is not None
+    losses.alpha.backward()
+    # entropy (-log π) far below the target: α must grow, i.e. the gradient on log α is negative
+    assert log_alpha.grad is not None and float(log_alpha.grad) < 0
+
+
+def test_lambda_without_cost_critics_is_an_error() -> None:
+    nets = make_nets([0.0, 0.0], [], [0.0, 0.0], [])
+    with pytest.raises(ValueError, match="cost critics"):
+        compute_losses(
+            nets,
+            random_batch(4, 3, 3, 2),
+            gamma=0.99,
+            alpha=torch.tensor(0.0),
+            lagrange_lambda=torch.tensor(1.0),
+        )
+
+
+def test_aggregate() -> None:
+    v = torch.tensor([[1.0, 5.0], [3.0, 2.0]])
+    torch.testing.assert_close(aggregate(v, "min"), torch.tensor([1.0, 2.0]))
+    torch.testing.assert_close(aggregate(v, "max"), torch.tensor([3.0, 5.0]))
+    torch.testing.assert_close(aggregate(v, "mean"), torch.tensor([2.0, 3.5]))
+    with pytest.raises(ValueError, match="cost_aggregation"):
+        aggregate(v, "median")  # type: ignore[arg-type]

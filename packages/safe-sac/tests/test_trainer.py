@@ -1,0 +1,217 @@
+"""The off-policy trainer: autoreset handling, logging, seeding, checkpoint and exact resume."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+from safe_sac_testenvs import CountingEnv, counting_vec
+
+from safe_sac import SAC, EnvDims, SACConfig, SACLag, SACLagConfig
+from safe_sac.trainer import OffPolicyTrainer, TrainerConfig
+
+TINY = SACConfig(hidden_sizes=(16,), batch_size=16)
+TINY_LAG = SACLagConfig(hidden_sizes=(16,), batch_size=16, lambda_interval_steps=20, lambda_lr=0.05)
+
+
+def sac(dims: EnvDims, seed: int) -> SAC:
+    return SAC(dims, TINY, seed=seed)
+
+
+def sac_lag(dims: EnvDims, seed: int) -> SACLag:
+    return SACLag(dims, TINY_LAG, seed=seed)
+
+
+def config(tmp_path: Path, **kw: Any) -> TrainerConfig:
+    base: dict[str, Any] = dict(
+        total_env_steps=300,
+        learning_starts=10_000,
+        log_interval=50,
+        eval_interval=100,
+        eval_episodes=2,
+        epoch_env_steps=60,
+        checkpoint_interval=0,
+        buffer_capacity=5_000,
+        runs_dir=str(tmp_path),
+        env_name="counting",
+        progress_bar=False,
+        tensorboard=False,
+        max_episode_steps=12,
+    )
+    base.update(kw)
+    return TrainerConfig(**base)
+
+
+class _Joined:
+    def __init__(self, batches: list[Any]) -> None:
+        for name in ("obs", "next_obs", "cost", "terminated", "truncated"):
+            setattr(self, name, np.concatenate([getattr(b, name) for b in batches]))
+
+
+def all_transitions(trainer: OffPolicyTrainer) -> Any:
+    buf, rng = trainer.buffer, np.random.default_rng(0)
+    return _Joined([buf.sample(len(buf), rng) for _ in range(20)])
+
+
+@pytest.mark.parametrize("mode", ["next_step", "same_step", "disabled"])
+@pytest.mark.parametrize("goal", [False, True])
+def test_no_transition_crosses_a_reset_and_final_cost_is_kept(
+    tmp_path: Path, mode: str, goal: bool
+) -> None:
+    trainer = OffPolicyTrainer(
+        counting_vec(3, goal=goal, mode=mode), sac, config(tmp_path, run_name=f"{mode}{goal}")
+    )
+    trainer.train()
+    batch = all_transitions(trainer)
+    # same episode uid, consecutive t: no transition from one episode into the next
+    np.testing.assert_array_equal(batch.next_obs[:, 0], batch.obs[:, 0])
+    np.testing.assert_array_equal(batch.next_obs[:, 1], batch.obs[:, 1] + 1)
+    # cost 1 exactly on the final step of each episode (read from final_info in same_step mode)
+    np.testing.assert_array_equal(batch.cost, batch.next_obs[:, 3])
+    if not goal:  # (with goals, HER recomputes termination)
+        assert np.all(
+            batch.next_obs[batch.terminated, 3] == 1.0
+        )  # (truncated also: cut at the end)
+    # stored transitions = counted env steps (the NEXT_STEP reset steps are not transitions)
+    assert len(trainer.buffer) == trainer.env_steps
+    assert trainer.env_steps == 300 or trainer.env_steps in range(300, 303)
+
+
+def test_run_folder_logs_and_eval(tmp_path: Path) -> None:
+    cfg = config(tmp_path, learning_starts=100, tensorboard=True)
+    result = OffPolicyTrainer(counting_vec(2), sac_lag, cfg, eval_env=CountingEnv()).train()
+    run = result.run_dir
+    assert run.parent == tmp_path and run.name.startswith("counting__sac_lag__0__")
+    assert {"config.json", "progress.csv", "eval.csv", "tensorboard", "checkpoints"} <= {
+        p.name for p in run.iterdir()
+    }
+    with (run / "progress.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert [int(r["global_step"]) for r in rows] == sorted({int(r["global_step"]) for r in rows})
+    assert rows[-1]["train/lambda"] != "" and rows[-1]["train/cost_critic_loss"] != ""
+    with (run / "eval.csv").open() as f:
+        evals = list(csv.DictReader(f))
+    # boundaries are crossed by vector steps (NEXT_STEP reset steps add no env steps)
+    eval_steps = [int(r["global_step"]) for r in evals]
+    assert len(eval_steps) == 3 and eval_steps[-1] == 300
+    assert all(k * 100 <= s < k * 100 + 2 for k, s in zip((1, 2), eval_steps, strict=False))
+    for key in ("success_rate", "collision_rate", "mtsc", "ttr", "mean_return", "mean_cost"):
+        assert f"eval/{key}" in evals[0]
+    assert float(evals[-1]["eval/success_rate"]) == 1.0  # CountingEnv episodes end in success
+    assert result.updates == 200
+
+
+def _params(learner: SAC) -> list[torch.Tensor]:
+    tensors, _ = learner.state_dict()
+    return [tensors[k] for k in sorted(tensors)]
+
+
+def _rows(path: Path) -> list[dict[str, str]]:
+    with path.open() as f:
+        return [
+            {k: v for k, v in r.items() if k not in ("time_s", "perf/sps")}
+            for r in csv.DictReader(f)
+        ]
+
+
+@pytest.fixture
+def deterministic() -> Any:
+    torch.use_deterministic_algorithms(True)
+    yield
+    torch.use_deterministic_algorithms(False)
+
+
+def test_same_seed_gives_identical_first_1000_updates(tmp_path: Path, deterministic: None) -> None:
+    def run(name: str, seed: int) -> OffPolicyTrainer:
+        cfg = config(
+            tmp_path,
+            total_env_steps=1100,
+            learning_starts=100,
+            run_name=name,
+            seed=seed,
+            eval_interval=0,
+        )
+        trainer = OffPolicyTrainer(counting_vec(2), sac_lag, cfg)
+        trainer.train()
+        assert trainer.updates == 1000
+        return trainer
+
+    a, b, c = run("a", 3), run("b", 3), run("c", 4)
+    for p, q in zip(_params(a.learner), _params(b.learner), strict=True):  # type: ignore[arg-type]
+        assert torch.equal(p, q)
+    assert _rows(a.run_dir / "progress.csv") == _rows(b.run_dir / "progress.csv")
+    assert any(
+        not torch.equal(p, q) for p, q in zip(_params(a.learner), _params(c.learner), strict=True)
+    )  # type: ignore[arg-type]
+
+
+class KilledError(Exception):
+    pass
+
+
+def test_killed_run_resumes_exactly(tmp_path: Path, deterministic: None) -> None:
+    kw: dict[str, Any] = dict(
+        total_env_steps=600, learning_starts=60, checkpoint_interval=150, eval_interval=100
+    )
+    full = OffPolicyTrainer(
+        counting_vec(2), sac_lag, config(tmp_path, run_name="full", **kw), eval_env=CountingEnv()
+    )
+    full.train()
+
+    def kill(trainer: OffPolicyTrainer) -> None:
+        if trainer.env_steps >= 400:  # after the checkpoint at 300, with rows written since
+            raise KilledError
+
+    part = OffPolicyTrainer(
+        counting_vec(2), sac_lag, config(tmp_path, run_name="part", **kw), eval_env=CountingEnv()
+    )
+    with pytest.raises(KilledError):
+        part.train(callback=kill)
+    run = part.run_dir
+    # a half-written checkpoint and a half-written CSV row must not matter
+    (run / "checkpoints" / ".tmp_step_0000000450").mkdir()
+    with (run / "progress.csv").open("a") as f:
+        f.write("999,1,2")
+    resumed = OffPolicyTrainer.resume(run, counting_vec(2), sac_lag, eval_env=CountingEnv())
+    assert 300 <= resumed.env_steps < 302  # the checkpoint after step 300
+    resumed.train()
+    for p, q in zip(_params(full.learner), _params(resumed.learner), strict=True):  # type: ignore[arg-type]
+        assert torch.equal(p, q)
+    assert _rows(full.run_dir / "progress.csv") == _rows(run / "progress.csv")
+    assert _rows(full.run_dir / "eval.csv") == _rows(run / "eval.csv")
+    steps = [int(r["global_step"]) for r in _rows(run / "progress.csv")]
+    assert steps == sorted(set(steps))  # nothing lost, nothing duplicated
+
+
+def test_resume_needs_a_checkpoint(tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match="not a run folder"):
+        OffPolicyTrainer.resume(tmp_path / "nothing", counting_vec(1), sac)
+
+
+def test_pendulum_with_gymnasium_make_vec(tmp_path: Path) -> None:
+    envs = gym.make_vec("Pendulum-v1", num_envs=2)
+    cfg = config(
+        tmp_path,
+        total_env_steps=500,
+        learning_starts=200,
+        max_episode_steps=None,
+        eval_episodes=1,
+        eval_interval=0,
+    )
+    result = OffPolicyTrainer(envs, sac, cfg, eval_env=gym.make("Pendulum-v1")).train()
+    assert result.updates == 300 and result.final_eval is not None
+    assert result.final_eval.mean_length == 200.0
+
+
+def test_config_validation(tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match="total_env_steps"):
+        TrainerConfig(total_env_steps=0)
+    with pytest.raises(ValueError, match="updates_per_step"):
+        TrainerConfig(updates_per_step=-1.0)
+    with pytest.raises(ValueError, match="max_episode_steps"):
+        OffPolicyTrainer(counting_vec(1), sac, config(tmp_path, max_episode_steps=None))
