@@ -112,11 +112,12 @@ def test_self_extent_is_the_distance_to_the_own_boundary(angle: float) -> None:
 def test_clearance_is_reading_minus_own_extent() -> None:
     world = load_builtin_map("corridors")
     sim = PolampSimulator(PolampConfig(), world)
-    # in the middle of the x = 6 street, heading north: walls 2 m left and right of the axis
+    # in the middle of the x = 6 street, heading north
     s = sim.sense(np.array([[6.0, 12.0, math.pi / 2]]))
-    # side walls at 2 m: a beam at φ to the heading reads 2/|sin φ|, its own extent is 0.9/|sin φ|
-    # (through the car's long side), so the clearance is 1.1 m over the most sideways beam's |sin φ|
+    # side walls at 2.25 m: a beam at φ to the heading reads 2.25/|sin φ|, its own extent is
+    # 0.9/|sin φ| (through the car's long side), so the clearance is 1.35 m over the most
+    # sideways beam's |sin φ|
     sin_max = np.abs(np.sin(sim.beam_angles)).max()
-    assert s.clearance[0] == pytest.approx(1.1 / sin_max, abs=1e-9)
-    assert 1.1 <= s.clearance[0] < 1.11  # lidar-based l_min slightly over-estimates the gap
+    assert s.clearance[0] == pytest.approx(1.35 / sin_max, abs=1e-9)
+    assert 1.35 <= s.clearance[0] < 1.36  # lidar-based l_min slightly over-estimates the gap
     assert not s.collision[0]

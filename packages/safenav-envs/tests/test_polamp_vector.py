@@ -64,7 +64,7 @@ def test_vector_env_metadata_spaces_and_autoreset() -> None:
     venv = gym.make_vec("SafeNav/PolampLevel2-v0", num_envs=3)
     assert isinstance(venv.unwrapped, PolampVectorEnv)
     assert venv.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
-    assert venv.unwrapped.max_episode_steps == 550  # type: ignore[attr-defined]
+    assert venv.unwrapped.max_episode_steps == 600  # type: ignore[attr-defined]
     obs, _ = venv.reset(seed=0)
     assert obs["observation"].shape == (3, 44) and obs["observation"].dtype == np.float32
     # full right lock drives every car into a wall: all terminate with −100, then reset with 0

@@ -3,16 +3,24 @@
 Run ``uv run python -m safenav_envs.polamp.build_data`` (it rewrites ``polamp/data/``). The files
 are committed; the tests check that they are exactly what this module and the generator produce.
 
-The map ("corridors", 40 m × 40 m) is a 3 × 3 grid of 4 m wide streets (centre lines at
-x, y ∈ {6, 19, 33} m) between 16 rectangular blocks; streets end at the world walls. A 4 m street
-leaves the 1.8 m wide car ±1.1 m of lateral room and a 90° turn at full steering (rear-axle radius
-L / tan 28° = 5.36 m) passes a block corner with ≈ 0.3 m to spare, so turning is possible but
-tight — the narrow-corridor setting of the paper.
+The map ("corridors", 40 m × 40 m) is a 3 × 3 grid of 4.5 m wide streets (centre lines at
+x, y ∈ {6, 19, 33} m) between 16 rectangular blocks; streets end at the world walls. A 4.5 m
+street leaves the 1.8 m wide car ±1.35 m of lateral room. Turning is the hard part: at full lock
+the rear axle turns on a 5.36 m radius (L / tan 28°) while the outer front corner sweeps 7.2 m,
+so a 90° turn that starts and ends on the centre lines clears the inner block corner by only
+≈ 0.06 m; the car has to swing wide (enter near the outer side, turn at nearly full lock) to
+keep ≈ 0.6 m from both the inner corner and the outer wall (r_safety is 0.3 m). In 4 m streets
+the same turn cannot be made without entering the 0.3 m safety margin, which would make cost-free
+turning impossible; 4.5 m keeps it possible but tight — the narrow-corridor setting of the
+paper. ``benchmarks/bench_polamp_solvability.py`` drives every validation task with a scripted
+controller to show that the tasks are solvable.
 
 Level 1 (30 patterns, ≤ 1 turn, 10–20 m): the 12 straight street runs (6 streets × 2 directions)
-and 18 single turns at the crossings. Level 2 (12 patterns, 2 turns, 20–30 m): 8 S-bends through
-the middle streets (turn into a cross street, turn back to the original heading at the next
-crossing) and 4 U-turns around a block at the edge streets.
+and 18 single turns at the crossings. Level 2 (12 patterns, 2 turns, 20–30 m): 8 U-turns around
+a long base (turn into a cross street, drive 27 m past a crossing, turn again to come back
+antiparallel) and 4 tight U-turns around one edge block (13–14 m between the turns, with a long
+approach arm). S-bends between neighbouring crossings (13–14 m apart) are not used: with the
+car's 5.36 m turning radius they leave no room to swing wide for the second turn.
 """
 
 from __future__ import annotations
@@ -36,7 +44,7 @@ from safenav_envs.polamp.maps import PolampMap
 
 WORLD = 40.0
 STREETS = (6.0, 19.0, 33.0)
-HALF_STREET = 2.0
+HALF_STREET = 2.25
 MAP_NAME = "corridors"
 _DIRS = ((1.0, 0.0), (0.0, 1.0), (-1.0, 0.0), (0.0, -1.0))  # east, north, west, south
 _DIR_NAMES = ("east", "north", "west", "south")
@@ -104,26 +112,24 @@ def _level1_patterns() -> list[Pattern]:
 
 
 def _level2_patterns() -> list[Pattern]:
-    s_bends = []
-    middle = STREETS[1]
-    for (a, b), horizontal in itertools.product(((0, 1), (1, 2), (1, 0), (2, 1)), (True, False)):
-        c1 = (STREETS[a], middle) if horizontal else (middle, STREETS[a])
-        c2 = (STREETS[b], middle) if horizontal else (middle, STREETS[b])
-        for sign in (1.0, -1.0):
-            perp = (0.0, sign) if horizontal else (sign, 0.0)
-            back = (-perp[0], -perp[1])
-            wps = (
-                _along(c1, back, min(_room(c1, back), 25.0)),
-                c1,
-                c2,
-                _along(c2, perp, min(_room(c2, perp), 25.0)),
-            )
-            name = f"S-bend ({c1[0]:g}, {c1[1]:g})→({c2[0]:g}, {c2[1]:g}) heading {perp}"
-            s_bends.append(Pattern(name, wps))
-    rng = np.random.default_rng(0)
-    chosen = sorted(rng.choice(len(s_bends), size=8, replace=False).tolist())
-    u_turns = []
+    # U-turns around a long base: up an arm street, along the base street past one crossing
+    # (27 m between the turns, room to straighten and swing wide again), back down the far street
+    long_u = []
     lo, hi = STREETS[0], STREETS[2]
+    for base, heading in ((hi, 1.0), (lo, -1.0), (STREETS[1], 1.0), (STREETS[1], -1.0)):
+        for horizontal, (s1, s2) in itertools.product((True, False), ((lo, hi), (hi, lo))):
+            c1 = (s1, base) if horizontal else (base, s1)
+            c2 = (s2, base) if horizontal else (base, s2)
+            h = (0.0, heading) if horizontal else (heading, 0.0)
+            back = (-h[0], -h[1])
+            wps = (_along(c1, back, min(_room(c1, back), 15.0)), c1, c2, _along(c2, back, 15.0))
+            long_u.append(
+                Pattern(f"U-turn ({c1[0]:g}, {c1[1]:g})→({c2[0]:g}, {c2[1]:g}), long base", wps)
+            )
+    rng = np.random.default_rng(0)
+    chosen = sorted(rng.choice(len(long_u), size=8, replace=False).tolist())
+    # tight U-turns around one edge block (13-14 m between the turns, unequal arms)
+    u_turns = []
     # around the edge blocks: up one edge street, along the far edge street, down the next street
     for c1, c2, d in (
         ((lo, hi), (STREETS[1], hi), (0.0, 1.0)),
@@ -133,8 +139,10 @@ def _level2_patterns() -> list[Pattern]:
     ):
         back = (-d[0], -d[1])
         wps = (_along(c1, back, min(_room(c1, back), 27.0)), c1, c2, _along(c2, back, 27.0))
-        u_turns.append(Pattern(f"U-turn ({c1[0]:g}, {c1[1]:g})→({c2[0]:g}, {c2[1]:g})", wps))
-    return [s_bends[i] for i in chosen] + u_turns
+        u_turns.append(
+            Pattern(f"U-turn ({c1[0]:g}, {c1[1]:g})→({c2[0]:g}, {c2[1]:g}), short base", wps)
+        )
+    return [long_u[i] for i in chosen] + u_turns
 
 
 def level_specs() -> tuple[LevelSpec, LevelSpec]:
@@ -143,7 +151,7 @@ def level_specs() -> tuple[LevelSpec, LevelSpec]:
             level=level,
             map_name=MAP_NAME,
             distance=distance,
-            before_turn=7.0,
+            before_turn=10.0,
             after_turn=6.0,
             lateral_jitter=0.25,
             heading_jitter=math.radians(5.0),

@@ -18,7 +18,7 @@ __all__ = [
     "VehicleConfig",
 ]
 
-DEFAULT_MAX_EPISODE_STEPS: dict[int, int] = {1: 300, 2: 550}
+DEFAULT_MAX_EPISODE_STEPS: dict[int, int] = {1: 300, 2: 600}
 """Step limit per level (registered as gymnasium's ``max_episode_steps``).
 
 Sized to the longest task: ``tests/test_polamp_dataset.py`` checks that every train and
@@ -128,8 +128,8 @@ class TaskConfig:
     Success (``compute_terminated``) is ‖(x, y) − (x_g, y_g)‖ ≤ ``goal_tolerance`` measured at the
     rear axle, and, when ``heading_tolerance`` is not None, |wrap(θ − θ_g)| ≤ ``heading_tolerance``.
 
-    Why 1.0 m and no heading test by default (the paper uses 0.3 m): corridors are 4 m wide and the
-    car 1.8 m, so the car's lateral freedom in a corridor is ±1.1 m; a 1 m disc therefore still
+    Why 1.0 m and no heading test by default (the paper uses 0.3 m): corridors are 4.5 m wide and
+    the car 1.8 m, so the car's lateral freedom in a corridor is ±1.35 m; a 1 m disc therefore still
     means "arrive at that place of that corridor" (it cannot be met from a neighbouring corridor,
     which is ≥ 10 m away), while 0.3 m asks for centimetre-level lateral control that makes
     sparse-reward successes, and so HER's learning signal, much rarer early in training. Goals lie
