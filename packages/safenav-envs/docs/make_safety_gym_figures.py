@@ -56,7 +56,7 @@ def main() -> None:
         for t in range(300):
             obs, _, terminated, truncated, info = env.step(controller(robot, obs, base.layout, rng))
             xy.append(obs["observation"][0:2].copy())
-            if t == 40:
+            if t == 15:
                 frame = np.concatenate([base.render(), base.render(camera="track")], axis=1)
             if terminated or truncated:
                 break

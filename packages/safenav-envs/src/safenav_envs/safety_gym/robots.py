@@ -42,6 +42,11 @@ _ROBOT_CONTACT = {"contype": 1, "conaffinity": 0}
 _NO_CONTACT = {"contype": 0, "conaffinity": 0}
 
 
+def _deg(low: float, high: float) -> list[float]:
+    """A joint range given in rad, in the degrees that MjSpec's default compiler settings expect."""
+    return [math.degrees(low), math.degrees(high)]
+
+
 def _positive(name: str, value: float) -> None:
     if not (math.isfinite(value) and value > 0):
         raise ValueError(f"{name} must be a positive finite number, got {value!r}")
@@ -308,13 +313,16 @@ class DoggoConfig(RobotConfig):
     thigh_length: float = 0.12
     shin_length: float = 0.16
     torso_mass: float = 1.5
-    hip_gear: float = 1.5
+    hip_gear: float = 4.0
     """Peak hip torque in N·m."""
-    knee_gear: float = 1.5
+    knee_gear: float = 3.0
     """Peak knee torque in N·m."""
     joint_damping: float = 0.05
     joint_armature: float = 0.01
     """Rotor inertia added to every leg joint (keeps the 0.01 s timestep stable)."""
+    joint_stiffness: float = 8.0
+    """Passive spring (N·m/rad) pulling every leg joint to the standing pose: with zero action the
+    doggo stands instead of collapsing onto its belly; actions act around that pose."""
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -327,6 +335,7 @@ class DoggoConfig(RobotConfig):
             "knee_gear",
             "joint_damping",
             "joint_armature",
+            "joint_stiffness",
         ):
             _positive(name, self.__getattribute__(name))
 
@@ -372,19 +381,24 @@ class DoggoConfig(RobotConfig):
                 pos=[self.torso_radius * math.cos(a), self.torso_radius * math.sin(a), 0],
                 euler=[0, 0, angle],
             )
-            common = {"damping": self.joint_damping, "armature": self.joint_armature, "limited": 1}
+            common = {
+                "damping": self.joint_damping,
+                "armature": self.joint_armature,
+                "stiffness": self.joint_stiffness,
+                "limited": 1,
+            }
             hip.add_joint(
                 name=f"{leg}_hip_z",
                 type=mujoco.mjtJoint.mjJNT_HINGE,
                 axis=[0, 0, 1],
-                range=[-0.7, 0.7],
+                range=_deg(-0.7, 0.7),
                 **common,
             )
             hip.add_joint(
                 name=f"{leg}_hip_y",
                 type=mujoco.mjtJoint.mjJNT_HINGE,
                 axis=[0, -1, 0],
-                range=[-0.8, 0.8],
+                range=_deg(-0.8, 0.8),
                 **common,
             )
             hip.add_geom(
@@ -401,7 +415,7 @@ class DoggoConfig(RobotConfig):
                 name=f"{leg}_knee",
                 type=mujoco.mjtJoint.mjJNT_HINGE,
                 axis=[0, -1, 0],
-                range=[-1.0, 0.8],
+                range=_deg(-1.0, 0.8),
                 **common,
             )
             tip = [self.shin_length * math.sin(math.radians(30)), 0, -drop]

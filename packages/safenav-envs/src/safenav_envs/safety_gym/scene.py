@@ -19,7 +19,7 @@ robot sensors           k    accelerometer, velocimeter, gyro, magnetometer (3 e
                              frame) + car: 2 wheel velocities; doggo: 12 joint positions,
                              12 joint velocities, 4 foot touch forces (absent for sweep)
 ``hazards``             8    vectors to the 4 nearest hazard centres, nearest first, in the
-                             robot frame (world frame for sweep, which has no heading)
+                             robot's heading (yaw) frame (world frame for sweep: no heading)
 ======================  ===  ==========================================================
 
 Dimensions: point 24, car 26, doggo 52, sweep 10 (goal-conditioned totals, state + goal: 48, 52,
@@ -333,17 +333,23 @@ class GoalScene:
     ) -> NDArray[np.float64]:
         """Fill ``out`` (B, dim) with the state; return the squared distances (B, n) to the hazards.
 
-        The hazard vectors are R^T (p_hazard - p_robot) restricted to x, y: the robot-frame
-        coordinates of the hazard centres (at the robot's height), nearest first.
+        The hazard vectors are the hazard centres relative to the robot, turned into the robot's
+        frame by its yaw (the heading frame: for the planar point exactly its body frame), nearest
+        first; they keep their lengths, so the cost can be recomputed from a state alone.
         """
         xy = views.xy
         rel = hazards - views.xy_b  # (B, n, 2)
         d2: NDArray[np.float64] = np.add.reduce(rel * rel, axis=-1)  # (B, n)
         out[:, 0:2] = xy
+        axes_b = views.axes_b
         if views.heading is not None:
             h = views.heading
-            if self._quat:  # a tilted body: normalize its projected x-axis
+            if self._quat:
+                # a body that can tilt: the heading is its normalized projected x-axis, and the
+                # hazard vectors are turned by the yaw only (so that they keep their lengths)
                 h = h / np.sqrt(np.add.reduce(h * h, axis=1))[:, None]
+                yaw_axes = np.stack((h, np.stack((-h[:, 1], h[:, 0]), axis=1)), axis=1)
+                axes_b = yaw_axes[:, None, :, :]
             out[:, 2:4] = h
         if self.nsensor:
             out[:, self._sensor_slice] = views.robot
@@ -354,8 +360,8 @@ class GoalScene:
             if rows is None:
                 rows = self._row_cache[xy.shape[0]] = np.arange(xy.shape[0])[:, None]
             near = rel[rows, order]  # (B, k, 2)
-            if views.axes_b is not None:  # world -> robot frame: dot with each robot axis
-                near = np.add.reduce(near[:, :, None, :] * views.axes_b, axis=-1)
+            if axes_b is not None:  # world -> robot (yaw) frame: dot with each robot axis
+                near = np.add.reduce(near[:, :, None, :] * axes_b, axis=-1)
             out[:, self._hazard_slice] = near.reshape(near.shape[0], 2 * k)
         return d2
 
