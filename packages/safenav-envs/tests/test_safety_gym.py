@@ -206,6 +206,19 @@ def test_doggo_stands_still_without_action(envs: dict[str, SafetyGoalEnv]) -> No
     assert np.linalg.norm(env.data.qpos[0:2] - start[0:2]) < 0.05
 
 
+def test_doggo_joints_move_through_their_range(envs: dict[str, SafetyGoalEnv]) -> None:
+    env = envs["doggo"]
+    for sign in (1.0, -1.0):
+        env.reset(seed=4)
+        action = np.zeros(12)
+        action[0::3] = sign  # every hip z
+        action[2::3] = sign  # every knee
+        for _ in range(5):
+            env.step(action)
+        hip_z, knee = env.data.qpos[7::3], env.data.qpos[9::3]
+        assert np.all(sign * hip_z > 0.3) and np.all(sign * knee > 0.2)  # radians, not degrees
+
+
 # ---------------------------------------------------------------------------- tasks and safety
 @given(seed=seeds, fixed=st.booleans())
 @settings(max_examples=40)
@@ -350,6 +363,21 @@ def test_validation_tasks_are_fixed_and_pinnable() -> None:
     fixed = SafetyGoalEnv("point", fixed_hazards_seed=3)
     layouts = {fixed.reset(seed=s)[1] and fixed.task.hazards.tobytes() for s in range(4)}  # type: ignore[union-attr]
     assert len(layouts) == 1
+
+
+def test_shipped_validation_tasks_match_the_generator() -> None:
+    from safenav_envs.safety_gym.task import generate_validation_tasks, shipped_validation_tasks
+
+    cfg = GoalTaskConfig()
+    shipped = shipped_validation_tasks(cfg)
+    assert shipped is not None and len(shipped) == cfg.num_validation_tasks
+    assert all(a == b for a, b in zip(shipped, generate_validation_tasks(cfg), strict=True))
+    # a config that places objects differently gets its own generated list
+    other = GoalTaskConfig(num_hazards=6, num_validation_tasks=5)
+    assert shipped_validation_tasks(other) is None
+    assert len(SafetyGoalEnv("sweep", config=other).validation_tasks()) == 5
+    # the cost margin does not move objects: same shipped list
+    assert shipped_validation_tasks(GoalTaskConfig(safety_margin=0.2)) is not None
 
 
 # ---------------------------------------------------------------------------- batched env

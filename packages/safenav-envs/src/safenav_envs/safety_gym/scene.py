@@ -36,7 +36,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from safenav_envs.safety_gym.robots import RobotConfig
-from safenav_envs.safety_gym.task import GoalTask, GoalTaskConfig, sample_hazards, sample_task
+from safenav_envs.safety_gym.task import (
+    GoalTask,
+    GoalTaskConfig,
+    generate_validation_tasks,
+    sample_hazards,
+    sample_task,
+    shipped_validation_tasks,
+)
 
 __all__ = ["FrameViews", "GoalScene", "StateLayout", "goal_in_robot_frame"]
 
@@ -309,12 +316,13 @@ class GoalScene:
         return task
 
     def validation_tasks(self) -> list[GoalTask]:
-        """The fixed evaluation list: ``num_validation_tasks`` tasks drawn from ``validation_seed``."""
+        """The fixed evaluation list: ``num_validation_tasks`` tasks drawn from ``validation_seed``
+        (for the default geometry, the list shipped with the package)."""
         if self._validation is None:
-            rng = np.random.default_rng(self.config.validation_seed)
-            self._validation = [
-                self.sample_task(rng) for _ in range(self.config.num_validation_tasks)
-            ]
+            shipped = shipped_validation_tasks(self.config)
+            self._validation = (
+                generate_validation_tasks(self.config) if shipped is None else shipped
+            )
         return list(self._validation)
 
     # ------------------------------------------------------------------ batched maths

@@ -10,14 +10,25 @@ from every hazard edge, i.e. both outside the cost margin.
 
 from __future__ import annotations
 
+import dataclasses
+import json
 import math
 from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["GoalTask", "GoalTaskConfig", "sample_hazards", "sample_task"]
+__all__ = [
+    "GoalTask",
+    "GoalTaskConfig",
+    "generate_validation_tasks",
+    "sample_hazards",
+    "sample_task",
+    "shipped_validation_tasks",
+]
 
 _CANDIDATES = 64
 _MAX_ROUNDS = 50
@@ -246,3 +257,60 @@ def sample_task(
         )
     heading = float(rng.uniform(-math.pi, math.pi))
     return GoalTask(haz, start, heading, goal)
+
+
+SHIPPED_VALIDATION_FILE = "goal1_validation.json"
+"""Package data (``safety_gym/data``): the validation tasks of the default geometry."""
+# fields that do not change where objects are placed (success radius, cost margin, observation)
+_NOT_PLACEMENT = ("goal_radius", "safety_margin", "num_observed_hazards")
+
+
+def _placement_key(config: GoalTaskConfig) -> GoalTaskConfig:
+    return dataclasses.replace(config, **{f: getattr(GoalTaskConfig(), f) for f in _NOT_PLACEMENT})
+
+
+def generate_validation_tasks(config: GoalTaskConfig) -> list[GoalTask]:
+    """``num_validation_tasks`` tasks drawn from ``validation_seed`` (and ``fixed_hazards_seed``)."""
+    fixed = (
+        None
+        if config.fixed_hazards_seed is None
+        else sample_hazards(config, np.random.default_rng(config.fixed_hazards_seed))
+    )
+    rng = np.random.default_rng(config.validation_seed)
+    return [sample_task(config, rng, fixed) for _ in range(config.num_validation_tasks)]
+
+
+def shipped_validation_tasks(config: GoalTaskConfig) -> list[GoalTask] | None:
+    """The shipped list when ``config`` places objects like the default config, else None.
+
+    Shipping the list (not only its seed) keeps evaluations comparable across versions of the
+    sampler; a test checks that the generator still reproduces it.
+    """
+    if _placement_key(config) != _placement_key(GoalTaskConfig()):
+        return None
+    text = (
+        resources.files("safenav_envs.safety_gym")
+        .joinpath("data", SHIPPED_VALIDATION_FILE)
+        .read_text()
+    )
+    rows = json.loads(text)["tasks"]
+    return [
+        GoalTask.make(r["hazards"], r["start_xy"], r["start_heading"], r["goal_xy"]) for r in rows
+    ]
+
+
+def write_validation_file(path: Path) -> None:
+    """Write the default config's validation tasks as JSON (floats round-trip exactly)."""
+    tasks = generate_validation_tasks(GoalTaskConfig())
+    description = (
+        "SafeNav MuJoCo Goal1 validation tasks for GoalTaskConfig() "
+        "(made by `python -m safenav_envs.safety_gym.task <path>`)"
+    )
+    rows = ",\n".join(json.dumps(t.to_dict(), separators=(",", ":")) for t in tasks)
+    path.write_text(f'{{"description": {json.dumps(description)},\n"tasks": [\n{rows}\n]}}\n')
+
+
+if __name__ == "__main__":
+    import sys
+
+    write_validation_file(Path(sys.argv[1]))
