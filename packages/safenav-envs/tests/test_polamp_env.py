@@ -40,6 +40,8 @@ def test_registered_spec(env_id: str) -> None:
     assert spec.max_episode_steps == DEFAULT_MAX_EPISODE_STEPS[level]
     assert spec.vector_entry_point is not None
     safenav_envs.register_envs()  # idempotent
+    # gymnasium's module-qualified id imports the package itself (gymnasium 1.x loads no plugins)
+    assert gym.make(f"safenav_envs:{env_id}").spec.id == env_id  # type: ignore[union-attr]
 
 
 @pytest.mark.parametrize("env_id", IDS)

@@ -1,8 +1,8 @@
 """SafeNav environments: safety-constrained, goal-conditioned navigation (Gymnasium API, no torch).
 
 Importing the package registers every env id (``SafeNav/PolampLevel1-v0``,
-``SafeNav/PolampLevel2-v0`` and the MuJoCo Goal tasks); ``gymnasium.make`` also finds them
-through the package's ``gymnasium.envs`` entry point.
+``SafeNav/PolampLevel2-v0`` and the MuJoCo Goal tasks); without the import, use the
+module-qualified id ``gymnasium.make("safenav_envs:SafeNav/PolampLevel1-v0")``.
 """
 
 from __future__ import annotations

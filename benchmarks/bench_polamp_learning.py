@@ -1,0 +1,99 @@
+"""Learnability check of POLAMP level 1 with an off-the-shelf learner (SB3 SAC + HER), CPU only.
+
+    uv run --group bench python benchmarks/bench_polamp_learning.py --minutes 15 [--tolerance 1.0]
+
+Trains goal-conditioned SAC with SB3's ``HerReplayBuffer`` (future strategy) on
+``SafeNav/PolampLevel1-v0`` for a wall-clock budget and evaluates the deterministic policy on the
+50 shipped validation tasks every few minutes: success rate (SR), collision rate (CR), mean cost
+steps of successful episodes (MTSC). It is a sanity check of the env's defaults (goal tolerance,
+observation normalization, step limit), not a result of the paper's method. torch threads: 1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import gymnasium as gym
+import numpy as np
+
+import safenav_envs  # noqa: F401
+from safenav_envs.polamp.config import PolampConfig, TaskConfig
+
+
+def evaluate(model, env: gym.Env, tasks: list) -> tuple[float, float, float]:  # type: ignore[type-arg,no-untyped-def]
+    succ = coll = 0
+    costs = []
+    for task in tasks:
+        obs, _ = env.reset(options={"task": task})
+        cost = 0.0
+        while True:
+            action, _ = model.predict(obs, deterministic=True)
+            obs, _, term, trunc, info = env.step(action)
+            cost += info["cost"]
+            if term or trunc:
+                break
+        succ += bool(info["is_success"])
+        coll += bool(info["collision"])
+        if info["is_success"]:
+            costs.append(cost)
+    n = len(tasks)
+    return 100 * succ / n, 100 * coll / n, float(np.mean(costs)) if costs else float("nan")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--minutes", type=float, default=15.0)
+    parser.add_argument("--eval-every", type=float, default=3.0, help="minutes between evals")
+    parser.add_argument("--tolerance", type=float, default=None, help="goal tolerance, m")
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+
+    import torch
+    from stable_baselines3 import SAC, HerReplayBuffer
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    torch.set_num_threads(1)
+    task_cfg = TaskConfig() if args.tolerance is None else TaskConfig(goal_tolerance=args.tolerance)
+    cfg = PolampConfig(task=task_cfg)
+    env = gym.make("SafeNav/PolampLevel1-v0", config=cfg)
+    eval_env = gym.make("SafeNav/PolampLevel1-v0", config=cfg)
+    tasks = eval_env.unwrapped.validation_tasks()  # type: ignore[attr-defined]
+    model = SAC(
+        "MultiInputPolicy",
+        env,
+        replay_buffer_class=HerReplayBuffer,
+        replay_buffer_kwargs={"n_sampled_goal": 4, "goal_selection_strategy": "future"},
+        learning_starts=2000,
+        batch_size=256,
+        buffer_size=300_000,
+        gamma=0.98,
+        policy_kwargs={"net_arch": [128, 128]},
+        seed=args.seed,
+        device="cpu",
+    )
+    start = time.perf_counter()
+    print(f"goal tolerance {task_cfg.goal_tolerance} m; budget {args.minutes} min", flush=True)
+
+    class Clock(BaseCallback):
+        def __init__(self) -> None:
+            super().__init__()
+            self.next_eval = args.eval_every * 60
+
+        def _on_step(self) -> bool:
+            elapsed = time.perf_counter() - start
+            if elapsed >= self.next_eval or elapsed >= args.minutes * 60:
+                sr, cr, mtsc = evaluate(self.model, eval_env, tasks)
+                print(
+                    f"{elapsed / 60:5.1f} min  {self.num_timesteps:7d} steps  "
+                    f"SR {sr:5.1f}%  CR {cr:5.1f}%  MTSC {mtsc:5.2f}",
+                    flush=True,
+                )
+                self.next_eval += args.eval_every * 60
+            return elapsed < args.minutes * 60
+
+    model.learn(total_timesteps=10_000_000, callback=Clock())
+
+
+if __name__ == "__main__":
+    main()
