@@ -418,6 +418,25 @@ def test_batched_equals_single(robot: str) -> None:
     assert venv.unwrapped.compute_reward(vo["achieved_goal"], vo["desired_goal"], vi).shape == (n,)
 
 
+def test_vector_env_reset_mask() -> None:
+    venv = SafetyGoalVectorEnv(3, robot="sweep")
+    first, _ = venv.reset(seed=0)
+    venv.step(np.full((3, 2), 0.5))
+    moved, _, _, _, _ = venv.step(np.full((3, 2), 0.5))
+    again, _ = venv.reset(seed=0, options={"reset_mask": np.array([True, False, False])})
+    np.testing.assert_array_equal(again["observation"][0], first["observation"][0])
+    np.testing.assert_array_equal(again["observation"][1:], moved["observation"][1:])
+    with pytest.raises(ValueError, match="reset_mask"):
+        venv.reset(options={"reset_mask": [1, 0, 0]})
+    with pytest.raises(ValueError, match="task"):
+        venv.reset(options={"task": None})
+
+
+def test_module_qualified_id() -> None:
+    env = gym.make("safenav_envs:SafeNav/SweepGoal-v0")
+    assert env.spec is not None and env.spec.id == "SafeNav/SweepGoal-v0"
+
+
 def test_vector_env_bad_input() -> None:
     venv = SafetyGoalVectorEnv(2, robot="point")
     with pytest.raises(RuntimeError):

@@ -120,10 +120,24 @@ class SafetyGoalVectorEnv(
     def reset(
         self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
     ) -> tuple[Obs, dict[str, Any]]:
+        options = dict(options or {})
+        mask = options.pop("reset_mask", None)
         if options:
             raise ValueError(
-                f"the vector env takes no reset options (pin tasks on single envs), got {sorted(options)}"
+                "the vector env takes only the 'reset_mask' option (pin tasks on single envs), "
+                f"got {sorted(options)}"
             )
+        if mask is None:
+            ids = np.arange(self.num_envs, dtype=np.int32)
+        else:
+            mask = np.asarray(mask)
+            if mask.dtype != bool or mask.shape != (self.num_envs,):
+                raise ValueError(
+                    f"reset_mask must be a bool array of shape ({self.num_envs},), got {mask!r}"
+                )
+            if not self._started and not mask.all():
+                raise ValueError("the first reset must reset every env (reset_mask all True)")
+            ids = np.flatnonzero(mask).astype(np.int32)
         if seed is None:
             seeds: list[int | None] = [None] * self.num_envs
         elif isinstance(seed, int):
@@ -132,13 +146,13 @@ class SafetyGoalVectorEnv(
             seeds = list(seed)
             if len(seeds) != self.num_envs:
                 raise ValueError(f"seed list must have {self.num_envs} entries, got {len(seeds)}")
-        for i, s in enumerate(seeds):
-            if s is not None or not self._started:
-                self._rngs[i] = seeding.np_random(s)[0]
+        for i in ids:
+            if seeds[i] is not None or not self._started:
+                self._rngs[i] = seeding.np_random(seeds[i])[0]
         self._started = True
-        ids = np.arange(self.num_envs, dtype=np.int32)
-        self._reset_ids(ids)
-        self._needs_reset[:] = False
+        if ids.size:
+            self._reset_ids(ids)
+        self._needs_reset[ids] = False
         obs, info, _ = self._observe()
         return obs, info
 
