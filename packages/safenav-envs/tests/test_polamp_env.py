@@ -153,8 +153,10 @@ def test_cost_is_clearance_under_safety_radius() -> None:
     env.action_space.seed(4)
     seen = set()
     for _ in range(600):
-        _, _, term, trunc, info = env.step(env.action_space.sample())
+        obs, _, term, trunc, info = env.step(env.action_space.sample())
         assert info["cost"] == float(info["clearance"] <= 0.3)
+        # recomputed from the state vector alone (no env, no info)
+        assert env.unwrapped.compute_cost(obs["achieved_goal"]) == info["cost"]  # type: ignore[attr-defined]
         seen.add(info["cost"])
         if term or trunc:
             env.reset()

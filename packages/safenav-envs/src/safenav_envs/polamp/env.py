@@ -252,9 +252,9 @@ class PolampEnv(gym.Env[dict[str, NDArray[np.float32]], NDArray[np.float32]]):
         reward = sparse_reward(success.reshape(-1), collision)
         return reward.reshape(success.shape) if success.ndim else float(reward[0])
 
-    def compute_cost(self, info: Any, n: int = 1) -> NDArray[np.float32]:
-        """The stored per-step cost (a property of the state, kept by relabelling)."""
-        return info_field(info, "cost", n, default=0.0).astype(np.float32)
+    def compute_cost(self, achieved_goal: ArrayLike) -> NDArray[np.float32]:
+        """Cost of state vectors ``(B, g)`` or ``(g,)`` from their own lidar (pure, batched)."""
+        return self.sim.cost(achieved_goal)
 
     # ------------------------------------------------------------------ gym API
     def reset(

@@ -155,6 +155,22 @@ class PolampSimulator:
         state = np.concatenate([goal_poses[:, :3], np.zeros((goal_poses.shape[0], 2))], axis=1)
         return self.observation(state, self.sense(state).lidar)
 
+    def cost(self, vectors: ArrayLike) -> NDArray[np.float32]:
+        """Cost c = 1{l_min ≤ r_safety} of state vectors ``(..., obs_dim)`` from their own lidar.
+
+        The same rule as ``info["cost"]`` (clearance = min over beams of reading − own extent),
+        computed from the float32 observation, so it needs no env and no info (a replay buffer
+        can recompute it); at the threshold it can differ from ``info`` by float32 rounding.
+        """
+        vec = np.asarray(vectors, dtype=np.float64)
+        if vec.shape[-1] != self.obs_dim:
+            raise ValueError(f"vectors must have {self.obs_dim} entries, got shape {vec.shape}")
+        n = self.config.lidar.n_beams
+        readings = vec[..., :n] * self.config.lidar.max_range
+        clearance = (readings - self.self_extent).min(axis=-1)
+        out: NDArray[np.float32] = (clearance <= self.config.task.safety_radius).astype(np.float32)
+        return out
+
     def success(self, achieved: ArrayLike, desired: ArrayLike) -> NDArray[np.bool_]:
         """Whether achieved vectors are within the goal tolerance of the desired ones."""
         a = self.decode_poses(achieved)

@@ -112,6 +112,10 @@ class PolampVectorEnv(VectorEnv[dict[str, NDArray[np.float32]], NDArray[np.float
         reward = sparse_reward(success.reshape(-1), collision)
         return reward.reshape(success.shape) if success.ndim else float(reward[0])
 
+    def compute_cost(self, achieved_goal: ArrayLike) -> NDArray[np.float32]:
+        """As :meth:`PolampEnv.compute_cost`."""
+        return self.sim.cost(achieved_goal)
+
     @property
     def tasks(self) -> list[PolampTask | None]:
         """The current task of every sub-env."""
