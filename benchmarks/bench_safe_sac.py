@@ -150,8 +150,85 @@ def bench_updates(threads: int, reps: int, updates: int) -> None:
         )
 
 
-def bench_overhead(reps: int) -> None:
-    print("trainer overhead: not implemented yet")
+def _env_alone(make_envs: Any, steps: int) -> float:
+    envs = make_envs()
+    envs.reset(seed=0)
+    rng = np.random.default_rng(0)
+    n = envs.num_envs
+    low, high = envs.single_action_space.low, envs.single_action_space.high
+    for _ in range(10):
+        envs.step(rng.uniform(low, high, (n, len(low))).astype(np.float32))
+    t = time.perf_counter()
+    for _ in range(steps // n):
+        envs.step(rng.uniform(low, high, (n, len(low))).astype(np.float32))
+    envs.close()
+    return (steps // n) * n / (time.perf_counter() - t)
+
+
+def _trainer_loop(make_envs: Any, steps: int, *, policy: bool, tmp: str) -> float:
+    from safe_sac.trainer import OffPolicyTrainer, TrainerConfig
+
+    cfg = TrainerConfig(
+        total_env_steps=steps + 1_000,
+        learning_starts=0 if policy else 10**9,
+        updates_per_step=0.0,
+        buffer_capacity=max(4 * steps, 20_000),
+        log_interval=1_000,
+        eval_interval=0,
+        checkpoint_interval=0,
+        runs_dir=tmp,
+        progress_bar=False,
+        tensorboard=False,
+    )
+    learner = lambda dims, s: SAC(dims, SACConfig(hidden_sizes=HIDDEN), seed=s)  # noqa: E731
+    trainer = OffPolicyTrainer(make_envs(), learner, cfg)
+    marks: list[tuple[int, float]] = []
+    trainer.train(callback=lambda tr: marks.append((tr.env_steps, time.perf_counter())))
+    # time the loop between 1000 steps and the last step (excludes setup and the final checkpoint)
+    start = next(m for m in marks if m[0] >= 1_000)
+    end = marks[-1]
+    return (end[0] - start[0]) / (end[1] - start[1])
+
+
+def bench_overhead(reps: int, steps: int = 4_000) -> None:
+    import tempfile
+
+    envs: dict[str, Any] = {
+        "Pendulum-v1 x4 (gymnasium make_vec)": lambda: gym.make_vec("Pendulum-v1", num_envs=4)
+    }
+    try:
+        import safenav_envs  # noqa: F401
+
+        envs["SafeNav/PolampLevel1-v0 x4 (native vector env)"] = lambda: gym.make_vec(
+            "SafeNav/PolampLevel1-v0", num_envs=4, vectorization_mode="vector_entry_point"
+        )
+    except ImportError:
+        pass
+    torch.set_num_threads(1)
+    print(
+        f"trainer overhead: env steps/s, {reps} interleaved reps × {steps} steps, updates disabled "
+        "(random actions = warm-up phase; policy = actor forward 256x256 per vector step)"
+    )
+    with tempfile.TemporaryDirectory() as tmp:
+        for name, make in envs.items():
+            rates: dict[str, list[float]] = {
+                "env alone": [],
+                "trainer, random actions": [],
+                "trainer, policy actions": [],
+            }
+            for _ in range(reps):
+                rates["env alone"].append(_env_alone(make, steps))
+                rates["trainer, random actions"].append(
+                    _trainer_loop(make, steps, policy=False, tmp=tmp)
+                )
+                rates["trainer, policy actions"].append(
+                    _trainer_loop(make, steps, policy=True, tmp=tmp)
+                )
+            base = statistics.median(rates["env alone"])
+            print(f"  {name}")
+            for key, r in rates.items():
+                med = statistics.median(r)
+                print(f"    {key:26s} median {med:8.0f} steps/s  ({med / base:4.2f}x of env alone)")
 
 
 def main() -> None:
@@ -169,7 +246,7 @@ def main() -> None:
     if not args.skip_updates:
         bench_updates(args.threads, args.reps, args.updates)
     if not args.skip_overhead:
-        bench_overhead(args.reps)
+        bench_overhead(max(3, args.reps // 2))
 
 
 if __name__ == "__main__":

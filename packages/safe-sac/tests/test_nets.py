@@ -132,3 +132,12 @@ def test_bad_sizes_raise() -> None:
         EnsembleCritic(3, 1, 0, (4,), generator=gen())
     with pytest.raises(ValueError, match="log_std_bounds"):
         SquashedGaussianActor(3, 1, (4,), log_std_bounds=(2.0, -2.0), generator=gen())
+
+
+def test_sample_matches_forward_and_consumes_the_same_noise() -> None:
+    actor = SquashedGaussianActor(3, 2, (8,), generator=gen())
+    x = torch.randn(6, 3)
+    g1, g2 = gen(11), gen(11)
+    torch.testing.assert_close(actor.sample(x, generator=g1), actor(x, generator=g2)[0])
+    assert torch.equal(g1.get_state(), g2.get_state())
+    torch.testing.assert_close(actor.sample(x, deterministic=True), actor(x, deterministic=True)[0])

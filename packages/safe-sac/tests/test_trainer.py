@@ -204,7 +204,7 @@ def test_pendulum_with_gymnasium_make_vec(tmp_path: Path) -> None:
         eval_interval=0,
     )
     result = OffPolicyTrainer(envs, sac, cfg, eval_env=gym.make("Pendulum-v1")).train()
-    assert result.updates == 300 and result.final_eval is not None
+    assert result.updates == 100 and result.final_eval is not None
     assert result.final_eval.mean_length == 200.0
 
 
@@ -215,3 +215,13 @@ def test_config_validation(tmp_path: Path) -> None:
         TrainerConfig(updates_per_step=-1.0)
     with pytest.raises(ValueError, match="max_episode_steps"):
         OffPolicyTrainer(counting_vec(1), sac, config(tmp_path, max_episode_steps=None))
+
+
+def test_updates_wait_for_a_finished_episode_without_a_burst(tmp_path: Path) -> None:
+    # Pendulum episodes last 200 steps: with 2 envs nothing is sampleable before 400 env steps
+    envs = gym.make_vec("Pendulum-v1", num_envs=2)
+    cfg = config(
+        tmp_path, total_env_steps=500, learning_starts=100, max_episode_steps=None, eval_interval=0
+    )
+    result = OffPolicyTrainer(envs, sac, cfg).train()
+    assert result.updates == 100  # counted from step 400, not owed since step 100

@@ -113,6 +113,18 @@ class SquashedGaussianActor(nn.Module):
         u = mean + log_std.exp() * eps
         return torch.tanh(u), squashed_log_prob(u, eps, log_std)
 
+    def sample(
+        self, x: Tensor, *, deterministic: bool = False, generator: torch.Generator | None = None
+    ) -> Tensor:
+        """An action only (no log-probability): the cheap path for acting in the env.
+
+        Consumes the generator exactly like :meth:`forward` (one normal draw per action entry)."""
+        mean, log_std = self.distribution_params(x)
+        if deterministic:
+            return torch.tanh(mean)
+        eps = torch.randn(mean.shape, generator=generator, dtype=mean.dtype, device=mean.device)
+        return torch.tanh(mean + log_std.exp() * eps)
+
     def log_prob(self, x: Tensor, action: Tensor, *, eps: float = 1e-6) -> Tensor:
         """log π(action | x) of given squashed actions (used e.g. by SPEIS' KL/prior terms)."""
         mean, log_std = self.distribution_params(x)

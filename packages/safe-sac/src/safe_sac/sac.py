@@ -356,10 +356,10 @@ class SAC:
             )
         return torch.as_tensor(np.concatenate((o, g), axis=1), device=self.device)
 
-    @torch.no_grad()
+    @torch.inference_mode()
     def act(self, obs: np.ndarray, goal: np.ndarray, deterministic: bool = False) -> np.ndarray:
         """Actions (n, action_dim) in [-1, 1]; stochastic ones use the learner's own generator."""
-        action, _ = self.nets.actor(
+        action = self.nets.actor.sample(
             self._inputs(obs, goal), deterministic=deterministic, generator=self.generator
         )
         out: np.ndarray = action.cpu().numpy()

@@ -60,7 +60,8 @@ class TrainerConfig:
     seed: int = 0
     """The one seed of the run (envs, warm-up actions, buffer sampling, learner init/noise)."""
     learning_starts: int = 10_000
-    """Uniform random actions and no updates before this many env steps (authors: 10k)."""
+    """Uniform random actions and no updates before this many env steps (authors: 10k). Updates
+    start once the buffer also holds batch_size transitions of finished episodes."""
     updates_per_step: float = 1.0
     """Update-to-data ratio: gradient updates per env step once learning has started."""
     buffer_capacity: int = 500_000
@@ -269,6 +270,8 @@ class OffPolicyTrainer:
         self.episodes = 0
         self.reset_index = 0
         self.elapsed = 0.0
+        self._update_origin: int | None = None
+        self._waited_for_data = False
         self._window: dict[str, list[float]] = {}
         self._window_episodes: list[list[float]] = []  # [return, cost, length, success, collision]
         self._epoch_costs: list[float] = []
@@ -447,10 +450,15 @@ class OffPolicyTrainer:
         cfg = self.config
         if self.env_steps < cfg.learning_starts:
             return
-        target = math.floor(cfg.updates_per_step * (self.env_steps - cfg.learning_starts))
         request = self.learner.batch_request
-        if len(self.buffer) < request.batch_size:
-            return
+        if self._update_origin is None:
+            # Only whole episodes are sampleable: if none is stored at learning_starts, count
+            # the update budget from the moment there is one (no burst of owed updates).
+            if len(self.buffer) < request.batch_size:
+                self._waited_for_data = True
+                return
+            self._update_origin = self.env_steps if self._waited_for_data else cfg.learning_starts
+        target = math.floor(cfg.updates_per_step * (self.env_steps - self._update_origin))
         while self.updates < target:
             batch = self.buffer.sample(request.batch_size, self.sample_rng)
             states = (
@@ -515,6 +523,8 @@ class OffPolicyTrainer:
             "episodes": self.episodes,
             "reset_index": self.reset_index,
             "elapsed": self.elapsed,
+            "update_origin": self._update_origin,
+            "waited_for_data": self._waited_for_data,
             "action_rng": numpy_rng_state(self.action_rng),
             "sample_rng": numpy_rng_state(self.sample_rng),
             "window": self._window,
@@ -577,6 +587,9 @@ class OffPolicyTrainer:
         self.episodes = int(state["episodes"])
         self.reset_index = int(state["reset_index"])
         self.elapsed = float(state["elapsed"])
+        origin = state["update_origin"]
+        self._update_origin = None if origin is None else int(origin)
+        self._waited_for_data = bool(state["waited_for_data"])
         set_numpy_rng_state(self.action_rng, state["action_rng"], "action_rng")
         set_numpy_rng_state(self.sample_rng, state["sample_rng"], "sample_rng")
         self._window = {k: list(v) for k, v in state["window"].items()}

@@ -1,0 +1,195 @@
+"""SAC vs SAC-Lagrangian on a SafeNav env: learning curves (SR, CR, episode cost vs env steps).
+
+Modest budget for this shared 2-core machine (load average ~10 while these ran): 64×64 networks,
+batch 256, 4 envs, 0.5 updates per env step after 5k random steps, HER 20/40/40, α = 0.2 (paper),
+d = 3 (paper). Evaluation: the first 10 validation tasks, deterministic, every 5k env steps.
+
+Variants:
+  sac            plain SAC
+  sac_lag        SAC-Lag with the paper/authors' λ schedule (per-step limit, K = 1000, lr 5e-4)
+  sac_lag_fast   SAC-Lag with a faster λ schedule (per-step limit, K = 100, lr 5e-3)
+
+    nice -n 10 uv run python benchmarks/learning_safenav.py train --variant sac --steps 40000
+    nice -n 10 uv run python benchmarks/learning_safenav.py train --variant sac_lag_fast --steps 40000
+    (optional) ... train --variant sac_lag --steps 40000
+    uv run python benchmarks/learning_safenav.py plot
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+from pathlib import Path
+
+ENV = "SafeNav/PointGoal-v0"
+RUNS = Path("runs/evidence_safenav")
+FIG = Path("docs/figures/safe_sac_safenav_curves.png")
+SUMMARY = Path("docs/figures/safe_sac_safenav_final.csv")
+VARIANTS = {
+    "sac": "SAC",
+    "sac_lag": "SAC-Lag (paper λ schedule: K=1000, lr 5e-4)",
+    "sac_lag_fast": "SAC-Lag (fast λ schedule: K=100, lr 5e-3)",
+}
+
+
+def _run_name(variant: str, seed: int) -> str:
+    return f"{ENV.replace('/', '_')}__{variant}__{seed}"
+
+
+def train(variant: str, seed: int, steps: int, resume: bool) -> None:
+    import gymnasium as gym
+    import torch
+
+    import safenav_envs  # noqa: F401  (registers the ids)
+    from safe_sac import SAC, SACConfig, SACLag, SACLagConfig
+    from safe_sac.trainer import OffPolicyTrainer, TrainerConfig
+
+    torch.set_num_threads(1)
+    common = {"hidden_sizes": (64, 64), "batch_size": 256}
+    horizon = int(gym.spec(ENV).max_episode_steps or 1000)
+
+    def make_learner(dims, s):  # type: ignore[no-untyped-def]
+        if variant == "sac":
+            return SAC(dims, SACConfig(**common), seed=s)
+        fast = variant == "sac_lag_fast"
+        cfg = SACLagConfig(
+            **common,
+            limit_horizon=horizon,
+            lambda_interval_steps=100 if fast else 1000,
+            lambda_lr=5e-3 if fast else 5e-4,
+        )
+        return SACLag(dims, cfg, seed=s)
+
+    config = TrainerConfig(
+        total_env_steps=steps,
+        seed=seed,
+        learning_starts=5_000,
+        updates_per_step=0.5,
+        buffer_capacity=max(2 * steps, 20_000),
+        log_interval=2_000,
+        epoch_env_steps=5_000,
+        eval_interval=5_000,
+        eval_max_tasks=10,
+        checkpoint_interval=10_000,
+        runs_dir=str(RUNS),
+        env_name=ENV.replace("/", "_"),
+        run_name=_run_name(variant, seed),
+        progress_bar=False,
+    )
+    envs = gym.make_vec(ENV, num_envs=4, vectorization_mode="vector_entry_point")
+    eval_env = gym.make(ENV)
+    if resume:
+        trainer = OffPolicyTrainer.resume(
+            RUNS / _run_name(variant, seed), envs, make_learner, eval_env=eval_env
+        )
+    else:
+        trainer = OffPolicyTrainer(envs, make_learner, config, eval_env=eval_env)
+    result = trainer.train()
+    print(variant, result.env_steps, result.final_eval)
+
+
+def _read(path: Path) -> list[dict[str, str]]:
+    if not path.is_file():
+        return []
+    with path.open() as f:
+        return list(csv.DictReader(f))
+
+
+def _f(value: str) -> float:
+    return float(value) if value not in ("", None) else math.nan
+
+
+def plot(seed: int) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, 3, figsize=(14, 7))
+    summary = []
+    for variant, label in VARIANTS.items():
+        run = RUNS / _run_name(variant, seed)
+        evals, progress = _read(run / "eval.csv"), _read(run / "progress.csv")
+        if not evals:
+            continue
+        steps = [int(r["global_step"]) for r in evals]
+        for ax, key, name in zip(
+            axes[0],
+            ("eval/success_rate", "eval/collision_rate", "eval/mean_cost"),
+            ("eval SR", "eval CR", "eval mean episode cost"),
+            strict=True,
+        ):
+            ax.plot(steps, [_f(r[key]) for r in evals], marker="o", label=label)
+            ax.set_title(name + " (10 validation tasks, deterministic)", fontsize=9)
+        psteps = [int(r["global_step"]) for r in progress]
+        for ax, key, name in zip(
+            axes[1],
+            ("charts/success_rate", "charts/episode_cost", "train/lambda"),
+            ("training-episode SR", "training-episode cost", "λ"),
+            strict=True,
+        ):
+            if progress and key in progress[0]:
+                ax.plot(psteps, [_f(r.get(key, "")) for r in progress], label=label)
+            ax.set_title(name, fontsize=9)
+        last = evals[-1]
+        summary.append(
+            {
+                "variant": variant,
+                "env_steps": last["global_step"],
+                "success_rate": last["eval/success_rate"],
+                "collision_rate": last["eval/collision_rate"],
+                "mtsc": last["eval/mtsc"],
+                "mean_cost": last["eval/mean_cost"],
+                "train_cost_last_window": progress[-1].get("charts/episode_cost", "")
+                if progress
+                else "",
+                "lambda": progress[-1].get("train/lambda", "") if progress else "",
+            }
+        )
+    axes[1][1].axhline(3.0, color="k", ls="--", lw=1, label="cost limit d = 3")
+    axes[0][2].axhline(3.0, color="k", ls="--", lw=1, label="cost limit d = 3")
+    for ax in axes.flat:
+        ax.set_xlabel("env steps")
+        ax.grid(alpha=0.3)
+    axes[0][0].legend(fontsize=7)
+    axes[1][1].legend(fontsize=7)
+    fig.suptitle(
+        f"safe-sac on {ENV}: SAC vs SAC-Lag (seed {seed}, 64x64, 4 envs, 0.5 updates/step)"
+    )
+    fig.tight_layout()
+    FIG.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(FIG, dpi=100)
+    if summary:
+        with SUMMARY.open("w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=list(summary[0]))
+            w.writeheader()
+            w.writerows(summary)
+    for row in summary:
+        print(row)
+    print(f"wrote {FIG} and {SUMMARY}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    sub = parser.add_subparsers(dest="cmd", required=True)
+    t = sub.add_parser("train")
+    t.add_argument("--variant", choices=sorted(VARIANTS), required=True)
+    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--steps", type=int, default=40_000)
+    t.add_argument(
+        "--resume", action="store_true", help="continue the run from its last checkpoint"
+    )
+    p = sub.add_parser("plot")
+    p.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+    if args.cmd == "train":
+        train(args.variant, args.seed, args.steps, args.resume)
+    else:
+        plot(args.seed)
+
+
+if __name__ == "__main__":
+    main()
