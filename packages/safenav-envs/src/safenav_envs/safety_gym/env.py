@@ -197,7 +197,10 @@ class SafetyGoalEnv(GoalRewardMixin, gym.Env[Obs, NDArray[np.float32]]):
     def step(self, action: Any) -> tuple[Obs, float, bool, bool, dict[str, Any]]:
         if self.task is None:
             raise RuntimeError("call reset() before step()")
-        a = check_action(action, self._action_dim).reshape(1, -1)
+        a = check_action(action, self._action_dim)
+        if a.ndim != 1:
+            raise ValueError(f"action must have shape ({self._action_dim},), got {a.shape}")
+        a = a.reshape(1, -1)
         self._apply_action(a, self._ctrl, self._qvel)
         mujoco.mj_step(self.model, self.data, self._substeps)
         obs, info = self._observe()
