@@ -77,6 +77,8 @@ class Args:
     """Transitions per update (authors: 2048 on a GPU)."""
     prior_samples: int | None = None
     """SPEIS: override K, the subgoal samples of the prior (preset: 20 Safety-Gym, 10 POLAMP)."""
+    actor_lr: float | None = None
+    """Override the actor's learning rate (SPEIS presets: 1e-4, authors; SAC/SAC-Lag: 3e-4)."""
     alpha: float | None = None
     """Override α (SPEIS: the KL weight; SAC/SAC-Lag: the entropy weight, default 0.2)."""
     lambda_rule: str | None = None
@@ -107,6 +109,8 @@ def _overrides(args: Args, cls_name: str) -> dict[str, Any]:
     out: dict[str, Any] = {"hidden_sizes": tuple(args.hidden_sizes), "batch_size": args.batch_size}
     if args.alpha is not None:
         out["alpha"] = args.alpha
+    if args.actor_lr is not None:
+        out["actor_lr"] = args.actor_lr
     lag = cls_name != "sac"
     for name in ("lambda_rule", "lambda_lr"):
         value = getattr(args, name)
