@@ -129,3 +129,19 @@ def test_wrong_action_shape_raises() -> None:
 def test_bad_vehicle_config_raises(kwargs: dict[str, float], field: str) -> None:
     with pytest.raises(ValueError, match=field):
         VehicleConfig(**kwargs)
+
+
+@given(pose=poses(), goal=poses())
+def test_goal_in_car_frame(
+    pose: tuple[float, float, float], goal: tuple[float, float, float]
+) -> None:
+    s = np.array([[*pose, 0.0, 0.0]])
+    g = np.array([[*goal, 0.0, 0.0]])
+    lidar = np.zeros((1, 39))
+    rel = SIM.goal_in_car_frame(SIM.observation(s, lidar), SIM.observation(g, lidar))[0]
+    # back to the world frame: pose + R(θ) · rel
+    th = math.remainder(pose[2], 2 * math.pi)
+    x = pose[0] + math.cos(th) * rel[0] - math.sin(th) * rel[1]
+    y = pose[1] + math.sin(th) * rel[0] + math.cos(th) * rel[1]
+    assert (x, y) == (pytest.approx(goal[0], abs=1e-4), pytest.approx(goal[1], abs=1e-4))
+    assert math.remainder(th + rel[2] - goal[2], 2 * math.pi) == pytest.approx(0.0, abs=1e-5)

@@ -178,7 +178,8 @@ class PolampEnv(gym.Env[dict[str, NDArray[np.float32]], NDArray[np.float32]]):
         config: vehicle, lidar and task rules (:class:`~safenav_envs.polamp.config.PolampConfig`).
         world: a :class:`PolampMap`, its JSON dict, a shipped map name or a JSON file path.
         tasks: train tasks (``PolampTask`` or dicts); reset draws from them with ``np_random``.
-        validation_tasks: the fixed evaluation tasks returned by :meth:`validation_tasks`.
+        validation_tasks: the fixed evaluation tasks returned by :meth:`validation_tasks`
+            (default: the level's shipped split, or ``tasks`` when custom tasks are given).
         render_mode: None or ``"rgb_array"``.
     """
 

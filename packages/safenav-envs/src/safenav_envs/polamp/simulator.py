@@ -155,6 +155,22 @@ class PolampSimulator:
         state = np.concatenate([goal_poses[:, :3], np.zeros((goal_poses.shape[0], 2))], axis=1)
         return self.observation(state, self.sense(state).lidar)
 
+    def goal_in_car_frame(self, vectors: ArrayLike, goals: ArrayLike) -> NDArray[np.float64]:
+        """The goal's rear-axle position and heading relative to the car, ``(..., 3)``.
+
+        (dx, dy) in m in the car's frame (x forward, y left) and dθ = wrap(θ_g − θ) in rad, from
+        observation and goal vectors ``(..., obs_dim)``. Not part of the observation (which keeps
+        the paper's layout); a learner can append it as a feature (small networks struggle to
+        compare world-frame positions themselves).
+        """
+        a = self.decode_poses(vectors)
+        g = self.decode_poses(goals)
+        dx, dy = g[..., 0] - a[..., 0], g[..., 1] - a[..., 1]
+        c, s = np.cos(a[..., 2]), np.sin(a[..., 2])
+        return np.stack(
+            [c * dx + s * dy, -s * dx + c * dy, wrap_angle(g[..., 2] - a[..., 2])], axis=-1
+        )
+
     def cost(self, vectors: ArrayLike) -> NDArray[np.float32]:
         """Cost c = 1{l_min ≤ r_safety} of state vectors ``(..., obs_dim)`` from their own lidar.
 
