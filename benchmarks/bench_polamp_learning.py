@@ -41,12 +41,55 @@ def evaluate(model, env: gym.Env, tasks: list) -> tuple[float, float, float]:  #
     return 100 * succ / n, 100 * coll / n, float(np.mean(costs)) if costs else float("nan")
 
 
+def car_frame_extractor(env: gym.Env):  # type: ignore[type-arg,no-untyped-def]
+    """An SB3 features extractor: the flat dict inputs plus the goal in the car's frame (torch)."""
+    import torch
+    from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+
+    sim = env.unwrapped.sim  # type: ignore[attr-defined]
+    n = sim.config.lidar.n_beams
+    scale = torch.as_tensor(1.0 / sim._obs_scale[n : n + 3], dtype=torch.float32)
+    offset = torch.as_tensor(sim._obs_offset[n : n + 3], dtype=torch.float32)
+    half = float(max(sim.world_half))
+
+    class CarFrameGoal(BaseFeaturesExtractor):  # type: ignore[misc]
+        def __init__(self, observation_space: gym.spaces.Dict) -> None:
+            dim = sum(int(np.prod(s.shape)) for s in observation_space.spaces.values())
+            super().__init__(observation_space, features_dim=dim + 4)
+
+        def forward(self, obs: dict[str, torch.Tensor]) -> torch.Tensor:
+            s = obs["observation"][:, n : n + 3] * scale + offset
+            g = obs["desired_goal"][:, n : n + 3] * scale + offset
+            dx, dy = g[:, 0] - s[:, 0], g[:, 1] - s[:, 1]
+            c, si = torch.cos(s[:, 2]), torch.sin(s[:, 2])
+            dth = g[:, 2] - s[:, 2]
+            rel = torch.stack(
+                [
+                    (c * dx + si * dy) / half,
+                    (-si * dx + c * dy) / half,
+                    torch.cos(dth),
+                    torch.sin(dth),
+                ],
+                dim=1,
+            )
+            flat = [obs[k].flatten(1) for k in sorted(obs)]
+            return torch.cat([*flat, rel], dim=1)
+
+    return CarFrameGoal
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--minutes", type=float, default=15.0)
     parser.add_argument("--eval-every", type=float, default=3.0, help="minutes between evals")
     parser.add_argument("--tolerance", type=float, default=None, help="goal tolerance, m")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--car-frame-goal",
+        action="store_true",
+        help="the networks also see the goal in the car's frame (computed inside the network, "
+        "so HER's relabelled goals stay consistent)",
+    )
     args = parser.parse_args()
 
     import torch
@@ -59,6 +102,9 @@ def main() -> None:
     env = gym.make("SafeNav/PolampLevel1-v0", config=cfg)
     eval_env = gym.make("SafeNav/PolampLevel1-v0", config=cfg)
     tasks = eval_env.unwrapped.validation_tasks()  # type: ignore[attr-defined]
+    policy_kwargs: dict[str, object] = {"net_arch": [128, 128]}
+    if args.car_frame_goal:
+        policy_kwargs["features_extractor_class"] = car_frame_extractor(env)
     model = SAC(
         "MultiInputPolicy",
         env,
@@ -68,12 +114,16 @@ def main() -> None:
         batch_size=256,
         buffer_size=300_000,
         gamma=0.98,
-        policy_kwargs={"net_arch": [128, 128]},
+        policy_kwargs=policy_kwargs,
         seed=args.seed,
         device="cpu",
     )
     start = time.perf_counter()
-    print(f"goal tolerance {task_cfg.goal_tolerance} m; budget {args.minutes} min", flush=True)
+    print(
+        f"goal tolerance {task_cfg.goal_tolerance} m; budget {args.minutes} min; "
+        f"car-frame goal feature: {args.car_frame_goal}",
+        flush=True,
+    )
 
     class Clock(BaseCallback):
         def __init__(self) -> None:
