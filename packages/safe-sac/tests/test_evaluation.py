@@ -15,9 +15,8 @@ from safe_sac.evaluation import ActionScaler, ObsLayout, evaluate
 class ScriptedEnv(gym.Env[Any, np.ndarray]):
     """Task k: (length, outcome, cost steps). outcome: 'success' | 'collision' | 'timeout'."""
 
-    TASKS = [(4, "success", 1), (6, "success", 3), (2, "collision", 2), (5, "timeout", 0)]
-
     def __init__(self) -> None:
+        self.TASKS = [(4, "success", 1), (6, "success", 3), (2, "collision", 2), (5, "timeout", 0)]
         box = gym.spaces.Box(-10, 10, (2,), np.float32)
         self.observation_space = gym.spaces.Dict(
             {"observation": box, "achieved_goal": box, "desired_goal": box}
