@@ -43,7 +43,15 @@ def test(session: nox.Session) -> None:
 
 @nox.session
 def lint(session: nox.Session) -> None:
-    session.install("ruff>=0.8")
+    """ruff at the locked version (the same one `uv run ruff` uses while developing)."""
+    session.run_install(
+        "uv",
+        "sync",
+        "--locked",
+        "--only-group",
+        "lint",
+        env={"UV_PROJECT_ENVIRONMENT": session.virtualenv.location},
+    )
     session.run("ruff", "check", ".")
     session.run("ruff", "format", "--check", ".")
 
@@ -92,14 +100,39 @@ def isolated(session: nox.Session) -> None:
         package = by_name[name]
         venv = work / f"venv-{name}"
         python = str(venv / "bin" / "python")
-        session.run("uv", "venv", "--quiet", "-p", f"{sys.version_info.major}.{sys.version_info.minor}", str(venv))
+        session.run(
+            "uv",
+            "venv",
+            "--quiet",
+            "-p",
+            f"{sys.version_info.major}.{sys.version_info.minor}",
+            str(venv),
+        )
         own_wheels = [str(wheels[n]) for n in [name, *_workspace_deps(package, by_name)]]
         test_deps = _project(package).get("dependency-groups", {}).get("test", [])
         session.run(
-            "uv", "pip", "install", "--quiet", "--python", python,
-            *own_wheels, "pytest>=8.3", "hypothesis>=6.100", *test_deps,
+            "uv",
+            "pip",
+            "install",
+            "--quiet",
+            "--python",
+            python,
+            *own_wheels,
+            "pytest>=8.3",
+            "hypothesis>=6.100",
+            *test_deps,
         )
         session.log(f"[isolated] {name}: testing the installed wheel")
         # Run from inside the tests folder so that the source tree is not importable.
         with session.chdir(package / "tests"):
-            _pytest(session, ".", "-p", "no:cacheprovider", "--rootdir", ".", "-c", str(ROOT / "pyproject.toml"), python=python)
+            _pytest(
+                session,
+                ".",
+                "-p",
+                "no:cacheprovider",
+                "--rootdir",
+                ".",
+                "-c",
+                str(ROOT / "pyproject.toml"),
+                python=python,
+            )
