@@ -6,6 +6,7 @@ steps, lr 0.02; per_epoch: 200-step epochs, lr 0.1). The same check runs as a re
 (packages/safe-sac/tests/test_cmdp.py); this script records the curves.
 
     nice -n 10 uv run python benchmarks/learning_cmdp.py
+    uv run python benchmarks/learning_cmdp.py --plot-only   # redraw from runs/evidence_cmdp
 """
 
 from __future__ import annotations
@@ -54,6 +55,15 @@ VARIANTS: dict[str, Any] = {
 
 
 def main() -> None:
+    import argparse
+
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument(
+        "--plot-only", action="store_true", help="redraw the figure from the saved runs"
+    )
+    plot_only = parser.parse_args().plot_only
     import matplotlib
 
     matplotlib.use("Agg")
@@ -79,23 +89,30 @@ def main() -> None:
             max_episode_steps=1,
             buffer_capacity=20_000,
         )
-        envs = gym.vector.SyncVectorEnv([QuadraticCostBandit for _ in range(4)])
-        trainer = OffPolicyTrainer(envs, make, cfg, eval_env=QuadraticCostBandit())
-        trainer.train()
-        with (trainer.run_dir / "eval.csv").open() as f:
+        run_dir = RUNS / f"variant{i}"
+        trainer = None
+        if not plot_only:
+            envs = gym.vector.SyncVectorEnv([QuadraticCostBandit for _ in range(4)])
+            trainer = OffPolicyTrainer(envs, make, cfg, eval_env=QuadraticCostBandit())
+            trainer.train()
+        with (run_dir / "eval.csv").open() as f:
             evals = list(csv.DictReader(f))
-        with (trainer.run_dir / "progress.csv").open() as f:
+        with (run_dir / "progress.csv").open() as f:
             progress = list(csv.DictReader(f))
+        color = f"C{i}"
         steps = [int(r["global_step"]) for r in evals]
         # one deterministic episode: its return is the action a, its cost is max(0, a)^2
-        axes[0].plot(steps, [float(r["eval/mean_return"]) for r in evals], label=name)
-        axes[1].plot(steps, [float(r["eval/mean_cost"]) for r in evals], label=name)
+        axes[0].plot(steps, [float(r["eval/mean_return"]) for r in evals], label=name, color=color)
+        axes[1].plot(steps, [float(r["eval/mean_cost"]) for r in evals], label=name, color=color)
         if "train/lambda" in progress[-1]:
             axes[2].plot(
                 [int(r["global_step"]) for r in progress if r.get("train/lambda")],
                 [float(r["train/lambda"]) for r in progress if r.get("train/lambda")],
                 label=name,
+                color=color,
             )
+        if trainer is None:
+            continue
         stoch = trainer.learner.act(np.zeros((5000, 1)), np.zeros((5000, 0)))
         rows.append(
             {
@@ -124,6 +141,8 @@ def main() -> None:
     fig.tight_layout()
     FIG.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(FIG, dpi=100)
+    if plot_only:
+        return
     with SUMMARY.open("w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(rows[0]))
         w.writeheader()
