@@ -45,8 +45,9 @@ from safe_sac.trainer import OffPolicyTrainer, TrainerConfig
 
 DEFAULT_ENV = "SafeNav/SweepGoal-v0"
 """The embedded default task (holonomic disc among 8 hazards: the cheapest SafeNav task)."""
-DEFAULT_TOTAL_ENV_STEPS = 60_000
-"""The embedded default budget (sized for <= 15 min on a 2-core CPU; see docs/RESULTS.md)."""
+DEFAULT_TOTAL_ENV_STEPS = 50_000
+"""The embedded default budget (see docs/RESULTS.md ## speis for what it reaches and how long
+it takes on a 2-core CPU)."""
 
 
 @dataclass(frozen=True)
@@ -71,14 +72,16 @@ class Args:
     from the run's app.json, except --total-env-steps and --progress-bar)."""
     num_envs: int = 4
     """Parallel envs of the native vector env."""
-    hidden_sizes: tuple[int, ...] = (128, 128)
-    """Hidden widths of actor, critics (and the subgoal policy) — this repo's CPU scale."""
+    hidden_sizes: tuple[int, ...] = (64, 64)
+    """Hidden widths of actor, critics (and the subgoal policy) — this repo's CPU scale for the
+    default task; use 128 128 or more for PointGoal / POLAMP (authors: 256 256)."""
     batch_size: int = 256
     """Transitions per update (authors: 2048 on a GPU)."""
     prior_samples: int | None = None
     """SPEIS: override K, the subgoal samples of the prior (preset: 20 Safety-Gym, 10 POLAMP)."""
-    actor_lr: float | None = None
-    """Override the actor's learning rate (SPEIS presets: 1e-4, authors; SAC/SAC-Lag: 3e-4)."""
+    actor_lr: float | None = 3e-4
+    """Actor learning rate for every algo (3e-4: learned faster than the SPEIS authors' 1e-4 at
+    this repo's CPU budgets, see docs/RESULTS.md; None: the preset's / SAC's own value)."""
     alpha: float | None = None
     """Override α (SPEIS: the KL weight; SAC/SAC-Lag: the entropy weight, default 0.2)."""
     lambda_rule: str | None = None
