@@ -2,9 +2,8 @@
 
 :func:`register_envs` is called from ``safenav_envs/__init__.py``, so ``import safenav_envs``
 registers every id; ``gymnasium.make("safenav_envs:SafeNav/...")`` (gymnasium's module-qualified
-id) imports the package itself. The ``gymnasium.envs`` entry point declared in ``pyproject.toml``
-also points here, but Gymnasium 1.x no longer loads plugin entry points, so it only helps older
-gymnasium versions. Registration is idempotent and imports no env module: the env classes are
+id) imports the package itself. (Gymnasium 1.x loads no plugin entry points, so the package
+declares none.) Registration is idempotent and imports no env module: the env classes are
 loaded only when an env is made.
 
 Each half of the package owns one block below (``_polamp_specs`` and ``_mujoco_specs``).
