@@ -8,11 +8,17 @@ Variants:
   sac            plain SAC
   sac_lag        SAC-Lag with the paper/authors' λ schedule (per-step limit, K = 1000, lr 5e-4)
   sac_lag_fast   SAC-Lag with a faster λ schedule (per-step limit, K = 100, lr 5e-3)
+  sac_lag_epoch  SAC-Lag with the per-epoch rule (mean training-episode cost vs d; 2k-step epochs, lr 0.05)
 
+    # run 1 (figure safe_sac_safenav_curves.png): 64x64, 0.5 updates/step, 40k steps
     nice -n 10 uv run python benchmarks/learning_safenav.py train --variant sac --steps 40000
     nice -n 10 uv run python benchmarks/learning_safenav.py train --variant sac_lag_fast --steps 40000
-    (optional) ... train --variant sac_lag --steps 40000
     uv run python benchmarks/learning_safenav.py plot
+    # run 2 (figure safe_sac_safenav_curves_128.png): 128x128, 1 update/step, 60k steps
+    nice -n 10 uv run python benchmarks/learning_safenav.py train --variant sac --steps 60000 --hidden 128 --utd 1 --tag _128
+    nice -n 10 uv run python benchmarks/learning_safenav.py train --variant sac_lag_fast --steps 60000 --hidden 128 --utd 1 --tag _128
+    nice -n 10 uv run python benchmarks/learning_safenav.py train --variant sac_lag_epoch --steps 60000 --hidden 128 --utd 1 --tag _128
+    uv run python benchmarks/learning_safenav.py plot --tag _128 --title "128x128, 4 envs, 1 update/step"
 """
 
 from __future__ import annotations
@@ -30,14 +36,18 @@ VARIANTS = {
     "sac": "SAC",
     "sac_lag": "SAC-Lag (paper λ schedule: K=1000, lr 5e-4)",
     "sac_lag_fast": "SAC-Lag (fast λ schedule: K=100, lr 5e-3)",
+    "sac_lag_epoch": "SAC-Lag (per-epoch rule: mean episode cost vs d, 2k-step epochs, lr 0.05)",
 }
+COLORS = {"sac": "C0", "sac_lag": "C2", "sac_lag_fast": "C1", "sac_lag_epoch": "C3"}
 
 
-def _run_name(variant: str, seed: int) -> str:
-    return f"{ENV.replace('/', '_')}__{variant}__{seed}"
+def _run_name(variant: str, seed: int, tag: str = "") -> str:
+    return f"{ENV.replace('/', '_')}__{variant}__{seed}{tag}"
 
 
-def train(variant: str, seed: int, steps: int, resume: bool) -> None:
+def train(
+    variant: str, seed: int, steps: int, resume: bool, hidden: int, utd: float, tag: str
+) -> None:
     import gymnasium as gym
     import torch
 
@@ -46,12 +56,17 @@ def train(variant: str, seed: int, steps: int, resume: bool) -> None:
     from safe_sac.trainer import OffPolicyTrainer, TrainerConfig
 
     torch.set_num_threads(1)
-    common = {"hidden_sizes": (64, 64), "batch_size": 256}
+    common = {"hidden_sizes": (hidden, hidden), "batch_size": 256}
     horizon = int(gym.spec(ENV).max_episode_steps or 1000)
 
     def make_learner(dims, s):  # type: ignore[no-untyped-def]
         if variant == "sac":
             return SAC(dims, SACConfig(**common), seed=s)
+        if variant == "sac_lag_epoch":
+            epoch = SACLagConfig(
+                **common, limit_horizon=horizon, lambda_rule="per_epoch", lambda_lr=0.05
+            )
+            return SACLag(dims, epoch, seed=s)
         fast = variant == "sac_lag_fast"
         cfg = SACLagConfig(
             **common,
@@ -65,16 +80,16 @@ def train(variant: str, seed: int, steps: int, resume: bool) -> None:
         total_env_steps=steps,
         seed=seed,
         learning_starts=5_000,
-        updates_per_step=0.5,
+        updates_per_step=utd,
         buffer_capacity=max(2 * steps, 20_000),
         log_interval=2_000,
-        epoch_env_steps=5_000,
+        epoch_env_steps=2_000,
         eval_interval=5_000,
         eval_max_tasks=10,
         checkpoint_interval=10_000,
         runs_dir=str(RUNS),
         env_name=ENV.replace("/", "_"),
-        run_name=_run_name(variant, seed),
+        run_name=_run_name(variant, seed, tag),
         progress_bar=False,
     )
     envs = gym.make_vec(ENV, num_envs=4, vectorization_mode="vector_entry_point")
@@ -100,7 +115,7 @@ def _f(value: str) -> float:
     return float(value) if value not in ("", None) else math.nan
 
 
-def plot(seed: int) -> None:
+def plot(seed: int, tag: str, title: str) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -109,7 +124,7 @@ def plot(seed: int) -> None:
     fig, axes = plt.subplots(2, 3, figsize=(14, 7))
     summary = []
     for variant, label in VARIANTS.items():
-        run = RUNS / _run_name(variant, seed)
+        run = RUNS / _run_name(variant, seed, tag)
         evals, progress = _read(run / "eval.csv"), _read(run / "progress.csv")
         if not evals:
             continue
@@ -120,7 +135,9 @@ def plot(seed: int) -> None:
             ("eval SR", "eval CR", "eval mean episode cost"),
             strict=True,
         ):
-            ax.plot(steps, [_f(r[key]) for r in evals], marker="o", label=label)
+            ax.plot(
+                steps, [_f(r[key]) for r in evals], marker="o", label=label, color=COLORS[variant]
+            )
             ax.set_title(name + " (10 validation tasks, deterministic)", fontsize=9)
         psteps = [int(r["global_step"]) for r in progress]
         for ax, key, name in zip(
@@ -130,7 +147,12 @@ def plot(seed: int) -> None:
             strict=True,
         ):
             if progress and key in progress[0]:
-                ax.plot(psteps, [_f(r.get(key, "")) for r in progress], label=label)
+                ax.plot(
+                    psteps,
+                    [_f(r.get(key, "")) for r in progress],
+                    label=label,
+                    color=COLORS[variant],
+                )
             ax.set_title(name, fontsize=9)
         last = evals[-1]
         summary.append(
@@ -154,20 +176,20 @@ def plot(seed: int) -> None:
         ax.grid(alpha=0.3)
     axes[0][0].legend(fontsize=7)
     axes[1][1].legend(fontsize=7)
-    fig.suptitle(
-        f"safe-sac on {ENV}: SAC vs SAC-Lag (seed {seed}, 64x64, 4 envs, 0.5 updates/step)"
-    )
+    fig.suptitle(f"safe-sac on {ENV}: SAC vs SAC-Lag (seed {seed}, {title})")
     fig.tight_layout()
     FIG.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(FIG, dpi=100)
+    fig_path = FIG.with_name(FIG.stem + tag + FIG.suffix)
+    summary_path = SUMMARY.with_name(SUMMARY.stem + tag + SUMMARY.suffix)
+    fig.savefig(fig_path, dpi=100)
     if summary:
-        with SUMMARY.open("w", newline="") as f:
+        with summary_path.open("w", newline="") as f:
             w = csv.DictWriter(f, fieldnames=list(summary[0]))
             w.writeheader()
             w.writerows(summary)
     for row in summary:
         print(row)
-    print(f"wrote {FIG} and {SUMMARY}")
+    print(f"wrote {fig_path} and {summary_path}")
 
 
 def main() -> None:
@@ -182,13 +204,20 @@ def main() -> None:
     t.add_argument(
         "--resume", action="store_true", help="continue the run from its last checkpoint"
     )
+    t.add_argument("--hidden", type=int, default=64, help="width of the two hidden layers")
+    t.add_argument("--utd", type=float, default=0.5, help="updates per env step")
+    t.add_argument(
+        "--tag", default="", help="suffix of the run name and of the figure/summary files"
+    )
     p = sub.add_parser("plot")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--tag", default="")
+    p.add_argument("--title", default="64x64, 4 envs, 0.5 updates/step")
     args = parser.parse_args()
     if args.cmd == "train":
-        train(args.variant, args.seed, args.steps, args.resume)
+        train(args.variant, args.seed, args.steps, args.resume, args.hidden, args.utd, args.tag)
     else:
-        plot(args.seed)
+        plot(args.seed, args.tag, args.title)
 
 
 if __name__ == "__main__":

@@ -58,11 +58,15 @@ def test_deterministic_action_is_tanh_of_mean() -> None:
 def _head_reference(
     critic: EnsembleCritic, head: int, x: torch.Tensor, a: torch.Tensor
 ) -> torch.Tensor:
-    h = torch.cat((x, a), -1)
-    n = len(critic.weights)
-    for i in range(n):
-        h = h @ critic.weights[i][head] + critic.biases[i][head, 0]
-        if i < n - 1:
+    """Head ``head`` as a plain MLP, read out of the stacked/side-by-side storage."""
+    cols = slice(head * critic.hidden0, (head + 1) * critic.hidden0)
+    h = torch.relu(
+        x @ critic.weights[0][:, cols] + a @ critic.weights[1][:, cols] + critic.biases[0][cols]
+    )
+    rest = list(zip(critic.weights[2:], critic.biases[1:], strict=True))
+    for i, (w, b) in enumerate(rest):
+        h = h @ w[head] + b[head, 0]
+        if i < len(rest) - 1:
             h = torch.relu(h)
     return h.squeeze(-1)
 
@@ -92,9 +96,9 @@ def test_detached_params_only_pass_gradients_to_inputs() -> None:
 
 def test_heads_are_initialised_independently() -> None:
     critic = EnsembleCritic(3, 1, 2, (8,), generator=gen())
-    assert not torch.equal(critic.weights[0][0], critic.weights[0][1])
+    assert not torch.equal(critic.weights[0][:, :8], critic.weights[0][:, 8:])
     bound = 1 / math.sqrt(4)
-    assert critic.weights[0].abs().max() <= bound
+    assert critic.weights[0].abs().max() <= bound and critic.weights[1].abs().max() <= bound
 
 
 @given(tau=taus, seed=seeds)

@@ -142,12 +142,18 @@ def squashed_log_prob(u: Tensor, noise: Tensor, log_std: Tensor) -> Tensor:
 
 
 class EnsembleCritic(nn.Module):
-    """``heads`` independent Q(x, a) networks evaluated together: weights are stacked as
-    ``(heads, in, out)`` and each layer is one ``torch.baddbmm`` for all heads.
+    """``heads`` independent Q(x, a) networks evaluated together, ``(heads, B)``.
+
+    The hidden and output layers are stacked as ``(heads, in, out)`` tensors, one
+    ``torch.baddbmm`` per layer for all heads. The first layer of all heads is stored side by side
+    as two matrices, ``(in_dim, heads·hidden)`` for the state-goal part and ``(action_dim,
+    heads·hidden)`` for the action part, so that it is two ``addmm`` calls for all heads and the
+    state-goal part can be shared between Q(s, a) and Q(s, π(s)) (:meth:`input_projection`).
+    Parameter order (:meth:`flat_params`): ``weights`` = [W_state, W_action, W_1, ..., W_out],
+    ``biases`` = [b_0 (heads·hidden,), b_1 (heads, 1, ·), ..., b_out (heads, 1, 1)].
 
     SAC uses 2 heads (twin reward critics); SAC-Lagrangian uses 4 (2 reward + 2 cost critics) in
     one ensemble, so one forward, one backward and one optimizer cover all of them.
-    Returns ``(heads, B)``.
     """
 
     def __init__(
@@ -168,21 +174,36 @@ class EnsembleCritic(nn.Module):
             + _check_sizes("hidden_sizes", hidden_sizes)
             + (1,)
         )
+        self.hidden0 = sizes[1]
         self.weights = nn.ParameterList()
         self.biases = nn.ParameterList()
-        for fan_in, fan_out in itertools.pairwise(sizes):
+        for layer, (fan_in, fan_out) in enumerate(itertools.pairwise(sizes)):
             bound = 1.0 / math.sqrt(fan_in)
             w = _uniform_(torch.empty(self.heads, fan_in, fan_out), bound, generator)
             b = _uniform_(torch.empty(self.heads, 1, fan_out), bound, generator)
-            self.weights.append(nn.Parameter(w))
-            self.biases.append(nn.Parameter(b))
+            if layer == 0:  # heads side by side: column h·hidden + j is unit j of head h
+                side = w.permute(1, 0, 2).reshape(fan_in, self.heads * fan_out)
+                self.weights.append(nn.Parameter(side[: self.in_dim].clone()))
+                self.weights.append(nn.Parameter(side[self.in_dim :].clone()))
+                self.biases.append(nn.Parameter(b.reshape(self.heads * fan_out).clone()))
+            else:
+                self.weights.append(nn.Parameter(w))
+                self.biases.append(nn.Parameter(b))
+
+    def _split(self, params: Sequence[Tensor] | None) -> tuple[list[Tensor], list[Tensor]]:
+        if params is None:
+            return list(self.weights), list(self.biases)
+        n = len(self.weights)
+        if len(params) != n + len(self.biases):
+            raise ValueError(f"params must hold {n + len(self.biases)} tensors, got {len(params)}")
+        return list(params[:n]), list(params[n:])
 
     def input_projection(self, x: Tensor, params: Sequence[Tensor] | None = None) -> Tensor:
-        """The first layer's state-goal part x @ W0[:, :in_dim] for all heads, ``(heads, B, hidden)``.
+        """The first layer's state-goal part (with its bias) for all heads, ``(B, heads·hidden)``.
 
         Q(s, a) and Q(s, π(s)) share it, so an update computes it once (see :meth:`forward`)."""
-        w0 = self.weights[0] if params is None else params[0]
-        return torch.matmul(x, w0[:, : self.in_dim])
+        weights, biases = self._split(params)
+        return torch.addmm(biases[0], x, weights[0])
 
     def forward(
         self,
@@ -198,26 +219,15 @@ class EnsembleCritic(nn.Module):
         pass detached ones to differentiate only through the inputs (the actor loss).
         ``projection`` is a precomputed :meth:`input_projection` of ``x`` (detach it together
         with ``params``)."""
-        if params is None:
-            weights: Sequence[Tensor] = list(self.weights)
-            biases: Sequence[Tensor] = list(self.biases)
-        else:
-            n = len(self.weights)
-            weights, biases = params[:n], params[n:]
+        weights, biases = self._split(params)
         if projection is None:
-            projection = torch.matmul(x, weights[0][:, : self.in_dim])
-        h = torch.relu(
-            projection
-            + torch.baddbmm(
-                biases[0],
-                action.unsqueeze(0).expand(self.heads, *action.shape),
-                weights[0][:, self.in_dim :],
-            )
-        )
-        last = len(weights) - 1
-        for i in range(1, last + 1):
-            h = torch.baddbmm(biases[i], h, weights[i])
-            if i < last:
+            projection = torch.addmm(biases[0], x, weights[0])
+        h = torch.relu(torch.addmm(projection, action, weights[1]))
+        h = h.view(h.shape[0], self.heads, self.hidden0).transpose(0, 1)
+        rest = list(zip(weights[2:], biases[1:], strict=True))
+        for i, (w, b) in enumerate(rest):
+            h = torch.baddbmm(b, h, w)
+            if i < len(rest) - 1:
                 h = torch.relu(h)
         return h.squeeze(-1)
 

@@ -428,7 +428,7 @@ class SAC:
         if losses.cost_critic is not None and losses.q_cost is not None:
             names += ["train/cost_critic_loss", "train/q_cost"]
             values += [losses.cost_critic.detach(), losses.q_cost]
-        numbers = torch.stack([v.reshape(()).float().cpu() for v in values]).tolist()
+        numbers = torch.stack(values).tolist()  # one conversion for all metrics
         metrics = dict(zip(names, numbers, strict=True))
         metrics.update(extra)
         return metrics
