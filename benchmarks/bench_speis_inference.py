@@ -12,6 +12,7 @@ peer. Repetitions are interleaved; medians of per-call times are printed.
 from __future__ import annotations
 
 import argparse
+import functools
 import statistics
 import time
 
@@ -37,8 +38,12 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=7)
     args = parser.parse_args()
     torch.set_num_threads(1)
-    print(f"torch {torch.__version__}, 1 thread, {args.calls} calls x {args.rounds} rounds (median)")
-    print(f"{'obs':>4} {'hidden':>9} | {'SPEIS.act':>10} {'actor fwd':>10} {'SACLag.act':>11}  (ms/action)")
+    print(
+        f"torch {torch.__version__}, 1 thread, {args.calls} calls x {args.rounds} rounds (median)"
+    )
+    print(
+        f"{'obs':>4} {'hidden':>9} | {'SPEIS.act':>10} {'actor fwd':>10} {'SACLag.act':>11}  (ms/action)"
+    )
     for obs_dim in (24, 44):
         for hidden in ((256, 256), (128, 128)):
             dims = EnvDims(obs_dim, obs_dim, 2)
@@ -52,15 +57,12 @@ def main() -> None:
             goal = rng.normal(size=(1, obs_dim)).astype(np.float32)
             x = torch.as_tensor(np.concatenate((obs, goal), axis=1))
 
-            def speis_act() -> None:
-                speis.act(obs, goal, deterministic=True)
+            speis_act = functools.partial(speis.act, obs, goal, deterministic=True)
+            lag_act = functools.partial(lag.act, obs, goal, deterministic=True)
 
-            def lag_act() -> None:
-                lag.act(obs, goal, deterministic=True)
-
-            def forward() -> None:
+            def forward(actor: torch.nn.Module = speis.nets.actor, x: torch.Tensor = x) -> None:
                 with torch.inference_mode():
-                    speis.nets.actor(x, deterministic=True)
+                    actor(x, deterministic=True)
 
             times: dict[str, list[float]] = {"speis": [], "fwd": [], "lag": []}
             for fn in (speis_act, forward, lag_act):
