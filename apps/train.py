@@ -45,7 +45,7 @@ from safe_sac.trainer import OffPolicyTrainer, TrainerConfig
 
 DEFAULT_ENV = "SafeNav/SweepGoal-v0"
 """The embedded default task (holonomic disc among 8 hazards: the cheapest SafeNav task)."""
-DEFAULT_TOTAL_ENV_STEPS = 50_000
+DEFAULT_TOTAL_ENV_STEPS = 70_000
 """The embedded default budget (see docs/RESULTS.md ## speis for what it reaches and how long
 it takes on a 2-core CPU)."""
 
