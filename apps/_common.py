@@ -19,7 +19,7 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-from safe_sac import SAC, SACConfig, SACLag, SACLagConfig
+from safe_sac import SAC, GoalFrameSpec, SACConfig, SACLag, SACLagConfig
 from safe_sac.checkpoint import load_checkpoint
 from safe_sac.evaluation import ActionScaler, EvalResult, ObsLayout, evaluate
 from safe_sac.learner import EnvDims
@@ -93,6 +93,42 @@ def build_config(
     if extra:
         raise ValueError(f"options {extra} do not apply to algo 'sac'")
     return SAC, SACConfig(**overrides), None
+
+
+def goal_frame_spec(env_id: str) -> GoalFrameSpec:
+    """Where position and heading live in ``env_id``'s state vector, for goal-frame features."""
+    env = gym.make(env_id)
+    try:
+        inner = env.unwrapped
+        sim = getattr(inner, "sim", None)
+        if sim is not None and hasattr(sim, "goal_in_car_frame"):  # POLAMP: lidar, x, y, θ/π, v, γ
+            n = int(sim.config.lidar.n_beams)
+            width, height = sim.world.size
+            if width != height:  # positions are normalized by size / 2 per axis
+                raise ValueError(
+                    f"--goal-frame needs a square POLAMP world, got {width} m x {height} m"
+                )
+            half = float(width) / 2.0
+            return GoalFrameSpec(
+                xy=(n, n + 1),
+                heading=(n + 2,),
+                heading_scale=math.pi,
+                offset_scale=half / 10.0,  # offsets in units of 10 m
+                relative_heading=True,
+            )
+        layout = getattr(inner, "layout", None)
+        if layout is not None and "xy" in layout.fields:  # Safety-Gym Goal: xy in m, (cos, sin)
+            xy = layout["xy"]
+            heading = layout.fields.get("heading")
+            return GoalFrameSpec(
+                xy=(xy.start, xy.start + 1),
+                heading=() if heading is None else (heading.start, heading.start + 1),
+            )
+    finally:
+        env.close()
+    raise ValueError(
+        f"env {env_id!r} does not describe its state layout; --goal-frame is not available"
+    )
 
 
 def learner_from_json(data: dict[str, Any]) -> tuple[type[SAC], SACConfig]:

@@ -30,6 +30,7 @@ from _common import (
     check_algo,
     check_env,
     env_slug,
+    goal_frame_spec,
     learner_from_json,
     make_vector_env,
     metrics_table,
@@ -77,6 +78,9 @@ class Args:
     default task; use 128 128 or more for PointGoal / POLAMP (authors: 256 256)."""
     batch_size: int = 256
     """Transitions per update (authors: 2048 on a GPU)."""
+    goal_frame: bool = False
+    """Append goal-frame features (the goal's offset in the robot's frame, its distance, the
+    heading as cos/sin; safe_sac.GoalFrameSpec) to the actor's and critics' inputs."""
     prior_samples: int | None = None
     """SPEIS: override K, the subgoal samples of the prior (preset: 20 Safety-Gym, 10 POLAMP)."""
     actor_lr: float | None = 3e-4
@@ -154,11 +158,14 @@ def run(args: Args, print_fn: Any = print) -> TrainOutcome:
     else:
         algo, env_id = check_algo(args.algo), check_env(args.env)
         sub_overrides = {"hidden_sizes": tuple(args.hidden_sizes)}
+        overrides = _overrides(args, algo)
+        if args.goal_frame:
+            overrides["goal_frame"] = goal_frame_spec(env_id)
         cls, config, preset = build_config(
             algo,
             env_id,
             preset=args.preset,
-            overrides=_overrides(args, algo),
+            overrides=overrides,
             subgoal_overrides=sub_overrides if algo.startswith("speis") else {},
         )
         num_envs = args.num_envs

@@ -143,3 +143,53 @@ def test_eval_errors_are_clear(trained, tmp_path: Path) -> None:  # type: ignore
     (bare / "learner.safetensors").write_bytes(b"tampered")
     with pytest.raises(ValueError, match="SHA-256"):
         evaluate.run(evaluate.Args(path=str(bare), env=ENV, max_tasks=1))
+
+
+@pytest.mark.parametrize("env_id", ["SafeNav/PolampLevel1-v0", "SafeNav/PointGoal-v0"])
+def test_goal_frame_spec_matches_the_envs_own_helpers(env_id: str) -> None:
+    """The torch features the app wires (safe-sac) equal the env's numpy goal-in-robot-frame."""
+    import gymnasium as gym
+    import numpy as np
+    import torch
+
+    from safe_sac import GoalFrameFeatures
+
+    spec = common.goal_frame_spec(env_id)
+    env = gym.make(env_id)
+    obs, _ = env.reset(seed=3)
+    env.action_space.seed(3)
+    states, goals = [], []
+    for _ in range(40):
+        obs, *_ = env.step(env.action_space.sample())
+        states.append(obs["observation"])
+        goals.append(obs["desired_goal"])
+    s, g = np.array(states), np.array(goals)
+    x = torch.as_tensor(np.concatenate([s, g], axis=1), dtype=torch.float64)
+    feats = GoalFrameFeatures(spec, s.shape[1])(x)[:, 2 * s.shape[1] :].numpy()
+    inner = env.unwrapped
+    if env_id.startswith("SafeNav/Polamp"):
+        ref = inner.sim.goal_in_car_frame(s, g)  # (dx, dy) in m and dθ
+        np.testing.assert_allclose(feats[:, :2] * 10.0, ref[:, :2], atol=1e-4)
+        np.testing.assert_allclose(np.arctan2(feats[:, -1], feats[:, -2]), ref[:, 2], atol=1e-5)
+    else:
+        from safenav_envs.safety_gym.scene import goal_in_robot_frame
+
+        np.testing.assert_allclose(feats[:, :2], goal_in_robot_frame(s, g, inner.layout), atol=1e-5)
+    env.close()
+
+
+def test_train_with_goal_frame_features(tmp_path: Path) -> None:
+    outcome = train.run(
+        train.Args(out=str(tmp_path), goal_frame=True, **{**TINY, "total_env_steps": 400}),
+        print_fn=lambda *_: None,
+    )
+    meta = json.loads((outcome.run_dir / "app.json").read_text())
+    assert meta["learner"]["config"]["goal_frame"] == {
+        "xy": [0, 1],
+        "heading": [],
+        "heading_scale": 1.0,
+        "offset_scale": 1.0,
+        "relative_heading": False,
+    }
+    _, config = common.learner_from_json(meta["learner"])
+    assert config.goal_frame is not None and config.goal_frame.xy == (0, 1)

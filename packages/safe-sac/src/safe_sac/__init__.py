@@ -5,6 +5,7 @@ Shared primitives (reused by SPEIS and later baselines): :class:`SquashedGaussia
 The trainer/learner seam is the :class:`Learner` protocol.
 """
 
+from safe_sac.features import GoalFrameFeatures, GoalFrameSpec
 from safe_sac.lagrange import Lagrange, per_step_cost_limit
 from safe_sac.learner import BatchRequest, EnvDims, Learner, TrainBatch
 from safe_sac.nets import MLP, EnsembleCritic, SquashedGaussianActor, freeze, polyak_update
@@ -17,6 +18,8 @@ __all__ = [
     "BatchRequest",
     "EnsembleCritic",
     "EnvDims",
+    "GoalFrameFeatures",
+    "GoalFrameSpec",
     "Lagrange",
     "Learner",
     "SACConfig",

@@ -18,6 +18,8 @@ from collections.abc import Sequence
 import torch
 from torch import Tensor, nn
 
+from safe_sac.features import GoalFrameFeatures
+
 LOG_2PI = math.log(2.0 * math.pi)
 LOG_2 = math.log(2.0)
 
@@ -80,6 +82,7 @@ class SquashedGaussianActor(nn.Module):
         hidden_sizes: Sequence[int] = (256, 256),
         *,
         log_std_bounds: tuple[float, float] = (-20.0, 2.0),
+        features: GoalFrameFeatures | None = None,
         generator: torch.Generator,
     ) -> None:
         super().__init__()
@@ -91,11 +94,13 @@ class SquashedGaussianActor(nn.Module):
         self.in_dim = int(in_dim)
         self.action_dim = _check_sizes("action_dim", [action_dim])[0]
         self.log_std_bounds = (lo, hi)
-        self.net = MLP(in_dim, hidden_sizes, 2 * self.action_dim, generator=generator)
+        self.features = features
+        extra = 0 if features is None else features.extra_dim
+        self.net = MLP(in_dim + extra, hidden_sizes, 2 * self.action_dim, generator=generator)
 
     def distribution_params(self, x: Tensor) -> tuple[Tensor, Tensor]:
         """Mean and clamped log-std of the pre-tanh Gaussian, each (B, action_dim)."""
-        out = self.net(x)
+        out = self.net(x if self.features is None else self.features(x))
         mean, log_std = out.split(self.action_dim, dim=-1)
         return mean, log_std.clamp(*self.log_std_bounds)
 
@@ -163,11 +168,14 @@ class EnsembleCritic(nn.Module):
         heads: int,
         hidden_sizes: Sequence[int] = (256, 256),
         *,
+        features: GoalFrameFeatures | None = None,
         generator: torch.Generator,
     ) -> None:
         super().__init__()
         self.heads = _check_sizes("heads", [heads])[0]
-        self.in_dim = int(in_dim)
+        self.features = features
+        # the first layer sees x and the goal-frame features appended to it
+        self.in_dim = int(in_dim) + (0 if features is None else features.extra_dim)
         self.action_dim = _check_sizes("action_dim", [action_dim])[0]
         sizes = (
             _check_sizes("in_dim + action_dim", [self.in_dim + self.action_dim])
@@ -203,6 +211,8 @@ class EnsembleCritic(nn.Module):
 
         Q(s, a) and Q(s, π(s)) share it, so an update computes it once (see :meth:`forward`)."""
         weights, biases = self._split(params)
+        if self.features is not None:
+            x = self.features(x)
         return torch.addmm(biases[0], x, weights[0])
 
     def forward(
@@ -221,7 +231,7 @@ class EnsembleCritic(nn.Module):
         with ``params``)."""
         weights, biases = self._split(params)
         if projection is None:
-            projection = torch.addmm(biases[0], x, weights[0])
+            projection = self.input_projection(x, params)
         h = torch.relu(torch.addmm(projection, action, weights[1]))
         h = h.view(h.shape[0], self.heads, self.hidden0).transpose(0, 1)
         rest = list(zip(weights[2:], biases[1:], strict=True))

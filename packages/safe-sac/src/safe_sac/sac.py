@@ -31,6 +31,7 @@ from safe_sac.checkpoint import (
     save_checkpoint,
     set_generator_state,
 )
+from safe_sac.features import GoalFrameFeatures, GoalFrameSpec
 from safe_sac.learner import BatchRequest, EnvDims, TrainBatch
 from safe_sac.nets import EnsembleCritic, SquashedGaussianActor, freeze, polyak_update
 
@@ -68,6 +69,9 @@ class SACConfig:
     """Clamp of the actor's pre-tanh log-std."""
     device: str = "cpu"
     """Torch device of the networks."""
+    goal_frame: GoalFrameSpec | None = None
+    """Append goal-frame features (the goal seen from the agent, :mod:`safe_sac.features`) to
+    the actor's and critics' inputs; None: the plain x = s ‖ g."""
 
     def __post_init__(self) -> None:
         if not self.hidden_sizes or any(int(h) < 1 for h in self.hidden_sizes):
@@ -92,6 +96,10 @@ class SACConfig:
             )
         if int(self.reward_critics) < 1:
             raise ValueError(f"reward_critics must be >= 1, got {self.reward_critics!r}")
+        if self.goal_frame is not None and not isinstance(self.goal_frame, GoalFrameSpec):
+            raise ValueError(
+                f"goal_frame must be a GoalFrameSpec or None, got {type(self.goal_frame).__name__}"
+            )
 
     def to_json(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -111,6 +119,9 @@ def config_from_json(cls: type[C], data: Mapping[str, Any]) -> C:
     kwargs: dict[str, Any] = {}
     for key, value in data.items():
         hint = hints[key]
+        if key == "goal_frame" and isinstance(value, Mapping):
+            kwargs[key] = GoalFrameSpec.from_json(value)
+            continue
         origins = {typing.get_origin(hint)} | {typing.get_origin(a) for a in typing.get_args(hint)}
         if isinstance(value, list) and (tuple in origins or typing.get_origin(hint) is tuple):
             value = tuple(value)
@@ -141,12 +152,22 @@ class SACNets:
         cost_heads: int,
         log_std_bounds: tuple[float, float],
         generator: torch.Generator,
+        goal_frame: GoalFrameSpec | None = None,
     ) -> SACNets:
+        features = None
+        if goal_frame is not None:
+            if dims.goal_dim != dims.obs_dim:
+                raise ValueError(
+                    "goal_frame features need goals with the state's layout "
+                    f"(goal_dim == obs_dim), got goal_dim {dims.goal_dim} and obs_dim {dims.obs_dim}"
+                )
+            features = GoalFrameFeatures(goal_frame, dims.obs_dim)
         actor = SquashedGaussianActor(
             dims.input_dim,
             dims.action_dim,
             hidden_sizes,
             log_std_bounds=log_std_bounds,
+            features=features,
             generator=generator,
         )
         critic = EnsembleCritic(
@@ -154,6 +175,7 @@ class SACNets:
             dims.action_dim,
             reward_heads + cost_heads,
             hidden_sizes,
+            features=features,
             generator=generator,
         )
         target = EnsembleCritic(
@@ -161,6 +183,7 @@ class SACNets:
             dims.action_dim,
             reward_heads + cost_heads,
             hidden_sizes,
+            features=features,
             generator=generator,
         )
         target.load_state_dict(critic.state_dict())
@@ -316,6 +339,7 @@ class SAC:
             cost_heads=self._cost_heads(),
             log_std_bounds=config.log_std_bounds,
             generator=init_gen,
+            goal_frame=config.goal_frame,
         ).to(self.device)
         # Policy noise: its own stream, seeded from the init stream (one seed fixes both).
         self.generator = torch.Generator(device=self.device)
