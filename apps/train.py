@@ -92,6 +92,9 @@ class Args:
     """SAC-Lag/SPEIS: 'per_step' (authors, default) or 'per_epoch' (OmniSafe style)."""
     lambda_lr: float | None = None
     """SAC-Lag/SPEIS: learning rate of λ (authors: 5e-4)."""
+    collision_cost: float | None = None
+    """Cost stored in the replay buffer for a collision (None: the env's, 1); 100 = 1 / (1 - γ)
+    prices a collision like an absorbing unsafe state (see safe_sac.trainer.TrainerConfig)."""
     learning_starts: int = 5_000
     """Random actions and no updates before this many env steps."""
     updates_per_step: float = 0.5
@@ -171,6 +174,7 @@ def run(args: Args, print_fn: Any = print) -> TrainOutcome:
         num_envs = args.num_envs
         trainer_overrides = {
             "learning_starts": args.learning_starts,
+            "collision_cost": args.collision_cost,
             "updates_per_step": args.updates_per_step,
             "eval_interval": args.eval_interval,
             "eval_max_tasks": args.eval_max_tasks,

@@ -12,10 +12,15 @@ class CountingEnv(gym.Env[Any, np.ndarray]):
     """obs = [episode uid, t, x, last]; episodes end (terminated) after a random 3..9 steps, or are
     truncated at ``limit``. Cost 1 only on an episode's last step (so a missed final info shows).
     Reward -|x - a| rewards tracking x, so a learner has something to learn.
-    ``goal=True`` gives a GoalEnv Dict obs whose goal is [uid, 0, 0, 0] (compute_* provided)."""
+    ``goal=True`` gives a GoalEnv Dict obs whose goal is [uid, 0, 0, 0] (compute_* provided).
+    ``collisions=True``: an episode that terminates after an odd number of steps ends in a
+    collision (``info["collision"]``)."""
 
-    def __init__(self, env_index: int = 0, *, goal: bool = False, limit: int = 12) -> None:
+    def __init__(
+        self, env_index: int = 0, *, goal: bool = False, limit: int = 12, collisions: bool = False
+    ) -> None:
         self.env_index = env_index
+        self.collisions = collisions
         self.goal = goal
         self.limit = limit
         box = gym.spaces.Box(-1e6, 1e6, (4,), np.float32)
@@ -56,7 +61,8 @@ class CountingEnv(gym.Env[Any, np.ndarray]):
         terminated = self._t >= self._length
         truncated = (not terminated) and self._t >= self.limit
         cost = 1.0 if (terminated or truncated) else 0.0
-        info = {"cost": cost, "collision": False, "is_success": terminated}
+        collision = self.collisions and terminated and self._t % 2 == 1
+        info = {"cost": cost, "collision": collision, "is_success": terminated and not collision}
         return self._obs(), reward, terminated, truncated, info
 
     @staticmethod
@@ -69,10 +75,18 @@ class CountingEnv(gym.Env[Any, np.ndarray]):
 
 
 def counting_vec(
-    n: int = 3, *, goal: bool = False, mode: str = "next_step", limit: int = 12
+    n: int = 3,
+    *,
+    goal: bool = False,
+    mode: str = "next_step",
+    limit: int = 12,
+    collisions: bool = False,
 ) -> gym.vector.SyncVectorEnv:
     return gym.vector.SyncVectorEnv(
-        [lambda i=i: CountingEnv(i, goal=goal, limit=limit) for i in range(n)],  # type: ignore[misc]
+        [
+            lambda i=i: CountingEnv(i, goal=goal, limit=limit, collisions=collisions)  # type: ignore[misc]
+            for i in range(n)
+        ],
         autoreset_mode={"next_step": "NextStep", "same_step": "SameStep", "disabled": "Disabled"}[
             mode
         ],

@@ -58,6 +58,28 @@ def all_transitions(trainer: OffPolicyTrainer) -> Any:
     return _Joined([buf.sample(len(buf), rng) for _ in range(20)])
 
 
+@pytest.mark.parametrize("mode", ["next_step", "same_step"])
+def test_collision_cost_prices_collisions_in_the_buffer_only(tmp_path: Path, mode: str) -> None:
+    envs = counting_vec(3, mode=mode, collisions=True)
+    trainer = OffPolicyTrainer(
+        envs, sac, config(tmp_path, run_name=mode, collision_cost=100.0, log_interval=300)
+    )
+    trainer.train()
+    batch = all_transitions(trainer)
+    # the counting env's last step t is odd exactly for collisions (a terminal step, not truncated)
+    last = batch.next_obs[:, 3] == 1.0
+    collided = last & (batch.next_obs[:, 1] % 2 == 1) & (batch.terminated == 1.0)
+    assert collided.any() and (last & ~collided).any()
+    np.testing.assert_array_equal(batch.cost[collided], 100.0)
+    np.testing.assert_array_equal(batch.cost[~collided], batch.next_obs[~collided, 3])
+    with (tmp_path / mode / "progress.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    logged = [float(r["charts/episode_cost"]) for r in rows if r["charts/episode_cost"]]
+    assert logged and max(logged) <= 1.0  # the env's cost: 1 on the last step
+    with pytest.raises(ValueError, match="collision_cost must be finite and >= 0"):
+        config(tmp_path, collision_cost=-1.0)
+
+
 @pytest.mark.parametrize("mode", ["next_step", "same_step", "disabled"])
 @pytest.mark.parametrize("goal", [False, True])
 def test_no_transition_crosses_a_reset_and_final_cost_is_kept(

@@ -70,6 +70,11 @@ class TrainerConfig:
     """HER relabelling (original, random, future) for goal tasks (paper: 20/40/40)."""
     max_episode_steps: int | None = None
     """Longest episode; None = the env spec's ``max_episode_steps``."""
+    collision_cost: float | None = None
+    """Cost stored in the replay buffer for a collision transition; None = the env's own cost.
+    Episodes end at a collision, so with the env's cost (1 at most) crashing is the cheapest way
+    to stop accruing cost; 1 / (1 - γ) (e.g. 100 for γ 0.99) prices a collision like an absorbing
+    unsafe state with cost 1 per step forever. Logged episode costs are the env's."""
     log_interval: int = 1_000
     """Env steps between two rows of progress.csv / TensorBoard."""
     epoch_env_steps: int = 5_000
@@ -114,6 +119,12 @@ class TrainerConfig:
         if not (self.updates_per_step >= 0.0 and math.isfinite(self.updates_per_step)):
             raise ValueError(
                 f"updates_per_step must be finite and >= 0, got {self.updates_per_step!r}"
+            )
+        if self.collision_cost is not None and not (
+            math.isfinite(self.collision_cost) and self.collision_cost >= 0.0
+        ):
+            raise ValueError(
+                f"collision_cost must be finite and >= 0 (or None), got {self.collision_cost!r}"
             )
         if len(self.her_fractions) != 3:
             raise ValueError(
@@ -350,11 +361,14 @@ class OffPolicyTrainer:
         trunc = np.zeros(T, bool)
         term[-1] = terminated
         trunc[-1] = truncated and not terminated
+        cost = self._ep_cost[i, :T]
+        if self.config.collision_cost is not None:
+            cost = np.where(self._ep_collision[i, :T], np.float32(self.config.collision_cost), cost)
         self.buffer.add_episode(
             self._ep_obs[i, : T + 1],
             self._ep_action[i, :T],
             self._ep_reward[i, :T],
-            self._ep_cost[i, :T],
+            cost,
             term,
             trunc,
             self._ep_goal[i] if self.dims.goal_dim else None,
