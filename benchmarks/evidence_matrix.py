@@ -1,0 +1,176 @@
+"""Collect training runs into learning-curve PNGs and a Markdown table (the issue's evidence).
+
+    uv run python benchmarks/evidence_matrix.py runs/matrix/* --out docs/results/matrix
+
+Each argument is a run folder written by ``apps/train.py`` (``app.json``, ``eval.csv``,
+``progress.csv``). Runs are grouped by env and by a label made of the algo and the options that
+change the learning problem (``+gf``: goal-frame features, ``+cc<c>``: collision cost ``c``).
+Writes, under ``--out``:
+
+* ``<env>.png``: evaluation SR and CR against env steps, one colour per label, one line per seed;
+* ``table.md``: one row per run (last and best evaluation, wall time, the exact command);
+* ``<env>__<label>__seed<k>_eval.csv``: a copy of each run's ``eval.csv``.
+
+Nothing is computed here that the runs did not log: the numbers are the trainer's evaluations on
+the env's fixed validation tasks.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import re
+import shutil
+from collections import defaultdict
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Run:
+    folder: Path
+    env: str
+    label: str
+    seed: int
+    eval_rows: list[dict[str, str]]
+    wall_s: float
+    env_steps: int
+    command: str
+
+    def col(self, key: str) -> np.ndarray:
+        return np.array(
+            [float(r[key]) if r.get(key) not in (None, "") else np.nan for r in self.eval_rows]
+        )
+
+
+def _read_csv(path: Path) -> list[dict[str, str]]:
+    if not path.is_file():
+        return []
+    with path.open(newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def load_run(folder: Path) -> Run:
+    meta_path = folder / "app.json"
+    if not meta_path.is_file():
+        raise SystemExit(f"{folder}: not a run folder (no app.json)")
+    meta = json.loads(meta_path.read_text())
+    config = meta["learner"]["config"]
+    label = meta["algo"]
+    if config.get("goal_frame"):
+        label += "+gf"
+    cc = meta.get("trainer_overrides", {}).get("collision_cost")
+    if cc is not None:
+        label += f"+cc{cc:g}"
+    match = re.search(r"__seed(\d+)__", folder.name)
+    if match is None:
+        raise SystemExit(f"{folder}: run folder name has no __seed<k>__ part")
+    progress = _read_csv(folder / "progress.csv")
+    last = progress[-1] if progress else {}
+    return Run(
+        folder=folder,
+        env=meta["env"],
+        label=label,
+        seed=int(match.group(1)),
+        eval_rows=_read_csv(folder / "eval.csv"),
+        wall_s=float(last.get("time_s") or "nan"),
+        env_steps=int(float(last.get("global_step") or 0)),
+        command=str(meta.get("command", "")),
+    )
+
+
+def _pct(x: float) -> str:
+    return "–" if not np.isfinite(x) else f"{100 * x:.0f}"
+
+
+def _num(x: float, fmt: str = ".1f") -> str:
+    return "–" if not np.isfinite(x) else format(x, fmt)
+
+
+def table(runs: list[Run]) -> str:
+    lines = [
+        "| env | run | seed | env steps | last eval at | SR % | CR % | MTSC | TTR | best SR % (at) | wall |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in sorted(runs, key=lambda r: (r.env, r.label, r.seed)):
+        if not r.eval_rows:
+            lines.append(
+                f"| {r.env} | {r.label} | {r.seed} | {r.env_steps} | – | – | – | – | – | – | {r.wall_s:.0f} s |"
+            )
+            continue
+        steps, sr, cr = (
+            r.col("global_step"),
+            r.col("eval/success_rate"),
+            r.col("eval/collision_rate"),
+        )
+        best = int(np.nanargmax(sr))
+        lines.append(
+            f"| {r.env} | {r.label} | {r.seed} | {r.env_steps} | {steps[-1]:.0f} | {_pct(sr[-1])} | "
+            f"{_pct(cr[-1])} | {_num(r.col('eval/mtsc')[-1])} | {_num(r.col('eval/ttr')[-1])} | "
+            f"{_pct(sr[best])} ({steps[best]:.0f}) | {r.wall_s:.0f} s |"
+        )
+    lines.append("")
+    lines.append("Commands (run folder: command):")
+    lines.append("")
+    for r in sorted(runs, key=lambda r: (r.env, r.label, r.seed)):
+        lines.append(f"- `{r.folder.name}`: `uv run {r.command}`")
+    return "\n".join(lines) + "\n"
+
+
+def plot_env(env: str, runs: list[Run], path: Path) -> None:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(10, 3.8), dpi=100)
+    FigureCanvasAgg(fig)
+    ax_sr, ax_cr = fig.subplots(1, 2, sharex=True)
+    labels = sorted({r.label for r in runs})
+    colors = {lab: f"C{i}" for i, lab in enumerate(labels)}
+    styles = ["-", "--", ":", "-."]
+    for r in sorted(runs, key=lambda r: (r.label, r.seed)):
+        if not r.eval_rows:
+            continue
+        steps = r.col("global_step")
+        kw = {"color": colors[r.label], "ls": styles[r.seed % len(styles)], "marker": "."}
+        ax_sr.plot(steps, 100 * r.col("eval/success_rate"), label=f"{r.label} s{r.seed}", **kw)
+        ax_cr.plot(steps, 100 * r.col("eval/collision_rate"), **kw)
+    ax_sr.set(xlabel="env steps", ylabel="success rate %", ylim=(-2, 102), title=f"{env}: SR")
+    ax_cr.set(xlabel="env steps", ylabel="collision rate %", ylim=(-2, 102), title="CR")
+    for ax in (ax_sr, ax_cr):
+        ax.grid(alpha=0.3)
+    ax_sr.legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    fig.savefig(path)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("runs", nargs="+", type=Path, help="run folders written by apps/train.py")
+    parser.add_argument("--out", type=Path, default=Path("docs/results/matrix"))
+    args = parser.parse_args()
+    runs = [load_run(f) for f in args.runs if f.is_dir()]
+    if not runs:
+        raise SystemExit("no run folders given")
+    args.out.mkdir(parents=True, exist_ok=True)
+    by_env: dict[str, list[Run]] = defaultdict(list)
+    for r in runs:
+        by_env[r.env].append(r)
+        slug = r.env.replace("/", "-")
+        if r.eval_rows:
+            shutil.copyfile(
+                r.folder / "eval.csv", args.out / f"{slug}__{r.label}__seed{r.seed}_eval.csv"
+            )
+    for env, env_runs in sorted(by_env.items()):
+        path = args.out / f"{env.replace('/', '-')}.png"
+        plot_env(env, env_runs, path)
+        print(f"wrote {path}")
+    text = table(runs)
+    (args.out / "table.md").write_text(text)
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
