@@ -247,3 +247,11 @@ def test_updates_wait_for_a_finished_episode_without_a_burst(tmp_path: Path) -> 
     )
     result = OffPolicyTrainer(envs, sac, cfg).train()
     assert result.updates == 100  # counted from step 400, not owed since step 100
+
+
+def test_progress_bar_shows_a_dash_before_the_first_evaluation() -> None:
+    from safe_sac.trainer import _rate
+
+    assert _rate(None) == "-"
+    assert _rate(float("nan")) == "-"
+    assert _rate(0.5) == "0.50"

@@ -147,6 +147,11 @@ class TrainerConfig:
         return cls(**kwargs)
 
 
+def _rate(value: float | None) -> str:
+    """A rate for the progress bar: two decimals, or a dash before the first evaluation."""
+    return "-" if value is None or not math.isfinite(value) else f"{value:.2f}"
+
+
 @dataclass(frozen=True)
 class TrainResult:
     """Where the run lives and how it ended."""
@@ -679,8 +684,8 @@ class OffPolicyTrainer:
                     self._logger.log("progress", after, self._progress_row(sps))
                     t_window, steps_window = time.perf_counter(), 0
                     bar.set_postfix(
-                        SR=f"{self._last_eval.get('eval/success_rate', math.nan):.2f}",
-                        CR=f"{self._last_eval.get('eval/collision_rate', math.nan):.2f}",
+                        SR=_rate(self._last_eval.get("eval/success_rate")),
+                        CR=_rate(self._last_eval.get("eval/collision_rate")),
                         sps=f"{sps:.0f}",
                     )
                 if crossed(cfg.eval_interval) or done:
