@@ -10,6 +10,7 @@ import csv
 import dataclasses
 import json
 import math
+import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -36,6 +37,19 @@ LEARNERS: dict[str, type[SAC]] = {"speis": SPEIS, "sac": SAC, "sac_lag": SACLag}
 """Learner class by its ``algo`` tag (the checkpoint kind is ``learner/<algo>``)."""
 DEFAULT_PRESET = {"safety-gym": "safety-gym/authors-code", "polamp": "polamp/authors-code"}
 """SPEIS preset used when ``--preset`` is not given (see docs/RESULTS.md ## speis)."""
+
+
+def cli_main(args_class: type[Any], run: Callable[[Any], Any], doc: str | None) -> None:
+    """Parse ``args_class`` with tyro and call ``run``; a ``ValueError`` becomes ``error: ...``
+    on stderr and exit status 2 (bad options, missing or foreign checkpoints)."""
+    import tyro
+
+    args = tyro.cli(args_class, description=doc)
+    try:
+        run(args)
+    except ValueError as err:
+        print(f"error: {err}", file=sys.stderr)
+        raise SystemExit(2) from err
 
 
 def valid_env_ids() -> list[str]:

@@ -25,6 +25,7 @@ import tyro
 from _common import (
     check_env,
     check_env_matches,
+    cli_main,
     evaluate_learner,
     load_learner,
     metrics_table,
@@ -127,12 +128,7 @@ def run(args: Args, print_fn: Any = print) -> EvalOutcome:
 
 
 def main() -> None:
-    args = tyro.cli(Args, description=__doc__)
-    try:
-        run(args)
-    except ValueError as err:
-        print(f"error: {err}", file=sys.stderr)
-        raise SystemExit(2) from err
+    cli_main(Args, run, __doc__)
 
 
 if __name__ == "__main__":

@@ -24,11 +24,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import gymnasium as gym
 import torch
-import tyro
 from _common import (
     build_config,
     check_algo,
     check_env,
+    cli_main,
     env_slug,
     goal_frame_spec,
     learner_from_json,
@@ -269,12 +269,7 @@ def run(args: Args, print_fn: Any = print) -> TrainOutcome:
 
 
 def main() -> None:
-    args = tyro.cli(Args, description=__doc__)
-    try:
-        run(args)
-    except ValueError as err:
-        print(f"error: {err}", file=sys.stderr)
-        raise SystemExit(2) from err
+    cli_main(Args, run, __doc__)
 
 
 if __name__ == "__main__":
