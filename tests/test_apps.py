@@ -56,7 +56,9 @@ def trained(tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untype
 
 
 def test_default_args_are_the_embedded_default_run() -> None:
-    args = train.tyro.cli(train.Args, args=[])
+    import tyro
+
+    args = tyro.cli(train.Args, args=[])
     assert args.algo == "speis" and args.env == train.DEFAULT_ENV and args.resume is None
     assert args.env in common.valid_env_ids()
 
