@@ -145,3 +145,17 @@ def test_sample_matches_forward_and_consumes_the_same_noise() -> None:
     torch.testing.assert_close(actor.sample(x, generator=g1), actor(x, generator=g2)[0])
     assert torch.equal(g1.get_state(), g2.get_state())
     torch.testing.assert_close(actor.sample(x, deterministic=True), actor(x, deterministic=True)[0])
+
+
+@given(seed=seeds, heads=st.integers(1, 4))
+def test_a_heads_prefix_equals_the_full_ensembles_rows(seed: int, heads: int) -> None:
+    critic = EnsembleCritic(5, 2, 4, (8, 8), generator=gen(seed))
+    x, a = torch.randn(7, 5, generator=gen(seed + 1)), torch.randn(7, 2, generator=gen(seed + 2))
+    full = critic(x, a)
+    part = critic(x, a, heads=heads)
+    assert part.shape == (heads, 7)
+    torch.testing.assert_close(part, full[:heads], rtol=1e-6, atol=1e-6)
+    shared = critic(x, a, projection=critic.input_projection(x), heads=heads)
+    torch.testing.assert_close(shared, full[:heads], rtol=1e-6, atol=1e-6)
+    with pytest.raises(ValueError, match=r"heads must be in \[1, 4\]"):
+        critic(x, a, heads=5)

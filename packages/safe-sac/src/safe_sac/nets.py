@@ -222,21 +222,31 @@ class EnsembleCritic(nn.Module):
         params: Sequence[Tensor] | None = None,
         *,
         projection: Tensor | None = None,
+        heads: int | None = None,
     ) -> Tensor:
         """Q-values of every head, ``(heads, B)``.
 
         ``params`` (weights then biases, as :meth:`flat_params`) replaces the module's own tensors;
         pass detached ones to differentiate only through the inputs (the actor loss).
         ``projection`` is a precomputed :meth:`input_projection` of ``x`` (detach it together
-        with ``params``)."""
+        with ``params``). ``heads=n`` evaluates only the first n heads (e.g. the reward critics
+        of SAC-Lag's ensemble for a value function), ``(n, B)``, with the same weights."""
         weights, biases = self._split(params)
+        n = self.heads if heads is None else int(heads)
+        if not 1 <= n <= self.heads:
+            raise ValueError(f"heads must be in [1, {self.heads}], got {heads!r}")
+        cols = n * self.hidden0
         if projection is None:
-            projection = self.input_projection(x, params)
-        h = torch.relu(torch.addmm(projection, action, weights[1]))
-        h = h.view(h.shape[0], self.heads, self.hidden0).transpose(0, 1)
+            if self.features is not None:
+                x = self.features(x)
+            projection = torch.addmm(biases[0][:cols], x, weights[0][:, :cols])
+        elif n < self.heads:
+            projection = projection[:, :cols]
+        h = torch.relu(torch.addmm(projection, action, weights[1][:, :cols]))
+        h = h.view(h.shape[0], n, self.hidden0).transpose(0, 1)
         rest = list(zip(weights[2:], biases[1:], strict=True))
         for i, (w, b) in enumerate(rest):
-            h = torch.baddbmm(b, h, w)
+            h = torch.baddbmm(b[:n], h, w[:n])
             if i < len(rest) - 1:
                 h = torch.relu(h)
         return h.squeeze(-1)

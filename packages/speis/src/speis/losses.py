@@ -50,8 +50,13 @@ class PolicyValue:
     def __call__(self, state: Tensor, goal: Tensor) -> Tensor:
         x = torch.cat((state, goal), dim=-1)
         mean, _ = self.nets.actor.distribution_params(x)
-        q: Tensor = self.nets.critic(x, torch.tanh(mean), params=self.nets.critic.detached_params())
-        return q[: self.nets.reward_heads].amin(dim=0)
+        q: Tensor = self.nets.critic(
+            x,
+            torch.tanh(mean),
+            params=self.nets.critic.detached_params(),
+            heads=self.nets.reward_heads,
+        )
+        return q.amin(dim=0)
 
 
 def subgoal_prior_log_prob(
