@@ -31,7 +31,13 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import ArrayLike, NDArray
 
-from safenav_envs.core import info_field, sparse_reward
+from safenav_envs.core import (
+    COLLISION_REWARD,
+    STEP_REWARD,
+    SUCCESS_REWARD,
+    info_field,
+    sparse_reward,
+)
 from safenav_envs.polamp.config import PolampConfig
 from safenav_envs.polamp.dataset import (
     PolampTask,
@@ -170,6 +176,21 @@ def check_action(action: ArrayLike, shape: tuple[int, ...]) -> NDArray[np.float6
     return clipped
 
 
+def _action_one(action: ArrayLike) -> tuple[float, float]:
+    """:func:`check_action` for one car's action as two Python floats (same checks, same values)."""
+    if type(action) is np.ndarray and action.shape == (2,) and action.dtype.kind == "f":
+        accel, steer = action.tolist()
+        if math.isfinite(accel) and math.isfinite(steer):
+            return min(max(accel, -1.0), 1.0), min(max(steer, -1.0), 1.0)
+    a = np.asarray(action, dtype=np.float64)
+    if a.size == 2:
+        accel, steer = a.ravel().tolist()
+        if math.isfinite(accel) and math.isfinite(steer):
+            return min(max(accel, -1.0), 1.0), min(max(steer, -1.0), 1.0)
+    accel, steer = check_action(a, (1, 2))[0].tolist()  # raises the canonical errors
+    return accel, steer
+
+
 class PolampEnv(gym.Env[dict[str, NDArray[np.float32]], NDArray[np.float32]]):
     """The POLAMP car (module docstring). ``level`` picks the shipped map and task splits.
 
@@ -204,10 +225,16 @@ class PolampEnv(gym.Env[dict[str, NDArray[np.float32]], NDArray[np.float32]]):
         self.observation_space = self.setup.observation_space()  # type: ignore[assignment]
         self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         self._state = np.zeros((1, 5))
+        self._state_t: tuple[float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0)
         self._goal_vec = np.zeros((1, self.sim.obs_dim), dtype=np.float32)
+        self._goal_pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self._lidar = np.zeros((1, self.config.lidar.n_beams))
         self._task: PolampTask | None = None
-        self._trajectory: list[NDArray[np.float64]] = []
+        self._trajectory: list[tuple[float, float, float]] = []
+        # sparse_reward's values as Python floats (float32-rounded, as it returns them)
+        self._rewards = tuple(
+            float(np.float32(r)) for r in (STEP_REWARD, SUCCESS_REWARD, COLLISION_REWARD)
+        )
 
     # ------------------------------------------------------------------ public helpers
     @property
@@ -273,10 +300,13 @@ class PolampEnv(gym.Env[dict[str, NDArray[np.float32]], NDArray[np.float32]]):
             task = self.setup.train[int(self.np_random.integers(len(self.setup.train)))]
         self._task = task
         self._state = np.array([[*task.start, 0.0, 0.0]])
+        x, y, theta, v, gamma = self._state[0].tolist()
+        self._state_t = (x, y, theta, v, gamma)
         self._goal_vec = self.sim.goal_vector(np.array([task.goal]))
+        self._goal_pose = self.sim.decode_pose_one(self._goal_vec[0])
         sensing = self.sim.sense(self._state)
         self._lidar = sensing.lidar
-        self._trajectory = [self._state[0, :3].copy()]
+        self._trajectory = [self._state_t[:3]]
         obs = self._obs(sensing.lidar)
         info = self._info(sensing.clearance[0], False, False)
         return obs, info
@@ -286,22 +316,28 @@ class PolampEnv(gym.Env[dict[str, NDArray[np.float32]], NDArray[np.float32]]):
     ) -> tuple[dict[str, NDArray[np.float32]], SupportsFloat, bool, bool, dict[str, Any]]:
         if self._task is None:
             raise RuntimeError("call reset() before step()")
-        a = check_action(action, (1, 2))
-        self._state = self.sim.step(self._state, a)
+        # one car: kinematics, observation and success in Python floats (the simulator's *_one
+        # methods, bitwise the batched numbers); the sensing goes through sim.sense as for N cars
+        accel, steer = _action_one(action)
+        state = self.sim.step_one(self._state_t, accel, steer)
+        self._state_t = state
+        self._state = np.array([state])
         sensing = self.sim.sense(self._state)
         self._lidar = sensing.lidar
-        self._trajectory.append(self._state[0, :3].copy())
+        self._trajectory.append(state[:3])
         obs = self._obs(sensing.lidar)
         collision = bool(sensing.collision[0])
-        success = (
-            bool(self.sim.success(obs["achieved_goal"], obs["desired_goal"])) and not collision
+        achieved = self.sim.decode_pose_one(obs["observation"])
+        success = self.sim.success_one(achieved, self._goal_pose) and not collision
+        # sparse_reward(success, collision)
+        reward = (
+            self._rewards[2] if collision else self._rewards[1] if success else self._rewards[0]
         )
-        reward = float(sparse_reward(success, collision))
         info = self._info(sensing.clearance[0], collision, success)
         return obs, reward, success or collision, False, info
 
     def _obs(self, lidar: NDArray[np.float64]) -> dict[str, NDArray[np.float32]]:
-        vec = self.sim.observation(self._state, lidar)[0]
+        vec = self.sim.observation_one(self._state_t, lidar[0])
         return {
             "observation": vec,
             "achieved_goal": vec.copy(),

@@ -1,7 +1,11 @@
 """The batched POLAMP simulator: kinematic bicycle, lidar, collision, cost, observation layout.
 
-One :class:`PolampSimulator` steps N cars with one set of numpy operations; the single env uses it
-with N = 1 and the vector env with N = num_envs, so both compute exactly the same numbers.
+One :class:`PolampSimulator` steps N cars with one set of numpy operations (the vector env). The
+single env uses the one-car forms — :meth:`~PolampSimulator.step_one`,
+:meth:`~PolampSimulator.observation_one`, :meth:`~PolampSimulator.success_one` in Python floats,
+and :meth:`~PolampSimulator.sense` of one pose, which goes through
+:meth:`~safenav_envs.polamp.geometry.CarScene.sense_one` — that perform the same IEEE operations in
+the same order, so both compute exactly the same numbers (tested bit for bit).
 
 State ``(N, 5)``: (x, y, θ, v, γ) — rear-axle position in m, heading in rad (wrapped to [−π, π)),
 speed in m/s, steering angle in rad. Kinematic bicycle from the rear axle (paper, "Navigation
@@ -34,7 +38,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from safenav_envs.polamp.config import PolampConfig
-from safenav_envs.polamp.geometry import beam_self_extent, lidar_scan, rectangles_collide
+from safenav_envs.polamp.geometry import CarScene, beam_self_extent
 from safenav_envs.polamp.maps import PolampMap
 
 __all__ = ["PolampSimulator", "Sensing"]
@@ -72,6 +76,14 @@ class PolampSimulator:
         self.world_center = np.array([(x_min + x_max) / 2.0, (y_min + y_max) / 2.0])
         self.world_half = np.array([(x_max - x_min) / 2.0, (y_max - y_min) / 2.0])
         self.obs_dim = config.obs_dim
+        self.scene = CarScene(
+            self.rects,
+            self.beam_angles,
+            veh.length / 2.0,
+            veh.width / 2.0,
+            config.lidar.max_range,
+            bounds=world.bounds,
+        )
         # obs = (raw - offset) * scale, raw = (lidar..., x, y, θ, v, γ)
         self._obs_offset = np.concatenate([np.zeros(n), self.world_center, [0.0, 0.0, 0.0]])
         self._obs_scale = np.concatenate(
@@ -80,6 +92,14 @@ class PolampSimulator:
                 1.0 / self.world_half,
                 [1.0 / math.pi, 1.0 / veh.max_speed, 1.0 / veh.max_steer],
             ]
+        )
+        # the same scale factors as Python floats, for the one-car path
+        tol = config.task.goal_tolerance
+        self._tol2_lo, self._tol2_hi = (tol * (1 - 1e-6)) ** 2, (tol * (1 + 1e-6)) ** 2
+        self._lidar_scale = float(self._obs_scale[0])
+        self._cx, self._cy = (float(v) for v in self._obs_offset[n : n + 2])
+        self._sx, self._sy, self._s_theta, self._s_speed, self._s_steer = (
+            float(v) for v in self._obs_scale[n:]
         )
 
     # ------------------------------------------------------------------ dynamics
@@ -105,6 +125,29 @@ class PolampSimulator:
         out[:, 4] = g_new
         return out
 
+    def step_one(
+        self, state: tuple[float, float, float, float, float], accel: float, steer: float
+    ) -> tuple[float, float, float, float, float]:
+        """:meth:`step` for one car in Python floats, bitwise the same numbers (tested).
+
+        ``accel``, ``steer``: the action, already clipped to [−1, 1]. ``math.cos`` / ``math.sin``
+        equal ``np.cos`` / ``np.sin`` (libm); ``tan`` goes through ``np.tan`` (which may differ
+        from ``math.tan`` in the last bit).
+        """
+        veh = self.config.vehicle
+        x, y, theta, v, gamma = state
+        v_new = min(max(v + accel * self._accel_step, -veh.max_reverse_speed), veh.max_speed)
+        g_new = min(max(gamma + steer * self._steer_step, -veh.max_steer), veh.max_steer)
+        ds = v_new * veh.dt
+        turn = ds * float(np.tan(g_new)) / veh.wheelbase
+        return (
+            x + ds * math.cos(theta),
+            y + ds * math.sin(theta),
+            (theta + turn + math.pi) % (2 * math.pi) - math.pi,
+            v_new,
+            g_new,
+        )
+
     # ------------------------------------------------------------------ sensing
     def body_centers(self, poses: NDArray[np.float64]) -> NDArray[np.float64]:
         """Body centres ``(N, 2)`` of rear-axle poses ``(N, ≥3)``."""
@@ -112,20 +155,26 @@ class PolampSimulator:
         return poses[:, :2] + off * np.stack([np.cos(poses[:, 2]), np.sin(poses[:, 2])], axis=1)
 
     def sense(self, poses: NDArray[np.float64]) -> Sensing:
-        """Lidar, clearance and collision at rear-axle poses ``(N, ≥3)``."""
-        c = np.cos(poses[:, 2])
-        s = np.sin(poses[:, 2])
+        """Lidar, clearance and collision at rear-axle poses ``(N, ≥3)``.
+
+        One pose goes through :meth:`CarScene.sense_one` (Python scalars for the pose, no
+        broadcasting set-up), several through :meth:`CarScene.sense`: bitwise the same numbers.
+        """
         off = self.config.vehicle.center_offset
-        centers = np.empty((poses.shape[0], 2))
-        centers[:, 0] = poses[:, 0] + off * c
-        centers[:, 1] = poses[:, 1] + off * s
-        # beam directions: heading rotated by the beam angles, (N, B, 2)
-        dirs = np.empty((poses.shape[0], self.beam_angles.shape[0], 2))
-        dirs[:, :, 0] = c[:, None] * self._beam_cos - s[:, None] * self._beam_sin
-        dirs[:, :, 1] = s[:, None] * self._beam_cos + c[:, None] * self._beam_sin
-        lidar = lidar_scan(centers, dirs, self.rects, self.config.lidar.max_range)
+        if poses.shape[0] == 1:
+            x, y, theta = poses[0, :3].tolist()
+            c, s = math.cos(theta), math.sin(theta)  # == np.cos / np.sin (both libm; tested)
+            lidar_1, hit = self.scene.sense_one(x + off * c, y + off * s, c, s)
+            return Sensing(
+                lidar=lidar_1[None],
+                clearance=(lidar_1 - self.self_extent).min(keepdims=True),
+                collision=np.array([hit]),
+            )
+        cos, sin = np.cos(poses[:, 2]), np.sin(poses[:, 2])
+        lidar, collision = self.scene.sense(
+            poses[:, 0] + off * cos, poses[:, 1] + off * sin, cos, sin
+        )
         clearance = (lidar - self.self_extent).min(axis=1)
-        collision = rectangles_collide(centers, c, s, self.half_extents, self.rects)
         return Sensing(lidar=lidar, clearance=clearance, collision=collision)
 
     # ------------------------------------------------------------------ observation layout
@@ -138,6 +187,52 @@ class PolampSimulator:
         raw[:, n + 2] = wrap_angle(raw[:, n + 2])  # task headings may come unwrapped
         out: NDArray[np.float32] = ((raw - self._obs_offset) * self._obs_scale).astype(np.float32)
         return out
+
+    def observation_one(
+        self, state: tuple[float, float, float, float, float], lidar: NDArray[np.float64]
+    ) -> NDArray[np.float32]:
+        """:meth:`observation` of one state in Python floats and its lidar ``(B,)``: ``(obs_dim,)``.
+
+        Bitwise the same as ``observation(state[None], lidar[None])[0]`` (tested)."""
+        n = lidar.shape[0]
+        out = np.empty(self.obs_dim, dtype=np.float32)
+        np.multiply(lidar, self._lidar_scale, out=out[:n], casting="same_kind")
+        x, y, theta, v, gamma = state
+        out[n:] = (
+            (x - self._cx) * self._sx,
+            (y - self._cy) * self._sy,
+            ((theta + math.pi) % (2.0 * math.pi) - math.pi) * self._s_theta,
+            v * self._s_speed,
+            gamma * self._s_steer,
+        )
+        return out
+
+    def decode_pose_one(self, vector: NDArray[np.float32]) -> tuple[float, float, float]:
+        """:meth:`decode_poses` of one vector ``(obs_dim,)`` in Python floats (bitwise the same)."""
+        n = self.config.lidar.n_beams
+        x, y, theta = vector[n : n + 3].tolist()
+        return (
+            x / self._sx + self._cx,
+            y / self._sy + self._cy,
+            theta / self._s_theta + 0.0,
+        )
+
+    def success_one(
+        self, achieved: tuple[float, float, float], desired: tuple[float, float, float]
+    ) -> bool:
+        """:meth:`success` of one pair of decoded poses (:meth:`decode_pose_one`), same result."""
+        task = self.config.task
+        dx, dy = achieved[0] - desired[0], achieved[1] - desired[1]
+        d2 = dx * dx + dy * dy
+        # np.hypot decides (as success does); the squared distance settles all but a thin band
+        if d2 > self._tol2_hi or (
+            d2 >= self._tol2_lo and not np.hypot(dx, dy) <= task.goal_tolerance
+        ):
+            return False
+        if task.heading_tolerance is None:
+            return True
+        dtheta = (achieved[2] - desired[2] + math.pi) % (2.0 * math.pi) - math.pi
+        return abs(dtheta) <= task.heading_tolerance
 
     def decode_poses(self, vectors: ArrayLike) -> NDArray[np.float64]:
         """Rear-axle (x, y, θ) in m and rad from observation/goal vectors ``(..., obs_dim)``."""
