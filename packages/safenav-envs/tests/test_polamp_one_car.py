@@ -200,3 +200,32 @@ def test_action_one_raises_like_check_action(action: object) -> None:
     with pytest.raises(ValueError, match="action must") as theirs:
         check_action(action, (1, 2))
     assert str(ours.value) == str(theirs.value)
+
+
+def test_grid_is_capped_on_huge_worlds_and_changes_no_bit() -> None:
+    rng = np.random.default_rng(3)
+    size = 1000.0
+    rows = np.column_stack(
+        [
+            rng.uniform(20, size - 20, 60),
+            rng.uniform(20, size - 20, 60),
+            rng.uniform(-math.pi, math.pi, 60),
+            rng.uniform(0.5, 8, 60),
+            rng.uniform(0.5, 12, 60),
+        ]
+    )
+    world = PolampMap(name="huge", bounds=(0.0, 0.0, size, size), obstacles=rows)
+    sim = PolampSimulator(PolampConfig(), world)
+    scene = sim.scene
+    assert len(scene._cells) <= 1024
+    veh = sim.config.vehicle
+    plain = CarScene(
+        sim.rects, sim.beam_angles, veh.length / 2, veh.width / 2, sim.config.lidar.max_range
+    )
+    for x, y in rows[:, :2] + rng.uniform(-6, 6, (60, 2)):
+        theta = float(rng.uniform(-math.pi, math.pi))
+        c, s = math.cos(theta), math.sin(theta)
+        lidar_grid, hit_grid = scene.sense_one(float(x), float(y), c, s)
+        lidar_all, hit_all = plain.sense_one(float(x), float(y), c, s)
+        np.testing.assert_array_equal(lidar_grid, lidar_all)
+        assert hit_grid == hit_all

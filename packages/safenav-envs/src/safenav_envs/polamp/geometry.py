@@ -306,11 +306,14 @@ class CarScene:
     circumradius, so dropping it changes no bit. :meth:`sense` drops them per car for large
     batches (a padded selection); :meth:`sense_one` uses a grid over ``bounds`` of cells
     ``cell`` m wide whose lists (built lazily, cached) hold the rectangles within that distance
-    of any point of the cell, so a step does no culling work at all.
+    of any point of the cell, so a step does no culling work at all (at most 1024 cells: larger
+    worlds get larger cells). :meth:`sense_one` writes into per-cell scratch buffers: one scene
+    must not be used from two threads at once (each env builds its own).
     """
 
     _MARGIN = 1e-6
     _FLUSH = 1e-100
+    _MAX_CELLS = 1024
 
     def __init__(
         self,
@@ -368,6 +371,9 @@ class CarScene:
         self._cell = float(cell) if cell is not None else self.max_range / 4.0
         if bounds is not None and k > 0:
             x_min, y_min, x_max, y_max = bounds
+            # at most _MAX_CELLS cells (memory of the cached lists on huge worlds)
+            area = max(x_max - x_min, 0.0) * max(y_max - y_min, 0.0)
+            self._cell = max(self._cell, math.sqrt(area / self._MAX_CELLS))
             self._x0, self._y0 = float(x_min), float(y_min)
             self._nx = max(1, math.ceil((x_max - x_min) / self._cell))
             self._ny = max(1, math.ceil((y_max - y_min) / self._cell))
