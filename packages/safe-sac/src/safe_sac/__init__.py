@@ -8,13 +8,30 @@ The trainer/learner seam is the :class:`Learner` protocol.
 from safe_sac.features import GoalFrameFeatures, GoalFrameSpec
 from safe_sac.lagrange import Lagrange, per_step_cost_limit
 from safe_sac.learner import BatchRequest, EnvDims, Learner, TrainBatch
-from safe_sac.nets import MLP, EnsembleCritic, SquashedGaussianActor, freeze, polyak_update
-from safe_sac.sac import SAC, SACConfig, SACLosses, SACNets, aggregate, compute_losses
+from safe_sac.nets import (
+    MLP,
+    EnsembleCritic,
+    SquashedGaussianActor,
+    freeze,
+    polyak_update,
+    squashed_log_prob,
+)
+from safe_sac.sac import (
+    SAC,
+    Aggregation,
+    SACConfig,
+    SACLosses,
+    SACNets,
+    aggregate,
+    compute_losses,
+    config_from_json,
+)
 from safe_sac.sac_lag import SACLag, SACLagConfig
 
 __all__ = [
     "MLP",
     "SAC",
+    "Aggregation",
     "BatchRequest",
     "EnsembleCritic",
     "EnvDims",
@@ -31,8 +48,10 @@ __all__ = [
     "TrainBatch",
     "aggregate",
     "compute_losses",
+    "config_from_json",
     "freeze",
     "per_step_cost_limit",
     "polyak_update",
+    "squashed_log_prob",
 ]
 __version__ = "0.1.0"

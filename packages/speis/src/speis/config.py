@@ -98,7 +98,7 @@ class SPEISConfig(SACLagConfig):
     @classmethod
     def from_json(cls, data: Mapping[str, Any]) -> SPEISConfig:
         """Rebuild from :meth:`to_json`; unknown fields raise ``ValueError``."""
-        from safe_sac.sac import config_from_json
+        from safe_sac import config_from_json
 
         rest = dict(data)
         sub = rest.pop("subgoal", None)

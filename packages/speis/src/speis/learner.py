@@ -13,10 +13,17 @@ from typing import Any, ClassVar
 import torch
 from torch import Tensor
 
-from safe_sac import SAC, SACLag, SquashedGaussianActor, freeze, polyak_update
+from safe_sac import (
+    SAC,
+    Aggregation,
+    SACConfig,
+    SACLag,
+    SquashedGaussianActor,
+    freeze,
+    polyak_update,
+)
 from safe_sac.checkpoint import load_module_tensors, module_tensors
 from safe_sac.learner import BatchRequest, EnvDims, TrainBatch
-from safe_sac.sac import Aggregation, SACConfig
 from speis.config import SPEISConfig
 from speis.losses import PolicyValue, compute_actor_loss, compute_critic_losses, sample_subgoals
 from subgoals import SubgoalTrainer

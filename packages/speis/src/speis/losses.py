@@ -31,11 +31,16 @@ from dataclasses import dataclass
 import torch
 from torch import Tensor
 
-from safe_sac import SACLosses, SACNets, SquashedGaussianActor, aggregate
+from safe_sac import (
+    Aggregation,
+    SACLosses,
+    SACNets,
+    SquashedGaussianActor,
+    aggregate,
+    squashed_log_prob,
+)
 from safe_sac import compute_losses as sac_compute_losses
 from safe_sac.learner import TrainBatch
-from safe_sac.nets import squashed_log_prob
-from safe_sac.sac import Aggregation
 from subgoals import LaplaceSubgoalPolicy, SubgoalConfig, SubgoalLoss, compute_subgoal_loss
 
 
