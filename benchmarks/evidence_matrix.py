@@ -4,7 +4,8 @@
 
 Each argument is a run folder written by ``apps/train.py`` (``app.json``, ``eval.csv``,
 ``progress.csv``). Runs are grouped by env and by a label made of the algo and the options that
-change the learning problem (``+gf``: goal-frame features, ``+cc<c>``: collision cost ``c``).
+change the learning problem (SPEIS' α, ``+gf``: goal-frame features, ``+cc<c>``: collision
+cost ``c``, ``+λepoch<lr>``: the per-epoch λ rule with that learning rate).
 Writes, under ``--out``:
 
 * ``<env>.png``: evaluation SR and CR against env steps, one colour per label, one line per seed;
@@ -60,8 +61,12 @@ def load_run(folder: Path) -> Run:
     meta = json.loads(meta_path.read_text())
     config = meta["learner"]["config"]
     label = meta["algo"]
+    if label.startswith("speis"):  # the KL weight differs between presets and runs
+        label += f"(α{config['alpha']:g})"
     if config.get("goal_frame"):
         label += "+gf"
+    if config.get("lambda_rule") == "per_epoch":
+        label += f"+λepoch{config['lambda_lr']:g}"
     cc = meta.get("trainer_overrides", {}).get("collision_cost")
     if cc is not None:
         label += f"+cc{cc:g}"
