@@ -151,6 +151,12 @@ def plot_env(env: str, runs: list[Run], path: Path) -> None:
     fig.savefig(path)
 
 
+def _file_safe(label: str) -> str:
+    """``speis(α0.05)+gf+λepoch0.1`` -> ``speis-a0.05_gf_lepoch0.1`` (ASCII file names)."""
+    out = label.replace("(α", "-a").replace(")", "").replace("+", "_").replace("λ", "l")
+    return re.sub(r"[^A-Za-z0-9._-]", "-", out)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("runs", nargs="+", type=Path, help="run folders written by apps/train.py")
@@ -165,9 +171,8 @@ def main() -> None:
         by_env[r.env].append(r)
         slug = r.env.replace("/", "-")
         if r.eval_rows:
-            shutil.copyfile(
-                r.folder / "eval.csv", args.out / f"{slug}__{r.label}__seed{r.seed}_eval.csv"
-            )
+            name = f"{slug}__{_file_safe(r.label)}__seed{r.seed}_eval.csv"
+            shutil.copyfile(r.folder / "eval.csv", args.out / name)
     for env, env_runs in sorted(by_env.items()):
         path = args.out / f"{env.replace('/', '-')}.png"
         plot_env(env, env_runs, path)
