@@ -80,15 +80,10 @@ class GoalFrameSpec:
 
     @classmethod
     def from_json(cls, data: Mapping[str, Any]) -> GoalFrameSpec:
-        names = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(data) - names)
-        if unknown:
-            raise ValueError(f"unknown GoalFrameSpec field(s) {unknown}")
-        kw = dict(data)
-        for key in ("xy", "heading"):
-            if key in kw:
-                kw[key] = tuple(int(i) for i in kw[key])
-        return cls(**kw)
+        """Inverse of :meth:`to_json`; unknown fields raise ``ValueError``."""
+        from safe_sac.sac import config_from_json  # sac imports this module
+
+        return config_from_json(cls, data)
 
 
 def _norm(a: Tensor, b: Tensor) -> Tensor:

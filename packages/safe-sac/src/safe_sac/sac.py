@@ -37,6 +37,7 @@ from safe_sac.nets import EnsembleCritic, SquashedGaussianActor, freeze, polyak_
 
 Aggregation = Literal["min", "max", "mean"]
 C = TypeVar("C", bound="SACConfig")
+T = TypeVar("T")
 
 
 @dataclass(frozen=True)
@@ -110,8 +111,10 @@ class SACConfig:
         return config_from_json(cls, data)
 
 
-def config_from_json(cls: type[C], data: Mapping[str, Any]) -> C:
-    names = {f.name for f in dataclasses.fields(cls)}
+def config_from_json(cls: type[T], data: Mapping[str, Any]) -> T:
+    """Build dataclass ``cls`` from JSON: unknown fields raise ``ValueError``, lists become tuples
+    where the field is a tuple, nested dataclass fields are built recursively."""
+    names = {f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
     unknown = sorted(set(data) - names)
     if unknown:
         raise ValueError(f"unknown {cls.__name__} field(s) {unknown}")
@@ -119,8 +122,13 @@ def config_from_json(cls: type[C], data: Mapping[str, Any]) -> C:
     kwargs: dict[str, Any] = {}
     for key, value in data.items():
         hint = hints[key]
-        if key == "goal_frame" and isinstance(value, Mapping):
-            kwargs[key] = GoalFrameSpec.from_json(value)
+        nested = [
+            a
+            for a in (hint, *typing.get_args(hint))
+            if isinstance(a, type) and dataclasses.is_dataclass(a)
+        ]
+        if nested and isinstance(value, Mapping):  # a nested config, e.g. goal_frame
+            kwargs[key] = config_from_json(nested[0], value)
             continue
         origins = {typing.get_origin(hint)} | {typing.get_origin(a) for a in typing.get_args(hint)}
         if isinstance(value, list) and (tuple in origins or typing.get_origin(hint) is tuple):
