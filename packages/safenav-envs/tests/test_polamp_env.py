@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 from typing import Any
@@ -294,3 +295,47 @@ def test_sb3_her_trains_on_the_env() -> None:
     model.learn(total_timesteps=100)
     batch = model.replay_buffer.sample(16)  # type: ignore[union-attr]
     assert set(np.unique(batch.rewards.numpy())) <= {-100.0, -1.0, 0.0}
+
+
+AGILE_IDS = ["SafeNav/PolampLevel1Agile-v0", "SafeNav/PolampLevel2Agile-v0"]
+
+
+@pytest.mark.parametrize("env_id", AGILE_IDS)
+def test_agile_variant_changes_only_the_steering_limit_and_the_reverse_gear(env_id: str) -> None:
+    from safenav_envs.polamp.config import AGILE_MAX_STEER
+
+    env, base = gym.make(env_id), gym.make(env_id.replace("Agile", ""))
+    assert env_id in safenav_envs.registered_ids()
+    assert env.spec is not None and base.spec is not None
+    assert env.spec.max_episode_steps == base.spec.max_episode_steps
+    cfg, base_cfg = env.unwrapped.config, base.unwrapped.config  # type: ignore[attr-defined]
+    assert (cfg.vehicle.max_steer, cfg.vehicle.max_reverse_speed) == (AGILE_MAX_STEER, 0.0)
+    assert cfg.vehicle == dataclasses.replace(
+        base_cfg.vehicle, max_steer=AGILE_MAX_STEER, max_reverse_speed=0.0
+    )
+    assert (cfg.lidar, cfg.task) == (base_cfg.lidar, base_cfg.task)
+    assert env.unwrapped.validation_tasks() == base.unwrapped.validation_tasks()  # type: ignore[attr-defined]
+    venv = gym.make_vec(env_id, num_envs=2, vectorization_mode="vector_entry_point")
+    assert venv.unwrapped.config == cfg  # type: ignore[attr-defined]
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(env.unwrapped, skip_render_check=True)
+    assert [str(w.message) for w in caught] == []
+
+    def heading_change_and_min_speed(e: gym.Env[Any, Any], action: list[float]) -> tuple[float, float]:
+        e.reset(seed=0, options={"task": STRAIGHT})
+        theta0, speeds = float(e.unwrapped.state[2]), []  # type: ignore[attr-defined]
+        for _ in range(25):
+            _, _, term, trunc, _ = e.step(np.array(action, dtype=np.float32))
+            speeds.append(float(e.unwrapped.state[3]))  # type: ignore[attr-defined]
+            assert not (term or trunc)
+        turned = abs(math.remainder(float(e.unwrapped.state[2]) - theta0, 2 * math.pi))  # type: ignore[attr-defined]
+        return turned, min(speeds)
+
+    # full left lock at a crawl: the agile car turns more in the same distance
+    assert heading_change_and_min_speed(env, [0.15, 1.0])[0] > heading_change_and_min_speed(
+        base, [0.15, 1.0]
+    )[0]
+    # full brake from rest: the paper's car reverses, the agile car stays at 0
+    assert heading_change_and_min_speed(base, [-1.0, 0.0])[1] < 0.0
+    assert heading_change_and_min_speed(env, [-1.0, 0.0])[1] == 0.0

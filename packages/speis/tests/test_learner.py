@@ -170,7 +170,11 @@ def test_presets_carry_the_paper_and_code_values_with_sources() -> None:
         preset = get_preset(name)
         cfg = preset.config
         assert (cfg.alpha, cfg.subgoal.temperature, cfg.prior_samples) == (alpha, temperature, k)
-        assert (cfg.cost_limit, cfg.lambda_init) == (3.0, 0.5)
+        if name == "polamp/authors-code":  # ris_train_polamp_env.py: d 5, raw λ 1.0
+            assert cfg.cost_limit == 5.0
+            assert cfg.lambda_init == pytest.approx(math.log1p(math.e))
+        else:
+            assert (cfg.cost_limit, cfg.lambda_init) == (3.0, 0.5)
         assert preset.sources["alpha"] == ("paper" if preset.source == "paper" else "authors' code")
     with pytest.raises(ValueError, match="valid"):
         get_preset("doggo")

@@ -37,16 +37,20 @@ class EnvRegistration:
 
 # ---------------------------------------------------------------- POLAMP block (POLAMP contributor)
 def _polamp_specs() -> list[EnvRegistration]:
-    from safenav_envs.polamp.config import DEFAULT_MAX_EPISODE_STEPS
+    """``SafeNav/PolampLevel<k>-v0`` (the paper's car) and ``SafeNav/PolampLevel<k>Agile-v0``
+    (the same with a 45° steering limit and no reverse gear, :func:`~safenav_envs.polamp.config.
+    agile_config`), k = 1, 2."""
+    from safenav_envs.polamp.config import DEFAULT_MAX_EPISODE_STEPS, agile_config
 
     return [
         EnvRegistration(
-            id=f"SafeNav/PolampLevel{level}-v0",
+            id=f"SafeNav/PolampLevel{level}{variant}-v0",
             entry_point="safenav_envs.polamp.env:PolampEnv",
             vector_entry_point="safenav_envs.polamp.vector:PolampVectorEnv",
             max_episode_steps=DEFAULT_MAX_EPISODE_STEPS[level],
-            kwargs={"level": level},
+            kwargs={"level": level} if variant == "" else {"level": level, "config": agile_config()},
         )
+        for variant in ("", "Agile")
         for level in (1, 2)
     ]
 

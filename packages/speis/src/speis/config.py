@@ -12,7 +12,7 @@ Presets (:data:`PRESETS`) come in two sources per env family, each value labelle
   not state (temperature, K, learning rates) fall back to the authors' public code and say so.
 * ``authors-code``: the values of the authors' public training scripts (α 0.05 Safety-Gym /
   1.76 POLAMP, AWR temperature 0.05 / 0.29, K = 20 / 10 prior samples, lr actor 1e-4,
-  critic 1e-3, subgoal 1e-4, τ 0.005, γ 0.99).
+  critic 1e-3, subgoal 1e-4, τ 0.005, γ 0.99; POLAMP also d = 5 and λ0 = softplus(1) ≈ 1.31).
 
 Network widths and the batch size are *compute scale*, not algorithm: every preset keeps this
 repo's CPU scale (``SACConfig`` defaults unless overridden); the authors used 256×256 and batch
@@ -43,6 +43,12 @@ ALPHA_CODE_SAFETY_GYM = 0.05
 """α of the authors' Safety-Gym scripts (their ablation grid: 0.05 / 0.1 / 1.0)."""
 ALPHA_CODE_POLAMP = 1.76
 """α of the authors' POLAMP scripts."""
+COST_LIMIT_CODE_POLAMP = 5.0
+"""Episode cost limit d of the authors' POLAMP script (``ris_train_polamp_env.py --cost_limit``;
+their Safety-Gym scripts and the paper use 3.0)."""
+LAMBDA_INIT_CODE_POLAMP = math.log1p(math.e)
+"""λ0 of the authors' POLAMP script: their raw multiplier starts at 1.0 (``--lambda_initialization``)
+and enters the actor as softplus(1.0) ≈ 1.313."""
 
 
 @dataclass(frozen=True)
@@ -147,6 +153,8 @@ def _preset(family: Family, source: Source, **overrides: Any) -> Preset:
         prior_samples=k,
         subgoal=subgoal,
     )
+    if not sg and source == "authors-code":
+        values.update(cost_limit=COST_LIMIT_CODE_POLAMP, lambda_init=LAMBDA_INIT_CODE_POLAMP)
     code = "authors' code"
     sources = {name: code for name in values}
     if source == "paper":

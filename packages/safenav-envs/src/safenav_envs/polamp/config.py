@@ -11,11 +11,13 @@ import math
 from dataclasses import dataclass, field, fields
 
 __all__ = [
+    "AGILE_MAX_STEER",
     "DEFAULT_MAX_EPISODE_STEPS",
     "LidarConfig",
     "PolampConfig",
     "TaskConfig",
     "VehicleConfig",
+    "agile_config",
 ]
 
 DEFAULT_MAX_EPISODE_STEPS: dict[int, int] = {1: 300, 2: 600}
@@ -172,3 +174,21 @@ class PolampConfig:
     def obs_dim(self) -> int:
         """Length of the state vector: n_beams lidar values + (x, y, θ, v, γ)."""
         return self.lidar.n_beams + 5
+
+
+AGILE_MAX_STEER = math.radians(45.0)
+"""Steering limit of the "agile" car: the 45° of the SPEIS authors' POLAMP car config."""
+
+
+def agile_config() -> PolampConfig:
+    """The config of ``SafeNav/PolampLevel<k>Agile-v0``: the paper's car, map, tasks and rules
+    except a 45° steering limit (as in the SPEIS authors' POLAMP code) and no reversing.
+
+    With 28° the rear-axle turning radius is 5.36 m, so the 90° turns of the 4.5 m corridors
+    leave centimetres to the inner corner unless the car swings wide first (a scripted
+    centre-line driver collides on about half of the level-1 validation tasks); at 45° it is
+    2.85 m. The authors' code also used a smaller, faster car, wider corridors, shorter tasks and a
+    1.5 m goal tolerance; only the steering limit and the reverse gear change here, so the tasks,
+    the collision rule and the observation stay exactly those of ``SafeNav/PolampLevel<k>-v0``.
+    """
+    return PolampConfig(vehicle=VehicleConfig(max_steer=AGILE_MAX_STEER, max_reverse_speed=0.0))
