@@ -58,8 +58,14 @@ def load_run(folder: Path) -> Run:
     meta_path = folder / "app.json"
     if not meta_path.is_file():
         raise SystemExit(f"{folder}: not a run folder (no app.json)")
-    meta = json.loads(meta_path.read_text())
-    config = meta["learner"]["config"]
+    try:
+        meta = json.loads(meta_path.read_text())
+        config = meta["learner"]["config"]
+        missing = [key for key in ("algo", "env") if key not in meta]
+    except (json.JSONDecodeError, KeyError, TypeError) as err:
+        raise SystemExit(f"{meta_path}: not an apps/train.py app.json ({err!r})") from err
+    if missing:
+        raise SystemExit(f"{meta_path}: not an apps/train.py app.json (no {missing})")
     label = meta["algo"]
     if label.startswith("speis"):  # the KL weight differs between presets and runs
         label += f"(α{config['alpha']:g})"
@@ -67,6 +73,8 @@ def load_run(folder: Path) -> Run:
         label += "+gf"
     if config.get("lambda_rule") == "per_epoch":
         label += f"+λepoch{config['lambda_lr']:g}"
+    elif "lambda_lr" in config and config["lambda_lr"] != 5e-4:  # the authors' per-step rate
+        label += f"+λlr{config['lambda_lr']:g}"
     cc = meta.get("trainer_overrides", {}).get("collision_cost")
     if cc is not None:
         label += f"+cc{cc:g}"

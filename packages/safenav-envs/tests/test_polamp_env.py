@@ -322,7 +322,9 @@ def test_agile_variant_changes_only_the_steering_limit_and_the_reverse_gear(env_
         check_env(env.unwrapped, skip_render_check=True)
     assert [str(w.message) for w in caught] == []
 
-    def heading_change_and_min_speed(e: gym.Env[Any, Any], action: list[float]) -> tuple[float, float]:
+    def heading_change_and_min_speed(
+        e: gym.Env[Any, Any], action: list[float]
+    ) -> tuple[float, float]:
         e.reset(seed=0, options={"task": STRAIGHT})
         theta0, speeds = float(e.unwrapped.state[2]), []  # type: ignore[attr-defined]
         for _ in range(25):
@@ -333,9 +335,10 @@ def test_agile_variant_changes_only_the_steering_limit_and_the_reverse_gear(env_
         return turned, min(speeds)
 
     # full left lock at a crawl: the agile car turns more in the same distance
-    assert heading_change_and_min_speed(env, [0.15, 1.0])[0] > heading_change_and_min_speed(
-        base, [0.15, 1.0]
-    )[0]
+    assert (
+        heading_change_and_min_speed(env, [0.15, 1.0])[0]
+        > heading_change_and_min_speed(base, [0.15, 1.0])[0]
+    )
     # full brake from rest: the paper's car reverses, the agile car stays at 0
     assert heading_change_and_min_speed(base, [-1.0, 0.0])[1] < 0.0
     assert heading_change_and_min_speed(env, [-1.0, 0.0])[1] == 0.0

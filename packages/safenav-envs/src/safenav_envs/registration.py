@@ -48,7 +48,9 @@ def _polamp_specs() -> list[EnvRegistration]:
             entry_point="safenav_envs.polamp.env:PolampEnv",
             vector_entry_point="safenav_envs.polamp.vector:PolampVectorEnv",
             max_episode_steps=DEFAULT_MAX_EPISODE_STEPS[level],
-            kwargs={"level": level} if variant == "" else {"level": level, "config": agile_config()},
+            kwargs={"level": level}
+            if variant == ""
+            else {"level": level, "config": agile_config()},
         )
         for variant in ("", "Agile")
         for level in (1, 2)
