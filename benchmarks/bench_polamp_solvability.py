@@ -1,6 +1,6 @@
 """Are the POLAMP validation tasks solvable with the default rules? A scripted driver says yes.
 
-    uv run python benchmarks/bench_polamp_solvability.py [--tolerance 0.3] [--figures DIR]
+    uv run python benchmarks/bench_polamp_solvability.py [--tolerance 0.3] [--agile] [--figures DIR]
 
 A pure-pursuit controller (no learning) follows each task's pattern route — start, the pattern's
 turn waypoints, goal — through the env's own ``step`` (so collisions, costs and the time limit
@@ -22,7 +22,7 @@ import matplotlib.image
 import numpy as np
 
 import safenav_envs  # noqa: F401  (registers the ids)
-from safenav_envs.polamp.config import PolampConfig, TaskConfig
+from safenav_envs.polamp.config import PolampConfig, TaskConfig, VehicleConfig, agile_config
 from safenav_envs.polamp.dataset import PolampTask, level_spec
 from safenav_envs.polamp.env import PolampEnv
 from safenav_envs.polamp.plot import plot_polamp
@@ -135,11 +135,19 @@ def main() -> None:
     parser.add_argument("--swing", type=float, default=0.8, help="outer offset before turns, m")
     parser.add_argument("--exit-offset", type=float, default=0.2, help="outer offset after, m")
     parser.add_argument("--figures", type=Path, default=None, help="write example PNGs here")
+    parser.add_argument(
+        "--agile",
+        action="store_true",
+        help="the car of SafeNav/PolampLevel<k>Agile-v0 (45° steering, no reverse)",
+    )
     args = parser.parse_args()
     task_cfg = TaskConfig() if args.tolerance is None else TaskConfig(goal_tolerance=args.tolerance)
-    cfg = PolampConfig(task=task_cfg)
+    vehicle = agile_config().vehicle if args.agile else VehicleConfig()
+    cfg = PolampConfig(vehicle=vehicle, task=task_cfg)
     print(
-        f"goal tolerance {task_cfg.goal_tolerance} m, heading tolerance {task_cfg.heading_tolerance}"
+        f"goal tolerance {task_cfg.goal_tolerance} m, heading tolerance {task_cfg.heading_tolerance}, "
+        f"max steer {math.degrees(vehicle.max_steer):.0f}°, reverse ≤ {vehicle.max_reverse_speed} m/s, "
+        f"turn arc radius {args.radius} m, swing {args.swing} m, exit offset {args.exit_offset} m"
     )
     for level in (1, 2):
         out = run_level(level, cfg, args)
