@@ -92,6 +92,9 @@ class Args:
     """SAC-Lag/SPEIS: 'per_step' (authors, default) or 'per_epoch' (OmniSafe style)."""
     lambda_lr: float | None = None
     """SAC-Lag/SPEIS: learning rate of λ (authors: 5e-4)."""
+    cost_aggregation: str | None = None
+    """SAC-Lag/SPEIS: how the cost critic heads combine in their targets and in the actor loss:
+    'min' (authors, default: optimistic about cost), 'max' (pessimistic) or 'mean'."""
     collision_cost: float | None = None
     """Cost stored in the replay buffer for a collision (None: the env's, 1); 100 = 1 / (1 - γ)
     prices a collision like an absorbing unsafe state (see safe_sac.trainer.TrainerConfig)."""
@@ -115,6 +118,21 @@ class Args:
     """torch intra-op threads (1 is fastest for small nets on a shared 2-core CPU)."""
 
 
+def claim_run_dir(parent: Path, name: str) -> Path:
+    """Create and return a new, empty run folder ``parent/name``, or ``name-2``, ``name-3``, ...
+    when that is taken. ``mkdir`` is atomic, so two runs started in the same second (same
+    timestamp in the name) never share a folder."""
+    parent.mkdir(parents=True, exist_ok=True)
+    for k in range(1, 1000):
+        path = parent / (name if k == 1 else f"{name}-{k}")
+        try:
+            path.mkdir()
+        except FileExistsError:
+            continue
+        return path
+    raise ValueError(f"no free run folder name {name!r}-<k> under {str(parent)!r}")
+
+
 def _overrides(args: Args, cls_name: str) -> dict[str, Any]:
     out: dict[str, Any] = {"hidden_sizes": tuple(args.hidden_sizes), "batch_size": args.batch_size}
     if args.alpha is not None:
@@ -122,7 +140,7 @@ def _overrides(args: Args, cls_name: str) -> dict[str, Any]:
     if args.actor_lr is not None:
         out["actor_lr"] = args.actor_lr
     lag = cls_name != "sac"
-    for name in ("lambda_rule", "lambda_lr"):
+    for name in ("lambda_rule", "lambda_lr", "cost_aggregation"):
         value = getattr(args, name)
         if value is not None:
             if not lag:
@@ -195,12 +213,15 @@ def run(args: Args, print_fn: Any = print) -> TrainOutcome:
     else:
         stamp = datetime.now(UTC).strftime("%Y%m%d-%H%M%S")
         total = DEFAULT_TOTAL_ENV_STEPS if args.total_env_steps is None else args.total_env_steps
+        run_name = claim_run_dir(
+            Path(args.out), f"{env_slug(env_id)}__{algo}__seed{args.seed}__{stamp}"
+        ).name
         tcfg = TrainerConfig(
             total_env_steps=int(total),
             seed=args.seed,
             runs_dir=args.out,
             env_name=env_slug(env_id),
-            run_name=f"{env_slug(env_id)}__{algo}__seed{args.seed}__{stamp}",
+            run_name=run_name,
             progress_bar=args.progress_bar,
             **trainer_overrides,
         )

@@ -195,3 +195,15 @@ def test_train_with_goal_frame_features(tmp_path: Path) -> None:
     }
     _, config = common.learner_from_json(meta["learner"])
     assert config.goal_frame is not None and config.goal_frame.xy == (0, 1)
+
+
+def test_runs_started_in_the_same_second_get_their_own_folders(tmp_path: Path) -> None:
+    first = train.claim_run_dir(tmp_path, "Env__speis__seed0__20261214-225607")
+    second = train.claim_run_dir(tmp_path, "Env__speis__seed0__20261214-225607")
+    third = train.claim_run_dir(tmp_path, "Env__speis__seed0__20261214-225607")
+    assert [p.name for p in (first, second, third)] == [
+        "Env__speis__seed0__20261214-225607",
+        "Env__speis__seed0__20261214-225607-2",
+        "Env__speis__seed0__20261214-225607-3",
+    ]
+    assert all(p.is_dir() and not any(p.iterdir()) for p in (first, second, third))

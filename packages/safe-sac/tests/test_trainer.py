@@ -210,6 +210,17 @@ def test_killed_run_resumes_exactly(tmp_path: Path, deterministic: None) -> None
     assert steps == sorted(set(steps))  # nothing lost, nothing duplicated
 
 
+def test_a_new_run_refuses_a_folder_that_holds_a_run(tmp_path: Path) -> None:
+    cfg = config(
+        tmp_path, total_env_steps=50, learning_starts=60, run_name="taken", eval_interval=0
+    )
+    OffPolicyTrainer(counting_vec(1), sac, cfg).train()
+    before = (tmp_path / "taken" / "progress.csv").read_text()
+    with pytest.raises(ValueError, match="already holds a run"):
+        OffPolicyTrainer(counting_vec(1), sac, cfg).train()
+    assert (tmp_path / "taken" / "progress.csv").read_text() == before  # nothing overwritten
+
+
 def test_resume_needs_a_checkpoint(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="not a run folder"):
         OffPolicyTrainer.resume(tmp_path / "nothing", counting_vec(1), sac)

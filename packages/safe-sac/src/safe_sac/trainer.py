@@ -622,6 +622,11 @@ class OffPolicyTrainer:
         """Run until ``total_env_steps``; ``callback(trainer)`` is called after every vector step."""
         cfg = self.config
         resumed = hasattr(self, "_resume_logs")
+        if not resumed and (self.run_dir / "config.json").exists():
+            raise ValueError(
+                f"{str(self.run_dir)!r} already holds a run (config.json): resume it with "
+                "OffPolicyTrainer.resume or choose another run_dir / run_name"
+            )
         self.run_dir.mkdir(parents=True, exist_ok=True)
         config_doc = {
             "trainer": cfg.to_json(),
