@@ -75,6 +75,8 @@ def load_run(folder: Path) -> Run:
         label += f"+λepoch{config['lambda_lr']:g}"
     elif "lambda_lr" in config and config["lambda_lr"] != 5e-4:  # the authors' per-step rate
         label += f"+λlr{config['lambda_lr']:g}"
+    if config.get("cost_aggregation", "min") != "min":
+        label += f"+Qc{config['cost_aggregation']}"
     cc = meta.get("trainer_overrides", {}).get("collision_cost")
     if cc is not None:
         label += f"+cc{cc:g}"
