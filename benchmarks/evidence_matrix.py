@@ -75,6 +75,8 @@ def load_run(folder: Path) -> Run:
         label += f"+λepoch{config['lambda_lr']:g}"
     elif "lambda_lr" in config and config["lambda_lr"] != 5e-4:  # the authors' per-step rate
         label += f"+λlr{config['lambda_lr']:g}"
+    if config.get("cost_limit", 3.0) != 3.0 or abs(config.get("lambda_init", 0.5) - 0.5) > 1e-9:
+        label += f"+d{config['cost_limit']:g}λ0{config['lambda_init']:.2f}"
     if config.get("cost_aggregation", "min") != "min":
         label += f"+Qc{config['cost_aggregation']}"
     cc = meta.get("trainer_overrides", {}).get("collision_cost")
