@@ -92,6 +92,10 @@ class Args:
     """SAC-Lag/SPEIS: 'per_step' (authors, default) or 'per_epoch' (OmniSafe style)."""
     lambda_lr: float | None = None
     """SAC-Lag/SPEIS: learning rate of λ (authors: 5e-4)."""
+    cost_limit: float | None = None
+    """SAC-Lag/SPEIS: episode cost limit d (paper: 3; the polamp/authors-code preset: 5)."""
+    lambda_max: float | None = None
+    """SAC-Lag/SPEIS: upper bound on λ (None: unbounded)."""
     cost_aggregation: str | None = None
     """SAC-Lag/SPEIS: how the cost critic heads combine in their targets and in the actor loss:
     'min' (authors, default: optimistic about cost), 'max' (pessimistic) or 'mean'."""
@@ -140,7 +144,7 @@ def _overrides(args: Args, cls_name: str) -> dict[str, Any]:
     if args.actor_lr is not None:
         out["actor_lr"] = args.actor_lr
     lag = cls_name != "sac"
-    for name in ("lambda_rule", "lambda_lr", "cost_aggregation"):
+    for name in ("lambda_rule", "lambda_lr", "cost_limit", "lambda_max", "cost_aggregation"):
         value = getattr(args, name)
         if value is not None:
             if not lag:

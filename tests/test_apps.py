@@ -207,3 +207,29 @@ def test_runs_started_in_the_same_second_get_their_own_folders(tmp_path: Path) -
         "Env__speis__seed0__20261214-225607-3",
     ]
     assert all(p.is_dir() and not any(p.iterdir()) for p in (first, second, third))
+
+
+def test_lagrangian_flags_reach_the_config() -> None:
+    args = train.Args(
+        algo="speis",
+        env="SafeNav/PointGoal-v0",
+        lambda_rule="per_epoch",
+        lambda_lr=0.1,
+        cost_limit=20.0,
+        lambda_max=1.5,
+        cost_aggregation="max",
+    )
+    overrides = train._overrides(args, "speis")
+    _, config, _ = common.build_config(
+        "speis", args.env, preset=None, overrides=overrides, subgoal_overrides={}
+    )
+    got = (
+        config.lambda_rule,  # type: ignore[attr-defined]
+        config.lambda_lr,  # type: ignore[attr-defined]
+        config.cost_limit,  # type: ignore[attr-defined]
+        config.lambda_max,  # type: ignore[attr-defined]
+        config.cost_aggregation,  # type: ignore[attr-defined]
+    )
+    assert got == ("per_epoch", 0.1, 20.0, 1.5, "max")
+    with pytest.raises(ValueError, match="--cost-limit applies to sac-lag / speis, not sac"):
+        train._overrides(train.Args(algo="sac", cost_limit=5.0), "sac")
