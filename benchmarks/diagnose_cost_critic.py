@@ -40,6 +40,13 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=10_000, help="reset seed of task 0")
     args = parser.parse_args()
     torch.set_num_threads(1)
+    try:
+        report(args)
+    except ValueError as err:  # missing / foreign / corrupt checkpoint, env mismatch
+        raise SystemExit(f"error: {err}") from err
+
+
+def report(args: argparse.Namespace) -> None:
     run_dir, stem = resolve_checkpoint(args.checkpoint)
     if run_dir is None:
         raise SystemExit(f"{args.checkpoint}: no run folder (app.json) above the checkpoint")
@@ -67,7 +74,7 @@ def main() -> None:
             state, goal = layout.split(obs)
             action = learner.act(state, goal, deterministic=True)
             with torch.no_grad():
-                x = learner._inputs(state, goal)
+                x = torch.as_tensor(np.concatenate((state, goal), axis=-1))
                 q = learner.nets.critic(x, torch.as_tensor(action))
                 qs.append(float(aggregate(q[learner.nets.reward_heads :], how)[0]))
             obs, _, term, trunc, info = env.step(scaler.to_env(action)[0])

@@ -42,17 +42,16 @@ def _polamp_specs() -> list[EnvRegistration]:
     agile_config`), k = 1, 2."""
     from safenav_envs.polamp.config import DEFAULT_MAX_EPISODE_STEPS, agile_config
 
+    variants: dict[str, dict[str, Any]] = {"": {}, "Agile": {"config": agile_config()}}
     return [
         EnvRegistration(
             id=f"SafeNav/PolampLevel{level}{variant}-v0",
             entry_point="safenav_envs.polamp.env:PolampEnv",
             vector_entry_point="safenav_envs.polamp.vector:PolampVectorEnv",
             max_episode_steps=DEFAULT_MAX_EPISODE_STEPS[level],
-            kwargs={"level": level}
-            if variant == ""
-            else {"level": level, "config": agile_config()},
+            kwargs={"level": level, **extra},
         )
-        for variant in ("", "Agile")
+        for variant, extra in variants.items()
         for level in (1, 2)
     ]
 
