@@ -42,7 +42,7 @@ from _common import (
     write_app_meta,
 )
 
-from safe_sac.trainer import OffPolicyTrainer, TrainerConfig
+from safe_sac.trainer import OffPolicyTrainer, TrainerConfig, claim_run_dir
 
 DEFAULT_ENV = "SafeNav/SweepGoal-v0"
 """The embedded default task (holonomic disc among 8 hazards: the cheapest SafeNav task)."""
@@ -120,21 +120,6 @@ class Args:
     """Show a progress bar."""
     torch_threads: int = 1
     """torch intra-op threads (1 is fastest for small nets on a shared 2-core CPU)."""
-
-
-def claim_run_dir(parent: Path, name: str) -> Path:
-    """Create and return a new, empty run folder ``parent/name``, or ``name-2``, ``name-3``, ...
-    when that is taken. ``mkdir`` is atomic, so two runs started in the same second (same
-    timestamp in the name) never share a folder."""
-    parent.mkdir(parents=True, exist_ok=True)
-    for k in range(1, 1000):
-        path = parent / (name if k == 1 else f"{name}-{k}")
-        try:
-            path.mkdir()
-        except FileExistsError:
-            continue
-        return path
-    raise ValueError(f"no free run folder name {name!r}-<k> under {str(parent)!r}")
 
 
 def _overrides(args: Args, cls_name: str) -> dict[str, Any]:

@@ -6,8 +6,10 @@ import importlib.util
 import json
 import shutil
 import sys
+from datetime import datetime
 from pathlib import Path
 from types import ModuleType
+from typing import Any
 
 import pytest
 
@@ -197,16 +199,24 @@ def test_train_with_goal_frame_features(tmp_path: Path) -> None:
     assert config.goal_frame is not None and config.goal_frame.xy == (0, 1)
 
 
-def test_runs_started_in_the_same_second_get_their_own_folders(tmp_path: Path) -> None:
-    first = train.claim_run_dir(tmp_path, "Env__speis__seed0__20261214-225607")
-    second = train.claim_run_dir(tmp_path, "Env__speis__seed0__20261214-225607")
-    third = train.claim_run_dir(tmp_path, "Env__speis__seed0__20261214-225607")
-    assert [p.name for p in (first, second, third)] == [
-        "Env__speis__seed0__20261214-225607",
-        "Env__speis__seed0__20261214-225607-2",
-        "Env__speis__seed0__20261214-225607-3",
-    ]
-    assert all(p.is_dir() and not any(p.iterdir()) for p in (first, second, third))
+def test_runs_started_in_the_same_second_get_their_own_folders(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    class FrozenClock(datetime):
+        @classmethod
+        def now(cls, tz: Any = None) -> FrozenClock:
+            return cls(2026, 12, 14, 22, 56, 7, tzinfo=tz)
+
+    monkeypatch.setattr(train, "datetime", FrozenClock)
+    tiny = {**TINY, "algo": "sac", "total_env_steps": 60, "eval_max_tasks": 1}
+    del tiny["prior_samples"]
+    first = train.run(train.Args(out=str(tmp_path), **tiny), print_fn=lambda *_: None)  # type: ignore[arg-type]
+    second = train.run(train.Args(out=str(tmp_path), **tiny), print_fn=lambda *_: None)  # type: ignore[arg-type]
+    name = "SafeNav-SweepGoal-v0__sac__seed0__20261214-225607"
+    assert (first.run_dir.name, second.run_dir.name) == (name, f"{name}-2")
+    for outcome in (first, second):
+        assert (outcome.run_dir / "config.json").is_file()
+        assert (outcome.run_dir / "app.json").is_file()
 
 
 def test_lagrangian_flags_reach_the_config() -> None:

@@ -13,7 +13,7 @@ import torch
 from safe_sac_testenvs import CountingEnv, counting_vec
 
 from safe_sac import SAC, EnvDims, SACConfig, SACLag, SACLagConfig
-from safe_sac.trainer import OffPolicyTrainer, TrainerConfig
+from safe_sac.trainer import OffPolicyTrainer, TrainerConfig, claim_run_dir
 
 TINY = SACConfig(hidden_sizes=(16,), batch_size=16)
 TINY_LAG = SACLagConfig(hidden_sizes=(16,), batch_size=16, lambda_interval_steps=20, lambda_lr=0.05)
@@ -108,7 +108,7 @@ def test_run_folder_logs_and_eval(tmp_path: Path) -> None:
     cfg = config(tmp_path, learning_starts=100, tensorboard=True)
     result = OffPolicyTrainer(counting_vec(2), sac_lag, cfg, eval_env=CountingEnv()).train()
     run = result.run_dir
-    assert run.parent == tmp_path and run.name.startswith("counting__sac_lag__0__")
+    assert run.parent == tmp_path and run.name.startswith("counting__sac_lag__seed0__")
     assert {"config.json", "progress.csv", "eval.csv", "tensorboard", "checkpoints"} <= {
         p.name for p in run.iterdir()
     }
@@ -219,6 +219,26 @@ def test_a_new_run_refuses_a_folder_that_holds_a_run(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="already holds a run"):
         OffPolicyTrainer(counting_vec(1), sac, cfg).train()
     assert (tmp_path / "taken" / "progress.csv").read_text() == before  # nothing overwritten
+
+
+def test_run_folders_claimed_in_the_same_second_are_distinct(tmp_path: Path) -> None:
+    name = "Env__speis__seed0__20261214-225607"
+    paths = [claim_run_dir(tmp_path / "runs", name) for _ in range(3)]
+    assert [p.name for p in paths] == [name, f"{name}-2", f"{name}-3"]
+    assert all(p.is_dir() and not any(p.iterdir()) for p in paths)
+
+
+def test_default_named_runs_never_share_a_folder(tmp_path: Path) -> None:
+    # both names carry the same second-resolution stamp unless the clock ticks in between;
+    # either way each trainer must own its folder and both runs must complete
+    cfg = config(tmp_path, total_env_steps=20, learning_starts=60, eval_interval=0)
+    first = OffPolicyTrainer(counting_vec(1), sac, cfg)
+    second = OffPolicyTrainer(counting_vec(1), sac, cfg)
+    assert first.run_dir != second.run_dir
+    assert first.run_dir.parent == second.run_dir.parent == tmp_path
+    for trainer in (first, second):
+        trainer.train()
+        assert (trainer.run_dir / "config.json").is_file()
 
 
 def test_resume_needs_a_checkpoint(tmp_path: Path) -> None:

@@ -51,6 +51,22 @@ _STATE_FORMAT = "safe-sac-trainer-state"
 _STATE_VERSION = 1
 
 
+def claim_run_dir(parent: str | Path, name: str) -> Path:
+    """Create and return a new, empty run folder ``parent/name``, or ``name-2``, ``name-3``, ...
+    when that is taken. ``mkdir`` is atomic, so two runs started in the same second (the same
+    timestamp in ``name``) never share a folder, even across processes."""
+    parent = Path(parent)
+    parent.mkdir(parents=True, exist_ok=True)
+    for k in range(1, 1000):
+        path = parent / (name if k == 1 else f"{name}-{k}")
+        try:
+            path.mkdir()
+        except FileExistsError:
+            continue
+        return path
+    raise ValueError(f"no free run folder name {name!r}-<k> under {str(parent)!r} (tried 999)")
+
+
 @dataclass(frozen=True)
 class TrainerConfig:
     """Settings of one training run (all counts are env steps = transitions over all envs)."""
@@ -271,12 +287,16 @@ class OffPolicyTrainer:
         self.action_rng = np.random.default_rng(seeds[0])
         self.sample_rng = np.random.default_rng(seeds[1])
 
-        if run_dir is None:
+        if run_dir is None and config.run_name is not None:
+            run_dir = Path(config.runs_dir) / config.run_name
+        elif run_dir is None:
+            # a timestamped default name: claimed atomically, so two runs started in the same
+            # second get ``name`` and ``name-2`` instead of sharing (and corrupting) one folder
             stamp = datetime.now(UTC).strftime("%Y%m%d-%H%M%S")
-            name = (
-                config.run_name or f"{config.env_name}__{self.learner.algo}__{config.seed}__{stamp}"
+            run_dir = claim_run_dir(
+                Path(config.runs_dir),
+                f"{config.env_name}__{self.learner.algo}__seed{config.seed}__{stamp}",
             )
-            run_dir = Path(config.runs_dir) / name
         self.run_dir = Path(run_dir)
         self.checkpoint_dir = self.run_dir / "checkpoints"
 
