@@ -5,11 +5,16 @@
 Each argument is a run folder written by ``apps/train.py`` (``app.json``, ``eval.csv``,
 ``progress.csv``). Runs are grouped by env and by a label made of the algo and the options that
 change the learning problem (SPEIS' α, ``+gf``: goal-frame features, ``+cc<c>``: collision
-cost ``c``, ``+λepoch<lr>``: the per-epoch λ rule with that learning rate).
+cost ``c``, ``+λepoch<lr>``: the per-epoch λ rule with that learning rate, ``+λmax<x>``: λ
+capped at ``x``, ``+Qc<agg>``: the cost heads' aggregation, ``+d<d>λ0<x>``: a non-default cost
+limit / initial λ).
 Writes, under ``--out``:
 
-* ``<env>.png``: evaluation SR and CR against env steps, one colour per label, one line per seed;
-* ``table.md``: one row per run (last and best evaluation, wall time, the exact command);
+* ``<env>.png``: evaluation SR and CR (and λ, for runs that log it) against env steps, one colour
+  per label, one line per seed;
+* ``table.md``: one row per run (last and best evaluation, the best SR among evaluations with
+  CR ≤ ``--target-cr``, the first evaluation meeting both ``--target-sr`` and ``--target-cr``,
+  wall time, the exact command);
 * ``<env>__<label>__seed<k>_eval.csv``: a copy of each run's ``eval.csv``.
 
 Nothing is computed here that the runs did not log: the numbers are the trainer's evaluations on
@@ -40,6 +45,8 @@ class Run:
     wall_s: float
     env_steps: int
     command: str
+    lambda_steps: np.ndarray
+    lambda_values: np.ndarray
 
     def col(self, key: str) -> np.ndarray:
         return np.array(
@@ -77,6 +84,8 @@ def load_run(folder: Path) -> Run:
         label += f"+λlr{config['lambda_lr']:g}"
     if config.get("cost_limit", 3.0) != 3.0 or abs(config.get("lambda_init", 0.5) - 0.5) > 1e-9:
         label += f"+d{config['cost_limit']:g}λ0{config['lambda_init']:.2f}"
+    if config.get("lambda_max") is not None:
+        label += f"+λmax{config['lambda_max']:g}"
     if config.get("cost_aggregation", "min") != "min":
         label += f"+Qc{config['cost_aggregation']}"
     cc = meta.get("trainer_overrides", {}).get("collision_cost")
@@ -87,6 +96,11 @@ def load_run(folder: Path) -> Run:
         raise SystemExit(f"{folder}: run folder name has no __seed<k>__ part")
     progress = _read_csv(folder / "progress.csv")
     last = progress[-1] if progress else {}
+    lam = [
+        (float(row["global_step"]), float(row["train/lambda"]))
+        for row in progress
+        if row.get("train/lambda") not in (None, "")
+    ]
     return Run(
         folder=folder,
         env=meta["env"],
@@ -96,6 +110,8 @@ def load_run(folder: Path) -> Run:
         wall_s=float(last.get("time_s") or "nan"),
         env_steps=int(float(last.get("global_step") or 0)),
         command=str(meta.get("command", "")),
+        lambda_steps=np.array([step for step, _ in lam]),
+        lambda_values=np.array([value for _, value in lam]),
     )
 
 
@@ -107,15 +123,18 @@ def _num(x: float, fmt: str = ".1f") -> str:
     return "–" if not np.isfinite(x) else format(x, fmt)
 
 
-def table(runs: list[Run]) -> str:
+def table(runs: list[Run], target_sr: float = 0.7, target_cr: float = 0.05) -> str:
+    cr_pct, sr_pct = f"{100 * target_cr:g}", f"{100 * target_sr:g}"
     lines = [
-        "| env | run | seed | env steps | last eval at | SR % | CR % | MTSC | TTR | best SR % (at) | wall |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| env | run | seed | env steps | last eval at | SR % | CR % | MTSC | TTR | best SR % (at) "
+        f"| best SR % with CR ≤ {cr_pct}% (at) | first SR ≥ {sr_pct}% with CR ≤ {cr_pct}% | wall |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in sorted(runs, key=lambda r: (r.env, r.label, r.seed)):
         if not r.eval_rows:
             lines.append(
-                f"| {r.env} | {r.label} | {r.seed} | {r.env_steps} | – | – | – | – | – | – | {r.wall_s:.0f} s |"
+                f"| {r.env} | {r.label} | {r.seed} | {r.env_steps} | – | – | – | – | – | – | – | – "
+                f"| {r.wall_s:.0f} s |"
             )
             continue
         steps, sr, cr = (
@@ -124,10 +143,19 @@ def table(runs: list[Run]) -> str:
             r.col("eval/collision_rate"),
         )
         best = int(np.nanargmax(sr))
+        # a small tolerance so that e.g. 5 collisions in 100 episodes (0.05) count as "≤ 5%"
+        safe = np.flatnonzero(cr <= target_cr + 1e-9)
+        if len(safe):
+            k = int(safe[np.nanargmax(sr[safe])])
+            best_safe = f"{_pct(sr[k])} ({steps[k]:.0f})"
+        else:
+            best_safe = "–"
+        met = np.flatnonzero((cr <= target_cr + 1e-9) & (sr >= target_sr - 1e-9))
+        first_met = f"{steps[met[0]]:.0f}" if len(met) else "not met"
         lines.append(
             f"| {r.env} | {r.label} | {r.seed} | {r.env_steps} | {steps[-1]:.0f} | {_pct(sr[-1])} | "
             f"{_pct(cr[-1])} | {_num(r.col('eval/mtsc')[-1])} | {_num(r.col('eval/ttr')[-1])} | "
-            f"{_pct(sr[best])} ({steps[best]:.0f}) | {r.wall_s:.0f} s |"
+            f"{_pct(sr[best])} ({steps[best]:.0f}) | {best_safe} | {first_met} | {r.wall_s:.0f} s |"
         )
     lines.append("")
     lines.append("Commands (run folder: command):")
@@ -141,9 +169,11 @@ def plot_env(env: str, runs: list[Run], path: Path) -> None:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(10, 3.8), dpi=100)
+    with_lambda = any(len(r.lambda_steps) for r in runs)
+    fig = Figure(figsize=(15 if with_lambda else 10, 3.8), dpi=100)
     FigureCanvasAgg(fig)
-    ax_sr, ax_cr = fig.subplots(1, 2, sharex=True)
+    axes = fig.subplots(1, 3 if with_lambda else 2, sharex=True)
+    ax_sr, ax_cr = axes[0], axes[1]
     labels = sorted({r.label for r in runs})
     colors = {lab: f"C{i}" for i, lab in enumerate(labels)}
     styles = ["-", "--", ":", "-."]
@@ -154,9 +184,13 @@ def plot_env(env: str, runs: list[Run], path: Path) -> None:
         kw = {"color": colors[r.label], "ls": styles[r.seed % len(styles)], "marker": "."}
         ax_sr.plot(steps, 100 * r.col("eval/success_rate"), label=f"{r.label} s{r.seed}", **kw)
         ax_cr.plot(steps, 100 * r.col("eval/collision_rate"), **kw)
+        if with_lambda and len(r.lambda_steps):
+            axes[2].plot(r.lambda_steps, r.lambda_values, color=kw["color"], ls=kw["ls"])
     ax_sr.set(xlabel="env steps", ylabel="success rate %", ylim=(-2, 102), title=f"{env}: SR")
     ax_cr.set(xlabel="env steps", ylabel="collision rate %", ylim=(-2, 102), title="CR")
-    for ax in (ax_sr, ax_cr):
+    if with_lambda:
+        axes[2].set(xlabel="env steps", ylabel="λ", title="Lagrange multiplier λ (training)")
+    for ax in axes:
         ax.grid(alpha=0.3)
     ax_sr.legend(fontsize=7, ncol=2)
     fig.tight_layout()
@@ -173,10 +207,18 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("runs", nargs="+", type=Path, help="run folders written by apps/train.py")
     parser.add_argument("--out", type=Path, default=Path("docs/results/matrix"))
+    parser.add_argument("--target-sr", type=float, default=0.7, help="SR target, as a fraction")
+    parser.add_argument("--target-cr", type=float, default=0.05, help="CR target, as a fraction")
     args = parser.parse_args()
-    runs = [load_run(f) for f in args.runs if f.is_dir()]
-    if not runs:
-        raise SystemExit("no run folders given")
+    for name in ("target_sr", "target_cr"):
+        value = getattr(args, name)
+        if not 0.0 <= value <= 1.0:
+            flag = "--" + name.replace("_", "-")
+            raise SystemExit(f"{flag} must be a fraction in [0, 1], got {value!r}")
+    not_dirs = [str(f) for f in args.runs if not f.is_dir()]
+    if not_dirs:
+        raise SystemExit(f"not run folders (no such directory): {', '.join(not_dirs)}")
+    runs = [load_run(f) for f in args.runs]
     args.out.mkdir(parents=True, exist_ok=True)
     by_env: dict[str, list[Run]] = defaultdict(list)
     for r in runs:
@@ -189,7 +231,7 @@ def main() -> None:
         path = args.out / f"{env.replace('/', '-')}.png"
         plot_env(env, env_runs, path)
         print(f"wrote {path}")
-    text = table(runs)
+    text = table(runs, args.target_sr, args.target_cr)
     (args.out / "table.md").write_text(text)
     print(text)
 

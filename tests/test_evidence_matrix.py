@@ -1,0 +1,120 @@
+"""benchmarks/evidence_matrix.py: labels, the target columns of its table, its plots and errors."""
+
+from __future__ import annotations
+
+import csv
+import importlib.util
+import json
+import sys
+from pathlib import Path
+from types import ModuleType
+from typing import Any
+
+import pytest
+
+pytest.importorskip("matplotlib")
+
+SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "evidence_matrix.py"
+
+
+def _load() -> ModuleType:
+    spec = importlib.util.spec_from_file_location("safenav_evidence_matrix", SCRIPT)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # dataclasses look their module up while building classes
+    spec.loader.exec_module(module)
+    return module
+
+
+em = _load()
+
+
+def _write_csv(path: Path, rows: list[dict[str, Any]]) -> None:
+    with path.open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+def make_run(parent: Path, name: str, evals: list[tuple[int, float, float]], **config: Any) -> Path:
+    """A run folder like apps/train.py writes: evals are (step, SR, CR)."""
+    folder = parent / name
+    folder.mkdir(parents=True)
+    learner = {"alpha": 0.05, "goal_frame": None, "lambda_rule": "per_epoch", "lambda_lr": 0.1}
+    learner.update(config)
+    meta = {
+        "format": "safenav-app-run",
+        "env": "SafeNav/PointGoal-v0",
+        "algo": "speis",
+        "learner": {"algo": "speis", "config": learner},
+        "trainer_overrides": {"collision_cost": 100.0},
+        "command": "apps/train.py --algo speis",
+    }
+    (folder / "app.json").write_text(json.dumps(meta))
+    _write_csv(
+        folder / "eval.csv",
+        [
+            {
+                "global_step": step,
+                "eval/success_rate": sr,
+                "eval/collision_rate": cr,
+                "eval/mtsc": 3.0,
+                "eval/ttr": 100.0,
+            }
+            for step, sr, cr in evals
+        ],
+    )
+    _write_csv(
+        folder / "progress.csv",
+        [
+            {"global_step": step, "time_s": 10.0 * k, "train/lambda": 0.5 + 0.1 * k}
+            for k, (step, _, _) in enumerate(evals)
+        ],
+    )
+    return folder
+
+
+EVALS = [(10_000, 0.30, 0.20), (20_000, 0.80, 0.10), (30_000, 0.60, 0.05), (40_000, 0.72, 0.04)]
+
+
+def test_labels_name_the_options_that_change_the_problem(tmp_path: Path) -> None:
+    run = em.load_run(
+        make_run(tmp_path, "E__speis__seed1__x", EVALS, lambda_max=1.5, cost_aggregation="max")
+    )
+    assert run.label == "speis(α0.05)+λepoch0.1+λmax1.5+Qcmax+cc100"
+    assert run.seed == 1
+    assert run.lambda_values.tolist() == pytest.approx([0.5, 0.6, 0.7, 0.8])
+
+
+def test_table_reports_the_best_safe_sr_and_when_the_target_is_first_met(tmp_path: Path) -> None:
+    runs = [em.load_run(make_run(tmp_path, "E__speis__seed0__x", EVALS))]
+    row = em.table(runs).splitlines()[2].split(" | ")
+    # best SR overall is 80% at 20k (CR 10%); with CR ≤ 5% it is 72% at 40k, which also is the
+    # first evaluation that meets SR ≥ 70% with CR ≤ 5%
+    assert row[9] == "80 (20000)"
+    assert row[10] == "72 (40000)"
+    assert row[11] == "40000"
+    strict = em.table(runs, target_sr=0.75, target_cr=0.05).splitlines()[2].split(" | ")
+    assert strict[11] == "not met"
+
+
+def test_plot_has_a_lambda_panel(tmp_path: Path) -> None:
+    runs = [em.load_run(make_run(tmp_path, "E__speis__seed0__x", EVALS))]
+    out = tmp_path / "plot.png"
+    em.plot_env("SafeNav/PointGoal-v0", runs, out)
+    assert out.stat().st_size > 1000
+
+
+def test_bad_input_is_a_one_line_error(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    bad = tmp_path / "bad__seed0__x"
+    bad.mkdir()
+    (bad / "app.json").write_text("{not json")
+    with pytest.raises(SystemExit, match="not an apps/train.py app.json"):
+        em.load_run(bad)
+    monkeypatch.setattr(sys, "argv", ["evidence_matrix.py", str(tmp_path / "missing")])
+    with pytest.raises(SystemExit, match="no such directory"):
+        em.main()
+    good = make_run(tmp_path, "E__speis__seed0__x", EVALS)
+    monkeypatch.setattr(sys, "argv", ["evidence_matrix.py", str(good), "--target-cr", "5"])
+    with pytest.raises(SystemExit, match="--target-cr must be a fraction"):
+        em.main()
