@@ -83,6 +83,9 @@ class Args:
     heading as cos/sin; safe_sac.GoalFrameSpec) to the actor's and critics' inputs."""
     prior_samples: int | None = None
     """SPEIS: override K, the subgoal samples of the prior (preset: 20 Safety-Gym, 10 POLAMP)."""
+    subgoal_value: str | None = None
+    """SPEIS: the value the subgoal cost ψ reads: 'reward' (paper, default) or 'lagrangian'
+    (V − λ·V_c: subgoals priced by their cost too; this repo's extension, see the speis README)."""
     actor_lr: float | None = 3e-4
     """Actor learning rate for every algo (3e-4: learned faster than the SPEIS authors' 1e-4 at
     this repo's CPU budgets, see docs/RESULTS.md; None: the preset's / SAC's own value)."""
@@ -139,6 +142,10 @@ def _overrides(args: Args, cls_name: str) -> dict[str, Any]:
         if not cls_name.startswith("speis"):
             raise ValueError("--prior-samples applies to speis / speis-nosafety only")
         out["prior_samples"] = args.prior_samples
+    if args.subgoal_value is not None:
+        if cls_name != "speis":
+            raise ValueError("--subgoal-value applies to speis only (it needs the cost critics)")
+        out["subgoal_value"] = args.subgoal_value
     return out
 
 

@@ -228,6 +228,7 @@ def test_lagrangian_flags_reach_the_config() -> None:
         cost_limit=20.0,
         lambda_max=1.5,
         cost_aggregation="max",
+        subgoal_value="lagrangian",
     )
     overrides = train._overrides(args, "speis")
     _, config, _ = common.build_config(
@@ -239,7 +240,10 @@ def test_lagrangian_flags_reach_the_config() -> None:
         config.cost_limit,  # type: ignore[attr-defined]
         config.lambda_max,  # type: ignore[attr-defined]
         config.cost_aggregation,  # type: ignore[attr-defined]
+        config.subgoal_value,  # type: ignore[attr-defined]
     )
-    assert got == ("per_epoch", 0.1, 20.0, 1.5, "max")
+    assert got == ("per_epoch", 0.1, 20.0, 1.5, "max", "lagrangian")
     with pytest.raises(ValueError, match="--cost-limit applies to sac-lag / speis, not sac"):
         train._overrides(train.Args(algo="sac", cost_limit=5.0), "sac")
+    with pytest.raises(ValueError, match="--subgoal-value applies to speis only"):
+        train._overrides(train.Args(algo="sac-lag", subgoal_value="lagrangian"), "sac-lag")

@@ -13,7 +13,16 @@ from hypothesis import strategies as st
 from speis_strategies import EnvDims, hand_batch, make_learner, small_config
 
 from safe_sac import SAC, Learner, SACConfig
-from speis import PRESETS, SPEIS, SPEISConfig, family_of_env, get_preset
+from safe_sac.lagrange import inverse_softplus
+from speis import (
+    PRESETS,
+    SPEIS,
+    LagrangianPolicyValue,
+    PolicyValue,
+    SPEISConfig,
+    family_of_env,
+    get_preset,
+)
 
 
 def _params(learner: SPEIS) -> list[torch.Tensor]:
@@ -180,3 +189,41 @@ def test_presets_carry_the_paper_and_code_values_with_sources() -> None:
         get_preset("doggo")
     assert family_of_env("SafeNav/PolampLevel2-v0") == "polamp"
     assert family_of_env("SafeNav/PointGoal-v0") == "safety-gym"
+
+
+@given(lam=st.floats(0.01, 5.0), seed=st.integers(0, 50), agg=st.sampled_from(["min", "max"]))
+def test_lagrangian_subgoal_value_is_the_reward_value_minus_lambda_times_cost(
+    lam: float, seed: int, agg: str
+) -> None:
+    learner = make_learner(subgoal_value="lagrangian", cost_aggregation=agg, seed=seed)
+    with torch.no_grad():
+        learner.lagrange.raw.fill_(inverse_softplus(lam))
+    batch = hand_batch(6, 5, 2, seed=seed)
+    nets = learner.nets
+    with torch.no_grad():
+        x = torch.cat((batch.obs, batch.goal), dim=-1)
+        mean, _ = nets.actor.distribution_params(x)
+        q = nets.critic(x, torch.tanh(mean))
+        n = nets.reward_heads
+        cost = q[n:].amax(0) if agg == "max" else q[n:].amin(0)
+        got = learner.value_function(batch.obs, batch.goal)
+        reward_only = PolicyValue(nets)(batch.obs, batch.goal)
+    assert float(learner.lagrange_value()) == pytest.approx(lam, rel=1e-5)
+    assert torch.allclose(got, q[:n].amin(0) - lam * cost, atol=1e-5)
+    assert torch.allclose(reward_only, q[:n].amin(0), atol=1e-6)
+
+
+def test_lagrangian_subgoal_value_trains_round_trips_and_needs_safety(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    learner = make_learner(subgoal_value="lagrangian")
+    assert isinstance(learner.value_function, LagrangianPolicyValue)
+    assert isinstance(make_learner().value_function, PolicyValue)
+    metrics = learner.update(hand_batch(8, 5, 2))
+    assert all(math.isfinite(v) for v in metrics.values())
+    learner.save(tmp_path / "ck")
+    loaded = SPEIS.load(tmp_path / "ck")
+    assert loaded.config.subgoal_value == "lagrangian"
+    assert isinstance(loaded.value_function, LagrangianPolicyValue)
+    with pytest.raises(ValueError, match="needs safety=True"):
+        small_config(subgoal_value="lagrangian", safety=False)
+    with pytest.raises(ValueError, match="subgoal_value must be"):
+        small_config(subgoal_value="cost")

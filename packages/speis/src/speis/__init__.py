@@ -20,6 +20,7 @@ from speis.config import (
 )
 from speis.learner import SPEIS
 from speis.losses import (
+    LagrangianPolicyValue,
     PolicyValue,
     SPEISActorLoss,
     SPEISLosses,
@@ -38,6 +39,7 @@ __all__ = [
     "PRIOR_SAMPLES_POLAMP",
     "PRIOR_SAMPLES_SAFETY_GYM",
     "SPEIS",
+    "LagrangianPolicyValue",
     "PolicyValue",
     "Preset",
     "SPEISActorLoss",

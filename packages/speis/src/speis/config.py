@@ -31,6 +31,7 @@ from safe_sac import SACLagConfig
 from subgoals import SubgoalConfig
 
 Family = Literal["safety-gym", "polamp"]
+SubgoalValue = Literal["reward", "lagrangian"]
 Source = Literal["paper", "authors-code"]
 
 PRIOR_SAMPLES_SAFETY_GYM = 20
@@ -70,6 +71,12 @@ class SPEISConfig(SACLagConfig):
     (authors and RIS: the critics' τ)."""
     subgoal: SubgoalConfig = field(default_factory=SubgoalConfig)
     """The subgoal policy π^H and its AWR update (temperature, V clip, lr, widths)."""
+    subgoal_value: SubgoalValue = "reward"
+    """The value the subgoal policy's cost ψ reads. 'reward' (paper, authors): V(s, g) from the
+    reward critics only, so subgoals ignore hazards. 'lagrangian' (this repo's extension):
+    V(s, g) − λ·V_c(s, g) with the cost critics' ``cost_aggregation`` at the actor's mean action,
+    so candidates whose way there or onwards costs more are penalised by the current λ.
+    'lagrangian' needs ``safety=True``."""
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -88,6 +95,14 @@ class SPEISConfig(SACLagConfig):
             math.isfinite(self.prior_tau) and 0.0 <= self.prior_tau <= 1.0
         ):
             raise ValueError(f"prior_tau must be None or in [0, 1], got {self.prior_tau!r}")
+        if self.subgoal_value not in ("reward", "lagrangian"):
+            raise ValueError(
+                f"subgoal_value must be 'reward' or 'lagrangian', got {self.subgoal_value!r}"
+            )
+        if self.subgoal_value == "lagrangian" and not self.safety:
+            raise ValueError(
+                "subgoal_value='lagrangian' needs safety=True (SPEIS-noSAFETY has no cost critics)"
+            )
         if not isinstance(self.subgoal, SubgoalConfig):
             raise ValueError(f"subgoal must be a SubgoalConfig, got {type(self.subgoal).__name__}")
 

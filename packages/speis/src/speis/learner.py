@@ -25,7 +25,13 @@ from safe_sac import (
 from safe_sac.checkpoint import load_module_tensors, module_tensors
 from safe_sac.learner import BatchRequest, EnvDims, TrainBatch
 from speis.config import SPEISConfig
-from speis.losses import PolicyValue, compute_actor_loss, compute_critic_losses, sample_subgoals
+from speis.losses import (
+    LagrangianPolicyValue,
+    PolicyValue,
+    compute_actor_loss,
+    compute_critic_losses,
+    sample_subgoals,
+)
 from subgoals import SubgoalTrainer
 
 
@@ -65,7 +71,13 @@ class SPEIS(SACLag):
         self.subgoal_trainer = SubgoalTrainer.create(
             dims.obs_dim, cfg.subgoal, seed=sub_seed, device=self.device
         )
-        self.value_function = PolicyValue(self.nets)
+        self.value_function: PolicyValue | LagrangianPolicyValue
+        if cfg.subgoal_value == "lagrangian":
+            self.value_function = LagrangianPolicyValue(
+                self.nets, self.lagrange_value, cfg.cost_aggregation
+            )
+        else:
+            self.value_function = PolicyValue(self.nets)
         self.batch_request = BatchRequest(
             batch_size=int(cfg.batch_size), state_samples=int(cfg.batch_size)
         )
@@ -82,6 +94,11 @@ class SPEIS(SACLag):
 
     def _lambda(self) -> Tensor | None:
         return self.lagrange.value.to(self.device) if self.config.safety else None
+
+    def lagrange_value(self) -> Tensor:
+        """The current λ on the learner's device (0 for SPEIS-noSAFETY)."""
+        lam = self._lambda()
+        return torch.zeros((), device=self.device) if lam is None else lam
 
     def _cost_aggregation(self) -> Aggregation:
         return self.config.cost_aggregation

@@ -26,6 +26,7 @@ y_r = r + γ(1−term) min_j Q_r^tgt_j(s', a'),  y_c = max(0, c + γ(1−term) a
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import torch
@@ -62,6 +63,36 @@ class PolicyValue:
             heads=self.nets.reward_heads,
         )
         return q.amin(dim=0)
+
+
+class LagrangianPolicyValue:
+    """V_L(s, g) = min_j Q_r_j(s, a, g) − λ · agg_k Q_c_k(s, a, g) at the actor's mean action
+    a = tanh μ_θ(s, g): the reward value of :class:`PolicyValue` minus the current λ times the
+    cost critics' value (``agg`` = the learner's cost aggregation). With Q_r ≤ 0 and Q_c ≥ 0,
+    |V_L| = |V| + λ·V_c, so the subgoal cost ψ = max(|V_L(s, s_g)|, |V_L(s_g, g)|) prices the
+    expected cost on the way to a candidate and on from it. This repo's extension (the paper's
+    subgoal policy reads V only); a :class:`subgoals.ValueFunction`, call it under no_grad."""
+
+    def __init__(
+        self,
+        nets: SACNets,
+        lagrange_lambda: Callable[[], Tensor],
+        cost_aggregation: Aggregation = "min",
+    ) -> None:
+        if nets.cost_heads < 1:
+            raise ValueError("LagrangianPolicyValue needs cost critics (nets.cost_heads >= 1)")
+        self.nets = nets
+        self.lagrange_lambda = lagrange_lambda
+        self.cost_aggregation: Aggregation = cost_aggregation
+
+    def __call__(self, state: Tensor, goal: Tensor) -> Tensor:
+        x = torch.cat((state, goal), dim=-1)
+        mean, _ = self.nets.actor.distribution_params(x)
+        q: Tensor = self.nets.critic(x, torch.tanh(mean), params=self.nets.critic.detached_params())
+        n = self.nets.reward_heads
+        value = q[:n].amin(dim=0)
+        cost = aggregate(q[n:], self.cost_aggregation)
+        return value - self.lagrange_lambda().detach() * cost
 
 
 def subgoal_prior_log_prob(
