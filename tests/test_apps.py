@@ -11,6 +11,7 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any
 
+import numpy as np
 import pytest
 
 APPS = Path(__file__).resolve().parents[1] / "apps"
@@ -247,3 +248,43 @@ def test_lagrangian_flags_reach_the_config() -> None:
         train._overrides(train.Args(algo="sac", cost_limit=5.0), "sac")
     with pytest.raises(ValueError, match="--subgoal-value applies to speis only"):
         train._overrides(train.Args(algo="sac-lag", subgoal_value="lagrangian"), "sac-lag")
+
+
+def _load_benchmark(name: str) -> ModuleType:
+    path = APPS.parent / "benchmarks" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(f"safenav_bench_{name}", path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.mark.parametrize("script", ["diagnose_subgoals", "diagnose_cost_critic"])
+def test_diagnosis_scripts_run_on_a_trained_run(
+    trained, script: str, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:  # type: ignore[no-untyped-def]
+    outcome, _ = trained
+    module = _load_benchmark(script)
+    monkeypatch.setattr(sys, "argv", [script, str(outcome.run_dir), "--max-tasks", "2"])
+    module.main()
+    out = capsys.readouterr().out
+    assert "2 validation tasks" in out
+    if script == "diagnose_subgoals":
+        rows = [line for line in out.splitlines() if line.startswith("| ")]
+        assert len(rows) == 4, out  # header, one row per outcome
+        assert sum(int(r.split(" | ")[1]) for r in rows[1:]) == 2  # every episode counted once
+    else:
+        assert "realised C_0" in out
+    monkeypatch.setattr(sys, "argv", [script, str(outcome.run_dir / "missing")])
+    with pytest.raises(SystemExit):
+        module.main()
+
+
+def test_subgoal_clearance_counts_hazard_and_cost_zone_points() -> None:
+    module = _load_benchmark("diagnose_subgoals")
+    hazards = np.array([[0.0, 0.0], [2.0, 0.0]])
+    points = np.array([[0.1, 0.0], [0.0, 0.45], [1.0, 0.0], [2.0, 0.6]])
+    clear = module._clearance(points, hazards, 0.2)
+    assert clear == pytest.approx([-0.1, 0.25, 0.8, 0.4])
+    assert module._clearance(points, np.zeros((0, 2)), 0.2).tolist() == [np.inf] * 4
