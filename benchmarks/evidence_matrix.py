@@ -7,7 +7,7 @@ Each argument is a run folder written by ``apps/train.py`` (``app.json``, ``eval
 change the learning problem (SPEIS' α, ``+gf``: goal-frame features, ``+cc<c>``: collision
 cost ``c``, ``+λepoch<lr>``: the per-epoch λ rule with that learning rate, ``+λmax<x>``: λ
 capped at ``x``, ``+ψL``: subgoals priced by the Lagrangian value V − λ·V_c, ``+Qc<agg>``: the
-cost heads' aggregation, ``+d<d>λ0<x>``: a non-default cost limit / initial λ).
+cost heads' aggregation, ``+d<d>`` / ``+λ0=<x>``: a non-default cost limit / initial λ).
 Writes, under ``--out``:
 
 * ``<env>.png``: evaluation SR and CR (and λ, for runs that log it) against env steps, one colour
@@ -82,8 +82,10 @@ def load_run(folder: Path) -> Run:
         label += f"+λepoch{config['lambda_lr']:g}"
     elif "lambda_lr" in config and config["lambda_lr"] != 5e-4:  # the authors' per-step rate
         label += f"+λlr{config['lambda_lr']:g}"
-    if config.get("cost_limit", 3.0) != 3.0 or abs(config.get("lambda_init", 0.5) - 0.5) > 1e-9:
-        label += f"+d{config['cost_limit']:g}λ0{config['lambda_init']:.2f}"
+    if config.get("cost_limit", 3.0) != 3.0:
+        label += f"+d{config['cost_limit']:g}"
+    if abs(config.get("lambda_init", 0.5) - 0.5) > 1e-9:
+        label += f"+λ0={config['lambda_init']:.2f}"
     if config.get("lambda_max") is not None:
         label += f"+λmax{config['lambda_max']:g}"
     if config.get("subgoal_value", "reward") != "reward":

@@ -79,9 +79,18 @@ EVALS = [(10_000, 0.30, 0.20), (20_000, 0.80, 0.10), (30_000, 0.60, 0.05), (40_0
 
 def test_labels_name_the_options_that_change_the_problem(tmp_path: Path) -> None:
     run = em.load_run(
-        make_run(tmp_path, "E__speis__seed1__x", EVALS, lambda_max=1.5, cost_aggregation="max")
+        make_run(
+            tmp_path,
+            "E__speis__seed1__x",
+            EVALS,
+            lambda_max=1.5,
+            cost_aggregation="max",
+            cost_limit=20.0,
+            lambda_init=1.3133,
+            subgoal_value="lagrangian",
+        )
     )
-    assert run.label == "speis(α0.05)+λepoch0.1+λmax1.5+Qcmax+cc100"
+    assert run.label == "speis(α0.05)+λepoch0.1+d20+λ0=1.31+λmax1.5+ψL+Qcmax+cc100"
     assert run.seed == 1
     assert run.lambda_values.tolist() == pytest.approx([0.5, 0.6, 0.7, 0.8])
 
