@@ -174,12 +174,21 @@ def plot_env(env: str, runs: list[Run], path: Path) -> None:
     from matplotlib.figure import Figure
 
     with_lambda = any(len(r.lambda_steps) for r in runs)
-    fig = Figure(figsize=(15 if with_lambda else 10, 3.8), dpi=100)
+    n_lines = sum(1 for r in runs if r.eval_rows)
+    legend_rows = (n_lines + 1) // 2
+    legend_h = 0.18 * legend_rows + 0.2  # inches below the axes for the legend
+    fig = Figure(figsize=(15 if with_lambda else 10, 3.8 + legend_h), dpi=100)
     FigureCanvasAgg(fig)
     axes = fig.subplots(1, 3 if with_lambda else 2, sharex=True)
     ax_sr, ax_cr = axes[0], axes[1]
     labels = sorted({r.label for r in runs})
-    colors = {lab: f"C{i}" for i, lab in enumerate(labels)}
+    if len(labels) <= 10:
+        colors: dict[str, object] = {lab: f"C{i}" for i, lab in enumerate(labels)}
+    else:  # distinct colours for up to 20 labels, then they repeat
+        from matplotlib import colormaps
+
+        cmap = colormaps["tab20"]
+        colors = {lab: cmap(i % 20) for i, lab in enumerate(labels)}
     styles = ["-", "--", ":", "-."]
     for r in sorted(runs, key=lambda r: (r.label, r.seed)):
         if not r.eval_rows:
@@ -196,8 +205,10 @@ def plot_env(env: str, runs: list[Run], path: Path) -> None:
         axes[2].set(xlabel="env steps", ylabel="λ", title="Lagrange multiplier λ (training)")
     for ax in axes:
         ax.grid(alpha=0.3)
-    ax_sr.legend(fontsize=7, ncol=2)
-    fig.tight_layout()
+    handles, names = ax_sr.get_legend_handles_labels()
+    frac = legend_h / (3.8 + legend_h)
+    fig.legend(handles, names, loc="lower center", ncol=2, fontsize=7, frameon=False)
+    fig.tight_layout(rect=(0.0, frac, 1.0, 1.0))
     fig.savefig(path)
 
 
