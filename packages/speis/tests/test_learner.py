@@ -208,7 +208,7 @@ def test_lagrangian_subgoal_value_is_the_reward_value_minus_lambda_times_cost(
         cost = q[n:].amax(0) if agg == "max" else q[n:].amin(0)
         got = learner.value_function(batch.obs, batch.goal)
         reward_only = PolicyValue(nets)(batch.obs, batch.goal)
-    assert float(learner.lagrange_value()) == pytest.approx(lam, rel=1e-5)
+    assert float(learner.lagrange.value) == pytest.approx(lam, rel=1e-5)
     assert torch.allclose(got, q[:n].amin(0) - lam * cost, atol=1e-5)
     assert torch.allclose(reward_only, q[:n].amin(0), atol=1e-6)
 

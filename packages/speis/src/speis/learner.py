@@ -71,10 +71,10 @@ class SPEIS(SACLag):
         self.subgoal_trainer = SubgoalTrainer.create(
             dims.obs_dim, cfg.subgoal, seed=sub_seed, device=self.device
         )
-        self.value_function: PolicyValue | LagrangianPolicyValue
+        self.value_function: PolicyValue
         if cfg.subgoal_value == "lagrangian":
             self.value_function = LagrangianPolicyValue(
-                self.nets, self.lagrange_value, cfg.cost_aggregation
+                self.nets, lambda: self.lagrange.value.to(self.device), cfg.cost_aggregation
             )
         else:
             self.value_function = PolicyValue(self.nets)
@@ -94,11 +94,6 @@ class SPEIS(SACLag):
 
     def _lambda(self) -> Tensor | None:
         return self.lagrange.value.to(self.device) if self.config.safety else None
-
-    def lagrange_value(self) -> Tensor:
-        """The current λ on the learner's device (0 for SPEIS-noSAFETY)."""
-        lam = self._lambda()
-        return torch.zeros((), device=self.device) if lam is None else lam
 
     def _cost_aggregation(self) -> Aggregation:
         return self.config.cost_aggregation

@@ -54,18 +54,20 @@ class PolicyValue:
         self.nets = nets
 
     def __call__(self, state: Tensor, goal: Tensor) -> Tensor:
+        return self.critic_at_mean(state, goal, self.nets.reward_heads).amin(dim=0)
+
+    def critic_at_mean(self, state: Tensor, goal: Tensor, heads: int | None = None) -> Tensor:
+        """The first ``heads`` critic heads (None: all) at (s ‖ g, tanh μ_θ(s, g)), ``(heads, B)``,
+        with detached critic weights."""
         x = torch.cat((state, goal), dim=-1)
         mean, _ = self.nets.actor.distribution_params(x)
         q: Tensor = self.nets.critic(
-            x,
-            torch.tanh(mean),
-            params=self.nets.critic.detached_params(),
-            heads=self.nets.reward_heads,
+            x, torch.tanh(mean), params=self.nets.critic.detached_params(), heads=heads
         )
-        return q.amin(dim=0)
+        return q
 
 
-class LagrangianPolicyValue:
+class LagrangianPolicyValue(PolicyValue):
     """V_L(s, g) = min_j Q_r_j(s, a, g) − λ · agg_k Q_c_k(s, a, g) at the actor's mean action
     a = tanh μ_θ(s, g): the reward value of :class:`PolicyValue` minus the current λ times the
     cost critics' value (``agg`` = the learner's cost aggregation). With Q_r ≤ 0 and Q_c ≥ 0,
@@ -81,14 +83,12 @@ class LagrangianPolicyValue:
     ) -> None:
         if nets.cost_heads < 1:
             raise ValueError("LagrangianPolicyValue needs cost critics (nets.cost_heads >= 1)")
-        self.nets = nets
+        super().__init__(nets)
         self.lagrange_lambda = lagrange_lambda
         self.cost_aggregation: Aggregation = cost_aggregation
 
     def __call__(self, state: Tensor, goal: Tensor) -> Tensor:
-        x = torch.cat((state, goal), dim=-1)
-        mean, _ = self.nets.actor.distribution_params(x)
-        q: Tensor = self.nets.critic(x, torch.tanh(mean), params=self.nets.critic.detached_params())
+        q = self.critic_at_mean(state, goal)  # reward and cost heads in one pass
         n = self.nets.reward_heads
         value = q[:n].amin(dim=0)
         cost = aggregate(q[n:], self.cost_aggregation)
