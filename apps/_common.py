@@ -235,14 +235,16 @@ def check_env_matches(learner: SAC, env: gym.Env[Any, Any], env_id: str) -> None
 # ------------------------------------------------------------------ evaluation helpers
 @dataclasses.dataclass
 class TimedPolicy:
-    """The deterministic policy, timing every call (per-action inference latency)."""
+    """The learner's policy (deterministic by default), timing every call (per-action inference
+    latency). Stochastic actions draw from the learner's own generator."""
 
     learner: SAC
+    deterministic: bool = True
     times: list[float] = dataclasses.field(default_factory=list)
 
     def __call__(self, state: np.ndarray, goal: np.ndarray) -> np.ndarray:
         t0 = time.perf_counter()
-        action = self.learner.act(state, goal, deterministic=True)
+        action = self.learner.act(state, goal, deterministic=self.deterministic)
         self.times.append(time.perf_counter() - t0)
         return action
 
@@ -251,10 +253,15 @@ class TimedPolicy:
 
 
 def evaluate_learner(
-    learner: SAC, env: gym.Env[Any, Any], *, max_tasks: int | None, seed: int = 10_000
+    learner: SAC,
+    env: gym.Env[Any, Any],
+    *,
+    max_tasks: int | None,
+    seed: int = 10_000,
+    deterministic: bool = True,
 ) -> tuple[EvalResult, float]:
     """safe-sac's evaluation on the env's validation tasks; also the median ms per action."""
-    policy = TimedPolicy(learner)
+    policy = TimedPolicy(learner, deterministic=deterministic)
     result = evaluate(policy, env, seed=seed, max_tasks=max_tasks)
     return result, policy.median_ms()
 
@@ -274,9 +281,10 @@ def metrics_table(rows: list[tuple[str, EvalResult, float | None]]) -> str:
 
 
 def rollout(
-    learner: SAC, env: gym.Env[Any, Any], task: Any, seed: int
+    learner: SAC, env: gym.Env[Any, Any], task: Any, seed: int, deterministic: bool = True
 ) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
-    """One deterministic episode on ``task``: states (T+1, d), the goal (d,), the last info."""
+    """One episode on ``task`` (deterministic policy unless told otherwise): states (T+1, d),
+    the goal (d,), the last info."""
     layout = ObsLayout.from_space(env.observation_space)
     scaler = ActionScaler.from_space(env.action_space)
     obs, info = env.reset(seed=seed, options={"task": task})
@@ -284,7 +292,7 @@ def rollout(
     goal = layout.split(obs)[1][0]
     while True:
         state, g = layout.split(obs)
-        action = learner.act(state, g, deterministic=True)[0]
+        action = learner.act(state, g, deterministic=deterministic)[0]
         obs, _, terminated, truncated, info = env.step(scaler.to_env(action))
         states.append(layout.split(obs)[0][0])
         if terminated or truncated:

@@ -55,6 +55,9 @@ class Args:
     """Output folder (default: <run>/eval/<time>/, or ./eval-<time>/ for a bare checkpoint)."""
     seed: int = 10_000
     """Episode k resets with seed + k (the trainer's evaluation seed)."""
+    stochastic: bool = False
+    """Sample actions from the policy instead of taking its mean (the trainer evaluates the
+    mean); the samples come from the learner's generator, seeded with --seed."""
 
 
 @dataclass(frozen=True)
@@ -83,7 +86,12 @@ def run(args: Args, print_fn: Any = print) -> EvalOutcome:
         raise ValueError(f"{str(stem)!r} is not inside a run folder: pass --env <id>")
     env = gym.make(env_id)
     check_env_matches(learner, env, env_id)
-    result, ms = evaluate_learner(learner, env, max_tasks=args.max_tasks, seed=args.seed)
+    deterministic = not args.stochastic
+    if args.stochastic:
+        learner.generator.manual_seed(args.seed)
+    result, ms = evaluate_learner(
+        learner, env, max_tasks=args.max_tasks, seed=args.seed, deterministic=deterministic
+    )
     stamp = datetime.now(UTC).strftime("%Y%m%d-%H%M%S")
     if args.out is not None:
         out = Path(args.out)
@@ -92,13 +100,16 @@ def run(args: Args, print_fn: Any = print) -> EvalOutcome:
     else:
         out = Path(f"eval-{stamp}")
     out.mkdir(parents=True, exist_ok=True)
-    name = f"{learner.algo} ({stem.parent.name})"
+    mode = "deterministic" if deterministic else "stochastic"
+    name = f"{learner.algo} ({stem.parent.name}{', stochastic' if args.stochastic else ''})"
     table = metrics_table([(name, result, ms)])
     unwrapped: Any = env.unwrapped
     tasks = unwrapped.validation_tasks()
     plots = []
     for k in range(min(args.plots, len(tasks))):
-        states, goal, info = rollout(learner, env, tasks[k], seed=args.seed + k)
+        states, goal, info = rollout(
+            learner, env, tasks[k], seed=args.seed + k, deterministic=deterministic
+        )
         outcome = (
             "success"
             if info.get("is_success")
@@ -117,7 +128,7 @@ def run(args: Args, print_fn: Any = print) -> EvalOutcome:
     md = out / "results.md"
     md.write_text(
         f"# Evaluation of `{stem}`\n\nenv `{env_id}`, {result.episodes} validation tasks, "
-        f"deterministic policy; inference = median wall time of one `act` call (1 obs, "
+        f"{mode} policy; inference = median wall time of one `act` call (1 obs, "
         f"1 torch thread).\n\n{table}"
     )
     print_fn(table)

@@ -103,6 +103,36 @@ def test_eval_on_the_run_writes_table_and_plots(trained, tmp_path: Path) -> None
     assert 0.0 < result.inference_ms < 100.0
 
 
+def test_stochastic_eval_samples_is_seeded_and_labelled(trained, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    import gymnasium as gym
+
+    outcome, _ = trained
+    _, stem = common.resolve_checkpoint(outcome.run_dir)
+    learner = common.load_learner(stem)
+    obs = np.zeros((1, learner.dims.obs_dim), np.float32)
+    goal = np.ones((1, learner.dims.goal_dim), np.float32)
+    mean = common.TimedPolicy(learner)(obs, goal)
+    sampled = common.TimedPolicy(learner, deterministic=False)(obs, goal)
+    assert np.array_equal(mean, common.TimedPolicy(learner)(obs, goal))
+    assert not np.allclose(mean, sampled)
+
+    def seeded_run() -> Any:
+        learner = common.load_learner(stem)
+        learner.generator.manual_seed(7)
+        env = gym.make(ENV)
+        return common.evaluate_learner(learner, env, max_tasks=2, seed=7, deterministic=False)[0]
+
+    assert seeded_run() == seeded_run()
+    result = evaluate.run(
+        evaluate.Args(
+            path=str(outcome.run_dir), max_tasks=2, plots=1, out=str(tmp_path), stochastic=True
+        ),
+        print_fn=lambda _: None,
+    )
+    text = result.markdown.read_text()
+    assert "stochastic policy" in text and ", stochastic)" in text
+
+
 def test_bad_names_list_the_valid_ones(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="valid: speis, speis-nosafety, sac, sac-lag"):
         train.run(train.Args(algo="ppo", out=str(tmp_path)))
