@@ -86,6 +86,10 @@ class Args:
     subgoal_value: str | None = None
     """SPEIS: the value the subgoal cost ψ reads: 'reward' (paper, default) or 'lagrangian'
     (V − λ·V_c: subgoals priced by their cost too; this repo's extension, see the speis README)."""
+    entropy_target: float | None = None
+    """SPEIS / SPEIS-noSAFETY: an entropy floor next to the KL, with β learned towards this target
+    entropy (SAC's rule; -2 = -action_dim is SAC's usual target). None: none (paper). This repo's
+    extension, see the speis README."""
     actor_lr: float | None = 3e-4
     """Actor learning rate for every algo (3e-4: learned faster than the SPEIS authors' 1e-4 at
     this repo's CPU budgets, see docs/RESULTS.md; None: the preset's / SAC's own value)."""
@@ -142,6 +146,13 @@ def _overrides(args: Args, cls_name: str) -> dict[str, Any]:
         if not cls_name.startswith("speis"):
             raise ValueError("--prior-samples applies to speis / speis-nosafety only")
         out["prior_samples"] = args.prior_samples
+    if args.entropy_target is not None:
+        if not cls_name.startswith("speis"):
+            raise ValueError(
+                "--entropy-target applies to speis / speis-nosafety only (sac / sac-lag have an "
+                "entropy term already: --alpha)"
+            )
+        out["entropy_target"] = args.entropy_target
     if args.subgoal_value is not None:
         if cls_name != "speis":
             raise ValueError("--subgoal-value applies to speis only (it needs the cost critics)")

@@ -278,6 +278,13 @@ def test_lagrangian_flags_reach_the_config() -> None:
         train._overrides(train.Args(algo="sac", cost_limit=5.0), "sac")
     with pytest.raises(ValueError, match="--subgoal-value applies to speis only"):
         train._overrides(train.Args(algo="sac-lag", subgoal_value="lagrangian"), "sac-lag")
+    with pytest.raises(ValueError, match="--entropy-target applies to speis / speis-nosafety"):
+        train._overrides(train.Args(algo="sac", entropy_target=-2.0), "sac")
+    floor = train._overrides(train.Args(entropy_target=-2.0), "speis-nosafety")
+    _, config, _ = common.build_config(
+        "speis-nosafety", args.env, preset=None, overrides=floor, subgoal_overrides={}
+    )
+    assert config.entropy_target == -2.0  # type: ignore[attr-defined]
 
 
 def _load_benchmark(name: str) -> ModuleType:

@@ -19,7 +19,9 @@ from speis import (
     SPEIS,
     LagrangianPolicyValue,
     PolicyValue,
+    SPEISActorLoss,
     SPEISConfig,
+    compute_actor_loss,
     family_of_env,
     get_preset,
 )
@@ -227,3 +229,64 @@ def test_lagrangian_subgoal_value_trains_round_trips_and_needs_safety(tmp_path) 
         small_config(subgoal_value="lagrangian", safety=False)
     with pytest.raises(ValueError, match="subgoal_value must be"):
         small_config(subgoal_value="cost")
+
+
+@given(beta=st.floats(0.01, 2.0), seed=st.integers(0, 50))
+def test_entropy_floor_adds_beta_times_log_pi_to_the_actor_objective(
+    beta: float, seed: int
+) -> None:
+    learner = make_learner(seed=seed)
+    batch = hand_batch(6, 5, 2, seed=seed)
+    subgoals = torch.randn((3, 6, 5), generator=torch.Generator().manual_seed(seed))
+
+    def loss(coef: torch.Tensor | None) -> SPEISActorLoss:
+        return compute_actor_loss(
+            learner.nets,
+            learner.target_actor,
+            batch.obs,
+            batch.goal,
+            subgoals,
+            alpha=0.05,
+            generator=torch.Generator().manual_seed(7),
+            entropy_coef=coef,
+        )
+
+    plain, floored = loss(None), loss(torch.tensor(beta))
+    # same noise, so the same actions and log π: the objectives differ by exactly β·E[log π]
+    assert float(floored.log_prob) == float(plain.log_prob)
+    assert float((floored.actor - plain.actor).detach()) == pytest.approx(
+        beta * float(plain.log_prob), rel=1e-4, abs=1e-5
+    )
+
+
+@pytest.mark.parametrize(("target", "grows"), [(50.0, True), (-50.0, False)])
+def test_entropy_coefficient_follows_sacs_rule_and_round_trips(  # type: ignore[no-untyped-def]
+    tmp_path, target: float, grows: bool
+) -> None:
+    """β grows while the entropy is under the target, shrinks while it is over it."""
+    learner = make_learner(entropy_target=target, entropy_lr=0.05)
+    assert learner.entropy_coef is not None
+    before = float(learner.entropy_coef)
+    metrics: dict[str, float] = {}
+    for i in range(5):
+        metrics = learner.update(hand_batch(8, 5, 2, seed=i))
+    after = float(learner.entropy_coef)
+    assert (after > before) if grows else (after < before)
+    assert metrics["train/entropy_coef"] == pytest.approx(after, rel=1e-6)
+    learner.save(tmp_path / "ck")
+    loaded = SPEIS.load(tmp_path / "ck")
+    assert loaded.entropy_coef is not None and float(loaded.entropy_coef) == after
+    batch = hand_batch(8, 5, 2, seed=99)
+    assert learner.update(batch) == loaded.update(batch)
+
+
+def test_entropy_floor_is_off_by_default_and_validated() -> None:
+    learner = make_learner()
+    assert learner.entropy_coef is None and "entropy" not in learner._optimizers()
+    assert "train/entropy_coef" not in learner.update(hand_batch(8, 5, 2))
+    with pytest.raises(ValueError, match="entropy_target must be"):
+        small_config(entropy_target=math.inf)
+    with pytest.raises(ValueError, match="entropy_coef_init must be"):
+        small_config(entropy_target=-2.0, entropy_coef_init=0.0)
+    with pytest.raises(ValueError, match="entropy_lr must be"):
+        small_config(entropy_target=-2.0, entropy_lr=-1.0)

@@ -77,6 +77,16 @@ class SPEISConfig(SACLagConfig):
     V(s, g) − λ·V_c(s, g) with the cost critics' ``cost_aggregation`` at the actor's mean action,
     so candidates whose way there or onwards costs more are penalised by the current λ.
     'lagrangian' needs ``safety=True``."""
+    entropy_target: float | None = None
+    """None (paper, authors): no entropy term, the KL to the prior replaces it. A float (this
+    repo's extension): an entropy floor next to the KL. The actor also minimises β·log π, and
+    β = exp(log β) follows SAC's temperature rule towards this target entropy (β grows while the
+    batch's entropy −E[log π] is below it, shrinks towards 0 above it). SAC's usual target is
+    −action_dim."""
+    entropy_coef_init: float = 0.05
+    """β at the start (only with ``entropy_target``)."""
+    entropy_lr: float = 3e-4
+    """Adam learning rate of log β (only with ``entropy_target``)."""
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -103,6 +113,14 @@ class SPEISConfig(SACLagConfig):
             raise ValueError(
                 "subgoal_value='lagrangian' needs safety=True (SPEIS-noSAFETY has no cost critics)"
             )
+        if self.entropy_target is not None and not math.isfinite(self.entropy_target):
+            raise ValueError(
+                f"entropy_target must be None or a finite float, got {self.entropy_target!r}"
+            )
+        for name in ("entropy_coef_init", "entropy_lr"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a finite float > 0, got {value!r}")
         if not isinstance(self.subgoal, SubgoalConfig):
             raise ValueError(f"subgoal must be a SubgoalConfig, got {type(self.subgoal).__name__}")
 

@@ -8,6 +8,7 @@ is the same code path.
 from __future__ import annotations
 
 import copy
+import math
 from typing import Any, ClassVar
 
 import torch
@@ -82,6 +83,20 @@ class SPEIS(SACLag):
             batch_size=int(cfg.batch_size), state_samples=int(cfg.batch_size)
         )
         self._alpha_value = float(cfg.alpha)
+        # Entropy floor (this repo's extension; off by default): log β and its optimizer exist
+        # only when configured, so default checkpoints keep their layout.
+        self.log_entropy_coef: torch.nn.Parameter | None = None
+        self.entropy_optimizer: torch.optim.Optimizer | None = None
+        if cfg.entropy_target is not None:
+            self.log_entropy_coef = torch.nn.Parameter(
+                torch.tensor(math.log(cfg.entropy_coef_init), device=self.device)
+            )
+            self.entropy_optimizer = torch.optim.Adam([self.log_entropy_coef], lr=cfg.entropy_lr)
+
+    @property
+    def entropy_coef(self) -> Tensor | None:
+        """β of the entropy floor (a detached scalar), None when ``entropy_target`` is None."""
+        return None if self.log_entropy_coef is None else self.log_entropy_coef.detach().exp()
 
     @property
     def subgoal_policy(self) -> torch.nn.Module:
@@ -154,10 +169,18 @@ class SPEIS(SACLag):
             lagrange_lambda=self._lambda(),
             cost_aggregation=cfg.cost_aggregation,
             generator=self.generator,
+            entropy_coef=self.entropy_coef,
         )
         self.actor_optimizer.zero_grad(set_to_none=True)
         actor.actor.backward()  # type: ignore[no-untyped-call]
         self.actor_optimizer.step()
+        if self.log_entropy_coef is not None and self.entropy_optimizer is not None:
+            # SAC's temperature rule: β grows while the entropy −E[log π] is under the target.
+            target = float(cfg.entropy_target)  # type: ignore[arg-type]
+            coef_loss = -self.log_entropy_coef * (actor.log_prob + target)
+            self.entropy_optimizer.zero_grad(set_to_none=True)
+            coef_loss.backward()  # type: ignore[no-untyped-call]
+            self.entropy_optimizer.step()
         polyak_update(
             self.nets.target_critic.flat_params(), self.nets.critic.flat_params(), cfg.tau
         )
@@ -187,17 +210,28 @@ class SPEIS(SACLag):
         if critic.cost_critic is not None and actor.q_cost is not None:
             names += ["train/cost_critic_loss", "train/q_cost", "train/lambda"]
             values += [critic.cost_critic.detach(), actor.q_cost, self.lagrange.value]
+        if self.entropy_coef is not None:
+            names.append("train/entropy_coef")
+            values.append(self.entropy_coef)
         numbers = torch.stack([v.reshape(()).float().cpu() for v in values]).tolist()
         metrics.update(zip(names, numbers, strict=True))
         return metrics
 
     # ------------------------------------------------------------------ persistence
+    def _optimizers(self) -> dict[str, torch.optim.Optimizer]:
+        out = super()._optimizers()
+        if self.entropy_optimizer is not None:
+            out["entropy"] = self.entropy_optimizer
+        return out
+
     def state_dict(self) -> tuple[dict[str, Tensor], dict[str, Any]]:
         if self.config.safety:
             tensors, meta = super().state_dict()
         else:  # no λ: the checkpoint holds no multiplier state at all
             tensors, meta = SAC.state_dict(self)
         tensors.update(module_tensors(self.target_actor, "target_actor."))
+        if self.log_entropy_coef is not None:
+            tensors["entropy.log_coef"] = self.log_entropy_coef.detach().clone()
         for key, value in self.subgoal_trainer.state_dict().items():
             tensors[f"subgoal.{key}"] = value
         meta["subgoal_trainer"] = {"num_updates": self.subgoal_trainer.num_updates}
@@ -214,6 +248,12 @@ class SPEIS(SACLag):
         else:
             SAC.load_state_dict(self, tensors, meta)
         load_module_tensors(self.target_actor, tensors, "target_actor.")
+        if self.log_entropy_coef is not None:
+            coef = tensors.get("entropy.log_coef")
+            if coef is None or tuple(coef.shape) != ():
+                raise ValueError("checkpoint has no scalar 'entropy.log_coef' (entropy_target set)")
+            with torch.no_grad():
+                self.log_entropy_coef.copy_(coef)
         sub = {k[len("subgoal.") :]: v for k, v in tensors.items() if k.startswith("subgoal.")}
         if not sub:
             raise ValueError("checkpoint has no 'subgoal.*' tensors (not a SPEIS checkpoint?)")

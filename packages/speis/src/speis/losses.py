@@ -144,11 +144,13 @@ def compute_actor_loss(
     lagrange_lambda: Tensor | None = None,
     cost_aggregation: Aggregation = "min",
     generator: torch.Generator | None = None,
+    entropy_coef: Tensor | None = None,
 ) -> SPEISActorLoss:
     """Paper Eq. ``safe_policy_improvement`` on one batch (pure apart from ``generator``).
 
     ``subgoals`` (K, B, d) are draws from π^H(·|s,g), treated as data. The critic is seen through
-    detached weights, so only the actor receives gradients."""
+    detached weights, so only the actor receives gradients. ``entropy_coef`` β (this repo's
+    entropy floor, off when None) adds β·log π to the objective, a constant like λ."""
     if lagrange_lambda is not None and nets.cost_heads == 0:
         raise ValueError("lagrange_lambda needs cost critics (nets.cost_heads > 0)")
     x = torch.cat((obs, goal), dim=-1)
@@ -168,6 +170,8 @@ def compute_actor_loss(
         q_cost_mean = q_cost.detach().mean()
         if lagrange_lambda is not None:
             objective = objective + lagrange_lambda.detach() * q_cost
+    if entropy_coef is not None:
+        objective = objective + entropy_coef.detach() * log_pi
     return SPEISActorLoss(
         actor=objective.mean(),
         kl=kl.detach().mean(),
