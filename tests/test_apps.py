@@ -325,3 +325,36 @@ def test_subgoal_clearance_counts_hazard_and_cost_zone_points() -> None:
     clear = module._clearance(points, hazards, 0.2)
     assert clear == pytest.approx([-0.1, 0.25, 0.8, 0.4])
     assert module._clearance(points, np.zeros((0, 2)), 0.2).tolist() == [np.inf] * 4
+
+
+def test_stall_diagnosis_measures_the_prior_distance_and_the_action_gap(trained) -> None:  # type: ignore[no-untyped-def]
+    """A fresh target actor equals the actor, so with every subgoal = the goal the actor's mean
+    is a prior component (distance 0); a shifted component is as far as the shift says."""
+    import torch
+
+    module = _load_benchmark("diagnose_subgoals")
+    outcome, _ = trained
+    _, stem = common.resolve_checkpoint(outcome.run_dir)
+    learner = common.load_learner(stem)
+    learner.target_actor.load_state_dict(learner.nets.actor.state_dict())
+    d = learner.dims.obs_dim
+    rng = np.random.default_rng(0)
+    state = rng.normal(size=(1, d)).astype(np.float32)
+    goal = rng.normal(size=(1, d)).astype(np.float32)
+    policy = learner.subgoal_trainer.policy
+    policy.sample = lambda s, g, k, gen: g.expand(k, *g.shape)  # type: ignore[method-assign]
+    gen = torch.Generator().manual_seed(0)
+    gap, std, nearest = module._critic_and_prior(learner, state, goal, gen)
+    assert nearest == pytest.approx(0.0, abs=1e-5)
+    x = torch.as_tensor(np.concatenate([state, goal], axis=1))
+    with torch.no_grad():
+        _, log_std = learner.nets.actor.distribution_params(x)
+    assert std == pytest.approx(float(log_std.exp().mean()), rel=1e-5)
+    assert np.isfinite(gap) and gap >= 0.0
+    # shift the target actor's mean by one of the actor's stds in every dimension (its std is
+    # the actor's too): the mean-half of its last layer's bias
+    a = learner.dims.action_dim
+    with torch.no_grad():
+        learner.target_actor.net.biases[-1][:a] += log_std.exp()[0]
+    _, _, shifted = module._critic_and_prior(learner, state, goal, gen)
+    assert shifted == pytest.approx(1.0, rel=1e-4)
