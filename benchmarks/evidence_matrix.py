@@ -6,7 +6,8 @@ Each argument is a run folder written by ``apps/train.py`` (``app.json``, ``eval
 ``progress.csv``). Runs are grouped by env and by a label made of the algo and the options that
 change the learning problem (SPEIS' α, ``+gf``: goal-frame features, ``+cc<c>``: collision
 cost ``c``, ``+λepoch<lr>``: the per-epoch λ rule with that learning rate, ``+λmax<x>``: λ
-capped at ``x``, ``+ψL``: subgoals priced by the Lagrangian value V − λ·V_c, ``+Qc<agg>``: the
+capped at ``x``, ``+ψL``: subgoals priced by the Lagrangian value V − λ·V_c, ``+H<h>``: SPEIS'
+entropy floor with target entropy ``h``, ``+Qc<agg>``: the
 cost heads' aggregation, ``+d<d>`` / ``+λ0=<x>``: a non-default cost limit / initial λ).
 Writes, under ``--out``:
 
@@ -90,6 +91,8 @@ def load_run(folder: Path) -> Run:
         label += f"+λmax{config['lambda_max']:g}"
     if config.get("subgoal_value", "reward") != "reward":
         label += "+ψL"  # subgoal cost ψ from the Lagrangian value V − λ·V_c
+    if config.get("entropy_target") is not None:
+        label += f"+H{config['entropy_target']:g}"  # SPEIS' entropy floor
     if config.get("cost_aggregation", "min") != "min":
         label += f"+Qc{config['cost_aggregation']}"
     cc = meta.get("trainer_overrides", {}).get("collision_cost")
