@@ -19,9 +19,7 @@ from speis import (
     SPEIS,
     LagrangianPolicyValue,
     PolicyValue,
-    SPEISActorLoss,
     SPEISConfig,
-    compute_actor_loss,
     family_of_env,
     get_preset,
 )
@@ -229,34 +227,6 @@ def test_lagrangian_subgoal_value_trains_round_trips_and_needs_safety(tmp_path) 
         small_config(subgoal_value="lagrangian", safety=False)
     with pytest.raises(ValueError, match="subgoal_value must be"):
         small_config(subgoal_value="cost")
-
-
-@given(beta=st.floats(0.01, 2.0), seed=st.integers(0, 50))
-def test_entropy_floor_adds_beta_times_log_pi_to_the_actor_objective(
-    beta: float, seed: int
-) -> None:
-    learner = make_learner(seed=seed)
-    batch = hand_batch(6, 5, 2, seed=seed)
-    subgoals = torch.randn((3, 6, 5), generator=torch.Generator().manual_seed(seed))
-
-    def loss(coef: torch.Tensor | None) -> SPEISActorLoss:
-        return compute_actor_loss(
-            learner.nets,
-            learner.target_actor,
-            batch.obs,
-            batch.goal,
-            subgoals,
-            alpha=0.05,
-            generator=torch.Generator().manual_seed(7),
-            entropy_coef=coef,
-        )
-
-    plain, floored = loss(None), loss(torch.tensor(beta))
-    # same noise, so the same actions and log π: the objectives differ by exactly β·E[log π]
-    assert float(floored.log_prob) == float(plain.log_prob)
-    assert float((floored.actor - plain.actor).detach()) == pytest.approx(
-        beta * float(plain.log_prob), rel=1e-4, abs=1e-5
-    )
 
 
 @pytest.mark.parametrize(("target", "grows"), [(50.0, True), (-50.0, False)])

@@ -110,12 +110,13 @@ def test_prior_rejects_misshaped_subgoals() -> None:
 
 
 def test_actor_loss_is_alpha_kl_minus_q_plus_lambda_qc() -> None:
-    """Same noise: loss(α, λ) − loss(0, 0) = α·KL + λ·Q_c (the terms of Eq. safe_policy_improvement)."""
+    """Same noise: loss(α, λ) − loss(0, 0) = α·KL + λ·Q_c (the terms of Eq. safe_policy_improvement),
+    and the entropy floor adds β·E[log π]."""
     learner = make_learner(4, 2)
     batch = hand_batch(32, 4, 2)
     subgoals = torch.randn(3, 32, 4, generator=torch.Generator().manual_seed(2))
 
-    def run(alpha: float, lam: float | None):  # type: ignore[no-untyped-def]
+    def run(alpha: float, lam: float | None, beta: float | None = None):  # type: ignore[no-untyped-def]
         return compute_actor_loss(
             learner.nets,
             learner.target_actor,
@@ -125,9 +126,15 @@ def test_actor_loss_is_alpha_kl_minus_q_plus_lambda_qc() -> None:
             alpha=alpha,
             lagrange_lambda=None if lam is None else torch.tensor(lam),
             generator=torch.Generator().manual_seed(7),
+            entropy_coef=None if beta is None else torch.tensor(beta),
         )
 
     base, full = run(0.0, None), run(0.7, 2.0)
+    floored = run(0.7, 2.0, 0.3)
+    assert float(floored.log_prob) == float(full.log_prob)  # same noise, same actions
+    assert float(floored.actor.detach()) == pytest.approx(
+        float(full.actor.detach()) + 0.3 * float(full.log_prob), rel=1e-5, abs=1e-5
+    )
     assert base.q_cost is not None
     expected = float(base.actor.detach()) + 0.7 * float(base.kl) + 2.0 * float(base.q_cost)
     assert float(full.actor.detach()) == pytest.approx(expected, rel=1e-5, abs=1e-5)
