@@ -20,45 +20,30 @@ import argparse
 import sys
 from pathlib import Path
 
-import gymnasium as gym
 import numpy as np
 import torch
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "apps"))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _common import check_env_matches, load_learner, read_app_meta, resolve_checkpoint
+import _diagnosis
 
-import safenav_envs  # noqa: F401  (registers the ids)
 from safe_sac import aggregate
 from safe_sac.evaluation import ActionScaler, ObsLayout
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("checkpoint", help="run folder, checkpoints/step_* folder or learner stem")
-    parser.add_argument("--max-tasks", type=int, default=None, help="first N validation tasks")
-    parser.add_argument("--seed", type=int, default=10_000, help="reset seed of task 0")
-    args = parser.parse_args()
-    torch.set_num_threads(1)
-    try:
-        report(args)
-    except ValueError as err:  # missing / foreign / corrupt checkpoint, env mismatch
-        raise SystemExit(f"error: {err}") from err
+    _diagnosis.run(_diagnosis.parser(__doc__).parse_args(), report)
 
 
 def report(args: argparse.Namespace) -> None:
-    run_dir, stem = resolve_checkpoint(args.checkpoint)
-    if run_dir is None:
-        raise SystemExit(f"{args.checkpoint}: no run folder (app.json) above the checkpoint")
-    meta = read_app_meta(run_dir)
-    learner = load_learner(stem)
+    trained = _diagnosis.open_run(args.checkpoint)
+    run_dir, meta, stem = trained.run_dir, trained.meta, trained.stem
+    learner, env = trained.learner, trained.env
     cfg = learner.config
     heads = learner.nets.cost_heads
     if heads == 0:
         raise SystemExit(f"{stem}: the learner has no cost critic ({meta['algo']})")
     collision_cost = meta.get("trainer_overrides", {}).get("collision_cost")
-    env = gym.make(meta["env"])
-    check_env_matches(learner, env, meta["env"])
     layout = ObsLayout.from_space(env.observation_space)
     scaler = ActionScaler.from_space(env.action_space)
     tasks = list(env.unwrapped.validation_tasks())  # type: ignore[attr-defined]

@@ -36,25 +36,20 @@ from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 import torch
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "apps"))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _common import check_env_matches, load_learner, read_app_meta, resolve_checkpoint
+import _diagnosis
 
-import safenav_envs  # noqa: F401  (registers the ids)
 from safe_sac import aggregate
 from safe_sac.evaluation import ActionScaler, ObsLayout
 from speis import SPEIS
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("checkpoint", help="run folder, checkpoints/step_* folder or learner stem")
-    parser.add_argument("--max-tasks", type=int, default=None, help="first N validation tasks")
-    parser.add_argument("--seed", type=int, default=10_000, help="reset seed of task 0")
+    parser = _diagnosis.parser(__doc__)
     parser.add_argument("--every", type=int, default=10, help="read a subgoal every N steps")
     parser.add_argument("--stall-steps", type=int, default=100)
     parser.add_argument("--stall-distance", type=float, default=0.1, help="metres")
@@ -62,13 +57,7 @@ def main() -> None:
     for name in ("every", "stall_steps"):
         if getattr(args, name) < 1:
             raise SystemExit(f"--{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
-    if args.max_tasks is not None and args.max_tasks < 1:
-        raise SystemExit(f"--max-tasks must be >= 1, got {args.max_tasks}")
-    torch.set_num_threads(1)
-    try:
-        report(args)
-    except ValueError as err:  # missing / foreign / corrupt checkpoint, env mismatch
-        raise SystemExit(f"error: {err}") from err
+    _diagnosis.run(args, report)
 
 
 def _clearance(points: np.ndarray, hazards: np.ndarray, radius: float) -> np.ndarray:
@@ -120,15 +109,10 @@ def _critic_and_prior(
 
 
 def report(args: argparse.Namespace) -> None:
-    run_dir, stem = resolve_checkpoint(args.checkpoint)
-    if run_dir is None:
-        raise SystemExit(f"{args.checkpoint}: no run folder (app.json) above the checkpoint")
-    meta = read_app_meta(run_dir)
-    learner = load_learner(stem)
+    trained = _diagnosis.open_run(args.checkpoint)
+    meta, stem, learner, env = trained.meta, trained.stem, trained.learner, trained.env
     if not isinstance(learner, SPEIS):
         raise SystemExit(f"{stem}: not a SPEIS learner ({meta['algo']}): it has no subgoals")
-    env = gym.make(meta["env"])
-    check_env_matches(learner, env, meta["env"])
     u: Any = env.unwrapped
     if not (hasattr(u, "layout") and hasattr(u, "task")):
         raise SystemExit(f"{meta['env']}: not a Safety-Gym style Goal task (no hazards to check)")
