@@ -20,10 +20,20 @@ components, K = the learner's ``prior_samples``), and the script reports
 min_k ‖(μ − m_k)/σ_k‖ / √dim(A), in standard deviations. A mean between the components of a
 two-sided prior (pass a hazard left or right) is far from all of them.
 
+For 2-D actions it also tests that two-sided prior directly. The prior's density before the
+tanh squashing, mean_k N(u; m_k, σ_k) (a squashed wide Gaussian alone piles up at ±1 and would
+look two-sided), is evaluated at u = atanh a on a 21 × 21 grid of actions a in [−0.95, 0.95]²:
+*prior modes* counts the grid points that are local maxima over their 8 neighbours and hold at
+least 10% of the grid's largest density (1 = one-sided, ≥ 2 = the prior offers several ways),
+and *prior density at the actor's action* is the prior's density at tanh μ relative to its
+largest value on the grid (1: the actor picked a prior mode; near 0: it sits in a trough of
+the prior, between its modes or away from all of them).
+
 Printed per outcome (success / collision / timeout): episodes, the fraction of subgoal means in
 a hazard and in a cost zone, the fraction of episodes that stalled, the mean cost per episode,
-the mean action gap, the mean actor std and the actor mean's distance to the nearest prior
-component. A subgoal policy that ignores cost shows many
+the mean action gap, the mean actor std, the actor mean's distance to the nearest prior
+component, the fraction of read points with a multi-modal prior and the mean relative prior
+density at the actor's action. A subgoal policy that ignores cost shows many
 subgoals in hazards; a policy stopped by λ·Q_c in front of them shows stalled timeouts; a small
 action gap where it stalls means the critics give the actor almost no gradient there.
 """
@@ -70,13 +80,43 @@ def _clearance(points: np.ndarray, hazards: np.ndarray, radius: float) -> np.nda
 
 _GRID = torch.linspace(-0.95, 0.95, 9)
 _ACTIONS_2D = torch.cartesian_prod(_GRID, _GRID)
+_FINE = torch.linspace(-0.95, 0.95, 21)
+_MODE_FLOOR = 0.1  # a local maximum counts as a mode from this fraction of the largest density
+
+
+def _prior_modes(
+    prior_mean: torch.Tensor, prior_log_std: torch.Tensor, actor_mean: torch.Tensor
+) -> tuple[float, float]:
+    """(number of modes of the 2-D prior's pre-tanh density on the 21 × 21 action grid, that
+    density at the actor's mean relative to the grid's largest); NaN, NaN for other action dims.
+
+    ``prior_mean``, ``prior_log_std``: the K pre-tanh Gaussians (K, 2) of the prior's
+    components; ``actor_mean``: the actor's pre-tanh mean (2,)."""
+    if prior_mean.shape[-1] != 2:
+        return float("nan"), float("nan")
+    grid = torch.cartesian_prod(_FINE, _FINE).to(prior_mean)  # (G, 2), row-major over (a0, a1)
+    star = torch.tanh(actor_mean).clamp(-0.999, 0.999).reshape(1, 2)
+    actions = torch.cat((grid, star))
+    u = torch.atanh(actions)[None]  # (1, G + 1, 2)
+    noise = (u - prior_mean[:, None]) * torch.exp(-prior_log_std[:, None])
+    # pre-tanh density: one wide squashed Gaussian piles up at ±1 and would count as two modes
+    log_p = torch.logsumexp(
+        (-0.5 * noise.square() - prior_log_std[:, None]).sum(dim=-1), dim=0
+    )  # (G + 1,), up to a constant
+    dens = log_p[:-1].reshape(1, 1, len(_FINE), len(_FINE))
+    pooled = torch.nn.functional.max_pool2d(dens, 3, stride=1, padding=1)
+    top = dens.max()
+    modes = (dens >= pooled) & (dens >= top + float(np.log(_MODE_FLOOR)))
+    return float(modes.sum()), float(torch.exp(log_p[-1] - torch.maximum(top, log_p[-1])))
 
 
 def _critic_and_prior(
     learner: SPEIS, state: np.ndarray, goal: np.ndarray, generator: torch.Generator
-) -> tuple[float, float, float]:
+) -> tuple[float, float, float, float, float]:
     """At one state: (max − min of −Q_r + λ·Q_c over the action grid, mean std of the actor,
-    distance of the actor's mean to the nearest prior component in its std units)."""
+    distance of the actor's mean to the nearest prior component in its std units, then
+    :func:`_prior_modes`' number of prior modes and relative prior density at the actor's
+    action)."""
     nets = learner.nets
     a_dim = learner.dims.action_dim
     actions = _ACTIONS_2D if a_dim == 2 else torch.cartesian_prod(*([_GRID[::2]] * a_dim))
@@ -98,6 +138,7 @@ def _critic_and_prior(
         prior_mean, prior_log_std = learner.target_actor.distribution_params(xs)
         z = (mean - prior_mean) * torch.exp(-prior_log_std)  # (K, a)
         nearest = float(z.norm(dim=-1).min()) / float(np.sqrt(a_dim))
+        modes, density = _prior_modes(prior_mean, prior_log_std, mean[0])
         q = nets.critic(x.expand(len(actions), -1), actions)
         n = nets.reward_heads
         objective = -q[:n].amin(dim=0)
@@ -105,7 +146,8 @@ def _critic_and_prior(
             objective = objective + learner.lagrange.value.to(learner.device) * aggregate(
                 q[n:], learner.config.cost_aggregation
             )
-    return float(objective.max() - objective.min()), float(log_std.exp().mean()), nearest
+    gap = float(objective.max() - objective.min())
+    return gap, float(log_std.exp().mean()), nearest, modes, density
 
 
 def report(args: argparse.Namespace) -> None:
@@ -127,7 +169,7 @@ def report(args: argparse.Namespace) -> None:
     generator = torch.Generator(device=learner.device).manual_seed(args.seed)
     for k, task in enumerate(tasks):
         obs, _ = env.reset(seed=args.seed + k, options={"task": task})
-        states, sub_means, gaps, stds, nearest, cost, t = [], [], [], [], [], 0.0, 0
+        states, sub_means, reads, cost, t = [], [], [], 0.0, 0
         while True:
             state, goal = layout.split(obs)
             if t % args.every == 0:
@@ -136,10 +178,7 @@ def report(args: argparse.Namespace) -> None:
                     g = torch.as_tensor(goal, device=learner.device)
                     mean, _ = learner.subgoal_trainer.policy(s, g)
                 sub_means.append(mean[0, xy].cpu().numpy())
-                gap, std, near = _critic_and_prior(learner, state, goal, generator)
-                gaps.append(gap)
-                stds.append(std)
-                nearest.append(near)
+                reads.append(_critic_and_prior(learner, state, goal, generator))
             states.append(state[0, xy])
             action = learner.act(state, goal, deterministic=True)
             obs, _, term, trunc, info = env.step(scaler.to_env(action)[0])
@@ -160,15 +199,18 @@ def report(args: argparse.Namespace) -> None:
             if info.get("is_success")
             else ("collision" if info.get("collision") else "timeout")
         )
+        gap, std, nearest, modes, density = np.asarray(reads, dtype=np.float64).T
         rows[outcome].append(
             (
                 float(np.mean(clear < 0.0)),
                 float(np.mean(clear <= margin)),
                 stalled,
                 cost,
-                float(np.mean(gaps)),
-                float(np.mean(stds)),
+                float(np.mean(gap)),
+                float(np.mean(std)),
                 float(np.mean(nearest)),
+                float(np.mean(modes >= 2)) if np.isfinite(modes).all() else float("nan"),
+                float(np.mean(density)),
             )
         )
     env.close()
@@ -180,20 +222,29 @@ def report(args: argparse.Namespace) -> None:
         "\n| outcome | episodes | subgoals in a hazard % | subgoals in a cost zone % | "
         f"stalled (< {args.stall_distance:g} m in the last {args.stall_steps} steps) % | "
         "mean cost | action gap of −Q_r + λ·Q_c | actor std | actor mean to nearest prior "
-        "component (std) |"
+        "component (std) | multi-modal prior % | prior density at the actor's action |"
     )
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for outcome in ("success", "collision", "timeout"):
         r = rows.get(outcome, [])
         if not r:
-            print(f"| {outcome} | 0 | – | – | – | – | – | – | – |")
+            print(f"| {outcome} | 0 |" + " – |" * 9)
             continue
         a = np.asarray(r, dtype=np.float64)
         print(
             f"| {outcome} | {len(r)} | {100 * a[:, 0].mean():.0f} | {100 * a[:, 1].mean():.0f} | "
             f"{100 * a[:, 2].mean():.0f} | {a[:, 3].mean():.1f} | {a[:, 4].mean():.2f} | "
-            f"{a[:, 5].mean():.2f} | {a[:, 6].mean():.2f} |"
+            f"{a[:, 5].mean():.2f} | {a[:, 6].mean():.2f} | {_pct(a[:, 7])} | "
+            f"{_num(a[:, 8])} |"
         )
+
+
+def _pct(values: np.ndarray) -> str:
+    return "–" if np.isnan(values).any() else f"{100 * values.mean():.0f}"
+
+
+def _num(values: np.ndarray) -> str:
+    return "–" if np.isnan(values).any() else f"{values.mean():.2f}"
 
 
 if __name__ == "__main__":

@@ -344,8 +344,10 @@ def test_stall_diagnosis_measures_the_prior_distance_and_the_action_gap(trained)
     policy = learner.subgoal_trainer.policy
     policy.sample = lambda s, g, k, gen: g.expand(k, *g.shape)  # type: ignore[method-assign]
     gen = torch.Generator().manual_seed(0)
-    gap, std, nearest = module._critic_and_prior(learner, state, goal, gen)
+    gap, std, nearest, modes, density = module._critic_and_prior(learner, state, goal, gen)
     assert nearest == pytest.approx(0.0, abs=1e-5)
+    if learner.dims.action_dim == 2:  # every component the same Gaussian: one mode
+        assert modes == 1.0 and 0.0 < density <= 1.0
     x = torch.as_tensor(np.concatenate([state, goal], axis=1))
     with torch.no_grad():
         _, log_std = learner.nets.actor.distribution_params(x)
@@ -356,5 +358,31 @@ def test_stall_diagnosis_measures_the_prior_distance_and_the_action_gap(trained)
     a = learner.dims.action_dim
     with torch.no_grad():
         learner.target_actor.net.biases[-1][:a] += log_std.exp()[0]
-    _, _, shifted = module._critic_and_prior(learner, state, goal, gen)
+    _, _, shifted, _, _ = module._critic_and_prior(learner, state, goal, gen)
     assert shifted == pytest.approx(1.0, rel=1e-4)
+
+
+def test_prior_modes_tell_a_two_sided_prior_from_a_one_sided_one() -> None:
+    """Two narrow components at turn ±0.8: two modes, and an actor between them sits in a trough
+    of the prior; at one of them it sits on a mode. One component alone: one mode."""
+    import torch
+
+    module = _load_benchmark("diagnose_subgoals")
+    side = float(np.arctanh(0.8))
+    means = torch.tensor([[0.5, side], [0.5, -side]])
+    log_std = torch.full((2, 2), float(np.log(0.1)))
+    modes, between = module._prior_modes(means, log_std, torch.tensor([0.5, 0.0]))
+    assert modes == 2.0 and between < 1e-3
+    _, on_mode = module._prior_modes(means, log_std, torch.tensor([0.5, side]))
+    assert on_mode > 0.5
+    one, _ = module._prior_modes(means[:1], log_std[:1], torch.tensor([0.5, side]))
+    assert one == 1.0
+    # a third, ten times weaker component far away is below the mode floor
+    weak = module._prior_modes(
+        torch.cat((means[:1].repeat(20, 1), means[1:])), log_std[:1].repeat(21, 1), means[0]
+    )[0]
+    assert weak == 1.0
+    nan_modes, nan_density = module._prior_modes(
+        torch.zeros(3, 3), torch.zeros(3, 3), torch.zeros(3)
+    )
+    assert np.isnan(nan_modes) and np.isnan(nan_density)
