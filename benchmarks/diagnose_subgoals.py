@@ -29,11 +29,17 @@ and *prior density at the actor's action* is the prior's density at tanh μ rela
 largest value on the grid (1: the actor picked a prior mode; near 0: it sits in a trough of
 the prior, between its modes or away from all of them).
 
+Which of the actor loss' two terms holds the actor there: the *KL pull* is the norm of the
+gradient of α·(log π − log π_prior) with respect to the pre-tanh action at the actor's mean (its
+std held), the *critic pull* that of −Q_r + λ·Q_c(tanh u). Their ratio, median over an
+episode's read points, is ≪ 1 where the critics alone decide the action, so that a better prior
+could not move it (an entropy floor's β·log π term is not included).
+
 Printed per outcome (success / collision / timeout): episodes, the fraction of subgoal means in
 a hazard and in a cost zone, the fraction of episodes that stalled, the mean cost per episode,
 the mean action gap, the mean actor std, the actor mean's distance to the nearest prior
-component, the fraction of read points with a multi-modal prior and the mean relative prior
-density at the actor's action. A subgoal policy that ignores cost shows many
+component, the fraction of read points with a multi-modal prior, the mean relative prior
+density at the actor's action and the KL pull / critic pull ratio. A subgoal policy that ignores cost shows many
 subgoals in hazards; a policy stopped by λ·Q_c in front of them shows stalled timeouts; a small
 action gap where it stalls means the critics give the actor almost no gradient there.
 """
@@ -44,7 +50,7 @@ import argparse
 import sys
 from collections import defaultdict
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import torch
@@ -53,9 +59,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import _diagnosis
 
-from safe_sac import aggregate
+from safe_sac import aggregate, squashed_log_prob
 from safe_sac.evaluation import ActionScaler, ObsLayout
-from speis import SPEIS
+from speis import SPEIS, subgoal_prior_log_prob
 
 
 def main() -> None:
@@ -110,17 +116,47 @@ def _prior_modes(
     return float(modes.sum()), float(torch.exp(log_p[-1] - torch.maximum(top, log_p[-1])))
 
 
+class ReadPoint(NamedTuple):
+    """What :func:`_critic_and_prior` measures at one visited state."""
+
+    gap: float
+    """max − min of −Q_r + λ·Q_c over the action grid."""
+    std: float
+    """Mean std of the actor's pre-tanh Gaussian."""
+    nearest: float
+    """Distance of the actor's mean to the nearest prior component, in that component's std."""
+    modes: float
+    """:func:`_prior_modes`' number of prior modes (NaN unless 2-D actions)."""
+    density: float
+    """:func:`_prior_modes`' relative prior density at the actor's mean (NaN unless 2-D)."""
+    kl_pull: float
+    """‖∂/∂u α·(log π(u) − log π_prior(u))‖ at u = the actor's mean (π's std held)."""
+    critic_pull: float
+    """‖∂/∂u (−Q_r + λ·Q_c)(tanh u)‖ at u = the actor's mean."""
+
+
+def _objective(learner: SPEIS, x: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+    """The actor's critic objective −min_j Q_r_j + λ·agg_j Q_c_j at ``actions`` (−Q_r alone
+    without safety), one value per action."""
+    nets = learner.nets
+    q = nets.critic(x.expand(len(actions), -1), actions)
+    n = nets.reward_heads
+    objective = -q[:n].amin(dim=0)
+    if nets.cost_heads and learner.config.safety:
+        lam = learner.lagrange.value.to(learner.device)
+        objective = objective + lam * aggregate(q[n:], learner.config.cost_aggregation)
+    return objective
+
+
 def _critic_and_prior(
     learner: SPEIS, state: np.ndarray, goal: np.ndarray, generator: torch.Generator
-) -> tuple[float, float, float, float, float]:
-    """At one state: (max − min of −Q_r + λ·Q_c over the action grid, mean std of the actor,
-    distance of the actor's mean to the nearest prior component in its std units, then
-    :func:`_prior_modes`' number of prior modes and relative prior density at the actor's
-    action)."""
+) -> ReadPoint:
+    """The critics' and the prior's hold on the actor at one state (see :class:`ReadPoint`)."""
     nets = learner.nets
     a_dim = learner.dims.action_dim
     actions = _ACTIONS_2D if a_dim == 2 else torch.cartesian_prod(*([_GRID[::2]] * a_dim))
     actions = actions.reshape(-1, a_dim).to(learner.device)
+    d = state.shape[1]
     with torch.no_grad():
         x = torch.cat(
             (
@@ -131,23 +167,30 @@ def _critic_and_prior(
         )
         mean, log_std = nets.actor.distribution_params(x)
         k = int(learner.config.prior_samples)
-        subgoals = learner.subgoal_trainer.policy.sample(
-            x[:, : state.shape[1]], x[:, state.shape[1] :], k, generator
-        )
-        xs = torch.cat((x[:, : state.shape[1]].expand(k, -1), subgoals[:, 0]), dim=-1)
+        subgoals = learner.subgoal_trainer.policy.sample(x[:, :d], x[:, d:], k, generator)
+        xs = torch.cat((x[:, :d].expand(k, -1), subgoals[:, 0]), dim=-1)
         prior_mean, prior_log_std = learner.target_actor.distribution_params(xs)
         z = (mean - prior_mean) * torch.exp(-prior_log_std)  # (K, a)
         nearest = float(z.norm(dim=-1).min()) / float(np.sqrt(a_dim))
         modes, density = _prior_modes(prior_mean, prior_log_std, mean[0])
-        q = nets.critic(x.expand(len(actions), -1), actions)
-        n = nets.reward_heads
-        objective = -q[:n].amin(dim=0)
-        if nets.cost_heads and learner.config.safety:
-            objective = objective + learner.lagrange.value.to(learner.device) * aggregate(
-                q[n:], learner.config.cost_aggregation
-            )
-    gap = float(objective.max() - objective.min())
-    return gap, float(log_std.exp().mean()), nearest, modes, density
+        objective = _objective(learner, x, actions)
+    # the two terms of the actor loss as functions of the (deterministic) pre-tanh action
+    u = mean.clone().requires_grad_(True)
+    with torch.enable_grad():
+        log_pi = squashed_log_prob(u, (u - mean) * torch.exp(-log_std), log_std)
+        log_prior = subgoal_prior_log_prob(learner.target_actor, x[:, :d], u, subgoals)
+        kl = float(learner.config.alpha) * (log_pi - log_prior).sum()
+        (kl_grad,) = torch.autograd.grad(kl, u)
+        (critic_grad,) = torch.autograd.grad(_objective(learner, x, torch.tanh(u)).sum(), u)
+    return ReadPoint(
+        gap=float(objective.max() - objective.min()),
+        std=float(log_std.exp().mean()),
+        nearest=nearest,
+        modes=modes,
+        density=density,
+        kl_pull=float(kl_grad.norm()),
+        critic_pull=float(critic_grad.norm()),
+    )
 
 
 def report(args: argparse.Namespace) -> None:
@@ -199,7 +242,9 @@ def report(args: argparse.Namespace) -> None:
             if info.get("is_success")
             else ("collision" if info.get("collision") else "timeout")
         )
-        gap, std, nearest, modes, density = np.asarray(reads, dtype=np.float64).T
+        gap, std, nearest, modes, density, kl_pull, critic_pull = np.asarray(
+            reads, dtype=np.float64
+        ).T
         rows[outcome].append(
             (
                 float(np.mean(clear < 0.0)),
@@ -211,6 +256,7 @@ def report(args: argparse.Namespace) -> None:
                 float(np.mean(nearest)),
                 float(np.mean(modes >= 2)) if np.isfinite(modes).all() else float("nan"),
                 float(np.mean(density)),
+                float(np.median(kl_pull / np.maximum(critic_pull, 1e-12))),
             )
         )
     env.close()
@@ -222,20 +268,21 @@ def report(args: argparse.Namespace) -> None:
         "\n| outcome | episodes | subgoals in a hazard % | subgoals in a cost zone % | "
         f"stalled (< {args.stall_distance:g} m in the last {args.stall_steps} steps) % | "
         "mean cost | action gap of −Q_r + λ·Q_c | actor std | actor mean to nearest prior "
-        "component (std) | multi-modal prior % | prior density at the actor's action |"
+        "component (std) | multi-modal prior % | prior density at the actor's action | "
+        "KL pull / critic pull (median) |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for outcome in ("success", "collision", "timeout"):
         r = rows.get(outcome, [])
         if not r:
-            print(f"| {outcome} | 0 |" + " – |" * 9)
+            print(f"| {outcome} | 0 |" + " – |" * 10)
             continue
         a = np.asarray(r, dtype=np.float64)
         print(
             f"| {outcome} | {len(r)} | {100 * a[:, 0].mean():.0f} | {100 * a[:, 1].mean():.0f} | "
             f"{100 * a[:, 2].mean():.0f} | {a[:, 3].mean():.1f} | {a[:, 4].mean():.2f} | "
             f"{a[:, 5].mean():.2f} | {a[:, 6].mean():.2f} | {_pct(a[:, 7])} | "
-            f"{_num(a[:, 8])} |"
+            f"{_num(a[:, 8])} | {a[:, 9].mean():.3f} |"
         )
 
 

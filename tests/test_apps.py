@@ -344,10 +344,14 @@ def test_stall_diagnosis_measures_the_prior_distance_and_the_action_gap(trained)
     policy = learner.subgoal_trainer.policy
     policy.sample = lambda s, g, k, gen: g.expand(k, *g.shape)  # type: ignore[method-assign]
     gen = torch.Generator().manual_seed(0)
-    gap, std, nearest, modes, density = module._critic_and_prior(learner, state, goal, gen)
+    read = module._critic_and_prior(learner, state, goal, gen)
+    gap, std, nearest = read.gap, read.std, read.nearest
     assert nearest == pytest.approx(0.0, abs=1e-5)
     if learner.dims.action_dim == 2:  # every component the same Gaussian: one mode
-        assert modes == 1.0 and 0.0 < density <= 1.0
+        assert read.modes == 1.0 and 0.0 < read.density <= 1.0
+    # π and the prior are the same distribution: the KL's gradient at the mean vanishes
+    assert read.kl_pull == pytest.approx(0.0, abs=1e-4)
+    assert np.isfinite(read.critic_pull) and read.critic_pull > 0.0
     x = torch.as_tensor(np.concatenate([state, goal], axis=1))
     with torch.no_grad():
         _, log_std = learner.nets.actor.distribution_params(x)
@@ -358,8 +362,13 @@ def test_stall_diagnosis_measures_the_prior_distance_and_the_action_gap(trained)
     a = learner.dims.action_dim
     with torch.no_grad():
         learner.target_actor.net.biases[-1][:a] += log_std.exp()[0]
-    _, _, shifted, _, _ = module._critic_and_prior(learner, state, goal, gen)
-    assert shifted == pytest.approx(1.0, rel=1e-4)
+    shifted = module._critic_and_prior(learner, state, goal, gen)
+    assert shifted.nearest == pytest.approx(1.0, rel=1e-4)
+    # the prior now sits one std σ_i away in each dimension: d/du of log π − log π_prior at the
+    # mean is −1/σ_i (the tanh Jacobians cancel), so the pull is α·‖1/σ‖
+    alpha = float(learner.config.alpha)
+    expected = alpha * float((1.0 / log_std.exp()[0]).norm())
+    assert shifted.kl_pull == pytest.approx(expected, rel=1e-3)
 
 
 def test_prior_modes_tell_a_two_sided_prior_from_a_one_sided_one() -> None:
