@@ -13,9 +13,12 @@ Writes, under ``--out``:
 
 * ``<env>.png``: evaluation SR and CR (and λ, for runs that log it) against env steps, one colour
   per label, one line per seed;
-* ``table.md``: one row per run (last and best evaluation, the best SR among evaluations with
-  CR ≤ ``--target-cr``, the first evaluation meeting both ``--target-sr`` and ``--target-cr``,
-  wall time, the exact command);
+* ``table.md``: first the coverage, one row per env and algo over all its runs and settings
+  (runs, seeds, the furthest run's env steps, the best SR among evaluations with CR ≤
+  ``--target-cr`` and which run had it, and whether any run met both targets); then one row per
+  run (last and best evaluation, the best SR among evaluations with CR ≤ ``--target-cr``, the
+  first evaluation meeting both ``--target-sr`` and ``--target-cr``, wall time, the exact
+  command);
 * ``<env>__<label>__seed<k>_eval.csv``: a copy of each run's ``eval.csv``.
 
 Nothing is computed here that the runs did not log: the numbers are the trainer's evaluations on
@@ -40,6 +43,7 @@ import numpy as np
 class Run:
     folder: Path
     env: str
+    algo: str
     label: str
     seed: int
     eval_rows: list[dict[str, str]]
@@ -111,6 +115,7 @@ def load_run(folder: Path) -> Run:
     return Run(
         folder=folder,
         env=meta["env"],
+        algo=str(meta["algo"]),
         label=label,
         seed=int(match.group(1)),
         eval_rows=_read_csv(folder / "eval.csv"),
@@ -128,6 +133,65 @@ def _pct(x: float) -> str:
 
 def _num(x: float, fmt: str = ".1f") -> str:
     return "–" if not np.isfinite(x) else format(x, fmt)
+
+
+ALGOS = ("speis", "speis-nosafety", "sac-lag", "sac")
+"""The issue's four algorithms, in the coverage table's order."""
+
+
+def _safe_best(r: Run, target_cr: float) -> tuple[float, float]:
+    """(best SR among r's evaluations with CR ≤ target_cr, its env step); NaNs if none."""
+    if not r.eval_rows:
+        return float("nan"), float("nan")
+    steps, sr, cr = r.col("global_step"), r.col("eval/success_rate"), r.col("eval/collision_rate")
+    # a small tolerance so that e.g. 5 collisions in 100 episodes (0.05) count as "≤ 5%"
+    safe = np.flatnonzero(cr <= target_cr + 1e-9)
+    if not len(safe):
+        return float("nan"), float("nan")
+    k = int(safe[np.nanargmax(sr[safe])])
+    return float(sr[k]), float(steps[k])
+
+
+def _met(r: Run, target_sr: float, target_cr: float) -> np.ndarray:
+    """Indices of r's evaluations meeting both targets."""
+    if not r.eval_rows:
+        return np.zeros(0, dtype=int)
+    sr, cr = r.col("eval/success_rate"), r.col("eval/collision_rate")
+    return np.flatnonzero((cr <= target_cr + 1e-9) & (sr >= target_sr - 1e-9))
+
+
+def coverage(runs: list[Run], target_sr: float = 0.7, target_cr: float = 0.05) -> str:
+    """One row per env and algo (the issue's four algos for every env, "–" where none ran)."""
+    cr_pct, sr_pct = f"{100 * target_cr:g}", f"{100 * target_sr:g}"
+    lines = [
+        "| env | algo | runs | seeds | furthest run (env steps) | best SR % with CR ≤ "
+        f"{cr_pct}% (run, seed, at) | any run with SR ≥ {sr_pct}% and CR ≤ {cr_pct}% |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    algos = list(ALGOS) + sorted({r.algo for r in runs} - set(ALGOS))
+    for env in sorted({r.env for r in runs}):
+        for algo in algos:
+            mine = [r for r in runs if r.env == env and r.algo == algo]
+            if not mine:
+                lines.append(f"| {env} | {algo} | 0 | – | – | – | – |")
+                continue
+            seeds = ", ".join(str(s) for s in sorted({r.seed for r in mine}))
+            best = max(
+                ((r, *_safe_best(r, target_cr)) for r in mine),
+                key=lambda t: -1.0 if not np.isfinite(t[1]) else t[1],
+            )
+            where = (
+                f"{_pct(best[1])} ({best[0].label}, {best[0].seed}, {best[2]:.0f})"
+                if np.isfinite(best[1])
+                else "–"
+            )
+            met = [r for r in mine if len(_met(r, target_sr, target_cr))]
+            met_text = ", ".join(f"{r.label} seed {r.seed}" for r in met) if met else "no"
+            lines.append(
+                f"| {env} | {algo} | {len(mine)} | {seeds} | {max(r.env_steps for r in mine)} | "
+                f"{where} | {met_text} |"
+            )
+    return "\n".join(lines) + "\n"
 
 
 def table(runs: list[Run], target_sr: float = 0.7, target_cr: float = 0.05) -> str:
@@ -150,14 +214,9 @@ def table(runs: list[Run], target_sr: float = 0.7, target_cr: float = 0.05) -> s
             r.col("eval/collision_rate"),
         )
         best = int(np.nanargmax(sr))
-        # a small tolerance so that e.g. 5 collisions in 100 episodes (0.05) count as "≤ 5%"
-        safe = np.flatnonzero(cr <= target_cr + 1e-9)
-        if len(safe):
-            k = int(safe[np.nanargmax(sr[safe])])
-            best_safe = f"{_pct(sr[k])} ({steps[k]:.0f})"
-        else:
-            best_safe = "–"
-        met = np.flatnonzero((cr <= target_cr + 1e-9) & (sr >= target_sr - 1e-9))
+        safe_sr, safe_at = _safe_best(r, target_cr)
+        best_safe = f"{_pct(safe_sr)} ({safe_at:.0f})" if np.isfinite(safe_sr) else "–"
+        met = _met(r, target_sr, target_cr)
         first_met = f"{steps[met[0]]:.0f}" if len(met) else "not met"
         lines.append(
             f"| {r.env} | {r.label} | {r.seed} | {r.env_steps} | {steps[-1]:.0f} | {_pct(sr[-1])} | "
@@ -249,7 +308,12 @@ def main() -> None:
         path = args.out / f"{env.replace('/', '-')}.png"
         plot_env(env, env_runs, path)
         print(f"wrote {path}")
-    text = table(runs, args.target_sr, args.target_cr)
+    text = (
+        "## Coverage\n\n"
+        + coverage(runs, args.target_sr, args.target_cr)
+        + "\n## Runs\n\n"
+        + table(runs, args.target_sr, args.target_cr)
+    )
     (args.out / "table.md").write_text(text)
     print(text)
 

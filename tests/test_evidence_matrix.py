@@ -36,7 +36,13 @@ def _write_csv(path: Path, rows: list[dict[str, Any]]) -> None:
         writer.writerows(rows)
 
 
-def make_run(parent: Path, name: str, evals: list[tuple[int, float, float]], **config: Any) -> Path:
+def make_run(
+    parent: Path,
+    name: str,
+    evals: list[tuple[int, float, float]],
+    algo: str = "speis",
+    **config: Any,
+) -> Path:
     """A run folder like apps/train.py writes: evals are (step, SR, CR)."""
     folder = parent / name
     folder.mkdir(parents=True)
@@ -45,8 +51,8 @@ def make_run(parent: Path, name: str, evals: list[tuple[int, float, float]], **c
     meta = {
         "format": "safenav-app-run",
         "env": "SafeNav/PointGoal-v0",
-        "algo": "speis",
-        "learner": {"algo": "speis", "config": learner},
+        "algo": algo,
+        "learner": {"algo": algo, "config": learner},
         "trainer_overrides": {"collision_cost": 100.0},
         "command": "apps/train.py --algo speis",
     }
@@ -106,6 +112,26 @@ def test_table_reports_the_best_safe_sr_and_when_the_target_is_first_met(tmp_pat
     assert row[11] == "40000"
     strict = em.table(runs, target_sr=0.75, target_cr=0.05).splitlines()[2].split(" | ")
     assert strict[11] == "not met"
+
+
+def test_coverage_has_every_algo_for_every_env_and_the_best_safe_run(tmp_path: Path) -> None:
+    runs = [
+        em.load_run(make_run(tmp_path, "E__speis__seed0__x", EVALS)),
+        em.load_run(make_run(tmp_path, "E__speis__seed1__x", [(10_000, 0.9, 0.2)])),
+        em.load_run(
+            make_run(tmp_path, "E__speis__seed1__y", [(10_000, 0.5, 0.0)], cost_limit=20.0)
+        ),
+        em.load_run(make_run(tmp_path, "E__sac__seed0__x", [(10_000, 0.1, 0.3)], algo="sac")),
+    ]
+    rows = {line.split(" | ")[1]: line.split(" | ") for line in em.coverage(runs).splitlines()[2:]}
+    assert list(rows) == ["speis", "speis-nosafety", "sac-lag", "sac"]
+    speis = rows["speis"]
+    assert speis[2:5] == ["3", "0, 1", "40000"]
+    # the best SR with CR ≤ 5% over all three SPEIS runs is seed 0's 72% at 40k, which meets both
+    assert speis[5] == "72 (speis(α0.05)+λepoch0.1+cc100, 0, 40000)"
+    assert speis[6] == "speis(α0.05)+λepoch0.1+cc100 seed 0 |"
+    assert rows["speis-nosafety"][2:] == ["0", "–", "–", "–", "– |"]
+    assert rows["sac"][5:] == ["–", "no |"]  # no evaluation with CR ≤ 5%
 
 
 def test_plot_has_a_lambda_panel(tmp_path: Path) -> None:
