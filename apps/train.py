@@ -90,6 +90,9 @@ class Args:
     """SPEIS / SPEIS-noSAFETY: an entropy floor next to the KL, with β learned towards this target
     entropy (SAC's rule; -2 = -action_dim is SAC's usual target). None: none (paper). This repo's
     extension, see the speis README."""
+    subgoal_components: int = 1
+    """SPEIS / SPEIS-noSAFETY: Laplace components of the subgoal policy (1: one Laplace, paper;
+    more: a mixture, this repo's extension, see the subgoals README)."""
     actor_lr: float | None = 3e-4
     """Actor learning rate for every algo (3e-4: learned faster than the SPEIS authors' 1e-4 at
     this repo's CPU budgets, see docs/RESULTS.md; None: the preset's / SAC's own value)."""
@@ -172,6 +175,21 @@ class TrainOutcome:
     wall_s: float
 
 
+def _subgoal_overrides(args: Args, algo: str) -> dict[str, Any]:
+    """The SubgoalConfig fields the options set (none for sac / sac-lag, which have no π^H)."""
+    if not algo.startswith("speis"):
+        if args.subgoal_components != 1:
+            raise ValueError(
+                "--subgoal-components applies to speis / speis-nosafety only (sac / sac-lag "
+                "have no subgoal policy)"
+            )
+        return {}
+    out: dict[str, Any] = {"hidden_sizes": tuple(args.hidden_sizes)}
+    if args.subgoal_components != 1:
+        out["components"] = args.subgoal_components
+    return out
+
+
 def run(args: Args, print_fn: Any = print) -> TrainOutcome:
     """Train (or resume) and write the run folder; raises ``ValueError`` on bad options."""
     t0 = time.perf_counter()
@@ -185,7 +203,7 @@ def run(args: Args, print_fn: Any = print) -> TrainOutcome:
         num_envs = int(meta["num_envs"])
     else:
         algo, env_id = check_algo(args.algo), check_env(args.env)
-        sub_overrides = {"hidden_sizes": tuple(args.hidden_sizes)}
+        sub_overrides = _subgoal_overrides(args, algo)
         overrides = _overrides(args, algo)
         if args.goal_frame:
             overrides["goal_frame"] = goal_frame_spec(env_id)
@@ -194,7 +212,7 @@ def run(args: Args, print_fn: Any = print) -> TrainOutcome:
             env_id,
             preset=args.preset,
             overrides=overrides,
-            subgoal_overrides=sub_overrides if algo.startswith("speis") else {},
+            subgoal_overrides=sub_overrides,
         )
         num_envs = args.num_envs
         trainer_overrides = {

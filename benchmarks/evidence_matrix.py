@@ -7,7 +7,8 @@ Each argument is a run folder written by ``apps/train.py`` (``app.json``, ``eval
 change the learning problem (SPEIS' α, ``+gf``: goal-frame features, ``+cc<c>``: collision
 cost ``c``, ``+λepoch<lr>``: the per-epoch λ rule with that learning rate, ``+λmax<x>``: λ
 capped at ``x``, ``+ψL``: subgoals priced by the Lagrangian value V − λ·V_c, ``+H<h>``: SPEIS'
-entropy floor with target entropy ``h``, ``+Qc<agg>``: the
+entropy floor with target entropy ``h``, ``+M<k>``: a k-component mixture subgoal policy,
+``+Qc<agg>``: the
 cost heads' aggregation, ``+d<d>`` / ``+λ0=<x>``: a non-default cost limit / initial λ).
 Writes, under ``--out``:
 
@@ -97,6 +98,9 @@ def load_run(folder: Path) -> Run:
         label += "+ψL"  # subgoal cost ψ from the Lagrangian value V − λ·V_c
     if config.get("entropy_target") is not None:
         label += f"+H{config['entropy_target']:g}"  # SPEIS' entropy floor
+    components = (config.get("subgoal") or {}).get("components", 1)
+    if components != 1:
+        label += f"+M{components}"  # a mixture subgoal policy
     if config.get("cost_aggregation", "min") != "min":
         label += f"+Qc{config['cost_aggregation']}"
     cc = meta.get("trainer_overrides", {}).get("collision_cost")

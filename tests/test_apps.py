@@ -285,6 +285,24 @@ def test_lagrangian_flags_reach_the_config() -> None:
         "speis-nosafety", args.env, preset=None, overrides=floor, subgoal_overrides={}
     )
     assert config.entropy_target == -2.0  # type: ignore[attr-defined]
+    mixture = train.Args(subgoal_components=3)
+    sub = train._subgoal_overrides(mixture, "speis")
+    assert sub["components"] == 3
+    _, config, _ = common.build_config(
+        "speis", args.env, preset=None, overrides={}, subgoal_overrides=sub
+    )
+    assert config.subgoal.components == 3  # type: ignore[attr-defined]
+    assert "components" not in train._subgoal_overrides(train.Args(), "speis")
+    with pytest.raises(ValueError, match="--subgoal-components applies to speis"):
+        train._subgoal_overrides(mixture, "sac-lag")
+    with pytest.raises(ValueError, match="components must be an int >= 1"):
+        common.build_config(
+            "speis",
+            args.env,
+            preset=None,
+            overrides={},
+            subgoal_overrides=train._subgoal_overrides(train.Args(subgoal_components=0), "speis"),
+        )
 
 
 def _load_benchmark(name: str) -> ModuleType:

@@ -95,9 +95,10 @@ def test_labels_name_the_options_that_change_the_problem(tmp_path: Path) -> None
             lambda_init=1.3133,
             subgoal_value="lagrangian",
             entropy_target=-2.0,
+            subgoal={"components": 2},
         )
     )
-    assert run.label == "speis(α0.05)+λepoch0.1+d20+λ0=1.31+λmax1.5+ψL+H-2+Qcmax+cc100"
+    assert run.label == "speis(α0.05)+λepoch0.1+d20+λ0=1.31+λmax1.5+ψL+H-2+M2+Qcmax+cc100"
     assert run.seed == 1
     assert run.lambda_values.tolist() == pytest.approx([0.5, 0.6, 0.7, 0.8])
 

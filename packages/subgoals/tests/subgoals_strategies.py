@@ -32,6 +32,7 @@ def configs(draw: st.DrawFn) -> SubgoalConfig:
         baseline_samples=draw(st.integers(min_value=1, max_value=5)),
         loss_reduction=draw(st.sampled_from(["sum", "mean"])),
         max_grad_norm=draw(st.none() | st.floats(min_value=1e-3, max_value=1e3)),
+        components=draw(st.integers(min_value=1, max_value=3)),
     )
 
 

@@ -86,6 +86,13 @@ class SubgoalConfig:
     max_grad_norm: float | None = None
     """Clip the subgoal policy's gradient to this global norm; ``None`` (RIS, authors): no clip."""
 
+    components: int = 1
+    """Number of Laplace components of π^H. 1 (RIS, authors): one Laplace. More (this repo's
+    extension): a mixture with learned weights, so that where the good subgoals lie on two
+    sides of an obstacle the policy can put a component on each side instead of its one mean
+    between them (the advantage-weighted likelihood of a single Laplace is maximised by a
+    weighted median of the candidates)."""
+
     def __post_init__(self) -> None:
         hidden = tuple(self.hidden_sizes)
         if len(hidden) == 0 or any(
@@ -131,6 +138,12 @@ class SubgoalConfig:
             or self.baseline_samples < 1
         ):
             raise ValueError(f"baseline_samples must be an int >= 1, got {self.baseline_samples!r}")
+        if (
+            isinstance(self.components, bool)
+            or not isinstance(self.components, int)
+            or self.components < 1
+        ):
+            raise ValueError(f"components must be an int >= 1, got {self.components!r}")
         if self.loss_reduction not in ("sum", "mean"):
             raise ValueError(f"loss_reduction must be 'sum' or 'mean', got {self.loss_reduction!r}")
         if self.max_grad_norm is not None and not (

@@ -29,7 +29,13 @@ import torch
 
 from subgoals._checks import check_batch, check_like, require_finite
 from subgoals.config import SubgoalConfig
-from subgoals.policy import LaplaceSubgoalPolicy, draw_laplace, laplace_log_prob
+from subgoals.policy import (
+    LaplaceSubgoalPolicy,
+    draw_laplace,
+    draw_mixture,
+    mixture_log_prob,
+    top_component,
+)
 
 METRIC_PREFIX = "subgoal/"
 
@@ -180,13 +186,21 @@ def compute_subgoal_loss(
     check_like("candidates", candidates, policy.head.weight)
     require_finite(state=state, goal=goal, candidates=candidates)
 
-    mean, log_scale = policy(state, goal)
+    log_weights, means, log_scales = policy.mixture(state, goal)
+    if policy.components == 1:
+        mean, log_scale = means[:, 0], log_scales[:, 0]
+    else:  # the policy's predicted subgoal: its most probable component
+        mean, log_scale = top_component(log_weights, means, log_scales)
     with torch.no_grad():
         if config.baseline == "mean":
             baseline_subgoals = mean.detach().unsqueeze(0)
-        else:
+        elif policy.components == 1:
             baseline_subgoals = draw_laplace(
                 mean.detach(), log_scale.detach().exp(), config.baseline_samples, generator
+            )
+        else:
+            baseline_subgoals = draw_mixture(
+                log_weights, means.detach(), log_scales.detach(), config.baseline_samples, generator
             )
         # Row 0: the candidates; rows 1..: the baseline's subgoals. One value call for all.
         cost, clipped_fraction = subgoal_cost(
@@ -197,7 +211,7 @@ def compute_subgoal_loss(
         advantage = baseline_cost - candidate_cost
         weights = torch.softmax(advantage / config.temperature, dim=0)
 
-    log_prob = laplace_log_prob(candidates, mean, log_scale)
+    log_prob = mixture_log_prob(candidates, log_weights, means, log_scales)
     loss = -(weights * log_prob).sum()
     if config.loss_reduction == "mean":
         loss = loss / batch

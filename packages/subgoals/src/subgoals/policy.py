@@ -12,7 +12,7 @@ from collections.abc import Sequence
 
 import torch
 from torch import nn
-from torch.distributions import Independent, Laplace
+from torch.distributions import Categorical, Independent, Laplace, MixtureSameFamily
 
 from subgoals._checks import check_batch, check_like, check_positive_int
 from subgoals.config import SubgoalConfig
@@ -26,6 +26,12 @@ class LaplaceSubgoalPolicy(nn.Module):
     [``log_scale_min``, ``log_scale_max``] (a hard clamp, as in RIS: no gradient flows through a
     clamped entry).
 
+    With ``components`` = M > 1 (this repo's extension) π^H is a mixture
+    Σ_m w_m(s, g) Laplace(μ_m(s, g), diag b_m(s, g)): the head also outputs M weight logits.
+    :meth:`mixture` gives all components; :meth:`forward` and :meth:`mean` then give the
+    most probable component's (μ, log b), the policy's single predicted subgoal. With M = 1 the
+    network, its initialisation and every method are exactly those of the one-Laplace policy.
+
     Parameters are initialised from ``seed`` with a private generator (the same distribution as
     ``nn.Linear``'s default), so building a policy never touches torch's global RNG.
     """
@@ -36,11 +42,13 @@ class LaplaceSubgoalPolicy(nn.Module):
         hidden_sizes: Sequence[int] = (256, 256),
         log_scale_min: float = -20.0,
         log_scale_max: float = 2.0,
+        components: int = 1,
         *,
         seed: int = 0,
     ) -> None:
         super().__init__()
         check_positive_int("state_dim", state_dim)
+        check_positive_int("components", components)
         hidden = tuple(hidden_sizes)
         if len(hidden) == 0 or any(
             isinstance(h, bool) or not isinstance(h, int) or h <= 0 for h in hidden
@@ -59,6 +67,7 @@ class LaplaceSubgoalPolicy(nn.Module):
         self.hidden_sizes = hidden
         self.log_scale_min = float(log_scale_min)
         self.log_scale_max = float(log_scale_max)
+        self.components = int(components)
         # nn.Linear draws a default initialisation from the global RNG; fork_rng restores that
         # state afterwards, and reset_parameters re-draws every weight from ``seed``.
         with torch.random.fork_rng(devices=[]):
@@ -68,8 +77,10 @@ class LaplaceSubgoalPolicy(nn.Module):
                 layers += [nn.Linear(width, h), nn.ReLU()]
                 width = h
             self.trunk = nn.Sequential(*layers)
-            # One head for mean and log-scale (RIS's two linear maps fused into one matmul).
-            self.head = nn.Linear(width, 2 * state_dim)
+            # One head for mean and log-scale (RIS's two linear maps fused into one matmul);
+            # a mixture adds its components' means and log-scales and one weight logit each.
+            m = self.components
+            self.head = nn.Linear(width, 2 * state_dim if m == 1 else m * (2 * state_dim + 1))
         self.reset_parameters(seed)
 
     @classmethod
@@ -78,7 +89,12 @@ class LaplaceSubgoalPolicy(nn.Module):
     ) -> LaplaceSubgoalPolicy:
         """Build the policy with the network sizes and log-scale bounds of ``config``."""
         return cls(
-            state_dim, config.hidden_sizes, config.log_scale_min, config.log_scale_max, seed=seed
+            state_dim,
+            config.hidden_sizes,
+            config.log_scale_min,
+            config.log_scale_max,
+            config.components,
+            seed=seed,
         )
 
     @torch.no_grad()
@@ -96,25 +112,52 @@ class LaplaceSubgoalPolicy(nn.Module):
                     param.copy_(draw)
 
     # ------------------------------------------------------------------ forward
-    def forward(self, state: torch.Tensor, goal: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """Mean μ(s, g) and clamped log-scale log b(s, g), each (B, state_dim)."""
+    def mixture(
+        self, state: torch.Tensor, goal: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """All components: log-weights (B, M) (log-softmax of the logits; zeros for M = 1),
+        means (B, M, state_dim) and clamped log-scales (B, M, state_dim)."""
         check_batch("state", state, self.state_dim)
         check_batch("goal", goal, self.state_dim, batch=state.shape[0])
         check_like("state", state, self.head.weight)
         check_like("goal", goal, self.head.weight)
         out = self.head(self.trunk(torch.cat([state, goal], dim=-1)))
-        mean, log_scale = out.chunk(2, dim=-1)
-        return mean, log_scale.clamp(self.log_scale_min, self.log_scale_max)
+        b, m, d = state.shape[0], self.components, self.state_dim
+        if m == 1:
+            log_weights = out.new_zeros(b, 1)
+            params = out.reshape(b, 1, 2 * d)
+        else:
+            log_weights = torch.log_softmax(out[:, :m], dim=-1)
+            params = out[:, m:].reshape(b, m, 2 * d)
+        mean, log_scale = params.chunk(2, dim=-1)
+        return log_weights, mean, log_scale.clamp(self.log_scale_min, self.log_scale_max)
 
-    def distribution(self, state: torch.Tensor, goal: torch.Tensor) -> Independent[Laplace]:
+    def forward(self, state: torch.Tensor, goal: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Mean μ(s, g) and clamped log-scale log b(s, g), each (B, state_dim); for a mixture,
+        those of each row's most probable component."""
+        log_weights, mean, log_scale = self.mixture(state, goal)
+        if self.components == 1:
+            return mean[:, 0], log_scale[:, 0]
+        return top_component(log_weights, mean, log_scale)
+
+    def distribution(
+        self, state: torch.Tensor, goal: torch.Tensor
+    ) -> Independent[Laplace] | MixtureSameFamily:
         """π^H(· | s, g) as a torch distribution with event shape (state_dim,): its ``log_prob``
-        sums over the subgoal's dimensions and returns (B,); ``base_dist`` is the per-dimension
-        ``Laplace``."""
-        mean, log_scale = self(state, goal)
-        return Independent(Laplace(mean, log_scale.exp(), validate_args=False), 1)
+        sums over the subgoal's dimensions and returns (B,); for M = 1 ``base_dist`` is the
+        per-dimension ``Laplace``, for M > 1 a ``MixtureSameFamily`` of such Laplaces."""
+        log_weights, mean, log_scale = self.mixture(state, goal)
+        if self.components == 1:
+            return Independent(Laplace(mean[:, 0], log_scale[:, 0].exp(), validate_args=False), 1)
+        return MixtureSameFamily(
+            Categorical(logits=log_weights, validate_args=False),
+            Independent(Laplace(mean, log_scale.exp(), validate_args=False), 1),
+            validate_args=False,
+        )
 
     def mean(self, state: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:
-        """The predicted subgoal μ(s, g), (B, state_dim) (the Laplace mean, median and mode)."""
+        """The predicted subgoal μ(s, g), (B, state_dim) (the Laplace mean, median and mode; for
+        a mixture, the most probable component's mean)."""
         mean: torch.Tensor = self(state, goal)[0]
         return mean
 
@@ -124,8 +167,7 @@ class LaplaceSubgoalPolicy(nn.Module):
         """log π^H(subgoal | s, g), summed over dimensions: (B,)."""
         check_batch("subgoal", subgoal, self.state_dim, batch=state.shape[0])
         check_like("subgoal", subgoal, self.head.weight)
-        mean, log_scale = self(state, goal)
-        return laplace_log_prob(subgoal, mean, log_scale)
+        return mixture_log_prob(subgoal, *self.mixture(state, goal))
 
     def sample(
         self,
@@ -142,8 +184,49 @@ class LaplaceSubgoalPolicy(nn.Module):
         The draw is reparameterised (gradients reach μ and b); call it under
         ``torch.no_grad()`` when, as in the SPEIS actor's KL term, subgoals are treated as data.
         """
-        mean, log_scale = self(state, goal)
-        return draw_laplace(mean, log_scale.exp(), n, generator)
+        log_weights, mean, log_scale = self.mixture(state, goal)
+        if self.components == 1:
+            return draw_laplace(mean[:, 0], log_scale[:, 0].exp(), n, generator)
+        return draw_mixture(log_weights, mean, log_scale, n, generator)
+
+
+def top_component(
+    log_weights: torch.Tensor, mean: torch.Tensor, log_scale: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """(μ, log b) of each row's most probable component: (B, d) each, from (B, M), (B, M, d)."""
+    index = log_weights.argmax(dim=-1)[:, None, None].expand(-1, 1, mean.shape[-1])
+    return mean.gather(1, index)[:, 0], log_scale.gather(1, index)[:, 0]
+
+
+def mixture_log_prob(
+    value: torch.Tensor, log_weights: torch.Tensor, mean: torch.Tensor, log_scale: torch.Tensor
+) -> torch.Tensor:
+    """log Σ_m w_m Laplace(value | μ_m, b_m) for value (B, d), log-weights (B, M) and
+    components (B, M, d): (B,). For M = 1 it is :func:`laplace_log_prob` exactly."""
+    if mean.shape[1] == 1:
+        return laplace_log_prob(value, mean[:, 0], log_scale[:, 0])
+    per_component = laplace_log_prob(value.unsqueeze(1), mean, log_scale)  # (B, M)
+    return torch.logsumexp(log_weights + per_component, dim=-1)
+
+
+def draw_mixture(
+    log_weights: torch.Tensor,
+    mean: torch.Tensor,
+    log_scale: torch.Tensor,
+    n: int,
+    generator: torch.Generator | None = None,
+) -> torch.Tensor:
+    """``n`` draws per row from the Laplace mixture, (n, B, d): a component per draw from the
+    weights, then that component's Laplace (reparameterised in μ and b, not in the choice),
+    all noise from ``generator``."""
+    check_positive_int("n", n)
+    noise_device = generator.device if generator is not None else mean.device
+    probs = log_weights.detach().exp().to(noise_device)
+    choice = torch.multinomial(probs, n, replacement=True, generator=generator)  # (B, n)
+    index = choice.T.to(mean.device)[:, :, None, None].expand(-1, -1, 1, mean.shape[-1])
+    loc = mean.unsqueeze(0).expand(n, -1, -1, -1).gather(2, index)[:, :, 0]  # (n, B, d)
+    scale = log_scale.exp().unsqueeze(0).expand(n, -1, -1, -1).gather(2, index)[:, :, 0]
+    return draw_laplace(loc, scale, 1, generator)[0]
 
 
 def laplace_log_prob(

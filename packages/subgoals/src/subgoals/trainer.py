@@ -40,7 +40,7 @@ class SubgoalTrainer:
             raise TypeError(f"policy must be a LaplaceSubgoalPolicy, got {type(policy).__name__}")
         mismatched = [
             (name, getattr(policy, name), getattr(config, name))
-            for name in ("hidden_sizes", "log_scale_min", "log_scale_max")
+            for name in ("hidden_sizes", "log_scale_min", "log_scale_max", "components")
             if getattr(policy, name) != getattr(config, name)
         ]
         if mismatched:
