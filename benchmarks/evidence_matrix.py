@@ -139,6 +139,16 @@ def _num(x: float, fmt: str = ".1f") -> str:
     return "–" if not np.isfinite(x) else format(x, fmt)
 
 
+def _percent_labels(target_sr: float, target_cr: float) -> tuple[str, str]:
+    """The targets as percent strings for column names: (SR, CR)."""
+    return f"{100 * target_sr:g}", f"{100 * target_cr:g}"
+
+
+def _header(*columns: str) -> list[str]:
+    """A Markdown table's header and separator lines."""
+    return ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
+
+
 ALGOS = ("speis", "speis-nosafety", "sac-lag", "sac")
 """The issue's four algorithms, in the coverage table's order."""
 
@@ -166,12 +176,16 @@ def _met(r: Run, target_sr: float, target_cr: float) -> np.ndarray:
 
 def coverage(runs: list[Run], target_sr: float = 0.7, target_cr: float = 0.05) -> str:
     """One row per env and algo (the issue's four algos for every env, "–" where none ran)."""
-    cr_pct, sr_pct = f"{100 * target_cr:g}", f"{100 * target_sr:g}"
-    lines = [
-        "| env | algo | runs | seeds | furthest run (env steps) | best SR % with CR ≤ "
-        f"{cr_pct}% (run, seed, at) | any run with SR ≥ {sr_pct}% and CR ≤ {cr_pct}% |",
-        "|---|---|---|---|---|---|---|",
-    ]
+    sr_pct, cr_pct = _percent_labels(target_sr, target_cr)
+    lines = _header(
+        "env",
+        "algo",
+        "runs",
+        "seeds",
+        "furthest run (env steps)",
+        f"best SR % with CR ≤ {cr_pct}% (run, seed, at)",
+        f"any run with SR ≥ {sr_pct}% and CR ≤ {cr_pct}%",
+    )
     algos = list(ALGOS) + sorted({r.algo for r in runs} - set(ALGOS))
     for env in sorted({r.env for r in runs}):
         for algo in algos:
@@ -199,12 +213,22 @@ def coverage(runs: list[Run], target_sr: float = 0.7, target_cr: float = 0.05) -
 
 
 def table(runs: list[Run], target_sr: float = 0.7, target_cr: float = 0.05) -> str:
-    cr_pct, sr_pct = f"{100 * target_cr:g}", f"{100 * target_sr:g}"
-    lines = [
-        "| env | run | seed | env steps | last eval at | SR % | CR % | MTSC | TTR | best SR % (at) "
-        f"| best SR % with CR ≤ {cr_pct}% (at) | first SR ≥ {sr_pct}% with CR ≤ {cr_pct}% | wall |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
-    ]
+    sr_pct, cr_pct = _percent_labels(target_sr, target_cr)
+    lines = _header(
+        "env",
+        "run",
+        "seed",
+        "env steps",
+        "last eval at",
+        "SR %",
+        "CR %",
+        "MTSC",
+        "TTR",
+        "best SR % (at)",
+        f"best SR % with CR ≤ {cr_pct}% (at)",
+        f"first SR ≥ {sr_pct}% with CR ≤ {cr_pct}%",
+        "wall",
+    )
     for r in sorted(runs, key=lambda r: (r.env, r.label, r.seed)):
         if not r.eval_rows:
             lines.append(
