@@ -31,7 +31,6 @@ from subgoals._checks import check_batch, check_like, require_finite
 from subgoals.config import SubgoalConfig
 from subgoals.policy import (
     LaplaceSubgoalPolicy,
-    draw_laplace,
     draw_mixture,
     mixture_log_prob,
     top_component,
@@ -187,17 +186,11 @@ def compute_subgoal_loss(
     require_finite(state=state, goal=goal, candidates=candidates)
 
     log_weights, means, log_scales = policy.mixture(state, goal)
-    if policy.components == 1:
-        mean, log_scale = means[:, 0], log_scales[:, 0]
-    else:  # the policy's predicted subgoal: its most probable component
-        mean, log_scale = top_component(log_weights, means, log_scales)
+    # the policy's predicted subgoal: its (most probable) component
+    mean, log_scale = top_component(log_weights, means, log_scales)
     with torch.no_grad():
         if config.baseline == "mean":
             baseline_subgoals = mean.detach().unsqueeze(0)
-        elif policy.components == 1:
-            baseline_subgoals = draw_laplace(
-                mean.detach(), log_scale.detach().exp(), config.baseline_samples, generator
-            )
         else:
             baseline_subgoals = draw_mixture(
                 log_weights, means.detach(), log_scales.detach(), config.baseline_samples, generator

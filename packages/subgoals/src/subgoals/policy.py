@@ -135,10 +135,7 @@ class LaplaceSubgoalPolicy(nn.Module):
     def forward(self, state: torch.Tensor, goal: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Mean μ(s, g) and clamped log-scale log b(s, g), each (B, state_dim); for a mixture,
         those of each row's most probable component."""
-        log_weights, mean, log_scale = self.mixture(state, goal)
-        if self.components == 1:
-            return mean[:, 0], log_scale[:, 0]
-        return top_component(log_weights, mean, log_scale)
+        return top_component(*self.mixture(state, goal))
 
     def distribution(
         self, state: torch.Tensor, goal: torch.Tensor
@@ -184,16 +181,14 @@ class LaplaceSubgoalPolicy(nn.Module):
         The draw is reparameterised (gradients reach μ and b); call it under
         ``torch.no_grad()`` when, as in the SPEIS actor's KL term, subgoals are treated as data.
         """
-        log_weights, mean, log_scale = self.mixture(state, goal)
-        if self.components == 1:
-            return draw_laplace(mean[:, 0], log_scale[:, 0].exp(), n, generator)
-        return draw_mixture(log_weights, mean, log_scale, n, generator)
+        return draw_mixture(*self.mixture(state, goal), n, generator)
 
 
 def top_component(
     log_weights: torch.Tensor, mean: torch.Tensor, log_scale: torch.Tensor
 ) -> tuple[torch.Tensor, torch.Tensor]:
-    """(μ, log b) of each row's most probable component: (B, d) each, from (B, M), (B, M, d)."""
+    """(μ, log b) of each row's most probable component: (B, d) each, from (B, M), (B, M, d)
+    (with one component, that component)."""
     index = log_weights.argmax(dim=-1)[:, None, None].expand(-1, 1, mean.shape[-1])
     return mean.gather(1, index)[:, 0], log_scale.gather(1, index)[:, 0]
 
@@ -218,8 +213,11 @@ def draw_mixture(
 ) -> torch.Tensor:
     """``n`` draws per row from the Laplace mixture, (n, B, d): a component per draw from the
     weights, then that component's Laplace (reparameterised in μ and b, not in the choice),
-    all noise from ``generator``."""
+    all noise from ``generator``. With one component there is no choice to draw: it is
+    :func:`draw_laplace` exactly, the same random stream included."""
     check_positive_int("n", n)
+    if mean.shape[1] == 1:
+        return draw_laplace(mean[:, 0], log_scale[:, 0].exp(), n, generator)
     noise_device = generator.device if generator is not None else mean.device
     probs = log_weights.detach().exp().to(noise_device)
     choice = torch.multinomial(probs, n, replacement=True, generator=generator)  # (B, n)
