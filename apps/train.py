@@ -177,6 +177,9 @@ class TrainOutcome:
 
 def _subgoal_overrides(args: Args, algo: str) -> dict[str, Any]:
     """The SubgoalConfig fields the options set (none for sac / sac-lag, which have no π^H)."""
+    k = args.subgoal_components
+    if isinstance(k, bool) or not isinstance(k, int) or k < 1:
+        raise ValueError(f"--subgoal-components must be an integer >= 1, got {k!r}")
     if not algo.startswith("speis"):
         if args.subgoal_components != 1:
             raise ValueError(

@@ -295,13 +295,13 @@ def test_lagrangian_flags_reach_the_config() -> None:
     assert "components" not in train._subgoal_overrides(train.Args(), "speis")
     with pytest.raises(ValueError, match="--subgoal-components applies to speis"):
         train._subgoal_overrides(mixture, "sac-lag")
+    for bad in (0, -2):
+        for algo in ("speis", "sac"):
+            with pytest.raises(ValueError, match=f"--subgoal-components must be .* got {bad}"):
+                train._subgoal_overrides(train.Args(subgoal_components=bad), algo)
     with pytest.raises(ValueError, match="components must be an int >= 1"):
         common.build_config(
-            "speis",
-            args.env,
-            preset=None,
-            overrides={},
-            subgoal_overrides=train._subgoal_overrides(train.Args(subgoal_components=0), "speis"),
+            "speis", args.env, preset=None, overrides={}, subgoal_overrides={"components": 0}
         )
 
 
