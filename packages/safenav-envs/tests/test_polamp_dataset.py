@@ -11,18 +11,29 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from safenav_envs.polamp.build_data import corridor_map, level_specs
-from safenav_envs.polamp.config import DEFAULT_MAX_EPISODE_STEPS, VehicleConfig
+from safenav_envs.polamp.build_data import (
+    AUTHORS_ARM,
+    authors_map,
+    corridor_map,
+    shipped_levels,
+)
 from safenav_envs.polamp.dataset import (
+    DATASETS,
     VALIDATION_SEED,
     VALIDATION_SIZE,
+    dataset_vehicle,
+    default_max_episode_steps,
     generate_tasks,
+    level_file_stem,
     level_spec,
     pose_collides,
     train_tasks,
     validation_tasks,
 )
 from safenav_envs.polamp.maps import load_builtin_map
+
+LEVELS = [(level, dataset) for dataset, levels in DATASETS.items() for level in levels]
+"""Every shipped (level, data set): (1, "paper"), (2, "paper"), (1, "authors")."""
 
 
 def test_pattern_counts_and_turns() -> None:
@@ -34,28 +45,50 @@ def test_pattern_counts_and_turns() -> None:
     assert len({p.waypoints for p in one.patterns}) == 30
 
 
+def test_authors_patterns_are_straight_runs_and_single_turns() -> None:
+    spec = level_spec(1, "authors")
+    assert spec.map_name == "authors_four_blocks" and spec.distance == (3.0, 12.0)
+    turns = [p.turns for p in spec.patterns]
+    assert turns.count(0) == 8 and turns.count(1) == 16 and len(turns) == 24
+    assert len({p.waypoints for p in spec.patterns}) == 24
+    assert len({p.name for p in spec.patterns}) == 24
+    for p in spec.patterns:
+        w = np.array(p.waypoints)
+        seg = np.diff(w, axis=0)
+        assert np.all((seg == 0).sum(axis=1) == 1)  # axis-aligned segments
+        if p.turns == 1:  # a 90° turn at a crossing with the vertical corridor x = 18
+            assert seg[0] @ seg[1] == 0.0 and w[1, 0] == 18.0
+            assert np.all(np.abs(seg).sum(axis=1) <= AUTHORS_ARM)
+
+
 def test_shipped_data_is_what_the_builder_and_generator_produce() -> None:
     assert load_builtin_map("corridors") == corridor_map()
-    for spec in level_specs():
-        assert spec == level_spec(spec.level)
-        regenerated = generate_tasks(spec, VALIDATION_SIZE, np.random.default_rng(VALIDATION_SEED))
-        shipped = validation_tasks(spec.level)
+    assert load_builtin_map("authors_four_blocks") == authors_map()
+    built = shipped_levels()
+    assert sorted((spec.level, dataset) for dataset, spec, _, _ in built) == sorted(LEVELS)
+    for dataset, spec, world, vehicle in built:
+        assert spec == level_spec(spec.level, dataset)
+        assert vehicle == dataset_vehicle(dataset) and world.name == spec.map_name
+        rng = np.random.default_rng(VALIDATION_SEED)
+        regenerated = generate_tasks(spec, VALIDATION_SIZE, rng, vehicle=vehicle)
+        shipped = validation_tasks(spec.level, dataset)
         assert len(shipped) == VALIDATION_SIZE
         for a, b in zip(regenerated, shipped, strict=True):
             assert a.pattern == b.pattern
             np.testing.assert_allclose(a.start + a.goal, b.start + b.goal, rtol=0, atol=1e-12)
         text = resources.files("safenav_envs.polamp").joinpath(
-            "data", f"level{spec.level}_validation.json"
+            "data", f"{level_file_stem(spec.level, dataset)}_validation.json"
         )
-        assert json.loads(text.read_text("utf-8"))["seed"] == VALIDATION_SEED
+        data = json.loads(text.read_text("utf-8"))
+        assert data["seed"] == VALIDATION_SEED and data["map"] == spec.map_name
 
 
-@pytest.mark.parametrize("level", [1, 2])
-def test_every_task_is_collision_free_with_margin_and_in_band(level: int) -> None:
-    spec = level_spec(level)
+@pytest.mark.parametrize(("level", "dataset"), LEVELS)
+def test_every_task_is_collision_free_with_margin_and_in_band(level: int, dataset: str) -> None:
+    spec = level_spec(level, dataset)
     world = load_builtin_map(spec.map_name)
-    veh = VehicleConfig()
-    for tasks in (train_tasks(level), validation_tasks(level)):
+    veh = dataset_vehicle(dataset)
+    for tasks in (train_tasks(level, dataset), validation_tasks(level, dataset)):
         starts = np.array([t.start for t in tasks])
         goals = np.array([t.goal for t in tasks])
         assert not pose_collides(starts, world, veh, spec.clearance_margin).any()
@@ -66,43 +99,79 @@ def test_every_task_is_collision_free_with_margin_and_in_band(level: int) -> Non
         assert {t.pattern for t in tasks} == set(range(len(spec.patterns)))
 
 
-@pytest.mark.parametrize("level", [1, 2])
-def test_train_and_validation_splits_are_disjoint(level: int) -> None:
-    train = {(t.start, t.goal) for t in train_tasks(level)}
-    assert not train & {(t.start, t.goal) for t in validation_tasks(level)}
-    assert len(train) == len(train_tasks(level))
+def test_authors_tasks_have_the_authors_statistics() -> None:
+    spec = level_spec(1, "authors")
+    for tasks in (train_tasks(1, "authors"), validation_tasks(1, "authors")):
+        starts = np.array([t.start for t in tasks])
+        goals = np.array([t.goal for t in tasks])
+        dist = np.hypot(*(goals[:, :2] - starts[:, :2]).T)
+        # theirs (96 validation tasks): 3.2-11.8 m, mean 8.0 m, 15 % >= 10 m
+        assert 7.0 <= dist.mean() <= 9.0 and np.mean(dist >= 10.0) <= 0.25
+        # at most one turn: the goal heading is the start heading or a quarter turn from it
+        turn = np.abs(np.remainder(goals[:, 2] - starts[:, 2] + math.pi, 2 * math.pi) - math.pi)
+        jitter = 2 * spec.heading_jitter
+        assert np.all((turn <= jitter) | (np.abs(turn - math.pi / 2) <= jitter))
+        for t, quarter in zip(tasks, turn > jitter, strict=True):
+            pattern = spec.patterns[t.pattern]
+            assert quarter == (pattern.turns == 1)
+            if pattern.turns == 1:  # 4-8 m before and after the crossing, the body past it
+                crossing = np.array(pattern.waypoints[1])
+                before = np.abs(np.array(t.start[:2]) - crossing).max()
+                after = np.abs(np.array(t.goal[:2]) - crossing).max()
+                assert 4.0 <= before <= AUTHORS_ARM and 4.0 <= after <= AUTHORS_ARM
+                assert after - dataset_vehicle("authors").rear_overhang >= 3.0
+
+
+@pytest.mark.parametrize(("level", "dataset"), LEVELS)
+def test_train_and_validation_splits_are_disjoint(level: int, dataset: str) -> None:
+    train = {(t.start, t.goal) for t in train_tasks(level, dataset)}
+    assert not train & {(t.start, t.goal) for t in validation_tasks(level, dataset)}
+    assert len(train) == len(train_tasks(level, dataset))
 
 
 @settings(max_examples=8)
-@given(seed=st.integers(0, 2**32 - 1), level=st.sampled_from([1, 2]), n=st.integers(1, 40))
-def test_generation_is_deterministic_and_valid(seed: int, level: int, n: int) -> None:
-    spec = level_spec(level)
-    a = generate_tasks(spec, n, np.random.default_rng(seed))
-    b = generate_tasks(spec, n, np.random.default_rng(seed))
+@given(seed=st.integers(0, 2**32 - 1), which=st.sampled_from(LEVELS), n=st.integers(1, 40))
+def test_generation_is_deterministic_and_valid(seed: int, which: tuple[int, str], n: int) -> None:
+    spec, vehicle = level_spec(*which), dataset_vehicle(which[1])
+    a = generate_tasks(spec, n, np.random.default_rng(seed), vehicle=vehicle)
+    b = generate_tasks(spec, n, np.random.default_rng(seed), vehicle=vehicle)
     assert a == b and len(a) == n
     assert [t.pattern for t in a] == [i % len(spec.patterns) for i in range(n)]
     world = load_builtin_map(spec.map_name)
     starts = np.array([t.start for t in a])
     goals = np.array([t.goal for t in a])
-    assert not pose_collides(starts, world, VehicleConfig(), spec.clearance_margin).any()
-    assert not pose_collides(goals, world, VehicleConfig(), spec.clearance_margin).any()
+    assert not pose_collides(starts, world, vehicle, spec.clearance_margin).any()
+    assert not pose_collides(goals, world, vehicle, spec.clearance_margin).any()
     dist = np.hypot(*(goals[:, :2] - starts[:, :2]).T)
     assert np.all((dist >= spec.distance[0]) & (dist <= spec.distance[1]))
 
 
-@pytest.mark.parametrize("level", [1, 2])
-def test_episode_limit_fits_the_longest_task_twice(level: int) -> None:
-    veh = VehicleConfig()
+@pytest.mark.parametrize(("level", "dataset"), LEVELS)
+def test_episode_limit_fits_the_longest_task_twice(level: int, dataset: str) -> None:
+    veh = dataset_vehicle(dataset)
+    limit = default_max_episode_steps(level, dataset)
     ramp = veh.max_speed / veh.max_accel  # s to reach the speed limit from rest
     ramp_distance = 0.5 * veh.max_accel * ramp**2
-    longest = max(t.route_length for t in (*train_tasks(level), *validation_tasks(level)))
+    tasks = (*train_tasks(level, dataset), *validation_tasks(level, dataset))
+    longest = max(t.route_length for t in tasks)
     ideal_steps = (ramp + (longest - ramp_distance) / veh.max_speed) / veh.dt
-    assert 2 * ideal_steps <= DEFAULT_MAX_EPISODE_STEPS[level]
-    # and not absurdly long either
-    assert DEFAULT_MAX_EPISODE_STEPS[level] <= 3 * ideal_steps
+    assert 2 * ideal_steps <= limit
+    # and not absurdly long either (the authors' 250 steps are kept as they are: about 4x)
+    assert limit <= (5 if dataset == "authors" else 3) * ideal_steps
 
 
-def test_route_length_is_at_least_the_straight_distance() -> None:
-    for level in (1, 2):
-        for t in validation_tasks(level):
-            assert t.route_length >= math.dist(t.start[:2], t.goal[:2]) - 0.75  # lateral jitter
+@pytest.mark.parametrize(("level", "dataset"), LEVELS)
+def test_route_length_is_at_least_the_straight_distance(level: int, dataset: str) -> None:
+    for t in validation_tasks(level, dataset):
+        assert t.route_length >= math.dist(t.start[:2], t.goal[:2]) - 0.75  # lateral jitter
+
+
+def test_unknown_data_sets_and_levels_are_errors() -> None:
+    with pytest.raises(ValueError, match="level must be 1 for the 'authors' data set"):
+        level_spec(2, "authors")
+    with pytest.raises(ValueError, match="dataset must be one of"):
+        train_tasks(1, "nope")
+    with pytest.raises(ValueError, match="level must be 1 or 2"):
+        validation_tasks(3)
+    with pytest.raises(ValueError, match="dataset must be one of"):
+        dataset_vehicle("nope")

@@ -15,11 +15,11 @@ from gymnasium.utils.env_checker import check_env
 import safenav_envs
 from safenav_envs import COLLISION_REWARD, STEP_REWARD, SUCCESS_REWARD, SafetyGymnasiumStepWrapper
 from safenav_envs.polamp.config import DEFAULT_MAX_EPISODE_STEPS, PolampConfig, TaskConfig
-from safenav_envs.polamp.dataset import PolampTask, validation_tasks
+from safenav_envs.polamp.dataset import PolampTask, default_max_episode_steps, validation_tasks
 from safenav_envs.polamp.env import PolampEnv
 from safenav_envs.polamp.maps import PolampMap
 
-IDS = ["SafeNav/PolampLevel1-v0", "SafeNav/PolampLevel2-v0"]
+IDS = ["SafeNav/PolampLevel1-v0", "SafeNav/PolampLevel2-v0", "SafeNav/PolampLevel1Authors-v0"]
 # straight up the x = 6 street: 10 m to drive
 STRAIGHT = PolampTask(start=(6.0, 10.0, math.pi / 2), goal=(6.0, 20.0, math.pi / 2))
 
@@ -38,7 +38,8 @@ def test_registered_spec(env_id: str) -> None:
     assert env_id in safenav_envs.registered_ids()
     spec = gym.spec(env_id)
     level = int(env_id[len("SafeNav/PolampLevel")])
-    assert spec.max_episode_steps == DEFAULT_MAX_EPISODE_STEPS[level]
+    dataset = spec.kwargs.get("dataset", "paper")
+    assert spec.max_episode_steps == default_max_episode_steps(level, dataset)
     assert spec.vector_entry_point is not None
     safenav_envs.register_envs()  # idempotent
     # gymnasium's module-qualified id imports the package itself (gymnasium 1.x loads no plugins)
@@ -219,10 +220,15 @@ def test_pinned_tasks_and_bad_tasks() -> None:
 
 
 def test_validation_tasks_are_the_shipped_ones() -> None:
-    for level in (1, 2):
-        env = gym.make(f"SafeNav/PolampLevel{level}-v0")
-        assert env.unwrapped.validation_tasks() == list(validation_tasks(level))  # type: ignore[attr-defined]
-        assert len(env.unwrapped.validation_tasks()) == 50  # type: ignore[attr-defined]
+    for env_id, level, dataset in (
+        ("SafeNav/PolampLevel1-v0", 1, "paper"),
+        ("SafeNav/PolampLevel2-v0", 2, "paper"),
+        ("SafeNav/PolampLevel1Authors-v0", 1, "authors"),
+    ):
+        env = gym.make(env_id)
+        shipped = list(validation_tasks(level, dataset))
+        assert env.unwrapped.validation_tasks() == shipped  # type: ignore[attr-defined]
+        assert len(shipped) == 50
 
 
 def test_custom_map_and_tasks_through_make() -> None:
@@ -253,6 +259,10 @@ def test_custom_map_and_tasks_through_make() -> None:
         PolampEnv(1, world="no-such-map")
     with pytest.raises(ValueError, match="level"):
         PolampEnv(3)
+    with pytest.raises(ValueError, match="level must be 1 for the 'authors' data set"):
+        PolampEnv(2, dataset="authors")
+    with pytest.raises(ValueError, match="dataset must be one of"):
+        PolampEnv(1, dataset="nope")
 
 
 def test_render_rgb_array() -> None:
@@ -342,3 +352,66 @@ def test_agile_variant_changes_only_the_steering_limit_and_the_reverse_gear(env_
     # full brake from rest: the paper's car reverses, the agile car stays at 0
     assert heading_change_and_min_speed(base, [-1.0, 0.0])[1] < 0.0
     assert heading_change_and_min_speed(env, [-1.0, 0.0])[1] == 0.0
+
+
+def test_authors_config_is_the_authors_code() -> None:
+    from safenav_envs.polamp.config import AUTHORS_MAX_EPISODE_STEPS, authors_config
+
+    cfg = authors_config()
+    veh = cfg.vehicle
+    assert (veh.length, veh.width, veh.wheelbase, veh.rear_overhang) == (3.8, 2.0, 2.5, 0.65)
+    assert veh.max_steer == pytest.approx(math.pi / 4)
+    assert veh.max_accel == 5.0
+    assert veh.max_steer_rate == pytest.approx(0.2618, abs=1e-4)  # 15°/s
+    assert veh.max_speed == pytest.approx(2.78, abs=1e-2)  # 10 km/h
+    assert (veh.max_reverse_speed, veh.dt) == (0.0, 0.1)
+    assert veh.min_turning_radius == pytest.approx(2.5)
+    assert (cfg.lidar.n_beams, cfg.lidar.max_range) == (39, 10.0)
+    assert (cfg.task.goal_tolerance, cfg.task.heading_tolerance) == (1.5, None)
+    assert cfg.task.safety_radius == 0.5
+    assert AUTHORS_MAX_EPISODE_STEPS == 250
+
+
+def test_authors_variant_through_make_make_vec_and_render() -> None:
+    from safenav_envs.polamp.config import authors_config
+    from safenav_envs.polamp.vector import PolampVectorEnv
+
+    env_id = "SafeNav/PolampLevel1Authors-v0"
+    env = gym.make(env_id)
+    assert env.spec is not None and env.spec.max_episode_steps == 250
+    u: Any = env.unwrapped
+    assert u.config == authors_config() and u.world.name == "authors_four_blocks"
+    assert (u.setup.level, u.setup.dataset) == (1, "authors")
+    assert u.world.bounds == (0.0, -5.0, 36.0, 36.0)
+    venv = gym.make_vec(env_id, num_envs=2, vectorization_mode="vector_entry_point")
+    assert venv.unwrapped.config == u.config  # type: ignore[attr-defined]
+    assert venv.unwrapped.max_episode_steps == 250  # type: ignore[attr-defined]
+    assert PolampVectorEnv(2, level=1, dataset="authors").max_episode_steps == 250
+    # the world's y starts at -5: observations stay normalized to about [-1, 1]
+    obs, _ = env.reset(seed=0, options={"task": u.validation_tasks()[0]})
+    assert env.observation_space.contains(obs)
+    # full brake from rest: no reverse gear; straight ahead at full throttle: 2.78 m/s after 0.6 s
+    for _ in range(3):
+        env.step(np.array([-1.0, 0.0], dtype=np.float32))
+    assert u.state[3] == 0.0
+    for _ in range(6):
+        env.step(np.array([1.0, 0.0], dtype=np.float32))
+    assert u.state[3] == pytest.approx(10.0 / 3.6)
+    render_env = PolampEnv(1, dataset="authors", config=authors_config(), render_mode="rgb_array")
+    render_env.reset(seed=1)
+    render_env.step(np.array([1.0, 0.5], dtype=np.float32))
+    img = render_env.render()
+    assert img is not None and img.ndim == 3 and len(np.unique(img.reshape(-1, 3), axis=0)) > 10
+
+
+def test_authors_variant_reaches_a_goal_within_1_5_m() -> None:
+    from safenav_envs.polamp.config import authors_config
+
+    env = PolampEnv(1, dataset="authors", config=authors_config())
+    # straight east along the middle corridor (y = 17): 8 m to drive
+    task = PolampTask(start=(22.0, 17.0, 0.0), goal=(30.0, 17.0, 0.0))
+    env.reset(seed=0, options={"task": task})
+    steps = drive(env, (0.3, 0.0), limit=250)
+    _, r, term, _, info = steps[-1]
+    assert r == SUCCESS_REWARD and term and info["is_success"] and info["cost"] == 0.0
+    assert 30.0 - 1.5 <= env.state[0] < 30.0 - 1.5 + 0.28  # entered the 1.5 m disc on this step

@@ -46,6 +46,22 @@ def test_shipped_map_loads_and_is_the_corridor_grid() -> None:
     assert not world.obstacles.flags.writeable
 
 
+def test_shipped_authors_map_is_their_four_blocks_with_6_m_corridors() -> None:
+    assert "authors_four_blocks" in builtin_map_names()
+    world = load_builtin_map("authors_four_blocks")
+    assert world.bounds == (0.0, -5.0, 36.0, 36.0)
+    # (x, y, heading, width = y-extent, length = x-extent), as obstacle_map0.txt's half-extents
+    expected = [[x, y, 0.0, 10.0, 14.0] for x, y in ((8, 9), (28, 9), (8, 25), (28, 25))]
+    np.testing.assert_array_equal(world.obstacles, expected)
+    x_lo = np.unique(world.obstacles[:, 0] - world.obstacles[:, 4] / 2)
+    x_hi = np.unique(world.obstacles[:, 0] + world.obstacles[:, 4] / 2)
+    y_lo = np.unique(world.obstacles[:, 1] - world.obstacles[:, 3] / 2)
+    y_hi = np.unique(world.obstacles[:, 1] + world.obstacles[:, 3] / 2)
+    assert x_lo[1] - x_hi[0] == 6.0 and y_lo[1] - y_hi[0] == 6.0  # between the blocks
+    assert world.bounds[3] - y_hi[1] == 6.0 and y_lo[0] - world.bounds[1] == 9.0  # top, bottom
+    assert x_lo[0] - world.bounds[0] == 1.0 == world.bounds[2] - x_hi[1]  # too narrow for the car
+
+
 def mutate(path: str, value: Any) -> dict[str, Any]:
     data = good_map()
     target: Any = data

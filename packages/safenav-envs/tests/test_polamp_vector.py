@@ -60,6 +60,11 @@ def test_batched_env_equals_single_envs_with_default_limit() -> None:
     assert episodes >= 4
 
 
+def test_authors_variant_batched_equals_single_envs() -> None:
+    episodes = compare("SafeNav/PolampLevel1Authors-v0", 3, 5, steps=120, limit=None)
+    assert episodes > 0
+
+
 def test_vector_env_metadata_spaces_and_autoreset() -> None:
     venv = gym.make_vec("SafeNav/PolampLevel2-v0", num_envs=3)
     assert isinstance(venv.unwrapped, PolampVectorEnv)

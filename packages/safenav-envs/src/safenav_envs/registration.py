@@ -37,13 +37,20 @@ class EnvRegistration:
 
 # ---------------------------------------------------------------- POLAMP block (POLAMP contributor)
 def _polamp_specs() -> list[EnvRegistration]:
-    """``SafeNav/PolampLevel<k>-v0`` (the paper's car) and ``SafeNav/PolampLevel<k>Agile-v0``
+    """``SafeNav/PolampLevel<k>-v0`` (the paper's car), ``SafeNav/PolampLevel<k>Agile-v0``
     (the same with a 45° steering limit and no reverse gear, :func:`~safenav_envs.polamp.config.
-    agile_config`), k = 1, 2."""
-    from safenav_envs.polamp.config import DEFAULT_MAX_EPISODE_STEPS, agile_config
+    agile_config`), k = 1, 2, and ``SafeNav/PolampLevel1Authors-v0`` (the SPEIS authors' code:
+    their map, car and rules with our own generated tasks, :func:`~safenav_envs.polamp.config.
+    authors_config` and the ``"authors"`` data set)."""
+    from safenav_envs.polamp.config import (
+        AUTHORS_MAX_EPISODE_STEPS,
+        DEFAULT_MAX_EPISODE_STEPS,
+        agile_config,
+        authors_config,
+    )
 
     variants: dict[str, dict[str, Any]] = {"": {}, "Agile": {"config": agile_config()}}
-    return [
+    specs = [
         EnvRegistration(
             id=f"SafeNav/PolampLevel{level}{variant}-v0",
             entry_point="safenav_envs.polamp.env:PolampEnv",
@@ -54,6 +61,16 @@ def _polamp_specs() -> list[EnvRegistration]:
         for variant, extra in variants.items()
         for level in (1, 2)
     ]
+    specs.append(
+        EnvRegistration(
+            id="SafeNav/PolampLevel1Authors-v0",
+            entry_point="safenav_envs.polamp.env:PolampEnv",
+            vector_entry_point="safenav_envs.polamp.vector:PolampVectorEnv",
+            max_episode_steps=AUTHORS_MAX_EPISODE_STEPS,
+            kwargs={"level": 1, "dataset": "authors", "config": authors_config()},
+        )
+    )
+    return specs
 
 
 # ---------------------------------------------------------------- MuJoCo block (MuJoCo contributor)

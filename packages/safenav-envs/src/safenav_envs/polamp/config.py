@@ -3,6 +3,7 @@
 The defaults are the POLAMP / SPEIS values (paper, section "POLAMP environment"): a 4.2 m × 1.8 m
 car with wheelbase 2.85 m, steering ≤ 28°, |a| ≤ 1.5 m/s², |ω| ≤ 1 rad/s, speed ≤ 2 m/s, dt 0.1 s,
 39 lidar beams over 360° with 10 m range and the safety radius r_safety = 0.3 m.
+:func:`agile_config` and :func:`authors_config` are the configs of the registered variants.
 """
 
 from __future__ import annotations
@@ -12,12 +13,14 @@ from dataclasses import dataclass, field, fields
 
 __all__ = [
     "AGILE_MAX_STEER",
+    "AUTHORS_MAX_EPISODE_STEPS",
     "DEFAULT_MAX_EPISODE_STEPS",
     "LidarConfig",
     "PolampConfig",
     "TaskConfig",
     "VehicleConfig",
     "agile_config",
+    "authors_config",
 ]
 
 DEFAULT_MAX_EPISODE_STEPS: dict[int, int] = {1: 300, 2: 600}
@@ -26,6 +29,12 @@ DEFAULT_MAX_EPISODE_STEPS: dict[int, int] = {1: 300, 2: 600}
 Sized to the longest task: ``tests/test_polamp_dataset.py`` checks that every train and
 validation task's route, driven at the speed limit after accelerating from rest, takes at most
 half of the limit (so a policy twice slower than the ideal still fits)."""
+
+AUTHORS_MAX_EPISODE_STEPS = 250
+"""Step limit of ``SafeNav/PolampLevel1Authors-v0``: the SPEIS authors' value
+(``max_polamp_steps`` in ``polamp_env/configs/environment_configs.json``). Their tasks are short,
+so it leaves about 4× the ideal driving time of the longest task, not the 2–3× of
+:data:`DEFAULT_MAX_EPISODE_STEPS`; it is kept as they have it."""
 
 
 def _check_positive(obj: object, *names: str) -> None:
@@ -192,3 +201,52 @@ def agile_config() -> PolampConfig:
     the collision rule and the observation stay exactly those of ``SafeNav/PolampLevel<k>-v0``.
     """
     return PolampConfig(vehicle=VehicleConfig(max_steer=AGILE_MAX_STEER, max_reverse_speed=0.0))
+
+
+def authors_config() -> PolampConfig:
+    """The config of ``SafeNav/PolampLevel1Authors-v0``: the values of the SPEIS authors' public
+    POLAMP code (``Gricha1/SPEIS``, ``polamp_env/configs/``), not those of the paper's text.
+
+    Car (``car_configs.json``): body 3.8 m × 2.0 m (``length``, ``width``); wheelbase 2.5 m
+    (``wheel_base``); steering ≤ 45° (``max_steer``); acceleration ±5 m/s² for action ±1
+    (``max_acc``); steering rate ±15°/s = ±0.2618 rad/s for action ±1 (``max_ang_vel``, in
+    degrees per second); speed 0 … 10 km/h = 0 … 2.78 m/s, so no reverse gear (``min_vel`` 0,
+    ``max_vel`` 10, in km/h); dt 0.1 s (``delta_t``). Their config has no rear overhang; we use
+    (length − wheelbase) / 2 = 0.65 m, the axles centred in the body as for our own car.
+
+    Task rules: goal tolerance 1.5 m at the rear axle with no heading test (``SOFT_EPS`` in
+    ``environment_configs.json``); safety radius 0.5 m (``safe_eps`` in ``car_configs.json``:
+    they raise the cost when a beam reaches the car box inflated by it); 39 beams over 360° with
+    a 10 m range (``n_beams``, ``MAX_DIST_LIDAR``). The step limit, 250 (``max_polamp_steps``),
+    is :data:`AUTHORS_MAX_EPISODE_STEPS`. The map (``cross_dataset_test_level_1/obstacle_map0.txt``)
+    and the tasks are the ``"authors"`` data set (:mod:`safenav_envs.polamp.build_data`).
+
+    What stays ours: the kinematic model (rear-axle bicycle, θ̇ = v tan γ / L, semi-implicit
+    Euler; theirs turns with v sin γ / L), the lidar and the clearance measured from the body
+    centre (theirs from the rear axle), the one-frame normalized 44-value observation, the world
+    walls, which the lidar sees and which end the episode as a collision (for them leaving the
+    bounds is a collision, but the lidar does not see the bounds), and the reward −1 / 0 / −100.
+
+    Not replicated: their 4-frame observation stack (``frame_stack``) and their learned encoder
+    (a learner's business); their exact task files (we generate our own with the same statistics);
+    and two rules that SPEIS's own ``goal_environment_configs.json`` sets, a file we do not have
+    (the two versions in the predecessor repository disagree): a 12° heading test of success
+    (``ANGLE_EPS``, used only when ``is_terminal_angle`` is on) and "teleport back on collision"
+    (the car is moved back 4 steps instead of the episode ending). Neither is applied here.
+    """
+    return PolampConfig(
+        vehicle=VehicleConfig(
+            length=3.8,
+            width=2.0,
+            wheelbase=2.5,
+            rear_overhang=0.65,
+            max_steer=math.radians(45.0),
+            max_accel=5.0,
+            max_steer_rate=math.radians(15.0),
+            max_speed=10.0 / 3.6,
+            max_reverse_speed=0.0,
+            dt=0.1,
+        ),
+        lidar=LidarConfig(n_beams=39, max_range=10.0),
+        task=TaskConfig(goal_tolerance=1.5, heading_tolerance=None, safety_radius=0.5),
+    )

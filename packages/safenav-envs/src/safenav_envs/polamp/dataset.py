@@ -15,6 +15,13 @@ Generation is deterministic given a ``numpy.random.Generator``. The train split 
 shipped as JSON so that results are comparable; ``tests/test_polamp_dataset.py`` checks that the
 shipped files are exactly what the generator produces.
 
+Two data sets are shipped (:data:`DATASETS`): ``"paper"``, levels 1 and 2 as the paper's text
+describes them (map ``corridors``, files ``level<k>.json`` and ``level<k>_validation.json``), and
+``"authors"``, level 1 as the SPEIS authors' code runs it (map ``authors_four_blocks``, 3–12 m,
+files ``level1_authors.json`` and ``level1_authors_validation.json``; generated with the car of
+:func:`~safenav_envs.polamp.config.authors_config`). :mod:`safenav_envs.polamp.build_data`
+describes both.
+
 Level file format (``data/level<k>.json``, ``"format": "safenav-polamp-level"``)::
 
     {"format": "safenav-polamp-level", "version": 1, "level": 1, "map": "corridors",
@@ -42,11 +49,17 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from safenav_envs.polamp.config import VehicleConfig
+from safenav_envs.polamp.config import (
+    AUTHORS_MAX_EPISODE_STEPS,
+    DEFAULT_MAX_EPISODE_STEPS,
+    VehicleConfig,
+    authors_config,
+)
 from safenav_envs.polamp.geometry import RectangleArrays, rectangles_collide
 from safenav_envs.polamp.maps import PolampMap, load_builtin_map
 
 __all__ = [
+    "DATASETS",
     "TRAIN_SEED",
     "TRAIN_TASKS_PER_PATTERN",
     "VALIDATION_SEED",
@@ -54,7 +67,11 @@ __all__ = [
     "LevelSpec",
     "Pattern",
     "PolampTask",
+    "check_level",
+    "dataset_vehicle",
+    "default_max_episode_steps",
     "generate_tasks",
+    "level_file_stem",
     "level_spec",
     "load_tasks",
     "pose_collides",
@@ -68,9 +85,12 @@ TRAIN_SEED = 1
 VALIDATION_SEED = 2
 """Seed of the shipped validation split."""
 TRAIN_TASKS_PER_PATTERN = 100
-"""Train split size per pattern (3000 tasks for level 1, 1200 for level 2)."""
+"""Train split size per pattern (3000 tasks for level 1, 1200 for level 2, 2400 for the authors'
+level 1)."""
 VALIDATION_SIZE = 50
 """Validation tasks per level (shipped)."""
+DATASETS: dict[str, tuple[int, ...]] = {"paper": (1, 2), "authors": (1,)}
+"""The shipped data sets and their levels (module docstring)."""
 LEVEL_FORMAT = "safenav-polamp-level"
 TASKS_FORMAT = "safenav-polamp-tasks"
 _MAX_ROUNDS = 200
@@ -226,12 +246,46 @@ def _data_text(*parts: str) -> str:
     return resources.files("safenav_envs.polamp").joinpath("data", *parts).read_text("utf-8")
 
 
+def _check_dataset(dataset: str) -> None:
+    if dataset not in DATASETS:
+        raise ValueError(f"dataset must be one of {sorted(DATASETS)}, got {dataset!r}")
+
+
+def check_level(level: int, dataset: str = "paper") -> None:
+    """Raise ``ValueError`` unless ``dataset`` is shipped (:data:`DATASETS`) with this level."""
+    _check_dataset(dataset)
+    levels = DATASETS[dataset]
+    if level not in levels:
+        names = " or ".join(str(k) for k in levels)
+        raise ValueError(f"level must be {names} for the {dataset!r} data set, got {level!r}")
+
+
+def level_file_stem(level: int, dataset: str = "paper") -> str:
+    """Base name of a shipped level's files in ``data/`` (``level1``, ``level1_authors``)."""
+    check_level(level, dataset)
+    return f"level{level}" if dataset == "paper" else f"level{level}_{dataset}"
+
+
+def dataset_vehicle(dataset: str = "paper") -> VehicleConfig:
+    """The car a data set's tasks are generated with (its body is checked against the map)."""
+    _check_dataset(dataset)
+    return authors_config().vehicle if dataset == "authors" else VehicleConfig()
+
+
+def default_max_episode_steps(level: int, dataset: str = "paper") -> int:
+    """The registered step limit of a shipped level (:mod:`safenav_envs.polamp.config`)."""
+    check_level(level, dataset)
+    return AUTHORS_MAX_EPISODE_STEPS if dataset == "authors" else DEFAULT_MAX_EPISODE_STEPS[level]
+
+
+def level_spec(level: int, dataset: str = "paper") -> LevelSpec:
+    """The shipped spec of a level of a data set (paper: level 1 or 2; authors: level 1)."""
+    return _level_spec(level, dataset)
+
+
 @functools.cache
-def level_spec(level: int) -> LevelSpec:
-    """The shipped spec of level 1 or 2."""
-    if level not in (1, 2):
-        raise ValueError(f"level must be 1 or 2, got {level!r}")
-    return LevelSpec.from_dict(json.loads(_data_text(f"level{level}.json")))
+def _level_spec(level: int, dataset: str) -> LevelSpec:
+    return LevelSpec.from_dict(json.loads(_data_text(f"{level_file_stem(level, dataset)}.json")))
 
 
 def pose_collides(
@@ -372,16 +426,25 @@ def load_tasks(data: Mapping[str, Any]) -> list[PolampTask]:
     return [PolampTask.from_any(t) for t in data["tasks"]]
 
 
-@functools.cache
-def validation_tasks(level: int) -> tuple[PolampTask, ...]:
+def validation_tasks(level: int, dataset: str = "paper") -> tuple[PolampTask, ...]:
     """The shipped, fixed validation split of a level (50 tasks)."""
-    level_spec(level)  # validates the level
-    return tuple(load_tasks(json.loads(_data_text(f"level{level}_validation.json"))))
+    return _validation_tasks(level, dataset)
 
 
 @functools.cache
-def train_tasks(level: int) -> tuple[PolampTask, ...]:
+def _validation_tasks(level: int, dataset: str) -> tuple[PolampTask, ...]:
+    text = _data_text(f"{level_file_stem(level, dataset)}_validation.json")
+    return tuple(load_tasks(json.loads(text)))
+
+
+def train_tasks(level: int, dataset: str = "paper") -> tuple[PolampTask, ...]:
     """The train split of a level, generated from :data:`TRAIN_SEED` (cached per process)."""
-    spec = level_spec(level)
+    return _train_tasks(level, dataset)
+
+
+@functools.cache
+def _train_tasks(level: int, dataset: str) -> tuple[PolampTask, ...]:
+    spec = level_spec(level, dataset)
     n = TRAIN_TASKS_PER_PATTERN * len(spec.patterns)
-    return tuple(generate_tasks(spec, n, np.random.default_rng(TRAIN_SEED)))
+    rng = np.random.default_rng(TRAIN_SEED)
+    return tuple(generate_tasks(spec, n, rng, vehicle=dataset_vehicle(dataset)))

@@ -1,7 +1,9 @@
 """``PolampEnv``: the POLAMP car in narrow corridors as a goal-conditioned Gymnasium env.
 
 Registered as ``SafeNav/PolampLevel1-v0`` and ``SafeNav/PolampLevel2-v0`` (``gymnasium.make``
-adds the level's ``TimeLimit``). A custom map and task list go in as kwargs::
+adds the level's ``TimeLimit``), their ``Agile`` variants, and ``SafeNav/PolampLevel1Authors-v0``
+(``dataset="authors"`` with :func:`~safenav_envs.polamp.config.authors_config`: the SPEIS
+authors' map, car and task rules). A custom map and task list go in as kwargs::
 
     gymnasium.make("SafeNav/PolampLevel1-v0", world=my_map, tasks=my_tasks, max_episode_steps=300)
 
@@ -10,8 +12,8 @@ Step semantics (paper, "rewards and safety constraints"):
 * reward −1 per step, 0 on the step that reaches the goal, −100 on a collision
   (:func:`safenav_envs.core.sparse_reward`);
 * ``terminated`` on success or collision (collision = the body intersects an obstacle or leaves
-  the 40 m × 40 m world); truncation comes from the ``TimeLimit`` (``max_episode_steps``);
-* ``info``: ``cost`` = 1.0 when ``clearance`` ≤ r_safety (0.3 m) else 0.0; ``collision``;
+  the world, e.g. 40 m × 40 m); truncation comes from the ``TimeLimit`` (``max_episode_steps``);
+* ``info``: ``cost`` = 1.0 when ``clearance`` ≤ r_safety (0.3 m by default) else 0.0; ``collision``;
   ``is_success``; ``clearance`` (min over beams of lidar reading − own extent along the beam, m).
 
 Actions are in [−1, 1]² (acceleration, steering rate); values outside are clipped, NaN/inf raise
@@ -41,6 +43,7 @@ from safenav_envs.core import (
 from safenav_envs.polamp.config import PolampConfig
 from safenav_envs.polamp.dataset import (
     PolampTask,
+    check_level,
     level_spec,
     pose_collides,
     train_tasks,
@@ -65,12 +68,16 @@ class PolampSetup:
         train: Sequence[PolampTask],
         validation: Sequence[PolampTask],
         level: int | None,
+        dataset: str = "paper",
     ) -> None:
         self.config = config
         self.world = world
         self.train = tuple(train)
         self.validation = tuple(validation)
         self.level = level
+        """The shipped level (None for a custom world)."""
+        self.dataset = dataset
+        """The shipped data set the level belongs to (``dataset.DATASETS``; unused without one)."""
         self.sim = PolampSimulator(config, world)
         if not self.train:
             raise ValueError("tasks is empty: the env needs at least one task")
@@ -111,35 +118,36 @@ def resolve_setup(
     world: MapLike | None,
     tasks: Sequence[TaskLike] | None,
     validation: Sequence[TaskLike] | None,
+    dataset: str = "paper",
 ) -> PolampSetup:
     """Turn the env kwargs into a :class:`PolampSetup` (defaults: the level's shipped data)."""
     config = config if config is not None else PolampConfig()
     if not isinstance(config, PolampConfig):
         raise ValueError(f"config must be a PolampConfig, got {type(config).__name__}")
-    if level is not None and level not in (1, 2):
-        raise ValueError(f"level must be 1, 2 or None, got {level!r}")
+    if level is not None:
+        check_level(level, dataset)
     if world is None:
         if level is None:
             raise ValueError("give a level (1 or 2) or a custom world with its tasks")
-        world_map = load_builtin_map(level_spec(level).map_name)
+        world_map = load_builtin_map(level_spec(level, dataset).map_name)
     else:
         world_map = _resolve_map(world)
     custom = world is not None and (
-        level is None or world_map != load_builtin_map(level_spec(level).map_name)
+        level is None or world_map != load_builtin_map(level_spec(level, dataset).map_name)
     )
     if tasks is None:
         if custom or level is None:
             raise ValueError("a custom world needs its own tasks (tasks=[...])")
-        train: Sequence[PolampTask] = train_tasks(level)
+        train: Sequence[PolampTask] = train_tasks(level, dataset)
     else:
         train = [PolampTask.from_any(t) for t in tasks]
     if validation is not None:
         val: Sequence[PolampTask] = [PolampTask.from_any(t) for t in validation]
     elif tasks is None and level is not None:
-        val = validation_tasks(level)
+        val = validation_tasks(level, dataset)
     else:
         val = train
-    return PolampSetup(config, world_map, train, val, level if not custom else None)
+    return PolampSetup(config, world_map, train, val, level if not custom else None, dataset)
 
 
 def check_tasks(
@@ -196,6 +204,10 @@ class PolampEnv(gym.Env[dict[str, NDArray[np.float32]], NDArray[np.float32]]):
 
     Args:
         level: 1 or 2 (shipped datasets), or None with a custom ``world`` and ``tasks``.
+        dataset: which shipped data the level comes from: ``"paper"`` (levels 1 and 2, map
+            ``corridors``) or ``"authors"`` (level 1 only, the SPEIS authors' map; pair it with
+            :func:`~safenav_envs.polamp.config.authors_config` as ``SafeNav/PolampLevel1Authors-v0``
+            does).
         config: vehicle, lidar and task rules (:class:`~safenav_envs.polamp.config.PolampConfig`).
         world: a :class:`PolampMap`, its JSON dict, a shipped map name or a JSON file path.
         tasks: train tasks (``PolampTask`` or dicts); reset draws from them with ``np_random``.
@@ -210,6 +222,7 @@ class PolampEnv(gym.Env[dict[str, NDArray[np.float32]], NDArray[np.float32]]):
         self,
         level: int | None = 1,
         *,
+        dataset: str = "paper",
         config: PolampConfig | None = None,
         world: MapLike | None = None,
         tasks: Sequence[TaskLike] | None = None,
@@ -218,7 +231,7 @@ class PolampEnv(gym.Env[dict[str, NDArray[np.float32]], NDArray[np.float32]]):
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
-        self.setup = resolve_setup(level, config, world, tasks, validation_tasks)
+        self.setup = resolve_setup(level, config, world, tasks, validation_tasks, dataset)
         self.config = self.setup.config
         self.sim = self.setup.sim
         self.render_mode = render_mode

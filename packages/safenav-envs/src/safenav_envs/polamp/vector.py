@@ -26,8 +26,8 @@ from gymnasium.vector.utils import batch_space
 from numpy.typing import ArrayLike, NDArray
 
 from safenav_envs.core import info_field, sparse_reward
-from safenav_envs.polamp.config import DEFAULT_MAX_EPISODE_STEPS, PolampConfig
-from safenav_envs.polamp.dataset import PolampTask
+from safenav_envs.polamp.config import PolampConfig
+from safenav_envs.polamp.dataset import PolampTask, default_max_episode_steps
 from safenav_envs.polamp.env import MapLike, TaskLike, check_action, resolve_setup
 
 __all__ = ["PolampVectorEnv"]
@@ -38,8 +38,9 @@ class PolampVectorEnv(VectorEnv[dict[str, NDArray[np.float32]], NDArray[np.float
 
     Args:
         num_envs: number of cars N.
-        max_episode_steps: truncation limit per sub-env (default: the level's registered limit;
-            required for a custom world without a level).
+        max_episode_steps: truncation limit per sub-env (default: the level's registered limit,
+            :func:`~safenav_envs.polamp.dataset.default_max_episode_steps`; required for a custom
+            world without a level).
     """
 
     metadata: dict[str, Any] = {  # noqa: RUF012
@@ -52,6 +53,7 @@ class PolampVectorEnv(VectorEnv[dict[str, NDArray[np.float32]], NDArray[np.float
         num_envs: int = 1,
         level: int | None = 1,
         *,
+        dataset: str = "paper",
         config: PolampConfig | None = None,
         world: MapLike | None = None,
         tasks: Sequence[TaskLike] | None = None,
@@ -63,11 +65,11 @@ class PolampVectorEnv(VectorEnv[dict[str, NDArray[np.float32]], NDArray[np.float
             raise ValueError(f"num_envs must be an int >= 1, got {num_envs!r}")
         if render_mode is not None:
             raise ValueError(f"PolampVectorEnv does not render; got render_mode={render_mode!r}")
-        self.setup = resolve_setup(level, config, world, tasks, validation_tasks)
+        self.setup = resolve_setup(level, config, world, tasks, validation_tasks, dataset)
         if max_episode_steps is None:
             if level is None:
                 raise ValueError("max_episode_steps is required when level is None")
-            max_episode_steps = DEFAULT_MAX_EPISODE_STEPS[level]
+            max_episode_steps = default_max_episode_steps(level, dataset)
         if not isinstance(max_episode_steps, int) or max_episode_steps < 1:
             raise ValueError(f"max_episode_steps must be an int >= 1, got {max_episode_steps!r}")
         self.max_episode_steps = max_episode_steps
