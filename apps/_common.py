@@ -117,18 +117,16 @@ def goal_frame_spec(env_id: str) -> GoalFrameSpec:
         sim = getattr(inner, "sim", None)
         if sim is not None and hasattr(sim, "goal_in_car_frame"):  # POLAMP: lidar, x, y, θ/π, v, γ
             n = int(sim.config.lidar.n_beams)
-            width, height = sim.world.size
-            if width != height:  # positions are normalized by size / 2 per axis
-                raise ValueError(
-                    f"--goal-frame needs a square POLAMP world, got {width} m x {height} m"
-                )
-            half = float(width) / 2.0
+            # positions are normalized by size / 2 per axis: y is rescaled to x's unit (a
+            # rectangular world) and both to units of 10 m
+            width, height = (float(v) for v in sim.world.size)
             return GoalFrameSpec(
                 xy=(n, n + 1),
                 heading=(n + 2,),
                 heading_scale=math.pi,
-                offset_scale=half / 10.0,  # offsets in units of 10 m
+                offset_scale=width / 2.0 / 10.0,
                 relative_heading=True,
+                axis_ratio=(1.0, height / width),
             )
         layout = getattr(inner, "layout", None)
         if layout is not None and "xy" in layout.fields:  # Safety-Gym Goal: xy in m, (cos, sin)

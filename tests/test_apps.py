@@ -180,7 +180,14 @@ def test_eval_errors_are_clear(trained, tmp_path: Path) -> None:  # type: ignore
         evaluate.run(evaluate.Args(path=str(bare), env=ENV, max_tasks=1))
 
 
-@pytest.mark.parametrize("env_id", ["SafeNav/PolampLevel1-v0", "SafeNav/PointGoal-v0"])
+@pytest.mark.parametrize(
+    "env_id",
+    [
+        "SafeNav/PolampLevel1-v0",
+        "SafeNav/PolampLevel1Authors-v0",  # a 36 m x 41 m world: x and y normalized differently
+        "SafeNav/PointGoal-v0",
+    ],
+)
 def test_goal_frame_spec_matches_the_envs_own_helpers(env_id: str) -> None:
     """The torch features the app wires (safe-sac) equal the env's numpy goal-in-robot-frame."""
     import gymnasium as gym
@@ -225,6 +232,7 @@ def test_train_with_goal_frame_features(tmp_path: Path) -> None:
         "heading_scale": 1.0,
         "offset_scale": 1.0,
         "relative_heading": False,
+        "axis_ratio": [1.0, 1.0],
     }
     _, config = common.learner_from_json(meta["learner"])
     assert config.goal_frame is not None and config.goal_frame.xy == (0, 1)

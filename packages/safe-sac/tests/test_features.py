@@ -81,6 +81,19 @@ def test_no_heading_keeps_the_world_frame_and_scales() -> None:
     torch.testing.assert_close(out, torch.tensor([6.0, 8.0, 10.0], dtype=torch.float64))
 
 
+def test_axis_ratio_brings_both_axes_to_one_unit_before_the_rotation() -> None:
+    # y stored in units twice as long as x's (a world twice as tall, normalized per axis)
+    spec = GoalFrameSpec(xy=(0, 1), heading=(2,), axis_ratio=(1.0, 2.0))
+    facing_y = [0.0, 0.0, math.pi / 2, 0.0, 0.0, 0.0]
+    goal = [1.0, 1.0, 0.0, 0.0, 0.0, 0.0]  # 1 along x, 1 stored (= 2 real) along y
+    expected = torch.tensor([2.0, -1.0, math.sqrt(5.0)], dtype=torch.float64)
+    torch.testing.assert_close(features(spec, facing_y, goal)[:3], expected)
+    plain = GoalFrameSpec(xy=(0, 1), heading=(2,))
+    assert GoalFrameSpec.from_json(spec.to_json()) == spec
+    legacy = {k: v for k, v in plain.to_json().items() if k != "axis_ratio"}  # older checkpoints
+    assert GoalFrameSpec.from_json(legacy) == plain
+
+
 def test_gradient_is_finite_at_the_goal() -> None:
     x = torch.tensor([encode(SINCOS, 1.0, 2.0, 0.4) * 2], requires_grad=True)
     GoalFrameFeatures(SINCOS, 6)(x).sum().backward()
@@ -96,6 +109,8 @@ def test_gradient_is_finite_at_the_goal() -> None:
         ({"xy": (0, 1), "relative_heading": True}, "relative_heading needs a heading"),
         ({"xy": (0, 1), "heading_scale": 0.0}, "heading_scale must be finite and > 0"),
         ({"xy": (0, 1), "offset_scale": math.nan}, "offset_scale must be finite and > 0"),
+        ({"xy": (0, 1), "axis_ratio": (1.0, 0.0)}, "axis_ratio must be two finite values > 0"),
+        ({"xy": (0, 1), "axis_ratio": (1.0,)}, "axis_ratio must be two finite values > 0"),
     ],
 )
 def test_bad_specs_fail_clearly(kwargs: dict, match: str) -> None:  # type: ignore[type-arg]

@@ -46,6 +46,10 @@ class GoalFrameSpec:
     """Multiplies the rotated offset (to bring it to O(1) when positions are not normalized)."""
     relative_heading: bool = False
     """Also (cos, sin) of θ_g − θ; needs a heading."""
+    axis_ratio: tuple[float, float] = (1.0, 1.0)
+    """Multiplies the x and y differences before the rotation, for states whose x and y are
+    normalized by different lengths (a rectangular world): the rotation needs the same unit on
+    both axes. (1, 1) (the default) leaves them as they are."""
 
     def __post_init__(self) -> None:
         if len(self.xy) != 2 or any(int(i) < 0 for i in self.xy):
@@ -58,6 +62,10 @@ class GoalFrameSpec:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"{name} must be finite and > 0, got {value!r}")
+        if len(self.axis_ratio) != 2 or not all(
+            math.isfinite(r) and r > 0.0 for r in self.axis_ratio
+        ):
+            raise ValueError(f"axis_ratio must be two finite values > 0, got {self.axis_ratio!r}")
         if self.relative_heading and not self.heading:
             raise ValueError("relative_heading needs a heading (heading=() given)")
 
@@ -114,6 +122,9 @@ class GoalFrameFeatures(nn.Module):
         s, g = x[..., :n], x[..., n : 2 * n]
         i, j = self.spec.xy
         dx, dy = g[..., i] - s[..., i], g[..., j] - s[..., j]
+        rx, ry = self.spec.axis_ratio
+        if (rx, ry) != (1.0, 1.0):
+            dx, dy = dx * rx, dy * ry
         k = self.spec.offset_scale
         if not self.spec.heading:
             return torch.cat([x, torch.stack([dx * k, dy * k, _norm(dx, dy) * k], dim=-1)], dim=-1)
