@@ -1,31 +1,62 @@
 """Are the POLAMP validation tasks solvable with the default rules? A scripted driver says yes.
 
     uv run python benchmarks/bench_polamp_solvability.py [--tolerance 0.3] [--agile] [--figures DIR]
+    uv run python benchmarks/bench_polamp_solvability.py --dataset authors [--speeds 2.78 1.5 1.0]
 
 A pure-pursuit controller (no learning) follows each task's pattern route — start, the pattern's
 turn waypoints, goal — through the env's own ``step`` (so collisions, costs and the time limit
 apply as for a learner) and the script prints success, collision and cost statistics per level.
 It shows that every level-2 task can be driven within the time limit under the default goal
 tolerance, and how much harder the paper's 0.3 m tolerance is for a simple controller.
-``--figures`` writes one solved episode per level as PNG (the package docs' example pictures).
+
+``--dataset authors`` drives ``SafeNav/PolampLevel1Authors-v0`` instead (level 1 only, the car and
+task rules of ``authors_config()``, turns on the centre line by default). ``--speeds`` sets the
+driver's target speeds (default: the car's speed limit; a target above it is the limit): the
+authors' car steers at only 15°/s, too slowly to turn into a 6 m corridor at full speed.
+``--train-every k`` also drives every k-th train task. ``--figures`` writes one solved validation
+episode per level as PNG, at the lowest target speed (the package docs' example pictures).
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import statistics
 from pathlib import Path
+from typing import NamedTuple
 
 import gymnasium as gym
 import matplotlib.image
 import numpy as np
 
 import safenav_envs  # noqa: F401  (registers the ids)
-from safenav_envs.polamp.config import PolampConfig, TaskConfig, VehicleConfig, agile_config
-from safenav_envs.polamp.dataset import PolampTask, level_spec
+from safenav_envs.polamp.config import (
+    PolampConfig,
+    TaskConfig,
+    VehicleConfig,
+    agile_config,
+    authors_config,
+)
+from safenav_envs.polamp.dataset import LevelSpec, PolampTask, level_spec
 from safenav_envs.polamp.env import PolampEnv
 from safenav_envs.polamp.plot import plot_polamp
+
+AUTHORS_ID = "SafeNav/PolampLevel1Authors-v0"
+# the driver's (turn arc radius, swing, exit offset) per data set, m: the paper's 28° car needs
+# to swing wide between 4.5 m streets; the authors' 45° car turns on the centre line of 6 m ones
+ROUTE_DEFAULTS = {"paper": (5.8, 0.8, 0.2), "authors": (3.0, 0.0, 0.0)}
+
+
+class Episode(NamedTuple):
+    success: bool
+    collision: bool
+    cost: float
+    """Cost steps."""
+    steps: int
+    task: PolampTask
+    states: list[np.ndarray]
+    actions: list[np.ndarray]
 
 
 def _left(u: np.ndarray) -> np.ndarray:
@@ -33,18 +64,17 @@ def _left(u: np.ndarray) -> np.ndarray:
 
 
 def route(
-    task: PolampTask, level: int, radius: float, swing: float, exit_offset: float
+    task: PolampTask, spec: LevelSpec, radius: float, swing: float, exit_offset: float
 ) -> np.ndarray:
     """A drivable rear-axle path ``(M, 2)`` through the task's pattern, swinging wide at turns.
 
-    Before a turn the path moves ``swing`` m to the outer side of the street (less when the
-    previous turn is close), turns on an arc (``radius`` m, or nearly full lock after a short
-    straight) onto a line ``exit_offset`` m to the outer side of the next street, and returns to
-    the centre line after the last turn (see ``build_data``'s turn geometry).
+    ``spec`` is the level the task belongs to (``level_spec(level, dataset)``). Before a turn the
+    path moves ``swing`` m to the outer side of the street (less when the previous turn is
+    close), turns on an arc (``radius`` m, or nearly full lock after a short straight) onto a line
+    ``exit_offset`` m to the outer side of the next street, and returns to the centre line after
+    the last turn (see ``build_data``'s turn geometry).
     """
-    pts = np.array(
-        [task.start[:2], *level_spec(level).patterns[task.pattern].waypoints[1:-1], task.goal[:2]]
-    )
+    pts = np.array([task.start[:2], *spec.patterns[task.pattern].waypoints[1:-1], task.goal[:2]])
     out = [pts[0]]
     prev_exit: tuple[np.ndarray, float] | None = None  # (outer normal, offset) after a turn
     for k in range(1, len(pts) - 1):
@@ -78,9 +108,15 @@ def route(
 
 
 def pure_pursuit(
-    state: np.ndarray, path: np.ndarray, cfg: PolampConfig, lookahead: float
+    state: np.ndarray,
+    path: np.ndarray,
+    cfg: PolampConfig,
+    lookahead: float,
+    speed: float | None = None,
 ) -> np.ndarray:
-    """Action in [−1, 1]² steering the rear axle towards the path point ``lookahead`` m ahead."""
+    """Action in [−1, 1]² steering the rear axle towards the path point ``lookahead`` m ahead.
+
+    It accelerates towards ``speed`` m/s (default and at most the car's ``max_speed``)."""
     veh = cfg.vehicle
     x, y, th, v, g = state
     seg = np.diff(path, axis=0)
@@ -99,41 +135,140 @@ def pure_pursuit(
     alpha = math.remainder(alpha, 2 * math.pi)
     steer = math.atan2(2 * veh.wheelbase * math.sin(alpha), lookahead)
     steer = max(-veh.max_steer, min(veh.max_steer, steer))
-    v_target = veh.max_speed
+    v_target = veh.max_speed if speed is None else min(speed, veh.max_speed)
     accel = (v_target - v) / veh.dt / veh.max_accel
     rate = (steer - g) / veh.dt / veh.max_steer_rate
     return np.clip(np.array([accel, rate], dtype=np.float32), -1.0, 1.0)
 
 
-def run_level(level: int, cfg: PolampConfig, args: argparse.Namespace) -> dict[str, object]:
-    env = gym.make(f"SafeNav/PolampLevel{level}-v0", config=cfg)
-    tasks = env.unwrapped.validation_tasks()  # type: ignore[attr-defined]
-    results = []
+def env_id(level: int, dataset: str) -> str:
+    return AUTHORS_ID if dataset == "authors" else f"SafeNav/PolampLevel{level}-v0"
+
+
+def drive(
+    env: gym.Env,
+    tasks: list[PolampTask],
+    spec: LevelSpec,
+    args: argparse.Namespace,
+    speed: float | None = None,
+) -> list[Episode]:
+    """One scripted episode per task (seed 0) at target ``speed`` through ``env``'s ``step``."""
+    cfg = env.unwrapped.config  # type: ignore[attr-defined]
+    episodes = []
     for task in tasks:
         env.reset(seed=0, options={"task": task})
-        path = route(task, level, args.radius, args.swing, args.exit_offset)
+        path = route(task, spec, args.radius, args.swing, args.exit_offset)
         states, costs, actions = [env.unwrapped.state], 0.0, []  # type: ignore[attr-defined]
         while True:
-            action = pure_pursuit(env.unwrapped.state, path, cfg, args.lookahead)  # type: ignore[attr-defined]
+            action = pure_pursuit(env.unwrapped.state, path, cfg, args.lookahead, speed)  # type: ignore[attr-defined]
             _, _, term, trunc, info = env.step(action)
             actions.append(action)
             states.append(env.unwrapped.state)  # type: ignore[attr-defined]
             costs += info["cost"]
             if term or trunc:
                 break
-        results.append(
-            (info["is_success"], info["collision"], costs, len(states) - 1, task, states, actions)
+        episodes.append(
+            Episode(
+                bool(info["is_success"]),
+                bool(info["collision"]),
+                costs,
+                len(states) - 1,
+                task,
+                states,
+                actions,
+            )
         )
-    return {"results": results, "limit": env.spec.max_episode_steps if env.spec else None}
+    return episodes
+
+
+def summary(episodes: list[Episode], limit: int | None) -> str:
+    n = len(episodes)
+    succ = [e for e in episodes if e.success]
+    mtsc = statistics.mean([e.cost for e in succ]) if succ else float("nan")
+    ttr = statistics.mean([e.steps for e in succ]) if succ else float("nan")
+    return (
+        f"SR {100 * len(succ) / n:.0f}%  CR {100 * sum(e.collision for e in episodes) / n:.0f}%  "
+        f"MTSC {mtsc:.1f}  TTR {ttr:.0f} steps "
+        f"(max {max([e.steps for e in succ], default=0)}, limit {limit})"
+    )
+
+
+def write_figures(
+    env: gym.Env,
+    level: int,
+    episodes: list[Episode],
+    args: argparse.Namespace,
+    speed_label: str,
+) -> None:
+    """The solved episode with the longest route (and, for paper level 2, a rendered frame)."""
+    succ = [e for e in episodes if e.success]
+    if not succ:
+        return
+    args.figures.mkdir(parents=True, exist_ok=True)
+    best = max(succ, key=lambda e: e.task.route_length)
+    name = level_spec(level, args.dataset).patterns[best.task.pattern].name
+    authors = args.dataset == "authors"
+    label = "authors' level 1" if authors else f"level {level}"
+    path = args.figures / f"polamp_level{level}{'_authors' if authors else ''}.png"
+    plot_polamp(
+        env.unwrapped.world,  # type: ignore[attr-defined]
+        env.unwrapped.config,  # type: ignore[attr-defined]
+        task=best.task,
+        trajectory=np.array(best.states),
+        footprint_every=12,
+        title=f"{label}: {name}\n{best.steps} steps, {best.cost:.0f} cost steps "
+        f"(scripted driver{speed_label})",
+        path=path,
+    )
+    print(f"  wrote {path}")
+    if level == 2:  # one rendered frame (render_mode="rgb_array") in the middle of it
+        render_env = PolampEnv(
+            level,
+            dataset=args.dataset,
+            config=env.unwrapped.config,  # type: ignore[attr-defined]
+            render_mode="rgb_array",
+        )
+        render_env.reset(options={"task": best.task})
+        for action in best.actions[:70]:
+            render_env.step(action)
+        frame = render_env.render()
+        assert frame is not None
+        matplotlib.image.imsave(args.figures / "polamp_render.png", frame)
+        print(f"  wrote {args.figures / 'polamp_render.png'}")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument(
+        "--dataset",
+        choices=("paper", "authors"),
+        default="paper",
+        help=f"paper: levels 1 and 2 as the paper's text; authors: {AUTHORS_ID}",
+    )
     parser.add_argument("--tolerance", type=float, default=None, help="goal tolerance, m")
+    parser.add_argument(
+        "--speeds",
+        type=float,
+        nargs="+",
+        default=None,
+        help="driver target speeds, m/s (default: the car's speed limit, also the cap)",
+    )
     parser.add_argument("--lookahead", type=float, default=3.5, help="pure pursuit lookahead, m")
-    parser.add_argument("--radius", type=float, default=5.8, help="turn arc radius, m")
-    parser.add_argument("--swing", type=float, default=0.8, help="outer offset before turns, m")
-    parser.add_argument("--exit-offset", type=float, default=0.2, help="outer offset after, m")
+    parser.add_argument(
+        "--radius", type=float, default=None, help="turn arc radius, m (paper 5.8, authors 3)"
+    )
+    parser.add_argument(
+        "--swing", type=float, default=None, help="outer offset before turns, m (0.8, 0)"
+    )
+    parser.add_argument(
+        "--exit-offset", type=float, default=None, help="outer offset after, m (0.2, 0)"
+    )
+    parser.add_argument(
+        "--train-every", type=int, default=0, help="also drive every k-th train task (0: no)"
+    )
+    parser.add_argument(
+        "--max-tasks", type=int, default=None, help="drive only the first n tasks of each split"
+    )
     parser.add_argument("--figures", type=Path, default=None, help="write example PNGs here")
     parser.add_argument(
         "--agile",
@@ -141,58 +276,54 @@ def main() -> None:
         help="the car of SafeNav/PolampLevel<k>Agile-v0 (45° steering, no reverse)",
     )
     args = parser.parse_args()
-    task_cfg = TaskConfig() if args.tolerance is None else TaskConfig(goal_tolerance=args.tolerance)
-    vehicle = agile_config().vehicle if args.agile else VehicleConfig()
-    cfg = PolampConfig(vehicle=vehicle, task=task_cfg)
+    authors = args.dataset == "authors"
+    if authors and args.agile:
+        parser.error("--agile is a car of the paper's levels; --dataset authors has its own")
+    for field, default in zip(
+        ("radius", "swing", "exit_offset"), ROUTE_DEFAULTS[args.dataset], strict=True
+    ):
+        if getattr(args, field) is None:
+            setattr(args, field, default)
+    if authors:
+        base = authors_config()
+        task_cfg = (
+            base.task
+            if args.tolerance is None
+            else dataclasses.replace(base.task, goal_tolerance=args.tolerance)
+        )
+        cfg = dataclasses.replace(base, task=task_cfg)
+    else:
+        task_cfg = (
+            TaskConfig() if args.tolerance is None else TaskConfig(goal_tolerance=args.tolerance)
+        )
+        vehicle = agile_config().vehicle if args.agile else VehicleConfig()
+        cfg = PolampConfig(vehicle=vehicle, task=task_cfg)
+    vehicle = cfg.vehicle
     print(
+        f"{f'{AUTHORS_ID}: ' if authors else ''}"
         f"goal tolerance {task_cfg.goal_tolerance} m, heading tolerance {task_cfg.heading_tolerance}, "
         f"max steer {math.degrees(vehicle.max_steer):.0f}°, reverse ≤ {vehicle.max_reverse_speed} m/s, "
         f"turn arc radius {args.radius} m, swing {args.swing} m, exit offset {args.exit_offset} m"
     )
-    for level in (1, 2):
-        out = run_level(level, cfg, args)
-        res = out["results"]
-        assert isinstance(res, list)
-        n = len(res)
-        succ = [r for r in res if r[0]]
-        print(
-            f"level {level}: SR {100 * len(succ) / n:.0f}%  CR {100 * sum(r[1] for r in res) / n:.0f}%  "
-            f"MTSC {statistics.mean([r[2] for r in succ]) if succ else float('nan'):.1f}  "
-            f"TTR {statistics.mean([r[3] for r in succ]) if succ else float('nan'):.0f} steps "
-            f"(max {max([r[3] for r in succ], default=0)}, limit {out['limit']})  on {n} validation tasks"
-        )
-        if args.figures is not None and succ:
-            args.figures.mkdir(parents=True, exist_ok=True)
-            # the solved episode with the longest route
-            best = max(succ, key=lambda r: r[4].route_length)
-            task, states = best[4], np.array(best[5])
-            name = level_spec(level).patterns[task.pattern].name
-            path = args.figures / f"polamp_level{level}.png"
-            plot_polamp(
-                load_world(),
-                cfg,
-                task=task,
-                trajectory=states,
-                footprint_every=12,
-                title=f"level {level}: {name}\n{best[3]} steps, {best[2]:.0f} cost steps (scripted driver)",
-                path=path,
-            )
-            print(f"  wrote {path}")
-            if level == 2:  # one rendered frame (render_mode="rgb_array") in the middle of it
-                render_env = PolampEnv(level, config=cfg, render_mode="rgb_array")
-                render_env.reset(options={"task": task})
-                for action in best[6][:70]:
-                    render_env.step(action)
-                frame = render_env.render()
-                assert frame is not None
-                matplotlib.image.imsave(args.figures / "polamp_render.png", frame)
-                print(f"  wrote {args.figures / 'polamp_render.png'}")
-
-
-def load_world():  # type: ignore[no-untyped-def]
-    from safenav_envs.polamp.maps import load_builtin_map
-
-    return load_builtin_map("corridors")
+    speeds = args.speeds if args.speeds is not None else [vehicle.max_speed]
+    for level in (1,) if authors else (1, 2):
+        env = gym.make(env_id(level, args.dataset), config=cfg)
+        limit = env.spec.max_episode_steps if env.spec else None
+        spec = level_spec(level, args.dataset)
+        splits = {"validation": env.unwrapped.validation_tasks()}  # type: ignore[attr-defined]
+        if args.train_every > 0:
+            splits["train"] = env.unwrapped.train_tasks()[:: args.train_every]  # type: ignore[attr-defined]
+        for split, all_tasks in splits.items():
+            tasks = all_tasks[: args.max_tasks]
+            for speed in speeds:
+                episodes = drive(env, tasks, spec, args, speed)
+                at = "" if args.speeds is None else f", target speed {speed:.2f} m/s"
+                print(
+                    f"level {level}{at}: {summary(episodes, limit)}  on {len(tasks)} {split} tasks"
+                )
+                if args.figures is not None and split == "validation" and speed == min(speeds):
+                    speed_label = "" if args.speeds is None else f", {speed:.1f} m/s"
+                    write_figures(env, level, episodes, args, speed_label)
 
 
 if __name__ == "__main__":

@@ -344,6 +344,45 @@ def test_diagnosis_scripts_run_on_a_trained_run(
         module.main()
 
 
+def test_polamp_solvability_benchmark_drives_both_datasets(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    """The paper's levels print one line per level as before; ``--dataset authors`` drives
+    SafeNav/PolampLevel1Authors-v0 at each ``--speeds`` target, on both splits, and draws it."""
+    module = _load_benchmark("bench_polamp_solvability")
+    script = "bench_polamp_solvability"
+    monkeypatch.setattr(sys, "argv", [script, "--max-tasks", "1"])
+    module.main()
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].startswith("goal tolerance 1.0 m, heading tolerance None, max steer 28°")
+    assert [line.split(":")[0] for line in out[1:]] == ["level 1", "level 2"]
+    assert all(line.endswith("on 1 validation tasks") for line in out[1:])
+
+    argv = [script, "--dataset", "authors", "--speeds", "2.78", "1.0", "--max-tasks", "2"]
+    monkeypatch.setattr(sys, "argv", [*argv, "--train-every", "100", "--figures", str(tmp_path)])
+    module.main()
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].startswith("SafeNav/PolampLevel1Authors-v0: goal tolerance 1.5 m")
+    rows = [line for line in out if line.startswith("level 1")]
+    speeds = ["level 1, target speed 2.78 m/s", "level 1, target speed 1.00 m/s"]
+    assert [row.split(":")[0] for row in rows] == speeds * 2
+    assert [row.split("  on ")[1] for row in rows] == ["2 validation tasks"] * 2 + [
+        "2 train tasks"
+    ] * 2
+    assert all("limit 250)" in row for row in rows)
+    assert (tmp_path / "polamp_level1_authors.png").is_file()
+    # a target above the car's limit is the limit: 2.78 drives exactly as 10/3.6 m/s
+    from safenav_envs.polamp.config import authors_config
+
+    cfg, path = authors_config(), np.array([[0.0, 0.0], [5.0, 1.0], [9.0, 4.0]])
+    state = np.array([0.0, 0.0, 0.1, 2.7, 0.05])
+    capped = module.pure_pursuit(state, path, cfg, 3.5, 2.78)
+    assert capped.tolist() == module.pure_pursuit(state, path, cfg, 3.5).tolist()
+    monkeypatch.setattr(sys, "argv", [script, "--dataset", "authors", "--agile"])
+    with pytest.raises(SystemExit):
+        module.main()
+
+
 def test_subgoal_clearance_counts_hazard_and_cost_zone_points() -> None:
     module = _load_benchmark("diagnose_subgoals")
     hazards = np.array([[0.0, 0.0], [2.0, 0.0]])
