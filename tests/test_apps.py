@@ -460,3 +460,28 @@ def test_prior_modes_tell_a_two_sided_prior_from_a_one_sided_one() -> None:
         torch.zeros(3, 3), torch.zeros(3, 3), torch.zeros(3)
     )
     assert np.isnan(nan_modes) and np.isnan(nan_density)
+
+
+def test_polamp_driving_diagnosis(
+    trained, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:  # type: ignore[no-untyped-def]
+    """One row per task with the mean action and speeds, a count of tasks stood still, and a
+    one-line exit for a non-POLAMP run or a bad ``--steps``."""
+    module = _load_benchmark("diagnose_polamp_driving")
+    tiny = {**TINY, "env": "SafeNav/PolampLevel1Authors-v0", "total_env_steps": 400}
+    outcome = train.run(train.Args(out=str(tmp_path), **tiny), print_fn=lambda *_: None)
+    argv = ["diagnose_polamp_driving", str(outcome.run_dir), "--max-tasks", "3", "--steps", "5"]
+    monkeypatch.setattr(sys, "argv", argv)
+    module.main()
+    out = capsys.readouterr().out
+    rows = [line for line in out.splitlines() if line.startswith("| ") and line[2].isdigit()]
+    assert len(rows) == 3, out
+    assert all(int(r.split(" | ")[2]) <= 5 for r in rows)  # at most --steps steps
+    assert "standing still (|speed| < 0.05 m/s throughout):" in out and "of 3 tasks" in out
+    sweep, _ = trained
+    monkeypatch.setattr(sys, "argv", ["diagnose_polamp_driving", str(sweep.run_dir)])
+    with pytest.raises(SystemExit, match="not a POLAMP env"):
+        module.main()
+    monkeypatch.setattr(sys, "argv", [*argv[:2], "--steps", "0"])
+    with pytest.raises(SystemExit, match="--steps must be >= 1, got 0"):
+        module.main()
