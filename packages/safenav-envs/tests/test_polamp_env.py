@@ -387,6 +387,10 @@ def test_authors_variant_through_make_make_vec_and_render() -> None:
     assert venv.unwrapped.config == u.config  # type: ignore[attr-defined]
     assert venv.unwrapped.max_episode_steps == 250  # type: ignore[attr-defined]
     assert PolampVectorEnv(2, level=1, dataset="authors").max_episode_steps == 250
+    # without a config, a data set's env gets that data set's own car and rules
+    assert PolampEnv(1, dataset="authors").config == authors_config()
+    assert PolampVectorEnv(2, level=1, dataset="authors").config == authors_config()
+    assert PolampEnv(1).config == PolampConfig()
     # the world's y starts at -5: observations stay normalized to about [-1, 1]
     obs, _ = env.reset(seed=0, options={"task": u.validation_tasks()[0]})
     assert env.observation_space.contains(obs)

@@ -46,7 +46,6 @@ def _polamp_specs() -> list[EnvRegistration]:
         AUTHORS_MAX_EPISODE_STEPS,
         DEFAULT_MAX_EPISODE_STEPS,
         agile_config,
-        authors_config,
     )
 
     variants: dict[str, dict[str, Any]] = {"": {}, "Agile": {"config": agile_config()}}
@@ -67,7 +66,7 @@ def _polamp_specs() -> list[EnvRegistration]:
             entry_point="safenav_envs.polamp.env:PolampEnv",
             vector_entry_point="safenav_envs.polamp.vector:PolampVectorEnv",
             max_episode_steps=AUTHORS_MAX_EPISODE_STEPS,
-            kwargs={"level": 1, "dataset": "authors", "config": authors_config()},
+            kwargs={"level": 1, "dataset": "authors"},  # config: the data set's own
         )
     )
     return specs

@@ -52,6 +52,7 @@ from numpy.typing import NDArray
 from safenav_envs.polamp.config import (
     AUTHORS_MAX_EPISODE_STEPS,
     DEFAULT_MAX_EPISODE_STEPS,
+    PolampConfig,
     VehicleConfig,
     authors_config,
 )
@@ -68,6 +69,7 @@ __all__ = [
     "Pattern",
     "PolampTask",
     "check_level",
+    "dataset_config",
     "dataset_vehicle",
     "default_max_episode_steps",
     "generate_tasks",
@@ -266,10 +268,15 @@ def level_file_stem(level: int, dataset: str = "paper") -> str:
     return f"level{level}" if dataset == "paper" else f"level{level}_{dataset}"
 
 
+def dataset_config(dataset: str = "paper") -> PolampConfig:
+    """A data set's own car and rules: the default ``config`` of an env on its levels."""
+    _check_dataset(dataset)
+    return authors_config() if dataset == "authors" else PolampConfig()
+
+
 def dataset_vehicle(dataset: str = "paper") -> VehicleConfig:
     """The car a data set's tasks are generated with (its body is checked against the map)."""
-    _check_dataset(dataset)
-    return authors_config().vehicle if dataset == "authors" else VehicleConfig()
+    return dataset_config(dataset).vehicle
 
 
 def default_max_episode_steps(level: int, dataset: str = "paper") -> int:

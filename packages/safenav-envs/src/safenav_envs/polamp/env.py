@@ -44,6 +44,7 @@ from safenav_envs.polamp.config import PolampConfig
 from safenav_envs.polamp.dataset import (
     PolampTask,
     check_level,
+    dataset_config,
     level_spec,
     pose_collides,
     train_tasks,
@@ -121,7 +122,7 @@ def resolve_setup(
     dataset: str = "paper",
 ) -> PolampSetup:
     """Turn the env kwargs into a :class:`PolampSetup` (defaults: the level's shipped data)."""
-    config = config if config is not None else PolampConfig()
+    config = config if config is not None else dataset_config(dataset)
     if not isinstance(config, PolampConfig):
         raise ValueError(f"config must be a PolampConfig, got {type(config).__name__}")
     if level is not None:
@@ -205,10 +206,11 @@ class PolampEnv(gym.Env[dict[str, NDArray[np.float32]], NDArray[np.float32]]):
     Args:
         level: 1 or 2 (shipped datasets), or None with a custom ``world`` and ``tasks``.
         dataset: which shipped data the level comes from: ``"paper"`` (levels 1 and 2, map
-            ``corridors``) or ``"authors"`` (level 1 only, the SPEIS authors' map; pair it with
-            :func:`~safenav_envs.polamp.config.authors_config` as ``SafeNav/PolampLevel1Authors-v0``
-            does).
-        config: vehicle, lidar and task rules (:class:`~safenav_envs.polamp.config.PolampConfig`).
+            ``corridors``) or ``"authors"`` (level 1 only, the SPEIS authors' map; ``config``
+            then defaults to :func:`~safenav_envs.polamp.config.authors_config`, their car and
+            rules, as in ``SafeNav/PolampLevel1Authors-v0``).
+        config: vehicle, lidar and task rules (:class:`~safenav_envs.polamp.config.PolampConfig`;
+            default: the data set's own, :func:`~safenav_envs.polamp.dataset.dataset_config`).
         world: a :class:`PolampMap`, its JSON dict, a shipped map name or a JSON file path.
         tasks: train tasks (``PolampTask`` or dicts); reset draws from them with ``np_random``.
         validation_tasks: the fixed evaluation tasks returned by :meth:`validation_tasks`
