@@ -269,6 +269,11 @@ def main() -> None:
     parser.add_argument(
         "--max-tasks", type=int, default=None, help="drive only the first n tasks of each split"
     )
+    parser.add_argument(
+        "--task-stats",
+        action="store_true",
+        help="also print each split's start-goal distances (mean, range, share >= 10 m)",
+    )
     parser.add_argument("--figures", type=Path, default=None, help="write example PNGs here")
     parser.add_argument(
         "--agile",
@@ -315,6 +320,13 @@ def main() -> None:
             splits["train"] = env.unwrapped.train_tasks()[:: args.train_every]  # type: ignore[attr-defined]
         for split, all_tasks in splits.items():
             tasks = all_tasks[: args.max_tasks]
+            if args.task_stats:
+                d = np.array([math.dist(t.goal[:2], t.start[:2]) for t in all_tasks])
+                print(
+                    f"level {level}: start-goal distance mean {d.mean():.1f} m "
+                    f"(min {d.min():.1f}, max {d.max():.1f}), {100 * np.mean(d >= 10.0):.0f}% "
+                    f">= 10 m  over all {len(all_tasks)} {split} tasks"
+                )
             for speed in speeds:
                 episodes = drive(env, tasks, spec, args, speed)
                 at = "" if args.speeds is None else f", target speed {speed:.2f} m/s"

@@ -371,6 +371,15 @@ def test_polamp_solvability_benchmark_drives_both_datasets(
     ] * 2
     assert all("limit 250)" in row for row in rows)
     assert (tmp_path / "polamp_level1_authors.png").is_file()
+    # --task-stats: distances over the whole split (not only the driven tasks), inside 3-12 m
+    monkeypatch.setattr(
+        sys, "argv", [script, "--dataset", "authors", "--max-tasks", "1", "--task-stats"]
+    )
+    module.main()
+    stats = [line for line in capsys.readouterr().out.splitlines() if "distance" in line]
+    assert len(stats) == 1 and stats[0].endswith("over all 50 validation tasks"), stats
+    low, high = (float(stats[0].split(k)[1].split(",")[0].rstrip(")")) for k in ("min ", "max "))
+    assert 3.0 <= low <= high <= 12.0
     # a target above the car's limit is the limit: 2.78 drives exactly as 10/3.6 m/s
     from safenav_envs.polamp.config import authors_config
 
