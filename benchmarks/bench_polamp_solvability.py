@@ -9,8 +9,8 @@ apply as for a learner) and the script prints success, collision and cost statis
 It shows that every level-2 task can be driven within the time limit under the default goal
 tolerance, and how much harder the paper's 0.3 m tolerance is for a simple controller.
 
-``--dataset authors`` drives ``SafeNav/PolampLevel1Authors-v0`` instead (level 1 only, the car and
-task rules of ``authors_config()``, turns on the centre line by default). ``--speeds`` sets the
+``--dataset authors`` drives ``SafeNav/PolampLevel1Authors-v1`` instead (level 1 only, the car and
+task rules of ``authors_config(AUTHORS_MIN_GOAL_SPEED)``, turns on the centre line by default). ``--speeds`` sets the
 driver's target speeds (default: the car's speed limit; a target above it is the limit): the
 authors' car steers at only 15°/s, too slowly to turn into a 6 m corridor at full speed.
 ``--train-every k`` also drives every k-th train task. ``--figures`` writes one solved validation
@@ -32,6 +32,7 @@ import numpy as np
 
 import safenav_envs  # noqa: F401  (registers the ids)
 from safenav_envs.polamp.config import (
+    AUTHORS_MIN_GOAL_SPEED,
     PolampConfig,
     TaskConfig,
     VehicleConfig,
@@ -42,7 +43,7 @@ from safenav_envs.polamp.dataset import LevelSpec, PolampTask, level_spec
 from safenav_envs.polamp.env import PolampEnv
 from safenav_envs.polamp.plot import plot_polamp
 
-AUTHORS_ID = "SafeNav/PolampLevel1Authors-v0"
+AUTHORS_ID = "SafeNav/PolampLevel1Authors-v1"
 # the driver's (turn arc radius, swing, exit offset) per data set, m: the paper's 28° car needs
 # to swing wide between 4.5 m streets; the authors' 45° car turns on the centre line of 6 m ones
 ROUTE_DEFAULTS = {"paper": (5.8, 0.8, 0.2), "authors": (3.0, 0.0, 0.0)}
@@ -290,7 +291,7 @@ def main() -> None:
         if getattr(args, field) is None:
             setattr(args, field, default)
     if authors:
-        base = authors_config()
+        base = authors_config(AUTHORS_MIN_GOAL_SPEED)
         task_cfg = (
             base.task
             if args.tolerance is None

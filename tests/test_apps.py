@@ -184,7 +184,7 @@ def test_eval_errors_are_clear(trained, tmp_path: Path) -> None:  # type: ignore
     "env_id",
     [
         "SafeNav/PolampLevel1-v0",
-        "SafeNav/PolampLevel1Authors-v0",  # a 36 m x 41 m world: x and y normalized differently
+        "SafeNav/PolampLevel1Authors-v1",  # a 36 m x 41 m world: x and y normalized differently
         "SafeNav/PointGoal-v0",
     ],
 )
@@ -348,7 +348,7 @@ def test_polamp_solvability_benchmark_drives_both_datasets(
     monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str], tmp_path: Path
 ) -> None:
     """The paper's levels print one line per level as before; ``--dataset authors`` drives
-    SafeNav/PolampLevel1Authors-v0 at each ``--speeds`` target, on both splits, and draws it."""
+    SafeNav/PolampLevel1Authors-v1 at each ``--speeds`` target, on both splits, and draws it."""
     module = _load_benchmark("bench_polamp_solvability")
     script = "bench_polamp_solvability"
     monkeypatch.setattr(sys, "argv", [script, "--max-tasks", "1"])
@@ -362,7 +362,7 @@ def test_polamp_solvability_benchmark_drives_both_datasets(
     monkeypatch.setattr(sys, "argv", [*argv, "--train-every", "100", "--figures", str(tmp_path)])
     module.main()
     out = capsys.readouterr().out.splitlines()
-    assert out[0].startswith("SafeNav/PolampLevel1Authors-v0: goal tolerance 1.5 m")
+    assert out[0].startswith("SafeNav/PolampLevel1Authors-v1: goal tolerance 1.5 m")
     rows = [line for line in out if line.startswith("level 1")]
     speeds = ["level 1, target speed 2.78 m/s", "level 1, target speed 1.00 m/s"]
     assert [row.split(":")[0] for row in rows] == speeds * 2
@@ -477,7 +477,7 @@ def test_polamp_driving_diagnosis(
     """One row per task with the mean action and speeds, a count of tasks stood still, and a
     one-line exit for a non-POLAMP run or a bad ``--steps``."""
     module = _load_benchmark("diagnose_polamp_driving")
-    tiny = {**TINY, "env": "SafeNav/PolampLevel1Authors-v0", "total_env_steps": 400}
+    tiny = {**TINY, "env": "SafeNav/PolampLevel1Authors-v1", "total_env_steps": 400}
     outcome = train.run(train.Args(out=str(tmp_path), **tiny), print_fn=lambda *_: None)
     argv = ["diagnose_polamp_driving", str(outcome.run_dir), "--max-tasks", "3", "--steps", "5"]
     monkeypatch.setattr(sys, "argv", argv)

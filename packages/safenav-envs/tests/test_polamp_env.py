@@ -19,7 +19,7 @@ from safenav_envs.polamp.dataset import PolampTask, default_max_episode_steps, v
 from safenav_envs.polamp.env import PolampEnv
 from safenav_envs.polamp.maps import PolampMap
 
-IDS = ["SafeNav/PolampLevel1-v0", "SafeNav/PolampLevel2-v0", "SafeNav/PolampLevel1Authors-v0"]
+IDS = ["SafeNav/PolampLevel1-v0", "SafeNav/PolampLevel2-v0", "SafeNav/PolampLevel1Authors-v1"]
 # straight up the x = 6 street: 10 m to drive
 STRAIGHT = PolampTask(start=(6.0, 10.0, math.pi / 2), goal=(6.0, 20.0, math.pi / 2))
 
@@ -224,6 +224,7 @@ def test_validation_tasks_are_the_shipped_ones() -> None:
         ("SafeNav/PolampLevel1-v0", 1, "paper"),
         ("SafeNav/PolampLevel2-v0", 2, "paper"),
         ("SafeNav/PolampLevel1Authors-v0", 1, "authors"),
+        ("SafeNav/PolampLevel1Authors-v1", 1, "authors"),
     ):
         env = gym.make(env_id)
         shipped = list(validation_tasks(level, dataset))
@@ -406,6 +407,38 @@ def test_authors_variant_through_make_make_vec_and_render() -> None:
     render_env.step(np.array([1.0, 0.5], dtype=np.float32))
     img = render_env.render()
     assert img is not None and img.ndim == 3 and len(np.unique(img.reshape(-1, 3), axis=0)) > 10
+
+
+def test_authors_v1_counts_a_goal_only_while_the_car_moves() -> None:
+    """v1 = v0 + the authors' relabel rule: a state at rest does not reach itself (so HER cannot
+    reward standing still), the same state moving does; the step applies the same rule."""
+    from safenav_envs.polamp.config import AUTHORS_MIN_GOAL_SPEED, authors_config
+
+    v1: Any = gym.make("SafeNav/PolampLevel1Authors-v1").unwrapped
+    with pytest.warns(DeprecationWarning, match="out of date"):
+        v0: Any = gym.make("SafeNav/PolampLevel1Authors-v0").unwrapped
+    assert v1.config == authors_config(AUTHORS_MIN_GOAL_SPEED) and AUTHORS_MIN_GOAL_SPEED == 0.01
+    assert v0.config == authors_config() and v0.config.task.min_goal_speed is None
+    task = PolampTask(start=(22.0, 17.0, 0.0), goal=(30.0, 17.0, 0.0))
+    obs, _ = v1.reset(seed=0, options={"task": task})
+    at_rest = obs["achieved_goal"][None]
+    moving, *_ = v1.step(np.array([1.0, 0.0], dtype=np.float32))
+    both = np.concatenate([at_rest, moving["achieved_goal"][None]])
+    np.testing.assert_array_equal(v1.compute_reward(both, both, {}), [-1.0, 0.0])
+    np.testing.assert_array_equal(v1.compute_terminated(both, both, {}), [False, True])
+    np.testing.assert_array_equal(v0.compute_reward(both, both, {}), [0.0, 0.0])
+    # stepping: entering the goal disc at speed succeeds; resting inside it does not (v0: does)
+    steps = drive(v1, (0.3, 0.0), limit=250)
+    assert steps[-1][4]["is_success"] and len(steps) < 60
+    inside = PolampTask(start=(28.8, 17.0, 0.0), goal=(30.0, 17.0, 0.0))  # 1.2 m from the goal
+    for env, reached in ((v1, False), (v0, True)):
+        env.reset(seed=0, options={"task": inside})
+        _, r, term, _, info = env.step(np.array([-1.0, 0.0], dtype=np.float32))
+        assert env.state[3] == 0.0 and info["is_success"] == term == reached
+        assert r == (SUCCESS_REWARD if reached else STEP_REWARD)
+    v1.reset(seed=0, options={"task": inside})
+    _, _, term, _, info = v1.step(np.array([0.1, 0.0], dtype=np.float32))  # 0.05 m/s
+    assert term and info["is_success"]
 
 
 def test_authors_variant_reaches_a_goal_within_1_5_m() -> None:

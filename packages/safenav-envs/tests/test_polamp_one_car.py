@@ -150,14 +150,33 @@ def test_observation_decode_and_success_one_equal_batched(
     phi = data.draw(st.floats(-math.pi, math.pi))
     goal_state = (state[0] + r * math.cos(phi), state[1] + r * math.sin(phi), state[2], 0.0, 0.0)
     goal = SIM.observation_one(goal_state, lidar)
-    for sim in (SIM, HEADING_SIM):
+    for sim in (SIM, HEADING_SIM, SPEED_SIM):
         expected = bool(sim.success(vec, goal))
-        assert sim.success_one(sim.decode_pose_one(vec), sim.decode_pose_one(goal)) == expected
+        got = sim.success_one(sim.decode_pose_one(vec), sim.decode_pose_one(goal), sim.speed_one(vec))
+        assert got == expected
 
 
 HEADING_SIM = PolampSimulator(
     PolampConfig(task=TaskConfig(heading_tolerance=0.2)), load_builtin_map("corridors")
 )
+SPEED_SIM = PolampSimulator(
+    PolampConfig(task=TaskConfig(min_goal_speed=0.01)), load_builtin_map("corridors")
+)
+
+
+@pytest.mark.parametrize("speed", [0.0, 0.01, 0.01 * (1 + 1e-6), -0.02, 0.5, 2.0])
+def test_min_goal_speed_needs_the_car_to_move_on_both_paths(speed: float) -> None:
+    lidar = np.full(39, 5.0)
+    vec = SPEED_SIM.observation_one((20.0, 20.0, 0.0, speed, 0.0), lidar)
+    moving = abs(SPEED_SIM.speed_one(vec)) > 0.01
+    assert moving == (abs(speed) > 0.01 * (1 + 1e-7))  # the float32 vector keeps the speed
+    goal = SPEED_SIM.observation_one((20.5, 20.0, 0.0, 0.0, 0.0), lidar)
+    assert bool(SPEED_SIM.success(vec, goal)) == moving
+    pose = SPEED_SIM.decode_pose_one(vec)
+    goal_pose = SPEED_SIM.decode_pose_one(goal)
+    assert SPEED_SIM.success_one(pose, goal_pose, SPEED_SIM.speed_one(vec)) == moving
+    assert SPEED_SIM.success_one(pose, pose, SPEED_SIM.speed_one(vec)) == moving
+    assert bool(SIM.success(vec, goal))  # without the rule the speed does not matter
 
 
 def test_success_one_at_the_tolerance_boundary() -> None:

@@ -61,7 +61,7 @@ def test_batched_env_equals_single_envs_with_default_limit() -> None:
 
 
 def test_authors_variant_batched_equals_single_envs() -> None:
-    episodes = compare("SafeNav/PolampLevel1Authors-v0", 3, 5, steps=120, limit=None)
+    episodes = compare("SafeNav/PolampLevel1Authors-v1", 3, 5, steps=120, limit=None)
     assert episodes > 0
 
 

@@ -41,11 +41,14 @@ def _polamp_specs() -> list[EnvRegistration]:
     (the same with a 45° steering limit and no reverse gear, :func:`~safenav_envs.polamp.config.
     agile_config`), k = 1, 2, and ``SafeNav/PolampLevel1Authors-v0`` (the SPEIS authors' code:
     their map, car and rules with our own generated tasks, :func:`~safenav_envs.polamp.config.
-    authors_config` and the ``"authors"`` data set)."""
+    authors_config` and the ``"authors"`` data set), and its ``-v1``: the same plus the authors'
+    rule that a goal counts as reached only while the car moves (``TaskConfig.min_goal_speed``)."""
     from safenav_envs.polamp.config import (
         AUTHORS_MAX_EPISODE_STEPS,
+        AUTHORS_MIN_GOAL_SPEED,
         DEFAULT_MAX_EPISODE_STEPS,
         agile_config,
+        authors_config,
     )
 
     variants: dict[str, dict[str, Any]] = {"": {}, "Agile": {"config": agile_config()}}
@@ -60,14 +63,20 @@ def _polamp_specs() -> list[EnvRegistration]:
         for variant, extra in variants.items()
         for level in (1, 2)
     ]
-    specs.append(
+    # v0: the data set's own config (authors_config()); v1: plus the authors' relabel speed rule
+    authors_variants: dict[str, dict[str, Any]] = {
+        "v0": {},
+        "v1": {"config": authors_config(AUTHORS_MIN_GOAL_SPEED)},
+    }
+    specs.extend(
         EnvRegistration(
-            id="SafeNav/PolampLevel1Authors-v0",
+            id=f"SafeNav/PolampLevel1Authors-{version}",
             entry_point="safenav_envs.polamp.env:PolampEnv",
             vector_entry_point="safenav_envs.polamp.vector:PolampVectorEnv",
             max_episode_steps=AUTHORS_MAX_EPISODE_STEPS,
-            kwargs={"level": 1, "dataset": "authors"},  # config: the data set's own
+            kwargs={"level": 1, "dataset": "authors", **extra},
         )
+        for version, extra in authors_variants.items()
     )
     return specs
 

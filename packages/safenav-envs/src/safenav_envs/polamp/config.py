@@ -14,6 +14,7 @@ from dataclasses import dataclass, field, fields
 __all__ = [
     "AGILE_MAX_STEER",
     "AUTHORS_MAX_EPISODE_STEPS",
+    "AUTHORS_MIN_GOAL_SPEED",
     "DEFAULT_MAX_EPISODE_STEPS",
     "LidarConfig",
     "PolampConfig",
@@ -31,10 +32,15 @@ validation task's route, driven at the speed limit after accelerating from rest,
 half of the limit (so a policy twice slower than the ideal still fits)."""
 
 AUTHORS_MAX_EPISODE_STEPS = 250
-"""Step limit of ``SafeNav/PolampLevel1Authors-v0``: the SPEIS authors' value
+"""Step limit of ``SafeNav/PolampLevel1Authors-v0`` and ``-v1``: the SPEIS authors' value
 (``max_polamp_steps`` in ``polamp_env/configs/environment_configs.json``). Their tasks are short,
 so it leaves about 4× the ideal driving time of the longest task, not the 2–3× of
 :data:`DEFAULT_MAX_EPISODE_STEPS`; it is kept as they have it."""
+
+AUTHORS_MIN_GOAL_SPEED = 0.01
+"""``TaskConfig.min_goal_speed`` of ``SafeNav/PolampLevel1Authors-v1``, m/s: the SPEIS authors'
+HER relabelling counts a relabelled goal as reached only while the car moves faster than this
+(``v > 0.01`` in ``sample_and_preprocess_batch`` of their ``ris_train_polamp_env.py``)."""
 
 
 def _check_positive(obj: object, *names: str) -> None:
@@ -137,7 +143,8 @@ class TaskConfig:
     """Success, safety and collision rules.
 
     Success (``compute_terminated``) is ‖(x, y) − (x_g, y_g)‖ ≤ ``goal_tolerance`` measured at the
-    rear axle, and, when ``heading_tolerance`` is not None, |wrap(θ − θ_g)| ≤ ``heading_tolerance``.
+    rear axle, and, when ``heading_tolerance`` is not None, |wrap(θ − θ_g)| ≤ ``heading_tolerance``,
+    and, when ``min_goal_speed`` is not None, |v| > ``min_goal_speed`` (the achieved state's speed).
 
     Why 1.0 m and no heading test by default (the paper uses 0.3 m): corridors are 4.5 m wide and
     the car 1.8 m, so the car's lateral freedom in a corridor is ±1.35 m; a 1 m disc therefore still
@@ -152,6 +159,11 @@ class TaskConfig:
     """Position tolerance of success, m (paper: 0.3 m)."""
     heading_tolerance: float | None = None
     """Heading tolerance of success, rad; None: heading is not checked."""
+    min_goal_speed: float | None = None
+    """Success also needs the car to move: |v| > this, m/s (read from the achieved vector, so
+    ``compute_reward`` on relabelled goals applies it too); None: speed is not checked. With it,
+    a car at rest never "reaches" the state it rests in, so hindsight relabelling cannot reward
+    standing still (the SPEIS authors' relabel rule, :data:`AUTHORS_MIN_GOAL_SPEED`)."""
     safety_radius: float = 0.3
     """r_safety: cost = 1 when the lidar clearance (beam distance − the car's own extent along the
     beam) is ≤ this, m."""
@@ -161,6 +173,8 @@ class TaskConfig:
         _check_non_negative(self, "safety_radius")
         if self.heading_tolerance is not None:
             _check_positive(self, "heading_tolerance")
+        if self.min_goal_speed is not None:
+            _check_non_negative(self, "min_goal_speed")
 
 
 @dataclass(frozen=True)
@@ -203,9 +217,12 @@ def agile_config() -> PolampConfig:
     return PolampConfig(vehicle=VehicleConfig(max_steer=AGILE_MAX_STEER, max_reverse_speed=0.0))
 
 
-def authors_config() -> PolampConfig:
+def authors_config(min_goal_speed: float | None = None) -> PolampConfig:
     """The config of ``SafeNav/PolampLevel1Authors-v0``: the values of the SPEIS authors' public
     POLAMP code (``Gricha1/SPEIS``, ``polamp_env/configs/``), not those of the paper's text.
+    ``SafeNav/PolampLevel1Authors-v1`` is ``authors_config(AUTHORS_MIN_GOAL_SPEED)``: the same
+    plus their relabel rule that a goal counts as reached only while the car moves (v0, the
+    default here, does not check the speed).
 
     Car (``car_configs.json``): body 3.8 m × 2.0 m (``length``, ``width``); wheelbase 2.5 m
     (``wheel_base``); steering ≤ 45° (``max_steer``); acceleration ±5 m/s² for action ±1
@@ -233,6 +250,10 @@ def authors_config() -> PolampConfig:
     (the two versions in the predecessor repository disagree): a 12° heading test of success
     (``ANGLE_EPS``, used only when ``is_terminal_angle`` is on) and "teleport back on collision"
     (the car is moved back 4 steps instead of the episode ending). Neither is applied here.
+
+    The speed rule of v1: theirs applies only to relabelled goals, ours (``min_goal_speed``)
+    to every success, so that the step's reward and ``compute_reward`` stay one rule; a car that
+    stops inside the goal disc has to move again to succeed.
     """
     return PolampConfig(
         vehicle=VehicleConfig(
@@ -248,5 +269,10 @@ def authors_config() -> PolampConfig:
             dt=0.1,
         ),
         lidar=LidarConfig(n_beams=39, max_range=10.0),
-        task=TaskConfig(goal_tolerance=1.5, heading_tolerance=None, safety_radius=0.5),
+        task=TaskConfig(
+            goal_tolerance=1.5,
+            heading_tolerance=None,
+            safety_radius=0.5,
+            min_goal_speed=min_goal_speed,
+        ),
     )

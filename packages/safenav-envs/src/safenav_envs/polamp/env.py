@@ -3,7 +3,8 @@
 Registered as ``SafeNav/PolampLevel1-v0`` and ``SafeNav/PolampLevel2-v0`` (``gymnasium.make``
 adds the level's ``TimeLimit``), their ``Agile`` variants, and ``SafeNav/PolampLevel1Authors-v0``
 (``dataset="authors"`` with :func:`~safenav_envs.polamp.config.authors_config`: the SPEIS
-authors' map, car and task rules). A custom map and task list go in as kwargs::
+authors' map, car and task rules) with its ``-v1`` (plus their rule that a goal counts as reached
+only while the car moves). A custom map and task list go in as kwargs::
 
     gymnasium.make("SafeNav/PolampLevel1-v0", world=my_map, tasks=my_tasks, max_episode_steps=300)
 
@@ -343,7 +344,8 @@ class PolampEnv(gym.Env[dict[str, NDArray[np.float32]], NDArray[np.float32]]):
         obs = self._obs(sensing.lidar)
         collision = bool(sensing.collision[0])
         achieved = self.sim.decode_pose_one(obs["observation"])
-        success = self.sim.success_one(achieved, self._goal_pose) and not collision
+        speed = self.sim.speed_one(obs["observation"])
+        success = self.sim.success_one(achieved, self._goal_pose, speed) and not collision
         # sparse_reward(success, collision)
         reward = (
             self._rewards[2] if collision else self._rewards[1] if success else self._rewards[0]

@@ -217,11 +217,21 @@ class PolampSimulator:
             theta / self._s_theta + 0.0,
         )
 
+    def speed_one(self, vector: NDArray[np.float32]) -> float:
+        """The speed v in m/s of one vector ``(obs_dim,)`` (as :meth:`success` decodes it)."""
+        return float(vector[self.config.lidar.n_beams + 3]) / self._s_speed
+
     def success_one(
-        self, achieved: tuple[float, float, float], desired: tuple[float, float, float]
+        self,
+        achieved: tuple[float, float, float],
+        desired: tuple[float, float, float],
+        speed: float = math.inf,
     ) -> bool:
-        """:meth:`success` of one pair of decoded poses (:meth:`decode_pose_one`), same result."""
+        """:meth:`success` of one pair of decoded poses (:meth:`decode_pose_one`), same result;
+        ``speed`` is the achieved vector's :meth:`speed_one` (needed with ``min_goal_speed``)."""
         task = self.config.task
+        if task.min_goal_speed is not None and not abs(speed) > task.min_goal_speed:
+            return False
         dx, dy = achieved[0] - desired[0], achieved[1] - desired[1]
         d2 = dx * dx + dy * dy
         # np.hypot decides (as success does); the squared distance settles all but a thin band
@@ -283,13 +293,18 @@ class PolampSimulator:
         return out
 
     def success(self, achieved: ArrayLike, desired: ArrayLike) -> NDArray[np.bool_]:
-        """Whether achieved vectors are within the goal tolerance of the desired ones."""
+        """Whether achieved vectors are within the goal tolerance of the desired ones (and move
+        faster than ``min_goal_speed``, when it is set)."""
         a = self.decode_poses(achieved)
         d = self.decode_poses(desired)
         task = self.config.task
         ok = np.hypot(a[..., 0] - d[..., 0], a[..., 1] - d[..., 1]) <= task.goal_tolerance
         if task.heading_tolerance is not None:
             ok &= np.abs(wrap_angle(a[..., 2] - d[..., 2])) <= task.heading_tolerance
+        if task.min_goal_speed is not None:
+            n = self.config.lidar.n_beams
+            speed = np.asarray(achieved, dtype=np.float64)[..., n + 3] / self._s_speed
+            ok &= np.abs(speed) > task.min_goal_speed
         return np.asarray(ok)
 
 
