@@ -13,6 +13,7 @@ safe-sac). Writes ``<out>/<env>__<algo>__seed<seed>__<time>/`` with ``app.json``
 from __future__ import annotations
 
 import dataclasses
+import math
 import sys
 import time
 from dataclasses import dataclass
@@ -98,6 +99,12 @@ class Args:
     this repo's CPU budgets, see docs/RESULTS.md; None: the preset's / SAC's own value)."""
     alpha: float | None = None
     """Override α (SPEIS: the KL weight; SAC/SAC-Lag: the entropy weight, default 0.2)."""
+    actor_max_grad_norm: float | None = None
+    """Clip the actor's gradient norm to this (None: no clipping; the SPEIS authors' POLAMP
+    code: 2)."""
+    critic_max_grad_norm: float | None = None
+    """Clip the critics' joint gradient norm to this (None: no clipping; the SPEIS authors'
+    POLAMP code: 6 per critic)."""
     lambda_rule: str | None = None
     """SAC-Lag/SPEIS: 'per_step' (authors, default) or 'per_epoch' (OmniSafe style)."""
     lambda_lr: float | None = None
@@ -138,6 +145,13 @@ def _overrides(args: Args, cls_name: str) -> dict[str, Any]:
         out["alpha"] = args.alpha
     if args.actor_lr is not None:
         out["actor_lr"] = args.actor_lr
+    for name in ("actor_max_grad_norm", "critic_max_grad_norm"):
+        value = getattr(args, name)
+        if value is not None:
+            if not (math.isfinite(value) and value > 0.0):
+                flag = "--" + name.replace("_", "-")
+                raise ValueError(f"{flag} must be a finite number > 0, got {value!r}")
+            out[name] = value
     lag = cls_name != "sac"
     for name in ("lambda_rule", "lambda_lr", "cost_limit", "lambda_max", "cost_aggregation"):
         value = getattr(args, name)

@@ -101,6 +101,9 @@ def load_run(folder: Path) -> Run:
     components = (config.get("subgoal") or {}).get("components", 1)
     if components != 1:
         label += f"+M{components}"  # a mixture subgoal policy
+    clip = (config.get("actor_max_grad_norm"), config.get("critic_max_grad_norm"))
+    if clip != (None, None):  # gradient clipping, actor/critic ("-": not clipped)
+        label += "+gc" + "/".join("-" if c is None else f"{c:g}" for c in clip)
     if config.get("cost_aggregation", "min") != "min":
         label += f"+Qc{config['cost_aggregation']}"
     cc = meta.get("trainer_overrides", {}).get("collision_cost")

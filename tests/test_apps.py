@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import math
 import shutil
 import sys
 from datetime import datetime
@@ -293,6 +294,14 @@ def test_lagrangian_flags_reach_the_config() -> None:
         "speis-nosafety", args.env, preset=None, overrides=floor, subgoal_overrides={}
     )
     assert config.entropy_target == -2.0  # type: ignore[attr-defined]
+    clipped = train._overrides(train.Args(actor_max_grad_norm=2.0, critic_max_grad_norm=6), "sac")
+    _, config, _ = common.build_config(
+        "sac", args.env, preset=None, overrides=clipped, subgoal_overrides={}
+    )
+    assert (config.actor_max_grad_norm, config.critic_max_grad_norm) == (2.0, 6)
+    for bad in (0.0, -1.0, math.inf, math.nan):
+        with pytest.raises(ValueError, match=r"--critic-max-grad-norm must be .* got"):
+            train._overrides(train.Args(critic_max_grad_norm=bad), "speis")
     mixture = train.Args(subgoal_components=3)
     sub = train._subgoal_overrides(mixture, "speis")
     assert sub["components"] == 3

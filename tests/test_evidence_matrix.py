@@ -96,9 +96,10 @@ def test_labels_name_the_options_that_change_the_problem(tmp_path: Path) -> None
             subgoal_value="lagrangian",
             entropy_target=-2.0,
             subgoal={"components": 2},
+            critic_max_grad_norm=6.0,
         )
     )
-    assert run.label == "speis(α0.05)+λepoch0.1+d20+λ0=1.31+λmax1.5+ψL+H-2+M2+Qcmax+cc100"
+    assert run.label == "speis(α0.05)+λepoch0.1+d20+λ0=1.31+λmax1.5+ψL+H-2+M2+gc-/6+Qcmax+cc100"
     assert run.seed == 1
     assert run.lambda_values.tolist() == pytest.approx([0.5, 0.6, 0.7, 0.8])
 

@@ -152,7 +152,9 @@ def test_observation_decode_and_success_one_equal_batched(
     goal = SIM.observation_one(goal_state, lidar)
     for sim in (SIM, HEADING_SIM, SPEED_SIM):
         expected = bool(sim.success(vec, goal))
-        got = sim.success_one(sim.decode_pose_one(vec), sim.decode_pose_one(goal), sim.speed_one(vec))
+        got = sim.success_one(
+            sim.decode_pose_one(vec), sim.decode_pose_one(goal), sim.speed_one(vec)
+        )
         assert got == expected
 
 

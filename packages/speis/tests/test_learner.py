@@ -260,3 +260,20 @@ def test_entropy_floor_is_off_by_default_and_validated() -> None:
         small_config(entropy_target=-2.0, entropy_coef_init=0.0)
     with pytest.raises(ValueError, match="entropy_lr must be"):
         small_config(entropy_target=-2.0, entropy_lr=-1.0)
+
+
+@pytest.mark.parametrize("safety", [True, False])
+def test_gradient_clipping_applies_to_the_speis_actor_and_critics(safety: bool) -> None:
+    batch = hand_batch(8, 5, 2)
+    plain = make_learner(safety=safety)
+    raw = plain.update(batch)
+    clipped = make_learner(safety=safety, actor_max_grad_norm=1e-3, critic_max_grad_norm=1e-3)
+    metrics = clipped.update(batch)
+    assert "train/actor_grad_norm" not in raw and "train/critic_grad_norm" not in raw
+    for name in ("actor", "critic"):
+        assert metrics[f"train/{name}_grad_norm"] > 1e-3
+        module = getattr(clipped.nets, name)
+        grads = torch.cat([p.grad.reshape(-1) for p in module.parameters() if p.grad is not None])
+        assert float(torch.linalg.vector_norm(grads)) == pytest.approx(1e-3, rel=1e-3)
+    # the critic step comes first, so the critic loss is that of the same parameters
+    assert metrics["train/critic_loss"] == raw["train/critic_loss"]

@@ -73,6 +73,13 @@ class SACConfig:
     goal_frame: GoalFrameSpec | None = None
     """Append goal-frame features (the goal seen from the agent, :mod:`safe_sac.features`) to
     the actor's and critics' inputs; None: the plain x = s ‖ g."""
+    actor_max_grad_norm: float | None = None
+    """Clip the actor's gradient to this global L2 norm before its step; None: no clipping
+    (the SPEIS authors' POLAMP code: 2.0)."""
+    critic_max_grad_norm: float | None = None
+    """Clip the critic ensemble's gradient (all heads, reward and cost, together) to this global
+    L2 norm before its step; None: no clipping (the SPEIS authors' POLAMP code clips each critic
+    at 6.0)."""
 
     def __post_init__(self) -> None:
         if not self.hidden_sizes or any(int(h) < 1 for h in self.hidden_sizes):
@@ -97,6 +104,15 @@ class SACConfig:
             )
         if int(self.reward_critics) < 1:
             raise ValueError(f"reward_critics must be >= 1, got {self.reward_critics!r}")
+        for name in ("actor_max_grad_norm", "critic_max_grad_norm"):
+            value = getattr(self, name)
+            if value is not None and not (
+                isinstance(value, int | float)
+                and not isinstance(value, bool)
+                and math.isfinite(value)
+                and value > 0.0
+            ):
+                raise ValueError(f"{name} must be None or a finite number > 0, got {value!r}")
         if self.goal_frame is not None and not isinstance(self.goal_frame, GoalFrameSpec):
             raise ValueError(
                 f"goal_frame must be a GoalFrameSpec or None, got {type(self.goal_frame).__name__}"
@@ -431,6 +447,7 @@ class SAC:
         if self.config.learn_alpha:
             self.alpha_optimizer.zero_grad(set_to_none=True)
         losses.total().backward()  # type: ignore[no-untyped-call]
+        grad_norms = self.clip_gradients(actor=True, critic=True)
         self.critic_optimizer.step()
         self.actor_optimizer.step()
         if self.config.learn_alpha:
@@ -440,6 +457,7 @@ class SAC:
         )
         self.updates += 1
         extra = self._after_update(losses)
+        extra.update(grad_norms)
         names = [
             "train/critic_loss",
             "train/actor_loss",
@@ -467,6 +485,20 @@ class SAC:
 
     def _after_update(self, losses: SACLosses) -> dict[str, float]:
         return {}
+
+    def clip_gradients(self, *, actor: bool = False, critic: bool = False) -> dict[str, float]:
+        """Clip the actor's and/or the critic's gradients to ``actor_max_grad_norm`` /
+        ``critic_max_grad_norm`` (those set); returns their norms before clipping as
+        ``train/actor_grad_norm`` / ``train/critic_grad_norm`` (only for the clipped ones)."""
+        out: dict[str, float] = {}
+        for name, wanted, limit, module in (
+            ("actor", actor, self.config.actor_max_grad_norm, self.nets.actor),
+            ("critic", critic, self.config.critic_max_grad_norm, self.nets.critic),
+        ):
+            if wanted and limit is not None:
+                norm = torch.nn.utils.clip_grad_norm_(module.parameters(), limit)
+                out[f"train/{name}_grad_norm"] = float(norm)
+        return out
 
     def on_env_steps(self, total_env_steps: int) -> None:
         """SAC has no env-step schedule."""

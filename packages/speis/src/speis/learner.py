@@ -145,6 +145,7 @@ class SPEIS(SACLag):
             critic_total = critic_total + critic.cost_critic
         self.critic_optimizer.zero_grad(set_to_none=True)
         critic_total.backward()  # type: ignore[no-untyped-call]
+        grad_norms = self.clip_gradients(critic=True)
         self.critic_optimizer.step()
         # 2. multiplier optimisation (per_step rule, when due)
         if cfg.safety and self._lambda_pending and critic.q_cost is not None:
@@ -173,6 +174,7 @@ class SPEIS(SACLag):
         )
         self.actor_optimizer.zero_grad(set_to_none=True)
         actor.actor.backward()  # type: ignore[no-untyped-call]
+        grad_norms.update(self.clip_gradients(actor=True))
         self.actor_optimizer.step()
         if self.log_entropy_coef is not None and self.entropy_optimizer is not None:
             # SAC's temperature rule: β grows while the entropy −E[log π] is under the target.
@@ -215,6 +217,7 @@ class SPEIS(SACLag):
             values.append(self.entropy_coef)
         numbers = torch.stack([v.reshape(()).float().cpu() for v in values]).tolist()
         metrics.update(zip(names, numbers, strict=True))
+        metrics.update(grad_norms)
         return metrics
 
     # ------------------------------------------------------------------ persistence
