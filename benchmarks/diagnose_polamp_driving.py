@@ -5,10 +5,11 @@
 Drives the deterministic policy (the actor's mean, as in evaluation) from each of the first
 validation tasks of the run's env for at most ``--steps`` env steps, and prints one row per task:
 the mean of each action component (for the POLAMP car: acceleration, steering rate, both in
-[−1, 1]), the car's largest and final speed, and how the episode ended. A policy that has
-collapsed to standing still shows a negative mean acceleration and speed 0 on every task (the
-seventh session's SPEIS runs on ``SafeNav/PolampLevel1Authors-v0``, whose car has no reverse gear,
-in ``docs/RESULTS.md``).
+[−1, 1]), the car's largest and final speed, its straight-line distance to the goal at the end,
+and how the episode ended. A policy that has collapsed to standing still shows a negative mean
+acceleration and speed 0 on every task (the seventh session's SPEIS runs on
+``SafeNav/PolampLevel1Authors-v0``, whose car has no reverse gear, in ``docs/RESULTS.md``); one
+that drives off and then parks short of its goal counts as "stopped short".
 """
 
 from __future__ import annotations
@@ -36,9 +37,12 @@ def report(args: argparse.Namespace) -> None:
     scaler = ActionScaler.from_space(env.action_space)
     tasks = list(inner.validation_tasks())[: args.max_tasks or 8]
     print(f"{run.stem} on {run.meta['env']}: {len(tasks)} validation tasks, ≤ {args.steps} steps")
-    print("| task | route (m) | steps | mean action | max speed (m/s) | last speed (m/s) | end |")
-    print("|---|---|---|---|---|---|---|")
-    still = 0
+    print(
+        "| task | route (m) | steps | mean action | max speed (m/s) | last speed (m/s) | end "
+        "| to goal at the end (m) |"
+    )
+    print("|---|---|---|---|---|---|---|---|")
+    still = short = 0
     for k, task in enumerate(tasks):
         obs, _ = env.reset(seed=args.seed + k, options={"task": task})
         actions, speeds, end = [], [], "running"
@@ -59,12 +63,20 @@ def report(args: argparse.Namespace) -> None:
                 )
                 break
         mean = np.mean(actions, axis=0)
-        still += max(abs(v) for v in speeds) < 0.05
+        moved = max(abs(v) for v in speeds) >= 0.05
+        still += not moved
+        short += moved and abs(speeds[-1]) < 0.05 and end != "success"
+        left = float(np.hypot(*(np.asarray(task.goal[:2]) - inner.state[:2])))
         print(
             f"| {k} | {task.route_length:.1f} | {len(actions)} | "
-            f"{', '.join(f'{m:+.2f}' for m in mean)} | {max(speeds):.2f} | {speeds[-1]:.2f} | {end} |"
+            f"{', '.join(f'{m:+.2f}' for m in mean)} | {max(speeds):.2f} | {speeds[-1]:.2f} | {end} "
+            f"| {left:.1f} |"
         )
     print(f"standing still (|speed| < 0.05 m/s throughout): {still} of {len(tasks)} tasks")
+    print(
+        f"stopped short (drove, then at rest at the end, not at the goal): {short} of {len(tasks)} "
+        "tasks"
+    )
 
 
 def main() -> None:

@@ -496,6 +496,8 @@ def test_polamp_driving_diagnosis(
     assert len(rows) == 3, out
     assert all(int(r.split(" | ")[2]) <= 5 for r in rows)  # at most --steps steps
     assert "standing still (|speed| < 0.05 m/s throughout):" in out and "of 3 tasks" in out
+    assert "stopped short (drove, then at rest at the end, not at the goal):" in out
+    assert all(float(r.split(" | ")[-1].rstrip(" |")) >= 0.0 for r in rows)  # distance to goal
     sweep, _ = trained
     monkeypatch.setattr(sys, "argv", ["diagnose_polamp_driving", str(sweep.run_dir)])
     with pytest.raises(SystemExit, match="not a POLAMP env"):
