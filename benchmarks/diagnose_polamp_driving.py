@@ -1,9 +1,10 @@
 """Does a POLAMP checkpoint's policy drive? Mean action, speed and outcome per validation task.
 
-    uv run python benchmarks/diagnose_polamp_driving.py <run folder | checkpoint> [--max-tasks 8] [--steps 60]
+    uv run python benchmarks/diagnose_polamp_driving.py <run folder | checkpoint> [--max-tasks 8] [--steps N]
 
 Drives the deterministic policy (the actor's mean, as in evaluation) from each of the first
-validation tasks of the run's env for at most ``--steps`` env steps, and prints one row per task:
+validation tasks of the run's env for at most ``--steps`` env steps (default: the env's step
+limit, so an unfinished episode ends as a timeout), and prints one row per task:
 the mean of each action component (for the POLAMP car: acceleration, steering rate, both in
 [−1, 1]), the car's largest and final speed, its straight-line distance to the goal at the end,
 and how the episode ended. A policy that has collapsed to standing still shows a negative mean
@@ -28,7 +29,7 @@ from safe_sac.evaluation import ActionScaler
 
 
 def report(args: argparse.Namespace) -> None:
-    if args.steps < 1:
+    if args.steps is not None and args.steps < 1:
         raise SystemExit(f"--steps must be >= 1, got {args.steps}")
     run = _diagnosis.open_run(args.checkpoint)
     env, inner = run.env, run.env.unwrapped
@@ -36,7 +37,11 @@ def report(args: argparse.Namespace) -> None:
         raise SystemExit(f"{run.meta['env']}: not a POLAMP env (no car to drive)")
     scaler = ActionScaler.from_space(env.action_space)
     tasks = list(inner.validation_tasks())[: args.max_tasks or 8]
-    print(f"{run.stem} on {run.meta['env']}: {len(tasks)} validation tasks, ≤ {args.steps} steps")
+    limit = env.spec.max_episode_steps if env.spec is not None else None
+    steps = args.steps if args.steps is not None else limit
+    if steps is None:
+        raise SystemExit(f"{run.meta['env']} has no step limit: pass --steps")
+    print(f"{run.stem} on {run.meta['env']}: {len(tasks)} validation tasks, ≤ {steps} steps")
     print(
         "| task | route (m) | steps | mean action | max speed (m/s) | last speed (m/s) | end "
         "| to goal at the end (m) |"
@@ -46,7 +51,7 @@ def report(args: argparse.Namespace) -> None:
     for k, task in enumerate(tasks):
         obs, _ = env.reset(seed=args.seed + k, options={"task": task})
         actions, speeds, end = [], [], "running"
-        for _ in range(args.steps):
+        for _ in range(steps):
             action = run.learner.act(
                 obs["observation"][None], obs["desired_goal"][None], deterministic=True
             )[0]
@@ -81,7 +86,12 @@ def report(args: argparse.Namespace) -> None:
 
 def main() -> None:
     p = _diagnosis.parser(__doc__)
-    p.add_argument("--steps", type=int, default=60, help="at most this many steps per task")
+    p.add_argument(
+        "--steps",
+        type=int,
+        default=None,
+        help="at most this many steps per task (default: the env's limit)",
+    )
     _diagnosis.run(p.parse_args(), report)
 
 
