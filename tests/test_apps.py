@@ -498,6 +498,10 @@ def test_polamp_driving_diagnosis(
     assert "standing still (|speed| < 0.05 m/s throughout):" in out and "of 3 tasks" in out
     assert "stopped short (drove, then at rest at the end, not at the goal):" in out
     assert all(float(r.split(" | ")[-1].rstrip(" |")) >= 0.0 for r in rows)  # distance to goal
+    monkeypatch.setattr(sys, "argv", [*argv[:2], "--max-tasks", "1"])
+    module.main()
+    out = capsys.readouterr().out
+    assert "1 validation tasks, ≤ 250 steps" in out  # default: the env's step limit
     sweep, _ = trained
     monkeypatch.setattr(sys, "argv", ["diagnose_polamp_driving", str(sweep.run_dir)])
     with pytest.raises(SystemExit, match="not a POLAMP env"):
