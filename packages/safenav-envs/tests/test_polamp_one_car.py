@@ -179,6 +179,8 @@ def test_min_goal_speed_needs_the_car_to_move_on_both_paths(speed: float) -> Non
     assert SPEED_SIM.success_one(pose, goal_pose, SPEED_SIM.speed_one(vec)) == moving
     assert SPEED_SIM.success_one(pose, pose, SPEED_SIM.speed_one(vec)) == moving
     assert bool(SIM.success(vec, goal))  # without the rule the speed does not matter
+    with pytest.raises(ValueError, match="needs the achieved speed"):
+        SPEED_SIM.success_one(pose, goal_pose)
 
 
 def test_success_one_at_the_tolerance_boundary() -> None:

@@ -225,13 +225,16 @@ class PolampSimulator:
         self,
         achieved: tuple[float, float, float],
         desired: tuple[float, float, float],
-        speed: float = math.inf,
+        speed: float | None = None,
     ) -> bool:
         """:meth:`success` of one pair of decoded poses (:meth:`decode_pose_one`), same result;
-        ``speed`` is the achieved vector's :meth:`speed_one` (needed with ``min_goal_speed``)."""
+        ``speed`` is the achieved vector's :meth:`speed_one` (required with ``min_goal_speed``)."""
         task = self.config.task
-        if task.min_goal_speed is not None and not abs(speed) > task.min_goal_speed:
-            return False
+        if task.min_goal_speed is not None:
+            if speed is None:
+                raise ValueError("success_one needs the achieved speed when min_goal_speed is set")
+            if not abs(speed) > task.min_goal_speed:
+                return False
         dx, dy = achieved[0] - desired[0], achieved[1] - desired[1]
         d2 = dx * dx + dy * dy
         # np.hypot decides (as success does); the squared distance settles all but a thin band
