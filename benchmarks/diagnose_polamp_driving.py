@@ -11,6 +11,13 @@ and how the episode ended. A policy that has collapsed to standing still shows a
 acceleration and speed 0 on every task (the seventh session's SPEIS runs on
 ``SafeNav/PolampLevel1Authors-v0``, whose car has no reverse gear, in ``docs/RESULTS.md``); one
 that drives off and then parks short of its goal counts as "stopped short".
+
+Turn tasks (start and goal headings more than 45° apart) get the car's speed at the corner: the
+point where the start's heading line meets the goal's, taken at the step where the car passes
+closest to it. The summary splits success between straight and turn tasks and gives the median
+corner speed of the turns that succeeded and of those that did not, so a policy that takes every
+turn at full speed and overshoots it (the eighth session's SPEIS runs on
+``SafeNav/PolampLevel1Authors-v1``) shows as a high corner speed on the failed turns.
 """
 
 from __future__ import annotations
@@ -26,6 +33,33 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import _diagnosis
 
 from safe_sac.evaluation import ActionScaler
+
+TURN_DEG = 45.0
+"""Start and goal headings further apart than this make a turn task."""
+
+
+def turn_degrees(start: tuple[float, ...], goal: tuple[float, ...]) -> float:
+    """|wrap(θ_goal − θ_start)| in degrees."""
+    d = (goal[2] - start[2] + np.pi) % (2 * np.pi) - np.pi
+    return float(abs(np.degrees(d)))
+
+
+def corner(start: tuple[float, ...], goal: tuple[float, ...]) -> np.ndarray | None:
+    """Where the line ahead of the start pose meets the line behind the goal pose; None for a
+    straight task (headings within :data:`TURN_DEG`), a U-turn, or lines that do not meet
+    ahead of the start and behind the goal."""
+    if turn_degrees(start, goal) <= TURN_DEG:
+        return None
+    d_s = np.array([np.cos(start[2]), np.sin(start[2])])
+    d_g = np.array([np.cos(goal[2]), np.sin(goal[2])])
+    m = np.column_stack((d_s, d_g))
+    if abs(np.linalg.det(m)) < 1e-6:  # a U-turn: the lines are parallel
+        return None
+    # start + t d_s = goal − u d_g
+    t, u = np.linalg.solve(m, np.subtract(goal[:2], start[:2]))
+    if t < 0 or u < 0:
+        return None
+    return np.asarray(start[:2]) + t * d_s
 
 
 def report(args: argparse.Namespace) -> None:
@@ -44,13 +78,15 @@ def report(args: argparse.Namespace) -> None:
     print(f"{run.stem} on {run.meta['env']}: {len(tasks)} validation tasks, ≤ {steps} steps")
     print(
         "| task | route (m) | steps | mean action | max speed (m/s) | last speed (m/s) | end "
-        "| to goal at the end (m) |"
+        "| to goal at the end (m) | turn (°) | speed at the corner (m/s) |"
     )
-    print("|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     still = short = 0
+    solved = {"straight": [0, 0], "turn": [0, 0]}
+    corner_speed: dict[bool, list[float]] = {True: [], False: []}
     for k, task in enumerate(tasks):
         obs, _ = env.reset(seed=args.seed + k, options={"task": task})
-        actions, speeds, end = [], [], "running"
+        actions, speeds, path, end = [], [], [], "running"
         for _ in range(steps):
             action = run.learner.act(
                 obs["observation"][None], obs["desired_goal"][None], deterministic=True
@@ -58,6 +94,7 @@ def report(args: argparse.Namespace) -> None:
             obs, _, terminated, truncated, info = env.step(scaler.to_env(action))
             actions.append(action)
             speeds.append(float(inner.state[3]))
+            path.append(np.array(inner.state[:2], dtype=float))
             if terminated or truncated:
                 end = (
                     "success"
@@ -72,16 +109,35 @@ def report(args: argparse.Namespace) -> None:
         still += not moved
         short += moved and abs(speeds[-1]) < 0.05 and end != "success"
         left = float(np.hypot(*(np.asarray(task.goal[:2]) - inner.state[:2])))
+        turn = turn_degrees(task.start, task.goal)
+        kind = "turn" if turn > TURN_DEG else "straight"
+        solved[kind][0] += end == "success"
+        solved[kind][1] += 1
+        point = corner(task.start, task.goal)
+        at_corner = "–"
+        if point is not None:
+            nearest = int(np.argmin(np.linalg.norm(np.asarray(path) - point, axis=1)))
+            corner_speed[end == "success"].append(speeds[nearest])
+            at_corner = f"{speeds[nearest]:.2f}"
         print(
             f"| {k} | {task.route_length:.1f} | {len(actions)} | "
             f"{', '.join(f'{m:+.2f}' for m in mean)} | {max(speeds):.2f} | {speeds[-1]:.2f} | {end} "
-            f"| {left:.1f} |"
+            f"| {left:.1f} | {turn:.0f} | {at_corner} |"
         )
     print(f"standing still (|speed| < 0.05 m/s throughout): {still} of {len(tasks)} tasks")
     print(
         f"stopped short (drove, then at rest at the end, not at the goal): {short} of {len(tasks)} "
         "tasks"
     )
+    for kind, (wins, total) in solved.items():
+        print(
+            f"success on {kind} tasks (turn {'>' if kind == 'turn' else '≤'} {TURN_DEG:.0f}°): "
+            f"{wins} of {total}"
+        )
+    for won, label in ((True, "succeeded"), (False, "failed")):
+        v = corner_speed[won]
+        median = f"{np.median(v):.2f} m/s" if v else "–"
+        print(f"median speed at the corner, turns that {label}: {median} ({len(v)} tasks)")
 
 
 def main() -> None:

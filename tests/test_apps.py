@@ -5,6 +5,7 @@ from __future__ import annotations
 import importlib.util
 import json
 import math
+import re
 import shutil
 import sys
 from datetime import datetime
@@ -480,6 +481,22 @@ def test_prior_modes_tell_a_two_sided_prior_from_a_one_sided_one() -> None:
     assert np.isnan(nan_modes) and np.isnan(nan_density)
 
 
+def test_polamp_driving_corner() -> None:
+    """The corner is where the start's heading line meets the goal's; straight tasks, U-turns
+    and lines that meet behind the start have none."""
+    module = _load_benchmark("diagnose_polamp_driving")
+    np.testing.assert_allclose(module.corner((0.0, 0.0, 0.0), (10.0, 10.0, np.pi / 2)), [10, 0])
+    np.testing.assert_allclose(
+        module.corner((5.0, 1.0, np.pi), (-3.0, -4.0, -np.pi / 2)), [-3.0, 1.0], atol=1e-12
+    )
+    assert module.turn_degrees((0, 0, 3.0), (0, 0, -3.0)) == pytest.approx(
+        np.degrees(2 * np.pi - 6)
+    )
+    assert module.corner((0.0, 0.0, 0.0), (10.0, 1.0, 0.3)) is None  # 17°: straight
+    assert module.corner((0.0, 0.0, 0.0), (0.0, 5.0, np.pi)) is None  # U-turn
+    assert module.corner((0.0, 0.0, 0.0), (-10.0, 10.0, np.pi / 2)) is None  # corner behind
+
+
 def test_polamp_driving_diagnosis(
     trained, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:  # type: ignore[no-untyped-def]
@@ -497,7 +514,13 @@ def test_polamp_driving_diagnosis(
     assert all(int(r.split(" | ")[2]) <= 5 for r in rows)  # at most --steps steps
     assert "standing still (|speed| < 0.05 m/s throughout):" in out and "of 3 tasks" in out
     assert "stopped short (drove, then at rest at the end, not at the goal):" in out
-    assert all(float(r.split(" | ")[-1].rstrip(" |")) >= 0.0 for r in rows)  # distance to goal
+    assert all(float(r.split(" | ")[-3]) >= 0.0 for r in rows)  # distance to goal
+    turns = [float(r.split(" | ")[-2]) for r in rows]
+    assert all(0.0 <= t <= 180.0 for t in turns)
+    straight = sum(t <= module.TURN_DEG for t in turns)
+    assert re.search(rf"success on straight tasks \(turn ≤ 45°\): \d of {straight}\n", out), out
+    assert re.search(rf"success on turn tasks \(turn > 45°\): \d of {3 - straight}\n", out), out
+    assert "median speed at the corner, turns that failed:" in out
     monkeypatch.setattr(sys, "argv", [*argv[:2], "--max-tasks", "1"])
     module.main()
     out = capsys.readouterr().out
