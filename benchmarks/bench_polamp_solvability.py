@@ -10,7 +10,8 @@ It shows that every level-2 task can be driven within the time limit under the d
 tolerance, and how much harder the paper's 0.3 m tolerance is for a simple controller.
 
 ``--dataset authors`` drives ``SafeNav/PolampLevel1Authors-v1`` instead (level 1 only, the car and
-task rules of ``authors_config(AUTHORS_MIN_GOAL_SPEED)``, turns on the centre line by default). ``--speeds`` sets the
+task rules of ``authors_config(AUTHORS_MIN_GOAL_SPEED)``, turns on the centre line by default);
+add ``--kinematics authors`` for ``SafeNav/PolampLevel1Authors-v2`` (their motion law too). ``--speeds`` sets the
 driver's target speeds (default: the car's speed limit; a target above it is the limit): the
 authors' car steers at only 15°/s, too slowly to turn into a 6 m corridor at full speed.
 ``--train-every k`` also drives every k-th train task. ``--figures`` writes one solved validation
@@ -44,6 +45,7 @@ from safenav_envs.polamp.env import PolampEnv
 from safenav_envs.polamp.plot import plot_polamp
 
 AUTHORS_ID = "SafeNav/PolampLevel1Authors-v1"
+AUTHORS_KINEMATICS_ID = "SafeNav/PolampLevel1Authors-v2"
 # the driver's (turn arc radius, swing, exit offset) per data set, m: the paper's 28° car needs
 # to swing wide between 4.5 m streets; the authors' 45° car turns on the centre line of 6 m ones
 ROUTE_DEFAULTS = {"paper": (5.8, 0.8, 0.2), "authors": (3.0, 0.0, 0.0)}
@@ -117,7 +119,9 @@ def pure_pursuit(
 ) -> np.ndarray:
     """Action in [−1, 1]² steering the rear axle towards the path point ``lookahead`` m ahead.
 
-    It accelerates towards ``speed`` m/s (default and at most the car's ``max_speed``)."""
+    It accelerates towards ``speed`` m/s (default and at most the car's ``max_speed``). With the
+    authors' kinematics the rear axle moves along θ + γ with curvature sin γ / L, so the angle to
+    the target is taken from that course and γ = asin(2 L sin α / lookahead)."""
     veh = cfg.vehicle
     x, y, th, v, g = state
     seg = np.diff(path, axis=0)
@@ -132,9 +136,12 @@ def pure_pursuit(
         s -= seg_len[i]
         i += 1
     target = path[i] + min(s, seg_len[i]) / seg_len[i] * seg[i]
-    alpha = math.atan2(target[1] - y, target[0] - x) - th
-    alpha = math.remainder(alpha, 2 * math.pi)
-    steer = math.atan2(2 * veh.wheelbase * math.sin(alpha), lookahead)
+    if veh.kinematics == "authors":
+        alpha = math.remainder(math.atan2(target[1] - y, target[0] - x) - th - g, 2 * math.pi)
+        steer = math.asin(max(-1.0, min(1.0, 2 * veh.wheelbase * math.sin(alpha) / lookahead)))
+    else:
+        alpha = math.remainder(math.atan2(target[1] - y, target[0] - x) - th, 2 * math.pi)
+        steer = math.atan2(2 * veh.wheelbase * math.sin(alpha), lookahead)
     steer = max(-veh.max_steer, min(veh.max_steer, steer))
     v_target = veh.max_speed if speed is None else min(speed, veh.max_speed)
     accel = (v_target - v) / veh.dt / veh.max_accel
@@ -142,8 +149,10 @@ def pure_pursuit(
     return np.clip(np.array([accel, rate], dtype=np.float32), -1.0, 1.0)
 
 
-def env_id(level: int, dataset: str) -> str:
-    return AUTHORS_ID if dataset == "authors" else f"SafeNav/PolampLevel{level}-v0"
+def env_id(level: int, dataset: str, kinematics: str = "rear_axle") -> str:
+    if dataset == "authors":
+        return AUTHORS_KINEMATICS_ID if kinematics == "authors" else AUTHORS_ID
+    return f"SafeNav/PolampLevel{level}-v0"
 
 
 def drive(
@@ -277,6 +286,12 @@ def main() -> None:
     )
     parser.add_argument("--figures", type=Path, default=None, help="write example PNGs here")
     parser.add_argument(
+        "--kinematics",
+        choices=("rear_axle", "authors"),
+        default="rear_axle",
+        help=f"--dataset authors: authors drives {AUTHORS_KINEMATICS_ID} (their motion law)",
+    )
+    parser.add_argument(
         "--agile",
         action="store_true",
         help="the car of SafeNav/PolampLevel<k>Agile-v0 (45° steering, no reverse)",
@@ -285,13 +300,15 @@ def main() -> None:
     authors = args.dataset == "authors"
     if authors and args.agile:
         parser.error("--agile is a car of the paper's levels; --dataset authors has its own")
+    if not authors and args.kinematics != "rear_axle":
+        parser.error(f"--kinematics {args.kinematics} needs --dataset authors")
     for field, default in zip(
         ("radius", "swing", "exit_offset"), ROUTE_DEFAULTS[args.dataset], strict=True
     ):
         if getattr(args, field) is None:
             setattr(args, field, default)
     if authors:
-        base = authors_config(AUTHORS_MIN_GOAL_SPEED)
+        base = authors_config(AUTHORS_MIN_GOAL_SPEED, kinematics=args.kinematics)
         task_cfg = (
             base.task
             if args.tolerance is None
@@ -306,14 +323,14 @@ def main() -> None:
         cfg = PolampConfig(vehicle=vehicle, task=task_cfg)
     vehicle = cfg.vehicle
     print(
-        f"{f'{AUTHORS_ID}: ' if authors else ''}"
+        f"{f'{env_id(1, args.dataset, args.kinematics)}: ' if authors else ''}"
         f"goal tolerance {task_cfg.goal_tolerance} m, heading tolerance {task_cfg.heading_tolerance}, "
         f"max steer {math.degrees(vehicle.max_steer):.0f}°, reverse ≤ {vehicle.max_reverse_speed} m/s, "
         f"turn arc radius {args.radius} m, swing {args.swing} m, exit offset {args.exit_offset} m"
     )
     speeds = args.speeds if args.speeds is not None else [vehicle.max_speed]
     for level in (1,) if authors else (1, 2):
-        env = gym.make(env_id(level, args.dataset), config=cfg)
+        env = gym.make(env_id(level, args.dataset, args.kinematics), config=cfg)
         limit = env.spec.max_episode_steps if env.spec else None
         spec = level_spec(level, args.dataset)
         splits = {"validation": env.unwrapped.validation_tasks()}  # type: ignore[attr-defined]

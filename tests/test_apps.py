@@ -358,7 +358,8 @@ def test_polamp_solvability_benchmark_drives_both_datasets(
     monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str], tmp_path: Path
 ) -> None:
     """The paper's levels print one line per level as before; ``--dataset authors`` drives
-    SafeNav/PolampLevel1Authors-v1 at each ``--speeds`` target, on both splits, and draws it."""
+    SafeNav/PolampLevel1Authors-v1 at each ``--speeds`` target, on both splits, and draws it;
+    ``--kinematics authors`` drives v2."""
     module = _load_benchmark("bench_polamp_solvability")
     script = "bench_polamp_solvability"
     monkeypatch.setattr(sys, "argv", [script, "--max-tasks", "1"])
@@ -398,6 +399,22 @@ def test_polamp_solvability_benchmark_drives_both_datasets(
     capped = module.pure_pursuit(state, path, cfg, 3.5, 2.78)
     assert capped.tolist() == module.pure_pursuit(state, path, cfg, 3.5).tolist()
     monkeypatch.setattr(sys, "argv", [script, "--dataset", "authors", "--agile"])
+    with pytest.raises(SystemExit):
+        module.main()
+    # --kinematics authors drives v2; its driver steers for the θ + γ course: a course already
+    # along a straight path needs γ = 0 (wheel back), while the bicycle's law, which looks along
+    # θ, turns the wheel further towards the path
+    monkeypatch.setattr(sys, "argv", [*argv[:-1], "1", "--kinematics", "authors"])
+    module.main()
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].startswith("SafeNav/PolampLevel1Authors-v2: goal tolerance 1.5 m")
+    assert len([line for line in out if line.startswith("level 1")]) == 2
+    agile = authors_config(kinematics="authors")
+    line = np.array([[0.0, 0.0], [20.0, 0.0]])
+    along = np.array([0.0, 0.0, -0.2, 1.0, 0.2])  # heading −0.2, wheel +0.2: course 0
+    assert module.pure_pursuit(along, line, agile, 3.5, 1.0)[1] == -1.0  # γ: 0.2 → 0
+    assert module.pure_pursuit(along, line, cfg, 3.5, 1.0)[1] == 1.0  # γ: 0.2 → 0.28
+    monkeypatch.setattr(sys, "argv", [script, "--kinematics", "authors"])
     with pytest.raises(SystemExit):
         module.main()
 

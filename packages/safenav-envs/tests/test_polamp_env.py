@@ -225,6 +225,7 @@ def test_validation_tasks_are_the_shipped_ones() -> None:
         ("SafeNav/PolampLevel2-v0", 2, "paper"),
         ("SafeNav/PolampLevel1Authors-v0", 1, "authors"),
         ("SafeNav/PolampLevel1Authors-v1", 1, "authors"),
+        ("SafeNav/PolampLevel1Authors-v2", 1, "authors"),
     ):
         env = gym.make(env_id)
         shipped = list(validation_tasks(level, dataset))
@@ -439,6 +440,29 @@ def test_authors_v1_counts_a_goal_only_while_the_car_moves() -> None:
     v1.reset(seed=0, options={"task": inside})
     _, _, term, _, info = v1.step(np.array([0.1, 0.0], dtype=np.float32))  # 0.05 m/s
     assert term and info["is_success"]
+
+
+def test_authors_v2_is_v1_with_their_kinematics() -> None:
+    """v2 differs from v1 only in the motion law: the same straight drive, but with the wheel
+    turned the rear axle at once moves off its heading, and the car turns on a wider circle."""
+    from safenav_envs.polamp.config import AUTHORS_MIN_GOAL_SPEED, authors_config
+
+    v1: Any = gym.make("SafeNav/PolampLevel1Authors-v1").unwrapped
+    v2: Any = gym.make("SafeNav/PolampLevel1Authors-v2").unwrapped
+    assert v2.config == authors_config(AUTHORS_MIN_GOAL_SPEED, kinematics="authors")
+    assert dataclasses.replace(v2.config.vehicle, kinematics="rear_axle") == v1.config.vehicle
+    assert (v2.config.task, v2.config.lidar) == (v1.config.task, v1.config.lidar)
+    task = PolampTask(start=(10.0, 1.0, 0.0), goal=(18.0, 7.0, math.pi / 2))
+    ends = []
+    for env in (v1, v2):
+        env.reset(seed=0, options={"task": task})
+        for action in [(1.0, 0.0)] * 5 + [(0.0, 1.0)] * 10:
+            env.step(np.array(action, dtype=np.float32))
+        ends.append(env.state.copy())
+    (_, y1, th1, sp1, g1), (_, y2, th2, sp2, g2) = ends
+    assert (sp1, g1) == (sp2, g2) and g1 > 0.2  # same speed and wheel angle
+    assert y2 - 1.0 > 1.5 * (y1 - 1.0) > 0.0  # v2's car moved much further to the left
+    assert 0.0 < th2 < th1  # while its body turned less (sin γ < tan γ)
 
 
 def test_authors_variant_reaches_a_goal_within_1_5_m() -> None:

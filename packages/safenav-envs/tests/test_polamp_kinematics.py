@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from safenav_envs_strategies import actions, poses
 
-from safenav_envs.polamp.config import PolampConfig, VehicleConfig
+from safenav_envs.polamp.config import KINEMATICS, PolampConfig, VehicleConfig, authors_config
 from safenav_envs.polamp.env import PolampEnv
 from safenav_envs.polamp.maps import load_builtin_map
 from safenav_envs.polamp.simulator import PolampSimulator
@@ -88,6 +88,62 @@ def test_full_lock_circle_has_the_minimum_turning_radius() -> None:
     center = pts.mean(axis=0)
     radius = np.linalg.norm(pts - center, axis=1)
     assert radius.mean() == pytest.approx(VEH.min_turning_radius, rel=0.01)
+
+
+AUTHORS = PolampSimulator(authors_config(kinematics="authors"), load_builtin_map("corridors"))
+A_VEH = AUTHORS.config.vehicle
+
+
+@given(
+    pose=poses(),
+    v=st.floats(0.0, A_VEH.max_speed),
+    g=st.floats(-A_VEH.max_steer, A_VEH.max_steer),
+    action=actions,
+)
+def test_authors_kinematics_matches_their_equations(
+    pose: tuple[float, float, float], v: float, g: float, action: tuple[float, float]
+) -> None:
+    """The SPEIS authors' ``Vehicle.dynamic``: the new speed and steering angle move the rear
+    axle along θ + γ' and turn it by v' sin(γ') / L."""
+    a = np.clip(np.array(action), -1, 1)
+    x, y, th = pose
+    v1 = min(max(v + a[0] * A_VEH.max_accel * A_VEH.dt, 0.0), A_VEH.max_speed)
+    g1 = min(max(g + a[1] * A_VEH.max_steer_rate * A_VEH.dt, -A_VEH.max_steer), A_VEH.max_steer)
+    expected = [
+        x + v1 * math.cos(th + g1) * A_VEH.dt,
+        y + v1 * math.sin(th + g1) * A_VEH.dt,
+        math.remainder(th + v1 / A_VEH.wheelbase * math.sin(g1) * A_VEH.dt, 2 * math.pi),
+    ]
+    got = AUTHORS.step(np.array([[*pose, v, g]]), a[None])[0]
+    np.testing.assert_allclose(got[:2], expected[:2], atol=1e-12)
+    assert math.remainder(got[2] - expected[2], 2 * math.pi) == pytest.approx(0, abs=1e-12)
+    np.testing.assert_allclose(got[3:], [v1, g1], atol=1e-12)
+    if v1 > 0 and abs(g1) > 1e-3:  # the rear axle slips off its heading, unlike the bicycle
+        course = math.atan2(got[1] - y, got[0] - x)
+        assert math.remainder(course - th - g1, 2 * math.pi) == pytest.approx(0, abs=1e-9)
+
+
+def test_authors_full_lock_circle_has_their_turning_radius() -> None:
+    state = np.array([[18.0, 17.0, 0.0, 0.0, 0.0]])
+    xs = []
+    for _ in range(600):
+        state = AUTHORS.step(state, np.array([[1.0, 1.0]]))
+        xs.append(state[0, :2].copy())
+    pts = np.array(xs[-200:])  # steady state: v = 2.78 m/s, γ = 45°
+    # least-squares circle (the 200 points are not a whole number of turns, so no mean centre)
+    fit = np.linalg.lstsq(np.column_stack((2 * pts, np.ones(len(pts)))), (pts**2).sum(1))[0]
+    radius = np.linalg.norm(pts - fit[:2], axis=1)
+    assert A_VEH.min_turning_radius == pytest.approx(2.5 / math.sin(math.radians(45.0)))
+    assert radius.mean() == pytest.approx(A_VEH.min_turning_radius, rel=0.01)
+    assert authors_config().vehicle.min_turning_radius == pytest.approx(2.5)  # L / tan 45°
+
+
+def test_bad_kinematics_names_the_field_and_the_choices() -> None:
+    assert KINEMATICS == ("rear_axle", "authors")
+    with pytest.raises(
+        ValueError, match=r"kinematics must be one of rear_axle, authors, got 'front'"
+    ):
+        VehicleConfig(kinematics="front")
 
 
 @settings(max_examples=10)

@@ -16,7 +16,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from safenav_envs_strategies import WORLD, maps
 
-from safenav_envs.polamp.config import PolampConfig, TaskConfig
+from safenav_envs.polamp.config import PolampConfig, TaskConfig, authors_config
 from safenav_envs.polamp.env import _action_one, check_action
 from safenav_envs.polamp.geometry import CarScene
 from safenav_envs.polamp.maps import PolampMap, builtin_map_names, load_builtin_map
@@ -115,7 +115,21 @@ def test_step_one_equals_step(
     assert got == tuple(ref.tolist())
 
 
-def test_step_one_equals_step_on_many_random_states() -> None:
+AUTHORS = PolampSimulator(authors_config(kinematics="authors"), load_builtin_map("corridors"))
+
+
+@settings(max_examples=200)
+@given(state=states, accel=unit, steer=unit)
+def test_step_one_equals_step_with_the_authors_kinematics(
+    state: tuple[float, float, float, float, float], accel: float, steer: float
+) -> None:
+    got = AUTHORS.step_one(state, accel, steer)
+    ref = AUTHORS.step(np.array([state]), np.array([[accel, steer]]))[0]
+    assert got == tuple(ref.tolist())
+
+
+@pytest.mark.parametrize("sim", [SIM, AUTHORS], ids=["rear_axle", "authors"])
+def test_step_one_equals_step_on_many_random_states(sim: PolampSimulator) -> None:
     rng = np.random.default_rng(1)
     n = 5000
     st_ = np.column_stack(
@@ -128,9 +142,9 @@ def test_step_one_equals_step_on_many_random_states() -> None:
         ]
     )
     act = rng.uniform(-1, 1, (n, 2))
-    ref = SIM.step(st_, act)
+    ref = sim.step(st_, act)
     pairs = zip(st_.tolist(), act.tolist(), strict=True)
-    got = np.array([SIM.step_one(tuple(s), a[0], a[1]) for s, a in pairs])
+    got = np.array([sim.step_one(tuple(s), a[0], a[1]) for s, a in pairs])
     np.testing.assert_array_equal(got, ref)
 
 

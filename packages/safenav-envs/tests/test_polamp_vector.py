@@ -60,8 +60,9 @@ def test_batched_env_equals_single_envs_with_default_limit() -> None:
     assert episodes >= 4
 
 
-def test_authors_variant_batched_equals_single_envs() -> None:
-    episodes = compare("SafeNav/PolampLevel1Authors-v1", 3, 5, steps=120, limit=None)
+@pytest.mark.parametrize("version", ["v1", "v2"])
+def test_authors_variant_batched_equals_single_envs(version: str) -> None:
+    episodes = compare(f"SafeNav/PolampLevel1Authors-{version}", 3, 5, steps=120, limit=None)
     assert episodes > 0
 
 

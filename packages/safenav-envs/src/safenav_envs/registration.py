@@ -42,7 +42,8 @@ def _polamp_specs() -> list[EnvRegistration]:
     agile_config`), k = 1, 2, and ``SafeNav/PolampLevel1Authors-v0`` (the SPEIS authors' code:
     their map, car and rules with our own generated tasks, :func:`~safenav_envs.polamp.config.
     authors_config` and the ``"authors"`` data set), and its ``-v1``: the same plus the authors'
-    rule that a goal counts as reached only while the car moves (``TaskConfig.min_goal_speed``)."""
+    rule that a goal counts as reached only while the car moves (``TaskConfig.min_goal_speed``),
+    and its ``-v2``: v1 with their motion law too (``VehicleConfig.kinematics = "authors"``)."""
     from safenav_envs.polamp.config import (
         AUTHORS_MAX_EPISODE_STEPS,
         AUTHORS_MIN_GOAL_SPEED,
@@ -63,10 +64,12 @@ def _polamp_specs() -> list[EnvRegistration]:
         for variant, extra in variants.items()
         for level in (1, 2)
     ]
-    # v0: the data set's own config (authors_config()); v1: plus the authors' relabel speed rule
+    # v0: the data set's own config (authors_config()); v1: plus the authors' relabel speed rule;
+    # v2: plus their motion law (the rear axle moves along θ + γ)
     authors_variants: dict[str, dict[str, Any]] = {
         "v0": {},
         "v1": {"config": authors_config(AUTHORS_MIN_GOAL_SPEED)},
+        "v2": {"config": authors_config(AUTHORS_MIN_GOAL_SPEED, kinematics="authors")},
     }
     specs.extend(
         EnvRegistration(

@@ -57,12 +57,25 @@ def _check_non_negative(obj: object, *names: str) -> None:
             raise ValueError(f"{type(obj).__name__}.{name} must be finite and >= 0, got {value!r}")
 
 
+KINEMATICS = ("rear_axle", "authors")
+"""The motion laws of :attr:`VehicleConfig.kinematics`."""
+
+
 @dataclass(frozen=True)
 class VehicleConfig:
     """Kinematic bicycle car, reference point = middle of the rear axle.
 
     The body is a ``length`` × ``width`` rectangle whose rear edge is ``rear_overhang`` behind the
     rear axle; its centre is therefore ``length / 2 - rear_overhang`` ahead of the rear axle.
+
+    ``kinematics`` picks the motion law of the reference point (:mod:`~safenav_envs.polamp.
+    simulator` has both in full): ``"rear_axle"`` (default, the paper's text) moves it along the
+    heading, ẋ = v cos θ, ẏ = v sin θ, θ̇ = v tan γ / L. ``"authors"`` is the law of the SPEIS
+    authors' public POLAMP code (``Vehicle.dynamic`` in ``polamp_env/lib/structures.py`` of
+    ``Gricha1/SPEIS``): ẋ = v cos(θ + γ), ẏ = v sin(θ + γ), θ̇ = v sin γ / L. That is the
+    front-axle form of the bicycle applied to the rear-axle pose, so the body slips sideways at
+    up to γ from its heading and starts a turn at once; it is not physical, and it is kept only to
+    reproduce their results (``SafeNav/PolampLevel1Authors-v2``).
     """
 
     length: float = 4.2
@@ -85,8 +98,15 @@ class VehicleConfig:
     """Reverse speed limit (v ≥ −max_reverse_speed), m/s; 0 forbids reversing."""
     dt: float = 0.1
     """Integration step = env step, s."""
+    kinematics: str = "rear_axle"
+    """Motion law, one of :data:`KINEMATICS`: ``"rear_axle"`` or ``"authors"`` (class docstring)."""
 
     def __post_init__(self) -> None:
+        if self.kinematics not in KINEMATICS:
+            raise ValueError(
+                f"VehicleConfig.kinematics must be one of {', '.join(KINEMATICS)}, "
+                f"got {self.kinematics!r}"
+            )
         _check_positive(
             self,
             "length",
@@ -114,7 +134,10 @@ class VehicleConfig:
 
     @property
     def min_turning_radius(self) -> float:
-        """Rear-axle turning radius at full steering, m (L / tan γ_max)."""
+        """Rear-axle turning radius at full steering, m: L / tan γ_max (``"rear_axle"``), or
+        L / sin γ_max (``"authors"``: the rear axle moves along θ + γ, which turns at θ̇)."""
+        if self.kinematics == "authors":
+            return self.wheelbase / math.sin(self.max_steer)
         return self.wheelbase / math.tan(self.max_steer)
 
 
@@ -217,12 +240,16 @@ def agile_config() -> PolampConfig:
     return PolampConfig(vehicle=VehicleConfig(max_steer=AGILE_MAX_STEER, max_reverse_speed=0.0))
 
 
-def authors_config(min_goal_speed: float | None = None) -> PolampConfig:
+def authors_config(
+    min_goal_speed: float | None = None, kinematics: str = "rear_axle"
+) -> PolampConfig:
     """The config of ``SafeNav/PolampLevel1Authors-v0``: the values of the SPEIS authors' public
     POLAMP code (``Gricha1/SPEIS``, ``polamp_env/configs/``), not those of the paper's text.
     ``SafeNav/PolampLevel1Authors-v1`` is ``authors_config(AUTHORS_MIN_GOAL_SPEED)``: the same
     plus their relabel rule that a goal counts as reached only while the car moves (v0, the
-    default here, does not check the speed).
+    default here, does not check the speed). ``SafeNav/PolampLevel1Authors-v2`` is
+    ``authors_config(AUTHORS_MIN_GOAL_SPEED, kinematics="authors")``: v1 with their motion law
+    too (:class:`VehicleConfig`, ``kinematics``), under which the rear axle moves along θ + γ.
 
     Car (``car_configs.json``): body 3.8 m × 2.0 m (``length``, ``width``); wheelbase 2.5 m
     (``wheel_base``); steering ≤ 45° (``max_steer``); acceleration ±5 m/s² for action ±1
@@ -238,8 +265,9 @@ def authors_config(min_goal_speed: float | None = None) -> PolampConfig:
     is :data:`AUTHORS_MAX_EPISODE_STEPS`. The map (``cross_dataset_test_level_1/obstacle_map0.txt``)
     and the tasks are the ``"authors"`` data set (:mod:`safenav_envs.polamp.build_data`).
 
-    What stays ours: the kinematic model (rear-axle bicycle, θ̇ = v tan γ / L, semi-implicit
-    Euler; theirs turns with v sin γ / L), the lidar and the clearance measured from the body
+    What stays ours: the kinematic model unless ``kinematics="authors"`` (rear-axle bicycle,
+    θ̇ = v tan γ / L; theirs moves the rear axle along θ + γ and turns with v sin γ / L; both
+    semi-implicit Euler with the new speed and steering angle), the lidar and the clearance measured from the body
     centre (theirs from the rear axle), the one-frame normalized 44-value observation, the world
     walls, which the lidar sees and which end the episode as a collision (for them leaving the
     bounds is a collision, but the lidar does not see the bounds), and the reward −1 / 0 / −100.
@@ -267,6 +295,7 @@ def authors_config(min_goal_speed: float | None = None) -> PolampConfig:
             max_speed=10.0 / 3.6,
             max_reverse_speed=0.0,
             dt=0.1,
+            kinematics=kinematics,
         ),
         lidar=LidarConfig(n_beams=39, max_range=10.0),
         task=TaskConfig(

@@ -14,7 +14,11 @@ Problem"): ẋ = v cos θ, ẏ = v sin θ, θ̇ = v tan(γ) / L, integrated with
     v' = clip(v + a·dt, −v_rev, v_max),   γ' = clip(γ + ω·dt, −γ_max, γ_max),
     x' = x + v'·cos θ·dt,  y' = y + v'·sin θ·dt,  θ' = θ + v'·tan(γ')/L·dt,
 
-with a = action[0]·a_max and ω = action[1]·ω_max (actions clipped to [−1, 1]).
+with a = action[0]·a_max and ω = action[1]·ω_max (actions clipped to [−1, 1]). With
+``VehicleConfig.kinematics = "authors"`` (the SPEIS authors' code, ``SafeNav/PolampLevel1Authors-v2``)
+the last line is
+
+    x' = x + v'·cos(θ + γ')·dt,  y' = y + v'·sin(θ + γ')·dt,  θ' = θ + v'·sin(γ')/L·dt.
 
 Observation / goal vector (``n_beams + 5`` float32 values, paper: 39 + 5 = 44 per vector):
 
@@ -70,6 +74,7 @@ class PolampSimulator:
         self._beam_sin = np.sin(self.beam_angles)
         self.half_extents = np.array([veh.length / 2.0, veh.width / 2.0])
         self._accel_step = veh.max_accel * veh.dt
+        self._authors_kinematics = veh.kinematics == "authors"
         self._steer_step = veh.max_steer_rate * veh.dt
         self.self_extent = beam_self_extent(self.beam_angles, veh.length / 2.0, veh.width / 2.0)
         x_min, y_min, x_max, y_max = world.bounds
@@ -118,9 +123,16 @@ class PolampSimulator:
             veh.max_steer,
         )
         ds = v_new * veh.dt
-        out[:, 0] = state[:, 0] + ds * np.cos(theta)
-        out[:, 1] = state[:, 1] + ds * np.sin(theta)
-        out[:, 2] = np.mod(theta + ds * np.tan(g_new) / veh.wheelbase + np.pi, 2 * np.pi) - np.pi
+        if self._authors_kinematics:
+            course = theta + g_new
+            out[:, 0] = state[:, 0] + ds * np.cos(course)
+            out[:, 1] = state[:, 1] + ds * np.sin(course)
+            turn = ds * np.sin(g_new) / veh.wheelbase
+        else:
+            out[:, 0] = state[:, 0] + ds * np.cos(theta)
+            out[:, 1] = state[:, 1] + ds * np.sin(theta)
+            turn = ds * np.tan(g_new) / veh.wheelbase
+        out[:, 2] = np.mod(theta + turn + np.pi, 2 * np.pi) - np.pi
         out[:, 3] = v_new
         out[:, 4] = g_new
         return out
@@ -139,10 +151,16 @@ class PolampSimulator:
         v_new = min(max(v + accel * self._accel_step, -veh.max_reverse_speed), veh.max_speed)
         g_new = min(max(gamma + steer * self._steer_step, -veh.max_steer), veh.max_steer)
         ds = v_new * veh.dt
-        turn = ds * float(np.tan(g_new)) / veh.wheelbase
+        if self._authors_kinematics:
+            course = theta + g_new
+            x_new, y_new = x + ds * math.cos(course), y + ds * math.sin(course)
+            turn = ds * math.sin(g_new) / veh.wheelbase
+        else:
+            x_new, y_new = x + ds * math.cos(theta), y + ds * math.sin(theta)
+            turn = ds * float(np.tan(g_new)) / veh.wheelbase
         return (
-            x + ds * math.cos(theta),
-            y + ds * math.sin(theta),
+            x_new,
+            y_new,
             (theta + turn + math.pi) % (2 * math.pi) - math.pi,
             v_new,
             g_new,
