@@ -267,8 +267,8 @@ def authors_config(
 
     What stays ours: the kinematic model unless ``kinematics="authors"`` (rear-axle bicycle,
     θ̇ = v tan γ / L; theirs moves the rear axle along θ + γ and turns with v sin γ / L; both
-    semi-implicit Euler with the new speed and steering angle), the lidar and the clearance measured from the body
-    centre (theirs from the rear axle), the one-frame normalized 44-value observation, the world
+    semi-implicit Euler with the new speed and steering angle), the lidar and the clearance
+    measured from the body centre (theirs from the rear axle), the one-frame normalized 44-value observation, the world
     walls, which the lidar sees and which end the episode as a collision (for them leaving the
     bounds is a collision, but the lidar does not see the bounds), and the reward −1 / 0 / −100.
 

@@ -15,8 +15,8 @@ Problem"): ẋ = v cos θ, ẏ = v sin θ, θ̇ = v tan(γ) / L, integrated with
     x' = x + v'·cos θ·dt,  y' = y + v'·sin θ·dt,  θ' = θ + v'·tan(γ')/L·dt,
 
 with a = action[0]·a_max and ω = action[1]·ω_max (actions clipped to [−1, 1]). With
-``VehicleConfig.kinematics = "authors"`` (the SPEIS authors' code, ``SafeNav/PolampLevel1Authors-v2``)
-the last line is
+``VehicleConfig.kinematics = "authors"`` (the SPEIS authors' code,
+``SafeNav/PolampLevel1Authors-v2``) the last line is
 
     x' = x + v'·cos(θ + γ')·dt,  y' = y + v'·sin(θ + γ')·dt,  θ' = θ + v'·sin(γ')/L·dt.
 
