@@ -32,15 +32,16 @@ validation task's route, driven at the speed limit after accelerating from rest,
 half of the limit (so a policy twice slower than the ideal still fits)."""
 
 AUTHORS_MAX_EPISODE_STEPS = 250
-"""Step limit of ``SafeNav/PolampLevel1Authors-v0`` and ``-v1``: the SPEIS authors' value
+"""Step limit of ``SafeNav/PolampLevel1Authors-v0``, ``-v1`` and ``-v2``: the SPEIS authors' value
 (``max_polamp_steps`` in ``polamp_env/configs/environment_configs.json``). Their tasks are short,
 so it leaves about 4× the ideal driving time of the longest task, not the 2–3× of
 :data:`DEFAULT_MAX_EPISODE_STEPS`; it is kept as they have it."""
 
 AUTHORS_MIN_GOAL_SPEED = 0.01
-"""``TaskConfig.min_goal_speed`` of ``SafeNav/PolampLevel1Authors-v1``, m/s: the SPEIS authors'
-HER relabelling counts a relabelled goal as reached only while the car moves faster than this
-(``v > 0.01`` in ``sample_and_preprocess_batch`` of their ``ris_train_polamp_env.py``)."""
+"""``TaskConfig.min_goal_speed`` of ``SafeNav/PolampLevel1Authors-v1`` and ``-v2``, m/s: the
+SPEIS authors' HER relabelling counts a relabelled goal as reached only while the car moves
+faster than this (``v > 0.01`` in ``sample_and_preprocess_batch`` of their
+``ris_train_polamp_env.py``)."""
 
 
 def _check_positive(obj: object, *names: str) -> None:

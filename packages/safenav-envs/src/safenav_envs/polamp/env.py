@@ -4,7 +4,7 @@ Registered as ``SafeNav/PolampLevel1-v0`` and ``SafeNav/PolampLevel2-v0`` (``gym
 adds the level's ``TimeLimit``), their ``Agile`` variants, and ``SafeNav/PolampLevel1Authors-v0``
 (``dataset="authors"`` with :func:`~safenav_envs.polamp.config.authors_config`: the SPEIS
 authors' map, car and task rules) with its ``-v1`` (plus their rule that a goal counts as reached
-only while the car moves). A custom map and task list go in as kwargs::
+only while the car moves) and ``-v2`` (plus their motion law). A custom map and task list go in as kwargs::
 
     gymnasium.make("SafeNav/PolampLevel1-v0", world=my_map, tasks=my_tasks, max_episode_steps=300)
 
