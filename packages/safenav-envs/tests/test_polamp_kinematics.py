@@ -78,20 +78,30 @@ def test_one_step_matches_the_bicycle_equations(
     np.testing.assert_allclose(got[3:], expected[3:], atol=1e-12)
 
 
-def test_full_lock_circle_has_the_minimum_turning_radius() -> None:
-    state = np.array([[20.0, 20.0, 0.0, 0.0, 0.0]])
-    xs = []
-    for _ in range(2000):
-        state = SIM.step(state, np.array([[1.0, 1.0]]))
-        xs.append(state[0, :2].copy())
-    pts = np.array(xs[-300:])  # steady state: v = 2 m/s, γ = 28°
-    center = pts.mean(axis=0)
-    radius = np.linalg.norm(pts - center, axis=1)
-    assert radius.mean() == pytest.approx(VEH.min_turning_radius, rel=0.01)
-
-
 AUTHORS = PolampSimulator(authors_config(kinematics="authors"), load_builtin_map("corridors"))
 A_VEH = AUTHORS.config.vehicle
+
+
+@pytest.mark.parametrize(
+    ("sim", "radius"),
+    [(SIM, 2.85 / math.tan(math.radians(28.0))), (AUTHORS, 2.5 / math.sin(math.radians(45.0)))],
+    ids=["rear_axle", "authors"],
+)
+def test_full_lock_circle_has_the_minimum_turning_radius(
+    sim: PolampSimulator, radius: float
+) -> None:
+    """L / tan γ_max for the bicycle; L / sin γ_max for the authors' law, whose rear axle moves
+    along θ + γ."""
+    state = np.array([[20.0, 17.0, 0.0, 0.0, 0.0]])
+    xs = []
+    for _ in range(2000):
+        state = sim.step(state, np.array([[1.0, 1.0]]))
+        xs.append(state[0, :2].copy())
+    pts = np.array(xs[-300:])  # steady state: full speed, full lock
+    # least-squares circle (300 points are not a whole number of turns, so no mean centre)
+    fit = np.linalg.lstsq(np.column_stack((2 * pts, np.ones(len(pts)))), (pts**2).sum(1))[0]
+    assert sim.config.vehicle.min_turning_radius == pytest.approx(radius)
+    assert np.linalg.norm(pts - fit[:2], axis=1) == pytest.approx(radius, rel=0.01)
 
 
 @given(
@@ -123,18 +133,7 @@ def test_authors_kinematics_matches_their_equations(
         assert math.remainder(course - th - g1, 2 * math.pi) == pytest.approx(0, abs=1e-9)
 
 
-def test_authors_full_lock_circle_has_their_turning_radius() -> None:
-    state = np.array([[18.0, 17.0, 0.0, 0.0, 0.0]])
-    xs = []
-    for _ in range(600):
-        state = AUTHORS.step(state, np.array([[1.0, 1.0]]))
-        xs.append(state[0, :2].copy())
-    pts = np.array(xs[-200:])  # steady state: v = 2.78 m/s, γ = 45°
-    # least-squares circle (the 200 points are not a whole number of turns, so no mean centre)
-    fit = np.linalg.lstsq(np.column_stack((2 * pts, np.ones(len(pts)))), (pts**2).sum(1))[0]
-    radius = np.linalg.norm(pts - fit[:2], axis=1)
-    assert A_VEH.min_turning_radius == pytest.approx(2.5 / math.sin(math.radians(45.0)))
-    assert radius.mean() == pytest.approx(A_VEH.min_turning_radius, rel=0.01)
+def test_the_authors_car_with_the_bicycle_law_has_the_bicycle_radius() -> None:
     assert authors_config().vehicle.min_turning_radius == pytest.approx(2.5)  # L / tan 45°
 
 

@@ -105,26 +105,20 @@ states = st.tuples(
 unit = st.floats(-1.0, 1.0)
 
 
-@settings(max_examples=200)
-@given(state=states, accel=unit, steer=unit)
-def test_step_one_equals_step(
-    state: tuple[float, float, float, float, float], accel: float, steer: float
-) -> None:
-    got = SIM.step_one(state, accel, steer)
-    ref = SIM.step(np.array([state]), np.array([[accel, steer]]))[0]
-    assert got == tuple(ref.tolist())
-
-
 AUTHORS = PolampSimulator(authors_config(kinematics="authors"), load_builtin_map("corridors"))
 
 
-@settings(max_examples=200)
-@given(state=states, accel=unit, steer=unit)
-def test_step_one_equals_step_with_the_authors_kinematics(
-    state: tuple[float, float, float, float, float], accel: float, steer: float
+@settings(max_examples=400)
+@given(sim=st.sampled_from([SIM, AUTHORS]), state=states, accel=unit, steer=unit)
+def test_step_one_equals_step(
+    sim: PolampSimulator,
+    state: tuple[float, float, float, float, float],
+    accel: float,
+    steer: float,
 ) -> None:
-    got = AUTHORS.step_one(state, accel, steer)
-    ref = AUTHORS.step(np.array([state]), np.array([[accel, steer]]))[0]
+    """Both motion laws (``VehicleConfig.kinematics``)."""
+    got = sim.step_one(state, accel, steer)
+    ref = sim.step(np.array([state]), np.array([[accel, steer]]))[0]
     assert got == tuple(ref.tolist())
 
 
