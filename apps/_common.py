@@ -265,7 +265,8 @@ def evaluate_learner(
 
 
 def metrics_table(rows: list[tuple[str, EvalResult, float | None]]) -> str:
-    """Markdown table: SR / CR (in %), MTSC, TTR, mean cost, episodes, inference ms."""
+    """Markdown table: SR / CR (in %), MTSC, TTR, mean cost, episodes, inference ms ("–" where
+    it was not measured: train.py's final table; ``apps/eval.py`` measures it)."""
     head = "| run | SR % | CR % | MTSC | TTR | mean cost | episodes | inference ms/action |\n"
     head += "|---|---|---|---|---|---|---|---|\n"
     lines = []
@@ -273,7 +274,7 @@ def metrics_table(rows: list[tuple[str, EvalResult, float | None]]) -> str:
         lines.append(
             f"| {name} | {100 * r.success_rate:.1f} | {100 * r.collision_rate:.1f} | "
             f"{r.mtsc:.2f} | {r.ttr:.1f} | {r.mean_cost:.2f} | {r.episodes} | "
-            f"{'' if ms is None else f'{ms:.3f}'} |"
+            f"{'–' if ms is None else f'{ms:.3f}'} |"
         )
     return head + "\n".join(lines) + "\n"
 

@@ -77,6 +77,8 @@ def test_train_writes_the_run_folder_and_prints_table_and_paths(trained) -> None
     assert (outcome.checkpoint / "learner.safetensors").is_file()
     for header in ("SR %", "CR %", "MTSC", "TTR"):
         assert header in printed
+    row = next(line for line in printed.splitlines() if line.startswith("| speis seed"))
+    assert row.endswith("| – |")  # inference time: measured by apps/eval.py, not here
     meta = json.loads((outcome.run_dir / "app.json").read_text())
     assert meta["env"] == ENV and meta["algo"] == "speis" and meta["learner"]["algo"] == "speis"
     assert meta["learner"]["config"]["safety"] is True
