@@ -23,6 +23,7 @@ turn at full speed and overshoots it (the eighth session's SPEIS runs on
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
@@ -40,8 +41,7 @@ TURN_DEG = 45.0
 
 def turn_degrees(start: tuple[float, ...], goal: tuple[float, ...]) -> float:
     """|wrap(θ_goal − θ_start)| in degrees."""
-    d = (goal[2] - start[2] + np.pi) % (2 * np.pi) - np.pi
-    return float(abs(np.degrees(d)))
+    return abs(math.degrees(math.remainder(goal[2] - start[2], 2 * math.pi)))
 
 
 def corner(start: tuple[float, ...], goal: tuple[float, ...]) -> np.ndarray | None:
