@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 from importlib import resources
@@ -19,14 +20,19 @@ from safenav_envs.polamp.build_data import (
 )
 from safenav_envs.polamp.dataset import (
     DATASETS,
+    ROUTE_HEADING_JITTER,
+    ROUTE_MIN_DISTANCE,
+    ROUTE_TASKS,
     VALIDATION_SEED,
     VALIDATION_SIZE,
     dataset_vehicle,
     default_max_episode_steps,
+    generate_route_tasks,
     generate_tasks,
     level_file_stem,
     level_spec,
     pose_collides,
+    route_tasks,
     train_tasks,
     validation_tasks,
 )
@@ -175,3 +181,88 @@ def test_unknown_data_sets_and_levels_are_errors() -> None:
         validation_tasks(3)
     with pytest.raises(ValueError, match="dataset must be one of"):
         dataset_vehicle("nope")
+
+
+def _arc_on_route(
+    waypoints: tuple[tuple[float, float], ...], xy: np.ndarray
+) -> tuple[float, float]:
+    """(arc position of the nearest point on the route, distance to it) of a point."""
+    best = (math.inf, math.inf)
+    arc0 = 0.0
+    for a, b in itertools.pairwise(waypoints):
+        a_, b_ = np.array(a), np.array(b)
+        length = float(np.linalg.norm(b_ - a_))
+        t = float(np.clip(np.dot(xy - a_, b_ - a_) / length**2, 0.0, 1.0))
+        d = float(np.linalg.norm(a_ + t * (b_ - a_) - xy))
+        if d < best[1]:
+            best = (arc0 + t * length, d)
+        arc0 += length
+    return best
+
+
+@settings(max_examples=8)
+@given(seed=st.integers(0, 2**32 - 1), which=st.sampled_from(LEVELS), n=st.integers(1, 40))
+def test_route_tasks_are_deterministic_valid_and_on_their_route(
+    seed: int, which: tuple[int, str], n: int
+) -> None:
+    spec, vehicle = level_spec(*which), dataset_vehicle(which[1])
+    a = generate_route_tasks(spec, n, np.random.default_rng(seed), vehicle=vehicle)
+    assert a == generate_route_tasks(spec, n, np.random.default_rng(seed), vehicle=vehicle)
+    assert len(a) == n and [t.pattern for t in a] == [i % len(spec.patterns) for i in range(n)]
+    world = load_builtin_map(spec.map_name)
+    starts = np.array([t.start for t in a])
+    goals = np.array([t.goal for t in a])
+    assert not pose_collides(starts, world, vehicle, spec.clearance_margin).any()
+    assert not pose_collides(goals, world, vehicle, spec.clearance_margin).any()
+    dist = np.hypot(*(goals[:, :2] - starts[:, :2]).T)
+    assert np.all((dist >= ROUTE_MIN_DISTANCE) & (dist <= spec.distance[1]))
+    for t in a:
+        wps = spec.patterns[t.pattern].waypoints
+        (arc_s, off_s), (arc_g, off_g) = (
+            _arc_on_route(wps, np.array(p[:2])) for p in (t.start, t.goal)
+        )
+        # on the route up to the lateral jitter, the start first, route_length the arc between
+        assert max(off_s, off_g) <= spec.lateral_jitter + 1e-9
+        assert t.route_length >= 0.0
+        assert arc_g - arc_s == pytest.approx(t.route_length, abs=2 * spec.lateral_jitter + 1e-9)
+
+
+def test_route_pool_reaches_where_the_train_split_does_not() -> None:
+    """The pool of the authors' level 1 starts in the crossings and has turns shorter than
+    any shipped task: what the train split (start 4-8 m before the crossing) never shows."""
+    spec = level_spec(1, "authors")
+    pool = route_tasks(1, "authors")
+    assert len(pool) == ROUTE_TASKS and pool is route_tasks(1, "authors")  # cached
+    assert not {(t.start, t.goal) for t in pool} & {
+        (t.start, t.goal) for t in validation_tasks(1, "authors")
+    }
+
+    def in_crossing(tasks: object) -> float:
+        out = []
+        for t in tasks:  # type: ignore[attr-defined]
+            pattern = spec.patterns[t.pattern]
+            if pattern.turns == 1:
+                out.append(
+                    np.abs(np.array(t.start[:2]) - np.array(pattern.waypoints[1])).max() < 3.0
+                )
+        return float(np.mean(out))
+
+    assert in_crossing(train_tasks(1, "authors")) == 0.0
+    assert in_crossing(pool) > 0.1
+    starts = np.array([t.start for t in pool])
+    goals = np.array([t.goal for t in pool])
+    dist = np.hypot(*(goals[:, :2] - starts[:, :2]).T)
+    turn = np.abs(np.remainder(goals[:, 2] - starts[:, 2] + math.pi, 2 * math.pi) - math.pi)
+    assert np.any((turn > math.radians(45)) & (dist < spec.distance[0]))
+    assert np.abs(turn).max() <= math.pi / 2 + 2 * ROUTE_HEADING_JITTER
+
+
+def test_route_task_arguments_are_checked() -> None:
+    spec = level_spec(1, "authors")
+    rng = np.random.default_rng(0)
+    with pytest.raises(ValueError, match="n_tasks must be >= 0, got -1"):
+        generate_route_tasks(spec, -1, rng)
+    with pytest.raises(ValueError, match=r"min_distance must be in \(0, 12.0\].*got 20"):
+        generate_route_tasks(spec, 1, rng, min_distance=20)
+    with pytest.raises(ValueError, match="heading_jitter must be in"):
+        generate_route_tasks(spec, 1, rng, heading_jitter=-0.1)

@@ -226,6 +226,7 @@ def test_validation_tasks_are_the_shipped_ones() -> None:
         ("SafeNav/PolampLevel1Authors-v0", 1, "authors"),
         ("SafeNav/PolampLevel1Authors-v1", 1, "authors"),
         ("SafeNav/PolampLevel1Authors-v2", 1, "authors"),
+        ("SafeNav/PolampLevel1AuthorsRoutes-v0", 1, "authors"),
     ):
         env = gym.make(env_id)
         shipped = list(validation_tasks(level, dataset))
@@ -476,3 +477,35 @@ def test_authors_variant_reaches_a_goal_within_1_5_m() -> None:
     _, r, term, _, info = steps[-1]
     assert r == SUCCESS_REWARD and term and info["is_success"] and info["cost"] == 0.0
     assert 30.0 - 1.5 <= env.state[0] < 30.0 - 1.5 + 0.28  # entered the 1.5 m disc on this step
+
+
+def test_routes_variant_is_v2_trained_on_the_route_pool() -> None:
+    from safenav_envs.polamp.dataset import route_tasks, train_tasks
+
+    routes: Any = gym.make("SafeNav/PolampLevel1AuthorsRoutes-v0").unwrapped
+    v2: Any = gym.make("SafeNav/PolampLevel1Authors-v2").unwrapped
+    assert routes.config == v2.config
+    assert gym.spec("SafeNav/PolampLevel1AuthorsRoutes-v0").max_episode_steps == (
+        gym.spec("SafeNav/PolampLevel1Authors-v2").max_episode_steps
+    )
+    assert routes.train_tasks() == list(route_tasks(1, "authors"))
+    assert v2.train_tasks() == list(train_tasks(1, "authors"))
+    pool = set(route_tasks(1, "authors"))
+    for seed in range(5):
+        routes.reset(seed=seed)
+        assert routes.task in pool
+    vec: Any = gym.make_vec(
+        "SafeNav/PolampLevel1AuthorsRoutes-v0", num_envs=3, vectorization_mode="vector_entry_point"
+    )
+    vec.reset(seed=0)
+    assert all(t in pool for t in vec.tasks)
+    assert vec.validation_tasks() == v2.validation_tasks()
+
+
+def test_train_distribution_is_checked() -> None:
+    with pytest.raises(
+        ValueError, match="train_distribution must be one of tasks, routes, got 'all'"
+    ):
+        PolampEnv(1, train_distribution="all")
+    with pytest.raises(ValueError, match="needs a level and no tasks"):
+        PolampEnv(1, tasks=[STRAIGHT], train_distribution="routes")

@@ -43,7 +43,10 @@ def _polamp_specs() -> list[EnvRegistration]:
     their map, car and rules with our own generated tasks, :func:`~safenav_envs.polamp.config.
     authors_config` and the ``"authors"`` data set), and its ``-v1``: the same plus the authors'
     rule that a goal counts as reached only while the car moves (``TaskConfig.min_goal_speed``),
-    and its ``-v2``: v1 with their motion law too (``VehicleConfig.kinematics = "authors"``)."""
+    and its ``-v2``: v1 with their motion law too (``VehicleConfig.kinematics = "authors"``).
+    ``SafeNav/PolampLevel1AuthorsRoutes-v0`` is ``-v2`` trained on its route tasks
+    (``train_distribution="routes"``: start and goal anywhere along a route, crossings
+    included); its validation tasks are v2's."""
     from safenav_envs.polamp.config import (
         AUTHORS_MAX_EPISODE_STEPS,
         AUTHORS_MIN_GOAL_SPEED,
@@ -80,6 +83,21 @@ def _polamp_specs() -> list[EnvRegistration]:
             kwargs={"level": 1, "dataset": "authors", **extra},
         )
         for version, extra in authors_variants.items()
+    )
+    # v2's car, rules and validation tasks, trained on start/goal pairs drawn along the routes
+    specs.append(
+        EnvRegistration(
+            id="SafeNav/PolampLevel1AuthorsRoutes-v0",
+            entry_point="safenav_envs.polamp.env:PolampEnv",
+            vector_entry_point="safenav_envs.polamp.vector:PolampVectorEnv",
+            max_episode_steps=AUTHORS_MAX_EPISODE_STEPS,
+            kwargs={
+                "level": 1,
+                "dataset": "authors",
+                "train_distribution": "routes",
+                **authors_variants["v2"],
+            },
+        )
     )
     return specs
 

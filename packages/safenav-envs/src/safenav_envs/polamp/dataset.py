@@ -72,11 +72,13 @@ __all__ = [
     "dataset_config",
     "dataset_vehicle",
     "default_max_episode_steps",
+    "generate_route_tasks",
     "generate_tasks",
     "level_file_stem",
     "level_spec",
     "load_tasks",
     "pose_collides",
+    "route_tasks",
     "save_tasks",
     "train_tasks",
     "validation_tasks",
@@ -91,6 +93,16 @@ TRAIN_TASKS_PER_PATTERN = 100
 level 1)."""
 VALIDATION_SIZE = 50
 """Validation tasks per level (shipped)."""
+ROUTE_SEED = 3
+"""Seed of the route-task pool (:func:`route_tasks`)."""
+ROUTE_TASKS = 10_000
+"""Size of the route-task pool of a level (:func:`route_tasks`)."""
+ROUTE_MIN_DISTANCE = 2.0
+"""Smallest start–goal Euclidean distance of a route task, m (above the 1.5 m goal tolerance of
+the authors' level 1, so that no task starts solved)."""
+ROUTE_HEADING_JITTER = 0.35
+"""Heading jitter of route tasks, rad: ±0.35, as the SPEIS authors' uniform task sampler
+(``uniform_feasible_train_dataset`` in their ``GCPOLAMPEnvironment``) draws its headings."""
 DATASETS: dict[str, tuple[int, ...]] = {"paper": (1, 2), "authors": (1,)}
 """The shipped data sets and their levels (module docstring)."""
 LEVEL_FORMAT = "safenav-polamp-level"
@@ -455,3 +467,126 @@ def _train_tasks(level: int, dataset: str) -> tuple[PolampTask, ...]:
     n = TRAIN_TASKS_PER_PATTERN * len(spec.patterns)
     rng = np.random.default_rng(TRAIN_SEED)
     return tuple(generate_tasks(spec, n, rng, vehicle=dataset_vehicle(dataset)))
+
+
+def _route_points(
+    w: NDArray[np.float64], arc: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Points, headings and unit normals at arc positions ``arc`` along the polyline ``w``.
+
+    A point on a waypoint belongs to the segment it starts (the last one at the route's end)."""
+    seg = np.diff(w, axis=0)
+    seg_len = np.linalg.norm(seg, axis=1)
+    u = seg / seg_len[:, None]
+    cum = np.concatenate([[0.0], np.cumsum(seg_len)])
+    idx = np.clip(np.searchsorted(cum, arc, side="right") - 1, 0, len(seg_len) - 1)
+    xy = w[idx] + (arc - cum[idx])[:, None] * u[idx]
+    heading = np.arctan2(u[idx, 1], u[idx, 0])
+    normal = np.stack([-u[idx, 1], u[idx, 0]], axis=1)
+    return xy, heading, normal
+
+
+def _sample_route(
+    spec: LevelSpec,
+    pattern_index: int,
+    n: int,
+    rng: np.random.Generator,
+    world: PolampMap,
+    vehicle: VehicleConfig,
+    rects: RectangleArrays,
+    min_distance: float,
+    heading_jitter: float,
+) -> list[PolampTask]:
+    pattern = spec.patterns[pattern_index]
+    w = np.asarray(pattern.waypoints, dtype=np.float64)
+    seg_len = np.linalg.norm(np.diff(w, axis=0), axis=1)
+    if np.any(seg_len <= 0):
+        raise ValueError(f"pattern {pattern.name!r} has a zero-length segment")
+    total = float(seg_len.sum())
+    out: list[PolampTask] = []
+    for _ in range(_MAX_ROUNDS):
+        arcs = np.sort(rng.uniform(0.0, total, (_BATCH, 2)), axis=1)  # start before goal
+        lat = rng.uniform(-spec.lateral_jitter, spec.lateral_jitter, (_BATCH, 2))
+        dhead = rng.uniform(-heading_jitter, heading_jitter, (_BATCH, 2))
+        poses = []
+        for k in range(2):
+            xy, heading, normal = _route_points(w, arcs[:, k])
+            poses.append(np.column_stack([xy + lat[:, k : k + 1] * normal, heading + dhead[:, k]]))
+        start, goal = poses
+        dist = np.linalg.norm(goal[:, :2] - start[:, :2], axis=1)
+        ok = (dist >= min_distance) & (dist <= spec.distance[1])
+        m = spec.clearance_margin
+        ok &= ~pose_collides(start, world, vehicle, m, rects)
+        ok &= ~pose_collides(goal, world, vehicle, m, rects)
+        for i in np.flatnonzero(ok)[: n - len(out)]:
+            out.append(
+                PolampTask(
+                    start=(start[i, 0], start[i, 1], start[i, 2]),
+                    goal=(goal[i, 0], goal[i, 1], goal[i, 2]),
+                    pattern=pattern_index,
+                    route_length=float(arcs[i, 1] - arcs[i, 0]),
+                )
+            )
+        if len(out) == n:
+            return out
+    raise ValueError(
+        f"pattern {pattern_index} ({pattern.name!r}) of level {spec.level}: could not draw {n} "
+        f"valid route tasks in {_MAX_ROUNDS} rounds"
+    )
+
+
+def generate_route_tasks(
+    spec: LevelSpec,
+    n_tasks: int,
+    rng: np.random.Generator,
+    *,
+    world: PolampMap | None = None,
+    vehicle: VehicleConfig | None = None,
+    min_distance: float = ROUTE_MIN_DISTANCE,
+    heading_jitter: float = ROUTE_HEADING_JITTER,
+) -> list[PolampTask]:
+    """Draw ``n_tasks`` tasks whose start and goal lie anywhere along a pattern's route.
+
+    Unlike :func:`generate_tasks` (start on the first segment, at least ``before_turn`` m before
+    the turn; goal on the last, ``after_turn`` m after it), the start and the goal are two arc
+    positions drawn uniformly along the whole route, the start first. So a start can lie in a
+    crossing or past the turn, and a goal a few metres round the corner. Each pose gets the
+    level's lateral jitter and a heading jitter of ±``heading_jitter`` rad; the start–goal
+    distance is in [``min_distance``, the level's upper bound], and both poses clear the level's
+    margin. Task i uses pattern i mod P, deterministic given ``rng``'s state.
+    """
+    if n_tasks < 0:
+        raise ValueError(f"n_tasks must be >= 0, got {n_tasks}")
+    if not 0 < min_distance <= spec.distance[1]:
+        raise ValueError(
+            f"min_distance must be in (0, {spec.distance[1]}] (the level's upper distance), "
+            f"got {min_distance}"
+        )
+    if not 0 <= heading_jitter < math.pi:
+        raise ValueError(f"heading_jitter must be in [0, pi), got {heading_jitter}")
+    world = world if world is not None else load_builtin_map(spec.map_name)
+    vehicle = vehicle if vehicle is not None else VehicleConfig()
+    rects = world.collision_rectangles()
+    n_patterns = len(spec.patterns)
+    per_pattern = [len(range(p, n_tasks, n_patterns)) for p in range(n_patterns)]
+    drawn = [
+        _sample_route(spec, p, k, rng, world, vehicle, rects, min_distance, heading_jitter)
+        if k
+        else []
+        for p, k in enumerate(per_pattern)
+    ]
+    return [drawn[i % n_patterns][i // n_patterns] for i in range(n_tasks)]
+
+
+def route_tasks(level: int, dataset: str = "paper") -> tuple[PolampTask, ...]:
+    """The route-task pool of a level: :data:`ROUTE_TASKS` tasks of :func:`generate_route_tasks`
+    from :data:`ROUTE_SEED` (cached per process). Envs train on it with
+    ``train_distribution="routes"``."""
+    return _route_tasks(level, dataset)
+
+
+@functools.cache
+def _route_tasks(level: int, dataset: str) -> tuple[PolampTask, ...]:
+    spec = level_spec(level, dataset)
+    rng = np.random.default_rng(ROUTE_SEED)
+    return tuple(generate_route_tasks(spec, ROUTE_TASKS, rng, vehicle=dataset_vehicle(dataset)))

@@ -48,13 +48,19 @@ from safenav_envs.polamp.dataset import (
     dataset_config,
     level_spec,
     pose_collides,
+    route_tasks,
     train_tasks,
     validation_tasks,
 )
 from safenav_envs.polamp.maps import PolampMap, builtin_map_names, load_builtin_map
 from safenav_envs.polamp.simulator import PolampSimulator
 
-__all__ = ["PolampEnv", "PolampSetup", "TaskLike", "resolve_setup"]
+__all__ = ["TRAIN_DISTRIBUTIONS", "PolampEnv", "PolampSetup", "TaskLike", "resolve_setup"]
+
+TRAIN_DISTRIBUTIONS = ("tasks", "routes")
+"""Where reset draws its train tasks from: ``"tasks"``, the level's train split (default), or
+``"routes"``, its route-task pool (:func:`~safenav_envs.polamp.dataset.route_tasks`: start and
+goal anywhere along a pattern's route, a crossing included)."""
 
 TaskLike = PolampTask | Mapping[str, Any]
 MapLike = PolampMap | Mapping[str, Any] | str | os.PathLike[str]
@@ -121,8 +127,19 @@ def resolve_setup(
     tasks: Sequence[TaskLike] | None,
     validation: Sequence[TaskLike] | None,
     dataset: str = "paper",
+    train_distribution: str = "tasks",
 ) -> PolampSetup:
     """Turn the env kwargs into a :class:`PolampSetup` (defaults: the level's shipped data)."""
+    if train_distribution not in TRAIN_DISTRIBUTIONS:
+        raise ValueError(
+            f"train_distribution must be one of {', '.join(TRAIN_DISTRIBUTIONS)}, "
+            f"got {train_distribution!r}"
+        )
+    if train_distribution == "routes" and (tasks is not None or level is None):
+        raise ValueError(
+            "train_distribution='routes' draws from a shipped level's route tasks; it needs a "
+            "level and no tasks=[...]"
+        )
     config = config if config is not None else dataset_config(dataset)
     if not isinstance(config, PolampConfig):
         raise ValueError(f"config must be a PolampConfig, got {type(config).__name__}")
@@ -140,7 +157,11 @@ def resolve_setup(
     if tasks is None:
         if custom or level is None:
             raise ValueError("a custom world needs its own tasks (tasks=[...])")
-        train: Sequence[PolampTask] = train_tasks(level, dataset)
+        train: Sequence[PolampTask] = (
+            route_tasks(level, dataset)
+            if train_distribution == "routes"
+            else train_tasks(level, dataset)
+        )
     else:
         train = [PolampTask.from_any(t) for t in tasks]
     if validation is not None:
@@ -214,6 +235,9 @@ class PolampEnv(gym.Env[dict[str, NDArray[np.float32]], NDArray[np.float32]]):
             default: the data set's own, :func:`~safenav_envs.polamp.dataset.dataset_config`).
         world: a :class:`PolampMap`, its JSON dict, a shipped map name or a JSON file path.
         tasks: train tasks (``PolampTask`` or dicts); reset draws from them with ``np_random``.
+        train_distribution: with a shipped level and no ``tasks``: ``"tasks"`` (its train
+            split) or ``"routes"`` (its route-task pool, :data:`TRAIN_DISTRIBUTIONS`). The
+            validation tasks are the level's shipped split either way.
         validation_tasks: the fixed evaluation tasks returned by :meth:`validation_tasks`
             (default: the level's shipped split, or ``tasks`` when custom tasks are given).
         render_mode: None or ``"rgb_array"``.
@@ -230,11 +254,14 @@ class PolampEnv(gym.Env[dict[str, NDArray[np.float32]], NDArray[np.float32]]):
         world: MapLike | None = None,
         tasks: Sequence[TaskLike] | None = None,
         validation_tasks: Sequence[TaskLike] | None = None,
+        train_distribution: str = "tasks",
         render_mode: str | None = None,
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
-        self.setup = resolve_setup(level, config, world, tasks, validation_tasks, dataset)
+        self.setup = resolve_setup(
+            level, config, world, tasks, validation_tasks, dataset, train_distribution
+        )
         self.config = self.setup.config
         self.sim = self.setup.sim
         self.render_mode = render_mode

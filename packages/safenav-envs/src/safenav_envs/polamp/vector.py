@@ -58,6 +58,7 @@ class PolampVectorEnv(VectorEnv[dict[str, NDArray[np.float32]], NDArray[np.float
         world: MapLike | None = None,
         tasks: Sequence[TaskLike] | None = None,
         validation_tasks: Sequence[TaskLike] | None = None,
+        train_distribution: str = "tasks",
         max_episode_steps: int | None = None,
         render_mode: str | None = None,
     ) -> None:
@@ -65,7 +66,9 @@ class PolampVectorEnv(VectorEnv[dict[str, NDArray[np.float32]], NDArray[np.float
             raise ValueError(f"num_envs must be an int >= 1, got {num_envs!r}")
         if render_mode is not None:
             raise ValueError(f"PolampVectorEnv does not render; got render_mode={render_mode!r}")
-        self.setup = resolve_setup(level, config, world, tasks, validation_tasks, dataset)
+        self.setup = resolve_setup(
+            level, config, world, tasks, validation_tasks, dataset, train_distribution
+        )
         if max_episode_steps is None:
             if level is None:
                 raise ValueError("max_episode_steps is required when level is None")
