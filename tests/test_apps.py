@@ -551,3 +551,23 @@ def test_polamp_driving_diagnosis(
     monkeypatch.setattr(sys, "argv", [*argv[:2], "--steps", "0"])
     with pytest.raises(SystemExit, match="--steps must be >= 1, got 0"):
         module.main()
+
+
+def test_polamp_task_stats() -> None:
+    """The route pool of the authors' level 1 starts turns in the crossing; the train split never."""
+    from safenav_envs.polamp.dataset import PolampTask, level_spec
+
+    module = _load_benchmark("plot_polamp_tasks")
+    spec = level_spec(1, "authors")
+    turn = next(i for i, p in enumerate(spec.patterns) if p.turns == 1)
+    crossing = spec.patterns[turn].waypoints[1]
+    tasks = [
+        PolampTask(start=(crossing[0] - 6, crossing[1], 0.0), goal=(10, 10, 1.6), pattern=turn),
+        PolampTask(start=(crossing[0] - 1, crossing[1], 0.0), goal=(10, 12, 1.6), pattern=turn),
+        PolampTask(start=(0.0, 0.0, 0.0), goal=(4.0, 0.0, 0.2), pattern=0),
+    ]
+    stats = module.task_stats(tasks, spec)
+    assert stats["tasks"] == 3 and stats["turn_share"] == pytest.approx(2 / 3)
+    assert stats["turns_starting_in_crossing"] == pytest.approx(0.5)
+    assert stats["distance_q1"] <= stats["distance_median"] <= stats["distance_q3"]
+    assert "67% turns" in module.describe("x", stats)
