@@ -174,6 +174,22 @@ def test_collision_stays_terminal_with_its_reward_whatever_the_goal() -> None:
     assert np.all(batch.terminated) and np.all(batch.reward == -100.0)
 
 
+def test_collision_that_did_not_end_its_episode_bootstraps() -> None:
+    """An env that goes on after a collision (collisions rewind the car) stores it with
+    terminated=False: the transition keeps its reward and is not terminal, whatever the goal."""
+    rng = np.random.default_rng(11)
+    buf = make_buffer(relabel=RelabelFractions(0.0, 0.0, 1.0))
+    for ep_id in range(16):
+        ep = make_episode(ep_id, 3, rng)
+        ep["collision"][0] = True  # mid-episode
+        ep["reward"][0] = -100.0
+        buf.add_episode(**ep)
+    batch = buf.sample(40, rng)
+    first = batch.obs[:, 1] == 0
+    assert first.any() and not batch.terminated[first].any()
+    assert np.all(batch.reward[first] == -100.0)
+
+
 def test_reached_relabelled_goal_terminates_with_reward_zero() -> None:
     rng = np.random.default_rng(8)
     buf = make_buffer(relabel=RelabelFractions(0.0, 0.0, 1.0))

@@ -509,3 +509,52 @@ def test_train_distribution_is_checked() -> None:
         PolampEnv(1, train_distribution="all")
     with pytest.raises(ValueError, match="needs a level and no tasks"):
         PolampEnv(1, tasks=[STRAIGHT], train_distribution="routes")
+
+
+def test_rewind_variant_puts_the_car_back_instead_of_ending() -> None:
+    """On Rewind-v0 a collision gives −100 and the cost of the pose that collided, but the episode
+    goes on from the pose of 4 steps before, at rest with the wheel angle kept; v2 ends there."""
+    from safenav_envs.polamp.config import AUTHORS_REWIND_STEPS, TaskConfig
+
+    rewind: Any = gym.make("SafeNav/PolampLevel1AuthorsRewind-v0").unwrapped
+    v2: Any = gym.make("SafeNav/PolampLevel1Authors-v2").unwrapped
+    assert rewind.config.task == dataclasses.replace(
+        v2.config.task, collision_rewind=AUTHORS_REWIND_STEPS
+    )
+    assert (rewind.config.vehicle, rewind.config.lidar) == (v2.config.vehicle, v2.config.lidar)
+    assert rewind.validation_tasks() == v2.validation_tasks()
+    task = PolampTask(start=(18.0, 1.0, -math.pi / 2), goal=(18.0, 12.0, math.pi / 2))  # wall ahead
+    action = np.array([1.0, 0.3], dtype=np.float32)
+    for env in (rewind, v2):
+        env.reset(seed=0, options={"task": task})
+    states = [v2.state]
+    while True:
+        _, r2, term2, _, info2 = v2.step(action)
+        obs, r, term, _, info = rewind.step(action)
+        if info2["collision"]:
+            break
+        states.append(v2.state)
+        np.testing.assert_array_equal(rewind.state, v2.state)  # the same until the wall
+    assert term2 and r2 == COLLISION_REWARD
+    assert info["collision"] and not term and r == COLLISION_REWARD
+    assert (info["cost"], info["clearance"]) == (info2["cost"], info2["clearance"])
+    back = states[len(states) - AUTHORS_REWIND_STEPS]
+    expected = np.array([*back[:3], 0.0, v2.state[4]])
+    np.testing.assert_array_equal(rewind.state, expected)
+    assert rewind.sim.decode_pose_one(obs["observation"]) == pytest.approx(tuple(back[:3]))
+    assert not rewind.compute_terminated(obs["achieved_goal"], obs["desired_goal"], info)
+    assert v2.compute_terminated(obs["achieved_goal"], obs["desired_goal"], info)
+    # the car drives on (and, at 2.78 m/s, into the wall again); a goal reached still ends it
+    obs, _, term, _, info = rewind.step(action)
+    assert not term and rewind.state[3] > 0.0
+    assert rewind.compute_terminated(obs["achieved_goal"], obs["achieved_goal"], info)
+    for _ in range(30):
+        _, _, term, _, info = rewind.step(action)
+        assert not term
+        if info["collision"]:
+            break
+    assert info["collision"] and rewind.state[3] == 0.0
+    with pytest.raises(ValueError, match="collision_rewind must be None or an int >= 1, got 0"):
+        TaskConfig(collision_rewind=0)
+    with pytest.raises(ValueError, match="collision_rewind must be None or an int >= 1, got True"):
+        TaskConfig(collision_rewind=True)

@@ -66,6 +66,43 @@ def test_authors_variant_batched_equals_single_envs(version: str) -> None:
     assert episodes > 0
 
 
+def test_rewind_variant_batched_equals_single_envs() -> None:
+    """Collisions rewind (no termination) the same way in the batched and the single env."""
+    collisions = compare_rewind("SafeNav/PolampLevel1AuthorsRewind-v0", 3, 7, steps=250)
+    assert collisions > 0
+
+
+def compare_rewind(env_id: str, n: int, seed: int, steps: int) -> int:
+    """As :func:`compare`, counting the collisions (which do not end episodes here)."""
+    venv = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point")
+    envs = [gym.make(env_id) for _ in range(n)]
+    venv.reset(seed=seed)
+    for i, env in enumerate(envs):
+        env.reset(seed=seed + i)
+    rng = np.random.default_rng(seed)
+    done = np.zeros(n, dtype=bool)
+    collisions = 0
+    for _ in range(steps):
+        actions = rng.uniform(-1, 1, (n, 2)).astype(np.float32)
+        actions[:, 0] = 1.0  # full speed: into the walls
+        vobs, vrew, vterm, vtrunc, vinfo = venv.step(actions)
+        for i, env in enumerate(envs):
+            if done[i]:
+                obs, info = env.reset()
+                rew, term, trunc = 0.0, False, False
+            else:
+                obs, rew, term, trunc, info = env.step(actions[i])
+            for key in obs:
+                np.testing.assert_array_equal(obs[key], vobs[key][i])
+            assert (rew, term, trunc) == (vrew[i], vterm[i], vtrunc[i])
+            for key in ("cost", "collision", "is_success", "clearance"):
+                assert info[key] == vinfo[key][i], key
+            collisions += bool(info["collision"])
+            assert not (info["collision"] and term)
+            done[i] = term or trunc
+    return collisions
+
+
 def test_vector_env_metadata_spaces_and_autoreset() -> None:
     venv = gym.make_vec("SafeNav/PolampLevel2-v0", num_envs=3)
     assert isinstance(venv.unwrapped, PolampVectorEnv)

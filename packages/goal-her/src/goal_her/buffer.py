@@ -111,7 +111,8 @@ class Batch:
     goal: FloatArray
     """(B, goal_dim) goal the transition is trained with."""
     terminated: BoolArray
-    """(B,) true terminal (goal reached for this goal, or collision): do not bootstrap."""
+    """(B,) true terminal (goal reached for this goal, or a collision that ended its episode): do
+    not bootstrap."""
     truncated: BoolArray
     """(B,) the episode was cut by a time limit here (still bootstraps)."""
 
@@ -176,8 +177,9 @@ class HerReplayBuffer:
             achieved goals. Default: identity when ``goal_dim == obs_dim``. Needed otherwise
             (unless ``goal_dim == 0``); it must be a pure, batched function.
 
-    A collision transition (``collision=True`` when added) always stays terminal with its stored
-    reward, whatever goal it is relabelled with.
+    A collision transition (``collision=True`` when added) keeps its stored reward and its stored
+    termination, whatever goal it is relabelled with: terminal where collisions end the episode,
+    bootstrapped where the env goes on after one (a POLAMP env with ``collision_rewind``).
     """
 
     def __init__(
@@ -548,7 +550,7 @@ class HerReplayBuffer:
 
         Fully vectorized and O(batch_size). Reward and termination are recomputed for the final
         goal of every sampled transition with ``compute_reward``/``compute_terminated``; cost is
-        kept; collision transitions stay terminal with their stored reward.
+        kept; collision transitions keep their stored reward and termination.
         """
         batch_size = _positive_int("batch_size", batch_size)
         if not isinstance(rng, np.random.Generator):
@@ -594,8 +596,9 @@ class HerReplayBuffer:
             terminated = self._user_output(
                 "compute_terminated", self.compute_terminated(achieved, goal, info), batch_size
             ).astype(np.bool_)
+            # a collision keeps what the env said: its reward, and whether it ended the episode
             reward = np.where(collision, stored_reward, reward).astype(np.float32)
-            terminated = terminated | collision
+            terminated = np.where(collision, (flags & _TERMINATED) != 0, terminated)
         else:
             reward, terminated = stored_reward, (flags & _TERMINATED) != 0
         return Batch(

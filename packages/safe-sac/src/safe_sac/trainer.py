@@ -88,7 +88,7 @@ class TrainerConfig:
     """Longest episode; None = the env spec's ``max_episode_steps``."""
     collision_cost: float | None = None
     """Cost stored in the replay buffer for a collision transition; None = the env's own cost.
-    Episodes end at a collision, so with the env's cost (1 at most) crashing is the cheapest way
+    Where episodes end at a collision, with the env's cost (1 at most) crashing is the cheapest way
     to stop accruing cost; 1 / (1 - γ) (e.g. 100 for γ 0.99) prices a collision like an absorbing
     unsafe state with cost 1 per step forever. Logged episode costs are the env's."""
     log_interval: int = 1_000

@@ -46,10 +46,13 @@ def _polamp_specs() -> list[EnvRegistration]:
     and its ``-v2``: v1 with their motion law too (``VehicleConfig.kinematics = "authors"``).
     ``SafeNav/PolampLevel1AuthorsRoutes-v0`` is ``-v2`` trained on its route tasks
     (``train_distribution="routes"``: start and goal anywhere along a route, crossings
-    included); its validation tasks are v2's."""
+    included); its validation tasks are v2's. ``SafeNav/PolampLevel1AuthorsRewind-v0`` is ``-v2``
+    where a collision puts the car back 4 steps instead of ending the episode
+    (``TaskConfig.collision_rewind``, the authors' "teleport back on collision")."""
     from safenav_envs.polamp.config import (
         AUTHORS_MAX_EPISODE_STEPS,
         AUTHORS_MIN_GOAL_SPEED,
+        AUTHORS_REWIND_STEPS,
         DEFAULT_MAX_EPISODE_STEPS,
         agile_config,
         authors_config,
@@ -83,6 +86,24 @@ def _polamp_specs() -> list[EnvRegistration]:
             kwargs={"level": 1, "dataset": "authors", **extra},
         )
         for version, extra in authors_variants.items()
+    )
+    # v2 where a collision puts the car back AUTHORS_REWIND_STEPS steps instead of ending
+    specs.append(
+        EnvRegistration(
+            id="SafeNav/PolampLevel1AuthorsRewind-v0",
+            entry_point="safenav_envs.polamp.env:PolampEnv",
+            vector_entry_point="safenav_envs.polamp.vector:PolampVectorEnv",
+            max_episode_steps=AUTHORS_MAX_EPISODE_STEPS,
+            kwargs={
+                "level": 1,
+                "dataset": "authors",
+                "config": authors_config(
+                    AUTHORS_MIN_GOAL_SPEED,
+                    kinematics="authors",
+                    collision_rewind=AUTHORS_REWIND_STEPS,
+                ),
+            },
+        )
     )
     # v2's car, rules and validation tasks, trained on start/goal pairs drawn along the routes
     specs.append(

@@ -15,6 +15,7 @@ __all__ = [
     "AGILE_MAX_STEER",
     "AUTHORS_MAX_EPISODE_STEPS",
     "AUTHORS_MIN_GOAL_SPEED",
+    "AUTHORS_REWIND_STEPS",
     "DEFAULT_MAX_EPISODE_STEPS",
     "LidarConfig",
     "PolampConfig",
@@ -42,6 +43,12 @@ AUTHORS_MIN_GOAL_SPEED = 0.01
 SPEIS authors' HER relabelling counts a relabelled goal as reached only while the car moves
 faster than this (``v > 0.01`` in ``sample_and_preprocess_batch`` of their
 ``ris_train_polamp_env.py``)."""
+
+AUTHORS_REWIND_STEPS = 4
+"""``TaskConfig.collision_rewind`` of ``SafeNav/PolampLevel1AuthorsRewind-v0``: the SPEIS authors'
+"teleport back on collision" puts the car back ``teleport_back_steps`` steps (their
+``GCPOLAMPEnvironment.step``). The SPEIS config file that sets it is not public; 4 is the value
+in the predecessor repository's config."""
 
 
 def _check_positive(obj: object, *names: str) -> None:
@@ -191,10 +198,25 @@ class TaskConfig:
     safety_radius: float = 0.3
     """r_safety: cost = 1 when the lidar clearance (beam distance − the car's own extent along the
     beam) is ≤ this, m."""
+    collision_rewind: int | None = None
+    """None (default, the paper): a collision ends the episode. k ≥ 1: it does not. The car is put
+    back where it was k steps before the colliding step (at the start if the episode is younger),
+    at rest with its wheel angle kept, and the episode goes on; those k steps are forgotten, so a
+    second collision goes back further. The colliding step still reports the collision: reward
+    −100, ``info["collision"]``, and the cost and clearance of the pose that collided; its
+    observation is the rewound pose. This is the SPEIS authors' "teleport back on collision"
+    (:data:`AUTHORS_REWIND_STEPS`)."""
 
     def __post_init__(self) -> None:
         _check_positive(self, "goal_tolerance")
         _check_non_negative(self, "safety_radius")
+        rewind = self.collision_rewind
+        if rewind is not None and not (
+            isinstance(rewind, int) and not isinstance(rewind, bool) and rewind >= 1
+        ):
+            raise ValueError(
+                f"TaskConfig.collision_rewind must be None or an int >= 1, got {rewind!r}"
+            )
         if self.heading_tolerance is not None:
             _check_positive(self, "heading_tolerance")
         if self.min_goal_speed is not None:
@@ -242,7 +264,9 @@ def agile_config() -> PolampConfig:
 
 
 def authors_config(
-    min_goal_speed: float | None = None, kinematics: str = "rear_axle"
+    min_goal_speed: float | None = None,
+    kinematics: str = "rear_axle",
+    collision_rewind: int | None = None,
 ) -> PolampConfig:
     """The config of ``SafeNav/PolampLevel1Authors-v0``: the values of the SPEIS authors' public
     POLAMP code (``Gricha1/SPEIS``, ``polamp_env/configs/``), not those of the paper's text.
@@ -251,6 +275,8 @@ def authors_config(
     default here, does not check the speed). ``SafeNav/PolampLevel1Authors-v2`` is
     ``authors_config(AUTHORS_MIN_GOAL_SPEED, kinematics="authors")``: v1 with their motion law
     too (:class:`VehicleConfig`, ``kinematics``), under which the rear axle moves along θ + γ.
+    ``SafeNav/PolampLevel1AuthorsRewind-v0`` is v2 with ``collision_rewind=AUTHORS_REWIND_STEPS``
+    (:class:`TaskConfig`: a collision puts the car back instead of ending the episode).
 
     Car (``car_configs.json``): body 3.8 m × 2.0 m (``length``, ``width``); wheelbase 2.5 m
     (``wheel_base``); steering ≤ 45° (``max_steer``); acceleration ±5 m/s² for action ±1
@@ -278,7 +304,8 @@ def authors_config(
     and two rules that SPEIS's own ``goal_environment_configs.json`` sets, a file we do not have
     (the two versions in the predecessor repository disagree): a 12° heading test of success
     (``ANGLE_EPS``, used only when ``is_terminal_angle`` is on) and "teleport back on collision"
-    (the car is moved back 4 steps instead of the episode ending). Neither is applied here.
+    (the car is moved back 4 steps instead of the episode ending). Neither is applied in v0–v2;
+    the second is ``collision_rewind``, on in ``SafeNav/PolampLevel1AuthorsRewind-v0``.
 
     The speed rule of v1: theirs applies only to relabelled goals, ours (``min_goal_speed``)
     to every success, so that the step's reward and ``compute_reward`` stay one rule; a car that
@@ -304,5 +331,6 @@ def authors_config(
             heading_tolerance=None,
             safety_radius=0.5,
             min_goal_speed=min_goal_speed,
+            collision_rewind=collision_rewind,
         ),
     )

@@ -55,7 +55,14 @@ from safenav_envs.polamp.dataset import (
 from safenav_envs.polamp.maps import PolampMap, builtin_map_names, load_builtin_map
 from safenav_envs.polamp.simulator import PolampSimulator
 
-__all__ = ["TRAIN_DISTRIBUTIONS", "PolampEnv", "PolampSetup", "TaskLike", "resolve_setup"]
+__all__ = [
+    "TRAIN_DISTRIBUTIONS",
+    "PolampEnv",
+    "PolampSetup",
+    "TaskLike",
+    "resolve_setup",
+    "terminated",
+]
 
 TRAIN_DISTRIBUTIONS = ("tasks", "routes")
 """Where reset draws its train tasks from: ``"tasks"``, the level's train split (default), or
@@ -193,6 +200,23 @@ def check_tasks(
             )
 
 
+def terminated(
+    sim: PolampSimulator,
+    rewind: int | None,
+    achieved_goal: ArrayLike,
+    desired_goal: ArrayLike,
+    info: Any,
+) -> Any:
+    """``compute_terminated`` of both envs: success, or a collision when collisions end the
+    episode (``rewind`` is None); batched over leading axes, pure."""
+    success = sim.success(achieved_goal, desired_goal)
+    if rewind is not None:
+        return success if success.ndim else bool(success.reshape(-1)[0])
+    collision = info_field(info, "collision", int(success.size), default=False).astype(bool)
+    out = success.reshape(-1) | collision
+    return out.reshape(success.shape) if success.ndim else bool(out[0])
+
+
 def check_action(action: ArrayLike, shape: tuple[int, ...]) -> NDArray[np.float64]:
     """Validate (shape, finiteness) and clip actions to [−1, 1]."""
     a = np.asarray(action, dtype=np.float64)
@@ -274,6 +298,9 @@ class PolampEnv(gym.Env[dict[str, NDArray[np.float32]], NDArray[np.float32]]):
         self._lidar = np.zeros((1, self.config.lidar.n_beams))
         self._task: PolampTask | None = None
         self._trajectory: list[tuple[float, float, float]] = []
+        self._rewind = self.config.task.collision_rewind
+        # the states along the current path (after rewinds), start first; kept only for rewinds
+        self._path: list[tuple[float, float, float, float, float]] = []
         # sparse_reward's values as Python floats (float32-rounded, as it returns them)
         self._rewards = tuple(
             float(np.float32(r)) for r in (STEP_REWARD, SUCCESS_REWARD, COLLISION_REWARD)
@@ -308,12 +335,9 @@ class PolampEnv(gym.Env[dict[str, NDArray[np.float32]], NDArray[np.float32]]):
     def compute_terminated(
         self, achieved_goal: ArrayLike, desired_goal: ArrayLike, info: Any
     ) -> Any:
-        """Success (within tolerance) or collision; batched over leading axes, pure."""
-        success = self.sim.success(achieved_goal, desired_goal)
-        n = int(success.size)
-        collision = info_field(info, "collision", n, default=False).astype(bool)
-        out = success.reshape(-1) | collision
-        return out.reshape(success.shape) if success.ndim else bool(out[0])
+        """Success (within tolerance) or collision (unless collisions rewind,
+        ``TaskConfig.collision_rewind``); batched over leading axes, pure."""
+        return terminated(self.sim, self._rewind, achieved_goal, desired_goal, info)
 
     def compute_reward(self, achieved_goal: ArrayLike, desired_goal: ArrayLike, info: Any) -> Any:
         """Sparse reward −1 / 0 on success / −100 on collision; batched over leading axes, pure."""
@@ -350,6 +374,7 @@ class PolampEnv(gym.Env[dict[str, NDArray[np.float32]], NDArray[np.float32]]):
         sensing = self.sim.sense(self._state)
         self._lidar = sensing.lidar
         self._trajectory = [self._state_t[:3]]
+        self._path = [self._state_t]
         obs = self._obs(sensing.lidar)
         info = self._info(sensing.clearance[0], False, False)
         return obs, info
@@ -367,18 +392,30 @@ class PolampEnv(gym.Env[dict[str, NDArray[np.float32]], NDArray[np.float32]]):
         self._state = np.array([state])
         sensing = self.sim.sense(self._state)
         self._lidar = sensing.lidar
-        self._trajectory.append(state[:3])
-        obs = self._obs(sensing.lidar)
         collision = bool(sensing.collision[0])
+        info = self._info(sensing.clearance[0], collision, False)
+        if self._rewind is not None:
+            if collision:  # back to the pose of k steps ago, at rest, the wheel angle kept
+                back = max(0, len(self._path) - self._rewind)
+                x, y, theta, _, _ = self._path[back]
+                state = (x, y, theta, 0.0, state[4])
+                del self._path[back:]
+                self._state_t = state
+                self._state = np.array([state])
+                self._lidar = self.sim.sense(self._state).lidar
+            self._path.append(state)
+        self._trajectory.append(state[:3])
+        obs = self._obs(self._lidar)
         achieved = self.sim.decode_pose_one(obs["observation"])
         speed = self.sim.speed_one(obs["observation"])
         success = self.sim.success_one(achieved, self._goal_pose, speed) and not collision
+        info["is_success"] = success
         # sparse_reward(success, collision)
         reward = (
             self._rewards[2] if collision else self._rewards[1] if success else self._rewards[0]
         )
-        info = self._info(sensing.clearance[0], collision, success)
-        return obs, reward, success or collision, False, info
+        ends = success or (collision and self._rewind is None)
+        return obs, reward, ends, False, info
 
     def _obs(self, lidar: NDArray[np.float64]) -> dict[str, NDArray[np.float32]]:
         vec = self.sim.observation_one(self._state_t, lidar[0])

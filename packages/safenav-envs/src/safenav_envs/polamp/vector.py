@@ -28,7 +28,7 @@ from numpy.typing import ArrayLike, NDArray
 from safenav_envs.core import info_field, sparse_reward
 from safenav_envs.polamp.config import PolampConfig
 from safenav_envs.polamp.dataset import PolampTask, default_max_episode_steps
-from safenav_envs.polamp.env import MapLike, TaskLike, check_action, resolve_setup
+from safenav_envs.polamp.env import MapLike, TaskLike, check_action, resolve_setup, terminated
 
 __all__ = ["PolampVectorEnv"]
 
@@ -96,6 +96,11 @@ class PolampVectorEnv(VectorEnv[dict[str, NDArray[np.float32]], NDArray[np.float
         self._train_goals = np.array([t.goal for t in self.setup.train])
         # goal vectors of every train task, computed once (lidar at the goal pose)
         self._train_goal_vecs = self.sim.goal_vector(self._train_goals)
+        self._rewind = self.config.task.collision_rewind
+        # with collision rewinds: each car's states along its current path, start first
+        depth = max_episode_steps + 1 if self._rewind is not None else 1
+        self._path = np.zeros((n, depth, 5))
+        self._path_len = np.zeros(n, dtype=np.int64)
 
     # ------------------------------------------------------------------ GoalEnv-style helpers
     def validation_tasks(self) -> list[PolampTask]:
@@ -105,10 +110,7 @@ class PolampVectorEnv(VectorEnv[dict[str, NDArray[np.float32]], NDArray[np.float
         self, achieved_goal: ArrayLike, desired_goal: ArrayLike, info: Any
     ) -> Any:
         """As :meth:`PolampEnv.compute_terminated`."""
-        success = self.sim.success(achieved_goal, desired_goal)
-        collision = info_field(info, "collision", int(success.size), default=False).astype(bool)
-        out = success.reshape(-1) | collision
-        return out.reshape(success.shape) if success.ndim else bool(out[0])
+        return terminated(self.sim, self._rewind, achieved_goal, desired_goal, info)
 
     def compute_reward(self, achieved_goal: ArrayLike, desired_goal: ArrayLike, info: Any) -> Any:
         """As :meth:`PolampEnv.compute_reward`."""
@@ -179,6 +181,8 @@ class PolampVectorEnv(VectorEnv[dict[str, NDArray[np.float32]], NDArray[np.float
         self._goal_vec[rows] = self._train_goal_vecs[picks]
         self._elapsed[rows] = 0
         self._needs_reset[rows] = False
+        self._path[rows, 0] = self._state[rows]
+        self._path_len[rows] = 1
         for i, p in zip(rows, picks, strict=True):
             self._tasks[i] = self.setup.train[p]
 
@@ -198,18 +202,45 @@ class PolampVectorEnv(VectorEnv[dict[str, NDArray[np.float32]], NDArray[np.float
         self._state = np.where(stepping[:, None], self.sim.step(self._state, a), self._state)
         self._reset_rows(resetting)
         sensing = self.sim.sense(self._state)
-        obs = self._obs(sensing.lidar)
         collision = sensing.collision & stepping
+        lidar = sensing.lidar
+        if self._rewind is not None:
+            lidar = self._rewind_rows(self._rewind, collision, stepping, lidar)
+        obs = self._obs(lidar)
         success = self.sim.success(obs["achieved_goal"], obs["desired_goal"]) & ~collision
         success &= stepping
         reward = np.where(stepping, sparse_reward(success, collision), 0.0).astype(np.float64)
-        terminated = success | collision
+        terminated = success | (collision if self._rewind is None else False)
         self._elapsed += stepping
         # as gymnasium's TimeLimit: the limit truncates even a step that also terminates
         truncated = stepping & (self._elapsed >= self.max_episode_steps)
         self._needs_reset = terminated | truncated
         info = self._info(sensing.clearance, collision, success, np.ones(n, dtype=bool))
         return obs, reward, terminated, truncated, info
+
+    def _rewind_rows(
+        self,
+        rewind: int,
+        collision: NDArray[np.bool_],
+        stepping: NDArray[np.bool_],
+        lidar: NDArray[np.float64],
+    ) -> NDArray[np.float64]:
+        """Put the colliding cars back ``collision_rewind`` steps (as :class:`PolampEnv`), extend
+        the others' paths; the lidar of the cars' final poses."""
+        rows = np.flatnonzero(collision)
+        if rows.size:
+            back = np.maximum(self._path_len[rows] - rewind, 0)
+            wheel = self._state[rows, 4].copy()
+            self._state[rows] = self._path[rows, back]
+            self._state[rows, 3] = 0.0
+            self._state[rows, 4] = wheel
+            self._path_len[rows] = back
+            lidar = lidar.copy()
+            lidar[rows] = self.sim.sense(self._state[rows]).lidar
+        grow = np.flatnonzero(stepping)
+        self._path[grow, self._path_len[grow]] = self._state[grow]
+        self._path_len[grow] += 1
+        return lidar
 
     def _obs(self, lidar: NDArray[np.float64]) -> dict[str, NDArray[np.float32]]:
         vec = self.sim.observation(self._state, lidar)
