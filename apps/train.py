@@ -121,6 +121,9 @@ class Args:
     prices a collision like an absorbing unsafe state (see safe_sac.trainer.TrainerConfig)."""
     learning_starts: int = 5_000
     """Random actions and no updates before this many env steps."""
+    warmup_action_hold: int = 1
+    """Hold each warm-up random action this many env steps (1: a new draw every step; > 1 lets
+    a steering-rate car turn while exploring, see benchmarks/polamp_exploration.py)."""
     updates_per_step: float = 0.5
     """Gradient updates per env step after learning_starts."""
     eval_interval: int = 10_000
@@ -234,6 +237,7 @@ def run(args: Args, print_fn: Any = print) -> TrainOutcome:
         num_envs = args.num_envs
         trainer_overrides = {
             "learning_starts": args.learning_starts,
+            "warmup_action_hold": args.warmup_action_hold,
             "collision_cost": args.collision_cost,
             "updates_per_step": args.updates_per_step,
             "eval_interval": args.eval_interval,

@@ -1,6 +1,7 @@
 """Does a POLAMP checkpoint's policy drive? Mean action, speed and outcome per validation task.
 
     uv run python benchmarks/diagnose_polamp_driving.py <run folder | checkpoint> [--max-tasks 8] [--steps N]
+        [--tasks {validation,crossing-turns}]
 
 Drives the deterministic policy (the actor's mean, as in evaluation) from each of the first
 validation tasks of the run's env for at most ``--steps`` env steps (default: the env's step
@@ -18,6 +19,12 @@ closest to it. The summary splits success between straight and turn tasks and gi
 corner speed of the turns that succeeded and of those that did not, so a policy that takes every
 turn at full speed and overshoots it (the eighth session's SPEIS runs on
 ``SafeNav/PolampLevel1Authors-v1``) shows as a high corner speed on the failed turns.
+
+``--tasks crossing-turns`` (an env of the authors' level 1) drives route-pool tasks instead
+(``safenav_envs.polamp.dataset.route_tasks``): the turn tasks that start inside their crossing,
+at rest. They ask for the turn without the approach, so a policy that solves these and fails
+the validation turns can turn but does not set a turn up. As in the evaluation, an episode with
+a collision anywhere (an env with ``collision_rewind`` goes on after one) ends as "collision".
 """
 
 from __future__ import annotations
@@ -34,14 +41,28 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import _diagnosis
 
 from safe_sac.evaluation import ActionScaler
+from safenav_envs.polamp.dataset import LevelSpec, PolampTask, level_spec, route_tasks
 
 TURN_DEG = 45.0
 """Start and goal headings further apart than this make a turn task."""
+IN_CROSSING_M = 3.0
+"""A turn task of a one-turn pattern starts in its crossing when its start is this close
+(Chebyshev distance) to the pattern's turn waypoint."""
 
 
 def turn_degrees(start: tuple[float, ...], goal: tuple[float, ...]) -> float:
     """|wrap(θ_goal − θ_start)| in degrees."""
     return abs(math.degrees(math.remainder(goal[2] - start[2], 2 * math.pi)))
+
+
+def starts_in_crossing(task: PolampTask, spec: LevelSpec) -> bool:
+    """Whether ``task`` is a turn task (:data:`TURN_DEG`) of a one-turn pattern of ``spec`` whose
+    start lies within :data:`IN_CROSSING_M` of the turn waypoint."""
+    pattern = spec.patterns[task.pattern]
+    if pattern.turns != 1 or turn_degrees(task.start, task.goal) <= TURN_DEG:
+        return False
+    gap = np.abs(np.asarray(task.start[:2]) - np.asarray(pattern.waypoints[1])).max()
+    return bool(gap < IN_CROSSING_M)
 
 
 def corner(start: tuple[float, ...], goal: tuple[float, ...]) -> np.ndarray | None:
@@ -70,12 +91,24 @@ def report(args: argparse.Namespace) -> None:
     if not hasattr(inner, "sim") or not hasattr(inner, "validation_tasks"):
         raise SystemExit(f"{run.meta['env']}: not a POLAMP env (no car to drive)")
     scaler = ActionScaler.from_space(env.action_space)
-    tasks = list(inner.validation_tasks())[: args.max_tasks or 8]
+    if args.tasks == "validation":
+        tasks = list(inner.validation_tasks())[: args.max_tasks or 8]
+    else:
+        if getattr(inner.setup, "dataset", None) != "authors":
+            raise SystemExit(f"--tasks {args.tasks} needs an env of the authors' level 1")
+        spec = level_spec(1, "authors")
+        pool = route_tasks(1, "authors")
+        tasks = [t for t in pool if starts_in_crossing(t, spec)][: args.max_tasks or 8]
     limit = env.spec.max_episode_steps if env.spec is not None else None
     steps = args.steps if args.steps is not None else limit
     if steps is None:
         raise SystemExit(f"{run.meta['env']} has no step limit: pass --steps")
-    print(f"{run.stem} on {run.meta['env']}: {len(tasks)} validation tasks, ≤ {steps} steps")
+    which = (
+        "validation tasks"
+        if args.tasks == "validation"
+        else "route-pool turn tasks that start in their crossing"
+    )
+    print(f"{run.stem} on {run.meta['env']}: {len(tasks)} {which}, ≤ {steps} steps")
     print(
         "| task | route (m) | steps | mean action | max speed (m/s) | last speed (m/s) | end "
         "| to goal at the end (m) | turn (°) | speed at the corner (m/s) |"
@@ -86,7 +119,7 @@ def report(args: argparse.Namespace) -> None:
     corner_speed: dict[bool, list[float]] = {True: [], False: []}
     for k, task in enumerate(tasks):
         obs, _ = env.reset(seed=args.seed + k, options={"task": task})
-        actions, speeds, path, end = [], [], [], "running"
+        actions, speeds, path, end, collided = [], [], [], "running", False
         for _ in range(steps):
             action = run.learner.act(
                 obs["observation"][None], obs["desired_goal"][None], deterministic=True
@@ -95,15 +128,19 @@ def report(args: argparse.Namespace) -> None:
             actions.append(action)
             speeds.append(float(inner.state[3]))
             path.append(np.array(inner.state[:2], dtype=float))
+            collided = collided or bool(info["collision"])  # an env may rewind and go on
             if terminated or truncated:
-                end = (
-                    "success"
-                    if info["is_success"]
-                    else "collision"
-                    if info["collision"]
-                    else "timeout"
-                )
                 break
+        # as the evaluation: a success only without any collision on the way
+        end = (
+            "collision"
+            if collided
+            else "success"
+            if info["is_success"]
+            else "timeout"
+            if terminated or truncated
+            else "running"
+        )
         mean = np.mean(actions, axis=0)
         moved = max(abs(v) for v in speeds) >= 0.05
         still += not moved
@@ -147,6 +184,13 @@ def main() -> None:
         type=int,
         default=None,
         help="at most this many steps per task (default: the env's limit)",
+    )
+    p.add_argument(
+        "--tasks",
+        choices=("validation", "crossing-turns"),
+        default="validation",
+        help="validation: the env's validation tasks; crossing-turns (the authors' level 1): "
+        "the route-pool turn tasks that start in their crossing, the turn without the approach",
     )
     _diagnosis.run(p.parse_args(), report)
 

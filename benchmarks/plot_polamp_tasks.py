@@ -34,10 +34,7 @@ from safenav_envs.polamp.plot import plot_polamp
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from diagnose_polamp_driving import TURN_DEG, turn_degrees
-
-IN_CROSSING_M = 3.0
-"""A turn task starts in its crossing when its start is this close (Chebyshev) to the waypoint."""
+from diagnose_polamp_driving import TURN_DEG, starts_in_crossing, turn_degrees
 
 
 def task_stats(tasks: Sequence[PolampTask], spec: LevelSpec) -> dict[str, float]:
@@ -46,12 +43,11 @@ def task_stats(tasks: Sequence[PolampTask], spec: LevelSpec) -> dict[str, float]
     goals = np.array([t.goal for t in tasks])
     dist = np.hypot(*(goals[:, :2] - starts[:, :2]).T)
     is_turn = np.array([turn_degrees(t.start, t.goal) > TURN_DEG for t in tasks])
-    in_crossing = []
-    for t, turns in zip(tasks, is_turn, strict=True):
-        pattern = spec.patterns[t.pattern]
-        if turns and pattern.turns == 1:
-            gap = np.abs(np.array(t.start[:2]) - np.array(pattern.waypoints[1])).max()
-            in_crossing.append(gap < IN_CROSSING_M)
+    in_crossing = [
+        starts_in_crossing(t, spec)
+        for t, turns in zip(tasks, is_turn, strict=True)
+        if turns and spec.patterns[t.pattern].turns == 1
+    ]
     q1, q2, q3 = np.percentile(dist, [25, 50, 75])
     return {
         "tasks": float(len(tasks)),

@@ -544,6 +544,22 @@ def test_polamp_driving_diagnosis(
     module.main()
     out = capsys.readouterr().out
     assert "1 validation tasks, ≤ 250 steps" in out  # default: the env's step limit
+    monkeypatch.setattr(sys, "argv", [*argv, "--tasks", "crossing-turns"])
+    module.main()
+    out = capsys.readouterr().out
+    assert "3 route-pool turn tasks that start in their crossing, ≤ 5 steps" in out
+    assert re.search(r"success on turn tasks \(turn > 45°\): \d of 3\n", out), out
+    # the critic along the scripted turns: one row per solved turn and the means
+    values = _load_benchmark("diagnose_turn_values")
+    monkeypatch.setattr(
+        sys, "argv", ["diagnose_turn_values", str(outcome.run_dir), "--max-tasks", "2"]
+    )
+    values.main()
+    out = capsys.readouterr().out
+    assert "2 turn tasks driven at 1.5 m/s" in out and "mean over 2 solved turn tasks" in out
+    monkeypatch.setattr(sys, "argv", ["diagnose_turn_values", str(sweep_dir(trained))])
+    with pytest.raises(SystemExit, match="not an env of the authors' level 1"):
+        values.main()
     sweep, _ = trained
     monkeypatch.setattr(sys, "argv", ["diagnose_polamp_driving", str(sweep.run_dir)])
     with pytest.raises(SystemExit, match="not a POLAMP env"):
@@ -551,6 +567,41 @@ def test_polamp_driving_diagnosis(
     monkeypatch.setattr(sys, "argv", [*argv[:2], "--steps", "0"])
     with pytest.raises(SystemExit, match="--steps must be >= 1, got 0"):
         module.main()
+
+
+def sweep_dir(trained) -> Path:  # type: ignore[no-untyped-def]
+    sweep, _ = trained
+    return Path(sweep.run_dir)
+
+
+def test_discounted_returns() -> None:
+    module = _load_benchmark("diagnose_turn_values")
+    np.testing.assert_allclose(module.discounted_returns([-1.0, -1.0, 0.0], 0.5), [-1.5, -1.0, 0.0])
+    assert module.discounted_returns([], 0.9).shape == (0,)
+
+
+def test_exploration_noise_kinds() -> None:
+    """Every kind has U(−1, 1)'s range; held repeats its draw; pink and held are correlated from
+    step to step, white is not; a short run prints one line per kind."""
+    module = _load_benchmark("polamp_exploration")
+    rng = np.random.default_rng(0)
+    for kind, make in module.KINDS.items():
+        a = make(rng, 250, 10)
+        assert a.shape == (250, 2) and np.all(np.abs(a) <= 1.0), kind
+    held = module.held(rng, 25, 10)
+    assert np.all(held[:10] == held[0]) and not np.all(held[10] == held[0])
+
+    def lag1(a: np.ndarray) -> float:
+        return float(np.corrcoef(a[:-1, 0], a[1:, 0])[0, 1])
+
+    long = 4000
+    assert abs(lag1(module.white(rng, long, 1))) < 0.1
+    assert lag1(module.pink(rng, long, 1)) > 0.5 and lag1(module.held(rng, long, 10)) > 0.5
+    assert module.pink(rng, long, 1).std() == pytest.approx(module.UNIFORM_STD, rel=0.15)
+    env = module.gym.make("SafeNav/PolampLevel1Authors-v2")
+    stats = module.explore(env, "held", 2, 10, 0)
+    assert 0.0 <= stats["turn_share"] <= 1.0 and 1.0 <= stats["mean_length"] <= 250.0
+    assert "turned > 45° in" in module.describe("held", stats)
 
 
 def test_polamp_task_stats() -> None:

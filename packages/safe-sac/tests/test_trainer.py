@@ -286,3 +286,28 @@ def test_progress_bar_shows_a_dash_before_the_first_evaluation() -> None:
     assert _rate(None) == "-"
     assert _rate(float("nan")) == "-"
     assert _rate(0.5) == "0.50"
+
+
+@pytest.mark.parametrize("hold", [1, 4])
+def test_warmup_actions_are_held_for_warmup_action_hold_steps(tmp_path: Path, hold: int) -> None:
+    envs = counting_vec(2)
+    seen: list[np.ndarray] = []
+    step = envs.step
+
+    def recording_step(actions: Any) -> Any:
+        seen.append(np.array(actions, copy=True))
+        return step(actions)
+
+    envs.step = recording_step  # type: ignore[method-assign]
+    cfg = config(tmp_path, total_env_steps=24, warmup_action_hold=hold, eval_interval=0)
+    OffPolicyTrainer(envs, sac, cfg).train()
+    a = np.array(seen[:12])  # the warm-up vector steps (learning_starts is 10k)
+    for start in range(0, 12, hold):
+        np.testing.assert_array_equal(
+            a[start : start + hold],
+            np.repeat(a[start : start + 1], len(a[start : start + hold]), axis=0),
+        )
+        if start + hold < 12:
+            assert not np.array_equal(a[start], a[start + hold])
+    with pytest.raises(ValueError, match="warmup_action_hold must be >= 1, got 0"):
+        config(tmp_path, warmup_action_hold=0)

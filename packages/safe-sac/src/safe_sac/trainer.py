@@ -80,6 +80,10 @@ class TrainerConfig:
     start once the buffer also holds batch_size transitions of finished episodes."""
     updates_per_step: float = 1.0
     """Update-to-data ratio: gradient updates per env step once learning has started."""
+    warmup_action_hold: int = 1
+    """Each env holds a warm-up random action for this many env steps before it draws the next
+    (1: a new uniform draw every step). A car steered by its steering *rate* (the authors' POLAMP
+    car) hardly turns under a new draw every step: ``benchmarks/polamp_exploration.py``."""
     buffer_capacity: int = 500_000
     """Replay capacity in stored observations (authors: 5e5)."""
     her_fractions: tuple[float, float, float] = (0.2, 0.4, 0.4)
@@ -125,6 +129,7 @@ class TrainerConfig:
             "log_interval",
             "epoch_env_steps",
             "keep_checkpoints",
+            "warmup_action_hold",
         )
         for name in positive:
             if int(getattr(self, name)) < 1:
@@ -324,6 +329,8 @@ class OffPolicyTrainer:
         self._ep_goal = np.zeros((n, self.dims.goal_dim), np.float32)
         self._ep_len = np.zeros(n, np.int64)
         self._pending_reset = np.zeros(n, bool)
+        self._warm_action: np.ndarray | None = None  # the held warm-up actions
+        self._warm_step = 0  # vector steps of warm-up so far
         self._obs: Any = None
 
     # ------------------------------------------------------------------ construction helpers
@@ -406,9 +413,13 @@ class OffPolicyTrainer:
         n = self.n_envs
         state, goal = self.layout.split(self._obs)
         if self.env_steps < self.config.learning_starts:
-            action = self.action_rng.uniform(-1.0, 1.0, (n, self.dims.action_dim)).astype(
-                np.float32
-            )
+            hold = int(self.config.warmup_action_hold)
+            if hold == 1 or self._warm_action is None or self._warm_step % hold == 0:
+                self._warm_action = self.action_rng.uniform(
+                    -1.0, 1.0, (n, self.dims.action_dim)
+                ).astype(np.float32)
+            self._warm_step += 1
+            action = self._warm_action
         else:
             action = np.asarray(self.learner.act(state, goal, deterministic=False), np.float32)
         next_obs, reward, terminated, truncated, info = self.envs.step(self.scaler.to_env(action))
@@ -566,6 +577,8 @@ class OffPolicyTrainer:
             "waited_for_data": self._waited_for_data,
             "action_rng": numpy_rng_state(self.action_rng),
             "sample_rng": numpy_rng_state(self.sample_rng),
+            "warm_action": None if self._warm_action is None else self._warm_action.tolist(),
+            "warm_step": self._warm_step,
             "window": self._window,
             "window_episodes": self._window_episodes,
             "epoch_costs": self._epoch_costs,
@@ -631,6 +644,9 @@ class OffPolicyTrainer:
         self._waited_for_data = bool(state["waited_for_data"])
         set_numpy_rng_state(self.action_rng, state["action_rng"], "action_rng")
         set_numpy_rng_state(self.sample_rng, state["sample_rng"], "sample_rng")
+        warm = state.get("warm_action")  # absent in checkpoints written before the option
+        self._warm_action = None if warm is None else np.asarray(warm, np.float32)
+        self._warm_step = int(state.get("warm_step", 0))
         self._window = {k: list(v) for k, v in state["window"].items()}
         self._window_episodes = [list(e) for e in state["window_episodes"]]
         self._epoch_costs = list(state["epoch_costs"])

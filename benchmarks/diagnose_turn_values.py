@@ -1,0 +1,128 @@
+"""Does the reward critic know that a turn can be made? Q along a scripted successful turn.
+
+    uv run python benchmarks/diagnose_turn_values.py <run folder | checkpoint> [--max-tasks N] [--speed 1.5] [--kind turn]
+
+For each turn task of the run's validation set (start and goal headings more than 45° apart; an
+env of the authors' level 1), the pure-pursuit driver of ``bench_polamp_solvability.py`` drives
+the turn at ``--speed`` m/s through the env. Along the episodes that succeed, the script compares
+the reward critic Q_r(s_t, a_t, g) at the driver's actions (the minimum over the reward heads, as
+in training) with the realised discounted return G_t = Σ_k γ^k r_{t+k} of the driven episode, at
+the start (t = 0) and halfway (t = T/2). A critic that knows the turn reads about G_t there. One
+that reads about −1 / (1 − γ) (the value of never arriving) rates the turn as impossible, although
+the episode it is evaluated on makes it. The last column, Q_r at the policy's own mean action at
+the start, shows whether the policy expects more from its own action. ``--kind straight`` does
+the same on the straight tasks, as a control.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import torch
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import _diagnosis
+from bench_polamp_solvability import ROUTE_DEFAULTS, pure_pursuit, route
+from diagnose_polamp_driving import TURN_DEG, turn_degrees
+
+from safenav_envs.polamp.dataset import level_spec
+
+LOOKAHEAD = 3.5
+"""Pure-pursuit lookahead, m (the solvability benchmark's default)."""
+
+
+def discounted_returns(rewards: Sequence[float], gamma: float) -> np.ndarray:
+    """G_t = r_t + γ G_{t+1} for every t (G after the last reward is 0)."""
+    out = np.zeros(len(rewards))
+    acc = 0.0
+    for t in range(len(rewards) - 1, -1, -1):
+        acc = rewards[t] + gamma * acc
+        out[t] = acc
+    return out
+
+
+def report(args: argparse.Namespace) -> None:
+    if args.speed <= 0:
+        raise SystemExit(f"--speed must be > 0, got {args.speed}")
+    run = _diagnosis.open_run(args.checkpoint)
+    env, inner, learner = run.env, run.env.unwrapped, run.learner
+    if getattr(getattr(inner, "setup", None), "dataset", None) != "authors":
+        raise SystemExit(f"{run.meta['env']}: not an env of the authors' level 1")
+    spec = level_spec(1, "authors")
+    radius, swing, exit_offset = ROUTE_DEFAULTS["authors"]
+    gamma = float(learner.config.gamma)
+    heads = learner.nets.reward_heads
+
+    def q_r(obs: dict[str, np.ndarray], action: np.ndarray | None) -> float:
+        x = torch.as_tensor(np.concatenate([obs["observation"], obs["desired_goal"]])[None])
+        with torch.no_grad():
+            if action is None:
+                mean, _ = learner.nets.actor.distribution_params(x)
+                a = torch.tanh(mean)
+            else:
+                a = torch.as_tensor(np.asarray(action, np.float32)[None])
+            return float(learner.nets.critic(x, a)[:heads].min(dim=0).values[0])
+
+    tasks = [
+        t
+        for t in inner.validation_tasks()
+        if (turn_degrees(t.start, t.goal) > TURN_DEG) == (args.kind == "turn")
+    ][: args.max_tasks]
+    print(
+        f"{run.stem} on {run.meta['env']}: {len(tasks)} {args.kind} tasks driven at "
+        f"{args.speed} m/s, "
+        f"γ {gamma}, −1/(1−γ) = {-1 / (1 - gamma):.1f}"
+    )
+    print("| task | steps | G_0 | Q_r(s_0, a_0) | G at T/2 | Q_r at T/2 | Q_r(s_0, policy mean) |")
+    print("|---|---|---|---|---|---|---|")
+    rows = []
+    for k, task in enumerate(tasks):
+        obs, _ = env.reset(seed=args.seed + k, options={"task": task})
+        path = route(task, spec, radius, swing, exit_offset)
+        q_policy = q_r(obs, None)
+        qs, rewards = [], []
+        while True:
+            action = pure_pursuit(inner.state, path, inner.config, LOOKAHEAD, args.speed)
+            qs.append(q_r(obs, action))
+            obs, reward, terminated, truncated, info = env.step(action)
+            rewards.append(float(reward))
+            if terminated or truncated:
+                break
+        if not info["is_success"]:
+            continue
+        g = discounted_returns(rewards, gamma)
+        mid = len(rewards) // 2
+        rows.append((g[0], qs[0], g[mid], qs[mid], q_policy))
+        print(
+            f"| {k} | {len(rewards)} | {g[0]:.1f} | {qs[0]:.1f} | {g[mid]:.1f} | {qs[mid]:.1f} "
+            f"| {q_policy:.1f} |"
+        )
+    if not rows:
+        print("the driver solved none of these tasks")
+        return
+    m = np.mean(rows, axis=0)
+    print(
+        f"mean over {len(rows)} solved {args.kind} tasks: G_0 {m[0]:.1f}, Q_r(s_0, a_0) {m[1]:.1f}; "
+        f"halfway G {m[2]:.1f}, Q_r {m[3]:.1f}; Q_r(s_0, policy mean) {m[4]:.1f}"
+    )
+
+
+def main() -> None:
+    p = _diagnosis.parser(__doc__)
+    p.add_argument("--speed", type=float, default=1.5, help="the driver's target speed, m/s")
+    p.add_argument(
+        "--kind",
+        choices=("turn", "straight"),
+        default="turn",
+        help="the turn tasks, or the straight ones as a control",
+    )
+    _diagnosis.run(p.parse_args(), report)
+
+
+if __name__ == "__main__":
+    main()
