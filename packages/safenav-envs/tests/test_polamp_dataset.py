@@ -18,6 +18,7 @@ from safenav_envs.polamp.build_data import (
     corridor_map,
     shipped_levels,
 )
+from safenav_envs.polamp.config import VehicleConfig
 from safenav_envs.polamp.dataset import (
     DATASETS,
     ROUTE_HEADING_JITTER,
@@ -25,6 +26,8 @@ from safenav_envs.polamp.dataset import (
     ROUTE_TASKS,
     VALIDATION_SEED,
     VALIDATION_SIZE,
+    LevelSpec,
+    PolampTask,
     dataset_vehicle,
     default_max_episode_steps,
     generate_route_tasks,
@@ -140,16 +143,23 @@ def test_train_and_validation_splits_are_disjoint(level: int, dataset: str) -> N
 def test_generation_is_deterministic_and_valid(seed: int, which: tuple[int, str], n: int) -> None:
     spec, vehicle = level_spec(*which), dataset_vehicle(which[1])
     a = generate_tasks(spec, n, np.random.default_rng(seed), vehicle=vehicle)
-    b = generate_tasks(spec, n, np.random.default_rng(seed), vehicle=vehicle)
-    assert a == b and len(a) == n
-    assert [t.pattern for t in a] == [i % len(spec.patterns) for i in range(n)]
+    assert a == generate_tasks(spec, n, np.random.default_rng(seed), vehicle=vehicle)
+    assert_drawn_tasks_valid(a, n, spec, vehicle, spec.distance[0])
+
+
+def assert_drawn_tasks_valid(
+    tasks: list[PolampTask], n: int, spec: LevelSpec, vehicle: VehicleConfig, lo: float
+) -> None:
+    """n tasks cycling through the patterns, clear of the margin, start–goal in [lo, upper]."""
+    assert len(tasks) == n
+    assert [t.pattern for t in tasks] == [i % len(spec.patterns) for i in range(n)]
     world = load_builtin_map(spec.map_name)
-    starts = np.array([t.start for t in a])
-    goals = np.array([t.goal for t in a])
+    starts = np.array([t.start for t in tasks])
+    goals = np.array([t.goal for t in tasks])
     assert not pose_collides(starts, world, vehicle, spec.clearance_margin).any()
     assert not pose_collides(goals, world, vehicle, spec.clearance_margin).any()
     dist = np.hypot(*(goals[:, :2] - starts[:, :2]).T)
-    assert np.all((dist >= spec.distance[0]) & (dist <= spec.distance[1]))
+    assert np.all((dist >= lo) & (dist <= spec.distance[1]))
 
 
 @pytest.mark.parametrize(("level", "dataset"), LEVELS)
@@ -208,14 +218,7 @@ def test_route_tasks_are_deterministic_valid_and_on_their_route(
     spec, vehicle = level_spec(*which), dataset_vehicle(which[1])
     a = generate_route_tasks(spec, n, np.random.default_rng(seed), vehicle=vehicle)
     assert a == generate_route_tasks(spec, n, np.random.default_rng(seed), vehicle=vehicle)
-    assert len(a) == n and [t.pattern for t in a] == [i % len(spec.patterns) for i in range(n)]
-    world = load_builtin_map(spec.map_name)
-    starts = np.array([t.start for t in a])
-    goals = np.array([t.goal for t in a])
-    assert not pose_collides(starts, world, vehicle, spec.clearance_margin).any()
-    assert not pose_collides(goals, world, vehicle, spec.clearance_margin).any()
-    dist = np.hypot(*(goals[:, :2] - starts[:, :2]).T)
-    assert np.all((dist >= ROUTE_MIN_DISTANCE) & (dist <= spec.distance[1]))
+    assert_drawn_tasks_valid(a, n, spec, vehicle, ROUTE_MIN_DISTANCE)
     for t in a:
         wps = spec.patterns[t.pattern].waypoints
         (arc_s, off_s), (arc_g, off_g) = (

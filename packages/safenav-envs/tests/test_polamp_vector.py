@@ -12,8 +12,11 @@ from hypothesis import strategies as st
 from safenav_envs.polamp.vector import PolampVectorEnv
 
 
-def compare(env_id: str, n: int, seed: int, steps: int, limit: int | None) -> int:
-    """Run make_vec and N gym.make envs (manual NEXT_STEP autoreset) side by side; count episodes."""
+def compare(
+    env_id: str, n: int, seed: int, steps: int, limit: int | None, full_speed: bool = False
+) -> tuple[int, int]:
+    """Run make_vec and N gym.make envs (manual NEXT_STEP autoreset) side by side; count episodes
+    and collisions. ``full_speed``: always full throttle (into the walls)."""
     kwargs = {} if limit is None else {"max_episode_steps": limit}
     venv = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **kwargs)
     envs = [gym.make(env_id, **kwargs) for _ in range(n)]
@@ -25,10 +28,10 @@ def compare(env_id: str, n: int, seed: int, steps: int, limit: int | None) -> in
         assert info["clearance"] == vinfo["clearance"][i]
     rng = np.random.default_rng(seed)
     done = np.zeros(n, dtype=bool)
-    episodes = 0
+    episodes = collisions = 0
     for _ in range(steps):
         actions = rng.uniform(-1, 1, (n, 2)).astype(np.float32)
-        actions[:, 0] = np.abs(actions[:, 0])  # mostly forward: reach goals and walls
+        actions[:, 0] = 1.0 if full_speed else np.abs(actions[:, 0])  # forward: goals, walls
         vobs, vrew, vterm, vtrunc, vinfo = venv.step(actions)
         assert venv.observation_space.contains(vobs)
         for i, env in enumerate(envs):
@@ -45,62 +48,34 @@ def compare(env_id: str, n: int, seed: int, steps: int, limit: int | None) -> in
                 assert vinfo[f"_{key}"][i]
             done[i] = term or trunc
             episodes += done[i]
-    return episodes
+            collisions += bool(info["collision"])
+    return episodes, collisions
 
 
 @settings(max_examples=4)
 @given(n=st.integers(1, 6), seed=st.integers(0, 10_000), level=st.sampled_from([1, 2]))
 def test_batched_env_equals_n_single_envs(n: int, seed: int, level: int) -> None:
-    episodes = compare(f"SafeNav/PolampLevel{level}-v0", n, seed, steps=60, limit=25)
+    episodes, _ = compare(f"SafeNav/PolampLevel{level}-v0", n, seed, steps=60, limit=25)
     assert episodes > 0  # autoresets were exercised
 
 
 def test_batched_env_equals_single_envs_with_default_limit() -> None:
-    episodes = compare("SafeNav/PolampLevel1-v0", 4, 11, steps=350, limit=None)
+    episodes, _ = compare("SafeNav/PolampLevel1-v0", 4, 11, steps=350, limit=None)
     assert episodes >= 4
 
 
 @pytest.mark.parametrize("version", ["v1", "v2"])
 def test_authors_variant_batched_equals_single_envs(version: str) -> None:
-    episodes = compare(f"SafeNav/PolampLevel1Authors-{version}", 3, 5, steps=120, limit=None)
+    episodes, _ = compare(f"SafeNav/PolampLevel1Authors-{version}", 3, 5, steps=120, limit=None)
     assert episodes > 0
 
 
 def test_rewind_variant_batched_equals_single_envs() -> None:
     """Collisions rewind (no termination) the same way in the batched and the single env."""
-    collisions = compare_rewind("SafeNav/PolampLevel1AuthorsRewind-v0", 3, 7, steps=250)
-    assert collisions > 0
-
-
-def compare_rewind(env_id: str, n: int, seed: int, steps: int) -> int:
-    """As :func:`compare`, counting the collisions (which do not end episodes here)."""
-    venv = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point")
-    envs = [gym.make(env_id) for _ in range(n)]
-    venv.reset(seed=seed)
-    for i, env in enumerate(envs):
-        env.reset(seed=seed + i)
-    rng = np.random.default_rng(seed)
-    done = np.zeros(n, dtype=bool)
-    collisions = 0
-    for _ in range(steps):
-        actions = rng.uniform(-1, 1, (n, 2)).astype(np.float32)
-        actions[:, 0] = 1.0  # full speed: into the walls
-        vobs, vrew, vterm, vtrunc, vinfo = venv.step(actions)
-        for i, env in enumerate(envs):
-            if done[i]:
-                obs, info = env.reset()
-                rew, term, trunc = 0.0, False, False
-            else:
-                obs, rew, term, trunc, info = env.step(actions[i])
-            for key in obs:
-                np.testing.assert_array_equal(obs[key], vobs[key][i])
-            assert (rew, term, trunc) == (vrew[i], vterm[i], vtrunc[i])
-            for key in ("cost", "collision", "is_success", "clearance"):
-                assert info[key] == vinfo[key][i], key
-            collisions += bool(info["collision"])
-            assert not (info["collision"] and term)
-            done[i] = term or trunc
-    return collisions
+    env_id = "SafeNav/PolampLevel1AuthorsRewind-v0"
+    episodes, collisions = compare(env_id, 3, 7, steps=250, limit=None, full_speed=True)
+    # every car hits a wall within 250 full-speed steps, and no collision ends an episode
+    assert collisions >= 3 and episodes < collisions
 
 
 def test_vector_env_metadata_spaces_and_autoreset() -> None:

@@ -87,38 +87,27 @@ def _polamp_specs() -> list[EnvRegistration]:
         )
         for version, extra in authors_variants.items()
     )
-    # v2 where a collision puts the car back AUTHORS_REWIND_STEPS steps instead of ending
-    specs.append(
+    # two v2 variants: a collision puts the car back AUTHORS_REWIND_STEPS steps instead of
+    # ending the episode (Rewind); train tasks drawn anywhere along the routes (Routes)
+    v2_variants: dict[str, dict[str, Any]] = {
+        "Rewind": {
+            "config": authors_config(
+                AUTHORS_MIN_GOAL_SPEED,
+                kinematics="authors",
+                collision_rewind=AUTHORS_REWIND_STEPS,
+            )
+        },
+        "Routes": {**authors_variants["v2"], "train_distribution": "routes"},
+    }
+    specs.extend(
         EnvRegistration(
-            id="SafeNav/PolampLevel1AuthorsRewind-v0",
+            id=f"SafeNav/PolampLevel1Authors{name}-v0",
             entry_point="safenav_envs.polamp.env:PolampEnv",
             vector_entry_point="safenav_envs.polamp.vector:PolampVectorEnv",
             max_episode_steps=AUTHORS_MAX_EPISODE_STEPS,
-            kwargs={
-                "level": 1,
-                "dataset": "authors",
-                "config": authors_config(
-                    AUTHORS_MIN_GOAL_SPEED,
-                    kinematics="authors",
-                    collision_rewind=AUTHORS_REWIND_STEPS,
-                ),
-            },
+            kwargs={"level": 1, "dataset": "authors", **extra},
         )
-    )
-    # v2's car, rules and validation tasks, trained on start/goal pairs drawn along the routes
-    specs.append(
-        EnvRegistration(
-            id="SafeNav/PolampLevel1AuthorsRoutes-v0",
-            entry_point="safenav_envs.polamp.env:PolampEnv",
-            vector_entry_point="safenav_envs.polamp.vector:PolampVectorEnv",
-            max_episode_steps=AUTHORS_MAX_EPISODE_STEPS,
-            kwargs={
-                "level": 1,
-                "dataset": "authors",
-                "train_distribution": "routes",
-                **authors_variants["v2"],
-            },
-        )
+        for name, extra in v2_variants.items()
     )
     return specs
 

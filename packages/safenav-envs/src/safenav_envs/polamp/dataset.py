@@ -325,6 +325,35 @@ def pose_collides(
     return rectangles_collide(centers, c, s, half, rects)
 
 
+def _keep_clear(
+    out: list[PolampTask],
+    n: int,
+    pattern_index: int,
+    start: NDArray[np.float64],
+    goal: NDArray[np.float64],
+    route: NDArray[np.float64],
+    ok: NDArray[np.bool_],
+    spec: LevelSpec,
+    world: PolampMap,
+    vehicle: VehicleConfig,
+    rects: RectangleArrays,
+) -> None:
+    """Append to ``out`` (up to ``n``) the candidates that are ``ok`` and whose start and goal
+    poses clear the level's margin, in order."""
+    m = spec.clearance_margin
+    ok = ok & ~pose_collides(start, world, vehicle, m, rects)
+    ok &= ~pose_collides(goal, world, vehicle, m, rects)
+    for i in np.flatnonzero(ok)[: n - len(out)]:
+        out.append(
+            PolampTask(
+                start=(start[i, 0], start[i, 1], start[i, 2]),
+                goal=(goal[i, 0], goal[i, 1], goal[i, 2]),
+                pattern=pattern_index,
+                route_length=float(route[i]),
+            )
+        )
+
+
 def _sample_pattern(
     spec: LevelSpec,
     pattern_index: int,
@@ -369,18 +398,7 @@ def _sample_pattern(
         goal = np.column_stack([goal_xy, math.atan2(u[-1, 1], u[-1, 0]) + dhead[:, 1]])
         dist = np.linalg.norm(goal_xy - start_xy, axis=1)
         ok &= (dist >= lo) & (dist <= hi)
-        m = spec.clearance_margin
-        ok &= ~pose_collides(start, world, vehicle, m, rects)
-        ok &= ~pose_collides(goal, world, vehicle, m, rects)
-        for i in np.flatnonzero(ok)[: n - len(out)]:
-            out.append(
-                PolampTask(
-                    start=(start[i, 0], start[i, 1], start[i, 2]),
-                    goal=(goal[i, 0], goal[i, 1], goal[i, 2]),
-                    pattern=pattern_index,
-                    route_length=float(route[i]),
-                )
-            )
+        _keep_clear(out, n, pattern_index, start, goal, route, ok, spec, world, vehicle, rects)
         if len(out) == n:
             return out
     raise ValueError(
@@ -515,18 +533,8 @@ def _sample_route(
         start, goal = poses
         dist = np.linalg.norm(goal[:, :2] - start[:, :2], axis=1)
         ok = (dist >= min_distance) & (dist <= spec.distance[1])
-        m = spec.clearance_margin
-        ok &= ~pose_collides(start, world, vehicle, m, rects)
-        ok &= ~pose_collides(goal, world, vehicle, m, rects)
-        for i in np.flatnonzero(ok)[: n - len(out)]:
-            out.append(
-                PolampTask(
-                    start=(start[i, 0], start[i, 1], start[i, 2]),
-                    goal=(goal[i, 0], goal[i, 1], goal[i, 2]),
-                    pattern=pattern_index,
-                    route_length=float(arcs[i, 1] - arcs[i, 0]),
-                )
-            )
+        route = arcs[:, 1] - arcs[:, 0]
+        _keep_clear(out, n, pattern_index, start, goal, route, ok, spec, world, vehicle, rects)
         if len(out) == n:
             return out
     raise ValueError(
