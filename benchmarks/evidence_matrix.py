@@ -9,7 +9,10 @@ cost ``c``, ``+λepoch<lr>``: the per-epoch λ rule with that learning rate, ``+
 capped at ``x``, ``+ψL``: subgoals priced by the Lagrangian value V − λ·V_c, ``+H<h>``: SPEIS'
 entropy floor with target entropy ``h``, ``+M<k>``: a k-component mixture subgoal policy,
 ``+Qc<agg>``: the
-cost heads' aggregation, ``+d<d>`` / ``+λ0=<x>``: a non-default cost limit / initial λ).
+cost heads' aggregation, ``+d<d>`` / ``+λ0=<x>``: a non-default cost limit / initial λ,
+``+w<a>x<b>``: hidden widths other than 128 128, ``+ls<n>`` / ``+hold<k>``: a non-default
+warm-up length / warm-up actions held k steps). Two runs with the same env, label and seed are
+an error (their ``eval.csv`` copies would overwrite each other).
 Writes, under ``--out``:
 
 * ``<env>.png``: evaluation SR and CR (and λ, for runs that log it) against env steps, one colour
@@ -109,6 +112,14 @@ def load_run(folder: Path) -> Run:
     cc = meta.get("trainer_overrides", {}).get("collision_cost")
     if cc is not None:
         label += f"+cc{cc:g}"
+    widths = [int(w) for w in config.get("hidden_sizes", (128, 128))]
+    if widths != [128, 128]:  # the width every evidence run uses unless stated
+        label += "+w" + "x".join(str(w) for w in widths)
+    overrides = meta.get("trainer_overrides", {})
+    if overrides.get("learning_starts", 5000) != 5000:
+        label += f"+ls{overrides['learning_starts']:g}"
+    if overrides.get("warmup_action_hold", 1) != 1:
+        label += f"+hold{overrides['warmup_action_hold']}"
     match = re.search(r"__seed(\d+)__", folder.name)
     if match is None:
         raise SystemExit(f"{folder}: run folder name has no __seed<k>__ part")
@@ -329,11 +340,18 @@ def main() -> None:
     runs = [load_run(f) for f in args.runs]
     args.out.mkdir(parents=True, exist_ok=True)
     by_env: dict[str, list[Run]] = defaultdict(list)
+    copies: dict[str, Path] = {}
     for r in runs:
         by_env[r.env].append(r)
         slug = r.env.replace("/", "-")
         if r.eval_rows:
             name = f"{slug}__{_file_safe(r.label)}__seed{r.seed}_eval.csv"
+            if name in copies:  # one copy would overwrite the other
+                raise SystemExit(
+                    f"{copies[name]} and {r.folder} have the same env, label and seed ({name}); "
+                    "pass one of them"
+                )
+            copies[name] = r.folder
             shutil.copyfile(r.folder / "eval.csv", args.out / name)
     for env, env_runs in sorted(by_env.items()):
         path = args.out / f"{env.replace('/', '-')}.png"

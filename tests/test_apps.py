@@ -622,3 +622,36 @@ def test_polamp_task_stats() -> None:
     assert stats["turns_starting_in_crossing"] == pytest.approx(0.5)
     assert stats["distance_q1"] <= stats["distance_median"] <= stats["distance_q3"]
     assert "67% turns" in module.describe("x", stats)
+
+
+def test_evidence_matrix_labels_and_refuses_overwriting_copies(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Width, warm-up length and hold are part of a run's label; two runs that would share an
+    eval.csv copy are an error that names both folders."""
+    module = _load_benchmark("evidence_matrix")
+    rows = "global_step,eval/success_rate,eval/collision_rate\n10000,0.2,0.0\n"
+
+    def fake_run(name: str, hidden: list[int], overrides: dict[str, object]) -> Path:
+        folder = tmp_path / "runs" / f"SafeNav-PolampLevel1Authors-v2__sac__seed0__{name}"
+        folder.mkdir(parents=True)
+        meta = {
+            "algo": "sac",
+            "env": "SafeNav/PolampLevel1Authors-v2",
+            "learner": {"config": {"hidden_sizes": hidden}},
+            "trainer_overrides": overrides,
+            "command": "x",
+        }
+        (folder / "app.json").write_text(json.dumps(meta))
+        (folder / "eval.csv").write_text(rows)
+        return folder
+
+    a = fake_run("a", [256, 256], {"learning_starts": 20000, "warmup_action_hold": 10})
+    assert module.load_run(a).label == "sac+w256x256+ls20000+hold10"
+    b = fake_run("b", [128, 128], {})
+    c = fake_run("c", [128, 128], {})
+    assert module.load_run(b).label == "sac"
+    out = tmp_path / "out"
+    monkeypatch.setattr(sys, "argv", ["evidence_matrix", str(b), str(c), "--out", str(out)])
+    with pytest.raises(SystemExit, match="have the same env, label and seed"):
+        module.main()
