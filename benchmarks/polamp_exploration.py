@@ -120,7 +120,10 @@ def main(argv: Sequence[str] | None = None) -> None:
         parser.error(f"--episodes must be >= 1, got {args.episodes}")
     if args.hold < 1:
         parser.error(f"--hold must be >= 1, got {args.hold}")
-    env = gym.make(args.env)
+    try:
+        env = gym.make(args.env)
+    except gym.error.Error as err:
+        parser.error(f"--env {args.env}: {err}")
     if not hasattr(env.unwrapped, "sim"):
         parser.error(f"--env {args.env} is not a POLAMP env")
     print(f"{args.env}: {args.episodes} random-action episodes per kind, hold {args.hold} steps")

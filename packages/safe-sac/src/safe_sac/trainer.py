@@ -81,8 +81,8 @@ class TrainerConfig:
     updates_per_step: float = 1.0
     """Update-to-data ratio: gradient updates per env step once learning has started."""
     warmup_action_hold: int = 1
-    """Each env holds a warm-up random action for this many env steps before it draws the next
-    (1: a new uniform draw every step). A car steered by its steering *rate* (the authors' POLAMP
+    """The warm-up's uniform random actions are drawn anew every this many vector steps, for all
+    envs at once, and held in between, across episode ends too (1: a new draw every step). A car steered by its steering *rate* (the authors' POLAMP
     car) hardly turns under a new draw every step: ``benchmarks/polamp_exploration.py``."""
     buffer_capacity: int = 500_000
     """Replay capacity in stored observations (authors: 5e5)."""
@@ -413,8 +413,7 @@ class OffPolicyTrainer:
         n = self.n_envs
         state, goal = self.layout.split(self._obs)
         if self.env_steps < self.config.learning_starts:
-            hold = int(self.config.warmup_action_hold)
-            if hold == 1 or self._warm_action is None or self._warm_step % hold == 0:
+            if self._warm_action is None or self._warm_step % self.config.warmup_action_hold == 0:
                 self._warm_action = self.action_rng.uniform(
                     -1.0, 1.0, (n, self.dims.action_dim)
                 ).astype(np.float32)

@@ -60,8 +60,8 @@ __all__ = [
     "PolampEnv",
     "PolampSetup",
     "TaskLike",
+    "ends_episode",
     "resolve_setup",
-    "terminated",
 ]
 
 TRAIN_DISTRIBUTIONS = ("tasks", "routes")
@@ -200,7 +200,7 @@ def check_tasks(
             )
 
 
-def terminated(
+def ends_episode(
     sim: PolampSimulator,
     rewind: int | None,
     achieved_goal: ArrayLike,
@@ -337,7 +337,7 @@ class PolampEnv(gym.Env[dict[str, NDArray[np.float32]], NDArray[np.float32]]):
     ) -> Any:
         """Success (within tolerance) or collision (unless collisions rewind,
         ``TaskConfig.collision_rewind``); batched over leading axes, pure."""
-        return terminated(self.sim, self._rewind, achieved_goal, desired_goal, info)
+        return ends_episode(self.sim, self._rewind, achieved_goal, desired_goal, info)
 
     def compute_reward(self, achieved_goal: ArrayLike, desired_goal: ArrayLike, info: Any) -> Any:
         """Sparse reward −1 / 0 on success / −100 on collision; batched over leading axes, pure."""

@@ -28,7 +28,7 @@ from numpy.typing import ArrayLike, NDArray
 from safenav_envs.core import info_field, sparse_reward
 from safenav_envs.polamp.config import PolampConfig
 from safenav_envs.polamp.dataset import PolampTask, default_max_episode_steps
-from safenav_envs.polamp.env import MapLike, TaskLike, check_action, resolve_setup, terminated
+from safenav_envs.polamp.env import MapLike, TaskLike, check_action, ends_episode, resolve_setup
 
 __all__ = ["PolampVectorEnv"]
 
@@ -110,7 +110,7 @@ class PolampVectorEnv(VectorEnv[dict[str, NDArray[np.float32]], NDArray[np.float
         self, achieved_goal: ArrayLike, desired_goal: ArrayLike, info: Any
     ) -> Any:
         """As :meth:`PolampEnv.compute_terminated`."""
-        return terminated(self.sim, self._rewind, achieved_goal, desired_goal, info)
+        return ends_episode(self.sim, self._rewind, achieved_goal, desired_goal, info)
 
     def compute_reward(self, achieved_goal: ArrayLike, desired_goal: ArrayLike, info: Any) -> Any:
         """As :meth:`PolampEnv.compute_reward`."""
@@ -181,8 +181,9 @@ class PolampVectorEnv(VectorEnv[dict[str, NDArray[np.float32]], NDArray[np.float
         self._goal_vec[rows] = self._train_goal_vecs[picks]
         self._elapsed[rows] = 0
         self._needs_reset[rows] = False
-        self._path[rows, 0] = self._state[rows]
-        self._path_len[rows] = 1
+        if self._rewind is not None:
+            self._path[rows, 0] = self._state[rows]
+            self._path_len[rows] = 1
         for i, p in zip(rows, picks, strict=True):
             self._tasks[i] = self.setup.train[p]
 
