@@ -33,7 +33,9 @@ def test_zero_action_at_rest_stays_at_rest(
     for _ in range(n):
         state = SIM.step(state, np.zeros((1, 2)))
     np.testing.assert_array_equal(state[0, [0, 1, 3, 4]], [pose[0], pose[1], 0.0, steer])
-    assert state[0, 2] == pytest.approx(math.remainder(pose[2], 2 * math.pi), abs=1e-12)
+    # the heading is unchanged up to the wrap into [−π, π) (π itself comes back as −π)
+    assert math.remainder(state[0, 2] - pose[2], 2 * math.pi) == pytest.approx(0.0, abs=1e-12)
+    assert -math.pi <= state[0, 2] < math.pi
 
 
 @given(state=states, seq=st.lists(actions, min_size=1, max_size=40))
