@@ -130,7 +130,9 @@ def test_authors_kinematics_matches_their_equations(
     np.testing.assert_allclose(got[:2], expected[:2], atol=1e-12)
     assert math.remainder(got[2] - expected[2], 2 * math.pi) == pytest.approx(0, abs=1e-12)
     np.testing.assert_allclose(got[3:], [v1, g1], atol=1e-12)
-    if v1 > 0 and abs(g1) > 1e-3:  # the rear axle slips off its heading, unlike the bicycle
+    # the rear axle slips off its heading, unlike the bicycle (checked on a step long enough for
+    # its direction to survive rounding: a near-zero speed at y = 1 leaves only noise in y − 1)
+    if v1 * A_VEH.dt > 1e-6 and abs(g1) > 1e-3:
         course = math.atan2(got[1] - y, got[0] - x)
         assert math.remainder(course - th - g1, 2 * math.pi) == pytest.approx(0, abs=1e-9)
 
