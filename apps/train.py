@@ -124,6 +124,9 @@ class Args:
     warmup_action_hold: int = 1
     """Hold each warm-up random action this many env steps (1: a new draw every step; > 1 lets
     a steering-rate car turn while exploring, see benchmarks/polamp_exploration.py)."""
+    exploration_noise_beta: float = 0.0
+    """Colour of the policy's exploration noise after the warm-up: 0 white (standard SAC), 1 pink,
+    2 red; one (1/f)^beta sequence per env and episode (safe_sac.noise, colored-noise SAC)."""
     updates_per_step: float = 0.5
     """Gradient updates per env step after learning_starts."""
     eval_interval: int = 10_000
@@ -238,6 +241,7 @@ def run(args: Args, print_fn: Any = print) -> TrainOutcome:
         trainer_overrides = {
             "learning_starts": args.learning_starts,
             "warmup_action_hold": args.warmup_action_hold,
+            "exploration_noise_beta": args.exploration_noise_beta,
             "collision_cost": args.collision_cost,
             "updates_per_step": args.updates_per_step,
             "eval_interval": args.eval_interval,

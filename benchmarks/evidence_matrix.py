@@ -120,6 +120,9 @@ def load_run(folder: Path) -> Run:
         label += f"+ls{overrides['learning_starts']:g}"
     if overrides.get("warmup_action_hold", 1) != 1:
         label += f"+hold{overrides['warmup_action_hold']}"
+    beta = overrides.get("exploration_noise_beta", 0.0)
+    if beta:  # colored exploration noise (1 pink, 2 red)
+        label += f"+beta{beta:g}"
     match = re.search(r"__seed(\d+)__", folder.name)
     if match is None:
         raise SystemExit(f"{folder}: run folder name has no __seed<k>__ part")

@@ -6,12 +6,13 @@ The car of the authors' level 1 is steered by the steering *rate* (±15°/s, so 
 angle per 0.1 s step). The trainer's warm-up actions (``learning_starts``) and SAC's sampling
 noise are drawn independently at every step ("white"), so the wheel angle only random-walks.
 This script drives ``--episodes`` train tasks of ``--env`` (drawn by its ``reset``) with random
-actions of three kinds, all with the spread of U(−1, 1) per component:
+actions of four kinds, all with the spread of U(−1, 1) per component:
 
 * ``white``: U(−1, 1)² at every step (what the trainer's warm-up does);
 * ``held``: one U(−1, 1)² action held for ``--hold`` steps, then a new one;
-* ``pink``: 1/f ("pink") Gaussian noise along the episode, scaled to U(−1, 1)'s standard
-  deviation and clipped to [−1, 1].
+* ``pink`` and ``red``: (1/f)^β Gaussian noise along the episode (β 1 and 2, the generator of
+  the trainer's ``--exploration-noise-beta``), scaled to U(−1, 1)'s standard deviation and
+  clipped to [−1, 1].
 
 It prints, per kind, the median largest |wheel angle| (°), the median largest heading change from
 the start (°), the share of episodes that turn by more than 45° (as far as a turn task asks), the
@@ -28,6 +29,7 @@ import gymnasium as gym
 import numpy as np
 
 import safenav_envs  # noqa: F401  (registers the ids)
+from safe_sac.noise import powerlaw_noise
 
 UNIFORM_STD = 1.0 / math.sqrt(3.0)
 """Standard deviation of U(−1, 1)."""
@@ -43,22 +45,23 @@ def held(rng: np.random.Generator, steps: int, hold: int) -> np.ndarray:
     return np.repeat(draws, hold, axis=0)[:steps]
 
 
-def pink(rng: np.random.Generator, steps: int, hold: int) -> np.ndarray:
-    """1/f Gaussian noise per component (power ∝ 1/f, the DC term dropped), unit-U(−1,1) spread."""
-    spectrum = np.fft.rfft(rng.standard_normal((2, steps)), axis=1)
-    freqs = np.fft.rfftfreq(steps)
-    scale = np.zeros_like(freqs)
-    scale[1:] = 1.0 / np.sqrt(freqs[1:])
-    noise = np.fft.irfft(spectrum * scale, n=steps, axis=1)
-    noise /= noise.std(axis=1, keepdims=True)
-    out: np.ndarray = np.clip(noise.T * UNIFORM_STD, -1.0, 1.0)
-    return out
+def colored(beta: float) -> Callable[[np.random.Generator, int, int], np.ndarray]:
+    """(1/f)^β Gaussian noise per component (the trainer's ``exploration_noise_beta`` generator),
+    scaled to U(−1, 1)'s standard deviation and clipped to [−1, 1]."""
+
+    def draw(rng: np.random.Generator, steps: int, hold: int) -> np.ndarray:
+        noise = powerlaw_noise(beta, (2, steps), rng)
+        out: np.ndarray = np.clip(noise.T * UNIFORM_STD, -1.0, 1.0)
+        return out
+
+    return draw
 
 
 KINDS: dict[str, Callable[[np.random.Generator, int, int], np.ndarray]] = {
     "white": white,
     "held": held,
-    "pink": pink,
+    "pink": colored(1.0),
+    "red": colored(2.0),
 }
 
 

@@ -242,6 +242,33 @@ def test_train_with_goal_frame_features(tmp_path: Path) -> None:
     assert config.goal_frame is not None and config.goal_frame.xy == (0, 1)
 
 
+def test_train_with_pink_exploration_noise_records_it_and_resumes(tmp_path: Path) -> None:
+    args = train.Args(
+        out=str(tmp_path), exploration_noise_beta=1.0, **{**TINY, "total_env_steps": 500}
+    )
+    outcome = train.run(args, print_fn=lambda *_: None)
+    meta = json.loads((outcome.run_dir / "app.json").read_text())
+    assert meta["trainer_overrides"]["exploration_noise_beta"] == 1.0
+    config = json.loads((outcome.run_dir / "config.json").read_text())
+    assert config["trainer"]["exploration_noise_beta"] == 1.0
+    resumed = train.run(
+        train.Args(resume=str(outcome.run_dir), total_env_steps=700, progress_bar=False),
+        print_fn=lambda *_: None,
+    )
+    assert resumed.run_dir == outcome.run_dir
+    assert (
+        json.loads((outcome.run_dir / "config.json").read_text())["trainer"][
+            "exploration_noise_beta"
+        ]
+        == 1.0
+    )
+    with pytest.raises(ValueError, match="exploration_noise_beta must be finite and >= 0, got -1"):
+        train.run(
+            train.Args(out=str(tmp_path), exploration_noise_beta=-1.0, **TINY),
+            print_fn=lambda *_: None,
+        )
+
+
 def test_runs_started_in_the_same_second_get_their_own_folders(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
@@ -581,8 +608,8 @@ def test_discounted_returns() -> None:
 
 
 def test_exploration_noise_kinds() -> None:
-    """Every kind has U(−1, 1)'s range; held repeats its draw; pink and held are correlated from
-    step to step, white is not; a short run prints one line per kind."""
+    """Every kind has U(−1, 1)'s range; held repeats its draw; pink, red and held are correlated
+    from step to step (red the most), white is not; a short run prints one line per kind."""
     module = _load_benchmark("polamp_exploration")
     rng = np.random.default_rng(0)
     for kind, make in module.KINDS.items():
@@ -596,8 +623,10 @@ def test_exploration_noise_kinds() -> None:
 
     long = 4000
     assert abs(lag1(module.white(rng, long, 1))) < 0.1
-    assert lag1(module.pink(rng, long, 1)) > 0.5 and lag1(module.held(rng, long, 10)) > 0.5
-    assert module.pink(rng, long, 1).std() == pytest.approx(module.UNIFORM_STD, rel=0.15)
+    pink, red = module.KINDS["pink"], module.KINDS["red"]
+    assert lag1(pink(rng, long, 1)) > 0.5 and lag1(module.held(rng, long, 10)) > 0.5
+    assert lag1(red(rng, long, 1)) > lag1(pink(rng, long, 1))
+    assert pink(rng, long, 1).std() == pytest.approx(module.UNIFORM_STD, rel=0.15)
     env = module.gym.make("SafeNav/PolampLevel1Authors-v2")
     stats = module.explore(env, "held", 2, 10, 0)
     assert 0.0 <= stats["turn_share"] <= 1.0 and 1.0 <= stats["mean_length"] <= 250.0
@@ -646,8 +675,12 @@ def test_evidence_matrix_labels_and_refuses_overwriting_copies(
         (folder / "eval.csv").write_text(rows)
         return folder
 
-    a = fake_run("a", [256, 256], {"learning_starts": 20000, "warmup_action_hold": 10})
-    assert module.load_run(a).label == "sac+w256x256+ls20000+hold10"
+    a = fake_run(
+        "a",
+        [256, 256],
+        {"learning_starts": 20000, "warmup_action_hold": 10, "exploration_noise_beta": 1.0},
+    )
+    assert module.load_run(a).label == "sac+w256x256+ls20000+hold10+beta1"
     b = fake_run("b", [128, 128], {})
     c = fake_run("c", [128, 128], {})
     assert module.load_run(b).label == "sac"

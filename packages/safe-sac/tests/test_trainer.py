@@ -176,9 +176,14 @@ class KilledError(Exception):
     pass
 
 
-def test_killed_run_resumes_exactly(tmp_path: Path, deterministic: None) -> None:
+@pytest.mark.parametrize("beta", [0.0, 1.0])
+def test_killed_run_resumes_exactly(tmp_path: Path, deterministic: None, beta: float) -> None:
     kw: dict[str, Any] = dict(
-        total_env_steps=600, learning_starts=60, checkpoint_interval=150, eval_interval=100
+        total_env_steps=600,
+        learning_starts=60,
+        checkpoint_interval=150,
+        eval_interval=100,
+        exploration_noise_beta=beta,
     )
     full = OffPolicyTrainer(
         counting_vec(2), sac_lag, config(tmp_path, run_name="full", **kw), eval_env=CountingEnv()
@@ -311,3 +316,52 @@ def test_warmup_actions_are_held_for_warmup_action_hold_steps(tmp_path: Path, ho
             assert not np.array_equal(a[start], a[start + hold])
     with pytest.raises(ValueError, match="warmup_action_hold must be >= 1, got 0"):
         config(tmp_path, warmup_action_hold=0)
+
+
+def test_colored_exploration_noise_is_one_sequence_per_episode(tmp_path: Path) -> None:
+    envs = counting_vec(2)
+    cfg = config(
+        tmp_path,
+        total_env_steps=2400,
+        learning_starts=24,
+        exploration_noise_beta=2.0,
+        eval_interval=0,
+    )
+    trainer = OffPolicyTrainer(envs, sac, cfg)
+    calls: list[tuple[np.ndarray, np.ndarray | None]] = []
+    act = trainer.learner.act
+
+    def recording_act(obs: Any, goal: Any, deterministic: bool = False, noise: Any = None) -> Any:
+        if not deterministic:
+            calls.append((trainer._ep_len.copy(), None if noise is None else noise.copy()))
+        return act(obs, goal, deterministic=deterministic, noise=noise)
+
+    trainer.learner.act = recording_act  # type: ignore[method-assign]
+    trainer.train()
+    assert len(calls) > 1000 and all(noise is not None for _, noise in calls)
+    # per env, consecutive steps of one episode are correlated (white noise: about 0)
+    pairs = [
+        (calls[j][1][i], calls[j + 1][1][i])  # type: ignore[index]
+        for j in range(len(calls) - 1)
+        for i in range(2)
+        if calls[j + 1][0][i] == calls[j][0][i] + 1
+    ]
+    now, nxt = (np.concatenate(p) for p in zip(*pairs, strict=True))
+    assert np.corrcoef(now, nxt)[0, 1] > 0.5
+    # a new episode starts a new, independent sequence
+    starts = [
+        (calls[j][1][i], calls[j + 1][1][i])  # type: ignore[index]
+        for j in range(len(calls) - 1)
+        for i in range(2)
+        if calls[j + 1][0][i] == 0 and calls[j][0][i] > 0
+    ]
+    last, first = (np.concatenate(p) for p in zip(*starts, strict=True))
+    assert len(starts) > 100 and abs(np.corrcoef(last, first)[0, 1]) < 0.25
+    with pytest.raises(
+        ValueError, match="exploration_noise_beta must be finite and >= 0, got -0.5"
+    ):
+        config(tmp_path, exploration_noise_beta=-0.5)
+    with pytest.raises(
+        ValueError, match="exploration_noise_beta must be finite and >= 0, got True"
+    ):
+        config(tmp_path, exploration_noise_beta=True)

@@ -114,8 +114,18 @@ class Learner(Protocol):
 
     batch_request: BatchRequest
 
-    def act(self, obs: np.ndarray, goal: np.ndarray, deterministic: bool = False) -> np.ndarray:
-        """Actions (n, action_dim) in [-1, 1] for obs (n, obs_dim) and goal (n, goal_dim)."""
+    def act(
+        self,
+        obs: np.ndarray,
+        goal: np.ndarray,
+        deterministic: bool = False,
+        noise: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """Actions (n, action_dim) in [-1, 1] for obs (n, obs_dim) and goal (n, goal_dim).
+
+        ``noise`` (n, action_dim), if given, is the standard normal exploration noise to use
+        instead of the learner's own draws (the trainer passes it only with
+        ``TrainerConfig.exploration_noise_beta`` > 0)."""
         ...
 
     def update(self, batch: TrainBatch) -> dict[str, float]:

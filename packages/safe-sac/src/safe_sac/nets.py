@@ -119,15 +119,29 @@ class SquashedGaussianActor(nn.Module):
         return torch.tanh(u), squashed_log_prob(u, eps, log_std)
 
     def sample(
-        self, x: Tensor, *, deterministic: bool = False, generator: torch.Generator | None = None
+        self,
+        x: Tensor,
+        *,
+        deterministic: bool = False,
+        generator: torch.Generator | None = None,
+        noise: Tensor | None = None,
     ) -> Tensor:
         """An action only (no log-probability): the cheap path for acting in the env.
 
-        Consumes the generator exactly like :meth:`forward` (one normal draw per action entry)."""
+        Consumes the generator exactly like :meth:`forward` (one normal draw per action entry),
+        unless ``noise`` (B, action_dim) gives the standard normal ε of tanh(μ + σ ε) itself
+        (e.g. colored noise, :mod:`safe_sac.noise`); then the generator is not used."""
         mean, log_std = self.distribution_params(x)
         if deterministic:
             return torch.tanh(mean)
-        eps = torch.randn(mean.shape, generator=generator, dtype=mean.dtype, device=mean.device)
+        if noise is None:
+            eps = torch.randn(mean.shape, generator=generator, dtype=mean.dtype, device=mean.device)
+        else:
+            if noise.shape != mean.shape:
+                raise ValueError(
+                    f"noise must have shape {tuple(mean.shape)}, got {tuple(noise.shape)}"
+                )
+            eps = noise.to(dtype=mean.dtype, device=mean.device)
         return torch.tanh(mean + log_std.exp() * eps)
 
     def log_prob(self, x: Tensor, action: Tensor, *, eps: float = 1e-6) -> Tensor:

@@ -405,10 +405,21 @@ class SAC:
         return torch.as_tensor(np.concatenate((o, g), axis=1), device=self.device)
 
     @torch.inference_mode()
-    def act(self, obs: np.ndarray, goal: np.ndarray, deterministic: bool = False) -> np.ndarray:
-        """Actions (n, action_dim) in [-1, 1]; stochastic ones use the learner's own generator."""
+    def act(
+        self,
+        obs: np.ndarray,
+        goal: np.ndarray,
+        deterministic: bool = False,
+        noise: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """Actions (n, action_dim) in [-1, 1]; stochastic ones use the learner's own generator,
+        or the given standard normal ``noise`` (n, action_dim) as the ε of tanh(μ + σ ε)."""
+        eps = None if noise is None else torch.as_tensor(np.asarray(noise, np.float32))
         action = self.nets.actor.sample(
-            self._inputs(obs, goal), deterministic=deterministic, generator=self.generator
+            self._inputs(obs, goal),
+            deterministic=deterministic,
+            generator=self.generator,
+            noise=eps,
         )
         out: np.ndarray = action.cpu().numpy()
         return out

@@ -9,7 +9,8 @@ DISABLED (done envs are reset with ``reset_mask``). Episodes are staged per env 
 whole with ``buffer.add_episode``.
 
 Seeding: ``TrainerConfig.seed`` alone fixes env resets, warm-up actions, buffer sampling and the
-learner's init and policy noise (``make_learner(dims, seed)``).
+learner's init and policy noise (``make_learner(dims, seed)``); colored exploration noise
+(``exploration_noise_beta``) is drawn from the warm-up's action RNG.
 
 Checkpoints (every ``checkpoint_interval`` env steps) hold the learner (weights, optimizers, λ,
 its RNG), the buffer (goal-her's npz), the trainer's RNG states, counters, unfinished log windows
@@ -42,6 +43,7 @@ from goal_her import HerReplayBuffer, RelabelFractions
 from safe_sac.checkpoint import numpy_rng_state, set_numpy_rng_state
 from safe_sac.evaluation import ActionScaler, EvalResult, ObsLayout, evaluate
 from safe_sac.learner import EnvDims, Learner, TrainBatch
+from safe_sac.noise import EpisodeNoise
 from safe_sac.runlog import RunLogger
 
 MakeLearner = Callable[[EnvDims, int], Learner]
@@ -84,6 +86,12 @@ class TrainerConfig:
     """The warm-up's uniform random actions are drawn anew every this many vector steps, for all
     envs at once, and held in between, across episode ends too (1: a new draw every step). A car steered by its steering *rate* (the authors' POLAMP
     car) hardly turns under a new draw every step: ``benchmarks/polamp_exploration.py``."""
+    exploration_noise_beta: float = 0.0
+    """Colour of the policy's exploration noise after the warm-up: the ε of a = tanh(μ + σ ε) is
+    one Gaussian (1/f)^β sequence per env and episode (:mod:`safe_sac.noise`, colored-noise SAC,
+    Eberhard et al. 2023). 0: a new independent draw every step from the learner's own
+    generator (standard SAC); 1: pink noise; 2: red (Brownian) noise. The sequences are drawn
+    from the trainer's action RNG."""
     buffer_capacity: int = 500_000
     """Replay capacity in stored observations (authors: 5e5)."""
     her_fractions: tuple[float, float, float] = (0.2, 0.4, 0.4)
@@ -137,6 +145,11 @@ class TrainerConfig:
         for name in ("learning_starts", "eval_interval", "checkpoint_interval"):
             if int(getattr(self, name)) < 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
+        beta = self.exploration_noise_beta
+        if isinstance(beta, bool) or not (
+            isinstance(beta, int | float) and math.isfinite(beta) and beta >= 0.0
+        ):
+            raise ValueError(f"exploration_noise_beta must be finite and >= 0, got {beta!r}")
         if not (self.updates_per_step >= 0.0 and math.isfinite(self.updates_per_step)):
             raise ValueError(
                 f"updates_per_step must be finite and >= 0, got {self.updates_per_step!r}"
@@ -331,6 +344,11 @@ class OffPolicyTrainer:
         self._pending_reset = np.zeros(n, bool)
         self._warm_action: np.ndarray | None = None  # the held warm-up actions
         self._warm_step = 0  # vector steps of warm-up so far
+        self._noise = (
+            EpisodeNoise(config.exploration_noise_beta, n, self.dims.action_dim, T)
+            if config.exploration_noise_beta > 0.0
+            else None
+        )
         self._obs: Any = None
 
     # ------------------------------------------------------------------ construction helpers
@@ -380,6 +398,8 @@ class OffPolicyTrainer:
         self._ep_goal[which] = goal[which]
         self._ep_len[which] = 0
         self._ep_success[which] = False
+        if self._noise is not None:
+            self._noise.restart(which)
 
     def _reset_all(self) -> None:
         obs, _ = self.envs.reset(seed=derived_seed(self.config.seed, self.reset_index))
@@ -419,8 +439,15 @@ class OffPolicyTrainer:
                 ).astype(np.float32)
             self._warm_step += 1
             action = self._warm_action
-        else:
+        elif self._noise is None:
             action = np.asarray(self.learner.act(state, goal, deterministic=False), np.float32)
+        else:
+            # (an episode past the limit is reported by the check below, not by the noise)
+            steps = np.minimum(self._ep_len, self.max_episode_steps - 1)
+            eps = self._noise.sample(steps, self.action_rng)
+            action = np.asarray(
+                self.learner.act(state, goal, deterministic=False, noise=eps), np.float32
+            )
         next_obs, reward, terminated, truncated, info = self.envs.step(self.scaler.to_env(action))
         reward = np.asarray(reward, np.float32).reshape(n)
         terminated = np.asarray(terminated, bool).reshape(n)
