@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.util
 import json
 import math
@@ -13,6 +14,7 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 import pytest
 
@@ -594,6 +596,88 @@ def test_polamp_driving_diagnosis(
     monkeypatch.setattr(sys, "argv", [*argv[:2], "--steps", "0"])
     with pytest.raises(SystemExit, match="--steps must be >= 1, got 0"):
         module.main()
+
+
+def test_polamp_replay_and_exploration_noise_diagnoses(
+    trained, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:  # type: ignore[no-untyped-def]
+    """The replay diagnosis counts every stored episode once (its parts add up to the whole);
+    the noise diagnosis drives each turn task once per colour; bad input is a one-line exit."""
+    replay = _load_benchmark("diagnose_replay_turns")
+    noise = _load_benchmark("diagnose_exploration_noise")
+    tiny = {**TINY, "env": "SafeNav/PolampLevel1Authors-v1", "total_env_steps": 400}
+    outcome = train.run(train.Args(out=str(tmp_path), **tiny), print_fn=lambda *_: None)
+    monkeypatch.setattr(
+        sys, "argv", ["diagnose_replay_turns", str(outcome.run_dir), "--chunks", "2"]
+    )
+    replay.main()
+    out = capsys.readouterr().out
+    table = [line.split(" | ") for line in out.splitlines() if re.match(r"\| (\d|all) ", line)]
+    assert [r[0] for r in table] == ["| 1", "| 2", "| all"], out
+    counts = np.array([[int(c.strip(" |")) for c in r[1:]] for r in table])
+    np.testing.assert_array_equal(counts[0] + counts[1], counts[2])
+    episodes, turns, reached, turned, straight, straight_reached = counts[2]
+    assert turned <= episodes
+    assert episodes == turns + straight and reached <= turns and straight_reached <= straight
+    assert re.search(rf": {episodes} stored episodes, \d+ transitions", out), out
+
+    argv = ["diagnose_exploration_noise", str(outcome.run_dir), "--max-tasks", "2"]
+    monkeypatch.setattr(sys, "argv", [*argv, "--repeats", "1", "--betas", "0", "1"])
+    noise.main()
+    out = capsys.readouterr().out
+    rows = [line for line in out.splitlines() if re.match(r"\| [\d.]+ \| ", line)]
+    assert [r.split(" | ")[1] for r in rows] == ["white", "pink"], out
+    assert all(r.split(" | ")[2] == "2" for r in rows)  # 2 tasks x 1 repeat
+    for bad, message in (
+        (["--repeats", "0"], "--repeats must be >= 1, got 0"),
+        (["--betas", "-1"], "--betas must be finite and >= 0, got -1.0"),
+    ):
+        monkeypatch.setattr(sys, "argv", [*argv, *bad])
+        with pytest.raises(SystemExit, match=message):
+            noise.main()
+    monkeypatch.setattr(
+        sys, "argv", ["diagnose_replay_turns", str(outcome.run_dir), "--chunks", "0"]
+    )
+    with pytest.raises(SystemExit, match="--chunks must be >= 1, got 0"):
+        replay.main()
+    sweep, _ = trained
+    for module, name in ((replay, "diagnose_replay_turns"), (noise, "diagnose_exploration_noise")):
+        monkeypatch.setattr(sys, "argv", [name, str(sweep.run_dir)])
+        with pytest.raises(SystemExit, match="not a POLAMP env"):
+            module.main()
+
+
+def test_replay_classification_of_a_made_up_turn() -> None:
+    """A turn task (goal heading 90° from the start) that never turns and ends at its goal."""
+    from goal_her import Episode
+
+    replay = _load_benchmark("diagnose_replay_turns")
+    env = gym.make("SafeNav/PolampLevel1Authors-v1")
+    env.reset(seed=0)
+    sim = env.unwrapped.sim
+    lidar = np.zeros((1, sim.config.lidar.n_beams))
+    poses = [(0.0, 0.0, 0.0, 1.0, 0.0), (1.0, 0.0, 0.3, 1.0, 0.0), (2.0, 0.0, 0.1, 1.0, 0.0)]
+    obs = np.concatenate([sim.observation(np.array([p]), lidar) for p in poses])
+    goal = sim.observation(np.array([(2.0, 0.0, np.pi / 2, 0.0, 0.0)]), lidar)[0]
+
+    def episode(terminated: bool, collision: bool) -> Episode:
+        return Episode(
+            obs=obs,
+            action=np.zeros((2, 2), np.float32),
+            reward=np.zeros(2, np.float32),
+            cost=np.zeros(2, np.float32),
+            terminated=np.array([False, terminated]),
+            truncated=np.array([False, not terminated]),
+            collision=np.array([collision, False]),
+            goal=goal,
+        )
+
+    assert replay.classify(episode(True, False), sim) == (True, True, False)
+    assert replay.classify(episode(True, True), sim) == (True, False, False)  # a collision
+    assert replay.classify(episode(False, False), sim) == (True, False, False)  # a timeout
+    turned = obs.copy()
+    turned[2] = sim.observation(np.array([(2.0, 0.0, 1.0, 1.0, 0.0)]), lidar)[0]  # 57° turned
+    assert replay.classify(dataclasses.replace(episode(True, False), obs=turned), sim)[2]
 
 
 def sweep_dir(trained) -> Path:  # type: ignore[no-untyped-def]

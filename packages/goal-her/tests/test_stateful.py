@@ -115,6 +115,17 @@ class BufferMachine(RuleBasedStateMachine):
                 MAX_STEPS + 1
             )
 
+    @invariant()
+    def episodes_reads_back_the_stored_episodes_in_order(self) -> None:
+        stored = self._stored()
+        read = list(self.buf.episodes())
+        assert len(read) == len(stored)
+        for got, ep in zip(read, stored, strict=True):
+            assert len(got) == len(ep["reward"])
+            for name in ("obs", "action", "reward", "cost", "terminated", "truncated", "collision"):
+                np.testing.assert_array_equal(getattr(got, name), ep[name], err_msg=name)
+            np.testing.assert_array_equal(got.goal, ep["desired_goal"])
+
     @precondition(lambda self: len(self.buf) > 0)
     @invariant()
     def samples_exist_in_the_model_and_relabel_correctly(self) -> None:

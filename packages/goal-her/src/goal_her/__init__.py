@@ -7,9 +7,17 @@ from goal_her.buffer import (
     Batch,
     ComputeReward,
     ComputeTerminated,
+    Episode,
     HerReplayBuffer,
     RelabelFractions,
 )
 
-__all__ = ["Batch", "ComputeReward", "ComputeTerminated", "HerReplayBuffer", "RelabelFractions"]
+__all__ = [
+    "Batch",
+    "ComputeReward",
+    "ComputeTerminated",
+    "Episode",
+    "HerReplayBuffer",
+    "RelabelFractions",
+]
 __version__ = "0.1.0"

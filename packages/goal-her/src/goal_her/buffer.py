@@ -22,7 +22,7 @@ from __future__ import annotations
 import json
 import zipfile
 from collections import deque
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
@@ -92,6 +92,31 @@ class RelabelFractions:
                 "RelabelFractions must sum to 1, got "
                 f"original={self.original} + random={self.random} + future={self.future} = {total}"
             )
+
+
+@dataclass(frozen=True)
+class Episode:
+    """One stored whole episode of T steps, as it was added (rewards and costs not relabelled)."""
+
+    obs: FloatArray
+    """(T + 1, obs_dim) observations s_0 … s_T."""
+    action: FloatArray
+    """(T, action_dim) actions."""
+    reward: FloatArray
+    """(T,) rewards for the episode's own goal."""
+    cost: FloatArray
+    """(T,) costs."""
+    terminated: BoolArray
+    """(T,) true terminal (only the last step can be)."""
+    truncated: BoolArray
+    """(T,) cut by a time limit (only the last step can be)."""
+    collision: BoolArray
+    """(T,) collision flags."""
+    goal: FloatArray
+    """(goal_dim,) the episode's desired goal (empty without goals)."""
+
+    def __len__(self) -> int:
+        return int(self.reward.shape[0])
 
 
 @dataclass(frozen=True)
@@ -262,6 +287,25 @@ class HerReplayBuffer:
         self._stage_collision = np.zeros((self.n_envs, steps), np.bool_)
         self._stage_goal = np.zeros((self.n_envs, self.goal_dim), np.float32)
         self._stage_len = np.zeros(self.n_envs, np.int64)  # steps staged so far (0 = no episode)
+
+    def episodes(self) -> Iterator[Episode]:
+        """The stored whole episodes, oldest first, as copies (for inspecting what was
+        collected, e.g. how many episodes reached their goal)."""
+        a = self.action_dim
+        for slot in list(self._live):
+            start, steps = int(self._ep_start[slot]), int(self._ep_len[slot])
+            rows = slice(start, start + steps)
+            flags = self._flags[rows]
+            yield Episode(
+                obs=self._obs[start : start + steps + 1].copy(),
+                action=self._step[rows, :a].copy(),
+                reward=self._step[rows, a].copy(),
+                cost=self._step[rows, a + 1].copy(),
+                terminated=(flags & _TERMINATED) != 0,
+                truncated=(flags & _TRUNCATED) != 0,
+                collision=(flags & _COLLISION) != 0,
+                goal=self._ep_goal[slot].copy(),
+            )
 
     # ------------------------------------------------------------------ sizes
     def __len__(self) -> int:
