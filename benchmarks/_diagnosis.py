@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
+import numpy as np
 import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "apps"))
@@ -64,3 +65,21 @@ def open_run(path: str) -> TrainedRun:
     env = gym.make(meta["env"])
     check_env_matches(learner, env, meta["env"])
     return TrainedRun(run_dir, meta, stem, learner, env)
+
+
+def reward_values(
+    learner: SAC, obs: np.ndarray, goal: np.ndarray, action: np.ndarray | None = None
+) -> np.ndarray:
+    """Q_r(s, a, g) (B,), the minimum over the reward heads as in training, for states ``obs``
+    (B, obs_dim), goals (B, goal_dim) and actions (B, action_dim) in [−1, 1]; without
+    ``action``, at the policy's mean action tanh(μ)."""
+    x = torch.as_tensor(np.concatenate([obs, goal], axis=1).astype(np.float32))
+    with torch.no_grad():
+        if action is None:
+            mean, _ = learner.nets.actor.distribution_params(x)
+            a = torch.tanh(mean)
+        else:
+            a = torch.as_tensor(np.asarray(action, np.float32))
+        q = learner.nets.critic(x, a)[: learner.nets.reward_heads].min(dim=0).values
+    out: np.ndarray = q.numpy()
+    return out

@@ -39,6 +39,29 @@ def classify(episode: Episode, sim: object) -> tuple[bool, bool, bool]:
     return turn, success, turned
 
 
+def values(episode: Episode, learner: object, gamma: float) -> tuple[float, float, float, float]:
+    """(G_0, Q_r(s_0, a_0), G_{T/2}, Q_r(s_{T/2}, a_{T/2})) of one stored episode: the realised
+    discounted return of its stored rewards and the run's reward critic at the stored actions."""
+    rewards = episode.reward.astype(np.float64)
+    g = np.zeros(len(rewards))
+    acc = 0.0
+    for t in range(len(rewards) - 1, -1, -1):
+        acc = rewards[t] + gamma * acc
+        g[t] = acc
+    mid = len(rewards) // 2
+    at = [0, mid]
+    goal = np.repeat(episode.goal[None], len(at), axis=0)
+    q = _diagnosis.reward_values(learner, episode.obs[at], goal, episode.action[at])  # type: ignore[arg-type]
+    return float(g[0]), float(q[0]), float(g[mid]), float(q[1])
+
+
+def pair(v: np.ndarray, mask: np.ndarray, column: int) -> str:
+    """ "G / Q" means of rows ``mask`` of the value table, from ``column`` (– for no row)."""
+    if not mask.any():
+        return "–"
+    return f"{v[mask, column].mean():.1f} / {v[mask, column + 1].mean():.1f}"
+
+
 def report(args: argparse.Namespace) -> None:
     if args.chunks < 1:
         raise SystemExit(f"--chunks must be >= 1, got {args.chunks}")
@@ -52,25 +75,38 @@ def report(args: argparse.Namespace) -> None:
     buffer = HerReplayBuffer.load(
         path, compute_reward=inner.compute_reward, compute_terminated=inner.compute_terminated
     )
-    rows = np.array([classify(ep, inner.sim) for ep in buffer.episodes()], dtype=bool)
-    if rows.size == 0:
+    gamma = float(run.learner.config.gamma)
+    rows, vals = [], []
+    for ep in buffer.episodes():
+        kind = classify(ep, inner.sim)
+        rows.append(kind)
+        vals.append(values(ep, run.learner, gamma) if kind[1] else (np.nan,) * 4)
+    if not rows:
         raise SystemExit(f"{path}: the buffer holds no episode")
+    table, q = np.array(rows, dtype=bool), np.array(vals)
     print(
-        f"{path} ({run.meta['env']}): {len(rows)} stored episodes, {len(buffer)} transitions, "
-        f"oldest first in {args.chunks} parts"
+        f"{path} ({run.meta['env']}): {len(table)} stored episodes, {len(buffer)} transitions, "
+        f"oldest first in {args.chunks} parts. Values: means over the episodes that reached "
+        f"their goal, the realised discounted return G of the stored rewards against the "
+        f"checkpoint's reward critic Q_r at the stored actions (γ {gamma})"
     )
     print(
         "| part | episodes | turn tasks | turns reached | turns that turned > 45° "
-        "| straight tasks | straight reached |"
+        "| straight tasks | straight reached | reached turns: G_0 / Q_r at t = 0 "
+        "| reached turns: G / Q_r at T/2 | reached straight: G_0 / Q_r at t = 0 |"
     )
-    print("|---|---|---|---|---|---|---|")
-    parts = np.array_split(rows, args.chunks)
-    for k, part in enumerate([*parts, rows]):
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    bounds = np.array_split(np.arange(len(table)), args.chunks)
+    for k, idx in enumerate([*bounds, np.arange(len(table))]):
+        part, v = table[idx], q[idx]
         turn, success, turned = part[:, 0], part[:, 1], part[:, 2]
-        name = "all" if k == len(parts) else f"{k + 1}"
+
+        name = "all" if k == len(bounds) else f"{k + 1}"
         print(
             f"| {name} | {len(part)} | {turn.sum()} | {(turn & success).sum()} "
-            f"| {(turn & turned).sum()} | {(~turn).sum()} | {(~turn & success).sum()} |"
+            f"| {(turn & turned).sum()} | {(~turn).sum()} | {(~turn & success).sum()} "
+            f"| {pair(v, turn & success, 0)} | {pair(v, turn & success, 2)} "
+            f"| {pair(v, ~turn & success, 0)} |"
         )
 
 

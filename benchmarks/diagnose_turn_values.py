@@ -22,7 +22,6 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
-import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
@@ -56,17 +55,13 @@ def report(args: argparse.Namespace) -> None:
     spec = level_spec(1, "authors")
     radius, swing, exit_offset = ROUTE_DEFAULTS["authors"]
     gamma = float(learner.config.gamma)
-    heads = learner.nets.reward_heads
 
     def q_r(obs: dict[str, np.ndarray], action: np.ndarray | None) -> float:
-        x = torch.as_tensor(np.concatenate([obs["observation"], obs["desired_goal"]])[None])
-        with torch.no_grad():
-            if action is None:
-                mean, _ = learner.nets.actor.distribution_params(x)
-                a = torch.tanh(mean)
-            else:
-                a = torch.as_tensor(np.asarray(action, np.float32)[None])
-            return float(learner.nets.critic(x, a)[:heads].min(dim=0).values[0])
+        a = None if action is None else np.asarray(action, np.float32)[None]
+        values = _diagnosis.reward_values(
+            learner, obs["observation"][None], obs["desired_goal"][None], a
+        )
+        return float(values[0])
 
     tasks = [
         t

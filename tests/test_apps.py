@@ -614,12 +614,19 @@ def test_polamp_replay_and_exploration_noise_diagnoses(
     out = capsys.readouterr().out
     table = [line.split(" | ") for line in out.splitlines() if re.match(r"\| (\d|all) ", line)]
     assert [r[0] for r in table] == ["| 1", "| 2", "| all"], out
-    counts = np.array([[int(c.strip(" |")) for c in r[1:]] for r in table])
+    counts = np.array([[int(c.strip(" |")) for c in r[1:7]] for r in table])
     np.testing.assert_array_equal(counts[0] + counts[1], counts[2])
     episodes, turns, reached, turned, straight, straight_reached = counts[2]
     assert turned <= episodes
     assert episodes == turns + straight and reached <= turns and straight_reached <= straight
     assert re.search(rf": {episodes} stored episodes, \d+ transitions", out), out
+    # the value columns: "G / Q" means over reached episodes, "–" where none was reached
+    for r, n_turns, n_straight in zip(table, counts[:, 2], counts[:, 5], strict=True):
+        for cell, reached in ((r[7], n_turns), (r[8], n_turns), (r[9].rstrip(" |"), n_straight)):
+            assert (cell == "–") == (reached == 0), out
+            if reached:
+                g, q = (float(x) for x in cell.split(" / "))
+                assert -101.0 <= g <= 0.0 and math.isfinite(q)
 
     argv = ["diagnose_exploration_noise", str(outcome.run_dir), "--max-tasks", "2"]
     monkeypatch.setattr(sys, "argv", [*argv, "--repeats", "1", "--betas", "0", "1"])
@@ -640,7 +647,27 @@ def test_polamp_replay_and_exploration_noise_diagnoses(
     )
     with pytest.raises(SystemExit, match="--chunks must be >= 1, got 0"):
         replay.main()
+    rollouts = _load_benchmark("diagnose_turn_rollouts")
+    argv = ["diagnose_turn_rollouts", str(outcome.run_dir), "--max-tasks", "1", "--repeats", "1"]
+    monkeypatch.setattr(sys, "argv", [*argv, "--fractions", "0", "0.9"])
+    rollouts.main()
+    out = capsys.readouterr().out
+    rows = [line.split(" | ") for line in out.splitlines() if re.match(r"\| 0(\.9)? \| ", line)]
+    assert [r[0] for r in rows] == ["| 0", "| 0.9"], out
+    assert all(int(r[2]) <= int(r[1]) == 1 for r in rows)  # fair starts among the starts
+    assert rows[0][2] == "1"  # the task's own start is fair: the driver solves every turn
+    assert -101.0 <= float(rows[0][4]) <= 0.0  # a discounted return of −1 steps (γ 0.99)
+    for bad, message in (
+        (["--fractions", "1"], r"--fractions must lie in \[0, 1\), got 1.0"),
+        (["--repeats", "0"], "--repeats must be >= 1, got 0"),
+    ):
+        monkeypatch.setattr(sys, "argv", [*argv, *bad])
+        with pytest.raises(SystemExit, match=message):
+            rollouts.main()
     sweep, _ = trained
+    monkeypatch.setattr(sys, "argv", ["diagnose_turn_rollouts", str(sweep.run_dir)])
+    with pytest.raises(SystemExit, match="not an env of the authors' level 1"):
+        rollouts.main()
     for module, name in ((replay, "diagnose_replay_turns"), (noise, "diagnose_exploration_noise")):
         monkeypatch.setattr(sys, "argv", [name, str(sweep.run_dir)])
         with pytest.raises(SystemExit, match="not a POLAMP env"):
