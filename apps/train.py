@@ -99,6 +99,8 @@ class Args:
     this repo's CPU budgets, see docs/RESULTS.md; None: the preset's / SAC's own value)."""
     alpha: float | None = None
     """Override α (SPEIS: the KL weight; SAC/SAC-Lag: the entropy weight, default 0.2)."""
+    n_step: int | None = None
+    """Critic targets from n-step returns (default 1: one-step; safe_sac.SACConfig.n_step)."""
     actor_max_grad_norm: float | None = None
     """Clip the actor's gradient norm to this (None: no clipping; the SPEIS authors' POLAMP
     code: 2)."""
@@ -151,6 +153,8 @@ def _overrides(args: Args, cls_name: str) -> dict[str, Any]:
         out["alpha"] = args.alpha
     if args.actor_lr is not None:
         out["actor_lr"] = args.actor_lr
+    if args.n_step is not None:
+        out["n_step"] = args.n_step
     for name in ("actor_max_grad_norm", "critic_max_grad_norm"):
         value = getattr(args, name)
         if value is not None:

@@ -112,6 +112,8 @@ def load_run(folder: Path) -> Run:
     cc = meta.get("trainer_overrides", {}).get("collision_cost")
     if cc is not None:
         label += f"+cc{cc:g}"
+    if config.get("n_step", 1) != 1:
+        label += f"+n{config['n_step']}"  # n-step critic targets
     widths = [int(w) for w in config.get("hidden_sizes", (128, 128))]
     if widths != [128, 128]:  # the width every evidence run uses unless stated
         label += "+w" + "x".join(str(w) for w in widths)

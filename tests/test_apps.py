@@ -244,13 +244,14 @@ def test_train_with_goal_frame_features(tmp_path: Path) -> None:
     assert config.goal_frame is not None and config.goal_frame.xy == (0, 1)
 
 
-def test_train_with_pink_exploration_noise_records_it_and_resumes(tmp_path: Path) -> None:
+def test_train_with_pink_noise_and_n_step_returns_records_them_and_resumes(tmp_path: Path) -> None:
     args = train.Args(
-        out=str(tmp_path), exploration_noise_beta=1.0, **{**TINY, "total_env_steps": 500}
+        out=str(tmp_path), exploration_noise_beta=1.0, n_step=3, **{**TINY, "total_env_steps": 500}
     )
     outcome = train.run(args, print_fn=lambda *_: None)
     meta = json.loads((outcome.run_dir / "app.json").read_text())
     assert meta["trainer_overrides"]["exploration_noise_beta"] == 1.0
+    assert meta["algo"] == "speis" and meta["learner"]["config"]["n_step"] == 3
     config = json.loads((outcome.run_dir / "config.json").read_text())
     assert config["trainer"]["exploration_noise_beta"] == 1.0
     resumed = train.run(
@@ -778,7 +779,7 @@ def test_evidence_matrix_labels_and_refuses_overwriting_copies(
         meta = {
             "algo": "sac",
             "env": "SafeNav/PolampLevel1Authors-v2",
-            "learner": {"config": {"hidden_sizes": hidden}},
+            "learner": {"config": {"hidden_sizes": hidden, "n_step": 3 if name == "a" else 1}},
             "trainer_overrides": overrides,
             "command": "x",
         }
@@ -791,7 +792,7 @@ def test_evidence_matrix_labels_and_refuses_overwriting_copies(
         [256, 256],
         {"learning_starts": 20000, "warmup_action_hold": 10, "exploration_noise_beta": 1.0},
     )
-    assert module.load_run(a).label == "sac+w256x256+ls20000+hold10+beta1"
+    assert module.load_run(a).label == "sac+n3+w256x256+ls20000+hold10+beta1"
     b = fake_run("b", [128, 128], {})
     c = fake_run("c", [128, 128], {})
     assert module.load_run(b).label == "sac"

@@ -53,7 +53,9 @@ def test_batch_is_frozen_with_named_fields() -> None:
         "goal",
         "terminated",
         "truncated",
+        "discount",
     ]
+    assert batch.discount is None  # one-step samples: the learner's own γ
     assert batch.obs.shape == (4, OBS_DIM) and batch.goal.shape == (4, OBS_DIM)
     assert batch.obs.dtype == np.float32 and batch.terminated.dtype == np.bool_
     with pytest.raises(dataclasses.FrozenInstanceError):
@@ -388,3 +390,52 @@ def test_user_function_with_wrong_output_shape_is_reported() -> None:
     buf.add_episode(**make_episode(0, 5, rng))
     with pytest.raises(ValueError, match=r"compute_reward must return an array of shape \(5,\)"):
         buf.sample(5, rng)
+
+
+def test_n_step_returns_of_a_hand_made_episode() -> None:
+    """Own-goal samples of a 4-step episode that reaches its goal at its last step."""
+    buf = HerReplayBuffer(
+        50,
+        OBS_DIM,
+        ACTION_DIM,
+        max_episode_steps=10,
+        compute_reward=compute_reward,
+        compute_terminated=compute_terminated,
+        relabel=RelabelFractions(1.0, 0.0, 0.0),
+    )
+    obs = np.zeros((5, OBS_DIM), np.float32)
+    obs[:, 0], obs[:, 1] = 7, np.arange(5)
+    goal = obs[4].copy()
+    cost = np.array([0.0, 1.0, 0.0, 1.0], np.float32)
+    buf.add_episode(
+        obs,
+        np.zeros((4, ACTION_DIM), np.float32),
+        reward=[-1, -1, -1, 0],
+        cost=cost,
+        terminated=[False, False, False, True],
+        truncated=[False] * 4,
+        desired_goal=goal,
+    )
+    seen = set()
+    for seed in range(16):
+        batch = buf.sample(4, np.random.default_rng(seed), n_step=3, gamma=0.5)
+        assert batch.discount is not None
+        for i in range(4):
+            t = int(batch.obs[i, 1])
+            seen.add(t)
+            m = min(3, 4 - t)  # summed steps: up to n, or to the goal at the last step
+            rewards = [-1.0 if t + k < 3 else 0.0 for k in range(m)]
+            assert batch.reward[i] == pytest.approx(sum(0.5**k * r for k, r in enumerate(rewards)))
+            assert batch.cost[i] == pytest.approx(sum(0.5**k * cost[t + k] for k in range(m)))
+            assert batch.discount[i] == pytest.approx(0.5**m)
+            assert int(batch.next_obs[i, 1]) == t + m
+            assert batch.terminated[i] == (t + m == 4) and not batch.truncated[i]
+        same = buf.sample(4, np.random.default_rng(seed))  # the same draws for every n_step
+        np.testing.assert_array_equal(same.obs, batch.obs)
+    assert seen == {0, 1, 2, 3}
+    rng = np.random.default_rng(0)
+    for bad in (None, 0.0, 1.5, True):
+        with pytest.raises(ValueError, match="gamma must be in \\(0, 1\\] for n_step > 1"):
+            buf.sample(4, rng, n_step=2, gamma=bad)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="n_step must be an integer >= 1, got 0"):
+        buf.sample(4, rng, n_step=0, gamma=0.9)

@@ -7,6 +7,7 @@ import tempfile
 from typing import Any
 
 import numpy as np
+import pytest
 from goal_her_strategies import (
     ACTION_DIM,
     OBS_DIM,
@@ -44,6 +45,7 @@ class BufferMachine(RuleBasedStateMachine):
         self.running: list[dict[str, Any] | None] = [None] * N_ENVS
         self.running_t = [0] * N_ENVS
         self.next_id = 0
+        self.seed_n = 0
 
     @initialize(seed=st.integers(0, 2**16))
     def seed(self, seed: int) -> None:
@@ -153,6 +155,42 @@ class BufferMachine(RuleBasedStateMachine):
             expected_term = compute_terminated(batch.next_obs[i : i + 1], goal[None], info)[0]
             assert batch.reward[i] == expected_reward
             assert batch.terminated[i] == expected_term
+        # n-step returns of the same draws, against a step-by-step reference on the model
+        gamma, n = 0.9, 3
+        multi = self.buf.sample(
+            len(batch), np.random.default_rng(self.seed_n), n_step=n, gamma=gamma
+        )
+        one = self.buf.sample(len(batch), np.random.default_rng(self.seed_n))
+        self.seed_n += 1
+        np.testing.assert_array_equal(multi.obs, one.obs)
+        np.testing.assert_array_equal(multi.goal, one.goal)
+        assert multi.discount is not None
+        for i in range(len(multi)):
+            ep_id, t = int(multi.obs[i, 0]), int(multi.obs[i, 1])
+            ep, goal = stored[ep_id], multi.goal[i][None]
+            ret = cst = 0.0
+            disc, k = 1.0, 0
+            while True:
+                info = {
+                    "collision": ep["collision"][t + k : t + k + 1],
+                    "cost": ep["cost"][t + k : t + k + 1],
+                }
+                r = compute_reward(ep["obs"][t + k + 1][None], goal, info)[0]
+                term = bool(compute_terminated(ep["obs"][t + k + 1][None], goal, info)[0])
+                if ep["collision"][t + k]:
+                    r, term = ep["reward"][t + k], bool(ep["terminated"][t + k])
+                ret += disc * r
+                cst += disc * ep["cost"][t + k]
+                disc *= gamma
+                k += 1
+                if term or k == n or t + k == len(ep["reward"]):
+                    break
+            assert multi.reward[i] == pytest.approx(ret, rel=1e-5, abs=1e-4)
+            assert multi.cost[i] == pytest.approx(cst, rel=1e-5, abs=1e-5)
+            assert multi.discount[i] == pytest.approx(disc, rel=1e-5)
+            np.testing.assert_array_equal(multi.next_obs[i], ep["obs"][t + k])
+            assert multi.terminated[i] == term
+            assert multi.truncated[i] == (bool(ep["truncated"][t + k - 1]) and not term)
         states = self.buf.sample_states(16, self.rng)
         for s in states:
             assert int(s[0]) in stored

@@ -130,3 +130,35 @@ def test_aggregate() -> None:
     torch.testing.assert_close(aggregate(v, "mean"), torch.tensor([2.0, 3.5]))
     with pytest.raises(ValueError, match="cost_aggregation"):
         aggregate(v, "median")  # type: ignore[arg-type]
+
+
+@given(gamma=st.floats(0.5, 1.0), seed=st.integers(0, 1000))
+def test_n_step_discounts_replace_gamma_per_sample(gamma: float, seed: int) -> None:
+    """With ``batch.discount`` (γ^m of m-step returns) each sample bootstraps with its own
+    factor; a discount of γ everywhere is the one-step target."""
+    import dataclasses
+
+    nets = make_nets([1.0, 2.0], [0.5, 0.3], [-3.0, -4.0], [-10.0, 2.0])
+    batch = random_batch(32, 3, 3, 2, seed=seed, terminal_frac=0.3)
+    steps = torch.randint(1, 4, (32,), generator=torch.Generator().manual_seed(seed))
+    multi = dataclasses.replace(batch, discount=gamma ** steps.float())
+    kw = dict(alpha=torch.tensor(0.0), lagrange_lambda=torch.tensor(1.0))
+    losses = compute_losses(nets, multi, gamma=0.1, **kw)  # type: ignore[arg-type]
+    not_done = 1 - batch.terminated
+    y_r = batch.reward + gamma ** steps.float() * not_done * -4.0
+    expected = 0.5 * (((1.0 - y_r) ** 2).mean() + ((2.0 - y_r) ** 2).mean())
+    torch.testing.assert_close(losses.critic, expected)
+    y_c = (batch.cost + gamma ** steps.float() * not_done * -10.0).clamp_min(0.0)
+    expected_cost = 0.5 * (((0.5 - y_c) ** 2).mean() + ((0.3 - y_c) ** 2).mean())
+    assert losses.cost_critic is not None
+    torch.testing.assert_close(losses.cost_critic, expected_cost)
+    one = compute_losses(nets, batch, gamma=gamma, **kw)  # type: ignore[arg-type]
+    same = compute_losses(
+        nets,
+        dataclasses.replace(batch, discount=torch.full((32,), gamma)),
+        gamma=0.1,
+        **kw,  # type: ignore[arg-type]
+    )
+    torch.testing.assert_close(same.critic, one.critic)
+    assert same.cost_critic is not None and one.cost_critic is not None
+    torch.testing.assert_close(same.cost_critic, one.cost_critic)

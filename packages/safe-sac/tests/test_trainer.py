@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
+import math
 from pathlib import Path
 from typing import Any
 
@@ -176,8 +178,10 @@ class KilledError(Exception):
     pass
 
 
-@pytest.mark.parametrize("beta", [0.0, 1.0])
-def test_killed_run_resumes_exactly(tmp_path: Path, deterministic: None, beta: float) -> None:
+@pytest.mark.parametrize(("beta", "n_step"), [(0.0, 1), (1.0, 3)])
+def test_killed_run_resumes_exactly(
+    tmp_path: Path, deterministic: None, beta: float, n_step: int
+) -> None:
     kw: dict[str, Any] = dict(
         total_env_steps=600,
         learning_starts=60,
@@ -185,6 +189,11 @@ def test_killed_run_resumes_exactly(tmp_path: Path, deterministic: None, beta: f
         eval_interval=100,
         exploration_noise_beta=beta,
     )
+    lag_config = dataclasses.replace(TINY_LAG, n_step=n_step)
+
+    def sac_lag(dims: EnvDims, seed: int) -> SACLag:
+        return SACLag(dims, lag_config, seed=seed)
+
     full = OffPolicyTrainer(
         counting_vec(2), sac_lag, config(tmp_path, run_name="full", **kw), eval_env=CountingEnv()
     )
@@ -365,3 +374,34 @@ def test_colored_exploration_noise_is_one_sequence_per_episode(tmp_path: Path) -
         ValueError, match="exploration_noise_beta must be finite and >= 0, got True"
     ):
         config(tmp_path, exploration_noise_beta=True)
+
+
+def test_n_step_learners_get_n_step_batches(tmp_path: Path) -> None:
+    """The learner's BatchRequest carries n_step and γ; its batches hold each sample's γ^m."""
+    seen: list[Any] = []
+
+    def n_step_sac(dims: EnvDims, seed: int) -> SAC:
+        learner = SAC(dims, dataclasses.replace(TINY, n_step=4), seed=seed)
+        update = learner.update
+
+        def recording_update(batch: Any) -> Any:
+            seen.append(batch.discount)
+            return update(batch)
+
+        learner.update = recording_update  # type: ignore[method-assign]
+        return learner
+
+    cfg = config(tmp_path, total_env_steps=200, learning_starts=60, eval_interval=0)
+    trainer = OffPolicyTrainer(counting_vec(2), n_step_sac, cfg)
+    assert trainer.learner.batch_request.n_step == 4
+    trainer.train()
+    assert seen and all(d is not None for d in seen)
+    powers = torch.log(torch.cat(seen)) / math.log(0.99)  # m in γ^m
+    assert torch.allclose(powers, powers.round(), atol=1e-3)
+    assert powers.min() >= 1 - 1e-3 and powers.max() <= 4 + 1e-3 and powers.max() > 1.5
+    with pytest.raises(ValueError, match="n_step must be an integer >= 1, got 0"):
+        SACConfig(n_step=0)
+    from safe_sac import BatchRequest
+
+    with pytest.raises(ValueError, match=r"gamma must be in \(0, 1\] for n_step > 1, got None"):
+        BatchRequest(8, n_step=2)

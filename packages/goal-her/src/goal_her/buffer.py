@@ -140,6 +140,9 @@ class Batch:
     not bootstrap."""
     truncated: BoolArray
     """(B,) the episode was cut by a time limit here (still bootstraps)."""
+    discount: FloatArray | None = None
+    """(B,) the factor of the bootstrapped value at ``next_obs``: γ^m for an m-step return
+    (``sample(n_step=n)``, m ≤ n); None for one-step transitions (the learner's γ)."""
 
     def __len__(self) -> int:
         return int(self.reward.shape[0])
@@ -589,14 +592,36 @@ class HerReplayBuffer:
             )
         return goals
 
-    def sample(self, batch_size: int, rng: np.random.Generator) -> Batch:
+    def sample(
+        self,
+        batch_size: int,
+        rng: np.random.Generator,
+        *,
+        n_step: int = 1,
+        gamma: float | None = None,
+    ) -> Batch:
         """Sample ``batch_size`` transitions uniformly (with replacement) and relabel their goals.
 
-        Fully vectorized and O(batch_size). Reward and termination are recomputed for the final
-        goal of every sampled transition with ``compute_reward``/``compute_terminated``; cost is
-        kept; collision transitions keep their stored reward and termination.
+        Fully vectorized and O(batch_size · n_step). Reward and termination are recomputed for the
+        final goal of every sampled transition with ``compute_reward``/``compute_terminated``;
+        cost is kept; collision transitions keep their stored reward and termination.
+
+        With ``n_step`` > 1 (and the discount ``gamma``) each sample is an n-step return for its
+        (relabelled) goal: ``reward`` = Σ_k γ^k r_{t+k} and ``cost`` = Σ_k γ^k c_{t+k} over the
+        steps k < n up to and including the first terminal step or the episode's last step,
+        ``next_obs`` is the state after the last summed step, ``terminated``/``truncated`` are
+        that step's, and ``discount`` = γ^m for m summed steps. The rewards along the way come
+        from the behaviour that was stored (an off-policy n-step return, uncorrected). The same
+        ``rng`` draws exactly the same transitions and goals for every ``n_step``.
         """
         batch_size = _positive_int("batch_size", batch_size)
+        n_step = _positive_int("n_step", n_step)
+        if n_step > 1 and (
+            gamma is None
+            or isinstance(gamma, bool)
+            or not (isinstance(gamma, int | float) and 0.0 < gamma <= 1.0)
+        ):
+            raise ValueError(f"gamma must be in (0, 1] for n_step > 1, got {gamma!r}")
         if not isinstance(rng, np.random.Generator):
             raise ValueError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
         if self._n_transitions == 0:
@@ -609,12 +634,8 @@ class HerReplayBuffer:
         slots = self._row_episode[rows]
         # np.take is markedly faster than fancy indexing for row gathers of 2-D arrays.
         obs = np.take(self._obs, rows, axis=0)
-        next_obs = np.take(self._obs, rows + 1, axis=0)
         step = np.take(self._step, rows, axis=0)
-        flags = self._flags[rows]
         a = self.action_dim
-        stored_reward, cost = step[:, a], step[:, a + 1]
-        collision = (flags & _COLLISION) != 0
         goal = np.take(self._ep_goal, slots, axis=0)
         if self.relabel.original < 1.0:
             u = rng.random(batch_size)
@@ -631,30 +652,81 @@ class HerReplayBuffer:
                 goal[random] = self._achieved(
                     self._uniform_rows(random.shape[0], rng, transitions=False)
                 )
+        if n_step == 1:
+            reward, terminated, cost, flags = self._step_outcome(rows, goal)
+            return Batch(
+                obs=obs,
+                action=step[:, :a],
+                reward=reward,
+                cost=cost,
+                next_obs=np.take(self._obs, rows + 1, axis=0),
+                goal=goal,
+                terminated=terminated,
+                truncated=((flags & _TRUNCATED) != 0) & ~terminated,
+            )
+        g = np.float32(gamma)
+        end = self._ep_start[slots] + self._ep_len[slots]  # row of each episode's final state
+        reward = np.zeros(batch_size, np.float32)
+        cost = np.zeros(batch_size, np.float32)
+        discount = np.ones(batch_size, np.float32)
+        terminated = np.zeros(batch_size, np.bool_)
+        truncated = np.zeros(batch_size, np.bool_)
+        last = rows.copy()  # the last summed transition row
+        active = np.arange(batch_size)
+        for k in range(n_step):
+            if k:  # go on where the previous step neither ended nor reached the episode's end
+                active = active[~terminated[active] & (last[active] + 1 < end[active])]
+                if active.shape[0] == 0:
+                    break
+                last[active] += 1
+            r, term, c, flags = self._step_outcome(last[active], goal[active])
+            reward[active] += discount[active] * r
+            cost[active] += discount[active] * c
+            discount[active] *= g
+            terminated[active] = term
+            truncated[active] = ((flags & _TRUNCATED) != 0) & ~term
+        return Batch(
+            obs=obs,
+            action=step[:, :a],
+            reward=reward,
+            cost=cost,
+            next_obs=np.take(self._obs, last + 1, axis=0),
+            goal=goal,
+            terminated=terminated,
+            truncated=truncated,
+            discount=discount,
+        )
+
+    def _step_outcome(
+        self, rows: IntArray, goal: FloatArray
+    ) -> tuple[FloatArray, BoolArray, FloatArray, NDArray[np.uint8]]:
+        """(reward, terminated, cost, flags) of the transitions at ``rows`` for goals ``goal``:
+        reward and termination recomputed for the goal (a collision keeps its stored ones)."""
+        n = rows.shape[0]
+        step = np.take(self._step, rows, axis=0)
+        flags = self._flags[rows]
+        a = self.action_dim
+        stored_reward, cost = step[:, a], step[:, a + 1]
         if self.compute_reward is not None and self.compute_terminated is not None:
-            achieved = next_obs if self.achieved_goal_fn is None else self._achieved(rows + 1)
+            achieved = (
+                np.take(self._obs, rows + 1, axis=0)
+                if self.achieved_goal_fn is None
+                else self._achieved(rows + 1)
+            )
+            collision = (flags & _COLLISION) != 0
             info = {"cost": cost, "collision": collision}
             reward = self._user_output(
-                "compute_reward", self.compute_reward(achieved, goal, info), batch_size
+                "compute_reward", self.compute_reward(achieved, goal, info), n
             )
             terminated = self._user_output(
-                "compute_terminated", self.compute_terminated(achieved, goal, info), batch_size
+                "compute_terminated", self.compute_terminated(achieved, goal, info), n
             ).astype(np.bool_)
             # a collision keeps what the env said: its reward, and whether it ended the episode
             reward = np.where(collision, stored_reward, reward).astype(np.float32)
             terminated = np.where(collision, (flags & _TERMINATED) != 0, terminated)
         else:
             reward, terminated = stored_reward, (flags & _TERMINATED) != 0
-        return Batch(
-            obs=obs,
-            action=step[:, :a],
-            reward=reward,
-            cost=cost,
-            next_obs=next_obs,
-            goal=goal,
-            terminated=terminated,
-            truncated=((flags & _TRUNCATED) != 0) & ~terminated,
-        )
+        return reward, terminated, cost, flags
 
     @staticmethod
     def _user_output(name: str, value: ArrayLike, n: int) -> NDArray[Any]:

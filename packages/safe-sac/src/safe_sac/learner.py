@@ -44,16 +44,24 @@ class EnvDims:
 @dataclass(frozen=True)
 class BatchRequest:
     """What a learner wants per update: ``batch_size`` HER transitions and ``state_samples``
-    extra stored states (``buffer.sample_states``, e.g. SPEIS' subgoal candidates; 0 = none)."""
+    extra stored states (``buffer.sample_states``, e.g. SPEIS' subgoal candidates; 0 = none).
+    With ``n_step`` > 1 the transitions are n-step returns summed with discount ``gamma``
+    (``TrainBatch.discount`` then holds each sample's γ^m)."""
 
     batch_size: int
     state_samples: int = 0
+    n_step: int = 1
+    gamma: float | None = None
 
     def __post_init__(self) -> None:
         if int(self.batch_size) < 1:
             raise ValueError(f"batch_size must be >= 1, got {self.batch_size!r}")
         if int(self.state_samples) < 0:
             raise ValueError(f"state_samples must be >= 0, got {self.state_samples!r}")
+        if int(self.n_step) < 1:
+            raise ValueError(f"n_step must be >= 1, got {self.n_step!r}")
+        if self.n_step > 1 and not (self.gamma is not None and 0.0 < self.gamma <= 1.0):
+            raise ValueError(f"gamma must be in (0, 1] for n_step > 1, got {self.gamma!r}")
 
 
 @dataclass(frozen=True)
@@ -70,6 +78,8 @@ class TrainBatch:
     terminated: Tensor
     truncated: Tensor
     state_samples: Tensor | None = None
+    discount: Tensor | None = None
+    """(B,) γ^m of each sample's m-step return (``BatchRequest.n_step`` > 1); None: one step."""
 
     @classmethod
     def from_numpy(
@@ -93,6 +103,7 @@ class TrainBatch:
             terminated=t(batch.terminated),
             truncated=t(batch.truncated),
             state_samples=None if state_samples is None else t(state_samples),
+            discount=None if batch.discount is None else t(batch.discount),
         )
 
     def __len__(self) -> int:

@@ -80,6 +80,11 @@ class SACConfig:
     """Clip the critic ensemble's gradient (all heads, reward and cost, together) to this global
     L2 norm before its step; None: no clipping (the SPEIS authors' POLAMP code clips each critic
     at 6.0)."""
+    n_step: int = 1
+    """Critic targets from n-step returns of the stored behaviour (goal-her's
+    ``sample(n_step=)``: up to n rewards and costs, summed with γ, then γ^m times the bootstrap;
+    uncorrected off-policy, and the entropy terms of the intermediate steps left out). 1: the
+    usual one-step targets."""
 
     def __post_init__(self) -> None:
         if not self.hidden_sizes or any(int(h) < 1 for h in self.hidden_sizes):
@@ -104,6 +109,8 @@ class SACConfig:
             )
         if int(self.reward_critics) < 1:
             raise ValueError(f"reward_critics must be >= 1, got {self.reward_critics!r}")
+        if isinstance(self.n_step, bool) or not isinstance(self.n_step, int) or self.n_step < 1:
+            raise ValueError(f"n_step must be an integer >= 1, got {self.n_step!r}")
         for name in ("actor_max_grad_norm", "critic_max_grad_norm"):
             value = getattr(self, name)
             if value is not None and not (
@@ -290,11 +297,15 @@ def compute_losses(
     with torch.no_grad():  # targets are constants: no graph, no backward through a' ~ π(s')
         next_action, next_log_pi = nets.actor(next_x, generator=generator)
         q_next = nets.target_critic(next_x, next_action)
+        # γ, or γ^m per sample for m-step returns (goal-her's ``sample(n_step=)``)
+        discount = gamma if batch.discount is None else batch.discount
         not_done = 1.0 - batch.terminated
-        y_reward = batch.reward + gamma * not_done * (q_next[:R].amin(dim=0) - alpha * next_log_pi)
+        y_reward = batch.reward + discount * not_done * (
+            q_next[:R].amin(dim=0) - alpha * next_log_pi
+        )
         if K:
             y_cost = (
-                batch.cost + gamma * not_done * aggregate(q_next[R:], cost_aggregation)
+                batch.cost + discount * not_done * aggregate(q_next[R:], cost_aggregation)
             ).clamp_min(0.0)
 
     pi_action, log_pi = nets.actor(x, generator=generator)
@@ -384,7 +395,9 @@ class SAC:
         )
         self.alpha_optimizer = torch.optim.Adam([self.log_alpha], lr=config.alpha_lr, fused=True)
         self._fixed_alpha = torch.tensor(float(config.alpha), device=self.device)
-        self.batch_request = BatchRequest(batch_size=int(config.batch_size))
+        self.batch_request = BatchRequest(
+            batch_size=int(config.batch_size), n_step=config.n_step, gamma=config.gamma
+        )
         self.updates = 0
 
     def _cost_heads(self) -> int:

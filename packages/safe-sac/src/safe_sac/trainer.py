@@ -536,7 +536,9 @@ class OffPolicyTrainer:
             self._update_origin = self.env_steps if self._waited_for_data else cfg.learning_starts
         target = math.floor(cfg.updates_per_step * (self.env_steps - self._update_origin))
         while self.updates < target:
-            batch = self.buffer.sample(request.batch_size, self.sample_rng)
+            batch = self.buffer.sample(
+                request.batch_size, self.sample_rng, n_step=request.n_step, gamma=request.gamma
+            )
             states = (
                 self.buffer.sample_states(request.state_samples, self.sample_rng)
                 if request.state_samples

@@ -80,7 +80,10 @@ class SPEIS(SACLag):
         else:
             self.value_function = PolicyValue(self.nets)
         self.batch_request = BatchRequest(
-            batch_size=int(cfg.batch_size), state_samples=int(cfg.batch_size)
+            batch_size=int(cfg.batch_size),
+            state_samples=int(cfg.batch_size),
+            n_step=cfg.n_step,
+            gamma=cfg.gamma,
         )
         self._alpha_value = float(cfg.alpha)
         # Entropy floor (this repo's extension; off by default): log β and its optimizer exist
