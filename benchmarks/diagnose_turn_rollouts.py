@@ -38,8 +38,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import _diagnosis
 from bench_polamp_solvability import ROUTE_DEFAULTS, pure_pursuit, route
-from diagnose_polamp_driving import TURN_DEG, turn_degrees
-from diagnose_turn_values import LOOKAHEAD, discounted_returns
+from diagnose_turn_values import LOOKAHEAD, add_kind_argument, discounted_returns, tasks_of_kind
 
 from safe_sac.evaluation import ActionScaler
 from safenav_envs.polamp.dataset import PolampTask, level_spec
@@ -90,16 +89,10 @@ def report(args: argparse.Namespace) -> None:
         raise SystemExit(f"--fractions must lie in [0, 1), got {bad[0]}")
     run = _diagnosis.open_run(args.checkpoint)
     env, inner, learner = run.env, run.env.unwrapped, run.learner
-    if getattr(getattr(inner, "setup", None), "dataset", None) != "authors":
-        raise SystemExit(f"{run.meta['env']}: not an env of the authors' level 1")
+    tasks = tasks_of_kind(run, args.kind, args.max_tasks)
     spec = level_spec(1, "authors")
     radius, swing, exit_offset = ROUTE_DEFAULTS["authors"]
     gamma = float(learner.config.gamma)
-    tasks = [
-        t
-        for t in inner.validation_tasks()
-        if (turn_degrees(t.start, t.goal) > TURN_DEG) == (args.kind == "turn")
-    ][: args.max_tasks]
     print(
         f"{run.stem} on {run.meta['env']}: {len(tasks)} {args.kind} tasks, starts at "
         f"{', '.join(f'{f:g}' for f in args.fractions)} of a scripted {SPEED} m/s episode, "
@@ -163,12 +156,7 @@ def main() -> None:
         help="where along the scripted episode the new starts lie, in [0, 1)",
     )
     p.add_argument("--repeats", type=int, default=3, help="stochastic episodes per start")
-    p.add_argument(
-        "--kind",
-        choices=("turn", "straight"),
-        default="turn",
-        help="the turn tasks, or the straight ones as a control",
-    )
+    add_kind_argument(p)
     _diagnosis.run(p.parse_args(), report)
 
 

@@ -20,6 +20,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -45,13 +46,35 @@ def discounted_returns(rewards: Sequence[float], gamma: float) -> np.ndarray:
     return out
 
 
+def add_kind_argument(p: argparse.ArgumentParser) -> None:
+    """``--kind {turn,straight}``: the turn tasks, or the straight ones as a control."""
+    p.add_argument(
+        "--kind",
+        choices=("turn", "straight"),
+        default="turn",
+        help="the turn tasks, or the straight ones as a control",
+    )
+
+
+def tasks_of_kind(run: _diagnosis.TrainedRun, kind: str, max_tasks: int | None) -> list[Any]:
+    """The first ``max_tasks`` validation tasks of ``kind`` (turn: headings more than 45° apart)
+    of a run on the authors' level 1; ``SystemExit`` for any other env."""
+    inner = run.env.unwrapped
+    if getattr(getattr(inner, "setup", None), "dataset", None) != "authors":
+        raise SystemExit(f"{run.meta['env']}: not an env of the authors' level 1")
+    return [
+        t
+        for t in inner.validation_tasks()  # type: ignore[attr-defined]
+        if (turn_degrees(t.start, t.goal) > TURN_DEG) == (kind == "turn")
+    ][:max_tasks]
+
+
 def report(args: argparse.Namespace) -> None:
     if args.speed <= 0:
         raise SystemExit(f"--speed must be > 0, got {args.speed}")
     run = _diagnosis.open_run(args.checkpoint)
     env, inner, learner = run.env, run.env.unwrapped, run.learner
-    if getattr(getattr(inner, "setup", None), "dataset", None) != "authors":
-        raise SystemExit(f"{run.meta['env']}: not an env of the authors' level 1")
+    tasks = tasks_of_kind(run, args.kind, args.max_tasks)
     spec = level_spec(1, "authors")
     radius, swing, exit_offset = ROUTE_DEFAULTS["authors"]
     gamma = float(learner.config.gamma)
@@ -63,11 +86,6 @@ def report(args: argparse.Namespace) -> None:
         )
         return float(values[0])
 
-    tasks = [
-        t
-        for t in inner.validation_tasks()
-        if (turn_degrees(t.start, t.goal) > TURN_DEG) == (args.kind == "turn")
-    ][: args.max_tasks]
     print(
         f"{run.stem} on {run.meta['env']}: {len(tasks)} {args.kind} tasks driven at "
         f"{args.speed} m/s, "
@@ -110,12 +128,7 @@ def report(args: argparse.Namespace) -> None:
 def main() -> None:
     p = _diagnosis.parser(__doc__)
     p.add_argument("--speed", type=float, default=1.5, help="the driver's target speed, m/s")
-    p.add_argument(
-        "--kind",
-        choices=("turn", "straight"),
-        default="turn",
-        help="the turn tasks, or the straight ones as a control",
-    )
+    add_kind_argument(p)
     _diagnosis.run(p.parse_args(), report)
 
 

@@ -652,19 +652,7 @@ class HerReplayBuffer:
                 goal[random] = self._achieved(
                     self._uniform_rows(random.shape[0], rng, transitions=False)
                 )
-        if n_step == 1:
-            reward, terminated, cost, flags = self._step_outcome(rows, goal)
-            return Batch(
-                obs=obs,
-                action=step[:, :a],
-                reward=reward,
-                cost=cost,
-                next_obs=np.take(self._obs, rows + 1, axis=0),
-                goal=goal,
-                terminated=terminated,
-                truncated=((flags & _TRUNCATED) != 0) & ~terminated,
-            )
-        g = np.float32(gamma)
+        g = np.float32(1.0 if gamma is None else gamma)
         end = self._ep_start[slots] + self._ep_len[slots]  # row of each episode's final state
         reward = np.zeros(batch_size, np.float32)
         cost = np.zeros(batch_size, np.float32)
@@ -694,7 +682,7 @@ class HerReplayBuffer:
             goal=goal,
             terminated=terminated,
             truncated=truncated,
-            discount=discount,
+            discount=None if n_step == 1 else discount,  # one step: the learner's own γ
         )
 
     def _step_outcome(
