@@ -652,15 +652,41 @@ class HerReplayBuffer:
                 goal[random] = self._achieved(
                     self._uniform_rows(random.shape[0], rng, transitions=False)
                 )
-        g = np.float32(1.0 if gamma is None else gamma)
+        discount: FloatArray | None = None  # one step: the learner's own γ
+        if n_step == 1:
+            reward, terminated, cost, flags = self._step_outcome(rows, goal)
+            truncated = ((flags & _TRUNCATED) != 0) & ~terminated
+            last = rows
+        else:
+            reward, cost, terminated, truncated, last, discount = self._n_step_outcome(
+                rows, slots, goal, n_step, np.float32(gamma)
+            )
+        return Batch(
+            obs=obs,
+            action=step[:, :a],
+            reward=reward,
+            cost=cost,
+            next_obs=np.take(self._obs, last + 1, axis=0),
+            goal=goal,
+            terminated=terminated,
+            truncated=truncated,
+            discount=discount,
+        )
+
+    def _n_step_outcome(
+        self, rows: IntArray, slots: NDArray[np.int32], goal: FloatArray, n_step: int, g: np.float32
+    ) -> tuple[FloatArray, FloatArray, BoolArray, BoolArray, IntArray, FloatArray]:
+        """(reward, cost, terminated, truncated, last summed row, γ^m) of n-step returns from
+        ``rows`` for goals ``goal`` (see :meth:`sample`)."""
+        n = rows.shape[0]
         end = self._ep_start[slots] + self._ep_len[slots]  # row of each episode's final state
-        reward = np.zeros(batch_size, np.float32)
-        cost = np.zeros(batch_size, np.float32)
-        discount = np.ones(batch_size, np.float32)
-        terminated = np.zeros(batch_size, np.bool_)
-        truncated = np.zeros(batch_size, np.bool_)
+        reward = np.zeros(n, np.float32)
+        cost = np.zeros(n, np.float32)
+        discount = np.ones(n, np.float32)
+        terminated = np.zeros(n, np.bool_)
+        truncated = np.zeros(n, np.bool_)
         last = rows.copy()  # the last summed transition row
-        active = np.arange(batch_size)
+        active = np.arange(n)
         for k in range(n_step):
             if k:  # go on where the previous step neither ended nor reached the episode's end
                 active = active[~terminated[active] & (last[active] + 1 < end[active])]
@@ -673,17 +699,7 @@ class HerReplayBuffer:
             discount[active] *= g
             terminated[active] = term
             truncated[active] = ((flags & _TRUNCATED) != 0) & ~term
-        return Batch(
-            obs=obs,
-            action=step[:, :a],
-            reward=reward,
-            cost=cost,
-            next_obs=np.take(self._obs, last + 1, axis=0),
-            goal=goal,
-            terminated=terminated,
-            truncated=truncated,
-            discount=None if n_step == 1 else discount,  # one step: the learner's own γ
-        )
+        return reward, cost, terminated, truncated, last, discount
 
     def _step_outcome(
         self, rows: IntArray, goal: FloatArray
