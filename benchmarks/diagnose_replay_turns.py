@@ -1,6 +1,7 @@
 """What did a POLAMP run collect? Turn and straight episodes in its replay buffer, over training.
 
     uv run python benchmarks/diagnose_replay_turns.py <run folder | checkpoint> [--chunks 5]
+        [--first-steps N]
 
 Reads the replay buffer saved with a checkpoint (``buffer.npz`` beside the learner) and sorts
 its stored episodes, oldest first, into ``--chunks`` equal parts (so, roughly, periods of
@@ -76,8 +77,14 @@ def report(args: argparse.Namespace) -> None:
         path, compute_reward=inner.compute_reward, compute_terminated=inner.compute_terminated
     )
     gamma = float(run.learner.config.gamma)
+    if args.first_steps is not None and args.first_steps < 1:
+        raise SystemExit(f"--first-steps must be >= 1, got {args.first_steps}")
     rows, vals = [], []
+    stored = 0
     for ep in buffer.episodes():
+        stored += len(ep)
+        if args.first_steps is not None and stored > args.first_steps:
+            break
         kind = classify(ep, inner.sim)
         rows.append(kind)
         vals.append(values(ep, run.learner, gamma) if kind[1] else (np.nan,) * 4)
@@ -85,8 +92,13 @@ def report(args: argparse.Namespace) -> None:
         raise SystemExit(f"{path}: the buffer holds no episode")
     table, q = np.array(rows, dtype=bool), np.array(vals)
     print(
-        f"{path} ({run.meta['env']}): {len(table)} stored episodes, {len(buffer)} transitions, "
-        f"oldest first in {args.chunks} parts. Values: means over the episodes that reached "
+        f"{path} ({run.meta['env']}): {len(table)} stored episodes"
+        + (
+            f" (the oldest, up to {args.first_steps} transitions)"
+            if args.first_steps is not None
+            else f", {len(buffer)} transitions"
+        )
+        + f", oldest first in {args.chunks} parts. Values: means over the episodes that reached "
         f"their goal, the realised discounted return G of the stored rewards against the "
         f"checkpoint's reward critic Q_r at the stored actions (γ {gamma})"
     )
@@ -113,6 +125,13 @@ def report(args: argparse.Namespace) -> None:
 def main() -> None:
     p = _diagnosis.parser(__doc__)
     p.add_argument("--chunks", type=int, default=5, help="parts of the buffer, oldest first")
+    p.add_argument(
+        "--first-steps",
+        type=int,
+        default=None,
+        help="only the oldest episodes, up to this many transitions (compare runs at equal "
+        "steps; a buffer that has not wrapped holds every episode since the start)",
+    )
     _diagnosis.run(p.parse_args(), report)
 
 

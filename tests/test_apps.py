@@ -629,6 +629,19 @@ def test_polamp_replay_and_exploration_noise_diagnoses(
                 g, q = (float(x) for x in cell.split(" / "))
                 assert -101.0 <= g <= 0.0 and math.isfinite(q)
 
+    monkeypatch.setattr(
+        sys, "argv", ["diagnose_replay_turns", str(outcome.run_dir), "--first-steps", "150"]
+    )
+    replay.main()
+    out = capsys.readouterr().out
+    first = re.search(r": (\d+) stored episodes \(the oldest, up to 150 transitions\)", out)
+    assert first is not None and 1 <= int(first.group(1)) < episodes, out
+    monkeypatch.setattr(
+        sys, "argv", ["diagnose_replay_turns", str(outcome.run_dir), "--first-steps", "0"]
+    )
+    with pytest.raises(SystemExit, match="--first-steps must be >= 1, got 0"):
+        replay.main()
+
     argv = ["diagnose_exploration_noise", str(outcome.run_dir), "--max-tasks", "2"]
     monkeypatch.setattr(sys, "argv", [*argv, "--repeats", "1", "--betas", "0", "1"])
     noise.main()
