@@ -122,6 +122,8 @@ def load_run(folder: Path) -> Run:
         label += f"+ls{overrides['learning_starts']:g}"
     if overrides.get("warmup_action_hold", 1) != 1:
         label += f"+hold{overrides['warmup_action_hold']}"
+    if overrides.get("updates_per_step", 0.5) != 0.5:  # the update-to-data ratio (train.py: 0.5)
+        label += f"+utd{overrides['updates_per_step']:g}"
     beta = overrides.get("exploration_noise_beta", 0.0)
     if beta:  # colored exploration noise (1 pink, 2 red)
         label += f"+beta{beta:g}"

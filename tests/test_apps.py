@@ -803,9 +803,14 @@ def test_evidence_matrix_labels_and_refuses_overwriting_copies(
     a = fake_run(
         "a",
         [256, 256],
-        {"learning_starts": 20000, "warmup_action_hold": 10, "exploration_noise_beta": 1.0},
+        {
+            "learning_starts": 20000,
+            "warmup_action_hold": 10,
+            "updates_per_step": 1.0,
+            "exploration_noise_beta": 1.0,
+        },
     )
-    assert module.load_run(a).label == "sac+n3+w256x256+ls20000+hold10+beta1"
+    assert module.load_run(a).label == "sac+n3+w256x256+ls20000+hold10+utd1+beta1"
     b = fake_run("b", [128, 128], {})
     c = fake_run("c", [128, 128], {})
     assert module.load_run(b).label == "sac"
