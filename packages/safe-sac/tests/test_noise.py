@@ -68,6 +68,8 @@ def test_bad_arguments_name_the_field_and_value() -> None:
         EpisodeNoise(-1.0, 1, 1, 10)
     with pytest.raises(ValueError, match="beta must be finite and >= 0, got nan"):
         EpisodeNoise(float("nan"), 1, 1, 10)
+    with pytest.raises(ValueError, match="beta must be finite and >= 0, got True"):
+        EpisodeNoise(True, 1, 1, 10)
     with pytest.raises(ValueError, match="n_envs must be >= 1, got 0"):
         EpisodeNoise(1.0, 0, 1, 10)
     with pytest.raises(ValueError, match="horizon must be >= 2, got 1"):

@@ -67,7 +67,7 @@ class EpisodeNoise:
     """
 
     def __init__(self, beta: float, n_envs: int, action_dim: int, horizon: int) -> None:
-        if not (math.isfinite(beta) and beta >= 0.0):
+        if isinstance(beta, bool) or not (math.isfinite(beta) and beta >= 0.0):
             raise ValueError(f"beta must be finite and >= 0, got {beta!r}")
         for name, value in (("n_envs", n_envs), ("action_dim", action_dim)):
             if int(value) < 1:
@@ -98,7 +98,7 @@ class EpisodeNoise:
         stale = np.flatnonzero(self._stale)
         if stale.size:
             k, dim = stale.size, self._seq.shape[2]
-            # colorednoise puts time on the last axis; we store (env, time, action entry)
+            # powerlaw_noise puts time on the last axis; we store (env, time, action entry)
             fresh = powerlaw_noise(self.beta, (k, dim, self.horizon), rng)
             self._seq[stale] = np.swapaxes(fresh, 1, 2)
             self._stale[:] = False
