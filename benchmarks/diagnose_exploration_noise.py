@@ -32,6 +32,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import _diagnosis
 from diagnose_polamp_driving import TURN_DEG, turn_degrees
+from polamp_exploration import steer_episode
 
 from safe_sac.evaluation import ActionScaler
 from safe_sac.noise import EpisodeNoise
@@ -39,7 +40,7 @@ from safe_sac.noise import EpisodeNoise
 
 def drive(run: _diagnosis.TrainedRun, tasks: list, beta: float, repeats: int, seed: int) -> dict:
     """``repeats`` stochastic episodes per task with (1/f)^β noise; their outcome shares."""
-    env, inner = run.env, run.env.unwrapped
+    env = run.env
     scaler = ActionScaler.from_space(env.action_space)
     limit = int(env.spec.max_episode_steps)  # type: ignore[union-attr]
     rng = np.random.default_rng(seed)
@@ -49,25 +50,19 @@ def drive(run: _diagnosis.TrainedRun, tasks: list, beta: float, repeats: int, se
         for _ in range(repeats):
             obs, _ = env.reset(seed=seed + k, options={"task": task})
             noise.restart(np.ones(1, bool))
-            theta0 = float(inner.state[2])
-            max_turn = max_wheel = 0.0
-            hit = False
-            for t in range(limit):
+
+            def act(t: int, obs: dict[str, np.ndarray]) -> np.ndarray:
                 eps = noise.sample(np.array([t]), rng)
                 action = run.learner.act(
                     obs["observation"][None], obs["desired_goal"][None], noise=eps
                 )[0]
-                obs, _, terminated, truncated, info = env.step(scaler.to_env(action))
-                heading = math.remainder(float(inner.state[2]) - theta0, 2 * math.pi)
-                max_turn = max(max_turn, abs(math.degrees(heading)))
-                max_wheel = max(max_wheel, abs(math.degrees(float(inner.state[4]))))
-                hit = hit or bool(info["collision"])
-                if terminated or truncated:
-                    break
-            success.append(bool(info["is_success"]) and not hit)
-            turned.append(max_turn > TURN_DEG)
-            collided.append(hit)
-            wheel.append(max_wheel)
+                return scaler.to_env(action)
+
+            s = steer_episode(env, obs, act, limit)
+            success.append(s.success and not s.collided)
+            turned.append(s.max_turn_deg > TURN_DEG)
+            collided.append(s.collided)
+            wheel.append(s.max_wheel_deg)
     return {
         "episodes": len(success),
         "success": float(np.mean(success)),

@@ -25,6 +25,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import _diagnosis
 from diagnose_polamp_driving import TURN_DEG
+from diagnose_turn_values import discounted_returns
 
 from goal_her import Episode, HerReplayBuffer
 
@@ -43,13 +44,8 @@ def classify(episode: Episode, sim: object) -> tuple[bool, bool, bool]:
 def values(episode: Episode, learner: object, gamma: float) -> tuple[float, float, float, float]:
     """(G_0, Q_r(s_0, a_0), G_{T/2}, Q_r(s_{T/2}, a_{T/2})) of one stored episode: the realised
     discounted return of its stored rewards and the run's reward critic at the stored actions."""
-    rewards = episode.reward.astype(np.float64)
-    g = np.zeros(len(rewards))
-    acc = 0.0
-    for t in range(len(rewards) - 1, -1, -1):
-        acc = rewards[t] + gamma * acc
-        g[t] = acc
-    mid = len(rewards) // 2
+    g = discounted_returns(episode.reward.astype(np.float64), gamma)
+    mid = len(g) // 2
     at = [0, mid]
     goal = np.repeat(episode.goal[None], len(at), axis=0)
     q = _diagnosis.reward_values(learner, episode.obs[at], goal, episode.action[at])  # type: ignore[arg-type]

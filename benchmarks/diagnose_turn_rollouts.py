@@ -37,8 +37,13 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import _diagnosis
-from bench_polamp_solvability import ROUTE_DEFAULTS, pure_pursuit, route
-from diagnose_turn_values import LOOKAHEAD, add_kind_argument, discounted_returns, tasks_of_kind
+from bench_polamp_solvability import ROUTE_DEFAULTS, route
+from diagnose_turn_values import (
+    add_kind_argument,
+    discounted_returns,
+    drive_scripted,
+    tasks_of_kind,
+)
 
 from safe_sac.evaluation import ActionScaler
 from safenav_envs.polamp.dataset import PolampTask, level_spec
@@ -72,13 +77,7 @@ def scripted_success(
 ) -> bool:
     """Whether the scripted driver, following the original task's route ``path``, reaches the
     goal from ``task``'s start at rest (so the start is a fair one)."""
-    env, inner = run.env, run.env.unwrapped
-    env.reset(seed=seed, options={"task": task})
-    while True:
-        action = pure_pursuit(inner.state, path, inner.config, LOOKAHEAD, SPEED)
-        _, _, terminated, truncated, info = env.step(action)
-        if terminated or truncated:
-            return bool(info["is_success"])
+    return drive_scripted(run.env, task, path, SPEED, seed).success
 
 
 def report(args: argparse.Namespace) -> None:
@@ -88,7 +87,7 @@ def report(args: argparse.Namespace) -> None:
     if bad:
         raise SystemExit(f"--fractions must lie in [0, 1), got {bad[0]}")
     run = _diagnosis.open_run(args.checkpoint)
-    env, inner, learner = run.env, run.env.unwrapped, run.learner
+    env, learner = run.env, run.learner
     tasks = tasks_of_kind(run, args.kind, args.max_tasks)
     spec = level_spec(1, "authors")
     radius, swing, exit_offset = ROUTE_DEFAULTS["authors"]
@@ -105,17 +104,11 @@ def report(args: argparse.Namespace) -> None:
     print("|---|---|---|---|---|---|---|---|")
     starts: dict[float, list[tuple[PolampTask, int, np.ndarray]]] = {f: [] for f in args.fractions}
     for k, task in enumerate(tasks):
-        env.reset(seed=args.seed + k, options={"task": task})
         path = route(task, spec, radius, swing, exit_offset)
-        poses = [tuple(float(v) for v in inner.state[:3])]
-        while True:
-            action = pure_pursuit(inner.state, path, inner.config, LOOKAHEAD, SPEED)
-            _, _, terminated, truncated, info = env.step(action)
-            poses.append(tuple(float(v) for v in inner.state[:3]))
-            if terminated or truncated:
-                break
-        if not info["is_success"]:
+        episode = drive_scripted(env, task, path, SPEED, args.seed + k)
+        if not episode.success:
             continue
+        poses = episode.poses
         for f in args.fractions:
             x, y, theta = poses[math.floor(f * (len(poses) - 1))]
             start = PolampTask((x, y, theta), task.goal, task.pattern)

@@ -20,7 +20,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -44,6 +44,37 @@ def discounted_returns(rewards: Sequence[float], gamma: float) -> np.ndarray:
         acc = rewards[t] + gamma * acc
         out[t] = acc
     return out
+
+
+class ScriptedEpisode(NamedTuple):
+    """One episode of the scripted driver: what it saw and did, step by step."""
+
+    obs: list[dict[str, np.ndarray]]
+    """The observation before each step (and after the last), T + 1 of them."""
+    actions: list[np.ndarray]
+    rewards: list[float]
+    poses: list[tuple[float, float, float]]
+    """The car's (x, y, θ) before each step (and after the last)."""
+    success: bool
+
+
+def drive_scripted(
+    env: Any, task: Any, path: np.ndarray, speed: float, seed: int
+) -> ScriptedEpisode:
+    """Reset ``env`` to ``task`` and follow ``path`` with the pure-pursuit driver at ``speed``
+    until the episode ends."""
+    inner = env.unwrapped
+    obs, _ = env.reset(seed=seed, options={"task": task})
+    episode = ScriptedEpisode([obs], [], [], [tuple(float(v) for v in inner.state[:3])], False)
+    while True:
+        action = pure_pursuit(inner.state, path, inner.config, LOOKAHEAD, speed)
+        obs, reward, terminated, truncated, info = env.step(action)
+        episode.obs.append(obs)
+        episode.actions.append(action)
+        episode.rewards.append(float(reward))
+        episode.poses.append(tuple(float(v) for v in inner.state[:3]))
+        if terminated or truncated:
+            return episode._replace(success=bool(info["is_success"]))
 
 
 def add_kind_argument(p: argparse.ArgumentParser) -> None:
@@ -73,18 +104,11 @@ def report(args: argparse.Namespace) -> None:
     if args.speed <= 0:
         raise SystemExit(f"--speed must be > 0, got {args.speed}")
     run = _diagnosis.open_run(args.checkpoint)
-    env, inner, learner = run.env, run.env.unwrapped, run.learner
+    env, learner = run.env, run.learner
     tasks = tasks_of_kind(run, args.kind, args.max_tasks)
     spec = level_spec(1, "authors")
     radius, swing, exit_offset = ROUTE_DEFAULTS["authors"]
     gamma = float(learner.config.gamma)
-
-    def q_r(obs: dict[str, np.ndarray], action: np.ndarray | None) -> float:
-        a = None if action is None else np.asarray(action, np.float32)[None]
-        values = _diagnosis.reward_values(
-            learner, obs["observation"][None], obs["desired_goal"][None], a
-        )
-        return float(values[0])
 
     print(
         f"{run.stem} on {run.meta['env']}: {len(tasks)} {args.kind} tasks driven at "
@@ -95,24 +119,21 @@ def report(args: argparse.Namespace) -> None:
     print("|---|---|---|---|---|---|---|")
     rows = []
     for k, task in enumerate(tasks):
-        obs, _ = env.reset(seed=args.seed + k, options={"task": task})
         path = route(task, spec, radius, swing, exit_offset)
-        q_policy = q_r(obs, None)
-        qs, rewards = [], []
-        while True:
-            action = pure_pursuit(inner.state, path, inner.config, LOOKAHEAD, args.speed)
-            qs.append(q_r(obs, action))
-            obs, reward, terminated, truncated, info = env.step(action)
-            rewards.append(float(reward))
-            if terminated or truncated:
-                break
-        if not info["is_success"]:
+        episode = drive_scripted(env, task, path, args.speed, args.seed + k)
+        if not episode.success:
             continue
-        g = discounted_returns(rewards, gamma)
-        mid = len(rewards) // 2
-        rows.append((g[0], qs[0], g[mid], qs[mid], q_policy))
+        g = discounted_returns(episode.rewards, gamma)
+        mid = len(episode.rewards) // 2
+        at = [episode.obs[0], episode.obs[mid]]
+        states = np.stack([o["observation"] for o in at])
+        goals = np.stack([o["desired_goal"] for o in at])
+        actions = np.stack([episode.actions[0], episode.actions[mid]]).astype(np.float32)
+        qs = _diagnosis.reward_values(learner, states, goals, actions)
+        q_policy = float(_diagnosis.reward_values(learner, states[:1], goals[:1])[0])
+        rows.append((g[0], qs[0], g[mid], qs[1], q_policy))
         print(
-            f"| {k} | {len(rewards)} | {g[0]:.1f} | {qs[0]:.1f} | {g[mid]:.1f} | {qs[mid]:.1f} "
+            f"| {k} | {len(episode.rewards)} | {g[0]:.1f} | {qs[0]:.1f} | {g[mid]:.1f} | {qs[1]:.1f} "
             f"| {q_policy:.1f} |"
         )
     if not rows:

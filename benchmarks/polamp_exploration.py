@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import math
 from collections.abc import Callable, Sequence
+from typing import Any, NamedTuple
 
 import gymnasium as gym
 import numpy as np
@@ -65,6 +66,42 @@ KINDS: dict[str, Callable[[np.random.Generator, int, int], np.ndarray]] = {
 }
 
 
+class Steering(NamedTuple):
+    """How far one episode steered and turned the car, and how it ended."""
+
+    max_wheel_deg: float
+    """Largest |wheel angle|, °."""
+    max_turn_deg: float
+    """Largest heading change from the start, °."""
+    collided: bool
+    success: bool
+    """Reached the goal (``info["is_success"]`` at the end)."""
+    steps: int
+
+
+def steer_episode(
+    env: gym.Env, obs: Any, act: Callable[[int, Any], np.ndarray], limit: int
+) -> Steering:
+    """Step a POLAMP ``env`` that was just reset (``obs``: its observation) with
+    ``act(t, obs)`` until the episode ends, at most ``limit`` steps; the episode's steering."""
+    inner = env.unwrapped
+    theta0 = float(inner.state[2])  # type: ignore[attr-defined]
+    max_wheel = max_turn = 0.0
+    hit = success = False
+    steps = 0
+    for t in range(limit):
+        obs, _, term, trunc, info = env.step(act(t, obs))
+        steps += 1
+        theta, gamma = inner.state[2], inner.state[4]  # type: ignore[attr-defined]
+        max_wheel = max(max_wheel, abs(math.degrees(gamma)))
+        max_turn = max(max_turn, abs(math.degrees(math.remainder(theta - theta0, 2 * math.pi))))
+        hit = hit or bool(info["collision"])
+        success = bool(info["is_success"])
+        if term or trunc:
+            break
+    return Steering(max_wheel, max_turn, hit, success, steps)
+
+
 def explore(env: gym.Env, kind: str, episodes: int, hold: int, seed: int) -> dict[str, float]:
     """Random-action episodes of one noise kind; their steering and turning statistics."""
     rng = np.random.default_rng(seed)
@@ -73,26 +110,13 @@ def explore(env: gym.Env, kind: str, episodes: int, hold: int, seed: int) -> dic
         raise ValueError("the env needs a step limit (max_episode_steps)")
     wheel, turned, collided, lengths = [], [], [], []
     for k in range(episodes):
-        env.reset(seed=seed + k)
-        inner = env.unwrapped
-        theta0 = float(inner.state[2])  # type: ignore[attr-defined]
+        obs, _ = env.reset(seed=seed + k)
         actions = KINDS[kind](rng, limit, hold).astype(np.float32)
-        max_wheel = max_turn = 0.0
-        hit = False
-        steps = 0
-        for a in actions:
-            _, _, term, trunc, info = env.step(a)
-            steps += 1
-            theta, gamma = inner.state[2], inner.state[4]  # type: ignore[attr-defined]
-            max_wheel = max(max_wheel, abs(math.degrees(gamma)))
-            max_turn = max(max_turn, abs(math.degrees(math.remainder(theta - theta0, 2 * math.pi))))
-            hit = hit or bool(info["collision"])
-            if term or trunc:
-                break
-        wheel.append(max_wheel)
-        turned.append(max_turn)
-        collided.append(hit)
-        lengths.append(steps)
+        s = steer_episode(env, obs, lambda t, _obs, a=actions: a[t], limit)
+        wheel.append(s.max_wheel_deg)
+        turned.append(s.max_turn_deg)
+        collided.append(s.collided)
+        lengths.append(s.steps)
     turned_a = np.array(turned)
     return {
         "median_max_wheel_deg": float(np.median(wheel)),

@@ -654,12 +654,12 @@ class HerReplayBuffer:
                 )
         discount: FloatArray | None = None  # one step: the learner's own γ
         if n_step == 1:
-            reward, terminated, cost, flags = self._step_outcome(rows, goal)
+            reward, terminated, cost, flags = self._step_outcome(rows, goal, step)
             truncated = ((flags & _TRUNCATED) != 0) & ~terminated
             last = rows
         else:
             reward, cost, terminated, truncated, last, discount = self._n_step_outcome(
-                rows, slots, goal, n_step, np.float32(gamma)
+                rows, slots, goal, step, n_step, np.float32(gamma)
             )
         return Batch(
             obs=obs,
@@ -674,10 +674,16 @@ class HerReplayBuffer:
         )
 
     def _n_step_outcome(
-        self, rows: IntArray, slots: NDArray[np.int32], goal: FloatArray, n_step: int, g: np.float32
+        self,
+        rows: IntArray,
+        slots: NDArray[np.int32],
+        goal: FloatArray,
+        step: FloatArray,
+        n_step: int,
+        g: np.float32,
     ) -> tuple[FloatArray, FloatArray, BoolArray, BoolArray, IntArray, FloatArray]:
         """(reward, cost, terminated, truncated, last summed row, γ^m) of n-step returns from
-        ``rows`` for goals ``goal`` (see :meth:`sample`)."""
+        ``rows`` (whose step data is ``step``) for goals ``goal`` (see :meth:`sample`)."""
         n = rows.shape[0]
         end = self._ep_start[slots] + self._ep_len[slots]  # row of each episode's final state
         reward = np.zeros(n, np.float32)
@@ -693,7 +699,9 @@ class HerReplayBuffer:
                 if active.shape[0] == 0:
                     break
                 last[active] += 1
-            r, term, c, flags = self._step_outcome(last[active], goal[active])
+            rows_k = last[active]
+            step_k = step if k == 0 else np.take(self._step, rows_k, axis=0)
+            r, term, c, flags = self._step_outcome(rows_k, goal[active], step_k)
             reward[active] += discount[active] * r
             cost[active] += discount[active] * c
             discount[active] *= g
@@ -702,12 +710,12 @@ class HerReplayBuffer:
         return reward, cost, terminated, truncated, last, discount
 
     def _step_outcome(
-        self, rows: IntArray, goal: FloatArray
+        self, rows: IntArray, goal: FloatArray, step: FloatArray
     ) -> tuple[FloatArray, BoolArray, FloatArray, NDArray[np.uint8]]:
-        """(reward, terminated, cost, flags) of the transitions at ``rows`` for goals ``goal``:
-        reward and termination recomputed for the goal (a collision keeps its stored ones)."""
+        """(reward, terminated, cost, flags) of the transitions at ``rows`` (their step data
+        ``step``, already gathered) for goals ``goal``: reward and termination recomputed for the
+        goal (a collision keeps its stored ones)."""
         n = rows.shape[0]
-        step = np.take(self._step, rows, axis=0)
         flags = self._flags[rows]
         a = self.action_dim
         stored_reward, cost = step[:, a], step[:, a + 1]
