@@ -156,6 +156,54 @@ def make_vector_env(env_id: str, num_envs: int) -> gym.vector.VectorEnv[Any, Any
     return gym.make_vec(env_id, num_envs=num_envs, vectorization_mode="vector_entry_point")
 
 
+def scripted_demonstrations(
+    env_id: str, episodes: int, speed: float, seed: int, progress_bar: bool = True
+) -> tuple[list[Any], int]:
+    """``episodes`` successful scripted-driver episodes on train tasks of a POLAMP env
+    (``safenav_envs.polamp.driver``) at target ``speed`` m/s, and how many tries failed.
+
+    Tasks are drawn uniformly from the env's train tasks with a generator seeded by ``seed``;
+    a failed episode (collision or time limit) is dropped and another task drawn. ``ValueError``
+    for a non-POLAMP env, a bad count or speed, or when fewer than half the tries succeed."""
+    from tqdm.auto import tqdm  # type: ignore[import-untyped]
+
+    from safenav_envs.polamp.driver import drive_task
+
+    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 0:
+        raise ValueError(f"--demo-episodes must be an integer >= 0, got {episodes!r}")
+    if not (math.isfinite(speed) and speed > 0.0):
+        raise ValueError(f"--demo-speed must be a finite number > 0 m/s, got {speed!r}")
+    env = gym.make(env_id)
+    inner: Any = env.unwrapped
+    if not hasattr(inner, "setup") or getattr(inner.setup, "level", None) is None:
+        env.close()
+        raise ValueError(
+            f"--demo-episodes drives the POLAMP scripted driver; {env_id} is not a POLAMP env "
+            "of a shipped level (SafeNav/PolampLevel1-v0, SafeNav/PolampLevel1Authors-v2, ...)"
+        )
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0xDE30]))
+    tasks = inner.train_tasks()
+    kept: list[Any] = []
+    failed = 0
+    with tqdm(total=episodes, disable=not progress_bar, desc="demonstrations") as bar:
+        while len(kept) < episodes:
+            if failed > episodes and failed > len(kept):
+                env.close()
+                raise ValueError(
+                    f"the scripted driver at {speed} m/s failed {failed} of "
+                    f"{failed + len(kept)} train tasks of {env_id}: try a lower --demo-speed"
+                )
+            task = tasks[int(rng.integers(len(tasks)))]
+            ep = drive_task(env, task, speed=speed, seed=int(rng.integers(2**31)))
+            if ep.success and not ep.collisions.any():
+                kept.append(ep)
+                bar.update(1)
+            else:
+                failed += 1
+    env.close()
+    return kept, failed
+
+
 def write_app_meta(run_dir: Path, doc: dict[str, Any]) -> None:
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / APP_META).write_text(json.dumps({"format": APP_FORMAT, **doc}, indent=1))

@@ -39,6 +39,7 @@ from _common import (
     plot_trajectory,
     read_app_meta,
     rollout,
+    scripted_demonstrations,
     subgoals_along,
     write_app_meta,
 )
@@ -129,6 +130,13 @@ class Args:
     exploration_noise_beta: float = 0.0
     """Colour of the policy's exploration noise after the warm-up: 0 white (standard SAC), 1 pink,
     2 red; one (1/f)^beta sequence per env and episode (safe_sac.noise, colored-noise SAC)."""
+    demo_episodes: int = 0
+    """POLAMP only: put this many successful episodes of the scripted pure-pursuit driver
+    (safenav_envs.polamp.driver, on train tasks) into the replay buffer before training. A
+    diagnostic, not part of SPEIS: does the learner make the turns once it has seen them?"""
+    demo_speed: float = 1.5
+    """Target speed of the scripted driver's demonstrations, m/s (the authors' car makes every
+    validation turn at 1.5, not at its 2.78 top speed)."""
     updates_per_step: float = 0.5
     """Gradient updates per env step after learning_starts."""
     eval_interval: int = 10_000
@@ -222,6 +230,11 @@ def run(args: Args, print_fn: Any = print) -> TrainOutcome:
     t0 = time.perf_counter()
     torch.set_num_threads(int(args.torch_threads))
     if args.resume is not None:
+        if args.demo_episodes != 0:
+            raise ValueError(
+                "--demo-episodes with --resume: a resumed run's demonstrations are in its "
+                "checkpointed replay buffer already"
+            )
         run_dir = Path(args.resume)
         meta = read_app_meta(run_dir)
         env_id, algo = meta["env"], meta["algo"]
@@ -265,6 +278,13 @@ def run(args: Args, print_fn: Any = print) -> TrainOutcome:
         )
         trainer.config = dataclasses.replace(trainer.config, progress_bar=args.progress_bar)
     else:
+        demo_episodes, demo_failed = (
+            scripted_demonstrations(
+                env_id, args.demo_episodes, args.demo_speed, args.seed, args.progress_bar
+            )
+            if args.demo_episodes != 0
+            else ([], 0)
+        )
         stamp = datetime.now(UTC).strftime("%Y%m%d-%H%M%S")
         total = DEFAULT_TOTAL_ENV_STEPS if args.total_env_steps is None else args.total_env_steps
         run_name = claim_run_dir(
@@ -281,6 +301,29 @@ def run(args: Args, print_fn: Any = print) -> TrainOutcome:
         )
         trainer = OffPolicyTrainer(envs, make_learner, tcfg, eval_env=eval_env)
         run_dir = trainer.run_dir
+        for ep in demo_episodes:
+            trainer.add_demonstration(
+                ep.observations,
+                ep.actions,
+                ep.rewards,
+                ep.costs,
+                ep.collisions,
+                terminated=ep.terminated,
+                truncated=ep.truncated,
+            )
+        demos = None
+        if demo_episodes:
+            demos = {
+                "episodes": trainer.demo_episodes,
+                "transitions": trainer.demo_transitions,
+                "speed": args.demo_speed,
+                "failed_tries": demo_failed,
+            }
+            print_fn(
+                f"{trainer.demo_episodes} scripted demonstrations ({trainer.demo_transitions} "
+                f"transitions; {demo_failed} failed tries dropped) at {args.demo_speed} m/s "
+                "in the replay buffer"
+            )
         write_app_meta(
             run_dir,
             {
@@ -290,6 +333,7 @@ def run(args: Args, print_fn: Any = print) -> TrainOutcome:
                 "num_envs": num_envs,
                 "learner": {"algo": cls.algo, "config": config.to_json()},
                 "trainer_overrides": trainer_overrides,
+                "demonstrations": demos,
                 "command": " ".join(sys.argv),
             },
         )

@@ -3,7 +3,7 @@
     uv run python benchmarks/bench_polamp_solvability.py [--tolerance 0.3] [--agile] [--figures DIR]
     uv run python benchmarks/bench_polamp_solvability.py --dataset authors [--speeds 2.78 1.5 1.0]
 
-A pure-pursuit controller (no learning) follows each task's pattern route — start, the pattern's
+A pure-pursuit controller (no learning, ``safenav_envs.polamp.driver``) follows each task's pattern route — start, the pattern's
 turn waypoints, goal — through the env's own ``step`` (so collisions, costs and the time limit
 apply as for a learner) and the script prints success, collision and cost statistics per level.
 It shows that every level-2 task can be driven within the time limit under the default goal
@@ -41,14 +41,12 @@ from safenav_envs.polamp.config import (
     authors_config,
 )
 from safenav_envs.polamp.dataset import LevelSpec, PolampTask, level_spec
+from safenav_envs.polamp.driver import LOOKAHEAD, ROUTE_DEFAULTS, drive_task, route
 from safenav_envs.polamp.env import PolampEnv
 from safenav_envs.polamp.plot import plot_polamp
 
 AUTHORS_ID = "SafeNav/PolampLevel1Authors-v1"
 AUTHORS_KINEMATICS_ID = "SafeNav/PolampLevel1Authors-v2"
-# the driver's (turn arc radius, swing, exit offset) per data set, m: the paper's 28° car needs
-# to swing wide between 4.5 m streets; the authors' 45° car turns on the centre line of 6 m ones
-ROUTE_DEFAULTS = {"paper": (5.8, 0.8, 0.2), "authors": (3.0, 0.0, 0.0)}
 
 
 class Episode(NamedTuple):
@@ -60,93 +58,6 @@ class Episode(NamedTuple):
     task: PolampTask
     states: list[np.ndarray]
     actions: list[np.ndarray]
-
-
-def _left(u: np.ndarray) -> np.ndarray:
-    return np.array([-u[1], u[0]])
-
-
-def route(
-    task: PolampTask, spec: LevelSpec, radius: float, swing: float, exit_offset: float
-) -> np.ndarray:
-    """A drivable rear-axle path ``(M, 2)`` through the task's pattern, swinging wide at turns.
-
-    ``spec`` is the level the task belongs to (``level_spec(level, dataset)``). Before a turn the
-    path moves ``swing`` m to the outer side of the street (less when the previous turn is
-    close), turns on an arc (``radius`` m, or nearly full lock after a short straight) onto a line
-    ``exit_offset`` m to the outer side of the next street, and returns to the centre line after
-    the last turn (see ``build_data``'s turn geometry).
-    """
-    pts = np.array([task.start[:2], *spec.patterns[task.pattern].waypoints[1:-1], task.goal[:2]])
-    out = [pts[0]]
-    prev_exit: tuple[np.ndarray, float] | None = None  # (outer normal, offset) after a turn
-    for k in range(1, len(pts) - 1):
-        a, c, b = pts[k - 1], pts[k], pts[k + 1]
-        u_in = (c - a) / np.linalg.norm(c - a)
-        u_out = (b - c) / np.linalg.norm(b - c)
-        sigma = math.copysign(1.0, u_in[0] * u_out[1] - u_in[1] * u_out[0])  # +1: left turn
-        n_in, n_out = -sigma * _left(u_in), -sigma * _left(u_out)  # towards the outer walls
-        s_in, r = swing, radius
-        if prev_exit is not None and np.linalg.norm(c - a) < 2 * radius + 8.0:
-            # short straight since the last turn: keep its lateral offset, turn at nearly full lock
-            s_in, r = float(prev_exit[1] * (prev_exit[0] @ n_in)), 5.5
-        corner = c + s_in * n_in + exit_offset * n_out  # corner of the two offset lines
-        p_in = corner - r * u_in  # arc tangent points (90° turn)
-        p_out = corner + r * u_out
-        center = p_in + r * sigma * _left(u_in)
-        out.append(p_in - 3.0 * u_in)
-        phi0 = math.atan2(*(p_in - center)[::-1])
-        for t in np.linspace(0.0, sigma * math.pi / 2, 30):
-            out.append(center + r * np.array([math.cos(phi0 + t), math.sin(phi0 + t)]))
-        out.append(p_out + 1.0 * u_out)
-        prev_exit = (n_out, exit_offset)
-    if len(pts) > 2:
-        out.append(
-            pts[-2] + (radius + 8.0) * (pts[-1] - pts[-2]) / np.linalg.norm(pts[-1] - pts[-2])
-        )
-    out.append(pts[-1])
-    # extend past the goal so the lookahead point never runs out
-    out.append(pts[-1] + 5.0 * (pts[-1] - pts[-2]) / np.linalg.norm(pts[-1] - pts[-2]))
-    return np.array(out)
-
-
-def pure_pursuit(
-    state: np.ndarray,
-    path: np.ndarray,
-    cfg: PolampConfig,
-    lookahead: float,
-    speed: float | None = None,
-) -> np.ndarray:
-    """Action in [−1, 1]² steering the rear axle towards the path point ``lookahead`` m ahead.
-
-    It accelerates towards ``speed`` m/s (default and at most the car's ``max_speed``). With the
-    authors' kinematics the rear axle moves along θ + γ with curvature sin γ / L, so the angle to
-    the target is taken from that course and γ = asin(2 L sin α / lookahead)."""
-    veh = cfg.vehicle
-    x, y, th, v, g = state
-    seg = np.diff(path, axis=0)
-    seg_len = np.linalg.norm(seg, axis=1)
-    # closest point on the path, then walk ``lookahead`` along it
-    rel = np.array([x, y]) - path[:-1]
-    t = np.clip((rel * seg).sum(axis=1) / seg_len**2, 0.0, 1.0)
-    dist = np.linalg.norm(path[:-1] + t[:, None] * seg - np.array([x, y]), axis=1)
-    i = int(np.argmin(dist))
-    s = t[i] * seg_len[i] + lookahead
-    while i < len(seg) - 1 and s > seg_len[i]:
-        s -= seg_len[i]
-        i += 1
-    target = path[i] + min(s, seg_len[i]) / seg_len[i] * seg[i]
-    if veh.kinematics == "authors":
-        alpha = math.remainder(math.atan2(target[1] - y, target[0] - x) - th - g, 2 * math.pi)
-        steer = math.asin(max(-1.0, min(1.0, 2 * veh.wheelbase * math.sin(alpha) / lookahead)))
-    else:
-        alpha = math.remainder(math.atan2(target[1] - y, target[0] - x) - th, 2 * math.pi)
-        steer = math.atan2(2 * veh.wheelbase * math.sin(alpha), lookahead)
-    steer = max(-veh.max_steer, min(veh.max_steer, steer))
-    v_target = veh.max_speed if speed is None else min(speed, veh.max_speed)
-    accel = (v_target - v) / veh.dt / veh.max_accel
-    rate = (steer - g) / veh.dt / veh.max_steer_rate
-    return np.clip(np.array([accel, rate], dtype=np.float32), -1.0, 1.0)
 
 
 def env_id(level: int, dataset: str, kinematics: str = "rear_axle") -> str:
@@ -163,29 +74,19 @@ def drive(
     speed: float | None = None,
 ) -> list[Episode]:
     """One scripted episode per task (seed 0) at target ``speed`` through ``env``'s ``step``."""
-    cfg = env.unwrapped.config  # type: ignore[attr-defined]
     episodes = []
     for task in tasks:
-        env.reset(seed=0, options={"task": task})
         path = route(task, spec, args.radius, args.swing, args.exit_offset)
-        states, costs, actions = [env.unwrapped.state], 0.0, []  # type: ignore[attr-defined]
-        while True:
-            action = pure_pursuit(env.unwrapped.state, path, cfg, args.lookahead, speed)  # type: ignore[attr-defined]
-            _, _, term, trunc, info = env.step(action)
-            actions.append(action)
-            states.append(env.unwrapped.state)  # type: ignore[attr-defined]
-            costs += info["cost"]
-            if term or trunc:
-                break
+        ep = drive_task(env, task, speed=speed, path=path, lookahead=args.lookahead, seed=0)
         episodes.append(
             Episode(
-                bool(info["is_success"]),
-                bool(info["collision"]),
-                costs,
-                len(states) - 1,
+                ep.success,
+                bool(ep.collisions[-1]),
+                float(ep.costs.sum()),
+                len(ep.actions),
                 task,
-                states,
-                actions,
+                list(ep.states),
+                list(ep.actions),
             )
         )
     return episodes
@@ -263,7 +164,9 @@ def main() -> None:
         default=None,
         help="driver target speeds, m/s (default: the car's speed limit, also the cap)",
     )
-    parser.add_argument("--lookahead", type=float, default=3.5, help="pure pursuit lookahead, m")
+    parser.add_argument(
+        "--lookahead", type=float, default=LOOKAHEAD, help="pure pursuit lookahead, m"
+    )
     parser.add_argument(
         "--radius", type=float, default=None, help="turn arc radius, m (paper 5.8, authors 3)"
     )

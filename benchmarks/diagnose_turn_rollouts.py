@@ -37,7 +37,6 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import _diagnosis
-from bench_polamp_solvability import ROUTE_DEFAULTS, route
 from diagnose_turn_values import (
     add_kind_argument,
     discounted_returns,
@@ -47,6 +46,7 @@ from diagnose_turn_values import (
 
 from safe_sac.evaluation import ActionScaler
 from safenav_envs.polamp.dataset import PolampTask, level_spec
+from safenav_envs.polamp.driver import ROUTE_DEFAULTS, route
 
 SPEED = 1.5
 """The scripted driver's target speed, m/s (all validation turns succeed at it)."""

@@ -3,7 +3,7 @@
     uv run python benchmarks/diagnose_turn_values.py <run folder | checkpoint> [--max-tasks N] [--speed 1.5] [--kind turn]
 
 For each turn task of the run's validation set (start and goal headings more than 45° apart; an
-env of the authors' level 1), the pure-pursuit driver of ``bench_polamp_solvability.py`` drives
+env of the authors' level 1), the pure-pursuit driver of ``safenav_envs.polamp.driver`` drives
 the turn at ``--speed`` m/s through the env. Along the episodes that succeed, the script compares
 the reward critic Q_r(s_t, a_t, g) at the driver's actions (the minimum over the reward heads, as
 in training) with the realised discounted return G_t = Σ_k γ^k r_{t+k} of the driven episode, at
@@ -27,13 +27,10 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import _diagnosis
-from bench_polamp_solvability import ROUTE_DEFAULTS, pure_pursuit, route
 from diagnose_polamp_driving import TURN_DEG, turn_degrees
 
 from safenav_envs.polamp.dataset import level_spec
-
-LOOKAHEAD = 3.5
-"""Pure-pursuit lookahead, m (the solvability benchmark's default)."""
+from safenav_envs.polamp.driver import ROUTE_DEFAULTS, drive_task, route
 
 
 def discounted_returns(rewards: Sequence[float], gamma: float) -> np.ndarray:
@@ -63,18 +60,14 @@ def drive_scripted(
 ) -> ScriptedEpisode:
     """Reset ``env`` to ``task`` and follow ``path`` with the pure-pursuit driver at ``speed``
     until the episode ends."""
-    inner = env.unwrapped
-    obs, _ = env.reset(seed=seed, options={"task": task})
-    episode = ScriptedEpisode([obs], [], [], [tuple(float(v) for v in inner.state[:3])], False)
-    while True:
-        action = pure_pursuit(inner.state, path, inner.config, LOOKAHEAD, speed)
-        obs, reward, terminated, truncated, info = env.step(action)
-        episode.obs.append(obs)
-        episode.actions.append(action)
-        episode.rewards.append(float(reward))
-        episode.poses.append(tuple(float(v) for v in inner.state[:3]))
-        if terminated or truncated:
-            return episode._replace(success=bool(info["is_success"]))
+    ep = drive_task(env, task, speed=speed, path=path, seed=seed)
+    return ScriptedEpisode(
+        ep.observations,
+        list(ep.actions),
+        [float(r) for r in ep.rewards],
+        [tuple(float(v) for v in pose[:3]) for pose in ep.states],  # type: ignore[misc]
+        ep.success,
+    )
 
 
 def add_kind_argument(p: argparse.ArgumentParser) -> None:

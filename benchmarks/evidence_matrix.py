@@ -127,6 +127,9 @@ def load_run(folder: Path) -> Run:
     beta = overrides.get("exploration_noise_beta", 0.0)
     if beta:  # colored exploration noise (1 pink, 2 red)
         label += f"+beta{beta:g}"
+    demos = meta.get("demonstrations")
+    if demos:  # scripted demonstrations in the replay buffer (apps/train.py --demo-episodes)
+        label += f"+demo{demos['episodes']}@{demos['speed']:g}"
     match = re.search(r"__seed(\d+)__", folder.name)
     if match is None:
         raise SystemExit(f"{folder}: run folder name has no __seed<k>__ part")

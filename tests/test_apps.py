@@ -272,6 +272,42 @@ def test_train_with_pink_noise_and_n_step_returns_records_them_and_resumes(tmp_p
         )
 
 
+def test_train_with_scripted_demonstrations_records_and_keeps_them(tmp_path: Path) -> None:
+    lines: list[str] = []
+    tiny = {**TINY, "env": "SafeNav/PolampLevel1Authors-v2", "total_env_steps": 400}
+    outcome = train.run(
+        train.Args(out=str(tmp_path), demo_episodes=6, demo_speed=1.5, **tiny),  # type: ignore[arg-type]
+        print_fn=lines.append,
+    )
+    demos = json.loads((outcome.run_dir / "app.json").read_text())["demonstrations"]
+    assert demos["episodes"] == 6 and demos["speed"] == 1.5 and demos["transitions"] > 6
+    assert any(line.startswith("6 scripted demonstrations (") for line in lines), lines
+    state = json.loads((outcome.checkpoint / "trainer.json").read_text())
+    assert (state["demo_episodes"], state["demo_transitions"]) == (6, demos["transitions"])
+    # the oldest stored episodes are the demonstrations: each reached its goal at <= 1.5 m/s
+    from goal_her import HerReplayBuffer
+
+    env = gym.make("SafeNav/PolampLevel1Authors-v2").unwrapped
+    buffer = HerReplayBuffer.load(
+        outcome.checkpoint / "buffer.npz",
+        compute_reward=env.compute_reward,  # type: ignore[attr-defined]
+        compute_terminated=env.compute_terminated,  # type: ignore[attr-defined]
+    )
+    stored = list(buffer.episodes())
+    assert sum(len(e.action) for e in stored[:6]) == demos["transitions"]
+    assert all(e.reward[-1] > e.reward[0] for e in stored[:6])  # success reward at the end
+    with pytest.raises(ValueError, match="with --resume"):
+        train.run(train.Args(resume=str(outcome.run_dir), demo_episodes=3))
+    before = sorted(tmp_path.iterdir())
+    with pytest.raises(ValueError, match="SafeNav/SweepGoal-v0 is not a POLAMP env"):
+        train.run(train.Args(out=str(tmp_path), demo_episodes=2, **TINY))  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="--demo-speed must be a finite number > 0 m/s, got 0.0"):
+        train.run(train.Args(out=str(tmp_path), demo_episodes=2, demo_speed=0.0, **tiny))  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="--demo-episodes must be an integer >= 0, got -1"):
+        train.run(train.Args(out=str(tmp_path), demo_episodes=-1, **tiny))  # type: ignore[arg-type]
+    assert sorted(tmp_path.iterdir()) == before  # no run folder for a refused run
+
+
 def test_runs_started_in_the_same_second_get_their_own_folders(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
@@ -423,29 +459,15 @@ def test_polamp_solvability_benchmark_drives_both_datasets(
     assert len(stats) == 1 and stats[0].endswith("over all 50 validation tasks"), stats
     low, high = (float(stats[0].split(k)[1].split(",")[0].rstrip(")")) for k in ("min ", "max "))
     assert 3.0 <= low <= high <= 12.0
-    # a target above the car's limit is the limit: 2.78 drives exactly as 10/3.6 m/s
-    from safenav_envs.polamp.config import authors_config
-
-    cfg, path = authors_config(), np.array([[0.0, 0.0], [5.0, 1.0], [9.0, 4.0]])
-    state = np.array([0.0, 0.0, 0.1, 2.7, 0.05])
-    capped = module.pure_pursuit(state, path, cfg, 3.5, 2.78)
-    assert capped.tolist() == module.pure_pursuit(state, path, cfg, 3.5).tolist()
     monkeypatch.setattr(sys, "argv", [script, "--dataset", "authors", "--agile"])
     with pytest.raises(SystemExit):
         module.main()
-    # --kinematics authors drives v2; its driver steers for the θ + γ course: a course already
-    # along a straight path needs γ = 0 (wheel back), while the bicycle's law, which looks along
-    # θ, turns the wheel further towards the path
+    # --kinematics authors drives v2 (the driver's steering law: test_polamp_driver.py)
     monkeypatch.setattr(sys, "argv", [*argv[:-1], "1", "--kinematics", "authors"])
     module.main()
     out = capsys.readouterr().out.splitlines()
     assert out[0].startswith("SafeNav/PolampLevel1Authors-v2: goal tolerance 1.5 m")
     assert len([line for line in out if line.startswith("level 1")]) == 2
-    agile = authors_config(kinematics="authors")
-    line = np.array([[0.0, 0.0], [20.0, 0.0]])
-    along = np.array([0.0, 0.0, -0.2, 1.0, 0.2])  # heading −0.2, wheel +0.2: course 0
-    assert module.pure_pursuit(along, line, agile, 3.5, 1.0)[1] == -1.0  # γ: 0.2 → 0
-    assert module.pure_pursuit(along, line, cfg, 3.5, 1.0)[1] == 1.0  # γ: 0.2 → 0.28
     monkeypatch.setattr(sys, "argv", [script, "--kinematics", "authors"])
     with pytest.raises(SystemExit):
         module.main()

@@ -156,3 +156,13 @@ def test_bad_input_is_a_one_line_error(tmp_path: Path, monkeypatch: pytest.Monke
     monkeypatch.setattr(sys, "argv", ["evidence_matrix.py", str(good), "--target-cr", "5"])
     with pytest.raises(SystemExit, match="--target-cr must be a fraction"):
         em.main()
+
+
+def test_labels_name_demonstrations_and_the_trainer_options(tmp_path: Path) -> None:
+    folder = make_run(tmp_path, "E__speis__seed0__x", EVALS, n_step=5)
+    meta = json.loads((folder / "app.json").read_text())
+    meta["trainer_overrides"].update(updates_per_step=1.0, exploration_noise_beta=1.0)
+    meta["demonstrations"] = {"episodes": 500, "transitions": 26_439, "speed": 1.5}
+    (folder / "app.json").write_text(json.dumps(meta))
+    label = em.load_run(folder).label
+    assert label == "speis(α0.05)+λepoch0.1+cc100+n5+utd1+beta1+demo500@1.5"

@@ -8,6 +8,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from safe_sac.evaluation import ActionScaler, ObsLayout, evaluate
 
@@ -87,3 +89,29 @@ def test_layout_and_scaler() -> None:
         ActionScaler.from_space(gym.spaces.Box(-np.inf, np.inf, (1,)))
     with pytest.raises(ValueError, match="unsupported observation space"):
         ObsLayout.from_space(gym.spaces.Discrete(3))
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.lists(st.floats(-5.0, 5.0), min_size=2, max_size=2),
+    st.lists(st.floats(0.1, 5.0), min_size=2, max_size=2),
+    st.lists(st.floats(0.0, 1.0), min_size=2, max_size=2),
+)
+def test_from_env_inverts_to_env(low: list[float], width: list[float], u: list[float]) -> None:
+    lo = np.array(low)
+    hi = lo + np.array(width)
+    scaler = ActionScaler(lo, hi)
+    env_action = (lo + np.array(u) * (hi - lo)).astype(np.float32).clip(lo, hi)
+    policy = scaler.from_env(env_action)
+    assert np.all(policy >= -1.0 - 1e-6) and np.all(policy <= 1.0 + 1e-6)
+    np.testing.assert_allclose(scaler.to_env(policy), env_action, rtol=1e-5, atol=1e-5)
+
+
+def test_from_env_rejects_actions_it_would_have_to_clip() -> None:
+    scaler = ActionScaler(np.array([-2.0, 0.0]), np.array([2.0, 1.0]))
+    with pytest.raises(ValueError, match=r"entry 1 \(flat\) is 1.5"):
+        scaler.from_env(np.array([0.0, 1.5]))
+    with pytest.raises(ValueError, match="finite"):
+        scaler.from_env(np.array([np.nan, 0.5]))
+    with pytest.raises(ValueError, match="end in 2 entries"):
+        scaler.from_env(np.zeros(3))

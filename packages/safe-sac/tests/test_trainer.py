@@ -405,3 +405,88 @@ def test_n_step_learners_get_n_step_batches(tmp_path: Path) -> None:
 
     with pytest.raises(ValueError, match=r"gamma must be in \(0, 1\] for n_step > 1, got None"):
         BatchRequest(8, n_step=2)
+
+
+def _driven_episode(env: gym.Env[Any, Any], seed: int, action: float) -> dict[str, Any]:
+    """One episode of ``env`` with a constant env action, as add_demonstration takes it."""
+    obs, _ = env.reset(seed=seed)
+    out: dict[str, Any] = {"observations": [obs], "actions": [], "rewards": [], "costs": []}
+    out["collisions"] = []
+    while True:
+        obs, reward, term, trunc, info = env.step(np.array([action], np.float32))
+        out["observations"].append(obs)
+        out["actions"].append([action])
+        out["rewards"].append(reward)
+        out["costs"].append(info["cost"])
+        out["collisions"].append(info["collision"])
+        if term or trunc:
+            return {**out, "terminated": term, "truncated": trunc}
+
+
+@pytest.mark.parametrize("goal", [False, True])
+def test_demonstrations_are_stored_as_the_trainer_stores_its_own(
+    tmp_path: Path, goal: bool
+) -> None:
+    """A demonstration lands in the buffer whole: its observations, its actions scaled to the
+    policy's [-1, 1], collision_cost applied; it counts as a demonstration, not as env steps,
+    and a resumed run still holds it."""
+    cfg = config(
+        tmp_path,
+        run_name=f"demo{goal}",
+        collision_cost=50.0,
+        total_env_steps=40,
+        checkpoint_interval=20,
+        eval_interval=0,
+    )
+    trainer = OffPolicyTrainer(counting_vec(2, goal=goal, collisions=True), sac, cfg)
+    env = CountingEnv(7, goal=goal, collisions=True)
+    episodes = [_driven_episode(env, seed, 1.0) for seed in range(6)]
+    assert any(any(e["collisions"]) for e in episodes)
+    for e in episodes:
+        trainer.add_demonstration(**e)
+    n = sum(len(e["actions"]) for e in episodes)
+    assert (trainer.demo_episodes, trainer.demo_transitions) == (6, n)
+    assert len(trainer.buffer) == n and trainer.env_steps == 0
+    batch = all_transitions(trainer)
+    np.testing.assert_array_equal(batch.obs[:, 0] // 100_000, 7)  # every row is the demo env's
+    stored = list(trainer.buffer.episodes())
+    assert [len(s.action) for s in stored] == [len(e["actions"]) for e in episodes]
+    for s, e in zip(stored, episodes, strict=True):
+        states = [o["observation"] if goal else o for o in e["observations"]]
+        np.testing.assert_array_equal(s.obs, np.stack(states))
+        np.testing.assert_array_equal(s.reward, np.asarray(e["rewards"], np.float32))
+    # the env action 1.0 of the [-2, 2] box is the policy action 0.5
+    np.testing.assert_allclose(np.concatenate([s.action for s in stored]), 0.5)
+    collided = batch.next_obs[:, 3] == 1.0
+    collided &= (batch.next_obs[:, 1] % 2 == 1) & (batch.terminated == 1.0)
+    if not goal:
+        assert collided.any()
+        np.testing.assert_array_equal(batch.cost[collided], 50.0)
+    trainer.train()
+    assert trainer.env_steps >= 40 and len(trainer.buffer) == n + trainer.env_steps
+    resumed = OffPolicyTrainer.resume(
+        tmp_path / f"demo{goal}", counting_vec(2, goal=goal, collisions=True), sac
+    )
+    assert (resumed.demo_episodes, resumed.demo_transitions) == (6, n)
+    assert len(resumed.buffer) == len(trainer.buffer)
+
+
+def test_a_bad_demonstration_is_refused_with_the_field_named(tmp_path: Path) -> None:
+    trainer = OffPolicyTrainer(counting_vec(2), sac, config(tmp_path, run_name="bad"))
+    e = _driven_episode(CountingEnv(), 0, 0.5)
+    T = len(e["actions"])
+    with pytest.raises(ValueError, match=f"needs len\\(actions\\) \\+ 1 = {T + 1} observations"):
+        trainer.add_demonstration(**{**e, "observations": e["observations"][:-1]})
+    with pytest.raises(ValueError, match=f"rewards must have {T} entries"):
+        trainer.add_demonstration(**{**e, "rewards": e["rewards"][:-1]})
+    with pytest.raises(ValueError, match="costs must be finite"):
+        trainer.add_demonstration(**{**e, "costs": [math.nan] * T})
+    with pytest.raises(ValueError, match="must end"):
+        trainer.add_demonstration(**{**e, "terminated": False, "truncated": False})
+    with pytest.raises(ValueError, match="inside the action space"):
+        trainer.add_demonstration(**{**e, "actions": [[3.0]] * T})
+    with pytest.raises(ValueError, match="at least one step"):
+        trainer.add_demonstration(
+            [e["observations"][0]], [], [], [], [], terminated=True, truncated=False
+        )
+    assert trainer.demo_episodes == 0 and len(trainer.buffer) == 0

@@ -90,6 +90,22 @@ class ActionScaler:
         )
         return out.astype(np.float32)
 
+    def from_env(self, action: np.ndarray) -> np.ndarray:
+        """The inverse of :meth:`to_env`: an env action inside the bounds as a policy action in
+        [-1, 1]; ``ValueError`` for one outside them or not finite (it would be clipped)."""
+        a = np.asarray(action, np.float64)
+        if a.shape[-1:] != (self.dim,):
+            raise ValueError(f"actions must end in {self.dim} entries, got shape {a.shape}")
+        if not np.all(np.isfinite(a)) or np.any(a < self.low) or np.any(a > self.high):
+            bad = np.flatnonzero(~np.isfinite(a) | (a < self.low) | (a > self.high))
+            raise ValueError(
+                f"actions must be finite and inside the action space (low {self.low.tolist()}, "
+                f"high {self.high.tolist()}); entry {int(bad[0])} (flat) is "
+                f"{float(a.reshape(-1)[bad[0]])!r}"
+            )
+        out: np.ndarray = 2.0 * (a - self.low) / (self.high - self.low) - 1.0
+        return out.astype(np.float32)
+
 
 def info_value(info: Mapping[str, Any], key: str, default: float = 0.0) -> float:
     """A scalar info entry of a single (non-vector) env, ``default`` when absent."""

@@ -29,7 +29,7 @@ import math
 import os
 import shutil
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
@@ -324,6 +324,9 @@ class OffPolicyTrainer:
         self.episodes = 0
         self.reset_index = 0
         self.elapsed = 0.0
+        self.demo_episodes = 0
+        """Episodes stored with :meth:`add_demonstration`."""
+        self.demo_transitions = 0
         self._update_origin: int | None = None
         self._waited_for_data = False
         self._window: dict[str, list[float]] = {}
@@ -409,24 +412,114 @@ class OffPolicyTrainer:
 
     def _commit(self, i: int, terminated: bool, truncated: bool) -> None:
         T = int(self._ep_len[i])
+        self._store(
+            self._ep_obs[i, : T + 1],
+            self._ep_action[i, :T],
+            self._ep_reward[i, :T],
+            self._ep_cost[i, :T],
+            self._ep_collision[i, :T],
+            terminated,
+            truncated,
+            self._ep_goal[i],
+        )
+        self._ep_len[i] = 0
+
+    def _store(
+        self,
+        states: np.ndarray,
+        actions: np.ndarray,
+        rewards: np.ndarray,
+        costs: np.ndarray,
+        collisions: np.ndarray,
+        terminated: bool,
+        truncated: bool,
+        goal: np.ndarray,
+    ) -> None:
+        """One whole episode into the buffer, with ``collision_cost`` applied."""
+        T = len(actions)
         term = np.zeros(T, bool)
         trunc = np.zeros(T, bool)
         term[-1] = terminated
         trunc[-1] = truncated and not terminated
-        cost = self._ep_cost[i, :T]
         if self.config.collision_cost is not None:
-            cost = np.where(self._ep_collision[i, :T], np.float32(self.config.collision_cost), cost)
+            costs = np.where(collisions, np.float32(self.config.collision_cost), costs)
         self.buffer.add_episode(
-            self._ep_obs[i, : T + 1],
-            self._ep_action[i, :T],
-            self._ep_reward[i, :T],
-            cost,
+            states,
+            actions,
+            rewards,
+            costs,
             term,
             trunc,
-            self._ep_goal[i] if self.dims.goal_dim else None,
-            collision=self._ep_collision[i, :T],
+            goal if self.dims.goal_dim else None,
+            collision=collisions,
         )
-        self._ep_len[i] = 0
+
+    def add_demonstration(
+        self,
+        observations: Sequence[Any],
+        actions: Any,
+        rewards: Any,
+        costs: Any,
+        collisions: Any,
+        *,
+        terminated: bool,
+        truncated: bool,
+    ) -> None:
+        """Store one episode that something else drove (a scripted controller, a person) in the
+        replay buffer, as the trainer stores its own: HER relabelling and ``collision_cost``
+        apply. Call it before :meth:`train`; the buffer is part of every checkpoint, so a
+        resumed run keeps its demonstrations (until the buffer's FIFO overwrites them).
+
+        ``observations`` are the episode's T + 1 single-env observations (the reset one first),
+        ``actions`` its T actions in the env's action space; ``rewards``, ``costs`` (the env's
+        ``info["cost"]``) and ``collisions`` have T entries. One of ``terminated`` /
+        ``truncated`` must hold: the episode has to have ended. Demonstrations do not count as
+        env steps; :attr:`demo_episodes` and :attr:`demo_transitions` count them.
+        """
+        steps = len(actions)
+        if steps < 1:
+            raise ValueError("a demonstration needs at least one step, got 0 actions")
+        if len(observations) != steps + 1:
+            raise ValueError(
+                f"a demonstration needs len(actions) + 1 = {steps + 1} observations, "
+                f"got {len(observations)}"
+            )
+        if steps > self.max_episode_steps:
+            raise ValueError(
+                f"a demonstration of {steps} steps is longer than max_episode_steps="
+                f"{self.max_episode_steps}"
+            )
+        if not (terminated or truncated):
+            raise ValueError("a demonstration must end: terminated or truncated must be True")
+        columns = {"rewards": rewards, "costs": costs, "collisions": collisions}
+        arrays = {name: np.asarray(v).reshape(-1) for name, v in columns.items()}
+        for name, values in arrays.items():
+            if values.shape != (steps,):
+                raise ValueError(
+                    f"{name} must have {steps} entries (one per action), got {values.size}"
+                )
+        for name in ("rewards", "costs"):
+            if not np.all(np.isfinite(arrays[name].astype(np.float64))):
+                raise ValueError(f"{name} must be finite, got {arrays[name].tolist()!r}")
+        split = [self.layout.split(o) for o in observations]
+        states = np.concatenate([s for s, _ in split])
+        goals = np.concatenate([g for _, g in split])
+        if self.dims.goal_dim and not np.all(goals == goals[0]):
+            step = int(np.flatnonzero(np.any(goals != goals[0], axis=1))[0])
+            raise ValueError(f"a demonstration has one goal; observation {step} has another")
+        policy_actions = self.scaler.from_env(np.asarray(actions, np.float64).reshape(steps, -1))
+        self._store(
+            states,
+            policy_actions,
+            arrays["rewards"].astype(np.float32),
+            arrays["costs"].astype(np.float32),
+            arrays["collisions"].astype(bool),
+            bool(terminated),
+            bool(truncated),
+            goals[0],
+        )
+        self.demo_episodes += 1
+        self.demo_transitions += steps
 
     def _collect_step(self) -> int:
         """One vector step; returns the number of real transitions it produced."""
@@ -601,6 +694,8 @@ class OffPolicyTrainer:
             "episodes": self.episodes,
             "reset_index": self.reset_index,
             "elapsed": self.elapsed,
+            "demo_episodes": self.demo_episodes,
+            "demo_transitions": self.demo_transitions,
             "update_origin": self._update_origin,
             "waited_for_data": self._waited_for_data,
             "action_rng": numpy_rng_state(self.action_rng),
@@ -667,6 +762,8 @@ class OffPolicyTrainer:
         self.episodes = int(state["episodes"])
         self.reset_index = int(state["reset_index"])
         self.elapsed = float(state["elapsed"])
+        self.demo_episodes = int(state.get("demo_episodes", 0))  # absent before demonstrations
+        self.demo_transitions = int(state.get("demo_transitions", 0))
         origin = state["update_origin"]
         self._update_origin = None if origin is None else int(origin)
         self._waited_for_data = bool(state["waited_for_data"])
