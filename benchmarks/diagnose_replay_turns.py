@@ -10,11 +10,17 @@ how many episodes were turn tasks (start and goal headings more than 45° apart)
 those reached their goal without a collision, how many turned by more than 45° on the way at
 all, and the same success count for the straight tasks. A critic can only learn the value of a
 turn from episodes (or hindsight goals) that contain one; this shows how many there were.
+
+A run started with ``apps/train.py --demo-episodes`` holds its scripted demonstrations as the
+oldest stored episodes (``trainer.json`` counts them). They get a row of their own,
+``demonstrations``, and are left out of the parts, the ``all`` row and ``--first-steps``.
 """
 
 from __future__ import annotations
 
 import argparse
+import itertools
+import json
 import math
 import sys
 from pathlib import Path
@@ -75,9 +81,24 @@ def report(args: argparse.Namespace) -> None:
     gamma = float(run.learner.config.gamma)
     if args.first_steps is not None and args.first_steps < 1:
         raise SystemExit(f"--first-steps must be >= 1, got {args.first_steps}")
+    state_path = run.stem.parent / "trainer.json"
+    state = json.loads(state_path.read_text()) if state_path.is_file() else {}
+    n_demo, demo_steps = int(state.get("demo_episodes", 0)), int(state.get("demo_transitions", 0))
+    episodes = buffer.episodes()
+    demo_rows, demo_vals = [], []
+    for ep in itertools.islice(episodes, n_demo):
+        kind = classify(ep, inner.sim)
+        demo_rows.append(kind)
+        demo_vals.append(values(ep, run.learner, gamma) if kind[1] else (np.nan,) * 4)
+        demo_steps -= len(ep)
+    if demo_steps != 0 or len(demo_rows) != n_demo:
+        raise SystemExit(
+            f"{path}: the oldest {n_demo} stored episodes are not the run's demonstrations "
+            "(the buffer has wrapped and overwritten some)"
+        )
     rows, vals = [], []
     stored = 0
-    for ep in buffer.episodes():
+    for ep in episodes:
         stored += len(ep)
         if args.first_steps is not None and stored > args.first_steps:
             break
@@ -94,6 +115,7 @@ def report(args: argparse.Namespace) -> None:
             if args.first_steps is not None
             else f", {len(buffer)} transitions"
         )
+        + (f", besides {n_demo} scripted demonstrations" if n_demo else "")
         + f", oldest first in {args.chunks} parts. Values: means over the episodes that reached "
         f"their goal, the realised discounted return G of the stored rewards against the "
         f"checkpoint's reward critic Q_r at the stored actions (γ {gamma})"
@@ -105,11 +127,12 @@ def report(args: argparse.Namespace) -> None:
     )
     print("|---|---|---|---|---|---|---|---|---|---|")
     bounds = np.array_split(np.arange(len(table)), args.chunks)
-    for k, idx in enumerate([*bounds, np.arange(len(table))]):
-        part, v = table[idx], q[idx]
+    parts = [(f"{k + 1}", table[idx], q[idx]) for k, idx in enumerate(bounds)]
+    parts.append(("all", table, q))
+    if n_demo:
+        parts.insert(0, ("demonstrations", np.array(demo_rows, bool), np.array(demo_vals)))
+    for name, part, v in parts:
         turn, success, turned = part[:, 0], part[:, 1], part[:, 2]
-
-        name = "all" if k == len(bounds) else f"{k + 1}"
         print(
             f"| {name} | {len(part)} | {turn.sum()} | {(turn & success).sum()} "
             f"| {(turn & turned).sum()} | {(~turn).sum()} | {(~turn & success).sum()} "

@@ -272,7 +272,9 @@ def test_train_with_pink_noise_and_n_step_returns_records_them_and_resumes(tmp_p
         )
 
 
-def test_train_with_scripted_demonstrations_records_and_keeps_them(tmp_path: Path) -> None:
+def test_train_with_scripted_demonstrations_records_and_keeps_them(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
     lines: list[str] = []
     tiny = {**TINY, "env": "SafeNav/PolampLevel1Authors-v2", "total_env_steps": 400}
     outcome = train.run(
@@ -296,6 +298,15 @@ def test_train_with_scripted_demonstrations_records_and_keeps_them(tmp_path: Pat
     stored = list(buffer.episodes())
     assert sum(len(e.action) for e in stored[:6]) == demos["transitions"]
     assert all(e.reward[-1] > e.reward[0] for e in stored[:6])  # success reward at the end
+    # the replay diagnosis gives them a row of their own, outside the parts and "all"
+    monkeypatch.setattr(sys, "argv", ["diagnose_replay_turns", str(outcome.run_dir)])
+    _load_benchmark("diagnose_replay_turns").main()
+    out = capsys.readouterr().out
+    assert f": {len(stored) - 6} stored episodes, " in out and "besides 6 scripted" in out, out
+    rows = {r.split(" | ")[0]: r.split(" | ") for r in out.splitlines() if r.startswith("| ")}
+    demo = [int(c) for c in rows["| demonstrations"][1:7]]
+    assert demo[0] == 6 and demo[2] + demo[5] == 6  # every demonstration reached its goal
+    assert int(rows["| all"][1]) == len(stored) - 6
     with pytest.raises(ValueError, match="with --resume"):
         train.run(train.Args(resume=str(outcome.run_dir), demo_episodes=3))
     before = sorted(tmp_path.iterdir())
