@@ -11,7 +11,9 @@ entropy floor with target entropy ``h``, ``+M<k>``: a k-component mixture subgoa
 ``+Qc<agg>``: the
 cost heads' aggregation, ``+d<d>`` / ``+λ0=<x>``: a non-default cost limit / initial λ,
 ``+w<a>x<b>``: hidden widths other than 128 128, ``+ls<n>`` / ``+hold<k>``: a non-default
-warm-up length / warm-up actions held k steps). Two runs with the same env, label and seed are
+warm-up length / warm-up actions held k steps, ``+n<k>``: k-step critic targets, ``+utd<u>``:
+u updates per env step, ``+beta<b>``: colored exploration noise, ``+demo<N>@<v>``: N scripted
+demonstrations at v m/s in the replay buffer). Two runs with the same env, label and seed are
 an error (their ``eval.csv`` copies would overwrite each other).
 Writes, under ``--out``:
 
