@@ -164,7 +164,8 @@ def scripted_demonstrations(
 
     Tasks are drawn uniformly from the env's train tasks with a generator seeded by ``seed``;
     a failed episode (collision or time limit) is dropped and another task drawn. ``ValueError``
-    for a non-POLAMP env, a bad count or speed, or when fewer than half the tries succeed."""
+    for a non-POLAMP env, a bad count or speed, or once more tries have failed than were asked
+    for and than have succeeded (the speed is too high for the driver)."""
     from tqdm.auto import tqdm  # type: ignore[import-untyped]
 
     from safenav_envs.polamp.driver import drive_task
