@@ -40,13 +40,12 @@ import _diagnosis
 from diagnose_turn_values import (
     add_kind_argument,
     discounted_returns,
-    drive_scripted,
     tasks_of_kind,
 )
 
 from safe_sac.evaluation import ActionScaler
 from safenav_envs.polamp.dataset import PolampTask, level_spec
-from safenav_envs.polamp.driver import ROUTE_DEFAULTS, route
+from safenav_envs.polamp.driver import ROUTE_DEFAULTS, drive_task, route
 
 SPEED = 1.5
 """The scripted driver's target speed, m/s (all validation turns succeed at it)."""
@@ -77,7 +76,7 @@ def scripted_success(
 ) -> bool:
     """Whether the scripted driver, following the original task's route ``path``, reaches the
     goal from ``task``'s start at rest (so the start is a fair one)."""
-    return drive_scripted(run.env, task, path, SPEED, seed).success
+    return drive_task(run.env, task, speed=SPEED, path=path, seed=seed).success
 
 
 def report(args: argparse.Namespace) -> None:
@@ -105,12 +104,12 @@ def report(args: argparse.Namespace) -> None:
     starts: dict[float, list[tuple[PolampTask, int, np.ndarray]]] = {f: [] for f in args.fractions}
     for k, task in enumerate(tasks):
         path = route(task, spec, radius, swing, exit_offset)
-        episode = drive_scripted(env, task, path, SPEED, args.seed + k)
+        episode = drive_task(env, task, speed=SPEED, path=path, seed=args.seed + k)
         if not episode.success:
             continue
-        poses = episode.poses
+        poses = episode.states[:, :3]
         for f in args.fractions:
-            x, y, theta = poses[math.floor(f * (len(poses) - 1))]
+            x, y, theta = (float(v) for v in poses[math.floor(f * (len(poses) - 1))])
             start = PolampTask((x, y, theta), task.goal, task.pattern)
             starts[f].append((start, args.seed + k, path))
     for f in args.fractions:

@@ -20,7 +20,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 
@@ -41,33 +41,6 @@ def discounted_returns(rewards: Sequence[float], gamma: float) -> np.ndarray:
         acc = rewards[t] + gamma * acc
         out[t] = acc
     return out
-
-
-class ScriptedEpisode(NamedTuple):
-    """One episode of the scripted driver: what it saw and did, step by step."""
-
-    obs: list[dict[str, np.ndarray]]
-    """The observation before each step (and after the last), T + 1 of them."""
-    actions: list[np.ndarray]
-    rewards: list[float]
-    poses: list[tuple[float, float, float]]
-    """The car's (x, y, θ) before each step (and after the last)."""
-    success: bool
-
-
-def drive_scripted(
-    env: Any, task: Any, path: np.ndarray, speed: float, seed: int
-) -> ScriptedEpisode:
-    """Reset ``env`` to ``task`` and follow ``path`` with the pure-pursuit driver at ``speed``
-    until the episode ends."""
-    ep = drive_task(env, task, speed=speed, path=path, seed=seed)
-    return ScriptedEpisode(
-        ep.observations,
-        list(ep.actions),
-        [float(r) for r in ep.rewards],
-        [tuple(float(v) for v in pose[:3]) for pose in ep.states],  # type: ignore[misc]
-        ep.success,
-    )
 
 
 def add_kind_argument(p: argparse.ArgumentParser) -> None:
@@ -113,12 +86,12 @@ def report(args: argparse.Namespace) -> None:
     rows = []
     for k, task in enumerate(tasks):
         path = route(task, spec, radius, swing, exit_offset)
-        episode = drive_scripted(env, task, path, args.speed, args.seed + k)
+        episode = drive_task(env, task, speed=args.speed, path=path, seed=args.seed + k)
         if not episode.success:
             continue
-        g = discounted_returns(episode.rewards, gamma)
+        g = discounted_returns(episode.rewards.tolist(), gamma)
         mid = len(episode.rewards) // 2
-        at = [episode.obs[0], episode.obs[mid]]
+        at = [episode.observations[0], episode.observations[mid]]
         states = np.stack([o["observation"] for o in at])
         goals = np.stack([o["desired_goal"] for o in at])
         actions = np.stack([episode.actions[0], episode.actions[mid]]).astype(np.float32)
