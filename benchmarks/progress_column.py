@@ -24,11 +24,18 @@ def column_values(path: Path, column: str, after: int) -> list[float]:
         if reader.fieldnames is None or column not in reader.fieldnames:
             names = ", ".join(reader.fieldnames or [])
             raise SystemExit(f"{path}: no column {column!r}; its columns are: {names}")
-        return [
-            float(row[column])
-            for row in reader
-            if int(float(row["global_step"])) > after and row[column] != ""
-        ]
+        values = []
+        for line, row in enumerate(reader, start=2):
+            try:
+                step, cell = int(float(row["global_step"])), row[column]
+                if step > after and cell != "":
+                    values.append(float(cell))
+            except (TypeError, ValueError):
+                raise SystemExit(
+                    f"{path}, line {line}: not a number (global_step {row.get('global_step')!r}, "
+                    f"{column} {row.get(column)!r})"
+                ) from None
+        return values
 
 
 def main(argv: list[str] | None = None) -> None:
