@@ -1,0 +1,117 @@
+"""benchmarks/compare_evals.py: step rounding, the matched counts, the table and its errors."""
+
+from __future__ import annotations
+
+import csv
+import importlib.util
+import sys
+from pathlib import Path
+from types import ModuleType
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "compare_evals.py"
+
+
+def _load() -> ModuleType:
+    spec = importlib.util.spec_from_file_location("safenav_compare_evals", SCRIPT)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+ce = _load()
+
+
+def _eval_csv(path: Path, rows: list[tuple[int, float, float]]) -> Path:
+    with path.open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["global_step", "updates", "eval/success_rate", "eval/collision_rate"])
+        for step, sr, cr in rows:
+            w.writerow([step, 0, sr, cr])
+    return path
+
+
+def test_steps_round_to_the_interval_and_rates_become_percent(tmp_path: Path) -> None:
+    path = _eval_csv(tmp_path / "eval.csv", [(10002, 0.1, 0.2), (19999, 0.5, 0.04)])
+    evals = ce.read_evaluations(tmp_path)  # a run folder works as well as the file
+    assert sorted(evals) == [10000, 20000]
+    assert evals[20000].sr == pytest.approx(50.0) and evals[20000].cr == pytest.approx(4.0)
+    assert ce.read_evaluations(path) == evals
+
+
+def test_two_evaluations_on_one_step_are_an_error(tmp_path: Path) -> None:
+    path = _eval_csv(tmp_path / "eval.csv", [(10002, 0.1, 0.2), (10400, 0.5, 0.0)])
+    with pytest.raises(SystemExit, match="line 3.*10400.*10000"):
+        ce.read_evaluations(path)
+    assert sorted(ce.read_evaluations(path, every=200)) == [10000, 10400]
+
+
+def test_bad_files_name_what_is_wrong(tmp_path: Path) -> None:
+    with pytest.raises(SystemExit, match="no eval.csv"):
+        ce.read_evaluations(tmp_path)
+    (tmp_path / "eval.csv").write_text("global_step,foo\n1,2\n")
+    with pytest.raises(SystemExit, match="eval/success_rate"):
+        ce.read_evaluations(tmp_path)
+    _eval_csv(tmp_path / "eval.csv", [(10000, 0.1, 0.0)])
+    with (tmp_path / "eval.csv").open("a") as f:
+        f.write("20000,0,oops,0.0\n")
+    with pytest.raises(SystemExit, match="line 3.*oops"):
+        ce.read_evaluations(tmp_path)
+    with pytest.raises(SystemExit, match="--every"):
+        ce.read_evaluations(tmp_path, every=0)
+
+
+def test_matched_counts_only_common_steps_in_range(tmp_path: Path) -> None:
+    a = ce.read_evaluations(
+        _eval_csv(tmp_path / "a.csv", [(10000, 0.6, 0.0), (20000, 0.4, 0.1), (30000, 0.5, 0.0)])
+    )
+    b = ce.read_evaluations(
+        _eval_csv(tmp_path / "b.csv", [(10000, 0.5, 0.1), (20000, 0.4, 0.0), (40000, 0.9, 0.0)])
+    )
+    r = ce.matched(a, b, 0, 10**9)
+    assert r.steps == [10000, 20000]
+    assert (r.sr_higher, r.sr_equal, r.sr_lower, r.cr_not_higher) == (1, 1, 0, 1)
+    assert ce.matched(a, b, 15000, 10**9).steps == [20000]
+
+
+def test_table_marks_missing_steps_and_target_hits(tmp_path: Path) -> None:
+    _eval_csv(tmp_path / "eval.csv", [(10000, 0.72, 0.04), (20000, 0.8, 0.06), (30000, 0.7, 0.0)])
+    rows = ce.table_rows([tmp_path], [10000, 50000], 10000, 70.0, 5.0)
+    assert rows[2] == f"| {tmp_path} | 72 / 4 | – | 70 / 0 at 30k | 2 of 3 (10k–30k) |"
+
+
+def test_cli_matched_prints_counts(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    _eval_csv(tmp_path / "a.csv", [(10000, 0.6, 0.0)])
+    _eval_csv(tmp_path / "b.csv", [(10000, 0.5, 0.1)])
+    ce.main(["matched", str(tmp_path / "a.csv"), str(tmp_path / "b.csv")])
+    out = capsys.readouterr().out
+    assert "1 matched evaluations" in out and "higher at 1" in out and "no higher at 1 of 1" in out
+    with pytest.raises(SystemExit, match="no evaluation at a common step"):
+        ce.main(["matched", str(tmp_path / "a.csv"), str(tmp_path / "b.csv"), "--from", "20000"])
+
+
+rates = st.integers(0, 50).map(lambda k: k / 50)
+
+
+@given(st.dictionaries(st.integers(1, 40), st.tuples(rates, rates, rates, rates), max_size=30))
+def test_matched_counts_partition_the_common_steps(
+    cells: dict[int, tuple[float, float, float, float]],
+) -> None:
+    a = {
+        10000 * k: ce.Evaluation(10000 * k, 100 * sa, 100 * ca)
+        for k, (sa, ca, _, _) in cells.items()
+    }
+    b = {
+        10000 * k: ce.Evaluation(10000 * k, 100 * sb, 100 * cb)
+        for k, (_, _, sb, cb) in cells.items()
+    }
+    r = ce.matched(a, b, 0, 10**9)
+    assert r.sr_higher + r.sr_equal + r.sr_lower == len(r.steps) == len(cells)
+    swapped = ce.matched(b, a, 0, 10**9)
+    assert (swapped.sr_higher, swapped.sr_lower) == (r.sr_lower, r.sr_higher)
+    assert 0 <= r.cr_not_higher <= len(cells)
