@@ -56,6 +56,11 @@ def read_evaluations(run: Path, every: int = 10000) -> dict[int, Evaluation]:
             except (TypeError, ValueError):
                 cells = {c: row.get(c) for c in needed}
                 raise SystemExit(f"{path}, line {line}: not a number in {cells}") from None
+            for name, rate in (("eval/success_rate", sr), ("eval/collision_rate", cr)):
+                if not 0.0 <= rate <= 100.0:  # also false for NaN
+                    raise SystemExit(
+                        f"{path}, line {line}: {name} {row[name]!r} is not a rate in [0, 1]"
+                    )
             step = every * round(raw / every)
             if step in out:
                 raise SystemExit(
@@ -130,6 +135,11 @@ def main(argv: list[str] | None = None) -> None:
     args = p.parse_args(argv)
 
     if args.cmd == "table":
+        off = [s for s in args.steps if s % args.every]
+        if off:
+            raise SystemExit(
+                f"--steps {off} are not multiples of --every {args.every}: no evaluation is filed there"
+            )
         print(
             "\n".join(table_rows(args.runs, args.steps, args.every, args.target_sr, args.target_cr))
         )

@@ -64,6 +64,18 @@ def test_bad_files_name_what_is_wrong(tmp_path: Path) -> None:
         ce.read_evaluations(tmp_path)
     with pytest.raises(SystemExit, match="--every"):
         ce.read_evaluations(tmp_path, every=0)
+    for bad in ("nan", "1.5", "-0.1"):
+        _eval_csv(tmp_path / "eval.csv", [(10000, 0.1, 0.0)])
+        with (tmp_path / "eval.csv").open("a") as f:
+            f.write(f"20000,0,0.5,{bad}\n")
+        with pytest.raises(SystemExit, match=f"line 3: eval/collision_rate '{bad}' is not a rate"):
+            ce.read_evaluations(tmp_path)
+
+
+def test_table_steps_off_the_interval_are_an_error(tmp_path: Path) -> None:
+    _eval_csv(tmp_path / "eval.csv", [(10000, 0.1, 0.0)])
+    with pytest.raises(SystemExit, match=r"--steps \[15000\] are not multiples of --every 10000"):
+        ce.main(["table", str(tmp_path), "--steps", "10000", "15000"])
 
 
 def test_matched_counts_only_common_steps_in_range(tmp_path: Path) -> None:
