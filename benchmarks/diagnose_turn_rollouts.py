@@ -5,10 +5,10 @@
 
 A SAC critic estimates the return of its *own* policy, so a low Q_r along a scripted turn
 (``diagnose_turn_values.py``) may be right: the policy itself may not make the turn. This script
-measures that return. For each turn task of the run's validation set (an env of the authors'
-level 1), the scripted driver of ``diagnose_turn_values.py`` makes the turn at 1.5 m/s; the
-car's poses at the ``--fractions`` of that successful episode become new tasks with the same
-goal, starting at rest there. From each such start it compares
+measures that return. For each turn task of the run's validation set (an env of a shipped
+POLAMP level, the paper's or the authors'), the scripted driver of ``diagnose_turn_values.py``
+makes the turn at 1.5 m/s; the car's poses at the ``--fractions`` of that successful episode
+become new tasks with the same goal, starting at rest there. From each such start it compares
 
 * Q_r(s, tanh μ(s)), the reward critic at the policy's mean action (minimum over the reward
   heads, as in training), with
@@ -44,8 +44,8 @@ from diagnose_turn_values import (
 )
 
 from safe_sac.evaluation import ActionScaler
-from safenav_envs.polamp.dataset import PolampTask, level_spec
-from safenav_envs.polamp.driver import ROUTE_DEFAULTS, drive_task, route
+from safenav_envs.polamp.dataset import PolampTask
+from safenav_envs.polamp.driver import drive_task, route_for
 
 SPEED = 1.5
 """The scripted driver's target speed, m/s (all validation turns succeed at it)."""
@@ -88,8 +88,6 @@ def report(args: argparse.Namespace) -> None:
     run = _diagnosis.open_run(args.checkpoint)
     env, learner = run.env, run.learner
     tasks = tasks_of_kind(run, args.kind, args.max_tasks)
-    spec = level_spec(1, "authors")
-    radius, swing, exit_offset = ROUTE_DEFAULTS["authors"]
     gamma = float(learner.config.gamma)
     print(
         f"{run.stem} on {run.meta['env']}: {len(tasks)} {args.kind} tasks, starts at "
@@ -103,7 +101,7 @@ def report(args: argparse.Namespace) -> None:
     print("|---|---|---|---|---|---|---|---|")
     starts: dict[float, list[tuple[PolampTask, int, np.ndarray]]] = {f: [] for f in args.fractions}
     for k, task in enumerate(tasks):
-        path = route(task, spec, radius, swing, exit_offset)
+        path = route_for(env, task)
         episode = drive_task(env, task, speed=SPEED, path=path, seed=args.seed + k)
         if not episode.success:
             continue

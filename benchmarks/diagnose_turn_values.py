@@ -3,8 +3,9 @@
     uv run python benchmarks/diagnose_turn_values.py <run folder | checkpoint> [--max-tasks N] [--speed 1.5] [--kind turn]
 
 For each turn task of the run's validation set (start and goal headings more than 45° apart; an
-env of the authors' level 1), the pure-pursuit driver of ``safenav_envs.polamp.driver`` drives
-the turn at ``--speed`` m/s through the env. Along the episodes that succeed, the script compares
+env of a shipped POLAMP level, the paper's or the authors'), the pure-pursuit driver of
+``safenav_envs.polamp.driver`` drives the turn at ``--speed`` m/s through the env, along its
+level's pattern route (``route_for``). Along the episodes that succeed, the script compares
 the reward critic Q_r(s_t, a_t, g) at the driver's actions (the minimum over the reward heads, as
 in training) with the realised discounted return G_t = Σ_k γ^k r_{t+k} of the driven episode, at
 the start (t = 0) and halfway (t = T/2). A critic that knows the turn reads about G_t there. One
@@ -29,8 +30,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import _diagnosis
 from diagnose_polamp_driving import TURN_DEG, turn_degrees
 
-from safenav_envs.polamp.dataset import level_spec
-from safenav_envs.polamp.driver import ROUTE_DEFAULTS, drive_task, route
+from safenav_envs.polamp.driver import drive_task, route_for
 
 
 def discounted_returns(rewards: Sequence[float], gamma: float) -> np.ndarray:
@@ -55,10 +55,14 @@ def add_kind_argument(p: argparse.ArgumentParser) -> None:
 
 def tasks_of_kind(run: _diagnosis.TrainedRun, kind: str, max_tasks: int | None) -> list[Any]:
     """The first ``max_tasks`` validation tasks of ``kind`` (turn: headings more than 45° apart)
-    of a run on the authors' level 1; ``SystemExit`` for any other env."""
+    of a run on a shipped POLAMP level (the scripted driver follows its pattern routes);
+    ``SystemExit`` for any other env."""
     inner = run.env.unwrapped
-    if getattr(getattr(inner, "setup", None), "dataset", None) != "authors":
-        raise SystemExit(f"{run.meta['env']}: not an env of the authors' level 1")
+    if getattr(getattr(inner, "setup", None), "level", None) is None:
+        raise SystemExit(
+            f"{run.meta['env']}: not a POLAMP env of a shipped level (the scripted driver "
+            "follows a level's pattern routes)"
+        )
     return [
         t
         for t in inner.validation_tasks()  # type: ignore[attr-defined]
@@ -72,8 +76,6 @@ def report(args: argparse.Namespace) -> None:
     run = _diagnosis.open_run(args.checkpoint)
     env, learner = run.env, run.learner
     tasks = tasks_of_kind(run, args.kind, args.max_tasks)
-    spec = level_spec(1, "authors")
-    radius, swing, exit_offset = ROUTE_DEFAULTS["authors"]
     gamma = float(learner.config.gamma)
 
     print(
@@ -85,8 +87,9 @@ def report(args: argparse.Namespace) -> None:
     print("|---|---|---|---|---|---|---|")
     rows = []
     for k, task in enumerate(tasks):
-        path = route(task, spec, radius, swing, exit_offset)
-        episode = drive_task(env, task, speed=args.speed, path=path, seed=args.seed + k)
+        episode = drive_task(
+            env, task, speed=args.speed, path=route_for(env, task), seed=args.seed + k
+        )
         if not episode.success:
             continue
         g = discounted_returns(episode.rewards.tolist(), gamma)

@@ -621,7 +621,7 @@ def test_polamp_driving_diagnosis(
     out = capsys.readouterr().out
     assert "2 turn tasks driven at 1.5 m/s" in out and "mean over 2 solved turn tasks" in out
     monkeypatch.setattr(sys, "argv", ["diagnose_turn_values", str(sweep_dir(trained))])
-    with pytest.raises(SystemExit, match="not an env of the authors' level 1"):
+    with pytest.raises(SystemExit, match="not a POLAMP env of a shipped level"):
         values.main()
     sweep, _ = trained
     monkeypatch.setattr(sys, "argv", ["diagnose_polamp_driving", str(sweep.run_dir)])
@@ -713,7 +713,7 @@ def test_polamp_replay_and_exploration_noise_diagnoses(
             rollouts.main()
     sweep, _ = trained
     monkeypatch.setattr(sys, "argv", ["diagnose_turn_rollouts", str(sweep.run_dir)])
-    with pytest.raises(SystemExit, match="not an env of the authors' level 1"):
+    with pytest.raises(SystemExit, match="not a POLAMP env of a shipped level"):
         rollouts.main()
     for module, name in ((replay, "diagnose_replay_turns"), (noise, "diagnose_exploration_noise")):
         monkeypatch.setattr(sys, "argv", [name, str(sweep.run_dir)])
@@ -752,6 +752,32 @@ def test_replay_classification_of_a_made_up_turn() -> None:
     turned = obs.copy()
     turned[2] = sim.observation(np.array([(2.0, 0.0, 1.0, 1.0, 0.0)]), lidar)[0]  # 57° turned
     assert replay.classify(dataclasses.replace(episode(True, False), obs=turned), sim)[2]
+
+
+def test_turn_diagnoses_on_the_paper_level(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The critic-along-a-turn and policy-return diagnoses also run on the paper's level 1, whose
+    narrower streets need a wider route (``route_for``): the driver solves its first turn task,
+    and that task's own start is a fair one."""
+    tiny = {**TINY, "env": "SafeNav/PolampLevel1-v0", "total_env_steps": 400}
+    outcome = train.run(train.Args(out=str(tmp_path), **tiny), print_fn=lambda *_: None)
+    values = _load_benchmark("diagnose_turn_values")
+    monkeypatch.setattr(
+        sys, "argv", ["diagnose_turn_values", str(outcome.run_dir), "--max-tasks", "1"]
+    )
+    values.main()
+    out = capsys.readouterr().out
+    assert "on SafeNav/PolampLevel1-v0: 1 turn tasks driven at 1.5 m/s" in out, out
+    assert "mean over 1 solved turn tasks" in out, out
+    rollouts = _load_benchmark("diagnose_turn_rollouts")
+    argv = ["diagnose_turn_rollouts", str(outcome.run_dir), "--max-tasks", "1", "--repeats", "1"]
+    monkeypatch.setattr(sys, "argv", [*argv, "--fractions", "0"])
+    rollouts.main()
+    out = capsys.readouterr().out
+    row = next(line.split(" | ") for line in out.splitlines() if line.startswith("| 0 | "))
+    assert row[1:3] == ["1", "1"], out  # one start, and it is fair
+    assert -101.0 <= float(row[4]) <= 0.0
 
 
 def sweep_dir(trained) -> Path:  # type: ignore[no-untyped-def]
