@@ -159,3 +159,50 @@ def test_a_heads_prefix_equals_the_full_ensembles_rows(seed: int, heads: int) ->
     torch.testing.assert_close(shared, full[:heads], rtol=1e-6, atol=1e-6)
     with pytest.raises(ValueError, match=r"heads must be in \[1, 4\]"):
         critic(x, a, heads=5)
+
+
+@given(seed=seeds, rows=st.integers(1, 40), block=st.integers(1, 8))
+def test_graph_free_forward_in_row_blocks_equals_the_whole(
+    seed: int, rows: int, block: int
+) -> None:
+    from safe_sac.nets import MLP, freeze
+
+    g = torch.Generator().manual_seed(seed)
+    mlp = freeze(MLP(5, (7, 6), 3, generator=g))
+    x = torch.randn(rows, 5, generator=g)
+    mlp.row_block = rows + 1
+    whole = mlp(x)
+    mlp.row_block = block
+    calls: list[int] = []
+    layers = mlp._layers
+    mlp._layers = lambda c: (calls.append(c.shape[0]), layers(c))[1]  # type: ignore[method-assign]
+    blocked = mlp(x)
+    torch.testing.assert_close(blocked, whole, rtol=1e-6, atol=1e-6)
+    assert sum(calls) == rows
+    assert len(calls) == (1 if rows <= 2 * block else math.ceil(rows / block))
+
+
+def test_a_forward_that_builds_a_graph_is_never_split() -> None:
+    from safe_sac.nets import MLP, freeze
+
+    g = torch.Generator().manual_seed(0)
+    trainable = MLP(4, (5,), 2, generator=g)
+    frozen = freeze(MLP(4, (5,), 2, generator=g))
+    x = torch.randn(50, 4, generator=g)
+    for mlp, inp, split in (
+        (trainable, x, False),  # weights need gradients
+        (frozen, x.clone().requires_grad_(True), False),  # the input needs them
+        (frozen, x, True),  # nothing does
+    ):
+        mlp.row_block = 4
+        calls: list[int] = []
+        layers = mlp._layers
+        mlp._layers = lambda c, layers=layers, calls=calls: (calls.append(1), layers(c))[1]  # type: ignore[method-assign]
+        mlp(inp)
+        assert (len(calls) > 1) is split
+    with torch.no_grad():
+        calls = []
+        layers = MLP._layers.__get__(trainable)
+        trainable._layers = lambda c: (calls.append(1), layers(c))[1]  # type: ignore[method-assign]
+        trainable(x)
+        assert len(calls) == math.ceil(50 / 4)  # under no_grad the trainable one is split too
