@@ -37,18 +37,6 @@ def _uniform_(tensor: Tensor, bound: float, generator: torch.Generator) -> Tenso
         return tensor.uniform_(-bound, bound, generator=generator)
 
 
-ROW_BLOCK = 1024
-"""Rows per block when :class:`MLP` evaluates a large input without building an autograd graph
-(e.g. SPEIS' target actor on K·B = 5120 subgoal-conditioned rows). Each block's activations
-(1024 × 64 floats, 256 KiB) can stay in the CPU cache through all layers instead of streaming
-megabyte-sized intermediates through memory next to the rest of an update's working set. On the
-2-core development machine this makes one SPEIS update of the embedded default about 1.13-1.15x
-faster (median; 512 and 2560 rows gain less), although the bare forward alone in a tight loop is
-not faster (``benchmarks/bench_mlp_blocks.py`` prints both). The rows are independent, so the
-outputs are the same (bit-identical there); inputs that build a graph are never split (their
-weight gradients would be summed in a different order)."""
-
-
 class MLP(nn.Module):
     """Plain ReLU multilayer perceptron with explicit parameters (``F.linear``/``addmm``)."""
 
@@ -70,21 +58,7 @@ class MLP(nn.Module):
             )
             self.biases.append(nn.Parameter(_uniform_(torch.empty(fan_out), bound, generator)))
 
-    row_block: int = ROW_BLOCK
-    """Rows per block of a forward pass that builds no autograd graph (see :data:`ROW_BLOCK`)."""
-
     def forward(self, x: Tensor) -> Tensor:
-        if x.ndim == 2 and x.shape[0] > 2 * self.row_block and not self._builds_graph(x):
-            blocks = torch.split(x, self.row_block)
-            return torch.cat([self._layers(block) for block in blocks])
-        return self._layers(x)
-
-    def _builds_graph(self, x: Tensor) -> bool:
-        return torch.is_grad_enabled() and (
-            x.requires_grad or any(p.requires_grad for p in self.parameters())
-        )
-
-    def _layers(self, x: Tensor) -> Tensor:
         n = len(self.weights)
         for i, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
             x = torch.addmm(b, x, w)
