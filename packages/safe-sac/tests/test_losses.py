@@ -162,3 +162,37 @@ def test_n_step_discounts_replace_gamma_per_sample(gamma: float, seed: int) -> N
     torch.testing.assert_close(same.critic, one.critic)
     assert same.cost_critic is not None and one.cost_critic is not None
     torch.testing.assert_close(same.cost_critic, one.cost_critic)
+
+
+@given(seed=st.integers(0, 2**16), cost_heads=st.sampled_from([0, 2]))
+def test_critic_only_losses_equal_the_full_ones_and_draw_the_same_noise(
+    seed: int, cost_heads: int
+) -> None:
+    nets = SACNets.build(
+        EnvDims(3, 3, 2),
+        (8,),
+        reward_heads=2,
+        cost_heads=cost_heads,
+        log_std_bounds=(-20.0, 2.0),
+        generator=torch.Generator().manual_seed(seed),
+    )
+    batch = random_batch(16, 3, 3, 2, seed=seed, terminal_frac=0.3)
+    out = {}
+    for actor in (True, False):
+        gen = torch.Generator().manual_seed(seed)
+        losses = compute_losses(
+            nets, batch, gamma=0.9, alpha=torch.tensor(0.2), generator=gen, actor=actor
+        )
+        nets.critic.zero_grad(set_to_none=True)
+        losses.total().backward()
+        grads = [p.grad.clone() for p in nets.critic.parameters() if p.grad is not None]
+        out[actor] = (losses, grads, torch.randn(4, generator=gen))
+    full, cheap = out[True][0], out[False][0]
+    assert cheap.actor is None and cheap.q_cost is None and full.actor is not None
+    assert torch.equal(cheap.critic, full.critic)
+    assert (cheap.cost_critic is None) == (cost_heads == 0)
+    if cheap.cost_critic is not None:
+        assert full.cost_critic is not None and torch.equal(cheap.cost_critic, full.cost_critic)
+    for g_full, g_cheap in zip(out[True][1], out[False][1], strict=True):
+        assert torch.equal(g_full, g_cheap)  # the critics' gradients are the same
+    assert torch.equal(out[True][2], out[False][2])  # the generator is where it would be

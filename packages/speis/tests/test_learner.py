@@ -89,6 +89,37 @@ def test_per_step_lambda_rule_moves_lambda_every_k_steps() -> None:
     assert float(learner.lagrange.value) != lam0
 
 
+@given(st.booleans(), st.integers(0, 2**16))
+def test_updates_without_a_lambda_step_skip_q_cost_and_learn_the_same(safety, seed) -> None:  # type: ignore[no-untyped-def]
+    """Updates with no λ step due compute the critics without Q_c(s, π(s)); the parameters
+    come out bit-identical to computing it every update."""
+    import speis.learner as speis_learner
+
+    cheap = make_learner(seed=seed % 1000, safety=safety, lambda_interval_steps=10)
+    full = make_learner(seed=seed % 1000, safety=safety, lambda_interval_steps=10)
+    batches = [hand_batch(8, 5, 2, seed=seed + i) for i in range(4)]
+    asked: list[bool] = []
+    original = speis_learner.compute_critic_losses
+
+    def always_full(*args, **kwargs):  # type: ignore[no-untyped-def]
+        asked.append(kwargs.pop("policy_cost"))
+        return original(*args, policy_cost=True, **kwargs)
+
+    for i, batch in enumerate(batches):
+        for learner in (cheap, full):
+            learner.on_env_steps(10 * (i // 2))  # a λ step falls due before update 2
+        cheap.update(batch)
+        speis_learner.compute_critic_losses = always_full
+        try:
+            full.update(batch)
+        finally:
+            speis_learner.compute_critic_losses = original
+    assert asked == [False, False, safety, False]  # q_cost only where the λ step reads it
+    assert cheap.lambda_updates == full.lambda_updates == int(safety)
+    assert torch.equal(cheap.lagrange.value, full.lagrange.value)
+    assert all(torch.equal(x, y) for x, y in zip(_params(cheap), _params(full), strict=True))
+
+
 def test_inference_is_one_actor_forward_pass() -> None:
     learner = make_learner()
     calls: dict[str, int] = {"actor": 0, "target": 0, "subgoal": 0, "critic": 0}

@@ -245,8 +245,9 @@ class SACLosses:
 
     critic: Tensor
     """0.5 Σ_heads MSE of the reward heads (Eq. policy_evaluation, Q_r)."""
-    actor: Tensor
-    """E[α log π - Q_r + λ Q_c] (λ Q_c only for SAC-Lag)."""
+    actor: Tensor | None
+    """E[α log π - Q_r + λ Q_c] (λ Q_c only for SAC-Lag); None from ``compute_losses(...,
+    actor=False)``."""
     cost_critic: Tensor | None = None
     """0.5 Σ_heads MSE of the cost heads (Eq. policy_evaluation, Q_c); None for SAC."""
     alpha: Tensor | None = None
@@ -259,7 +260,7 @@ class SACLosses:
     """Mean aggregated Q_c(s, a~π) (detached): what the per-step λ rule compares to its limit."""
 
     def total(self) -> Tensor:
-        out = self.critic + self.actor
+        out = self.critic if self.actor is None else self.critic + self.actor
         if self.cost_critic is not None:
             out = out + self.cost_critic
         if self.alpha is not None:
@@ -278,6 +279,7 @@ def compute_losses(
     lagrange_lambda: Tensor | None = None,
     cost_aggregation: Aggregation = "min",
     generator: torch.Generator | None = None,
+    actor: bool = True,
 ) -> SACLosses:
     """All SAC / SAC-Lag losses of one batch, from the current networks (pure: no optimizer steps).
 
@@ -287,6 +289,12 @@ def compute_losses(
     Actor (Eq. for J(π_θ)): E[α log π(a|s,g) - min_j Q_r_j(s, a) + λ agg_j Q_c_j(s, a)], a ~ π.
     ``alpha`` and ``lagrange_lambda`` are used as constants; ``log_alpha`` (with grad) adds the
     temperature loss. ``generator`` drives the policy noise.
+
+    ``actor=False`` computes the critic losses only (``actor``, ``alpha``, ``log_prob``,
+    ``q_reward`` and ``q_cost`` left at None / zero): no actor sample on s and no Q(s, π(s)).
+    It still draws the actor sample's noise, so ``generator`` advances exactly as with
+    ``actor=True`` and a learner that skips the actor terms on some updates (SPEIS, which has its
+    own actor loss) keeps the same noise stream.
     """
     R, K = nets.reward_heads, nets.cost_heads
     if K == 0 and lagrange_lambda is not None:
@@ -308,6 +316,16 @@ def compute_losses(
                 batch.cost + discount * not_done * aggregate(q_next[R:], cost_aggregation)
             ).clamp_min(0.0)
 
+    if not actor:
+        # the noise of the skipped actor sample (SquashedGaussianActor.forward's draw)
+        shape = (x.shape[0], nets.actor.action_dim)
+        torch.randn(shape, generator=generator, dtype=next_action.dtype, device=x.device)
+        q = nets.critic(x, batch.action)
+        return SACLosses(
+            critic=0.5 * (q[:R] - y_reward).square().mean(dim=1).sum(),
+            actor=None,
+            cost_critic=0.5 * (q[R:] - y_cost).square().mean(dim=1).sum() if K else None,
+        )
     pi_action, log_pi = nets.actor(x, generator=generator)
     projection = nets.critic.input_projection(x)  # shared by Q(s, a) and Q(s, π(s))
     q = nets.critic(x, batch.action, projection=projection)
@@ -489,6 +507,7 @@ class SAC:
             "train/q_reward",
             "train/alpha",
         ]
+        assert losses.actor is not None  # computed with actor=True
         values = [
             losses.critic.detach(),
             losses.actor.detach(),

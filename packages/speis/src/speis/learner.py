@@ -142,6 +142,7 @@ class SPEIS(SACLag):
             gamma=cfg.gamma,
             cost_aggregation=cfg.cost_aggregation,
             generator=self.generator,
+            policy_cost=cfg.safety and self._lambda_pending,  # only the λ step reads q_cost
         )
         critic_total = critic.critic
         if critic.cost_critic is not None:

@@ -188,10 +188,15 @@ def compute_critic_losses(
     gamma: float,
     cost_aggregation: Aggregation = "min",
     generator: torch.Generator | None = None,
+    policy_cost: bool = True,
 ) -> SACLosses:
     """Policy evaluation (Eq. ``policy_evaluation``): safe-sac's critic losses with no entropy
     bonus in the target. Use ``.critic`` (+ ``.cost_critic``) and ``.q_cost``; the ``.actor``
-    entry is safe-sac's SAC actor loss and is not the SPEIS one (see :func:`compute_actor_loss`)."""
+    entry is safe-sac's SAC actor loss and is not the SPEIS one (see :func:`compute_actor_loss`).
+
+    ``.q_cost``, the cost critics at fresh actor samples, is what the per-step λ rule reads.
+    ``policy_cost=False`` skips it and the SAC actor terms (``.q_cost`` and ``.actor`` None), the
+    cheap path for updates without a λ step; ``generator`` advances the same either way."""
     zero = torch.zeros((), device=batch.obs.device)
     return sac_compute_losses(
         nets,
@@ -201,6 +206,7 @@ def compute_critic_losses(
         lagrange_lambda=None,
         cost_aggregation=cost_aggregation,
         generator=generator,
+        actor=policy_cost,
     )
 
 
