@@ -490,3 +490,42 @@ def test_a_bad_demonstration_is_refused_with_the_field_named(tmp_path: Path) -> 
             [e["observations"][0]], [], [], [], [], terminated=True, truncated=False
         )
     assert trainer.demo_episodes == 0 and len(trainer.buffer) == 0
+
+
+def test_background_evaluations_log_what_inline_ones_do(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import safe_sac.trainer as trainer_module
+
+    forks: list[int] = []
+    real = trainer_module.ForkedEvaluation
+
+    def counted(fn: Any) -> Any:
+        forks.append(1)
+        return real(fn)
+
+    monkeypatch.setattr(trainer_module, "ForkedEvaluation", counted)
+    runs = {}
+    for background in (True, False):
+        cfg = config(
+            tmp_path,
+            total_env_steps=520,
+            learning_starts=100,
+            checkpoint_interval=200,
+            run_name=f"bg{background}",
+            eval_in_background=background,
+        )
+        trainer = OffPolicyTrainer(counting_vec(2), sac_lag, cfg, eval_env=CountingEnv())
+        result = trainer.train()
+        runs[background] = (trainer, result)
+    # evaluations at ~100..500 and the final one: the 5 before the end ran in a child
+    assert len(forks) == (5 if trainer_module.can_fork() else 0)
+    (bg, bg_result), (inline, inline_result) = runs[True], runs[False]
+    assert _rows(bg.run_dir / "eval.csv") == _rows(inline.run_dir / "eval.csv")
+    assert len(_rows(bg.run_dir / "eval.csv")) == 6
+    assert _rows(bg.run_dir / "progress.csv") == _rows(inline.run_dir / "progress.csv")
+    assert bg_result.final_eval == inline_result.final_eval
+    for p, q in zip(_params(bg.learner), _params(inline.learner), strict=True):  # type: ignore[arg-type]
+        assert torch.equal(p, q)
+    # the checkpoints hold the same last evaluation (collected before each checkpoint)
+    assert bg._last_eval == inline._last_eval

@@ -40,6 +40,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 
 from goal_her import HerReplayBuffer, RelabelFractions
+from safe_sac.background import ForkedEvaluation, can_fork
 from safe_sac.checkpoint import numpy_rng_state, set_numpy_rng_state
 from safe_sac.evaluation import ActionScaler, EvalResult, ObsLayout, evaluate
 from safe_sac.learner import EnvDims, Learner, TrainBatch
@@ -115,6 +116,11 @@ class TrainerConfig:
     """Use only the first N validation tasks (None = all)."""
     eval_seed: int = 10_000
     """Evaluation episode k resets with eval_seed + k (fixed across evaluations and runs)."""
+    eval_in_background: bool = True
+    """Run the evaluations during training in a forked child process on the idle core while
+    training goes on (:mod:`safe_sac.background`: the same metrics as inline; logged once the
+    child is done, at the latest before the next evaluation, a checkpoint or the end). Only on
+    Linux with one torch thread; elsewhere, and for the final evaluation, inline."""
     checkpoint_interval: int = 50_000
     """Env steps between checkpoints (0 = only the final one)."""
     keep_checkpoints: int = 2
@@ -333,6 +339,8 @@ class OffPolicyTrainer:
         self._window_episodes: list[list[float]] = []  # [return, cost, length, success, collision]
         self._epoch_costs: list[float] = []
         self._last_eval: dict[str, float] = {}
+        self._pending_eval: tuple[int, int, ForkedEvaluation] | None = None
+        """(env steps, updates, child) of an evaluation running in the background."""
         self._logger: RunLogger | None = None
         # per-env staging of running episodes
         n, T = self.n_envs, self.max_episode_steps
@@ -678,6 +686,20 @@ class OffPolicyTrainer:
             max_tasks=self.config.eval_max_tasks,
         )
 
+    def _log_eval(self, env_steps: int, updates: int, result: EvalResult) -> None:
+        assert self._logger is not None
+        self._last_eval = result.metrics()
+        self._logger.log("eval", env_steps, {"updates": updates, **self._last_eval})
+
+    def _collect_eval(self, *, wait: bool) -> None:
+        """Log the background evaluation once it is done (``wait``: wait for it)."""
+        if self._pending_eval is None:
+            return
+        env_steps, updates, child = self._pending_eval
+        if wait or child.ready():
+            self._pending_eval = None
+            self._log_eval(env_steps, updates, child.result())
+
     # ------------------------------------------------------------------ checkpoints
     def _cut_running_episodes(self) -> None:
         """End every running training episode as truncated (checkpoint boundary)."""
@@ -711,6 +733,7 @@ class OffPolicyTrainer:
 
     def save_checkpoint(self) -> Path:
         """Write a complete checkpoint atomically and point ``checkpoints/latest.json`` at it."""
+        self._collect_eval(wait=True)  # a background evaluation's metrics belong in it
         name = f"step_{self.env_steps:010d}"
         final = self.checkpoint_dir / name
         tmp = self.checkpoint_dir / f".tmp_{name}"
@@ -820,6 +843,7 @@ class OffPolicyTrainer:
         try:
             while self.env_steps < cfg.total_env_steps:
                 before = self.env_steps
+                self._collect_eval(wait=False)
                 produced = self._collect_step()
                 self.env_steps += produced
                 steps_window += produced
@@ -854,15 +878,18 @@ class OffPolicyTrainer:
                         CR=_rate(self._last_eval.get("eval/collision_rate")),
                         sps=f"{sps:.0f}",
                     )
-                if crossed(cfg.eval_interval) or done:
-                    result = self.evaluate()
-                    if result is not None:
+                if (crossed(cfg.eval_interval) or done) and self.eval_env is not None:
+                    self._collect_eval(wait=True)  # the previous one, long done by now
+                    if cfg.eval_in_background and not done and can_fork():
+                        child = ForkedEvaluation(self.evaluate)  # type: ignore[arg-type]
+                        self._pending_eval = (after, self.updates, child)
+                    else:
+                        result = self.evaluate()
+                        assert result is not None
                         final_eval = result
-                        self._last_eval = result.metrics()
-                        self._logger.log(
-                            "eval", after, {"updates": self.updates, **self._last_eval}
-                        )
+                        self._log_eval(after, self.updates, result)
                 if crossed(cfg.checkpoint_interval) or done:
+                    self._collect_eval(wait=True)  # the checkpoint holds its metrics
                     self._cut_running_episodes()
                     self.reset_index += 1
                     self._reset_all()
@@ -871,6 +898,9 @@ class OffPolicyTrainer:
                 if callback is not None:
                     callback(self)
         finally:
+            if self._pending_eval is not None:  # stopped by an error or an interrupt
+                self._pending_eval[2].cancel()
+                self._pending_eval = None
             bar.close()
             self._logger.close()
         return TrainResult(self.run_dir, self.env_steps, self.updates, final_eval)
