@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import os
+import signal
 import time
 
 import numpy as np
@@ -80,3 +81,16 @@ def test_more_than_one_torch_thread_means_inline() -> None:
             ForkedEvaluation(_inline)
     finally:
         torch.set_num_threads(threads)
+
+
+def test_the_child_leaves_ctrl_c_to_the_parent() -> None:
+    """Ctrl-C reaches the whole process group; the child goes on and the parent decides."""
+
+    def slowish() -> EvalResult:
+        time.sleep(1.0)
+        return _inline()
+
+    child = ForkedEvaluation(slowish)
+    time.sleep(0.3)
+    os.kill(child._pid, signal.SIGINT)
+    assert child.result().episodes == _inline().episodes

@@ -52,6 +52,8 @@ class ForkedEvaluation:
         if pid == 0:  # the child: evaluate, send, leave
             code = 0
             try:
+                # Ctrl-C reaches the whole process group: the parent stops and kills this child
+                signal.signal(signal.SIGINT, signal.SIG_IGN)
                 os.close(read_fd)
                 try:
                     message: dict[str, Any] = {"result": dataclasses.asdict(evaluate())}
