@@ -316,21 +316,17 @@ def compute_losses(
                 batch.cost + discount * not_done * aggregate(q_next[R:], cost_aggregation)
             ).clamp_min(0.0)
 
-    if not actor:
-        # the noise of the skipped actor sample (SquashedGaussianActor.forward's draw)
+    if actor:
+        pi_action, log_pi = nets.actor(x, generator=generator)
+    else:  # draw the skipped actor sample's noise (SquashedGaussianActor.forward's draw)
         shape = (x.shape[0], nets.actor.action_dim)
         torch.randn(shape, generator=generator, dtype=next_action.dtype, device=x.device)
-        q = nets.critic(x, batch.action)
-        return SACLosses(
-            critic=0.5 * (q[:R] - y_reward).square().mean(dim=1).sum(),
-            actor=None,
-            cost_critic=0.5 * (q[R:] - y_cost).square().mean(dim=1).sum() if K else None,
-        )
-    pi_action, log_pi = nets.actor(x, generator=generator)
     projection = nets.critic.input_projection(x)  # shared by Q(s, a) and Q(s, π(s))
     q = nets.critic(x, batch.action, projection=projection)
     critic_loss = 0.5 * (q[:R] - y_reward).square().mean(dim=1).sum()
     cost_loss = 0.5 * (q[R:] - y_cost).square().mean(dim=1).sum() if K else None
+    if not actor:
+        return SACLosses(critic=critic_loss, actor=None, cost_critic=cost_loss)
 
     q_pi = nets.critic(
         x, pi_action, params=nets.critic.detached_params(), projection=projection.detach()
