@@ -28,3 +28,4 @@ run benchmarks/progress_column.py $ALL --column train/entropy --after 100000
 run benchmarks/progress_column.py $ENT0_S0 $ENT0_S1 --column train/entropy_coef --after 100000
 run benchmarks/progress_column.py $ALL --column train/lambda --after 100000
 run benchmarks/progress_column.py $ENT0_S0 $ENT0_S1 --column perf/sps --after 25000
+run benchmarks/progress_column.py "$SL_S0" --column perf/sps --after 385000
