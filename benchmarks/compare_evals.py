@@ -2,6 +2,8 @@
 
     uv run python benchmarks/compare_evals.py table runs/s15/*/* --steps 50000 100000 200000
     uv run python benchmarks/compare_evals.py matched <run A> <run B> --from 140000 --to 300000
+    uv run python benchmarks/compare_evals.py pooled --pair <A seed 0> <B seed 0> \
+        --pair <A seed 1> <B seed 1> --from 100000 --to 500000
 
 Each argument is a run folder written by ``apps/train.py`` or an ``eval.csv`` itself (such as the
 copies ``evidence_matrix.py`` puts in ``docs/results``). The trainer evaluates a few env steps
@@ -15,6 +17,12 @@ has no evaluation there), its last evaluation, and how many evaluations met ``--
 
 ``matched`` takes two runs and, over the steps both evaluated within ``--from`` … ``--to``,
 counts where A's SR is higher, equal and lower than B's, and where A's CR is no higher than B's.
+
+``pooled`` does the same for several pairs (one ``--pair A B`` each, typically the same seed of
+two algorithms) and prints one Markdown row per pair plus their sum, with the mean SR of A and of
+B over the matched steps (the area under the evaluated learning curve, divided by its length).
+The pooled counts add up evaluations that are not independent (one run's neighbouring
+evaluations are correlated), so read them as a summary, not as a significance test.
 Nothing is computed that the runs did not log.
 """
 
@@ -118,6 +126,41 @@ def matched(a: dict[int, Evaluation], b: dict[int, Evaluation], lo: int, hi: int
     )
 
 
+def pooled_rows(pairs: list[tuple[Path, Path]], every: int, lo: int, hi: int) -> list[str]:
+    """One Markdown row per (A, B) pair and a last row summing them, over ``lo`` … ``hi``."""
+    head = "| A | B | matched | A's SR higher / equal / lower | A's CR no higher | mean SR A / B |"
+    rows = [head, "|---|---|---|---|---|---|"]
+    total = Matched([], 0, 0, 0, 0)
+    sum_a = sum_b = 0.0
+    for pa, pb in pairs:
+        a, b = read_evaluations(pa, every), read_evaluations(pb, every)
+        r = matched(a, b, lo, hi)
+        if not r.steps:
+            raise SystemExit(f"--pair {pa} {pb}: no evaluation at a common step in {lo}…{hi}")
+        n = len(r.steps)
+        ma, mb = sum(a[s].sr for s in r.steps), sum(b[s].sr for s in r.steps)
+        rows.append(
+            f"| {pa} | {pb} | {n} ({r.steps[0] // 1000}k–{r.steps[-1] // 1000}k) | "
+            f"{r.sr_higher} / {r.sr_equal} / {r.sr_lower} | {r.cr_not_higher} of {n} | "
+            f"{ma / n:.1f} / {mb / n:.1f} |"
+        )
+        total = Matched(
+            total.steps + r.steps,
+            total.sr_higher + r.sr_higher,
+            total.sr_equal + r.sr_equal,
+            total.sr_lower + r.sr_lower,
+            total.cr_not_higher + r.cr_not_higher,
+        )
+        sum_a, sum_b = sum_a + ma, sum_b + mb
+    n = len(total.steps)
+    rows.append(
+        f"| all {len(pairs)} pairs | | {n} | "
+        f"{total.sr_higher} / {total.sr_equal} / {total.sr_lower} | "
+        f"{total.cr_not_higher} of {n} | {sum_a / n:.1f} / {sum_b / n:.1f} |"
+    )
+    return rows
+
+
 def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("--every", type=int, default=10000, help="the runs' evaluation interval")
@@ -132,6 +175,10 @@ def main(argv: list[str] | None = None) -> None:
     m.add_argument("b", type=Path)
     m.add_argument("--from", dest="lo", type=int, default=0)
     m.add_argument("--to", dest="hi", type=int, default=10**9)
+    q = sub.add_parser("pooled", help="several (A, B) pairs compared like matched, and summed")
+    q.add_argument("--pair", nargs=2, type=Path, action="append", required=True, metavar=("A", "B"))
+    q.add_argument("--from", dest="lo", type=int, default=0)
+    q.add_argument("--to", dest="hi", type=int, default=10**9)
     args = p.parse_args(argv)
 
     if args.cmd == "table":
@@ -146,6 +193,10 @@ def main(argv: list[str] | None = None) -> None:
         return
     if args.lo > args.hi:
         raise SystemExit(f"--from {args.lo} is after --to {args.hi}")
+    if args.cmd == "pooled":
+        pairs = [(pa, pb) for pa, pb in args.pair]
+        print("\n".join(pooled_rows(pairs, args.every, args.lo, args.hi)))
+        return
     a, b = read_evaluations(args.a, args.every), read_evaluations(args.b, args.every)
     r = matched(a, b, args.lo, args.hi)
     if not r.steps:

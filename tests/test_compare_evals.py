@@ -127,3 +127,25 @@ def test_matched_counts_partition_the_common_steps(
     swapped = ce.matched(b, a, 0, 10**9)
     assert (swapped.sr_higher, swapped.sr_lower) == (r.sr_lower, r.sr_higher)
     assert 0 <= r.cr_not_higher <= len(cells)
+
+
+def test_pooled_sums_the_pairs_and_means_sr_over_matched_steps(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    a0 = _eval_csv(tmp_path / "a0.csv", [(10000, 0.6, 0.0), (20000, 0.4, 0.1), (30000, 0.9, 0.0)])
+    b0 = _eval_csv(tmp_path / "b0.csv", [(10000, 0.5, 0.1), (20000, 0.4, 0.0)])
+    a1 = _eval_csv(tmp_path / "a1.csv", [(10000, 0.2, 0.0)])
+    b1 = _eval_csv(tmp_path / "b1.csv", [(10000, 0.8, 0.0)])
+    rows = ce.pooled_rows([(a0, b0), (a1, b1)], 10000, 0, 10**9)
+    assert rows[2] == f"| {a0} | {b0} | 2 (10k–20k) | 1 / 1 / 0 | 1 of 2 | 50.0 / 45.0 |"
+    assert rows[3] == f"| {a1} | {b1} | 1 (10k–10k) | 0 / 0 / 1 | 1 of 1 | 20.0 / 80.0 |"
+    # the sum is over the 3 matched evaluations, not a mean of the two pairs' means
+    assert rows[4] == "| all 2 pairs | | 3 | 1 / 1 / 1 | 2 of 3 | 40.0 / 56.7 |"
+    ce.main(["pooled", "--pair", str(a0), str(b0), "--pair", str(a1), str(b1)])
+    assert capsys.readouterr().out.splitlines()[-1] == rows[4]
+    with pytest.raises(SystemExit, match=r"--pair .*a1.csv .*b1.csv: no evaluation at a common"):
+        ce.main(
+            ["pooled", "--pair", str(a0), str(b0), "--pair", str(a1), str(b1), "--from", "15000"]
+        )
+    with pytest.raises(SystemExit, match="--from 20000 is after --to 10000"):
+        ce.main(["pooled", "--pair", str(a0), str(b0), "--from", "20000", "--to", "10000"])
