@@ -25,6 +25,10 @@ Writes, under ``--out``:
   run (last and best evaluation, the best SR among evaluations with CR ≤ ``--target-cr``, the
   first evaluation meeting both ``--target-sr`` and ``--target-cr``, wall time, the exact
   command);
+* ``<env>_mean.png`` (only where a label has two or more seeds): per label, the mean SR and CR
+  over its seeds with the seeds' min–max as a band, at the steps every one of those seeds
+  evaluated (each evaluation filed under the nearest multiple of ``--every``, as in
+  ``compare_evals.py``), so a label's curve ends where its shortest seed ends;
 * ``<env>__<label>__seed<k>_eval.csv``: a copy of each run's ``eval.csv``.
 
 Nothing is computed here that the runs did not log: the numbers are the trainer's evaluations on
@@ -328,6 +332,78 @@ def plot_env(env: str, runs: list[Run], path: Path) -> None:
     fig.savefig(path)
 
 
+@dataclass(frozen=True)
+class MeanCurve:
+    label: str
+    seeds: list[int]
+    steps: np.ndarray  # the steps every seed evaluated, rounded to ``every``
+    sr: np.ndarray  # (3, n): mean, min, max over the seeds, in %
+    cr: np.ndarray  # (3, n)
+
+
+def mean_curves(runs: list[Run], every: int = 10000) -> list[MeanCurve]:
+    """Per label with ≥ 2 seeds: SR / CR mean, min and max over the seeds at their common steps."""
+    if every <= 0:
+        raise SystemExit(f"--every must be a positive number of env steps, got {every}")
+    by_label: dict[str, list[Run]] = defaultdict(list)
+    for r in runs:
+        if r.eval_rows:
+            by_label[r.label].append(r)
+    curves = []
+    for label, group in sorted(by_label.items()):
+        if len(group) < 2:
+            continue
+        tables = []
+        for r in sorted(group, key=lambda r: r.seed):
+            rounded = every * np.round(r.col("global_step") / every).astype(np.int64)
+            if len(set(rounded.tolist())) != len(rounded):
+                raise SystemExit(
+                    f"{r.folder}: two evaluations fall on one multiple of --every {every}; "
+                    "use a smaller --every"
+                )
+            sr, cr = 100 * r.col("eval/success_rate"), 100 * r.col("eval/collision_rate")
+            tables.append({int(s): (a, b) for s, a, b in zip(rounded, sr, cr, strict=True)})
+        common = sorted(set.intersection(*(set(t) for t in tables)))
+        if not common:
+            continue
+        vals = np.array([[t[s] for s in common] for t in tables])  # (seeds, steps, 2)
+        stats = np.stack([vals.mean(0), vals.min(0), vals.max(0)])  # (3, steps, 2)
+        curves.append(
+            MeanCurve(
+                label=label,
+                seeds=sorted(r.seed for r in group),
+                steps=np.array(common),
+                sr=stats[..., 0],
+                cr=stats[..., 1],
+            )
+        )
+    return curves
+
+
+def plot_env_mean(env: str, curves: list[MeanCurve], path: Path) -> None:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(10, 4.2 + 0.18 * len(curves)), dpi=100)
+    FigureCanvasAgg(fig)
+    ax_sr, ax_cr = fig.subplots(1, 2, sharex=True)
+    for i, c in enumerate(curves):
+        name = f"{c.label}, seeds {', '.join(map(str, c.seeds))}"
+        for ax, values in ((ax_sr, c.sr), (ax_cr, c.cr)):
+            ax.fill_between(c.steps, values[1], values[2], color=f"C{i % 10}", alpha=0.2, lw=0)
+            ax.plot(c.steps, values[0], color=f"C{i % 10}", label=name if ax is ax_sr else None)
+    ax_sr.set(xlabel="env steps", ylabel="success rate %", ylim=(-2, 102))
+    ax_sr.set_title(f"{env}: SR, mean over seeds (band: min–max)", fontsize=10)
+    ax_cr.set(xlabel="env steps", ylabel="collision rate %", ylim=(-2, 102), title="CR")
+    for ax in (ax_sr, ax_cr):
+        ax.grid(alpha=0.3)
+    handles, names = ax_sr.get_legend_handles_labels()
+    frac = (0.18 * len(curves) + 0.4) / (4.2 + 0.18 * len(curves))
+    fig.legend(handles, names, loc="lower center", ncol=1, fontsize=7, frameon=False)
+    fig.tight_layout(rect=(0.0, frac, 1.0, 1.0))
+    fig.savefig(path)
+
+
 def _file_safe(label: str) -> str:
     """``speis(α0.05)+gf+λepoch0.1`` -> ``speis-a0.05_gf_lepoch0.1`` (ASCII file names)."""
     out = label.replace("(α", "-a").replace(")", "").replace("+", "_").replace("λ", "l")
@@ -340,6 +416,9 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=Path("docs/results/matrix"))
     parser.add_argument("--target-sr", type=float, default=0.7, help="SR target, as a fraction")
     parser.add_argument("--target-cr", type=float, default=0.05, help="CR target, as a fraction")
+    parser.add_argument(
+        "--every", type=int, default=10000, help="the runs' evaluation interval (for the means)"
+    )
     args = parser.parse_args()
     for name in ("target_sr", "target_cr"):
         value = getattr(args, name)
@@ -369,6 +448,11 @@ def main() -> None:
         path = args.out / f"{env.replace('/', '-')}.png"
         plot_env(env, env_runs, path)
         print(f"wrote {path}")
+        curves = mean_curves(env_runs, args.every)
+        if curves:
+            path = args.out / f"{env.replace('/', '-')}_mean.png"
+            plot_env_mean(env, curves, path)
+            print(f"wrote {path}")
     text = (
         "## Coverage\n\n"
         + coverage(runs, args.target_sr, args.target_cr)

@@ -10,6 +10,7 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any
 
+import numpy as np
 import pytest
 
 pytest.importorskip("matplotlib")
@@ -166,3 +167,24 @@ def test_labels_name_demonstrations_and_the_trainer_options(tmp_path: Path) -> N
     (folder / "app.json").write_text(json.dumps(meta))
     label = em.load_run(folder).label
     assert label == "speis(α0.05)+λepoch0.1+cc100+n5+utd1+beta1+demo500@1.5"
+
+
+def test_mean_curves_use_the_steps_every_seed_evaluated(tmp_path: Path) -> None:
+    a = make_run(tmp_path, "E__speis__seed0__x", [(10_002, 0.2, 0.1), (20_001, 0.6, 0.0)])
+    b = make_run(
+        tmp_path,
+        "E__speis__seed1__x",
+        [(9_999, 0.4, 0.3), (20_003, 1.0, 0.2), (30_000, 0.9, 0.0)],
+    )
+    alone = make_run(tmp_path, "E__sac-lag__seed0__x", EVALS, algo="sac-lag")
+    runs = [em.load_run(f) for f in (a, b, alone)]
+    (curve,) = em.mean_curves(runs)  # sac-lag has one seed: no mean curve
+    assert curve.seeds == [0, 1]
+    assert curve.steps.tolist() == [10_000, 20_000]  # 30k: only seed 1 reached it
+    np.testing.assert_allclose(curve.sr, [[30.0, 80.0], [20.0, 60.0], [40.0, 100.0]])
+    np.testing.assert_allclose(curve.cr, [[20.0, 10.0], [10.0, 0.0], [30.0, 20.0]])
+    out = tmp_path / "mean.png"
+    em.plot_env_mean("SafeNav/PointGoal-v0", [curve], out)
+    assert out.stat().st_size > 1000
+    with pytest.raises(SystemExit, match="two evaluations fall on one multiple of --every"):
+        em.mean_curves(runs, every=100_000)
