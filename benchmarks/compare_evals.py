@@ -130,7 +130,7 @@ def pooled_rows(pairs: list[tuple[Path, Path]], every: int, lo: int, hi: int) ->
     """One Markdown row per (A, B) pair and a last row summing them, over ``lo`` … ``hi``."""
     head = "| A | B | matched | A's SR higher / equal / lower | A's CR no higher | mean SR A / B |"
     rows = [head, "|---|---|---|---|---|---|"]
-    total = Matched([], 0, 0, 0, 0)
+    results: list[Matched] = []
     sum_a = sum_b = 0.0
     for pa, pb in pairs:
         a, b = read_evaluations(pa, every), read_evaluations(pb, every)
@@ -144,19 +144,16 @@ def pooled_rows(pairs: list[tuple[Path, Path]], every: int, lo: int, hi: int) ->
             f"{r.sr_higher} / {r.sr_equal} / {r.sr_lower} | {r.cr_not_higher} of {n} | "
             f"{ma / n:.1f} / {mb / n:.1f} |"
         )
-        total = Matched(
-            total.steps + r.steps,
-            total.sr_higher + r.sr_higher,
-            total.sr_equal + r.sr_equal,
-            total.sr_lower + r.sr_lower,
-            total.cr_not_higher + r.cr_not_higher,
-        )
+        results.append(r)
         sum_a, sum_b = sum_a + ma, sum_b + mb
-    n = len(total.steps)
+    n = sum(len(r.steps) for r in results)
+    higher, equal, lower, cr_ok = (
+        sum(getattr(r, f) for r in results)
+        for f in ("sr_higher", "sr_equal", "sr_lower", "cr_not_higher")
+    )
     rows.append(
-        f"| all {len(pairs)} pairs | | {n} | "
-        f"{total.sr_higher} / {total.sr_equal} / {total.sr_lower} | "
-        f"{total.cr_not_higher} of {n} | {sum_a / n:.1f} / {sum_b / n:.1f} |"
+        f"| all {len(pairs)} pairs | | {n} | {higher} / {equal} / {lower} | "
+        f"{cr_ok} of {n} | {sum_a / n:.1f} / {sum_b / n:.1f} |"
     )
     return rows
 

@@ -42,11 +42,16 @@ import csv
 import json
 import re
 import shutil
+import sys
 from collections import defaultdict
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from compare_evals import read_evaluations  # the step rounding and eval.csv checks
 
 
 @dataclass(frozen=True)
@@ -343,8 +348,6 @@ class MeanCurve:
 
 def mean_curves(runs: list[Run], every: int = 10000) -> list[MeanCurve]:
     """Per label with ≥ 2 seeds: SR / CR mean, min and max over the seeds at their common steps."""
-    if every <= 0:
-        raise SystemExit(f"--every must be a positive number of env steps, got {every}")
     by_label: dict[str, list[Run]] = defaultdict(list)
     for r in runs:
         if r.eval_rows:
@@ -353,20 +356,11 @@ def mean_curves(runs: list[Run], every: int = 10000) -> list[MeanCurve]:
     for label, group in sorted(by_label.items()):
         if len(group) < 2:
             continue
-        tables = []
-        for r in sorted(group, key=lambda r: r.seed):
-            rounded = every * np.round(r.col("global_step") / every).astype(np.int64)
-            if len(set(rounded.tolist())) != len(rounded):
-                raise SystemExit(
-                    f"{r.folder}: two evaluations fall on one multiple of --every {every}; "
-                    "use a smaller --every"
-                )
-            sr, cr = 100 * r.col("eval/success_rate"), 100 * r.col("eval/collision_rate")
-            tables.append({int(s): (a, b) for s, a, b in zip(rounded, sr, cr, strict=True)})
+        tables = [read_evaluations(r.folder, every) for r in sorted(group, key=lambda r: r.seed)]
         common = sorted(set.intersection(*(set(t) for t in tables)))
         if not common:
             continue
-        vals = np.array([[t[s] for s in common] for t in tables])  # (seeds, steps, 2)
+        vals = np.array([[(t[s].sr, t[s].cr) for s in common] for t in tables])  # (seeds, steps, 2)
         stats = np.stack([vals.mean(0), vals.min(0), vals.max(0)])  # (3, steps, 2)
         curves.append(
             MeanCurve(

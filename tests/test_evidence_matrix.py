@@ -186,5 +186,5 @@ def test_mean_curves_use_the_steps_every_seed_evaluated(tmp_path: Path) -> None:
     out = tmp_path / "mean.png"
     em.plot_env_mean("SafeNav/PointGoal-v0", [curve], out)
     assert out.stat().st_size > 1000
-    with pytest.raises(SystemExit, match="two evaluations fall on one multiple of --every"):
+    with pytest.raises(SystemExit, match="use a smaller --every"):
         em.mean_curves(runs, every=100_000)
