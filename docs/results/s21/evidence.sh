@@ -16,6 +16,8 @@ echo "# Twenty-first session: a third seed pair on level 2 (500 demonstrations; 
 run benchmarks/compare_evals.py table $SP0 $SP1 $SP2 $SL0 $SL1 $SL2 --steps 100000 150000 200000 250000 300000 400000 500000 --target-sr 70 --target-cr 5
 echo; echo "## SPEIS + floor (A) against SAC-Lag (B), same seed, pooled over the three seeds"
 run benchmarks/compare_evals.py pooled --pair $SP0 $SL0 --pair $SP1 $SL1 --pair $SP2 $SL2 $RANGE
+echo; echo "## The same three pairs at 500k alone (the mean SR row is the mean final SR over the seeds)"
+run benchmarks/compare_evals.py pooled --pair $SP0 $SL0 --pair $SP1 $SL1 --pair $SP2 $SL2 --from 500000 --to 500000
 echo; echo "## Every SPEIS seed against every SAC-Lag seed (nine pairs)"
 run benchmarks/compare_evals.py pooled \
   --pair $SP0 $SL0 --pair $SP0 $SL1 --pair $SP0 $SL2 \
