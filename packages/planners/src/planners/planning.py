@@ -353,10 +353,8 @@ def plan(
             f"{why} in {cfg.time_limit:g} s ({tree_size} tree vertices)",
             edges,
         )
-    path = og.PathGeometric(si, vertices)
-    length = float(path.length())
-    path.interpolate(max(2, math.ceil(length / cfg.interpolation_step) + 1))
-    states = np.array([read(path.getState(i)) for i in range(path.getStateCount())])
+    length = float(sum(si.distance(a, b) for a, b in itertools.pairwise(vertices)))
+    states = np.array(_interpolate(space, vertices, cfg.interpolation_step, read))
     status: PlanStatus = "exact" if exact else "approximate"
     message = "" if exact else "only an approximate path (the goal was not reached)"
     return PlanResult(status, states, planning_time, tree_size, length, message, edges)
@@ -390,6 +388,20 @@ def shortcut(si: Any, vertices: list[Any], deadline: float) -> list[Any]:
                     break
         out.append(vertices[nxt])
         i = nxt
+    return out
+
+
+def _interpolate(space: Any, vertices: list[Any], step: float, read: Any) -> list[tuple[float, ...]]:
+    """States along each edge at most ``step`` apart along the curve (so also as chords),
+    both ends included."""
+    out = [read(vertices[0])]
+    scratch = space.allocState()
+    for a, b in itertools.pairwise(vertices):
+        n = max(1, math.ceil(space.distance(a, b) / step))
+        for i in range(1, n):
+            space.interpolate(a, b, i / n, scratch)
+            out.append(read(scratch))
+        out.append(read(b))
     return out
 
 

@@ -1,0 +1,144 @@
+"""The fast one-pose checks against numpy (every rectangle) and against shapely."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import shapely
+from hypothesis import given
+from hypothesis import strategies as st
+
+from planners import DiscChecker, FootprintChecker
+from safenav_envs.polamp.config import VehicleConfig
+from safenav_envs.polamp.dataset import validation_tasks
+from safenav_envs.polamp.maps import PolampMap, load_builtin_map
+
+WORLD = 40.0
+VEHICLE = VehicleConfig()
+
+
+@st.composite
+def maps(draw: st.DrawFn) -> PolampMap:
+    """1–8 rotated rectangles inside a 40 m world."""
+    rows = []
+    for _ in range(draw(st.integers(1, 8))):
+        w, length = draw(st.floats(0.3, 8.0)), draw(st.floats(0.3, 10.0))
+        r = math.hypot(w, length) / 2 + 1e-6
+        rows.append(
+            [
+                draw(st.floats(r, WORLD - r)),
+                draw(st.floats(r, WORLD - r)),
+                draw(st.floats(-math.pi, math.pi)),
+                w,
+                length,
+            ]
+        )
+    return PolampMap(name="random", bounds=(0.0, 0.0, WORLD, WORLD), obstacles=np.array(rows))
+
+
+poses = st.tuples(st.floats(-3.0, 43.0), st.floats(-3.0, 43.0), st.floats(-4.0, 4.0))
+inflations = st.sampled_from([0.0, 0.15, 0.3])
+
+
+def shapely_collides(world: PolampMap, pose: tuple[float, float, float], inflation: float) -> bool:
+    """The oracle: the inflated body polygon against the obstacle polygons and the world box."""
+    x, y, th = pose
+    c, s = math.cos(th), math.sin(th)
+    off = VEHICLE.center_offset
+    hl, hw = VEHICLE.length / 2 + inflation, VEHICLE.width / 2 + inflation
+    cx, cy = x + off * c, y + off * s
+    corners = [
+        (cx + a * hl * c - b * hw * s, cy + a * hl * s + b * hw * c)
+        for a, b in ((1, 1), (-1, 1), (-1, -1), (1, -1))
+    ]
+    body = shapely.Polygon(corners)
+    x_min, y_min, x_max, y_max = world.bounds
+    if not (x_min <= cx <= x_max and y_min <= cy <= y_max):
+        return True
+    if not shapely.box(x_min, y_min, x_max, y_max).contains(body):
+        return True
+    return bool(shapely.intersects(world.polygons(), body).any())
+
+
+@given(world=maps(), pose=poses, inflation=inflations)
+def test_one_pose_equals_the_batched_check(
+    world: PolampMap, pose: tuple[float, float, float], inflation: float
+) -> None:
+    checker = FootprintChecker(world, VEHICLE, inflation)
+    assert checker.collides(*pose) == bool(checker.collides_many([pose])[0])
+
+
+@given(world=maps(), pose=poses, inflation=inflations)
+def test_one_pose_equals_shapely(
+    world: PolampMap, pose: tuple[float, float, float], inflation: float
+) -> None:
+    """Away from exact touching (measure zero here), shapely agrees."""
+    assert FootprintChecker(world, VEHICLE, inflation).collides(*pose) == shapely_collides(
+        world, pose, inflation
+    )
+
+
+def test_the_shipped_map_agrees_with_numpy_on_many_poses() -> None:
+    world = load_builtin_map("corridors")
+    rng = np.random.default_rng(0)
+    p = np.column_stack(
+        [rng.uniform(-2, 42, 3000), rng.uniform(-2, 42, 3000), rng.uniform(-4, 4, 3000)]
+    )
+    for inflation in (0.0, 0.3):
+        checker = FootprintChecker(world, VEHICLE, inflation)
+        one = np.array([checker.collides(*q) for q in p.tolist()])
+        np.testing.assert_array_equal(one, checker.collides_many(p))
+        assert 0.05 < one.mean() < 0.98  # both kinds of answer occur
+
+
+def test_inflation_only_adds_collisions() -> None:
+    world = load_builtin_map("corridors")
+    rng = np.random.default_rng(1)
+    p = np.column_stack(
+        [rng.uniform(0, 40, 2000), rng.uniform(0, 40, 2000), rng.uniform(-4, 4, 2000)]
+    )
+    bare = FootprintChecker(world, VEHICLE).collides_many(p)
+    grown = FootprintChecker(world, VEHICLE, 0.3).collides_many(p)
+    assert np.all(grown >= bare) and grown.sum() > bare.sum()
+
+
+def test_the_tasks_starts_are_free() -> None:
+    checker = FootprintChecker(load_builtin_map("corridors"), VEHICLE)
+    for task in validation_tasks(1):
+        assert not checker.collides(*task.start) and not checker.collides(*task.goal)
+
+
+@pytest.mark.parametrize("bad", [(math.nan, 5.0, 0.0), (5.0, math.inf, 0.0), (10.0, 6.2, math.nan)])
+def test_non_finite_poses_collide(bad: tuple[float, float, float]) -> None:
+    checker = FootprintChecker(load_builtin_map("corridors"), VEHICLE)
+    assert checker.collides(*bad)
+    assert bool(checker.collides_many([bad])[0])
+
+
+def test_bad_settings_are_refused_by_name() -> None:
+    world = load_builtin_map("corridors")
+    with pytest.raises(ValueError, match="inflation"):
+        FootprintChecker(world, VEHICLE, -0.1)
+    with pytest.raises(ValueError, match="cell"):
+        FootprintChecker(world, VEHICLE, cell=0.0)
+    with pytest.raises(ValueError, match="radius"):
+        DiscChecker(world, math.nan)
+
+
+@given(
+    world=maps(),
+    point=st.tuples(st.floats(-3.0, 43.0), st.floats(-3.0, 43.0)),
+    radius=st.floats(0.0, 3.0),
+)
+def test_the_disc_equals_shapely_and_numpy(
+    world: PolampMap, point: tuple[float, float], radius: float
+) -> None:
+    checker = DiscChecker(world, radius)
+    x_min, y_min, x_max, y_max = world.bounds
+    inside = x_min <= point[0] <= x_max and y_min <= point[1] <= y_max
+    near = shapely.distance(world.polygons(), shapely.Point(point)).min() <= radius
+    wall = min(point[0] - x_min, x_max - point[0], point[1] - y_min, y_max - point[1]) <= radius
+    expected = (not inside) or bool(near) or wall  # touching a wall or obstacle collides
+    assert checker.collides(*point) == expected == bool(checker.collides_many([point])[0])
