@@ -110,8 +110,10 @@ class PlannerConfig:
     space: Literal["dubins", "r2"] = "dubins"
     """``"dubins"``: (x, y, θ) of the rear axle, forward-only Dubins curves; ``"r2"``: (x, y) of
     a disc robot with straight edges (RRT* only)."""
-    time_limit: float = 10.0
-    """Wall-clock budget of one plan, s; a plan not found by then ends as ``"timeout"``."""
+    time_limit: float = 30.0
+    """Wall-clock budget of one plan, s; a plan not found by then ends as ``"timeout"`` (or
+    ``"approximate"``). RRT's planning times are heavy-tailed: on level 2, 1 plan in 250 took
+    longer than 10 s (``docs/RESULTS.md``, planners)."""
     max_iterations: int | None = None
     """RRT* only: also stop after this many iterations (the paper's Lyapunov-RRT: 18000)."""
     stop_at_first: bool = True
