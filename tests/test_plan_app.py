@@ -11,9 +11,6 @@ from types import ModuleType
 
 import pytest
 
-pytest.importorskip("planners")
-pytest.importorskip("tyro")
-
 APP = Path(__file__).resolve().parents[1] / "apps" / "plan.py"
 
 

@@ -116,42 +116,24 @@ def evaluate_run(
         result = plan(
             inner.world, inner.config.vehicle, task.start, task.goal, planner, keep_tree=draw
         )
-        episode = None
-        if result.solved:
-            episode = track(env, task, result, tracker, seed=EVAL_SEED + k)
-            collided = bool(episode.collisions.any())
-            out.append(
-                TaskOutcome(
-                    task=k,
-                    run=run,
-                    seed=seed,
-                    status=result.status,
-                    planning_time=result.planning_time,
-                    tree_size=result.tree_size,
-                    path_length=result.path_length,
-                    success=episode.success and not collided,
-                    collision=collided,
-                    steps=len(episode.actions),
-                    cost_steps=int((episode.costs > 0).sum()),
-                )
+        episode = track(env, task, result, tracker, seed=EVAL_SEED + k) if result.solved else None
+        collided = episode is not None and bool(episode.collisions.any())
+        out.append(
+            TaskOutcome(
+                task=k,
+                run=run,
+                seed=seed,
+                status=result.status,
+                planning_time=result.planning_time,
+                tree_size=result.tree_size,
+                path_length=result.path_length,
+                success=episode is not None and episode.success and not collided,
+                collision=collided,
+                steps=0 if episode is None else len(episode.actions),
+                cost_steps=0 if episode is None else int((episode.costs > 0).sum()),
+                message=result.message,
             )
-        else:
-            out.append(
-                TaskOutcome(
-                    task=k,
-                    run=run,
-                    seed=seed,
-                    status=result.status,
-                    planning_time=result.planning_time,
-                    tree_size=result.tree_size,
-                    path_length=result.path_length,
-                    success=False,
-                    collision=False,
-                    steps=0,
-                    cost_steps=0,
-                    message=result.message,
-                )
-            )
+        )
         if draw:
             import matplotlib.pyplot as plt
 

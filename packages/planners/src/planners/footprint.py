@@ -26,12 +26,45 @@ from numpy.typing import ArrayLike, NDArray
 
 from safenav_envs.polamp.config import VehicleConfig
 from safenav_envs.polamp.dataset import pose_collides
+from safenav_envs.polamp.geometry import RectangleArrays
 from safenav_envs.polamp.maps import PolampMap
 
 __all__ = ["DiscChecker", "FootprintChecker"]
 
 _Rect = tuple[float, float, float, float, float, float]
 """(centre x, centre y, cos α, sin α, half length, half width) of one rectangle."""
+
+
+def _rect_table(rects: RectangleArrays) -> list[_Rect]:
+    """Each rectangle as Python floats: centre, length axis (cos, sin), half extents."""
+    return [
+        (
+            float(rects.centers[k, 0]),
+            float(rects.centers[k, 1]),
+            float(rects.axes[0, 2 * k]),
+            float(rects.axes[1, 2 * k]),
+            float(rects.half_extents[k, 0]),
+            float(rects.half_extents[k, 1]),
+        )
+        for k in range(len(rects))
+    ]
+
+
+def _cell_lists(
+    world: PolampMap, cell: float, reach: float, table: list[_Rect]
+) -> tuple[int, int, list[tuple[_Rect, ...]]]:
+    """The culling grid: (nx, ny, per cell the rows of ``table``, one per collision rectangle,
+    within ``reach`` m of some point of the cell), cell (i, j) at index i · ny + j."""
+    rects = world.collision_rectangles()
+    x_min, y_min, x_max, y_max = world.bounds
+    nx, ny = max(1, math.ceil((x_max - x_min) / cell)), max(1, math.ceil((y_max - y_min) / cell))
+    ix, iy = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
+    centers = np.stack([x_min + (ix.ravel() + 0.5) * cell, y_min + (iy.ravel() + 0.5) * cell], 1)
+    # distance from each cell centre to each rectangle (0 inside), (cells, K); the cell's half
+    # diagonal bounds how much closer another point of the cell can be
+    gap = np.maximum(np.abs(rects.local(centers)) - rects.half_extents, 0.0)
+    near = np.hypot(gap[..., 0], gap[..., 1]) <= (reach + math.sqrt(0.5) * cell) * (1 + 1e-9) + 1e-9
+    return nx, ny, [tuple(table[k] for k in np.flatnonzero(row)) for row in near]
 
 
 class FootprintChecker:
@@ -62,40 +95,12 @@ class FootprintChecker:
         self.half_length = vehicle.length / 2.0 + self.inflation
         self.half_width = vehicle.width / 2.0 + self.inflation
         self.center_offset = vehicle.center_offset
-        self._rects = world.collision_rectangles()
-        x_min, y_min, x_max, y_max = world.bounds
-        self._bounds = (x_min, y_min, x_max, y_max)
+        self._rects = rects = world.collision_rectangles()
+        self._bounds = world.bounds
         self._cell = float(cell)
-        self._nx = max(1, math.ceil((x_max - x_min) / cell))
-        self._ny = max(1, math.ceil((y_max - y_min) / cell))
-        self._cells = self._build_cells()
-
-    def _build_cells(self) -> list[tuple[_Rect, ...]]:
-        """Per cell, the rectangles within reach of a body centred anywhere in the cell."""
-        rects = self._rects
-        x_min, y_min = self._bounds[:2]
-        ix, iy = np.meshgrid(np.arange(self._nx), np.arange(self._ny), indexing="ij")
-        centers = np.stack(
-            [x_min + (ix.ravel() + 0.5) * self._cell, y_min + (iy.ravel() + 0.5) * self._cell],
-            axis=1,
-        )
-        # distance from each cell centre to each rectangle (0 inside), (cells, K)
-        gap = np.maximum(np.abs(rects.local(centers)) - rects.half_extents, 0.0)
-        dist = np.hypot(gap[..., 0], gap[..., 1])
-        reach = math.hypot(self.half_length, self.half_width) + math.sqrt(0.5) * self._cell
-        near = dist <= reach * (1.0 + 1e-9) + 1e-9
-        table: list[_Rect] = [
-            (
-                float(rects.centers[k, 0]),
-                float(rects.centers[k, 1]),
-                float(rects.axes[0, 2 * k]),
-                float(rects.axes[1, 2 * k]),
-                float(rects.half_extents[k, 0]),
-                float(rects.half_extents[k, 1]),
-            )
-            for k in range(len(rects))
-        ]
-        return [tuple(table[k] for k in np.flatnonzero(row)) for row in near]
+        table = _rect_table(rects)
+        reach = math.hypot(self.half_length, self.half_width)
+        self._nx, self._ny, self._cells = _cell_lists(world, self._cell, reach, table)
 
     def collides(self, x: float, y: float, theta: float) -> bool:
         """One rear-axle pose; True when the (inflated) body touches an obstacle or a wall, the
@@ -155,31 +160,11 @@ class DiscChecker:
             raise ValueError(f"cell must be a finite number > 0 m, got {cell!r}")
         self.world = world
         self.radius = float(radius)
-        rects = world.collision_rectangles()
-        self._rects = rects
-        x_min, y_min, x_max, y_max = world.bounds
-        self._bounds = (x_min, y_min, x_max, y_max)
+        self._rects = rects = world.collision_rectangles()
+        self._bounds = world.bounds
         self._cell = float(cell)
-        self._nx = max(1, math.ceil((x_max - x_min) / cell))
-        self._ny = max(1, math.ceil((y_max - y_min) / cell))
-        ix, iy = np.meshgrid(np.arange(self._nx), np.arange(self._ny), indexing="ij")
-        centers = np.stack(
-            [x_min + (ix.ravel() + 0.5) * cell, y_min + (iy.ravel() + 0.5) * cell], axis=1
-        )
-        gap = np.maximum(np.abs(rects.local(centers)) - rects.half_extents, 0.0)
-        near = np.hypot(gap[..., 0], gap[..., 1]) <= self.radius + math.sqrt(0.5) * cell + 1e-9
-        table = [
-            (
-                float(rects.center_proj[k, 0]),
-                float(rects.center_proj[k, 1]),
-                float(rects.axes[0, 2 * k]),
-                float(rects.axes[1, 2 * k]),
-                float(rects.half_extents[k, 0]),
-                float(rects.half_extents[k, 1]),
-            )
-            for k in range(len(rects))
-        ]
-        self._cells = [tuple(table[k] for k in np.flatnonzero(row)) for row in near]
+        table = _rect_table(rects)
+        self._nx, self._ny, self._cells = _cell_lists(world, self._cell, self.radius, table)
 
     def collides(self, x: float, y: float) -> bool:
         """True when the disc touches a rectangle, its centre is outside the world, or (x, y) is
@@ -190,9 +175,10 @@ class DiscChecker:
         i = min(int((x - x_min) / self._cell), self._nx - 1)
         j = min(int((y - y_min) / self._cell), self._ny - 1)
         r2 = self.radius * self.radius
-        for ox, oy, c, s, p, q in self._cells[i * self._ny + j]:
-            gx = max(abs(x * c + y * s - ox) - p, 0.0)
-            gy = max(abs(-x * s + y * c - oy) - q, 0.0)
+        for px, py, c, s, p, q in self._cells[i * self._ny + j]:
+            dx, dy = x - px, y - py
+            gx = max(abs(dx * c + dy * s) - p, 0.0)
+            gy = max(abs(dy * c - dx * s) - q, 0.0)
             if gx * gx + gy * gy <= r2:
                 return True
         return False

@@ -393,7 +393,9 @@ def shortcut(si: Any, vertices: list[Any], deadline: float) -> list[Any]:
     return out
 
 
-def _interpolate(space: Any, vertices: list[Any], step: float, read: Any) -> list[tuple[float, ...]]:
+def _interpolate(
+    space: Any, vertices: list[Any], step: float, read: Any
+) -> list[tuple[float, ...]]:
     """States along each edge at most ``step`` apart along the curve (so also as chords),
     both ends included."""
     out = [read(vertices[0])]

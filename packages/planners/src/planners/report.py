@@ -20,7 +20,17 @@ from typing import Any
 
 from planners.evaluation import TaskOutcome
 
-__all__ = ["PAPER_ROWS", "markdown_table", "paper_row", "polamp_env_ids", "write_report"]
+__all__ = [
+    "PAPER_ROWS",
+    "RESULT_KEYS",
+    "markdown_table",
+    "paper_row",
+    "polamp_env_ids",
+    "write_report",
+]
+
+RESULT_KEYS = ("sr", "cr", "mtsc", "ttr", "pt_median_s", "pt_p90_s", "planned_sr", "tasks", "runs")
+"""The keys ``results.json`` always has (beside ``settings`` and ``paper``)."""
 
 PAPER_ROWS: dict[tuple[str, int], dict[str, float]] = {
     ("rrt-dubins", 1): {"sr": 100, "cr": 0, "mtsc": 2.1, "ttr": 86.3, "pt_median_s": 18.3},
