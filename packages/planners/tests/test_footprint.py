@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 import pytest
 import shapely
-from hypothesis import given
+from hypothesis import assume, given
 from hypothesis import strategies as st
 
 from planners import DiscChecker, FootprintChecker
@@ -42,12 +43,15 @@ poses = st.tuples(st.floats(-3.0, 43.0), st.floats(-3.0, 43.0), st.floats(-4.0, 
 inflations = st.sampled_from([0.0, 0.15, 0.3])
 
 
-def shapely_collides(world: PolampMap, pose: tuple[float, float, float], inflation: float) -> bool:
-    """The oracle: the inflated body polygon against the obstacle polygons and the world box."""
+def shapely_collides(
+    world: PolampMap, pose: tuple[float, float, float], inflation: float, eps: float = 0.0
+) -> bool:
+    """The oracle: the inflated body polygon against the obstacle polygons and the world box,
+    with everything grown by ``eps`` m (shrunk for eps < 0), to tell robust answers from ties."""
     x, y, th = pose
     c, s = math.cos(th), math.sin(th)
     off = VEHICLE.center_offset
-    hl, hw = VEHICLE.length / 2 + inflation, VEHICLE.width / 2 + inflation
+    hl, hw = VEHICLE.length / 2 + inflation + eps, VEHICLE.width / 2 + inflation + eps
     cx, cy = x + off * c, y + off * s
     corners = [
         (cx + a * hl * c - b * hw * s, cy + a * hl * s + b * hw * c)
@@ -55,11 +59,19 @@ def shapely_collides(world: PolampMap, pose: tuple[float, float, float], inflati
     ]
     body = shapely.Polygon(corners)
     x_min, y_min, x_max, y_max = world.bounds
-    if not (x_min <= cx <= x_max and y_min <= cy <= y_max):
+    if not (x_min + eps <= cx <= x_max - eps and y_min + eps <= cy <= y_max - eps):
         return True
     if not shapely.box(x_min, y_min, x_max, y_max).contains(body):
         return True
     return bool(shapely.intersects(world.polygons(), body).any())
+
+
+def robust(oracle: Callable[[float], bool]) -> bool:
+    """The oracle's answer where growing or shrinking by 1e-9 m does not change it; examples
+    on a tie (a pose touching within rounding) are skipped."""
+    grown, shrunk = oracle(1e-9), oracle(-1e-9)
+    assume(grown == shrunk)
+    return grown
 
 
 @given(world=maps(), pose=poses, inflation=inflations)
@@ -74,10 +86,9 @@ def test_one_pose_equals_the_batched_check(
 def test_one_pose_equals_shapely(
     world: PolampMap, pose: tuple[float, float, float], inflation: float
 ) -> None:
-    """Away from exact touching (measure zero here), shapely agrees."""
-    assert FootprintChecker(world, VEHICLE, inflation).collides(*pose) == shapely_collides(
-        world, pose, inflation
-    )
+    """Away from ties within rounding, shapely agrees."""
+    expected = robust(lambda eps: shapely_collides(world, pose, inflation, eps))
+    assert FootprintChecker(world, VEHICLE, inflation).collides(*pose) == expected
 
 
 def test_the_shipped_map_agrees_with_numpy_on_many_poses() -> None:
@@ -137,8 +148,13 @@ def test_the_disc_equals_shapely_and_numpy(
 ) -> None:
     checker = DiscChecker(world, radius)
     x_min, y_min, x_max, y_max = world.bounds
-    inside = x_min <= point[0] <= x_max and y_min <= point[1] <= y_max
-    near = shapely.distance(world.polygons(), shapely.Point(point)).min() <= radius
-    wall = min(point[0] - x_min, x_max - point[0], point[1] - y_min, y_max - point[1]) <= radius
-    expected = (not inside) or bool(near) or wall  # touching a wall or obstacle collides
+
+    def oracle(eps: float) -> bool:  # touching a wall or an obstacle collides
+        r = radius + eps
+        inside = x_min + eps <= point[0] <= x_max - eps and y_min + eps <= point[1] <= y_max - eps
+        near = shapely.distance(world.polygons(), shapely.Point(point)).min() <= r
+        wall = min(point[0] - x_min, x_max - point[0], point[1] - y_min, y_max - point[1]) <= r
+        return (not inside) or bool(near) or wall
+
+    expected = robust(oracle)
     assert checker.collides(*point) == expected == bool(checker.collides_many([point])[0])
