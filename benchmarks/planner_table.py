@@ -56,7 +56,7 @@ def main() -> None:
         + " | ".join(label for label, _, _ in SETTINGS)
         + " | wall, s |"
     )
-    print("|" + "---|" * (13 + len(SETTINGS)))
+    print("|" + "---|" * (12 + len(SETTINGS)))
     papers: dict[tuple[str, str], dict[str, float]] = {}
     for name, r in rows:
         s = r["settings"]
@@ -97,6 +97,29 @@ def main() -> None:
             "–",
         ]
         print("| " + " | ".join(cells) + " |")
+    print()
+    for env_id in sorted({str(r["settings"]["env"]) for _, r in rows}):
+        print(f"- {env_id}: {_fastest(env_id)}")
+
+
+def _fastest(env_id: str) -> str:
+    """For scale: the tasks' pattern routes (centre lines) driven at the car's top speed, in
+    steps (a path that cuts the corners is shorter; starting from rest takes longer)."""
+    import gymnasium as gym
+    import numpy as np
+
+    import safenav_envs  # noqa: F401
+
+    inner = gym.make(env_id).unwrapped
+    veh = inner.config.vehicle  # type: ignore[attr-defined]
+    lengths = np.array([t.route_length for t in inner.validation_tasks()])  # type: ignore[attr-defined]
+    steps = (lengths - inner.config.task.goal_tolerance) / (veh.max_speed * veh.dt)  # type: ignore[attr-defined]
+    return (
+        f"route length {lengths.mean():.1f} m on average ({lengths.min():.1f}–{lengths.max():.1f}); "
+        f"at {veh.max_speed:g} m/s, minus the {inner.config.task.goal_tolerance:g} m goal "  # type: ignore[attr-defined]
+        f"tolerance, {steps.mean():.1f} steps on average (for scale: cutting corners is shorter, "
+        "starting from rest longer)"
+    )
 
 
 if __name__ == "__main__":
