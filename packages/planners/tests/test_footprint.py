@@ -158,3 +158,30 @@ def test_the_disc_equals_shapely_and_numpy(
 
     expected = robust(oracle)
     assert checker.collides(*point) == expected == bool(checker.collides_many([point])[0])
+
+
+@given(
+    world=maps(),
+    point=st.tuples(st.floats(-3.0, 43.0), st.floats(-3.0, 43.0)),
+    radius=st.floats(0.0, 3.0),
+)
+def test_the_disc_clearance_equals_shapely_and_its_collision_test(
+    world: PolampMap, point: tuple[float, float], radius: float
+) -> None:
+    checker = DiscChecker(world, radius)
+    x_min, y_min, x_max, y_max = world.bounds
+    got = float(checker.clearance([point])[0])
+    if not (x_min <= point[0] <= x_max and y_min <= point[1] <= y_max):
+        assert got == -math.inf
+    else:
+        to_obstacle = float(shapely.distance(world.polygons(), shapely.Point(point)).min())
+        to_wall = min(point[0] - x_min, x_max - point[0], point[1] - y_min, y_max - point[1])
+        assert got == pytest.approx(min(to_obstacle, to_wall) - radius, abs=1e-9)
+    if abs(got) > 1e-9:  # away from a touch, clearance <= 0 is exactly the collision test
+        assert (got <= 0.0) == bool(checker.collides_many([point])[0]) == checker.collides(*point)
+
+
+def test_the_disc_clearance_of_bad_points_is_minus_infinity() -> None:
+    checker = DiscChecker(load_builtin_map("corridors"), 0.5)
+    got = checker.clearance([[math.nan, 1.0], [1.0, math.inf], [-1.0, 5.0]])
+    assert got.tolist() == [-math.inf] * 3

@@ -199,3 +199,24 @@ class DiscChecker:
         hit = ((gap**2).sum(axis=-1) <= self.radius**2).any(axis=1)
         out: NDArray[np.bool_] = hit | ~inside | ~finite
         return out
+
+    def clearance(self, points: ArrayLike) -> NDArray[np.float64]:
+        """Points ``(N, 2)`` at once: how far the disc centred at each point is from the nearest
+        obstacle or wall, m (the distance of the centre minus ``radius``; −``radius`` with the
+        centre inside an obstacle). A centre outside the world, or a non-finite point, gets −∞.
+        So ``clearance(p) <= 0`` is ``collides_many(p)`` (up to rounding at a touch): the
+        Lyapunov-RRT monitor's obstacle distance."""
+        p = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        finite = np.asarray(np.isfinite(p).all(axis=1))
+        safe = np.where(finite[:, None], p, 0.0)
+        x_min, y_min, x_max, y_max = self._bounds
+        inside = np.asarray(
+            (safe[:, 0] >= x_min)
+            & (safe[:, 0] <= x_max)
+            & (safe[:, 1] >= y_min)
+            & (safe[:, 1] <= y_max)
+        )
+        gap = np.maximum(np.abs(self._rects.local(safe)) - self._rects.half_extents, 0.0)
+        distance = np.hypot(gap[..., 0], gap[..., 1]).min(axis=1) - self.radius
+        out: NDArray[np.float64] = np.where(inside & finite, distance, -np.inf)
+        return out
