@@ -1,8 +1,11 @@
 import os
+import sys
 
 from hypothesis import HealthCheck, settings
 
 from planners import seed_process
+
+sys.path.insert(0, os.path.dirname(__file__))  # the shared strategies (planners_strategies)
 
 settings.register_profile(
     "ci",

@@ -10,33 +10,14 @@ import pytest
 import shapely
 from hypothesis import assume, given
 from hypothesis import strategies as st
+from planners_strategies import maps
 
 from planners import DiscChecker, FootprintChecker
 from safenav_envs.polamp.config import VehicleConfig
 from safenav_envs.polamp.dataset import validation_tasks
 from safenav_envs.polamp.maps import PolampMap, load_builtin_map
 
-WORLD = 40.0
 VEHICLE = VehicleConfig()
-
-
-@st.composite
-def maps(draw: st.DrawFn) -> PolampMap:
-    """1–8 rotated rectangles inside a 40 m world."""
-    rows = []
-    for _ in range(draw(st.integers(1, 8))):
-        w, length = draw(st.floats(0.3, 8.0)), draw(st.floats(0.3, 10.0))
-        r = math.hypot(w, length) / 2 + 1e-6
-        rows.append(
-            [
-                draw(st.floats(r, WORLD - r)),
-                draw(st.floats(r, WORLD - r)),
-                draw(st.floats(-math.pi, math.pi)),
-                w,
-                length,
-            ]
-        )
-    return PolampMap(name="random", bounds=(0.0, 0.0, WORLD, WORLD), obstacles=np.array(rows))
 
 
 poses = st.tuples(st.floats(-3.0, 43.0), st.floats(-3.0, 43.0), st.floats(-4.0, 4.0))

@@ -129,7 +129,7 @@ def _check_table(
         )
     if not (np.isfinite(levels).all() and (levels > 0).all() and (np.diff(levels) > 0).all()):
         raise ValueError(f"{where}: field 'levels' must be finite, > 0 and strictly increasing")
-    if np.isnan(radii).any() or (radii < 0).any() or (np.diff(radii) < 0).any():
+    if np.isnan(radii).any() or (radii < 0).any() or (radii[1:] < radii[:-1]).any():
         raise ValueError(f"{where}: field 'radii' must be >= 0 (∞ allowed) and non-decreasing")
 
 
