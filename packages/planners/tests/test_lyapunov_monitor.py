@@ -3,16 +3,17 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 from numpy.typing import NDArray
+from planners_strategies import WORLD, maps
 
 from planners import DiscChecker, PlannerConfig, plan
 from planners.lyapunov import Monitor, MonitorConfig, RoaTable
-from planners_strategies import WORLD, maps
 from safenav_envs.polamp.config import VehicleConfig
 from safenav_envs.polamp.dataset import validation_tasks
 from safenav_envs.polamp.maps import PolampMap, load_builtin_map
@@ -21,9 +22,16 @@ VEHICLE = VehicleConfig()
 LEVELS = np.arange(1.0, 11.0)
 
 
-def distance_value(robot: NDArray[np.float64], slope: float = 1.0):  # type: ignore[no-untyped-def]
+def distance_value(
+    robot: NDArray[np.float64], slope: float = 1.0
+) -> Callable[[NDArray[np.float64]], NDArray[np.float64]]:
     """V of the robot relative to each candidate: ``slope`` · distance (a stand-in for V)."""
-    return lambda goals: slope * np.linalg.norm(goals - robot, axis=1)
+
+    def value_at(goals: NDArray[np.float64]) -> NDArray[np.float64]:
+        out: NDArray[np.float64] = slope * np.linalg.norm(goals - robot, axis=1)
+        return out
+
+    return value_at
 
 
 @st.composite
@@ -35,6 +43,23 @@ def tables(draw: st.DrawFn) -> RoaTable:
     cut = draw(st.integers(0, n))
     radii[cut:] = np.inf
     return RoaTable(levels, radii, state_dim=4, position_dims=2)
+
+
+def certified(
+    monitor: Monitor,
+    table: RoaTable,
+    clearance: Callable[[NDArray[np.float64]], NDArray[np.float64]],
+    robot: NDArray[np.float64],
+    arc: float,
+    slope: float,
+) -> bool:
+    """The rule, recomputed here for one candidate ``arc`` m along the path."""
+    g = monitor.points_at(min(arc, monitor.length))[None, :]
+    r = max(
+        float(table.radius(slope * np.linalg.norm(g - robot, axis=1))[0]),
+        float(np.linalg.norm(g[0] - robot)),
+    )
+    return bool(clearance(g)[0] > r)
 
 
 points = st.tuples(st.floats(0.0, WORLD), st.floats(0.0, WORLD))
@@ -65,13 +90,10 @@ def test_the_monitor_never_hands_out_a_subgoal_below_its_radius(
         value_at = distance_value(robot, slope)
         before = monitor.arc_length
 
-        def certified(arc: float) -> bool:
-            """The rule, recomputed here for one candidate."""
-            g = monitor.points_at(min(before + arc, monitor.length))[None, :]
-            r = max(float(table.radius(value_at(g))[0]), float(np.linalg.norm(g[0] - robot)))
-            return bool(clearance(g)[0] > r)
-
-        expected = next((s for s in steps if certified(s)), None)
+        expected = next(
+            (s for s in steps if certified(monitor, table, clearance, robot, before + s, slope)),
+            None,
+        )
         choice = monitor.select(robot, value_at)
         if choice is None:
             assert expected is None and monitor.arc_length == before
