@@ -68,9 +68,12 @@ def test_package_layout(package: Path) -> None:
 @pytest.mark.parametrize("package", PACKAGES, ids=lambda p: p.name)
 def test_package_imports_only_what_it_declares(package: Path) -> None:
     module = _module(package)
+    # an optional extra's requirements count too (planners[lyapunov]: torch); that the package
+    # imports without its extras is each package's own test (planners: test_lyapunov_imports)
+    extras = _project(package).get("optional-dependencies", {}).values()
     declared = {
         IMPORT_NAMES.get(_requirement_name(r), _requirement_name(r))
-        for r in _project(package)["dependencies"]
+        for r in [*_project(package)["dependencies"], *(r for extra in extras for r in extra)]
     }
     imported: dict[str, str] = {}
     for source in (package / "src").rglob("*.py"):
