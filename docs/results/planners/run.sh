@@ -23,6 +23,6 @@ run l2_rrt-star --env SafeNav/PolampLevel2-v0 --planner rrt-star --runs 1
 run ablation_l1_inflation0 --env SafeNav/PolampLevel1-v0 --runs 2 --plots 1 --inflation 0
 run ablation_l1_inflation0.3 --env SafeNav/PolampLevel1-v0 --runs 2 --plots 1 --inflation 0.3
 run ablation_l1_lookahead3.5 --env SafeNav/PolampLevel1-v0 --runs 2 --plots 1 --lookahead 3.5
-run ablation_l1_range-ompl --env SafeNav/PolampLevel1-v0 --runs 2 --plots 1 --planner-range None
+run ablation_l1_range5 --env SafeNav/PolampLevel1-v0 --runs 2 --plots 1 --planner-range 5
 run ablation_l2_inflation0 --env SafeNav/PolampLevel2-v0 --runs 2 --plots 1 --inflation 0
-run ablation_l2_range-ompl --env SafeNav/PolampLevel2-v0 --runs 2 --plots 1 --planner-range None
+run ablation_l2_range5 --env SafeNav/PolampLevel2-v0 --runs 2 --plots 1 --planner-range 5

@@ -128,10 +128,10 @@ class PlannerConfig:
     """Dubins turning radius, m; None: the car's own, ``VehicleConfig.min_turning_radius``."""
     disc_radius: float | None = None
     """``space="r2"``: the robot's radius, m; None: half the car's width."""
-    planner_range: float | None = 5.0
+    planner_range: float | None = None
     """The tree's longest edge, m (OMPL's ``setRange``); None: OMPL's default (a fifth of the
-    space's extent, about 11 m on the 40 m maps). 5 m (Lyapunov-RRT's step_max) finds the
-    level-2 plans faster (``docs/RESULTS.md``, planners)."""
+    space's extent, about 11 m on the 40 m maps). Lyapunov-RRT's step_max is 5; for RRT-Dubins
+    5 m was no better here (``docs/RESULTS.md``, planners)."""
     goal_bias: float = 0.05
     """Probability of sampling the goal."""
     resolution: float = 0.05
