@@ -183,21 +183,27 @@ class DiscChecker:
                 return True
         return False
 
-    def collides_many(self, points: ArrayLike) -> NDArray[np.bool_]:
-        """Points ``(N, 2)`` at once against every rectangle (numpy; the same rules)."""
+    def _gaps(self, points: ArrayLike) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
+        """(finite and inside the world ``(N,)``, per-axis gap to every rectangle ``(N, K, 2)``)."""
         p = np.asarray(points, dtype=np.float64).reshape(-1, 2)
         finite = np.asarray(np.isfinite(p).all(axis=1))
         safe = np.where(finite[:, None], p, 0.0)
         x_min, y_min, x_max, y_max = self._bounds
-        inside = np.asarray(
-            (safe[:, 0] >= x_min)
+        ok = np.asarray(
+            finite
+            & (safe[:, 0] >= x_min)
             & (safe[:, 0] <= x_max)
             & (safe[:, 1] >= y_min)
             & (safe[:, 1] <= y_max)
         )
         gap = np.maximum(np.abs(self._rects.local(safe)) - self._rects.half_extents, 0.0)
+        return ok, gap
+
+    def collides_many(self, points: ArrayLike) -> NDArray[np.bool_]:
+        """Points ``(N, 2)`` at once against every rectangle (numpy; the same rules)."""
+        ok, gap = self._gaps(points)
         hit = ((gap**2).sum(axis=-1) <= self.radius**2).any(axis=1)
-        out: NDArray[np.bool_] = hit | ~inside | ~finite
+        out: NDArray[np.bool_] = hit | ~ok
         return out
 
     def clearance(self, points: ArrayLike) -> NDArray[np.float64]:
@@ -206,17 +212,7 @@ class DiscChecker:
         centre inside an obstacle). A centre outside the world, or a non-finite point, gets −∞.
         So ``clearance(p) <= 0`` is ``collides_many(p)`` (up to rounding at a touch): the
         Lyapunov-RRT monitor's obstacle distance."""
-        p = np.asarray(points, dtype=np.float64).reshape(-1, 2)
-        finite = np.asarray(np.isfinite(p).all(axis=1))
-        safe = np.where(finite[:, None], p, 0.0)
-        x_min, y_min, x_max, y_max = self._bounds
-        inside = np.asarray(
-            (safe[:, 0] >= x_min)
-            & (safe[:, 0] <= x_max)
-            & (safe[:, 1] >= y_min)
-            & (safe[:, 1] <= y_max)
-        )
-        gap = np.maximum(np.abs(self._rects.local(safe)) - self._rects.half_extents, 0.0)
+        ok, gap = self._gaps(points)
         distance = np.hypot(gap[..., 0], gap[..., 1]).min(axis=1) - self.radius
-        out: NDArray[np.float64] = np.where(inside & finite, distance, -np.inf)
+        out: NDArray[np.float64] = np.where(ok, distance, -np.inf)
         return out
