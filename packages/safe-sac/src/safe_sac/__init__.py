@@ -27,10 +27,12 @@ from safe_sac.sac import (
     config_from_json,
 )
 from safe_sac.sac_lag import SACLag, SACLagConfig
+from safe_sac.td3 import TD3, TD3Config
 
 __all__ = [
     "MLP",
     "SAC",
+    "TD3",
     "Aggregation",
     "BatchRequest",
     "EnsembleCritic",
@@ -45,6 +47,7 @@ __all__ = [
     "SACLosses",
     "SACNets",
     "SquashedGaussianActor",
+    "TD3Config",
     "TrainBatch",
     "aggregate",
     "compute_losses",
