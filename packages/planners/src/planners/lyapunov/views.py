@@ -1,0 +1,182 @@
+"""The obstacle-free, subgoal-relative views that Lyapunov-RRT's controller is trained in.
+
+Lyapunov-RRT learns its controller and V in an obstacle-free copy of each env, on the state
+relative to the current subgoal with the obstacle channels masked (docs/lyapunov_rrt.md, part 1;
+the authors' ``goal_obs`` and ``ObstacleMaskWrapper``). Here that is two things, both made from
+the envs' existing options (no new env id):
+
+* **obstacle-free envs**: :func:`obstacle_free_goal_task_kwargs` (the Goal tasks'
+  ``num_hazards=0``) and :func:`obstacle_free_polamp_kwargs` (a POLAMP ``world`` whose one
+  obstacle, which :class:`~safenav_envs.polamp.maps.PolampMap` requires, is a 10 cm block in a
+  far corner, and ``tasks`` whose goal lies within a subgoal step of the start);
+* **the relative view** :class:`RelativeView` of an (observation, goal) pair, in the envs' own
+  layouts, applied by the learner to every batch (so HER relabelling still acts on the absolute
+  states): subgoal position − robot position first, then wrapped angle differences, then the
+  robot's own channels; lidar and hazard channels are left out.
+
+Numpy only (the learner applies the same indexing to tensors).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from safenav_envs.polamp.config import PolampConfig
+from safenav_envs.polamp.dataset import PolampTask, dataset_config, level_spec
+from safenav_envs.polamp.maps import PolampMap, load_builtin_map
+
+if TYPE_CHECKING:
+    from safenav_envs.safety_gym.scene import StateLayout
+
+__all__ = [
+    "RelativeView",
+    "goal_task_view",
+    "obstacle_free_goal_task_kwargs",
+    "obstacle_free_polamp_kwargs",
+    "polamp_view",
+]
+
+
+def _indices(name: str, values: Sequence[int]) -> tuple[int, ...]:
+    out = tuple(int(v) for v in values)
+    if any(v < 0 for v in out) or any(isinstance(v, bool) for v in values):
+        raise ValueError(f"RelativeView.{name} must be indices >= 0, got {tuple(values)!r}")
+    return out
+
+
+@dataclass(frozen=True)
+class RelativeView:
+    """Which columns of an (observation, goal) pair make the controller's relative state.
+
+    The view is [g[position] − s[position], wrap(g[angles] − s[angles]), s[keep]]: its first
+    ``len(position)`` entries are the subgoal seen from the robot (what the Lyapunov loss calls
+    the position part), and it is zero there exactly when the robot is on its subgoal."""
+
+    position: tuple[int, ...] = (0, 1)
+    """Columns of the position (the same in state and goal)."""
+    angles: tuple[int, ...] = ()
+    """Columns of angles whose difference is wrapped to [−period/2, period/2)."""
+    angle_period: float = 2.0 * math.pi
+    """Period of the ``angles`` columns in their units (POLAMP's θ/π: 2)."""
+    keep: tuple[int, ...] = ()
+    """Columns of the robot's own state kept as they are (speeds, headings, sensors)."""
+
+    def __post_init__(self) -> None:
+        for name in ("position", "angles", "keep"):
+            object.__setattr__(self, name, _indices(name, getattr(self, name)))
+        if not self.position:
+            raise ValueError("RelativeView.position must name at least one column")
+        columns = (*self.position, *self.angles, *self.keep)
+        if len(set(columns)) != len(columns):
+            raise ValueError(f"RelativeView columns must be distinct, got {columns}")
+        if not (math.isfinite(self.angle_period) and self.angle_period > 0):
+            raise ValueError(f"RelativeView.angle_period must be > 0, got {self.angle_period!r}")
+
+    @property
+    def dim(self) -> int:
+        """Width of the relative state."""
+        return len(self.position) + len(self.angles) + len(self.keep)
+
+    @property
+    def width(self) -> int:
+        """The smallest observation width the view fits."""
+        return 1 + max((*self.position, *self.angles, *self.keep))
+
+    def apply(self, obs: NDArray[Any], goal: NDArray[Any]) -> NDArray[np.float32]:
+        """The relative states (..., dim) of observations and goals (..., obs_dim)."""
+        obs, goal = np.asarray(obs, np.float32), np.asarray(goal, np.float32)
+        if obs.shape != goal.shape or obs.shape[-1] < self.width:
+            raise ValueError(
+                f"obs and goal must have the same shape (..., >= {self.width}), "
+                f"got {obs.shape} and {goal.shape}"
+            )
+        pos, ang = list(self.position), list(self.angles)
+        half = 0.5 * self.angle_period
+        turn = np.mod(goal[..., ang] - obs[..., ang] + half, self.angle_period) - half
+        parts = [goal[..., pos] - obs[..., pos], turn, obs[..., list(self.keep)]]
+        return np.concatenate(parts, axis=-1).astype(np.float32)
+
+    def sink(self, goals: NDArray[Any]) -> NDArray[np.float32]:
+        """Sink states: the relative state of a robot at rest on its goal, (K, dim)."""
+        goals = np.asarray(goals, np.float32).reshape(-1, np.shape(goals)[-1])
+        return self.apply(goals, goals)
+
+
+def polamp_view(config: PolampConfig | None = None) -> RelativeView:
+    """POLAMP's view: Δx, Δy and the wrapped Δθ (normalised units), then v and γ; no lidar."""
+    n = (config if config is not None else dataset_config("paper")).lidar.n_beams
+    return RelativeView(position=(n, n + 1), angles=(n + 2,), angle_period=2.0, keep=(n + 3, n + 4))
+
+
+def goal_task_view(layout: StateLayout) -> RelativeView:
+    """A Goal robot's view: Δx, Δy (world frame), then every robot channel but ``xy`` and the
+    hazard vectors (heading, accelerometer, velocimeter, gyro, magnetometer, joints)."""
+    own = [
+        i
+        for name, columns in layout.fields.items()
+        if name not in ("xy", "hazards")
+        for i in range(columns.start, columns.stop)
+    ]
+    xy = layout["xy"]
+    return RelativeView(position=(xy.start, xy.start + 1), keep=tuple(own))
+
+
+def obstacle_free_goal_task_kwargs() -> dict[str, Any]:
+    """``SafetyGoalEnv`` / ``gymnasium.make("SafeNav/PointGoal-v0", ...)`` overrides for an
+    arena without hazards (the hazard channels then have width 0)."""
+    return {"num_hazards": 0, "num_observed_hazards": 0}
+
+
+def obstacle_free_polamp_kwargs(
+    rng: np.random.Generator,
+    *,
+    level: int = 1,
+    dataset: str = "paper",
+    tasks: int = 1000,
+    max_distance: float = 5.0,
+    min_distance: float = 1.5,
+    margin: float = 6.0,
+) -> dict[str, Any]:
+    """``PolampEnv`` kwargs (``world``, ``tasks``, ``validation_tasks``) for an obstacle-free copy
+    of a level's world: the level's bounds with one 10 cm block in the far corner (a map needs
+    an obstacle), and ``tasks`` start/goal pairs ``min_distance``–``max_distance`` m apart (the
+    monitor's subgoal step: SPEIS paper step_max 5 m) with uniform headings, the first half of
+    them for training and the rest for validation. Starts and goals keep ``margin`` m from the
+    world's edge, so they never touch the block or the border."""
+    if not 0.0 < min_distance <= max_distance:
+        raise ValueError(
+            f"need 0 < min_distance <= max_distance, got {min_distance!r}, {max_distance!r}"
+        )
+    if tasks < 2:
+        raise ValueError(f"tasks must be >= 2 (train and validation), got {tasks!r}")
+    x0, y0, x1, y1 = load_builtin_map(level_spec(level, dataset).map_name).bounds
+    if x1 - x0 <= 2 * margin or y1 - y0 <= 2 * margin:
+        raise ValueError(f"margin {margin} m leaves no room in the world {(x0, y0, x1, y1)}")
+    world = PolampMap(
+        name=f"obstacle-free level {level}",
+        bounds=(x0, y0, x1, y1),
+        obstacles=np.array([[x1 - 0.1, y1 - 0.1, 0.0, 0.1, 0.1]]),
+    )
+    starts = np.column_stack(
+        [rng.uniform(x0 + margin, x1 - margin, tasks), rng.uniform(y0 + margin, y1 - margin, tasks)]
+    )
+    distance = rng.uniform(min_distance, max_distance, tasks)
+    bearing = rng.uniform(-math.pi, math.pi, tasks)
+    goals = starts + distance[:, None] * np.column_stack([np.cos(bearing), np.sin(bearing)])
+    goals = np.clip(goals, [x0 + margin, y0 + margin], [x1 - margin, y1 - margin])
+    headings = rng.uniform(-math.pi, math.pi, (tasks, 2))
+    pairs = [
+        PolampTask(
+            start=(float(s[0]), float(s[1]), float(h[0])),
+            goal=(float(g[0]), float(g[1]), float(h[1])),
+        )
+        for s, g, h in zip(starts, goals, headings, strict=True)
+    ]
+    half = tasks // 2
+    return {"world": world, "tasks": pairs[:half], "validation_tasks": pairs[half:]}
