@@ -83,6 +83,7 @@ def main() -> None:
             log_interval=2_000,
             eval_interval=max(args.steps // 3, 1),
             eval_episodes=50,
+            eval_max_tasks=100,
             eval_in_background=False,
             checkpoint_interval=0,
             runs_dir=args.runs_dir,
