@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Every planner figure in docs/RESULTS.md ("planners"): the table rows and the ablations.
-#   bash docs/results/planners/run.sh            # ≈ 45 min on the 2-core development machine
+#   bash docs/results/planners/run.sh            # ≈ 25 min on the 2-core development machine
 #   FORCE=1 bash docs/results/planners/run.sh    # rerun the folders that already have results
 # then: uv run python benchmarks/planner_table.py docs/results/planners/*/ > docs/results/planners/table.md
 set -euo pipefail
@@ -17,7 +17,7 @@ run() {
 run l1_rrt-dubins --env SafeNav/PolampLevel1-v0 --planner rrt-dubins
 run l2_rrt-dubins --env SafeNav/PolampLevel2-v0 --planner rrt-dubins
 run l1_rrt-star --env SafeNav/PolampLevel1-v0 --planner rrt-star
-# RRT* on level 2 takes ~10 s a plan here: one run of the 50 tasks
+# RRT* on level 2: one run of the 50 tasks (151 s here; 5 runs would take ~13 min)
 run l2_rrt-star --env SafeNav/PolampLevel2-v0 --planner rrt-star --runs 1
 # ablations of the defaults: 2 runs each
 run ablation_l1_inflation0 --env SafeNav/PolampLevel1-v0 --runs 2 --plots 1 --inflation 0

@@ -112,8 +112,8 @@ class PlannerConfig:
     a disc robot with straight edges (RRT* only)."""
     time_limit: float = 30.0
     """Wall-clock budget of one plan, s; a plan not found by then ends as ``"timeout"`` (or
-    ``"approximate"``). RRT's planning times are heavy-tailed: on level 2, 1 plan in 250 took
-    longer than 10 s (``docs/RESULTS.md``, planners)."""
+    ``"approximate"``). RRT's planning times are heavy-tailed (p90 3.2 s on level 2 against a
+    median of 0.34 s, ``docs/RESULTS.md``, planners): 30 s leaves room for the tail."""
     max_iterations: int | None = None
     """RRT* only: also stop after this many iterations (the paper's Lyapunov-RRT: 18000)."""
     stop_at_first: bool = True
@@ -122,8 +122,9 @@ class PlannerConfig:
     inflation: float = 0.15
     """Grow the body (or disc) by this many metres on every side for the validity check; 0: the
     env's own collision geometry. The default leaves room for the tracker's error in the
-    corners: 0 gives 6–12% collisions when driven, the env's safety radius of 0.3 m leaves
-    corridors too narrow for some plans (``docs/RESULTS.md``, planners)."""
+    corners: 0 gives 5% (level 1) and 35% (level 2) collisions when driven, the env's safety
+    radius of 0.3 m leaves corners too narrow for 8% of the level-1 plans within 30 s
+    (``docs/RESULTS.md``, planners)."""
     turning_radius: float | None = None
     """Dubins turning radius, m; None: the car's own, ``VehicleConfig.min_turning_radius``."""
     disc_radius: float | None = None
