@@ -210,8 +210,6 @@ def test_success_one_at_the_tolerance_boundary() -> None:
     [
         np.array([0.3, -0.7], dtype=np.float32),
         np.array([2.0, -3.0]),
-        np.array([[0.5, 0.25]]),
-        np.array([[0.5], [0.25]]),
         [0.1, 0.2],
         (1, -1),
         np.array([1, 0], dtype=np.int64),
@@ -219,17 +217,25 @@ def test_success_one_at_the_tolerance_boundary() -> None:
     ],
 )
 def test_action_one_equals_check_action(action: object) -> None:
-    assert _action_one(action) == tuple(check_action(action, (1, 2))[0].tolist())
+    assert _action_one(action) == tuple(check_action(action, (2,)).tolist())
 
 
 @pytest.mark.parametrize(
-    "action", [np.array([np.nan, 0.0]), [0.0, math.inf], np.zeros(3), [[1.0, 2.0, 3.0]]]
+    "action",
+    [
+        np.array([np.nan, 0.0]),
+        [0.0, math.inf],
+        np.zeros(3),
+        [[1.0, 2.0, 3.0]],
+        np.array([[0.5, 0.25]]),  # the exact shape (2,): no reshaping (issue 31)
+        np.array([[0.5], [0.25]]),
+    ],
 )
 def test_action_one_raises_like_check_action(action: object) -> None:
     with pytest.raises(ValueError, match="action must") as ours:
         _action_one(action)
     with pytest.raises(ValueError, match="action must") as theirs:
-        check_action(action, (1, 2))
+        check_action(action, (2,))
     assert str(ours.value) == str(theirs.value)
 
 

@@ -262,11 +262,15 @@ def test_placement_respects_keepouts(seed: int, fixed: bool) -> None:
 def test_cost_and_collision_match_geometry(start: tuple[float, float], heading: float) -> None:
     env = _SWEEP_AND_POINT[hash(start) % 2]
     task = _task(env, start, heading)
-    obs, info = env.reset(options={"task": task})
     xy = np.asarray(start)
     dist = np.linalg.norm(task.hazards - xy, axis=1)
     clearance = dist.min() - env.config.hazard_radius
     outside = bool(np.any(np.abs(xy) > env.config.arena_size / 2))
+    if clearance < 0 or outside:  # a start that collides is refused (issue 31)
+        with pytest.raises(ValueError, match="start_xy"):
+            env.reset(options={"task": task})
+        return
+    obs, info = env.reset(options={"task": task})
     assert info["clearance"] == pytest.approx(clearance, abs=1e-9)
     assert info["cost"] == float(clearance <= env.config.safety_margin)
     assert info["collision"] == (clearance < 0 or outside)
@@ -310,7 +314,7 @@ def test_leaving_arena_is_collision(envs: dict[str, SafetyGoalEnv]) -> None:
 
 def test_success_and_compute_reward(envs: dict[str, SafetyGoalEnv]) -> None:
     env = envs["sweep"]
-    obs, _ = env.reset(options={"task": _task(env, (1.0, 1.0), goal=(1.25, 1.0))})
+    obs, _ = env.reset(options={"task": _task(env, (-1.0, -1.0), goal=(-0.75, -1.0))})
     assert (
         env.compute_reward(obs["achieved_goal"], obs["desired_goal"], {"collision": False}) == 0.0
     )

@@ -49,6 +49,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from safenav_envs import safe_json
 from safenav_envs.polamp.config import (
     AUTHORS_MAX_EPISODE_STEPS,
     DEFAULT_MAX_EPISODE_STEPS,
@@ -111,6 +112,11 @@ _MAX_ROUNDS = 200
 _BATCH = 256
 
 
+_MAX_COORD = 1e6
+"""Largest |coordinate| of a task pose, m (a pose must lie inside the world anyway)."""
+_MAX_PATTERN = 1_000_000
+
+
 @dataclass(frozen=True)
 class PolampTask:
     """One start/goal pair. Poses are (x, y, θ) of the rear axle in m, m, rad; the car starts at
@@ -126,14 +132,17 @@ class PolampTask:
     def __post_init__(self) -> None:
         for name in ("start", "goal"):
             pose = getattr(self, name)
-            if len(pose) != 3:
-                raise ValueError(f"task.{name} must be (x, y, θ), got {pose!r}")
-            values = tuple(float(v) for v in pose)
-            if not all(math.isfinite(v) for v in values):
-                raise ValueError(f"task.{name} must be finite, got {values}")
+            if not isinstance(pose, Sequence | np.ndarray) or len(pose) != 3:
+                raise ValueError(f"task.{name} must be (x, y, θ), got {safe_json.short(pose)}")
+            values = tuple(
+                safe_json.number(v, f"task.{name}[{k}]", lo=-_MAX_COORD, hi=_MAX_COORD)
+                for k, v in enumerate(list(pose))
+            )
             object.__setattr__(self, name, values)
-        object.__setattr__(self, "pattern", int(self.pattern))
-        object.__setattr__(self, "route_length", float(self.route_length))
+        pattern = safe_json.integer(self.pattern, "task.pattern", lo=-1, hi=_MAX_PATTERN)
+        object.__setattr__(self, "pattern", pattern)
+        route = safe_json.number(self.route_length, "task.route_length", lo=0.0, allow_nan=True)
+        object.__setattr__(self, "route_length", route)
 
     @classmethod
     def from_any(cls, task: PolampTask | Mapping[str, Any]) -> PolampTask:
@@ -149,8 +158,8 @@ class PolampTask:
             if key not in task:
                 raise ValueError(f"task is missing key {key!r}")
         return cls(
-            start=tuple(task["start"]),
-            goal=tuple(task["goal"]),
+            start=task["start"],
+            goal=task["goal"],
             pattern=task.get("pattern", -1),
             route_length=task.get("route_length", float("nan")),
         )
@@ -211,30 +220,64 @@ class LevelSpec:
             "clearance_margin",
             "patterns",
         }
+        if not isinstance(data, Mapping):
+            raise ValueError(f"a level file must be a JSON object, got {safe_json.short(data)}")
         unknown = sorted(set(data) - keys)
         missing = sorted(keys - set(data))
         if unknown or missing:
             raise ValueError(f"level file: unknown keys {unknown}, missing keys {missing}")
         if data["format"] != LEVEL_FORMAT:
-            raise ValueError(f"level.format must be {LEVEL_FORMAT!r}, got {data['format']!r}")
+            raise ValueError(
+                f"level.format must be {LEVEL_FORMAT!r}, got {safe_json.short(data['format'])}"
+            )
+        big = _MAX_COORD
+
+        def num(key: str, lo: float = 0.0) -> float:
+            return safe_json.number(data[key], f"level.{key}", lo=lo, hi=big)
+
+        raw_patterns = data["patterns"]
+        if not isinstance(raw_patterns, list):
+            raise ValueError(f"level.patterns must be a list, got {safe_json.short(raw_patterns)}")
         patterns = []
-        for i, p in enumerate(data["patterns"]):
-            wps = tuple((float(x), float(y)) for x, y in p["waypoints"])
+        for i, p in enumerate(raw_patterns):
+            where = f"level.patterns[{i}]"
+            if not isinstance(p, Mapping) or set(p) != {"name", "waypoints"}:
+                raise ValueError(
+                    f"{where} must be {{'name', 'waypoints'}}, got {safe_json.short(p)}"
+                )
+            if not isinstance(p["name"], str) or not isinstance(p["waypoints"], list):
+                raise ValueError(f"{where}: name must be a string, waypoints a list")
+            wps = []
+            for k, w in enumerate(p["waypoints"]):
+                if not isinstance(w, list) or len(w) != 2:
+                    raise ValueError(
+                        f"{where}.waypoints[{k}] must be [x, y], got {safe_json.short(w)}"
+                    )
+                wps.append(
+                    tuple(
+                        safe_json.number(v, f"{where}.waypoints[{k}]", lo=-big, hi=big) for v in w
+                    )
+                )
             if len(wps) < 2:
-                raise ValueError(f"patterns[{i}].waypoints needs >= 2 points, got {len(wps)}")
-            patterns.append(Pattern(name=str(p["name"]), waypoints=wps))
-        lo, hi = (float(v) for v in data["distance"])
+                raise ValueError(f"{where}.waypoints needs >= 2 points, got {len(wps)}")
+            patterns.append(Pattern(name=p["name"], waypoints=tuple((x, y) for x, y in wps)))
+        distance = data["distance"]
+        if not isinstance(distance, list) or len(distance) != 2:
+            raise ValueError(f"level.distance must be [lo, hi], got {safe_json.short(distance)}")
+        lo, hi = (safe_json.number(v, "level.distance", lo=0.0, hi=big) for v in distance)
         if not 0 < lo <= hi:
             raise ValueError(f"level.distance must be 0 < lo <= hi, got {data['distance']}")
+        if not isinstance(data["map"], str):
+            raise ValueError(f"level.map must be a string, got {safe_json.short(data['map'])}")
         return cls(
-            level=int(data["level"]),
-            map_name=str(data["map"]),
+            level=safe_json.integer(data["level"], "level.level", lo=1, hi=1000),
+            map_name=data["map"],
             distance=(lo, hi),
-            before_turn=float(data["before_turn"]),
-            after_turn=float(data["after_turn"]),
-            lateral_jitter=float(data["lateral_jitter"]),
-            heading_jitter=float(data["heading_jitter"]),
-            clearance_margin=float(data["clearance_margin"]),
+            before_turn=num("before_turn"),
+            after_turn=num("after_turn"),
+            lateral_jitter=num("lateral_jitter"),
+            heading_jitter=num("heading_jitter"),
+            clearance_margin=num("clearance_margin"),
             patterns=tuple(patterns),
         )
 
@@ -304,7 +347,8 @@ def level_spec(level: int, dataset: str = "paper") -> LevelSpec:
 
 @functools.cache
 def _level_spec(level: int, dataset: str) -> LevelSpec:
-    return LevelSpec.from_dict(json.loads(_data_text(f"{level_file_stem(level, dataset)}.json")))
+    name = f"{level_file_stem(level, dataset)}.json"
+    return LevelSpec.from_dict(safe_json.loads(_data_text(name), name))
 
 
 def pose_collides(
@@ -314,7 +358,8 @@ def pose_collides(
     margin: float = 0.0,
     rects: RectangleArrays | None = None,
 ) -> NDArray[np.bool_]:
-    """Whether the car body (inflated by ``margin`` m) at each rear-axle pose ``(N, 3)`` collides.
+    """Whether the car body (inflated by ``margin`` m) at each rear-axle pose ``(N, 3)`` collides
+    with an obstacle or a wall, or does not lie wholly inside the world (however far out).
 
     ``rects`` defaults to ``world.collision_rectangles()`` (obstacles and walls)."""
     poses = np.asarray(poses, dtype=np.float64).reshape(-1, 3)
@@ -322,7 +367,16 @@ def pose_collides(
     centers = poses[:, :2] + vehicle.center_offset * np.stack([c, s], axis=1)
     half = np.array([vehicle.length / 2 + margin, vehicle.width / 2 + margin])
     rects = rects if rects is not None else world.collision_rectangles()
-    return rectangles_collide(centers, c, s, half, rects)
+    # the body's axis-aligned half extents; the walls are finite, so test containment directly
+    reach = np.stack(
+        [half[0] * np.abs(c) + half[1] * np.abs(s), half[0] * np.abs(s) + half[1] * np.abs(c)],
+        axis=1,
+    )
+    x_min, y_min, x_max, y_max = world.bounds
+    lo, hi = centers - reach, centers + reach
+    inside = (lo[:, 0] > x_min) & (lo[:, 1] > y_min) & (hi[:, 0] < x_max) & (hi[:, 1] < y_max)
+    out: NDArray[np.bool_] = rectangles_collide(centers, c, s, half, rects) | ~inside
+    return out
 
 
 def _keep_clear(
@@ -458,9 +512,27 @@ def save_tasks(
 
 def load_tasks(data: Mapping[str, Any]) -> list[PolampTask]:
     """Tasks from the task file structure (validated)."""
+    if not isinstance(data, Mapping):
+        raise ValueError(f"a task file must be a JSON object, got {safe_json.short(data)}")
     if data.get("format") != TASKS_FORMAT:
         raise ValueError(f"tasks.format must be {TASKS_FORMAT!r}, got {data.get('format')!r}")
-    return [PolampTask.from_any(t) for t in data["tasks"]]
+    tasks = data.get("tasks")
+    if not isinstance(tasks, list):
+        raise ValueError(f"tasks.tasks must be a list, got {safe_json.short(tasks)}")
+    return tasks_from(tasks, "tasks")
+
+
+def tasks_from(tasks: Any, name: str) -> list[PolampTask]:
+    """``PolampTask`` s from a sequence of tasks or their dicts; errors name ``name[i]``."""
+    if isinstance(tasks, str | bytes | Mapping) or not isinstance(tasks, Sequence):
+        raise ValueError(f"{name} must be a list of tasks, got {safe_json.short(tasks)}")
+    out = []
+    for i, task in enumerate(tasks):
+        try:
+            out.append(PolampTask.from_any(task))
+        except ValueError as err:
+            raise ValueError(f"{name}[{i}]: {err}") from err
+    return out
 
 
 def validation_tasks(level: int, dataset: str = "paper") -> tuple[PolampTask, ...]:
@@ -471,7 +543,7 @@ def validation_tasks(level: int, dataset: str = "paper") -> tuple[PolampTask, ..
 @functools.cache
 def _validation_tasks(level: int, dataset: str) -> tuple[PolampTask, ...]:
     text = _data_text(f"{level_file_stem(level, dataset)}_validation.json")
-    return tuple(load_tasks(json.loads(text)))
+    return tuple(load_tasks(safe_json.loads(text, "validation tasks")))
 
 
 def train_tasks(level: int, dataset: str = "paper") -> tuple[PolampTask, ...]:

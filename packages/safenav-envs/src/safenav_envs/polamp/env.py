@@ -49,6 +49,7 @@ from safenav_envs.polamp.dataset import (
     level_spec,
     pose_collides,
     route_tasks,
+    tasks_from,
     train_tasks,
     validation_tasks,
 )
@@ -170,9 +171,9 @@ def resolve_setup(
             else train_tasks(level, dataset)
         )
     else:
-        train = [PolampTask.from_any(t) for t in tasks]
+        train = tasks_from(tasks, "tasks")
     if validation is not None:
-        val: Sequence[PolampTask] = [PolampTask.from_any(t) for t in validation]
+        val: Sequence[PolampTask] = tasks_from(validation, "validation_tasks")
     elif tasks is None and level is not None:
         val = validation_tasks(level, dataset)
     else:
@@ -218,13 +219,11 @@ def ends_episode(
 
 
 def check_action(action: ArrayLike, shape: tuple[int, ...]) -> NDArray[np.float64]:
-    """Validate (shape, finiteness) and clip actions to [−1, 1]."""
+    """Validate the exact shape (no reshaping: a transposed batch would hand actions to the
+    wrong cars) and finiteness, and clip actions to [−1, 1]."""
     a = np.asarray(action, dtype=np.float64)
     if a.shape != shape:
-        if a.size == math.prod(shape):
-            a = a.reshape(shape)
-        else:
-            raise ValueError(f"action must have shape {shape}, got {a.shape}")
+        raise ValueError(f"action must have shape {shape}, got {a.shape}")
     if not np.isfinite(a).all():
         raise ValueError(f"action must be finite, got {a.tolist()}")
     clipped: NDArray[np.float64] = np.minimum(np.maximum(a, -1.0), 1.0)
@@ -237,12 +236,7 @@ def _action_one(action: ArrayLike) -> tuple[float, float]:
         accel, steer = action.tolist()
         if math.isfinite(accel) and math.isfinite(steer):
             return min(max(accel, -1.0), 1.0), min(max(steer, -1.0), 1.0)
-    a = np.asarray(action, dtype=np.float64)
-    if a.size == 2:
-        accel, steer = a.ravel().tolist()
-        if math.isfinite(accel) and math.isfinite(steer):
-            return min(max(accel, -1.0), 1.0), min(max(steer, -1.0), 1.0)
-    accel, steer = check_action(a, (1, 2))[0].tolist()  # raises the canonical errors
+    accel, steer = check_action(action, (2,)).tolist()  # raises the canonical errors
     return accel, steer
 
 
@@ -361,7 +355,10 @@ class PolampEnv(gym.Env[dict[str, NDArray[np.float32]], NDArray[np.float32]]):
         if unknown:
             raise ValueError(f"unknown reset option(s) {unknown}; allowed: ['task']")
         if options.get("task") is not None:
-            task = PolampTask.from_any(options["task"])
+            try:
+                task = PolampTask.from_any(options["task"])
+            except ValueError as err:
+                raise ValueError(f"options['task']: {err}") from err
             check_tasks([task], self.setup, "options['task']", indexed=False)
         else:
             task = self.setup.train[int(self.np_random.integers(len(self.setup.train)))]

@@ -23,7 +23,6 @@ non-positive sizes, obstacles outside the world and maps without obstacles are r
 from __future__ import annotations
 
 import json
-import math
 import os
 from dataclasses import dataclass
 from importlib import resources
@@ -33,6 +32,7 @@ import numpy as np
 import shapely
 from numpy.typing import NDArray
 
+from safenav_envs import safe_json
 from safenav_envs.plotting import rectangle_corners
 from safenav_envs.polamp.geometry import RectangleArrays, wall_rectangles
 
@@ -44,14 +44,12 @@ _TOP_KEYS = {"format", "version", "name", "world", "obstacles"}
 _WORLD_KEYS = ("x_min", "y_min", "x_max", "y_max")
 _OBSTACLE_KEYS = ("x", "y", "heading", "width", "length")
 _CONTAIN_EPS = 1e-9
+_MAX_COORD = 1e6
+"""Largest |coordinate or size| in a map, m."""
 
 
 def _number(value: Any, where: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ValueError(f"{where} must be a number, got {value!r}")
-    if not math.isfinite(value):
-        raise ValueError(f"{where} must be finite, got {value!r}")
-    return float(value)
+    return safe_json.number(value, where, lo=-_MAX_COORD, hi=_MAX_COORD)
 
 
 def _check_keys(obj: Any, required: tuple[str, ...] | set[str], where: str) -> None:
@@ -138,11 +136,15 @@ class PolampMap:
         """Build from the JSON structure documented in the module docstring (validated)."""
         _check_keys(data, _TOP_KEYS, "map")
         if data["format"] != MAP_FORMAT:
-            raise ValueError(f"map.format must be {MAP_FORMAT!r}, got {data['format']!r}")
-        if data["version"] != MAP_VERSION:
-            raise ValueError(f"map.version must be {MAP_VERSION}, got {data['version']!r}")
+            raise ValueError(
+                f"map.format must be {MAP_FORMAT!r}, got {safe_json.short(data['format'])}"
+            )
+        if type(data["version"]) is not int or data["version"] != MAP_VERSION:
+            raise ValueError(
+                f"map.version must be {MAP_VERSION}, got {safe_json.short(data['version'])}"
+            )
         if not isinstance(data["name"], str):
-            raise ValueError(f"map.name must be a string, got {data['name']!r}")
+            raise ValueError(f"map.name must be a string, got {safe_json.short(data['name'])}")
         world = data["world"]
         _check_keys(world, _WORLD_KEYS, "map.world")
         bounds = tuple(_number(world[k], f"world.{k}") for k in _WORLD_KEYS)
@@ -175,8 +177,10 @@ class PolampMap:
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> PolampMap:
         """Load and validate a map JSON file."""
-        with open(path, encoding="utf-8") as f:
-            return cls.from_dict(json.load(f))
+        try:
+            return cls.from_dict(safe_json.load(path))
+        except ValueError as err:
+            raise ValueError(f"map file {os.fspath(path)!r}: {err}") from err
 
     def save(self, path: str | os.PathLike[str]) -> None:
         """Write this map as JSON."""
@@ -209,4 +213,4 @@ def load_builtin_map(name: str) -> PolampMap:
     if name not in names:
         raise ValueError(f"unknown map name {name!r}; shipped maps: {names}")
     text = resources.files("safenav_envs.polamp").joinpath("data", "maps", f"{name}.json")
-    return PolampMap.from_dict(json.loads(text.read_text(encoding="utf-8")))
+    return PolampMap.from_dict(safe_json.loads(text.read_text(encoding="utf-8"), f"map {name!r}"))

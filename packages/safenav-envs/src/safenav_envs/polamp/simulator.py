@@ -182,18 +182,23 @@ class PolampSimulator:
         if poses.shape[0] == 1:
             x, y, theta = poses[0, :3].tolist()
             c, s = math.cos(theta), math.sin(theta)  # == np.cos / np.sin (both libm; tested)
-            lidar_1, hit = self.scene.sense_one(x + off * c, y + off * s, c, s)
+            cx, cy = x + off * c, y + off * s
+            lidar_1, hit = self.scene.sense_one(cx, cy, c, s)
+            x_min, y_min, x_max, y_max = self.world.bounds
+            # beyond the (finite) walls nothing is hit: a centre outside the world collides too
+            hit = hit or not (x_min <= cx <= x_max and y_min <= cy <= y_max)
             return Sensing(
                 lidar=lidar_1[None],
                 clearance=(lidar_1 - self.self_extent).min(keepdims=True),
                 collision=np.array([hit]),
             )
         cos, sin = np.cos(poses[:, 2]), np.sin(poses[:, 2])
-        lidar, collision = self.scene.sense(
-            poses[:, 0] + off * cos, poses[:, 1] + off * sin, cos, sin
-        )
+        cx, cy = poses[:, 0] + off * cos, poses[:, 1] + off * sin
+        lidar, collision = self.scene.sense(cx, cy, cos, sin)
+        x_min, y_min, x_max, y_max = self.world.bounds
+        inside = (cx >= x_min) & (cx <= x_max) & (cy >= y_min) & (cy <= y_max)
         clearance = (lidar - self.self_extent).min(axis=1)
-        return Sensing(lidar=lidar, clearance=clearance, collision=collision)
+        return Sensing(lidar=lidar, clearance=clearance, collision=collision | ~inside)
 
     # ------------------------------------------------------------------ observation layout
     def observation(

@@ -313,6 +313,33 @@ class GoalScene:
             raise ValueError(
                 f"task.hazards must have shape ({self.config.num_hazards}, 2), got {task.hazards.shape}"
             )
+        for name in ("hazards", "start_xy", "goal_xy"):
+            value = np.asarray(getattr(task, name))
+            if name != "hazards" and value.shape != (2,):
+                raise ValueError(f"options['task'].{name} must have shape (2,), got {value.shape}")
+            if value.dtype.kind not in "fiu" or not np.all(np.isfinite(value)):
+                raise ValueError(f"options['task'].{name} must be finite numbers, got {value!r}")
+        if not math.isfinite(task.start_heading):
+            raise ValueError(
+                f"options['task'].start_heading must be finite, got {task.start_heading!r}"
+            )
+        # what the step calls a collision must not hold at the start, nor at the goal
+        half, radius = self.half_extent, self.config.hazard_radius
+        for name in ("start_xy", "goal_xy"):
+            xy = np.asarray(getattr(task, name), np.float64)
+            if np.max(np.abs(xy)) > half:
+                raise ValueError(
+                    f"options['task'].{name} = {tuple(xy.tolist())} is outside the arena "
+                    f"[-{half:g}, {half:g}]²"
+                )
+            if len(task.hazards):
+                dist = np.hypot(*(task.hazards - xy).T)
+                k = int(np.argmin(dist))
+                if dist[k] < radius:
+                    raise ValueError(
+                        f"options['task'].{name} = {tuple(xy.tolist())} is inside hazard {k} "
+                        f"at {tuple(task.hazards[k].tolist())} (radius {radius:g})"
+                    )
         return task
 
     def validation_tasks(self) -> list[GoalTask]:

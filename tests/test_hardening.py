@@ -1,0 +1,270 @@
+"""Fault and bad-input suite (issue 31): every hostile input gets a clear error naming it,
+untrusted run folders are inert, nothing invalid is silently accepted.
+
+Sections: env geometry and actions (defects 1, 6), JSON files (7), run folders (2, 8), buffer
+files (3, 4), resume and TensorBoard (5), Ctrl-C (9), the CLI (10). The Hypothesis fuzzers have a
+fixed, small example budget; the counts (cases, clear errors, accepted) are printed at the end of
+the session by ``tests/conftest.py``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from hardening_tally import accepted, refused, refused_or_accepted
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import safenav_envs
+from safenav_envs.polamp.env import PolampEnv
+from safenav_envs.polamp.vector import PolampVectorEnv
+
+FUZZ = settings(
+    max_examples=25,
+    derandomize=True,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
+)
+"""The fuzzers' fixed budget (CI: the whole suite in about two minutes on two cores)."""
+
+
+# ------------------------------------------------------------------ 1. geometry
+@pytest.fixture(scope="module")
+def polamp() -> PolampEnv:
+    return PolampEnv(level=1)
+
+
+@pytest.mark.parametrize(
+    "start", [(100.0, 100.0, 0.0), (85.0, 20.0, 0.0), (-50.0, 20.0, 0.0), (20.0, 1e6, 0.0)]
+)
+def test_polamp_start_outside_the_world_is_refused(polamp: PolampEnv, start: tuple) -> None:
+    good = polamp.validation_tasks()[0]
+    task = {"start": start, "goal": good.goal}
+    refused(lambda: polamp.reset(options={"task": task}), r"options\['task'\]\.start", "world")
+    refused(lambda: gym.make("SafeNav/PolampLevel1-v0", tasks=[task]), r"tasks\[0\]\.start")
+    bad_goal = {"start": good.start, "goal": start}
+    refused(lambda: polamp.reset(options={"task": bad_goal}), r"\.goal", "world")
+    refused(lambda: PolampVectorEnv(2, tasks=[good, bad_goal]), r"tasks\[1\]\.goal")
+
+
+def test_polamp_start_inside_an_obstacle_is_refused(polamp: PolampEnv) -> None:
+    x, y = polamp.world.obstacles[0, :2]
+    good = polamp.validation_tasks()[0]
+    task = {"start": (float(x), float(y), 0.0), "goal": good.goal}
+    refused(lambda: polamp.reset(options={"task": task}), "collides")
+
+
+def test_polamp_task_numbers_are_checked(polamp: PolampEnv) -> None:
+    good = polamp.validation_tasks()[0].to_dict()
+    for field, value in (
+        ("start", [10**400, 2.0, 0.0]),
+        ("start", ["a", 2.0, 0.0]),
+        ("goal", [1.0, 2.0]),
+        ("pattern", 1e300),
+        ("pattern", "x"),
+        ("route_length", [1]),
+    ):
+        task = {**good, field: value}
+        refused(lambda task=task: polamp.reset(options={"task": task}), field)
+
+
+def test_a_car_never_leaves_the_world_without_a_collision() -> None:
+    """Built at the edge of a huge custom world and pushed out through the thick walls by hand:
+    the body centre outside the world is a collision wherever it is."""
+    env = PolampEnv(level=1)
+    sim = env.sim
+    x_min, _y_min, x_max, y_max = env.world.bounds
+    far = np.array([[x_max + 100, 20.0, 0.0], [x_min - 50, 20.0, 0.0], [20.0, y_max + 1e4, 1.0]])
+    assert sim.sense(far).collision.all()
+    for pose in far:
+        assert sim.sense(pose[None]).collision[0]
+    inside = np.array([t.start for t in env.validation_tasks()])
+    assert not sim.sense(inside).collision.any()
+
+
+@pytest.fixture(scope="module")
+def sweep() -> gym.Env:
+    return gym.make("SafeNav/SweepGoal-v0")
+
+
+def test_goal_task_start_in_a_hazard_or_outside_the_arena_is_refused(sweep: gym.Env) -> None:
+    from safenav_envs.safety_gym.task import GoalTask
+
+    good = sweep.unwrapped.validation_tasks()[0]
+    hazard = good.hazards[0]
+    cases = {
+        "start in a hazard": (
+            GoalTask.make(good.hazards, hazard + 0.05, 0.0, good.goal_xy),
+            "hazard 0",
+        ),
+        "goal in a hazard": (GoalTask.make(good.hazards, good.start_xy, 0.0, hazard), "goal_xy"),
+        "start outside": (GoalTask.make(good.hazards, (5.0, 0.0), 0.0, good.goal_xy), "arena"),
+        "goal outside": (GoalTask.make(good.hazards, good.start_xy, 0.0, (0.0, -9.0)), "arena"),
+    }
+    for task, needle in cases.values():
+        refused(lambda task=task: sweep.reset(options={"task": task}), needle)
+    accepted(lambda: sweep.reset(options={"task": good}))
+
+
+# ------------------------------------------------------------------ 6. actions
+def test_polamp_actions_need_their_exact_shape() -> None:
+    vec = PolampVectorEnv(3)
+    vec.reset(seed=0)
+    refused(lambda: vec.step(np.zeros((2, 3))), r"shape \(3, 2\)", r"\(2, 3\)")
+    refused(lambda: vec.step(np.zeros(6)), r"shape \(3, 2\)")
+    accepted(lambda: vec.step(np.zeros((3, 2))))
+    env = PolampEnv(level=1)
+    env.reset(seed=0)
+    for shape in ((1, 2), (2, 1), (1, 1, 2)):
+        refused(lambda shape=shape: env.step(np.zeros(shape)), r"shape \(2,\)")
+    accepted(lambda: env.step(np.zeros(2)))
+    accepted(lambda: env.step([0.5, -0.5]))
+
+
+@FUZZ
+@given(
+    st.lists(st.floats(allow_nan=True, allow_infinity=True), min_size=0, max_size=7),
+)
+def test_fuzz_polamp_actions(values: list[float]) -> None:
+    env = _FUZZ_ENV
+    env.reset(seed=0)
+    ok = refused_or_accepted(lambda: env.step(np.asarray(values)), "action")
+    assert ok == (len(values) == 2 and all(math.isfinite(v) for v in values))
+
+
+_FUZZ_ENV = PolampEnv(level=1)
+
+
+@FUZZ
+@given(
+    x=st.floats(-200, 200),
+    y=st.floats(-200, 200),
+    theta=st.floats(-4, 4),
+)
+def test_fuzz_polamp_starts(x: float, y: float, theta: float) -> None:
+    """A start is accepted only where the whole body lies inside the world, off the obstacles."""
+    env = _FUZZ_ENV
+    goal = env.validation_tasks()[0].goal
+    ok = refused_or_accepted(
+        lambda: env.reset(options={"task": {"start": (x, y, theta), "goal": goal}}), "start"
+    )
+    if ok:
+        assert not env.sim.sense(np.array([[x, y, theta]])).collision[0]
+        obs = env.reset(options={"task": {"start": (x, y, theta), "goal": goal}})[0]
+        assert env.observation_space.contains(obs)
+
+
+# ------------------------------------------------------------------ 7. map, task and level JSON
+def _json_values(depth: int = 3) -> st.SearchStrategy:
+    leaves = st.none() | st.booleans() | st.integers() | st.floats() | st.text(max_size=5)
+    return st.recursive(
+        leaves,
+        lambda kids: (
+            st.lists(kids, max_size=4) | st.dictionaries(st.text(max_size=8), kids, max_size=4)
+        ),
+        max_leaves=12,
+    )
+
+
+def _corridors() -> dict:
+    from safenav_envs.polamp.maps import load_builtin_map
+
+    return load_builtin_map("corridors").to_dict()
+
+
+def _mutate(doc: object, path: list, value: object) -> object:
+    """``doc`` with the item at ``path`` (keys / indices, wrapped) replaced by ``value``."""
+    import copy
+
+    doc = copy.deepcopy(doc)
+    node = doc
+    for k, key in enumerate(path):
+        last = k == len(path) - 1
+        if isinstance(node, dict) and node:
+            name = sorted(node)[key % len(node)]
+            if last:
+                node[name] = value
+            node = node[name]
+        elif isinstance(node, list) and node:
+            i = key % len(node)
+            if last:
+                node[i] = value
+            node = node[i]
+        else:
+            break
+    return doc
+
+
+@FUZZ
+@given(path=st.lists(st.integers(0, 50), min_size=1, max_size=3), value=_json_values())
+def test_fuzz_map_files(
+    tmp_path_factory: pytest.TempPathFactory, path: list, value: object
+) -> None:
+    import json
+
+    from safenav_envs.polamp.maps import PolampMap
+
+    file = tmp_path_factory.mktemp("map") / "map.json"
+    file.write_text(json.dumps(_mutate(_corridors(), path, value)))
+    refused_or_accepted(lambda: PolampMap.load(file), "map|world|obstacles")
+
+
+@FUZZ
+@given(path=st.lists(st.integers(0, 50), min_size=1, max_size=3), value=_json_values())
+def test_fuzz_task_dicts(path: list, value: object) -> None:
+    env = _FUZZ_ENV
+    task = _mutate(env.validation_tasks()[0].to_dict(), path, value)
+    if refused_or_accepted(lambda: env.reset(options={"task": task}), r"options\['task'\]"):
+        assert env.observation_space.contains(env.reset(options={"task": task})[0])
+
+
+@pytest.mark.parametrize(
+    ("text", "needle"),
+    [
+        ("[" * 100_000 + "]" * 100_000, "nested deeper"),
+        ('{"a":' * 50 + "1" + "}" * 50, "nested deeper"),
+        ("1" * 5000, "not valid JSON"),
+        (
+            '{"format": "safenav-polamp-map", "version": 1, "name": "x", "world": '
+            '{"x_min": 0, "y_min": 0, "x_max": ' + "9" * 400 + ', "y_max": 10}, "obstacles": []}',
+            r"world\.x_max",
+        ),
+        ("[]", "map must be a JSON object"),
+        ('{"format": "safenav-polamp-map", "version": 1e400}', "map"),
+    ],
+)
+def test_hostile_map_files_get_clear_errors(tmp_path, text: str, needle: str) -> None:
+    from safenav_envs.polamp.maps import PolampMap
+
+    file = tmp_path / "map.json"
+    file.write_text(text)
+    message = refused(lambda: PolampMap.load(file), needle)
+    assert "map.json" in message or "map" in message
+
+
+def test_hostile_level_and_task_files_get_clear_errors() -> None:
+    from safenav_envs.polamp.dataset import LevelSpec, load_tasks
+
+    level = json.loads((_DATA / "level1.json").read_text())
+    for field, value in (
+        ("level", 10**400),
+        ("distance", [1, 10**400]),
+        ("distance", "x"),
+        ("patterns", [{"name": "a", "waypoints": [[0, 1e400], [1, 1]]}]),
+        ("patterns", [{"name": "a"}]),
+        ("patterns", 3),
+        ("before_turn", [1]),
+        ("clearance_margin", -1.0),
+    ):
+        refused(lambda doc={**level, field: value}: LevelSpec.from_dict(doc), field)
+    tasks = json.loads((_DATA / "level1_validation.json").read_text())
+    for value in (None, {"a": 1}, [None], [{"start": [1, 2, 10**400], "goal": [1, 2, 3]}]):
+        refused(lambda doc={**tasks, "tasks": value}: load_tasks(doc), "tasks")
+    refused(lambda: load_tasks([]), "task file")
+
+
+_DATA = __import__("pathlib").Path(safenav_envs.__file__).parent / "polamp" / "data"
