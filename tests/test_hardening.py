@@ -268,3 +268,186 @@ def test_hostile_level_and_task_files_get_clear_errors() -> None:
 
 
 _DATA = __import__("pathlib").Path(safenav_envs.__file__).parent / "polamp" / "data"
+
+
+# ------------------------------------------------------------------ 3. buffer files
+def _buffer(capacity: int = 200, obs_dim: int = 3) -> object:
+    from goal_her import HerReplayBuffer, RelabelFractions
+
+    buf = HerReplayBuffer(
+        capacity, obs_dim, 2, max_episode_steps=10, relabel=RelabelFractions(1, 0, 0)
+    )
+    rng = np.random.default_rng(0)
+    for steps in (4, 7, 3):
+        goal = rng.normal(size=obs_dim).astype(np.float32)
+        buf.add_episode(
+            rng.normal(size=(steps + 1, obs_dim)).astype(np.float32),
+            rng.uniform(-1, 1, (steps, 2)).astype(np.float32),
+            -np.ones(steps, np.float32),
+            np.zeros(steps, np.float32),
+            np.eye(1, steps, steps - 1, dtype=bool)[0],
+            np.zeros(steps, bool),
+            goal,
+        )
+    return buf
+
+
+def _npz_member(name: str, header_array: np.ndarray, data: bytes) -> tuple[str, bytes]:
+    import io
+
+    f = io.BytesIO()
+    np.lib.format.write_array_header_1_0(f, np.lib.format.header_data_from_array_1_0(header_array))
+    return f"{name}.npy", f.getvalue() + data
+
+
+def _add_members(path, members: list[tuple[str, bytes]], compress: bool = True) -> None:
+    import zipfile
+
+    method = zipfile.ZIP_DEFLATED if compress else zipfile.ZIP_STORED
+    with zipfile.ZipFile(path, "a", compression=method) as zf:
+        for name, payload in members:
+            zf.writestr(name, payload)
+
+
+def _load_buffer(path, **kwargs):  # type: ignore[no-untyped-def]
+    from goal_her import HerReplayBuffer
+
+    return HerReplayBuffer.load(path, **kwargs)
+
+
+def test_buffer_extra_member_is_refused_before_it_is_decompressed(tmp_path) -> None:
+    import tracemalloc
+
+    path = tmp_path / "buffer.npz"
+    _buffer().save(path)
+    big = np.zeros(60_000_000 // 4, np.float32)  # 60 MB of zeros: about 60 kB deflated
+    _add_members(path, [_npz_member("extra", big, big.tobytes())])
+    del big
+    tracemalloc.start()
+    try:
+        refused(lambda: _load_buffer(path), "unexpected arrays", "extra")
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 5_000_000, f"{peak} bytes allocated before the refusal"
+
+
+def test_buffer_header_claiming_a_huge_shape_is_refused(tmp_path) -> None:
+    path = tmp_path / "buffer.npz"
+    _buffer().save(path)
+    fake = np.lib.stride_tricks.as_strided(np.zeros(1, np.float32), (2**40,), (0,))
+    _add_members(path, [_npz_member("extra", fake, b"")])
+    refused(lambda: _load_buffer(path), "extra", "declares")
+    # the same shape claimed for a real member, through the metadata: refused by its range
+    import json as _json
+
+    with np.load(path.with_name("buffer.npz"), allow_pickle=False) as data:
+        meta = _json.loads(str(data["__metadata__"]))
+    for field, value in (("capacity", 2**62), ("obs_dim", -1), ("head", "x"), ("live", [10**30])):
+        bad = tmp_path / f"bad_{field}.npz"
+        _buffer().save(bad)
+        _rewrite_buffer_meta(bad, {**meta, field: value})
+        refused(lambda bad=bad: _load_buffer(bad), field)
+
+
+def _rewrite_buffer_meta(path, meta: dict) -> None:  # type: ignore[no-untyped-def]
+    import json as _json
+
+    with np.load(path, allow_pickle=False) as data:
+        contents = {k: data[k] for k in data.files}
+    contents["__metadata__"] = np.array(_json.dumps(meta))
+    with open(path, "wb") as f:
+        np.savez(f, **contents)
+
+
+def test_buffer_object_arrays_and_deep_metadata_are_refused(tmp_path) -> None:
+    path = tmp_path / "buffer.npz"
+    _buffer().save(path)
+    with np.load(path, allow_pickle=False) as data:
+        contents = {k: data[k] for k in data.files}
+    contents["obs"] = np.array([object()] * 3, dtype=object)
+    with open(path, "wb") as f:
+        np.savez(f, **contents)
+    refused(lambda: _load_buffer(path), "obs", "objects")
+    deep = tmp_path / "deep.npz"
+    _buffer().save(deep)
+    with np.load(deep, allow_pickle=False) as data:
+        contents = {k: data[k] for k in data.files}
+    contents["__metadata__"] = np.array("[" * 100_000 + "]" * 100_000)
+    with open(deep, "wb") as f:
+        np.savez(f, **contents)
+    refused(lambda: _load_buffer(deep), "metadata")
+
+
+def test_buffer_with_overlapping_episodes_is_refused(tmp_path) -> None:
+    path = tmp_path / "buffer.npz"
+    _buffer().save(path)
+    with np.load(path, allow_pickle=False) as data:
+        contents = {k: data[k] for k in data.files}
+    contents["ep_start"] = contents["ep_start"].copy()
+    contents["ep_start"][1] = 2  # the second episode now overlaps the first
+    with open(path, "wb") as f:
+        np.savez(f, **contents)
+    refused(lambda: _load_buffer(path), "overlap|row_episode")
+
+
+@FUZZ
+@given(
+    field=st.sampled_from(
+        [
+            "capacity",
+            "obs_dim",
+            "action_dim",
+            "goal_dim",
+            "n_envs",
+            "max_episode_steps",
+            "head",
+            "wrap_end",
+            "n_rows",
+            "n_transitions",
+            "live",
+            "free_slots",
+            "relabel",
+            "version",
+        ]
+    ),
+    value=_json_values(),
+)
+def test_fuzz_buffer_metadata(
+    tmp_path_factory: pytest.TempPathFactory, field: str, value: object
+) -> None:
+    import json as _json
+
+    path = tmp_path_factory.mktemp("buf") / "buffer.npz"
+    buf = _buffer()
+    buf.save(path)
+    meta = buf._metadata()
+    _rewrite_buffer_meta(path, {**meta, field: value})
+    if refused_or_accepted(lambda: _load_buffer(path), "buffer.npz"):
+        assert _json.loads(_json.dumps(value)) == meta[field] or field == "relabel"
+
+
+@FUZZ
+@given(
+    name=st.sampled_from(
+        ["obs", "step", "flags", "row_episode", "ep_start", "ep_len", "stage_len"]
+    ),
+    rows=st.integers(0, 300),
+    dtype=st.sampled_from(["<f4", "<f8", "<i8", "|u1", "|b1", "<i4"]),
+)
+def test_fuzz_buffer_arrays(
+    tmp_path_factory: pytest.TempPathFactory, name: str, rows: int, dtype: str
+) -> None:
+    path = tmp_path_factory.mktemp("buf") / "buffer.npz"
+    buf = _buffer()
+    buf.save(path)
+    with np.load(path, allow_pickle=False) as data:
+        contents = {k: data[k] for k in data.files}
+    original = contents[name]
+    contents[name] = np.zeros((rows, *original.shape[1:]), dtype)
+    with open(path, "wb") as f:
+        np.savez(f, **contents)
+    same = contents[name].shape == original.shape and contents[name].dtype == original.dtype
+    needle = "ep_" if name.startswith("ep_") else name
+    ok = refused_or_accepted(lambda: _load_buffer(path), "buffer.npz", needle if not same else "")
+    assert not ok or same

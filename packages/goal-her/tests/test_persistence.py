@@ -94,7 +94,7 @@ def test_truncated_file_is_a_clear_error(tmp_path: Path) -> None:
     make(0, [5, 6]).save(path)
     data = path.read_bytes()
     path.write_bytes(data[: len(data) // 2])
-    with pytest.raises(ValueError, match="not a readable goal-her buffer file"):
+    with pytest.raises(ValueError, match="not a readable (goal-her buffer|npz) file"):
         load(path)
 
 
@@ -113,7 +113,7 @@ def test_missing_file_is_a_clear_error(tmp_path: Path) -> None:
 def test_not_a_zip_is_a_clear_error(tmp_path: Path) -> None:
     path = tmp_path / "junk.npz"
     path.write_text("hello")
-    with pytest.raises(ValueError, match="not a readable goal-her buffer file"):
+    with pytest.raises(ValueError, match="not a readable (goal-her buffer|npz) file"):
         load(path)
 
 

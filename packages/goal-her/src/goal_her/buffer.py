@@ -30,6 +30,8 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from goal_her.npz_check import MemberHeader, check_members, inspect_npz
+
 __all__ = [
     "Batch",
     "ComputeReward",
@@ -46,6 +48,22 @@ _FORMAT = "goal-her/replay-buffer"
 # Bits of the per-row flags byte.
 _TERMINATED, _TRUNCATED, _COLLISION, _TRANSITION = 1, 2, 4, 8
 _FORMAT_VERSION = 1
+_MAX_METADATA_BYTES = 1 << 24
+"""Largest metadata member of a saved buffer (it lists the live episode slots)."""
+_MAX_ROWS = 1 << 40
+_META_RANGES: dict[str, tuple[int, int]] = {
+    "capacity": (2, _MAX_ROWS),
+    "obs_dim": (1, 1 << 20),
+    "action_dim": (1, 1 << 20),
+    "goal_dim": (0, 1 << 20),
+    "n_envs": (1, 1 << 16),
+    "max_episode_steps": (1, _MAX_ROWS),
+    "head": (0, _MAX_ROWS),
+    "wrap_end": (0, _MAX_ROWS),
+    "n_rows": (0, _MAX_ROWS),
+    "n_transitions": (0, _MAX_ROWS),
+}
+"""Integer metadata of a saved buffer and their ranges (checked before anything is allocated)."""
 
 
 class ComputeReward(Protocol):
@@ -808,6 +826,88 @@ class HerReplayBuffer:
         with open(path, "wb") as f:  # a file object keeps numpy from appending ".npz"
             np.savez(f, __metadata__=meta, **self._arrays())  # type: ignore[arg-type]
 
+    @staticmethod
+    def _array_specs(
+        meta: Mapping[str, int], n_slots: int
+    ) -> dict[str, tuple[np.dtype[Any], tuple[int, ...]]]:
+        """Dtype and shape of every array of a saved buffer, from its metadata alone (what
+        :meth:`_arrays` holds), so a file can be checked before anything is allocated."""
+        rows, d, a, g = meta["capacity"], meta["obs_dim"], meta["action_dim"], meta["goal_dim"]
+        n, steps = meta["n_envs"], meta["max_episode_steps"]
+        f4, u1, i4, i8, b1 = (np.dtype(t) for t in ("float32", "uint8", "int32", "int64", "bool"))
+        return {
+            "obs": (f4, (rows, d)),
+            "step": (f4, (rows, a + 2)),
+            "flags": (u1, (rows,)),
+            "row_episode": (i4, (rows,)),
+            "ep_start": (i8, (n_slots,)),
+            "ep_len": (i8, (n_slots,)),
+            "ep_goal": (f4, (n_slots, g)),
+            "stage_obs": (f4, (n, steps + 1, d)),
+            "stage_action": (f4, (n, steps, a)),
+            "stage_reward": (f4, (n, steps)),
+            "stage_cost": (f4, (n, steps)),
+            "stage_collision": (b1, (n, steps)),
+            "stage_goal": (f4, (n, g)),
+            "stage_len": (i8, (n,)),
+        }
+
+    @staticmethod
+    def _read_metadata(path: Path, headers: Mapping[str, MemberHeader]) -> dict[str, Any]:
+        """The file's metadata, parsed within bounds and with every number range-checked."""
+        where = repr(str(path))
+        head = headers.get("__metadata__")
+        if head is None:
+            raise ValueError(f"{where} is not a goal-her buffer file: no __metadata__ entry")
+        if head.dtype.kind != "U" or head.shape != () or head.file_size > _MAX_METADATA_BYTES:
+            raise ValueError(
+                f"{where}: __metadata__ must be one string of at most {_MAX_METADATA_BYTES} "
+                f"bytes, got dtype {head.dtype} shape {head.shape} ({head.file_size} bytes)"
+            )
+        try:
+            with np.load(path, allow_pickle=False) as data:  # lazy: reads this member only
+                text = str(data["__metadata__"])
+            meta = json.loads(text)
+        except RecursionError as err:
+            raise ValueError(f"{where}: metadata JSON is nested too deeply") from err
+        except (zipfile.BadZipFile, EOFError, OSError, ValueError) as err:
+            raise ValueError(f"{where}: metadata is not readable JSON: {err}") from err
+        if not isinstance(meta, Mapping) or meta.get("format") != _FORMAT:
+            raise ValueError(f"{where} is not a goal-her buffer file (format tag missing)")
+        if meta.get("version") != _FORMAT_VERSION:
+            raise ValueError(
+                f"{where}: unsupported goal-her format version {meta.get('version')!r:.40} "
+                f"(this library reads version {_FORMAT_VERSION})"
+            )
+        out: dict[str, Any] = dict(meta)
+        for name, (lo, hi) in _META_RANGES.items():
+            value = meta.get(name)
+            if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
+                raise ValueError(
+                    f"{where}: metadata field {name!r} must be an integer in [{lo}, {hi}], "
+                    f"got {value!r:.40}"
+                )
+        for name in ("live", "free_slots"):
+            value = meta.get(name)
+            ok = isinstance(value, list) and all(
+                type(v) is int and 0 <= v < meta["capacity"] for v in value
+            )
+            if not ok:
+                raise ValueError(
+                    f"{where}: metadata field {name!r} must be a list of slot numbers in "
+                    f"[0, {meta['capacity']}), got {value!r:.60}"
+                )
+        relabel = meta.get("relabel")
+        if not (
+            isinstance(relabel, list)
+            and len(relabel) == 3
+            and all(type(v) in (int, float) for v in relabel)
+        ):
+            raise ValueError(
+                f"{where}: metadata field 'relabel' must be 3 numbers, got {relabel!r:.60}"
+            )
+        return out
+
     @classmethod
     def load(
         cls,
@@ -816,34 +916,36 @@ class HerReplayBuffer:
         compute_reward: ComputeReward | None = None,
         compute_terminated: ComputeTerminated | None = None,
         achieved_goal_fn: Callable[[FloatArray], FloatArray] | None = None,
+        expect: Mapping[str, int] | None = None,
+        max_bytes: int = 16 * 2**30,
     ) -> HerReplayBuffer:
         """Load a buffer written by :meth:`save`. The functions are not stored: pass them again.
 
-        The file is validated (format tag, metadata, every array's shape and dtype, internal
-        consistency); anything else raises ``ValueError`` naming the problem."""
+        Before any array is read, the zip directory and every member's ``.npy`` header are
+        checked against the file's own metadata (names, dtypes, shapes, declared sizes, at most
+        ``max_bytes`` in all), and the metadata against ``expect`` (values of ``capacity``,
+        ``obs_dim``, ``action_dim``, ``goal_dim``, ``n_envs``, ``max_episode_steps`` the
+        caller requires). Then the arrays are checked for finiteness and internal consistency.
+        Anything else raises ``ValueError`` naming the file, the field and the value."""
         path = Path(path)
+        where = repr(str(path))
         if not path.is_file():
-            raise ValueError(f"replay buffer file {str(path)!r} does not exist")
-        try:
-            with np.load(path, allow_pickle=False) as data:
-                contents = {k: data[k] for k in data.files}
-        except (zipfile.BadZipFile, EOFError, OSError, ValueError) as err:
-            raise ValueError(
-                f"{str(path)!r} is not a readable goal-her buffer file (truncated or foreign?): {err}"
-            ) from err
-        if "__metadata__" not in contents:
-            raise ValueError(f"{str(path)!r} is not a goal-her buffer file: no __metadata__ entry")
-        try:
-            meta = json.loads(str(contents.pop("__metadata__")))
-        except json.JSONDecodeError as err:
-            raise ValueError(f"{str(path)!r}: metadata is not valid JSON: {err}") from err
-        if not isinstance(meta, Mapping) or meta.get("format") != _FORMAT:
-            raise ValueError(f"{str(path)!r} is not a goal-her buffer file (format tag missing)")
-        if meta.get("version") != _FORMAT_VERSION:
-            raise ValueError(
-                f"{str(path)!r}: unsupported goal-her format version {meta.get('version')!r} "
-                f"(this library reads version {_FORMAT_VERSION})"
-            )
+            raise ValueError(f"replay buffer file {where} does not exist")
+        headers = inspect_npz(path)
+        meta = cls._read_metadata(path, headers)
+        for name, value in (expect or {}).items():
+            if meta.get(name) != value:
+                raise ValueError(
+                    f"{where}: the buffer's {name} is {meta.get(name)!r}, this run's is {value!r} "
+                    "(a buffer from another run?)"
+                )
+        ep_start = headers.get("ep_start")
+        n_slots = ep_start.shape[0] if ep_start is not None and len(ep_start.shape) == 1 else -1
+        if not 0 <= n_slots <= meta["capacity"]:
+            raise ValueError(f"{where}: array 'ep_start' has an invalid shape")
+        specs = cls._array_specs(meta, n_slots)
+        specs["__metadata__"] = (headers["__metadata__"].dtype, ())
+        check_members(headers, specs, where, max_bytes=max_bytes)
         try:
             relabel = RelabelFractions(*meta["relabel"])
             buf = cls(
@@ -859,27 +961,17 @@ class HerReplayBuffer:
                 achieved_goal_fn=achieved_goal_fn,
             )
         except (KeyError, TypeError) as err:
+            raise ValueError(f"{where}: metadata is incomplete or malformed: {err!r}") from err
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                contents = {k: data[k] for k in data.files if k != "__metadata__"}
+        except (zipfile.BadZipFile, EOFError, OSError, ValueError) as err:
             raise ValueError(
-                f"{str(path)!r}: metadata is incomplete or malformed: {err!r}"
+                f"{where} is not a readable goal-her buffer file (truncated or foreign?): {err}"
             ) from err
-        n_slots = contents.get("ep_start", np.zeros(0)).shape[0]
-        expected = buf._arrays()
-        for name, ref in expected.items():
-            if name not in contents:
-                raise ValueError(f"{str(path)!r}: array {name!r} is missing")
-            arr = contents[name]
-            shape = ref.shape if not name.startswith("ep_") else (n_slots, *ref.shape[1:])
-            if arr.shape != shape or arr.dtype != ref.dtype:
-                raise ValueError(
-                    f"{str(path)!r}: array {name!r} has shape {arr.shape} and dtype {arr.dtype}, "
-                    f"expected {shape} and {ref.dtype}"
-                )
-        extra = sorted(set(contents) - set(expected))
-        if extra:
-            raise ValueError(f"{str(path)!r}: unexpected arrays {extra}")
         for name, arr in contents.items():
             if arr.dtype == np.float32 and not np.all(np.isfinite(arr)):
-                raise ValueError(f"{str(path)!r}: array {name!r} contains NaN or inf")
+                raise ValueError(f"{where}: array {name!r} contains NaN or inf")
         buf._obs, buf._step, buf._flags = contents["obs"], contents["step"], contents["flags"]
         buf._row_episode = contents["row_episode"]
         buf._ep_start, buf._ep_len, buf._ep_goal = (
@@ -891,18 +983,13 @@ class HerReplayBuffer:
         buf._stage_reward, buf._stage_cost = contents["stage_reward"], contents["stage_cost"]
         buf._stage_collision, buf._stage_goal = contents["stage_collision"], contents["stage_goal"]
         buf._stage_len = contents["stage_len"]
-        try:
-            buf._head = int(meta["head"])
-            buf._wrap_end = int(meta["wrap_end"])
-            buf._n_rows = int(meta["n_rows"])
-            buf._n_transitions = int(meta["n_transitions"])
-            buf._live = deque(int(s) for s in meta["live"])
-            buf._free_slots = [int(s) for s in meta["free_slots"]]
-        except (KeyError, TypeError, ValueError) as err:
-            raise ValueError(
-                f"{str(path)!r}: metadata is incomplete or malformed: {err!r}"
-            ) from err
-        buf._check_consistency(str(path))
+        buf._head = meta["head"]
+        buf._wrap_end = meta["wrap_end"]
+        buf._n_rows = meta["n_rows"]
+        buf._n_transitions = meta["n_transitions"]
+        buf._live = deque(meta["live"])
+        buf._free_slots = list(meta["free_slots"])
+        buf._check_consistency(where)
         return buf
 
     def _check_consistency(self, where: str) -> None:
@@ -921,6 +1008,19 @@ class HerReplayBuffer:
             raise ValueError(f"{where}: episode table holds episodes outside the ring")
         if int(lengths.sum()) != self._n_transitions or int((lengths + 1).sum()) != self._n_rows:
             raise ValueError(f"{where}: stored counts disagree with the episode table")
+        if len(set(live.tolist())) != live.size or set(live.tolist()) & set(self._free_slots):
+            raise ValueError(f"{where}: an episode slot is listed twice (live or free)")
+        # every live episode owns exactly its rows: no two overlap, row_episode agrees
+        owner = np.full(self.capacity, -1, np.int64)
+        rows = np.repeat(starts, lengths + 1) + (
+            np.arange(int((lengths + 1).sum()))
+            - np.repeat(np.cumsum(lengths + 1) - (lengths + 1), lengths + 1)
+        )
+        owner[rows] = np.repeat(live, lengths + 1)
+        if np.unique(rows).size != rows.size:
+            raise ValueError(f"{where}: stored episodes overlap in the ring")
+        if not np.array_equal(owner, self._row_episode):
+            raise ValueError(f"{where}: row_episode disagrees with the episode table")
         if not (0 <= self._head <= self.capacity and 0 <= self._wrap_end <= self.capacity):
             raise ValueError(f"{where}: ring positions out of range")
         if int(np.count_nonzero(self._flags & _TRANSITION)) != self._n_transitions:
