@@ -13,7 +13,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -22,8 +22,13 @@ from safetensors import SafetensorError
 from safetensors.torch import load_file, save_file
 from torch import Tensor, nn
 
+from safe_sac import safe_json
+
 FORMAT = "safe-sac-checkpoint"
 VERSION = 1
+LOAD_ERRORS = (KeyError, TypeError, AttributeError, IndexError, OverflowError, RecursionError)
+"""What restoring a malformed (but well-formed JSON) learner state can raise; the loaders turn
+them into ``ValueError`` naming the file."""
 
 
 def _sha256(path: Path) -> str:
@@ -41,9 +46,17 @@ def _atomic_write_text(path: Path, text: str) -> None:
 
 
 def save_checkpoint(
-    stem: str | Path, tensors: Mapping[str, Tensor], meta: Mapping[str, Any], *, kind: str
+    stem: str | Path,
+    tensors: Mapping[str, Tensor],
+    meta: Mapping[str, Any],
+    *,
+    kind: str,
+    attachments: Sequence[str] = (),
 ) -> None:
-    """Write ``stem.safetensors`` and ``stem.json`` (the JSON last, so its presence means complete)."""
+    """Write ``stem.safetensors`` and ``stem.json`` (the JSON last, so its presence means complete).
+
+    ``attachments``: names of files already written next to ``stem`` (a replay buffer, a
+    trainer state) whose SHA-256 the JSON records too, so that they load only with it."""
     stem = Path(stem)
     stem.parent.mkdir(parents=True, exist_ok=True)
     tensor_path = stem.with_name(stem.name + ".safetensors")
@@ -57,25 +70,26 @@ def save_checkpoint(
         "shapes": {k: list(v.shape) for k, v in contiguous.items()},
         "meta": dict(meta),
     }
+    if attachments:
+        doc["attachments"] = {name: _sha256(stem.parent / name) for name in attachments}
     _atomic_write_text(
         stem.with_name(stem.name + ".json"), json.dumps(doc, indent=1, sort_keys=True)
     )
 
 
-def load_checkpoint(stem: str | Path, *, kind: str) -> tuple[dict[str, Tensor], dict[str, Any]]:
-    """Read a checkpoint written by :func:`save_checkpoint`; returns (tensors, meta)."""
+def load_checkpoint(
+    stem: str | Path, *, kind: str, attachments: Sequence[str] = ()
+) -> tuple[dict[str, Tensor], dict[str, Any]]:
+    """Read a checkpoint written by :func:`save_checkpoint`; returns (tensors, meta).
+
+    ``attachments``: files next to ``stem`` that must match the SHA-256 the JSON records."""
     stem = Path(stem)
     json_path = stem.with_name(stem.name + ".json")
     tensor_path = stem.with_name(stem.name + ".safetensors")
     for p in (json_path, tensor_path):
         if not p.is_file():
             raise ValueError(f"checkpoint file {str(p)!r} does not exist")
-    try:
-        doc = json.loads(json_path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as err:
-        raise ValueError(
-            f"{str(json_path)!r} is not valid JSON (truncated or foreign file?): {err}"
-        ) from err
+    doc = safe_json.load(json_path)
     if not isinstance(doc, dict) or doc.get("format") != FORMAT:
         raise ValueError(f"{str(json_path)!r} is not a safe-sac checkpoint (format tag missing)")
     if doc.get("version") != VERSION:
@@ -86,6 +100,18 @@ def load_checkpoint(stem: str | Path, *, kind: str) -> tuple[dict[str, Tensor], 
         raise ValueError(
             f"{str(json_path)!r} holds a {doc.get('kind')!r} checkpoint, expected {kind!r}"
         )
+    recorded = doc.get("attachments", {})
+    for name in attachments:
+        path = stem.parent / name
+        if not isinstance(recorded, dict) or name not in recorded:
+            raise ValueError(
+                f"{str(json_path)!r} records no SHA-256 for {name} (older or foreign?)"
+            )
+        if not path.is_file() or _sha256(path) != recorded[name]:
+            raise ValueError(
+                f"{str(path)!r} does not match the SHA-256 recorded in {json_path.name} "
+                "(tampered with, truncated, or from another checkpoint)"
+            )
     digest = _sha256(tensor_path)
     if digest != doc.get("sha256"):
         raise ValueError(

@@ -3,7 +3,9 @@
 Resume-safe: a :class:`CsvLog` knows how many rows it has written; a checkpoint stores that count
 and the header, and :meth:`CsvLog.resume` cuts the file back to exactly those rows, so rows written
 after the checkpoint (or half a row written when the run was killed) disappear and are written
-again, once. TensorBoard is reopened with ``purge_step`` for the same reason.
+again, once. TensorBoard likewise: on resume the event files are rewritten with exactly the
+points up to the checkpoint step, one per tag and step (:func:`compact_tensorboard`), so every
+point, the checkpoint step's evaluation included, is in the event stream exactly once.
 """
 
 from __future__ import annotations
@@ -85,11 +87,51 @@ class CsvLog:
             self.path.unlink()
 
 
+def event_files(folder: Path) -> list[Path]:
+    """The TensorBoard event files in ``folder``, oldest first."""
+    return sorted(folder.glob("events.out.tfevents.*"))
+
+
+def read_scalars(files: list[Path]) -> list[tuple[str, int, float, float]]:
+    """Every scalar (tag, step, value, wall time) of TensorBoard event files, in file order (a
+    file cut short by a kill ends where it was cut)."""
+    from tensorboard.backend.event_processing.event_file_loader import EventFileLoader
+
+    out: list[tuple[str, int, float, float]] = []
+    for path in files:
+        try:
+            for event in EventFileLoader(str(path)).Load():
+                for value in event.summary.value:
+                    if value.HasField("simple_value"):
+                        out.append((value.tag, event.step, value.simple_value, event.wall_time))
+        except Exception as err:  # a damaged file: keep what was read before the damage
+            if "DataLoss" not in type(err).__name__:
+                raise
+    return out
+
+
+def compact_tensorboard(old: list[Path], last_step: int, writer: Any) -> None:
+    """Write the points of the event files ``old`` at steps ``<= last_step`` through
+    ``writer``, one per (tag, step) (the last written), then remove ``old``."""
+    kept: dict[tuple[str, int], tuple[float, float]] = {}
+    for tag, step, value, wall in read_scalars(old):
+        if step <= last_step:
+            kept[(tag, step)] = (value, wall)
+    for (tag, step), (value, wall) in sorted(kept.items(), key=lambda kv: (kv[0][1], kv[0][0])):
+        writer.add_scalar(tag, value, step, walltime=wall)
+    writer.flush()
+    for path in old:  # only now: a kill before this leaves duplicates the next resume removes
+        path.unlink(missing_ok=True)
+
+
 class RunLogger:
-    """CSV (``progress.csv`` for training rows, ``eval.csv`` for evaluation rows) + TensorBoard."""
+    """CSV (``progress.csv`` for training rows, ``eval.csv`` for evaluation rows) + TensorBoard.
+
+    ``resume_step``: a resumed run's checkpoint step; the TensorBoard event files are rewritten
+    with the points up to it (:func:`compact_tensorboard`)."""
 
     def __init__(
-        self, run_dir: Path, *, tensorboard: bool = True, purge_step: int | None = None
+        self, run_dir: Path, *, tensorboard: bool = True, resume_step: int | None = None
     ) -> None:
         self.run_dir = Path(run_dir)
         self.progress = CsvLog(self.run_dir / "progress.csv")
@@ -98,7 +140,11 @@ class RunLogger:
         if tensorboard:
             from torch.utils.tensorboard import SummaryWriter
 
-            self._tb = SummaryWriter(str(self.run_dir / "tensorboard"), purge_step=purge_step)
+            folder = self.run_dir / "tensorboard"
+            old = event_files(folder)
+            self._tb = SummaryWriter(str(folder))
+            if resume_step is not None:
+                compact_tensorboard(old, resume_step, self._tb)
 
     def log(self, which: str, step: int, row: Mapping[str, Any]) -> None:
         target = self.progress if which == "progress" else self.eval

@@ -22,6 +22,7 @@ import torch
 from torch import Tensor, nn
 
 from safe_sac.checkpoint import (
+    LOAD_ERRORS,
     generator_state_tensor,
     load_checkpoint,
     load_module_tensors,
@@ -613,8 +614,18 @@ class SAC:
         try:
             dims = EnvDims(**meta["dims"])
             config = cls.config_class.from_json(meta["config"])
-        except (KeyError, TypeError) as err:
+        except LOAD_ERRORS as err:
             raise ValueError(f"checkpoint {str(path)!r} has malformed dims/config: {err}") from err
-        learner = cls(dims, config, seed=int(meta.get("seed", 0)))
-        learner.load_state_dict(tensors, meta)
+        for name, value in (*dataclasses.asdict(dims).items(), ("seed", meta.get("seed", 0))):
+            if type(value) is not int or not 0 <= value < 2**63:
+                raise ValueError(
+                    f"checkpoint {str(path)!r}: {name} must be an integer >= 0, got {value!r:.40}"
+                )
+        try:
+            learner = cls(dims, config, seed=meta.get("seed", 0))
+            learner.load_state_dict(tensors, meta)
+        except LOAD_ERRORS as err:
+            raise ValueError(
+                f"checkpoint {str(path)!r}: malformed learner state ({type(err).__name__}: {err})"
+            ) from err
         return learner

@@ -27,7 +27,10 @@ import dataclasses
 import json
 import math
 import os
+import re
 import shutil
+import signal
+import threading
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -40,6 +43,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 
 from goal_her import HerReplayBuffer, RelabelFractions
+from safe_sac import safe_json
 from safe_sac.background import ForkedEvaluation, can_fork
 from safe_sac.checkpoint import numpy_rng_state, set_numpy_rng_state
 from safe_sac.evaluation import ActionScaler, EvalResult, ObsLayout, evaluate
@@ -51,7 +55,84 @@ MakeLearner = Callable[[EnvDims, int], Learner]
 """Builds a fresh learner for the env's dims with the given seed."""
 
 _STATE_FORMAT = "safe-sac-trainer-state"
-_STATE_VERSION = 1
+_STATE_VERSION = 2
+"""2: the learner's JSON records the SHA-256 of ``buffer.npz`` and ``trainer.json``, and the
+state names its env and algorithm (1: neither; still read)."""
+_ATTACHMENTS = ("buffer.npz", "trainer.json")
+_CHECKPOINT_NAME = re.compile(r"step_[0-9]{10}")
+_MAX_COUNT = 10**15
+"""Largest env step / update / episode count a trainer state may hold."""
+
+
+class TrainingInterrupted(KeyboardInterrupt):
+    """Training stopped by Ctrl-C after writing a checkpoint of where it stopped."""
+
+    def __init__(self, run_dir: Path, env_steps: int, total_env_steps: int, checkpoint: Path):
+        super().__init__(
+            f"stopped at env step {env_steps} of {total_env_steps}; checkpoint {checkpoint}"
+        )
+        self.run_dir = run_dir
+        self.env_steps = env_steps
+        self.total_env_steps = total_env_steps
+        self.checkpoint = checkpoint
+
+
+class _StopOnInterrupt:
+    """While active (main thread only), the first SIGINT only sets :attr:`requested`; the
+    trainer then finishes the current step and update, writes a checkpoint and raises
+    :class:`TrainingInterrupted`. A second SIGINT raises ``KeyboardInterrupt`` at once."""
+
+    def __init__(self) -> None:
+        self.requested = False
+        self._previous: Any = None
+
+    def _handle(self, signum: int, frame: Any) -> None:
+        if self.requested:
+            signal.signal(signal.SIGINT, self._previous)
+            raise KeyboardInterrupt
+        self.requested = True
+
+    def __enter__(self) -> _StopOnInterrupt:
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGINT, self._handle)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+            self._previous = None
+
+
+def latest_checkpoint(checkpoint_dir: str | Path) -> Path:
+    """The checkpoint folder ``checkpoints/latest.json`` points at, confined to
+    ``checkpoint_dir``: the pointer must name a ``step_<10 digits>`` folder there (no path, no
+    link out of it), whose step matches the pointer's ``env_steps``."""
+    checkpoint_dir = Path(checkpoint_dir)
+    latest = checkpoint_dir / "latest.json"
+    where = repr(str(latest))
+    if not latest.is_file():
+        raise ValueError(f"{str(checkpoint_dir.parent)!r} has no checkpoint (no {where})")
+    pointer = safe_json.load(latest)
+    name = safe_json.field(pointer, "checkpoint", where)
+    if not isinstance(name, str) or not _CHECKPOINT_NAME.fullmatch(name):
+        raise ValueError(
+            f"{where}: field 'checkpoint' must name a step_<10 digits> folder of the run, got "
+            f"{safe_json.short(name)}"
+        )
+    steps = safe_json.integer(
+        safe_json.field(pointer, "env_steps", where),
+        f"{where} field 'env_steps'",
+        lo=0,
+        hi=_MAX_COUNT,
+    )
+    if steps != int(name.removeprefix("step_")):
+        raise ValueError(f"{where}: env_steps {steps} does not match checkpoint {name!r}")
+    folder = checkpoint_dir / name
+    if not folder.is_dir():
+        raise ValueError(f"latest checkpoint {str(folder)!r} is missing")
+    if folder.resolve().parent != checkpoint_dir.resolve():
+        raise ValueError(f"{where}: checkpoint {name!r} leads outside {str(checkpoint_dir)!r}")
+    return folder
 
 
 def claim_run_dir(parent: str | Path, name: str) -> Path:
@@ -205,6 +286,82 @@ class TrainResult:
 def derived_seed(seed: int, index: int) -> int:
     """A 31-bit seed for reset number ``index`` of a run (distinct streams per index)."""
     return int(np.random.SeedSequence([int(seed), int(index)]).generate_state(1)[0] & 0x7FFFFFFF)
+
+
+def _floats(value: Any, where: str) -> list[float]:
+    if not isinstance(value, list):
+        raise ValueError(f"{where} must be a list of numbers, got {safe_json.short(value)}")
+    return [safe_json.number(v, where, allow_nan=True) for v in value]
+
+
+def _check_trainer_state(state: Any, where: str) -> dict[str, Any]:
+    """A trainer state read from ``trainer.json``, every field checked by type and range."""
+    if safe_json.field(state, "format", where) != _STATE_FORMAT:
+        raise ValueError(f"{where} is not a safe-sac trainer state")
+    version = safe_json.field(state, "version", where)
+    if version not in (1, _STATE_VERSION) or isinstance(version, bool):
+        raise ValueError(f"{where}: unsupported trainer state version {safe_json.short(version)}")
+    out: dict[str, Any] = {"version": version}
+    for key in ("env_steps", "updates", "episodes", "reset_index"):
+        value = safe_json.field(state, key, where)
+        out[key] = safe_json.integer(value, f"{where} field {key!r}", lo=0, hi=_MAX_COUNT)
+    for key in ("demo_episodes", "demo_transitions", "warm_step"):  # absent in older states
+        value = state.get(key, 0)
+        out[key] = safe_json.integer(value, f"{where} field {key!r}", lo=0, hi=_MAX_COUNT)
+    out["elapsed"] = safe_json.number(
+        safe_json.field(state, "elapsed", where), f"{where} field 'elapsed'", lo=0.0
+    )
+    origin = safe_json.field(state, "update_origin", where)
+    out["update_origin"] = (
+        None
+        if origin is None
+        else safe_json.integer(origin, f"{where} field 'update_origin'", lo=0, hi=_MAX_COUNT)
+    )
+    waited = safe_json.field(state, "waited_for_data", where)
+    if not isinstance(waited, bool):
+        raise ValueError(f"{where} field 'waited_for_data' must be true or false, got {waited!r}")
+    out["waited_for_data"] = waited
+    for key in ("action_rng", "sample_rng"):
+        out[key] = safe_json.obj(safe_json.field(state, key, where), f"{where} field {key!r}")
+    warm = state.get("warm_action")
+    if warm is not None:
+        if not isinstance(warm, list) or not all(isinstance(r, list) for r in warm):
+            raise ValueError(f"{where} field 'warm_action' must be a list of actions")
+        warm = [_floats(r, f"{where} field 'warm_action'") for r in warm]
+    out["warm_action"] = warm
+    window = safe_json.obj(safe_json.field(state, "window", where), f"{where} field 'window'")
+    out["window"] = {str(k): _floats(v, f"{where} field 'window.{k}'") for k, v in window.items()}
+    episodes = safe_json.field(state, "window_episodes", where)
+    if not isinstance(episodes, list):
+        raise ValueError(f"{where} field 'window_episodes' must be a list")
+    out["window_episodes"] = [_floats(e, f"{where} field 'window_episodes'") for e in episodes]
+    if any(len(e) != 5 for e in out["window_episodes"]):
+        raise ValueError(f"{where} field 'window_episodes' must hold 5 numbers per episode")
+    out["epoch_costs"] = _floats(
+        safe_json.field(state, "epoch_costs", where), f"{where} field 'epoch_costs'"
+    )
+    last = safe_json.obj(safe_json.field(state, "last_eval", where), f"{where} field 'last_eval'")
+    out["last_eval"] = {
+        str(k): safe_json.number(v, f"{where} field 'last_eval.{k}'", allow_nan=True)
+        for k, v in last.items()
+    }
+    logs = safe_json.obj(safe_json.field(state, "logs", where), f"{where} field 'logs'")
+    for which in ("progress", "eval"):
+        log = safe_json.obj(safe_json.field(logs, which, where), f"{where} field 'logs.{which}'")
+        rows = safe_json.field(log, "rows", f"{where} field 'logs.{which}'")
+        safe_json.integer(rows, f"{where} field 'logs.{which}.rows'", lo=0, hi=_MAX_COUNT)
+        names = safe_json.field(log, "fieldnames", f"{where} field 'logs.{which}'")
+        if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+            raise ValueError(f"{where} field 'logs.{which}.fieldnames' must be a list of names")
+    out["logs"] = logs
+    for key in ("env_id", "algo"):
+        value = state.get(key)
+        if value is not None and not isinstance(value, str):
+            raise ValueError(
+                f"{where} field {key!r} must be a string, got {safe_json.short(value)}"
+            )
+        out[key] = value
+    return out
 
 
 def _vec_field(
@@ -711,6 +868,8 @@ class OffPolicyTrainer:
         return {
             "format": _STATE_FORMAT,
             "version": _STATE_VERSION,
+            "env_id": self._env_id(),
+            "algo": self.learner.algo,
             "env_steps": self.env_steps,
             "updates": self.updates,
             "episodes": self.episodes,
@@ -743,9 +902,16 @@ class OffPolicyTrainer:
         from safe_sac.checkpoint import save_checkpoint
 
         tensors, meta = self.learner.state_dict()
-        save_checkpoint(tmp / "learner", tensors, meta, kind=f"learner/{self.learner.algo}")
         self.buffer.save(tmp / "buffer.npz")
         (tmp / "trainer.json").write_text(json.dumps(self._trainer_state()))
+        # the learner's JSON last: it records the SHA-256 of the buffer and the trainer state
+        save_checkpoint(
+            tmp / "learner",
+            tensors,
+            meta,
+            kind=f"learner/{self.learner.algo}",
+            attachments=_ATTACHMENTS,
+        )
         if final.exists():
             shutil.rmtree(final)
         os.replace(tmp, final)
@@ -758,43 +924,97 @@ class OffPolicyTrainer:
             shutil.rmtree(old, ignore_errors=True)
         return final
 
-    def _restore_latest(self) -> None:
-        from safe_sac.checkpoint import load_checkpoint
+    def _env_id(self) -> str | None:
+        spec = getattr(self.envs, "spec", None)
+        env_id = getattr(spec, "id", None)
+        return env_id if isinstance(env_id, str) else None
 
-        latest = self.checkpoint_dir / "latest.json"
-        if not latest.is_file():
+    def _stop_with_checkpoint(self) -> TrainingInterrupted:
+        """After a Ctrl-C: the checkpoint boundary of the loop, at this step (the pending
+        evaluation is waited for, so its point is in the checkpoint)."""
+        assert self._logger is not None
+        self._collect_eval(wait=True)
+        self._cut_running_episodes()
+        self.reset_index += 1
+        self._logger.flush()
+        folder = self.save_checkpoint()
+        return TrainingInterrupted(
+            self.run_dir, self.env_steps, self.config.total_env_steps, folder
+        )
+
+    def _restore_latest(self) -> None:
+        from safe_sac.checkpoint import LOAD_ERRORS, load_checkpoint
+
+        folder = latest_checkpoint(self.checkpoint_dir)
+        state_path = folder / "trainer.json"
+        if not state_path.is_file():
+            raise ValueError(f"checkpoint {str(folder)!r} has no trainer.json")
+        state = _check_trainer_state(safe_json.load(state_path), repr(str(state_path)))
+        where = repr(str(folder))
+        if state["env_steps"] != int(folder.name.removeprefix("step_")):
             raise ValueError(
-                f"{str(self.run_dir)!r} has no checkpoint to resume from (no checkpoints/latest.json)"
+                f"{str(state_path)!r}: env_steps {state['env_steps']} does not match its "
+                f"checkpoint folder {folder.name!r}"
             )
-        pointer = json.loads(latest.read_text())
-        folder = self.checkpoint_dir / str(pointer.get("checkpoint", ""))
-        if not folder.is_dir():
-            raise ValueError(f"latest checkpoint {str(folder)!r} is missing")
-        tensors, meta = load_checkpoint(folder / "learner", kind=f"learner/{self.learner.algo}")
-        self.learner.load_state_dict(tensors, meta)
+        for key, ours in (("env_id", self._env_id()), ("algo", self.learner.algo)):
+            theirs = state.get(key)
+            if theirs is not None and ours is not None and theirs != ours:
+                raise ValueError(
+                    f"checkpoint {where} is from {key} {theirs!r}, this run has {ours!r} "
+                    "(a checkpoint of another run?)"
+                )
+        attachments = _ATTACHMENTS if state["version"] >= 2 else ()
+        tensors, meta = load_checkpoint(
+            folder / "learner", kind=f"learner/{self.learner.algo}", attachments=attachments
+        )
+        try:
+            self.learner.load_state_dict(tensors, meta)
+        except LOAD_ERRORS as err:
+            raise ValueError(
+                f"{str(folder / 'learner.json')!r}: malformed learner state "
+                f"({type(err).__name__}: {err})"
+            ) from err
+        # the buffer must be this run's: the same shapes, capacity and episode length
+        expect = {
+            "capacity": self.config.buffer_capacity,
+            "obs_dim": self.dims.obs_dim,
+            "action_dim": self.dims.action_dim,
+            "goal_dim": self.dims.goal_dim,
+            "n_envs": 1,
+            "max_episode_steps": self.max_episode_steps,
+        }
         self.buffer = HerReplayBuffer.load(
             folder / "buffer.npz",
             compute_reward=self._compute_reward,
             compute_terminated=self._compute_terminated,
+            expect=expect,
         )
-        state = json.loads((folder / "trainer.json").read_text())
-        if state.get("format") != _STATE_FORMAT or state.get("version") != _STATE_VERSION:
-            raise ValueError(f"{str(folder / 'trainer.json')!r} is not a safe-sac trainer state")
-        self.env_steps = int(state["env_steps"])
-        self.updates = int(state["updates"])
-        self.episodes = int(state["episodes"])
-        self.reset_index = int(state["reset_index"])
-        self.elapsed = float(state["elapsed"])
-        self.demo_episodes = int(state.get("demo_episodes", 0))  # absent before demonstrations
-        self.demo_transitions = int(state.get("demo_transitions", 0))
-        origin = state["update_origin"]
-        self._update_origin = None if origin is None else int(origin)
-        self._waited_for_data = bool(state["waited_for_data"])
+        if state["env_steps"] > self.config.total_env_steps:
+            raise ValueError(
+                f"{str(state_path)!r}: env_steps {state['env_steps']} is past this run's "
+                f"total_env_steps {self.config.total_env_steps}"
+            )
+        self.env_steps = state["env_steps"]
+        self.updates = state["updates"]
+        self.episodes = state["episodes"]
+        self.reset_index = state["reset_index"]
+        self.elapsed = state["elapsed"]
+        self.demo_episodes = state["demo_episodes"]
+        self.demo_transitions = state["demo_transitions"]
+        self._update_origin = state["update_origin"]
+        self._waited_for_data = state["waited_for_data"]
         set_numpy_rng_state(self.action_rng, state["action_rng"], "action_rng")
         set_numpy_rng_state(self.sample_rng, state["sample_rng"], "sample_rng")
-        warm = state.get("warm_action")  # absent in checkpoints written before the option
-        self._warm_action = None if warm is None else np.asarray(warm, np.float32)
-        self._warm_step = int(state.get("warm_step", 0))
+        warm = state["warm_action"]
+        if warm is not None:
+            warm = np.asarray(warm, np.float32)
+            if warm.shape != (self.n_envs, self.dims.action_dim):
+                raise ValueError(
+                    f"{str(state_path)!r}: warm_action has shape {warm.shape}, this run "
+                    f"needs ({self.n_envs}, {self.dims.action_dim})"
+                )
+        self._warm_action = warm
+        self._warm_step = state["warm_step"]
         self._window = {k: list(v) for k, v in state["window"].items()}
         self._window_episodes = [list(e) for e in state["window_episodes"]]
         self._epoch_costs = list(state["epoch_costs"])
@@ -823,7 +1043,7 @@ class OffPolicyTrainer:
         self._logger = RunLogger(
             self.run_dir,
             tensorboard=cfg.tensorboard,
-            purge_step=self.env_steps if resumed else None,
+            resume_step=self.env_steps if resumed else None,
         )
         if resumed:
             self._logger.resume(self._resume_logs)
@@ -840,8 +1060,12 @@ class OffPolicyTrainer:
         t_window = time.perf_counter()
         steps_window = 0
         t_last = time.perf_counter()
+        stop = _StopOnInterrupt()
         try:
+            stop.__enter__()
             while self.env_steps < cfg.total_env_steps:
+                if stop.requested:
+                    raise self._stop_with_checkpoint()
                 before = self.env_steps
                 self._collect_eval(wait=False)
                 produced = self._collect_step()
@@ -898,6 +1122,7 @@ class OffPolicyTrainer:
                 if callback is not None:
                     callback(self)
         finally:
+            stop.__exit__()
             if self._pending_eval is not None:  # stopped by an error or an interrupt
                 self._pending_eval[2].cancel()
                 self._pending_eval = None
