@@ -10,6 +10,7 @@ import csv
 import dataclasses
 import json
 import math
+import shlex
 import sys
 import time
 from collections.abc import Callable
@@ -20,10 +21,11 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-from safe_sac import SAC, GoalFrameSpec, SACConfig, SACLag, SACLagConfig
-from safe_sac.checkpoint import load_checkpoint
+from safe_sac import SAC, GoalFrameSpec, SACConfig, SACLag, SACLagConfig, safe_json
+from safe_sac.checkpoint import LOAD_ERRORS, load_checkpoint
 from safe_sac.evaluation import ActionScaler, EvalResult, ObsLayout, evaluate
 from safe_sac.learner import EnvDims
+from safe_sac.trainer import TrainingInterrupted, latest_checkpoint
 from safenav_envs.registration import registered_ids
 from speis import SPEIS, SPEISConfig, family_of_env, get_preset
 
@@ -50,6 +52,24 @@ def cli_main(args_class: type[Any], run: Callable[[Any], Any], doc: str | None) 
     except ValueError as err:
         print(f"error: {err}", file=sys.stderr)
         raise SystemExit(2) from err
+    except TrainingInterrupted as stop:  # the first Ctrl-C: a checkpoint was written
+        print(f"\n{interrupted_line(stop)}", file=sys.stderr)
+        raise SystemExit(130) from None
+    except KeyboardInterrupt:  # a second Ctrl-C (or one outside training): stopped at once
+        print("\ninterrupted: stopped at once (resume from the last checkpoint)", file=sys.stderr)
+        raise SystemExit(130) from None
+
+
+def interrupted_line(stop: TrainingInterrupted) -> str:
+    """The one line a Ctrl-C prints: where training stopped and the exact resume command."""
+    command = (
+        f"uv run apps/train.py --resume {shlex.quote(str(stop.run_dir))} "
+        f"--total-env-steps {stop.total_env_steps}"
+    )
+    return (
+        f"interrupted at env step {stop.env_steps} of {stop.total_env_steps}, checkpoint "
+        f"{stop.checkpoint}; resume with: {command}"
+    )
 
 
 def valid_env_ids() -> list[str]:
@@ -149,7 +169,14 @@ def learner_from_json(data: dict[str, Any]) -> tuple[type[SAC], SACConfig]:
     if tag not in LEARNERS:
         raise ValueError(f"app.json names learner {tag!r}; known: {sorted(LEARNERS)}")
     cls = LEARNERS[tag]
-    return cls, cls.config_class.from_json(data["config"])
+    try:
+        return cls, cls.config_class.from_json(safe_json.obj(data.get("config"), "config"))
+    except LOAD_ERRORS as err:
+        raise ValueError(
+            f"app.json field 'learner.config' is malformed ({type(err).__name__}: {err})"
+        ) from err
+    except ValueError as err:
+        raise ValueError(f"app.json field 'learner.config': {err}") from err
 
 
 def make_vector_env(env_id: str, num_envs: int) -> gym.vector.VectorEnv[Any, Any, Any]:
@@ -211,29 +238,53 @@ def write_app_meta(run_dir: Path, doc: dict[str, Any]) -> None:
 
 
 def read_app_meta(run_dir: Path) -> dict[str, Any]:
+    """The run folder's ``app.json``, checked field by field: the env must be a registered
+    SafeNav id (a run folder never picks what ``gym.make`` imports), the algo one of
+    :data:`ALGOS`, the learner entry one of :data:`LEARNERS`."""
     path = run_dir / APP_META
     if not path.is_file():
         raise ValueError(f"{str(run_dir)!r} is not a SafeNav run folder (no {APP_META})")
-    try:
-        doc = json.loads(path.read_text())
-    except json.JSONDecodeError as err:
-        raise ValueError(f"{str(path)!r} is not valid JSON: {err}") from err
+    doc = safe_json.load(path)
+    where = repr(str(path))
     if not isinstance(doc, dict) or doc.get("format") != APP_FORMAT:
-        raise ValueError(f"{str(path)!r} is not a SafeNav run description")
+        raise ValueError(f"{where} is not a SafeNav run description")
+    env_id = safe_json.field(doc, "env", where)
+    if env_id not in valid_env_ids():
+        raise ValueError(
+            f"{where}: field 'env' is {safe_json.short(env_id)}, not a registered SafeNav env "
+            f"id (valid: {', '.join(valid_env_ids())})"
+        )
+    algo = safe_json.field(doc, "algo", where)
+    if algo not in ALGOS:
+        raise ValueError(
+            f"{where}: field 'algo' is {safe_json.short(algo)}; valid: {', '.join(ALGOS)}"
+        )
+    safe_json.integer(
+        safe_json.field(doc, "num_envs", where), f"{where} field 'num_envs'", lo=1, hi=4096
+    )
+    learner = safe_json.obj(safe_json.field(doc, "learner", where), f"{where} field 'learner'")
+    if learner.get("algo") not in LEARNERS:
+        raise ValueError(
+            f"{where}: field 'learner.algo' is {safe_json.short(learner.get('algo'))}; "
+            f"known: {sorted(LEARNERS)}"
+        )
+    safe_json.obj(safe_json.field(learner, "config", where), f"{where} field 'learner.config'")
+    safe_json.obj(
+        safe_json.field(doc, "trainer_overrides", where), f"{where} field 'trainer_overrides'"
+    )
     return doc
 
 
 # ------------------------------------------------------------------ checkpoints
 def resolve_checkpoint(path: str | Path) -> tuple[Path | None, Path]:
     """(run folder or None, learner checkpoint stem) for a run folder, a ``step_*`` checkpoint
-    folder or a learner stem (``.../learner`` or ``.../learner.json``)."""
+    folder or a learner stem (``.../learner`` or ``.../learner.json``). A run folder's
+    ``latest.json`` may only point at one of its own checkpoints."""
     p = Path(path)
     if p.suffix in (".json", ".safetensors"):
         p = p.with_suffix("")
     if p.is_dir() and (p / "checkpoints" / "latest.json").is_file():
-        pointer = json.loads((p / "checkpoints" / "latest.json").read_text())
-        stem = p / "checkpoints" / str(pointer.get("checkpoint", "")) / "learner"
-        return p, stem
+        return p, latest_checkpoint(p / "checkpoints") / "learner"
     if p.is_dir() and (p / "learner.json").is_file():
         stem = p / "learner"
     elif p.with_name(p.name + ".json").is_file():
@@ -257,9 +308,10 @@ def load_learner(stem: Path) -> SAC:
     """Load a learner of whichever class its checkpoint names (``ValueError`` if foreign)."""
     json_path = stem.with_name(stem.name + ".json")
     try:
-        kind = json.loads(json_path.read_text()).get("kind", "")
-    except (OSError, json.JSONDecodeError, AttributeError) as err:
+        doc = safe_json.load(json_path)
+    except ValueError as err:
         raise ValueError(f"{str(json_path)!r} is not a learner checkpoint: {err}") from err
+    kind = doc.get("kind", "") if isinstance(doc, dict) else ""
     tag = str(kind).removeprefix("learner/")
     if not str(kind).startswith("learner/") or tag not in LEARNERS:
         raise ValueError(

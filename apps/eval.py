@@ -35,6 +35,7 @@ from _common import (
     rollout,
     subgoals_along,
 )
+from _options import check_int, check_optional_int, check_out_folder
 
 
 @dataclass(frozen=True)
@@ -71,6 +72,11 @@ class EvalOutcome:
 def run(args: Args, print_fn: Any = print) -> EvalOutcome:
     """Evaluate and write the outputs; ``ValueError`` for a missing/foreign checkpoint or an
     env that does not match it."""
+    check_optional_int("--max-tasks", args.max_tasks, minimum=1)
+    check_int("--plots", args.plots, minimum=0)
+    check_int("--subgoals", args.subgoals, minimum=0)
+    if args.out is not None:
+        check_out_folder("--out", args.out)
     torch.set_num_threads(1)
     run_dir, stem = resolve_checkpoint(args.path)
     learner = load_learner(stem)

@@ -43,6 +43,12 @@ from _common import (
     subgoals_along,
     write_app_meta,
 )
+from _options import (
+    check_int,
+    check_number,
+    check_optional_int,
+    check_out_folder,
+)
 
 from safe_sac.trainer import OffPolicyTrainer, TrainerConfig, claim_run_dir
 
@@ -225,9 +231,34 @@ def _subgoal_overrides(args: Args, algo: str) -> dict[str, Any]:
     return out
 
 
+def check_args(args: Args) -> None:
+    """The options that need no env: checked before anything is built or written."""
+    check_int("--torch-threads", args.torch_threads, minimum=1, maximum=1024)
+    check_out_folder("--out", args.out)
+    check_optional_int("--total-env-steps", args.total_env_steps, minimum=1)
+    check_int("--plot-task", args.plot_task, minimum=0)
+    if args.resume is not None:
+        return  # the run's own options come from its app.json
+    check_int("--num-envs", args.num_envs, minimum=1, maximum=4096)
+    check_int("--batch-size", args.batch_size, minimum=1)
+    for width in args.hidden_sizes:
+        check_int("--hidden-sizes", width, minimum=1)
+    check_int("--learning-starts", args.learning_starts, minimum=0)
+    check_int("--warmup-action-hold", args.warmup_action_hold, minimum=1)
+    check_int("--eval-interval", args.eval_interval, minimum=0)
+    check_int("--checkpoint-interval", args.checkpoint_interval, minimum=0)
+    check_optional_int("--eval-max-tasks", args.eval_max_tasks, minimum=1)
+    check_number("--updates-per-step", args.updates_per_step, minimum=0.0)
+    check_number("--exploration-noise-beta", args.exploration_noise_beta, minimum=0.0)
+    if args.collision_cost is not None:
+        check_number("--collision-cost", args.collision_cost, minimum=0.0)
+
+
 def run(args: Args, print_fn: Any = print) -> TrainOutcome:
-    """Train (or resume) and write the run folder; raises ``ValueError`` on bad options."""
+    """Train (or resume) and write the run folder; raises ``ValueError`` on bad options (all
+    of them before any folder is created or any training runs)."""
     t0 = time.perf_counter()
+    check_args(args)
     torch.set_num_threads(int(args.torch_threads))
     if args.resume is not None:
         if args.demo_episodes != 0:
@@ -268,6 +299,9 @@ def run(args: Args, print_fn: Any = print) -> TrainOutcome:
         }
     envs = make_vector_env(env_id, num_envs)
     eval_env = gym.make(env_id)
+    n_tasks = len(eval_env.unwrapped.validation_tasks())  # type: ignore[attr-defined]
+    if not 0 <= args.plot_task < n_tasks:
+        raise ValueError(f"--plot-task must be in [0, {n_tasks}), got {args.plot_task}")
 
     def make_learner(dims: Any, seed: int) -> Any:
         return cls(dims, config, seed=seed)
@@ -287,19 +321,23 @@ def run(args: Args, print_fn: Any = print) -> TrainOutcome:
         )
         stamp = datetime.now(UTC).strftime("%Y%m%d-%H%M%S")
         total = DEFAULT_TOTAL_ENV_STEPS if args.total_env_steps is None else args.total_env_steps
-        run_name = claim_run_dir(
-            Path(args.out), f"{env_slug(env_id)}__{algo}__seed{args.seed}__{stamp}"
-        ).name
-        tcfg = TrainerConfig(
+        tcfg = TrainerConfig(  # validated before the run folder exists
             total_env_steps=int(total),
             seed=args.seed,
             runs_dir=args.out,
             env_name=env_slug(env_id),
-            run_name=run_name,
             progress_bar=args.progress_bar,
             **trainer_overrides,
         )
-        trainer = OffPolicyTrainer(envs, make_learner, tcfg, eval_env=eval_env)
+        run_dir = claim_run_dir(
+            Path(args.out), f"{env_slug(env_id)}__{algo}__seed{args.seed}__{stamp}"
+        )
+        try:
+            tcfg = dataclasses.replace(tcfg, run_name=run_dir.name)
+            trainer = OffPolicyTrainer(envs, make_learner, tcfg, eval_env=eval_env)
+        except BaseException:
+            run_dir.rmdir()  # still empty: nothing of this run is left behind
+            raise
         run_dir = trainer.run_dir
         for ep in demo_episodes:
             trainer.add_demonstration(
@@ -338,14 +376,12 @@ def run(args: Args, print_fn: Any = print) -> TrainOutcome:
             },
         )
     print_fn(f"training {algo} on {env_id} -> {run_dir}")
-    result = trainer.train()
+    result = trainer.train()  # the first Ctrl-C: a checkpoint, then TrainingInterrupted
     envs.close()
 
     learner: Any = trainer.learner
     unwrapped: Any = eval_env.unwrapped
     tasks = unwrapped.validation_tasks()
-    if not 0 <= args.plot_task < len(tasks):
-        raise ValueError(f"plot_task must be in [0, {len(tasks)}), got {args.plot_task}")
     states, goal, _ = rollout(
         learner, eval_env, tasks[args.plot_task], seed=10_000 + args.plot_task
     )

@@ -548,8 +548,12 @@ class OffPolicyTrainer:
         config_path = run_dir / "config.json"
         if not config_path.is_file():
             raise ValueError(f"{str(run_dir)!r} is not a run folder (no config.json)")
-        data = json.loads(config_path.read_text())
-        config = TrainerConfig.from_json(data["trainer"])
+        where = repr(str(config_path))
+        data = safe_json.field(safe_json.load(config_path), "trainer", where)
+        try:
+            config = TrainerConfig.from_json(safe_json.obj(data, f"{where} field 'trainer'"))
+        except (TypeError, OverflowError, ValueError) as err:
+            raise ValueError(f"{where} field 'trainer': {err}") from err
         if total_env_steps is not None:
             config = dataclasses.replace(config, total_env_steps=int(total_env_steps))
         trainer = cls(envs, make_learner, config, eval_env=eval_env, run_dir=run_dir, **kwargs)
