@@ -269,6 +269,10 @@ def read_app_meta(run_dir: Path) -> dict[str, Any]:
             f"known: {sorted(LEARNERS)}"
         )
     safe_json.obj(safe_json.field(learner, "config", where), f"{where} field 'learner.config'")
+    try:
+        learner_from_json(learner)
+    except ValueError as err:
+        raise ValueError(f"{where}: {err}") from err
     safe_json.obj(
         safe_json.field(doc, "trainer_overrides", where), f"{where} field 'trainer_overrides'"
     )

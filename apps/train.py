@@ -237,6 +237,7 @@ def check_args(args: Args) -> None:
     check_out_folder("--out", args.out)
     check_optional_int("--total-env-steps", args.total_env_steps, minimum=1)
     check_int("--plot-task", args.plot_task, minimum=0)
+    check_int("--seed", args.seed, minimum=0, maximum=2**63 - 1)
     if args.resume is not None:
         return  # the run's own options come from its app.json
     check_int("--num-envs", args.num_envs, minimum=1, maximum=4096)

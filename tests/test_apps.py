@@ -265,7 +265,9 @@ def test_train_with_pink_noise_and_n_step_returns_records_them_and_resumes(tmp_p
         ]
         == 1.0
     )
-    with pytest.raises(ValueError, match="--exploration-noise-beta must be a finite number >= 0.0, got -1"):
+    with pytest.raises(
+        ValueError, match="--exploration-noise-beta must be a finite number >= 0.0, got -1"
+    ):
         train.run(
             train.Args(out=str(tmp_path), exploration_noise_beta=-1.0, **TINY),
             print_fn=lambda *_: None,

@@ -451,3 +451,226 @@ def test_fuzz_buffer_arrays(
     needle = "ep_" if name.startswith("ep_") else name
     ok = refused_or_accepted(lambda: _load_buffer(path), "buffer.npz", needle if not same else "")
     assert not ok or same
+
+
+# ------------------------------------------------------------------ run folders (2, 4, 5, 7, 8)
+APPS = __import__("pathlib").Path(__file__).resolve().parents[1] / "apps"
+
+
+def _app(name: str):  # type: ignore[no-untyped-def]
+    import importlib.util
+    import sys
+
+    sys.path.insert(0, str(APPS))
+    key = f"safenav_app_{name}"
+    if key in sys.modules:
+        return sys.modules[key]
+    spec = importlib.util.spec_from_file_location(key, APPS / f"{name}.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[key] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+TINY_RUN = {
+    "env": "SafeNav/SweepGoal-v0",
+    "total_env_steps": 600,
+    "learning_starts": 200,
+    "num_envs": 2,
+    "hidden_sizes": (16, 16),
+    "batch_size": 16,
+    "prior_samples": 2,
+    "eval_interval": 200,
+    "eval_max_tasks": 2,
+    "checkpoint_interval": 200,
+    "tensorboard": True,
+    "progress_bar": False,
+}
+
+
+@pytest.fixture(scope="module")
+def run_folder(tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyped-def]
+    train = _app("train")
+    out = tmp_path_factory.mktemp("runs")
+    return train.run(train.Args(out=str(out), **TINY_RUN), print_fn=lambda _: None).run_dir
+
+
+def _copy(run_dir, tmp_path):  # type: ignore[no-untyped-def]
+    import shutil
+
+    dst = tmp_path / run_dir.name
+    shutil.copytree(run_dir, dst, symlinks=True)
+    return dst
+
+
+def _latest(run):  # type: ignore[no-untyped-def]
+    return (
+        run
+        / "checkpoints"
+        / json.loads((run / "checkpoints" / "latest.json").read_text())["checkpoint"]
+    )
+
+
+def _rehash(folder) -> None:  # type: ignore[no-untyped-def]
+    """Make the learner JSON's SHA-256 of the attachments agree again (a consistent forgery)."""
+    import hashlib
+
+    doc = json.loads((folder / "learner.json").read_text())
+    for name in doc["attachments"]:
+        doc["attachments"][name] = hashlib.sha256((folder / name).read_bytes()).hexdigest()
+    (folder / "learner.json").write_text(json.dumps(doc))
+
+
+def _resume(run, **kw):  # type: ignore[no-untyped-def]
+    train = _app("train")
+    return train.run(train.Args(resume=str(run), progress_bar=False, **kw), print_fn=lambda _: None)
+
+
+def _eval(run, **kw):  # type: ignore[no-untyped-def]
+    evaluate = _app("eval")
+    return evaluate.run(
+        evaluate.Args(path=str(run), plots=0, max_tasks=1, **kw), print_fn=lambda _: None
+    )
+
+
+def _edit_json(path, change) -> None:  # type: ignore[no-untyped-def]
+    doc = json.loads(path.read_text())
+    doc = change(doc)
+    path.write_text(json.dumps(doc) if not isinstance(doc, str) else doc)
+
+
+def test_app_json_env_cannot_import_modules(run_folder, tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    for env in ("this:X", "SafeNav/Nope-v0", "CartPole-v1", ["SafeNav/SweepGoal-v0"], None):
+        run = _copy(run_folder, tmp_path / f"e{abs(hash(str(env)))}")
+        _edit_json(run / "app.json", lambda d, env=env: {**d, "env": env})
+        refused(lambda run=run: _eval(run), "app.json", "field 'env'")
+        refused(lambda run=run: _resume(run, total_env_steps=800), "app.json", "field 'env'")
+    assert "Beautiful is better" not in capsys.readouterr().out  # nothing imported from it
+
+
+def test_latest_json_outside_the_run_folder_is_refused(run_folder, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    import shutil
+
+    outside = tmp_path / "elsewhere"
+    shutil.copytree(_latest(run_folder), outside / "step_0000000600")
+    pointers = [
+        {"checkpoint": "../../elsewhere/step_0000000600", "env_steps": 600},
+        {"checkpoint": str(outside / "step_0000000600"), "env_steps": 600},
+        {"checkpoint": "step_0000000600", "env_steps": -1},
+        {"checkpoint": 5},
+        [],
+        "[" * 10_000 + "]" * 10_000,
+    ]
+    for k, pointer in enumerate(pointers):
+        run = _copy(run_folder, tmp_path / f"p{k}")
+        text = pointer if isinstance(pointer, str) else json.dumps(pointer)
+        (run / "checkpoints" / "latest.json").write_text(text)
+        refused(lambda run=run: _eval(run), "latest.json")
+        refused(lambda run=run: _resume(run, total_env_steps=800), "latest.json")
+    run = _copy(run_folder, tmp_path / "link")
+    latest = _latest(run)
+    shutil.rmtree(latest)
+    latest.symlink_to(outside / "step_0000000600", target_is_directory=True)
+    refused(lambda: _eval(run), "outside")
+    refused(lambda: _resume(run, total_env_steps=800), "outside")
+
+
+@pytest.mark.parametrize(
+    ("change", "needle"),
+    [
+        (lambda d: {**d, "env_steps": -400}, "env_steps"),
+        (lambda d: {k: v for k, v in d.items() if k != "updates"}, "updates"),
+        (lambda d: {**d, "episodes": 10**400}, "episodes"),
+        (lambda d: {**d, "window": []}, "window"),
+        (lambda d: {**d, "logs": {"progress": 3}}, "logs"),
+        (lambda d: {**d, "last_eval": {"eval/success_rate": "x"}}, "last_eval"),
+        (lambda d: {**d, "window_episodes": [[1, 2]]}, "window_episodes"),
+        (lambda d: {**d, "action_rng": []}, "action_rng"),
+        (lambda d: {**d, "action_rng": {"state": {"state": "x"}}}, "action_rng"),
+        (lambda d: {**d, "warm_action": [[1.0]]}, "warm_action"),
+        (lambda d: {**d, "env_id": "SafeNav/PointGoal-v0"}, "env_id"),
+        (lambda d: {**d, "algo": "sac"}, "algo"),
+        (lambda d: [], "trainer.json"),
+        (lambda d: "[" * 5000 + "]" * 5000, "nested"),
+    ],
+)
+def test_hostile_trainer_json_is_refused(run_folder, tmp_path, change, needle: str) -> None:  # type: ignore[no-untyped-def]
+    run = _copy(run_folder, tmp_path)
+    folder = _latest(run)
+    _edit_json(folder / "trainer.json", change)
+    refused(lambda: _resume(run, total_env_steps=800), "SHA-256")  # the checkpoint's hash
+    _rehash(folder)
+    refused(lambda: _resume(run, total_env_steps=800), needle)
+
+
+@pytest.mark.parametrize(
+    ("which", "change", "needle"),
+    [
+        ("learner.json", lambda d: "[" * 5000 + "]" * 5000, "nested"),
+        ("learner.json", lambda d: [], "learner"),
+        ("learner.json", lambda d: {**d, "meta": {**d["meta"], "lagrange": 3}}, "learner"),
+        ("learner.json", lambda d: {**d, "meta": {**d["meta"], "param_groups": []}}, "learner"),
+        ("learner.json", lambda d: {**d, "meta": {**d["meta"], "updates": "x"}}, "learner"),
+        ("app.json", lambda d: "[" * 5000 + "]" * 5000, "nested"),
+        ("app.json", lambda d: {**d, "num_envs": 10**30}, "num_envs"),
+        ("app.json", lambda d: {**d, "learner": {"algo": "speis", "config": []}}, "learner"),
+        ("app.json", lambda d: {**d, "learner": {"algo": "speis", "config": {"x": 1}}}, "learner"),
+        ("app.json", lambda d: {**d, "algo": "ppo"}, "algo"),
+        (
+            "config.json",
+            lambda d: {**d, "trainer": {**d["trainer"], "total_env_steps": [1]}},
+            "config.json",
+        ),
+        (
+            "config.json",
+            lambda d: {**d, "trainer": {**d["trainer"], "seed": 10**400}},
+            "config.json",
+        ),
+        ("config.json", lambda d: {}, "config.json"),
+    ],
+)
+def test_hostile_run_files_are_refused(
+    run_folder, tmp_path, which: str, change, needle: str
+) -> None:  # type: ignore[no-untyped-def]
+    run = _copy(run_folder, tmp_path)
+    path = (_latest(run) / which) if which == "learner.json" else (run / which)
+    _edit_json(path, change)
+    refused(lambda: _resume(run, total_env_steps=800), needle)
+    if which != "config.json":
+        refused(lambda: _eval(run), needle if which == "app.json" else "learner")
+
+
+# ------------------------------------------------------------------ 3/4. the checkpoint's buffer
+def test_buffer_is_covered_by_the_checkpoint_hash(run_folder, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    run = _copy(run_folder, tmp_path)
+    folder = _latest(run)
+    buf = _load_buffer(folder / "buffer.npz", compute_reward=print, compute_terminated=print)
+    buf._obs[0, 0] += 1.0  # one changed number, still a valid buffer file
+    buf.save(folder / "buffer.npz")
+    refused(lambda: _resume(run, total_env_steps=800), "buffer.npz", "SHA-256")
+
+
+def _foreign_buffer(capacity: int, obs_dim: int, steps: int):  # type: ignore[no-untyped-def]
+    from goal_her import HerReplayBuffer, RelabelFractions
+
+    return HerReplayBuffer(
+        capacity, obs_dim, 2, max_episode_steps=steps, relabel=RelabelFractions(1, 0, 0)
+    )
+
+
+@pytest.mark.parametrize(
+    ("field", "make"),
+    [
+        ("obs_dim", lambda c, d, t: _foreign_buffer(c, 24, t)),
+        ("capacity", lambda c, d, t: _foreign_buffer(c // 2, d, t)),
+        ("max_episode_steps", lambda c, d, t: _foreign_buffer(c, d, t + 1)),
+    ],
+)
+def test_resume_refuses_a_foreign_buffer(run_folder, tmp_path, field: str, make) -> None:  # type: ignore[no-untyped-def]
+    run = _copy(run_folder, tmp_path)
+    folder = _latest(run)
+    own = _load_buffer(folder / "buffer.npz", compute_reward=print, compute_terminated=print)
+    make(own.capacity, own.obs_dim, own.max_episode_steps).save(folder / "buffer.npz")
+    _rehash(folder)
+    refused(lambda: _resume(run, total_env_steps=800), "buffer.npz", field)

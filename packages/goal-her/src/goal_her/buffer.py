@@ -1008,8 +1008,11 @@ class HerReplayBuffer:
             raise ValueError(f"{where}: episode table holds episodes outside the ring")
         if int(lengths.sum()) != self._n_transitions or int((lengths + 1).sum()) != self._n_rows:
             raise ValueError(f"{where}: stored counts disagree with the episode table")
-        if len(set(live.tolist())) != live.size or set(live.tolist()) & set(self._free_slots):
-            raise ValueError(f"{where}: an episode slot is listed twice (live or free)")
+        slots = sorted([*live.tolist(), *self._free_slots])
+        if slots != list(range(n_slots)):
+            raise ValueError(
+                f"{where}: the live and free episode slots must be 0..{n_slots - 1}, each once"
+            )
         # every live episode owns exactly its rows: no two overlap, row_episode agrees
         owner = np.full(self.capacity, -1, np.int64)
         rows = np.repeat(starts, lengths + 1) + (

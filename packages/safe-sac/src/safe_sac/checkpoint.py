@@ -82,7 +82,8 @@ def load_checkpoint(
 ) -> tuple[dict[str, Tensor], dict[str, Any]]:
     """Read a checkpoint written by :func:`save_checkpoint`; returns (tensors, meta).
 
-    ``attachments``: files next to ``stem`` that must match the SHA-256 the JSON records."""
+    Every file the JSON records a SHA-256 for (next to ``stem``) must match it;
+    ``attachments`` names those that must be recorded."""
     stem = Path(stem)
     json_path = stem.with_name(stem.name + ".json")
     tensor_path = stem.with_name(stem.name + ".safetensors")
@@ -101,12 +102,15 @@ def load_checkpoint(
             f"{str(json_path)!r} holds a {doc.get('kind')!r} checkpoint, expected {kind!r}"
         )
     recorded = doc.get("attachments", {})
-    for name in attachments:
+    if not isinstance(recorded, dict) or not all(
+        isinstance(k, str) and "/" not in k and k not in ("", ".", "..") for k in recorded
+    ):
+        raise ValueError(f"{str(json_path)!r}: 'attachments' must map file names to SHA-256s")
+    missing = sorted(set(attachments) - set(recorded))
+    if missing:
+        raise ValueError(f"{str(json_path)!r} records no SHA-256 for {missing} (older or foreign?)")
+    for name in recorded:
         path = stem.parent / name
-        if not isinstance(recorded, dict) or name not in recorded:
-            raise ValueError(
-                f"{str(json_path)!r} records no SHA-256 for {name} (older or foreign?)"
-            )
         if not path.is_file() or _sha256(path) != recorded[name]:
             raise ValueError(
                 f"{str(path)!r} does not match the SHA-256 recorded in {json_path.name} "

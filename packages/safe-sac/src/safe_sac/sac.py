@@ -624,7 +624,7 @@ class SAC:
         try:
             learner = cls(dims, config, seed=meta.get("seed", 0))
             learner.load_state_dict(tensors, meta)
-        except LOAD_ERRORS as err:
+        except (*LOAD_ERRORS, ValueError) as err:
             raise ValueError(
                 f"checkpoint {str(path)!r}: malformed learner state ({type(err).__name__}: {err})"
             ) from err

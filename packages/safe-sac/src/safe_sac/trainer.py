@@ -218,6 +218,12 @@ class TrainerConfig:
     """Show a tqdm bar with live SR / CR / steps per second."""
 
     def __post_init__(self) -> None:
+        if (
+            isinstance(self.seed, bool)
+            or not isinstance(self.seed, int)
+            or not (0 <= self.seed < 2**63)
+        ):
+            raise ValueError(f"seed must be an integer in [0, 2**63), got {self.seed!r:.40}")
         positive = (
             "total_env_steps",
             "buffer_capacity",
@@ -953,7 +959,13 @@ class OffPolicyTrainer:
         state_path = folder / "trainer.json"
         if not state_path.is_file():
             raise ValueError(f"checkpoint {str(folder)!r} has no trainer.json")
+        # integrity first: the learner JSON's SHA-256s of itself, the buffer and trainer.json
+        tensors, meta = load_checkpoint(folder / "learner", kind=f"learner/{self.learner.algo}")
         state = _check_trainer_state(safe_json.load(state_path), repr(str(state_path)))
+        if state["version"] >= 2:  # written with the hashes: they must be there
+            load_checkpoint(
+                folder / "learner", kind=f"learner/{self.learner.algo}", attachments=_ATTACHMENTS
+            )
         where = repr(str(folder))
         if state["env_steps"] != int(folder.name.removeprefix("step_")):
             raise ValueError(
@@ -967,13 +979,9 @@ class OffPolicyTrainer:
                     f"checkpoint {where} is from {key} {theirs!r}, this run has {ours!r} "
                     "(a checkpoint of another run?)"
                 )
-        attachments = _ATTACHMENTS if state["version"] >= 2 else ()
-        tensors, meta = load_checkpoint(
-            folder / "learner", kind=f"learner/{self.learner.algo}", attachments=attachments
-        )
         try:
             self.learner.load_state_dict(tensors, meta)
-        except LOAD_ERRORS as err:
+        except (*LOAD_ERRORS, ValueError) as err:
             raise ValueError(
                 f"{str(folder / 'learner.json')!r}: malformed learner state "
                 f"({type(err).__name__}: {err})"
