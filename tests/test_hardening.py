@@ -674,3 +674,214 @@ def test_resume_refuses_a_foreign_buffer(run_folder, tmp_path, field: str, make)
     make(own.capacity, own.obs_dim, own.max_episode_steps).save(folder / "buffer.npz")
     _rehash(folder)
     refused(lambda: _resume(run, total_env_steps=800), "buffer.npz", field)
+
+
+# ------------------------------------------------------------------ 10. the CLI
+_TINY_FLAGS = [
+    "--env", "SafeNav/SweepGoal-v0", "--learning-starts", "200", "--num-envs", "2",
+    "--hidden-sizes", "16", "16", "--batch-size", "16", "--prior-samples", "2",
+    "--eval-interval", "200", "--eval-max-tasks", "2", "--checkpoint-interval", "200",
+    "--no-progress-bar",
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("flags", "needle"),
+    [
+        (["--torch-threads", "0"], "--torch-threads"),
+        (["--plot-task", "999"], "--plot-task"),
+        (["--eval-max-tasks", "0"], "--eval-max-tasks"),
+        (["--learning-starts", "-1"], "--learning-starts"),
+        (["--eval-interval", "-1"], "--eval-interval"),
+        (["--checkpoint-interval", "-1"], "--checkpoint-interval"),
+        (["--updates-per-step", "-1"], "--updates-per-step"),
+        (["--warmup-action-hold", "0"], "--warmup-action-hold"),
+        (["--collision-cost", "-1"], "--collision-cost"),
+        (["--num-envs", "0"], "--num-envs"),
+        (["--seed", "-1"], "--seed"),
+        (["--total-env-steps", "0"], "--total-env-steps"),
+        (["--batch-size", "0"], "--batch-size"),
+        (["--hidden-sizes", "0"], "--hidden-sizes"),
+        (["--alpha", "nan"], "alpha"),
+        (["--n-step", "0"], "n_step"),
+    ],
+)
+def test_bad_train_options_fail_before_any_folder_or_training(
+    tmp_path, flags: list, needle: str
+) -> None:  # type: ignore[no-untyped-def]
+    import time
+
+    import tyro
+
+    train = _app("train")
+    out = tmp_path / "runs"
+    args = tyro.cli(
+        train.Args, args=[*_TINY_FLAGS, "--total-env-steps", "600", "--out", str(out), *flags]
+    )
+    t0 = time.perf_counter()
+    refused(lambda: train.run(args, print_fn=lambda _: None), needle)
+    assert not out.exists() or not any(out.iterdir()), "a run folder was left behind"
+    assert time.perf_counter() - t0 < 20  # refused before training (600 steps take longer)
+
+
+def test_out_under_a_regular_file_is_refused(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    import tyro
+
+    train, evaluate = _app("train"), _app("eval")
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    for out in (blocker, blocker / "runs"):
+        args = tyro.cli(train.Args, args=[*_TINY_FLAGS, "--out", str(out)])
+        refused(lambda args=args: train.run(args, print_fn=lambda _: None), "--out", "regular file")
+        refused(
+            lambda out=out: evaluate.run(evaluate.Args(path=str(tmp_path), out=str(out))), "--out"
+        )
+
+
+def test_bad_eval_options_are_refused(run_folder) -> None:  # type: ignore[no-untyped-def]
+    evaluate = _app("eval")
+    for kw, needle in (
+        ({"max_tasks": -1}, "--max-tasks"),
+        ({"max_tasks": 0}, "--max-tasks"),
+        ({"plots": -1}, "--plots"),
+        ({"subgoals": -2}, "--subgoals"),
+    ):
+        refused(lambda kw=kw: evaluate.run(evaluate.Args(path=str(run_folder), **kw)), needle)
+
+
+def test_the_cli_prints_one_error_line_without_a_traceback(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    import subprocess
+    import sys
+
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    proc = subprocess.run(
+        [
+            sys.executable,
+            str(APPS / "train.py"),
+            "--out",
+            str(blocker / "runs"),
+            "--torch-threads",
+            "1",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    refused(lambda: (_ for _ in ()).throw(ValueError(proc.stderr)), "^error: --out .* regular file")
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1
+
+
+# ------------------------------------------------------------------ 5. kills, resume, TensorBoard
+def _scalars(run, tag: str) -> list[int]:  # type: ignore[no-untyped-def]
+    from safe_sac.runlog import event_files, read_scalars
+
+    return [step for t, step, _, _ in read_scalars(event_files(run / "tensorboard")) if t == tag]
+
+
+def _eval_steps(run) -> list[int]:  # type: ignore[no-untyped-def]
+    import csv
+
+    with (run / "eval.csv").open() as f:
+        return [int(r["global_step"]) for r in csv.DictReader(f)]
+
+
+def _start_training(out, total: int):  # type: ignore[no-untyped-def]
+    import subprocess
+    import sys
+
+    flags = [*_TINY_FLAGS, "--total-env-steps", str(total), "--out", str(out)]
+    return subprocess.Popen(
+        [sys.executable, str(APPS / "train.py"), *flags],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
+def _wait_for_checkpoint(out, proc, steps: int):  # type: ignore[no-untyped-def]
+    import time
+
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        pointers = list(out.glob("*/checkpoints/latest.json"))
+        if pointers:
+            try:
+                if json.loads(pointers[0].read_text())["env_steps"] >= steps:
+                    return pointers[0].parents[1]
+            except (ValueError, KeyError):
+                pass  # being replaced
+        time.sleep(0.02)
+    raise AssertionError(f"no checkpoint at {steps} steps (exit {proc.poll()})")
+
+
+def test_killed_run_resumes_with_every_evaluation_once(run_folder, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """SIGKILL after the checkpoint at 400 steps, resume: eval.csv equals the uninterrupted
+    run's (the module's run folder, same seed), and TensorBoard holds every evaluation once."""
+    import signal
+
+    out = tmp_path / "runs"
+    proc = _start_training(out, 600)
+    run = _wait_for_checkpoint(out, proc, 400)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=60)
+    COUNTS_before = _eval_steps(run)
+    _resume(run)
+    assert _eval_steps(run) == _eval_steps(run_folder) and len(COUNTS_before) >= 2
+    assert (run / "eval.csv").read_text() == (run_folder / "eval.csv").read_text()
+    for tag in ("eval/success_rate", "eval/collision_rate"):
+        assert _scalars(run, tag) == _eval_steps(run) == _scalars(run_folder, tag)
+    accepted(lambda: None)
+
+
+def test_resume_of_a_resumed_run_keeps_every_point_once(run_folder, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    run = _copy(run_folder, tmp_path)
+    _resume(run, total_env_steps=800)
+    _resume(run, total_env_steps=1000)
+    steps = _eval_steps(run)
+    assert steps == sorted(set(steps)) and steps[-1] >= 1000
+    assert _scalars(run, "eval/success_rate") == steps
+
+
+# ------------------------------------------------------------------ 9. Ctrl-C
+def test_first_ctrl_c_checkpoints_and_prints_the_resume_command(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    import shlex
+    import signal
+
+    import tyro
+
+    out = tmp_path / "runs"
+    proc = _start_training(out, 2000)
+    run = _wait_for_checkpoint(out, proc, 200)
+    proc.send_signal(signal.SIGINT)
+    _, stderr = proc.communicate(timeout=120)
+    lines = [line for line in stderr.splitlines() if line.strip()]
+    assert proc.returncode == 130, stderr
+    assert len(lines) == 1 and lines[0].startswith("interrupted at env step"), stderr
+    stopped = int(lines[0].split("env step ")[1].split()[0])
+    assert json.loads((run / "checkpoints" / "latest.json").read_text())["env_steps"] == stopped
+    command = shlex.split(lines[0].split("resume with: ")[1])
+    assert command[:3] == ["uv", "run", "apps/train.py"] and command[4] == str(run)
+    train = _app("train")
+    outcome = train.run(
+        tyro.cli(train.Args, args=[*command[3:], "--no-progress-bar"]), print_fn=lambda _: None
+    )
+    steps = _eval_steps(outcome.run_dir)
+    assert steps == sorted(set(steps)) and steps[-1] >= 2000
+    assert _scalars(run, "eval/success_rate") == steps
+    accepted(lambda: None)
+
+
+def test_second_ctrl_c_stops_at_once() -> None:
+    import signal
+
+    from safe_sac.trainer import _StopOnInterrupt
+
+    with _StopOnInterrupt() as stop:
+        signal.raise_signal(signal.SIGINT)
+        assert stop.requested  # the first: only noted
+        with pytest.raises(KeyboardInterrupt):
+            signal.raise_signal(signal.SIGINT)
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler

@@ -96,14 +96,21 @@ def read_scalars(files: list[Path]) -> list[tuple[str, int, float, float]]:
     """Every scalar (tag, step, value, wall time) of TensorBoard event files, in file order (a
     file cut short by a kill ends where it was cut)."""
     from tensorboard.backend.event_processing.event_file_loader import EventFileLoader
+    from tensorboard.util import tensor_util
 
     out: list[tuple[str, int, float, float]] = []
     for path in files:
         try:
             for event in EventFileLoader(str(path)).Load():
                 for value in event.summary.value:
+                    # the loader turns simple_value into a scalar tensor of the scalars plugin
                     if value.HasField("simple_value"):
-                        out.append((value.tag, event.step, value.simple_value, event.wall_time))
+                        number = float(value.simple_value)
+                    elif value.metadata.plugin_data.plugin_name == "scalars":
+                        number = float(tensor_util.make_ndarray(value.tensor).item())
+                    else:
+                        continue
+                    out.append((value.tag, event.step, number, event.wall_time))
         except Exception as err:  # a damaged file: keep what was read before the damage
             if "DataLoss" not in type(err).__name__:
                 raise
