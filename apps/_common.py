@@ -481,11 +481,19 @@ def plot_learning_curve(run_dir: Path, path: Path, title: str) -> Path | None:
         f = run_dir / name
         if not f.is_file():
             return []
-        with f.open(newline="") as fh:
-            return list(csv.DictReader(fh))
+        try:
+            with f.open(newline="") as fh:
+                return list(csv.DictReader(fh))
+        except (csv.Error, UnicodeDecodeError) as err:
+            raise ValueError(f"{str(f)!r} is not a readable CSV log: {err}") from err
 
     def col(rows: list[dict[str, str]], key: str) -> np.ndarray:
-        return np.array([float(r[key]) if r.get(key) not in (None, "") else np.nan for r in rows])
+        try:
+            return np.array(
+                [float(r[key]) if r.get(key) not in (None, "") else np.nan for r in rows]
+            )
+        except (TypeError, ValueError) as err:
+            raise ValueError(f"{str(run_dir)!r}: column {key!r} of a CSV log: {err}") from err
 
     ev, pr = read("eval.csv"), read("progress.csv")
     if not ev and not pr:

@@ -231,6 +231,11 @@ def _subgoal_overrides(args: Args, algo: str) -> dict[str, Any]:
     return out
 
 
+_DEFAULTS = Args()
+_RESUME_OPTIONS = ("resume", "total_env_steps", "plot_task", "progress_bar", "torch_threads")
+"""The options a resumed run takes from the command line (the rest come from its app.json)."""
+
+
 def check_args(args: Args) -> None:
     """The options that need no env: checked before anything is built or written."""
     check_int("--torch-threads", args.torch_threads, minimum=1, maximum=1024)
@@ -238,8 +243,19 @@ def check_args(args: Args) -> None:
     check_optional_int("--total-env-steps", args.total_env_steps, minimum=1)
     check_int("--plot-task", args.plot_task, minimum=0)
     check_int("--seed", args.seed, minimum=0, maximum=2**63 - 1)
-    if args.resume is not None:
-        return  # the run's own options come from its app.json
+    if args.resume is not None:  # the run's own options come from its app.json
+        ignored = [
+            "--" + f.name.replace("_", "-")
+            for f in dataclasses.fields(Args)
+            if f.name not in _RESUME_OPTIONS and getattr(args, f.name) != getattr(_DEFAULTS, f.name)
+        ]
+        if ignored:
+            raise ValueError(
+                f"{', '.join(ignored)} cannot be changed with --resume (the run's app.json "
+                "sets them); only --total-env-steps, --plot-task, --progress-bar and "
+                "--torch-threads can"
+            )
+        return
     check_int("--num-envs", args.num_envs, minimum=1, maximum=4096)
     check_int("--batch-size", args.batch_size, minimum=1)
     for width in args.hidden_sizes:

@@ -325,18 +325,22 @@ def test_buffer_extra_member_is_refused_before_it_is_decompressed(tmp_path) -> N
     del big
     tracemalloc.start()
     try:
-        refused(lambda: _load_buffer(path), "unexpected arrays", "extra")
+        refused(lambda: _load_buffer(path), "extra.npy", "compressed")  # no zip bombs
         peak = tracemalloc.get_traced_memory()[1]
     finally:
         tracemalloc.stop()
     assert peak < 5_000_000, f"{peak} bytes allocated before the refusal"
+    _buffer().save(path)
+    small = np.zeros(1000, np.float32)
+    _add_members(path, [_npz_member("extra", small, small.tobytes())], compress=False)
+    refused(lambda: _load_buffer(path), "unexpected arrays", "extra")
 
 
 def test_buffer_header_claiming_a_huge_shape_is_refused(tmp_path) -> None:
     path = tmp_path / "buffer.npz"
     _buffer().save(path)
     fake = np.lib.stride_tricks.as_strided(np.zeros(1, np.float32), (2**40,), (0,))
-    _add_members(path, [_npz_member("extra", fake, b"")])
+    _add_members(path, [_npz_member("extra", fake, b"")], compress=False)
     refused(lambda: _load_buffer(path), "extra", "declares")
     # the same shape claimed for a real member, through the metadata: refused by its range
     import json as _json
@@ -885,3 +889,124 @@ def test_second_ctrl_c_stops_at_once() -> None:
         with pytest.raises(KeyboardInterrupt):
             signal.raise_signal(signal.SIGINT)
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_resume_refuses_a_buffer_of_another_env_with_the_same_shapes(run_folder, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    run = _copy(run_folder, tmp_path)
+    folder = _latest(run)
+    own = _load_buffer(folder / "buffer.npz", compute_reward=print, compute_terminated=print)
+    own.save(folder / "buffer.npz", label="env SafeNav/SweepGoalOther-v0, algo speis")
+    _rehash(folder)
+    refused(lambda: _resume(run, total_env_steps=800), "buffer.npz", "label")
+
+
+def test_resume_refuses_options_it_would_ignore(run_folder) -> None:  # type: ignore[no-untyped-def]
+    for kw, needle in (
+        ({"algo": "sac"}, "--algo"),
+        ({"env": "SafeNav/PointGoal-v0"}, "--env"),
+        ({"seed": 3}, "--seed"),
+        ({"out": "elsewhere"}, "--out"),
+        ({"batch_size": 7, "num_envs": 1}, "--num-envs, --batch-size"),
+    ):
+        refused(lambda kw=kw: _resume(run_folder, **kw), needle, "--resume")
+
+
+@pytest.mark.parametrize(
+    ("change", "needle"),
+    [
+        (
+            lambda run: (run / "eval.csv").write_bytes(
+                b"global_step,x\\n" + b"1," + b"a" * 200_000 + b"\\n"
+            ),
+            "eval.csv",
+        ),
+        (lambda run: (run / "progress.csv").write_bytes(b"\\x00\\xff" * 100), "progress.csv"),
+        (
+            lambda run: next((run / "tensorboard").iterdir()).write_bytes(
+                b"\\x00" * 12 + b"\\xff" * 40
+            ),
+            "event file",
+        ),
+    ],
+)
+def test_hostile_logs_are_refused(run_folder, tmp_path, change, needle: str) -> None:  # type: ignore[no-untyped-def]
+    run = _copy(run_folder, tmp_path)
+    change(run)
+    refused(lambda: _resume(run, total_env_steps=800), needle)
+
+
+@pytest.mark.parametrize(
+    ("change", "needle"),
+    [
+        (
+            lambda d: {
+                **d,
+                "meta": {
+                    **d["meta"],
+                    "config": {**d["meta"]["config"], "hidden_sizes": [2**40, 2**40]},
+                },
+            },
+            "cannot build|hidden",
+        ),
+        (
+            lambda d: {
+                **d,
+                "meta": {
+                    **d["meta"],
+                    "param_groups": {
+                        k: [{**g, "lr": "x"} for g in v]
+                        for k, v in d["meta"]["param_groups"].items()
+                    },
+                },
+            },
+            "lr",
+        ),
+        (
+            lambda d: {
+                **d,
+                "meta": {
+                    **d["meta"],
+                    "param_groups": {
+                        k: [{**g, "evil": 1} for g in v]
+                        for k, v in d["meta"]["param_groups"].items()
+                    },
+                },
+            },
+            "evil",
+        ),
+    ],
+)
+def test_hostile_learner_meta_is_refused(run_folder, tmp_path, change, needle: str) -> None:  # type: ignore[no-untyped-def]
+    run = _copy(run_folder, tmp_path)
+    _edit_json(_latest(run) / "learner.json", change)
+    refused(lambda: _eval(run), needle)
+    refused(lambda: _resume(run, total_env_steps=800), needle)
+
+
+def test_non_finite_weights_are_refused(run_folder, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    import hashlib
+
+    from safetensors.torch import load_file, save_file
+
+    run = _copy(run_folder, tmp_path)
+    folder = _latest(run)
+    tensors = load_file(str(folder / "learner.safetensors"))
+    name = next(k for k, v in tensors.items() if v.is_floating_point() and v.numel() > 1)
+    tensors[name].view(-1)[0] = float("nan")
+    save_file(tensors, str(folder / "learner.safetensors"))
+    _edit_json(
+        folder / "learner.json",
+        lambda d: {
+            **d,
+            "sha256": hashlib.sha256((folder / "learner.safetensors").read_bytes()).hexdigest(),
+        },
+    )
+    refused(lambda: _eval(run), "NaN", name)
+
+
+def test_an_event_file_cut_short_by_a_kill_is_kept(run_folder, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    run = _copy(run_folder, tmp_path)
+    event = next((run / "tensorboard").iterdir())
+    event.write_bytes(event.read_bytes()[:-7])  # the last record (the 601 points) cut short
+    accepted(lambda: _resume(run, total_env_steps=800))
+    assert _scalars(run, "eval/success_rate") == _eval_steps(run)

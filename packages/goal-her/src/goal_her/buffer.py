@@ -820,9 +820,12 @@ class HerReplayBuffer:
             "free_slots": list(self._free_slots),
         }
 
-    def save(self, path: str | Path) -> None:
-        """Save everything (stored and running episodes) to one ``.npz`` file, without pickle."""
-        meta = np.array(json.dumps(self._metadata()))
+    def save(self, path: str | Path, *, label: str | None = None) -> None:
+        """Save everything (stored and running episodes) to one ``.npz`` file, without pickle.
+
+        ``label``: free text kept in the metadata (e.g. the env and algorithm that collected
+        the data), for ``load(..., expect={"label": ...})``."""
+        meta = np.array(json.dumps({**self._metadata(), "label": label}))
         with open(path, "wb") as f:  # a file object keeps numpy from appending ".npz"
             np.savez(f, __metadata__=meta, **self._arrays())  # type: ignore[arg-type]
 
@@ -897,6 +900,9 @@ class HerReplayBuffer:
                     f"{where}: metadata field {name!r} must be a list of slot numbers in "
                     f"[0, {meta['capacity']}), got {value!r:.60}"
                 )
+        label = meta.get("label")
+        if label is not None and not isinstance(label, str):
+            raise ValueError(f"{where}: metadata field 'label' must be text, got {label!r:.40}")
         relabel = meta.get("relabel")
         if not (
             isinstance(relabel, list)
@@ -916,7 +922,7 @@ class HerReplayBuffer:
         compute_reward: ComputeReward | None = None,
         compute_terminated: ComputeTerminated | None = None,
         achieved_goal_fn: Callable[[FloatArray], FloatArray] | None = None,
-        expect: Mapping[str, int] | None = None,
+        expect: Mapping[str, int | str] | None = None,
         max_bytes: int = 16 * 2**30,
     ) -> HerReplayBuffer:
         """Load a buffer written by :meth:`save`. The functions are not stored: pass them again.
@@ -925,13 +931,13 @@ class HerReplayBuffer:
         checked against the file's own metadata (names, dtypes, shapes, declared sizes, at most
         ``max_bytes`` in all), and the metadata against ``expect`` (values of ``capacity``,
         ``obs_dim``, ``action_dim``, ``goal_dim``, ``n_envs``, ``max_episode_steps`` the
-        caller requires). Then the arrays are checked for finiteness and internal consistency.
+        caller requires; ``label``, the text given to :meth:`save`, too). Then the arrays are checked for finiteness and internal consistency.
         Anything else raises ``ValueError`` naming the file, the field and the value."""
         path = Path(path)
         where = repr(str(path))
         if not path.is_file():
             raise ValueError(f"replay buffer file {where} does not exist")
-        headers = inspect_npz(path)
+        headers = inspect_npz(path, stored_only=True)  # save() writes no compression
         meta = cls._read_metadata(path, headers)
         for name, value in (expect or {}).items():
             if meta.get(name) != value:

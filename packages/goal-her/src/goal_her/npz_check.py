@@ -59,11 +59,15 @@ def _read_header(zf: zipfile.ZipFile, info: zipfile.ZipInfo, where: str) -> Memb
     return MemberHeader(name, dtype, tuple(shape), info.file_size, data_size, header_size)
 
 
-def inspect_npz(path: str | Path, *, max_members: int = 64) -> dict[str, MemberHeader]:
+def inspect_npz(
+    path: str | Path, *, max_members: int = 64, stored_only: bool = False
+) -> dict[str, MemberHeader]:
     """The members of an ``.npz`` by array name, from the zip directory and the ``.npy``
     headers only. ``ValueError`` for anything that is not a plain npz: a non-zip file, too many
     members, other names, encrypted or unusually compressed members, a member whose declared
-    size differs from what its header declares."""
+    size differs from what its header declares. ``stored_only`` (files written by
+    ``numpy.savez``): no compression at all, so what the arrays take in memory is what they take
+    on disk (no zip bomb)."""
     where = repr(str(path))
     try:
         with zipfile.ZipFile(path) as zf:
@@ -74,7 +78,12 @@ def inspect_npz(path: str | Path, *, max_members: int = 64) -> dict[str, MemberH
             for info in infos:
                 if not info.filename.endswith(".npy") or "/" in info.filename:
                     raise ValueError(f"{where}: unexpected member {info.filename!r}")
-                if info.flag_bits & 0x1 or info.compress_type not in _COMPRESSIONS:
+                allowed = (zipfile.ZIP_STORED,) if stored_only else _COMPRESSIONS
+                stored_mismatch = (
+                    info.compress_type == zipfile.ZIP_STORED
+                    and info.compress_size != info.file_size
+                )
+                if info.flag_bits & 0x1 or info.compress_type not in allowed or stored_mismatch:
                     raise ValueError(
                         f"{where}: member {info.filename!r} is encrypted or compressed with "
                         f"method {info.compress_type}"

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -77,13 +78,25 @@ def save_checkpoint(
     )
 
 
+def recorded_attachments(stem: str | Path) -> list[str]:
+    """The names of the files whose SHA-256 a checkpoint's JSON records (none if it is not
+    readable: :func:`load_checkpoint` then says why)."""
+    stem = Path(stem)
+    try:
+        doc = safe_json.load(stem.with_name(stem.name + ".json"))
+    except ValueError:
+        return []
+    recorded = doc.get("attachments") if isinstance(doc, dict) else None
+    return sorted(k for k in recorded if isinstance(k, str)) if isinstance(recorded, dict) else []
+
+
 def load_checkpoint(
     stem: str | Path, *, kind: str, attachments: Sequence[str] = ()
 ) -> tuple[dict[str, Tensor], dict[str, Any]]:
     """Read a checkpoint written by :func:`save_checkpoint`; returns (tensors, meta).
 
-    Every file the JSON records a SHA-256 for (next to ``stem``) must match it;
-    ``attachments`` names those that must be recorded."""
+    ``attachments``: files next to ``stem`` whose SHA-256 the JSON must record and that must
+    match it (a learner exported alone has none it needs)."""
     stem = Path(stem)
     json_path = stem.with_name(stem.name + ".json")
     tensor_path = stem.with_name(stem.name + ".safetensors")
@@ -109,7 +122,7 @@ def load_checkpoint(
     missing = sorted(set(attachments) - set(recorded))
     if missing:
         raise ValueError(f"{str(json_path)!r} records no SHA-256 for {missing} (older or foreign?)")
-    for name in recorded:
+    for name in attachments:
         path = stem.parent / name
         if not path.is_file() or _sha256(path) != recorded[name]:
             raise ValueError(
@@ -132,6 +145,9 @@ def load_checkpoint(
         raise ValueError(
             f"{str(tensor_path)!r}: tensor names/shapes differ from those recorded in the JSON"
         )
+    for name, tensor in tensors.items():
+        if tensor.is_floating_point() and not bool(torch.isfinite(tensor).all()):
+            raise ValueError(f"{str(tensor_path)!r}: tensor {name!r} holds NaN or inf")
     meta = doc.get("meta")
     if not isinstance(meta, dict):
         raise ValueError(f"{str(json_path)!r}: 'meta' must be a JSON object")
@@ -217,9 +233,37 @@ def load_optimizer_tensors(
             )
         merged = dict(mine)
         for k, v in theirs.items():
+            if k != "params":
+                _check_group_value(prefix, k, mine.get(k, _MISSING), v)
             merged[k] = tuple(v) if isinstance(mine.get(k), tuple) else v
         new_groups.append(merged)
     optimizer.load_state_dict({"state": state, "param_groups": new_groups})
+
+
+_MISSING = object()
+
+
+def _check_group_value(prefix: str, key: str, mine: Any, theirs: Any) -> None:
+    """A saved optimizer hyperparameter must have the kind of value the optimizer has (a
+    finite number for a number, a bool for a bool, numbers of the same count for a tuple)."""
+    where = f"checkpoint optimizer {prefix.rstrip('.')!r} param group entry {key!r}"
+
+    def number(v: Any) -> bool:
+        return not isinstance(v, bool) and isinstance(v, int | float) and math.isfinite(v)
+
+    if mine is _MISSING:
+        raise ValueError(f"{where} is unknown to the optimizer")
+    if isinstance(mine, bool) or mine is None:
+        ok = type(theirs) is type(mine)
+    elif isinstance(mine, int | float):
+        ok = number(theirs)
+    elif isinstance(mine, tuple | list):
+        ok = isinstance(theirs, list | tuple) and len(theirs) == len(mine)
+        ok = ok and all(number(v) for v in theirs)
+    else:
+        ok = type(theirs) is type(mine)
+    if not ok:
+        raise ValueError(f"{where} must be like {mine!r}, got {str(theirs)[:40]!r}")
 
 
 # ----------------------------------------------------------------- RNG states

@@ -51,10 +51,13 @@ class CsvLog:
         with self.path.open(newline="") as f:
             reader = csv.DictReader(f)
             out = []
-            for i, r in enumerate(reader):
-                if i >= n:
-                    break
-                out.append(r)
+            try:
+                for i, r in enumerate(reader):
+                    if i >= n:
+                        break
+                    out.append(r)
+            except (csv.Error, UnicodeDecodeError) as err:
+                raise ValueError(f"{str(self.path)!r} is not a readable CSV log: {err}") from err
         if len(out) < n:
             raise ValueError(
                 f"{str(self.path)!r} has {len(out)} complete rows, the checkpoint expects {n}"
@@ -100,8 +103,10 @@ def read_scalars(files: list[Path]) -> list[tuple[str, int, float, float]]:
 
     out: list[tuple[str, int, float, float]] = []
     for path in files:
+        events = 0
         try:
             for event in EventFileLoader(str(path)).Load():
+                events += 1
                 for value in event.summary.value:
                     # the loader turns simple_value into a scalar tensor of the scalars plugin
                     if value.HasField("simple_value"):
@@ -111,10 +116,40 @@ def read_scalars(files: list[Path]) -> list[tuple[str, int, float, float]]:
                     else:
                         continue
                     out.append((value.tag, event.step, number, event.wall_time))
-        except Exception as err:  # a damaged file: keep what was read before the damage
-            if "DataLoss" not in type(err).__name__:
-                raise
+        except Exception as err:
+            if "DataLoss" not in type(err).__name__:  # not a record cut short by a kill
+                raise ValueError(
+                    f"{str(path)!r} is not a readable TensorBoard event file: "
+                    f"{type(err).__name__}: {err}"
+                ) from err
+        _check_event_framing(path, events)
     return out
+
+
+_MAX_RECORD = 1 << 24
+"""Largest TFRecord a run's event file holds (one scalar event is about 100 bytes)."""
+
+
+def _check_event_framing(path: Path, events: int) -> None:
+    """The loader stops quietly at any damage; refuse a file it stopped in early. TFRecord
+    frames are ``length (8 bytes), crc (4), data, crc (4)``: only the last may be cut short
+    (a kill while writing), and every whole frame must have been read as an event."""
+    data = path.read_bytes()
+    whole = offset = 0
+    while offset + 12 <= len(data):
+        length = int.from_bytes(data[offset : offset + 8], "little")
+        if length > _MAX_RECORD:
+            raise ValueError(
+                f"{str(path)!r} is not a TensorBoard event file (a record of {length} bytes)"
+            )
+        if offset + 16 + length > len(data):
+            break  # the last record, cut short
+        whole += 1
+        offset += 16 + length
+    if events < whole:
+        raise ValueError(
+            f"{str(path)!r} is damaged: {whole} records, only the first {events} readable"
+        )
 
 
 def compact_tensorboard(old: list[Path], last_step: int, writer: Any) -> None:

@@ -623,6 +623,12 @@ class SAC:
                 )
         try:
             learner = cls(dims, config, seed=meta.get("seed", 0))
+        except (*LOAD_ERRORS, ValueError, RuntimeError, MemoryError) as err:  # e.g. huge nets
+            raise ValueError(
+                f"checkpoint {str(path)!r}: cannot build the learner its config describes "
+                f"({type(err).__name__}: {str(err)[:200]})"
+            ) from err
+        try:
             learner.load_state_dict(tensors, meta)
         except (*LOAD_ERRORS, ValueError) as err:
             raise ValueError(

@@ -912,7 +912,7 @@ class OffPolicyTrainer:
         from safe_sac.checkpoint import save_checkpoint
 
         tensors, meta = self.learner.state_dict()
-        self.buffer.save(tmp / "buffer.npz")
+        self.buffer.save(tmp / "buffer.npz", label=self._buffer_label())
         (tmp / "trainer.json").write_text(json.dumps(self._trainer_state()))
         # the learner's JSON last: it records the SHA-256 of the buffer and the trainer state
         save_checkpoint(
@@ -934,6 +934,10 @@ class OffPolicyTrainer:
             shutil.rmtree(old, ignore_errors=True)
         return final
 
+    def _buffer_label(self) -> str:
+        """What the saved buffer records about where its data came from."""
+        return f"env {self._env_id()}, algo {self.learner.algo}"
+
     def _env_id(self) -> str | None:
         spec = getattr(self.envs, "spec", None)
         env_id = getattr(spec, "id", None)
@@ -953,18 +957,24 @@ class OffPolicyTrainer:
         )
 
     def _restore_latest(self) -> None:
-        from safe_sac.checkpoint import LOAD_ERRORS, load_checkpoint
+        from safe_sac.checkpoint import LOAD_ERRORS, load_checkpoint, recorded_attachments
 
         folder = latest_checkpoint(self.checkpoint_dir)
         state_path = folder / "trainer.json"
         if not state_path.is_file():
             raise ValueError(f"checkpoint {str(folder)!r} has no trainer.json")
-        # integrity first: the learner JSON's SHA-256s of itself, the buffer and trainer.json
-        tensors, meta = load_checkpoint(folder / "learner", kind=f"learner/{self.learner.algo}")
+        # integrity first: the SHA-256s the learner JSON records of the weights, the buffer
+        # and trainer.json (a version-2 state must have them all)
+        stem = folder / "learner"
+        recorded = recorded_attachments(stem)
+        tensors, meta = load_checkpoint(
+            stem, kind=f"learner/{self.learner.algo}", attachments=recorded
+        )
         state = _check_trainer_state(safe_json.load(state_path), repr(str(state_path)))
-        if state["version"] >= 2:  # written with the hashes: they must be there
-            load_checkpoint(
-                folder / "learner", kind=f"learner/{self.learner.algo}", attachments=_ATTACHMENTS
+        missing = sorted(set(_ATTACHMENTS) - set(recorded))
+        if state["version"] >= 2 and missing:
+            raise ValueError(
+                f"{str(stem) + '.json'!r} records no SHA-256 for {missing} (tampered with?)"
             )
         where = repr(str(folder))
         if state["env_steps"] != int(folder.name.removeprefix("step_")):
@@ -987,7 +997,7 @@ class OffPolicyTrainer:
                 f"({type(err).__name__}: {err})"
             ) from err
         # the buffer must be this run's: the same shapes, capacity and episode length
-        expect = {
+        expect: dict[str, int | str] = {
             "capacity": self.config.buffer_capacity,
             "obs_dim": self.dims.obs_dim,
             "action_dim": self.dims.action_dim,
@@ -995,6 +1005,8 @@ class OffPolicyTrainer:
             "n_envs": 1,
             "max_episode_steps": self.max_episode_steps,
         }
+        if state["version"] >= 2:  # buffers of version-2 checkpoints carry their origin
+            expect["label"] = self._buffer_label()
         self.buffer = HerReplayBuffer.load(
             folder / "buffer.npz",
             compute_reward=self._compute_reward,
