@@ -25,7 +25,7 @@ from safe_sac import SAC, GoalFrameSpec, SACConfig, SACLag, SACLagConfig, safe_j
 from safe_sac.checkpoint import LOAD_ERRORS, load_checkpoint
 from safe_sac.evaluation import ActionScaler, EvalResult, ObsLayout, evaluate
 from safe_sac.learner import EnvDims
-from safe_sac.trainer import TrainingInterrupted, latest_checkpoint
+from safe_sac.trainer import TrainerConfig, TrainingInterrupted, latest_checkpoint
 from safenav_envs.registration import registered_ids
 from speis import SPEIS, SPEISConfig, family_of_env, get_preset
 
@@ -166,7 +166,7 @@ def goal_frame_spec(env_id: str) -> GoalFrameSpec:
 def learner_from_json(data: dict[str, Any]) -> tuple[type[SAC], SACConfig]:
     """Inverse of the ``learner`` entry of ``app.json``."""
     tag = data.get("algo")
-    if tag not in LEARNERS:
+    if not isinstance(tag, str) or tag not in LEARNERS:
         raise ValueError(f"app.json names learner {tag!r}; known: {sorted(LEARNERS)}")
     cls = LEARNERS[tag]
     try:
@@ -263,7 +263,7 @@ def read_app_meta(run_dir: Path) -> dict[str, Any]:
         safe_json.field(doc, "num_envs", where), f"{where} field 'num_envs'", lo=1, hi=4096
     )
     learner = safe_json.obj(safe_json.field(doc, "learner", where), f"{where} field 'learner'")
-    if learner.get("algo") not in LEARNERS:
+    if not isinstance(learner.get("algo"), str) or learner["algo"] not in LEARNERS:
         raise ValueError(
             f"{where}: field 'learner.algo' is {safe_json.short(learner.get('algo'))}; "
             f"known: {sorted(LEARNERS)}"
@@ -273,9 +273,17 @@ def read_app_meta(run_dir: Path) -> dict[str, Any]:
         learner_from_json(learner)
     except ValueError as err:
         raise ValueError(f"{where}: {err}") from err
-    safe_json.obj(
+    overrides = safe_json.obj(
         safe_json.field(doc, "trainer_overrides", where), f"{where} field 'trainer_overrides'"
     )
+    try:
+        TrainerConfig.from_json(overrides)
+    except (TypeError, ValueError, OverflowError) as err:
+        raise ValueError(f"{where}: field 'trainer_overrides': {err}") from err
+    for key, kinds in (("preset", (str,)), ("command", (str,)), ("demonstrations", (dict,))):
+        value = doc.get(key)
+        if value is not None and not isinstance(value, kinds):
+            raise ValueError(f"{where}: field {key!r} is {safe_json.short(value)}")
     return doc
 
 

@@ -177,25 +177,24 @@ def _corridors() -> dict:
 
 
 def _mutate(doc: object, path: list, value: object) -> object:
-    """``doc`` with the item at ``path`` (keys / indices, wrapped) replaced by ``value``."""
+    """``doc`` with one item replaced by ``value``: ``path`` picks keys / indices (wrapped)
+    down to the deepest container it reaches."""
     import copy
 
     doc = copy.deepcopy(doc)
     node = doc
     for k, key in enumerate(path):
-        last = k == len(path) - 1
         if isinstance(node, dict) and node:
-            name = sorted(node)[key % len(node)]
-            if last:
-                node[name] = value
-            node = node[name]
+            name: object = sorted(node)[key % len(node)]
         elif isinstance(node, list) and node:
-            i = key % len(node)
-            if last:
-                node[i] = value
-            node = node[i]
+            name = key % len(node)
         else:
             break
+        child = node[name]  # type: ignore[index]
+        if k == len(path) - 1 or not (isinstance(child, dict | list) and child):
+            node[name] = value  # type: ignore[index]
+            break
+        node = child
     return doc
 
 
@@ -946,7 +945,7 @@ def test_hostile_logs_are_refused(run_folder, tmp_path, change, needle: str) -> 
                     "config": {**d["meta"]["config"], "hidden_sizes": [2**40, 2**40]},
                 },
             },
-            "cannot build|hidden",
+            "cannot build|hidden|config differs",
         ),
         (
             lambda d: {
@@ -1010,3 +1009,42 @@ def test_an_event_file_cut_short_by_a_kill_is_kept(run_folder, tmp_path) -> None
     event.write_bytes(event.read_bytes()[:-7])  # the last record (the 601 points) cut short
     accepted(lambda: _resume(run, total_env_steps=800))
     assert _scalars(run, "eval/success_rate") == _eval_steps(run)
+
+
+@FUZZ
+@given(
+    which=st.sampled_from(["trainer.json", "app.json", "latest.json", "learner.json"]),
+    path=st.lists(st.integers(0, 50), min_size=1, max_size=3),
+    value=_json_values(),
+)
+def test_fuzz_run_folder_files(
+    run_folder, tmp_path_factory, which: str, path: list, value: object
+) -> None:  # type: ignore[no-untyped-def]
+    """Each run-folder loader on its file with one value replaced: accepted, or a ValueError
+    that names the file."""
+    from safe_sac.trainer import _check_trainer_state, latest_checkpoint
+
+    common = _app("_common")
+    folder = _latest(run_folder)
+    files = {
+        "trainer.json": folder / "trainer.json",
+        "app.json": run_folder / "app.json",
+        "latest.json": run_folder / "checkpoints" / "latest.json",
+        "learner.json": folder / "learner.json",
+    }
+    doc = _mutate(json.loads(files[which].read_text()), path, value)
+    if which == "trainer.json":
+        refused_or_accepted(lambda: _check_trainer_state(doc, "'trainer.json'"), "trainer.json")
+        return
+    import shutil
+
+    dst = tmp_path_factory.mktemp("fz") / run_folder.name
+    shutil.copytree(run_folder, dst)
+    target = dst / files[which].relative_to(run_folder)
+    target.write_text(json.dumps(doc))
+    loaders = {
+        "app.json": lambda: common.read_app_meta(dst),
+        "latest.json": lambda: latest_checkpoint(dst / "checkpoints"),
+        "learner.json": lambda: common.load_learner(_latest(dst) / "learner"),
+    }
+    refused_or_accepted(loaders[which], which)

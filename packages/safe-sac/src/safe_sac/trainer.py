@@ -989,6 +989,12 @@ class OffPolicyTrainer:
                     f"checkpoint {where} is from {key} {theirs!r}, this run has {ours!r} "
                     "(a checkpoint of another run?)"
                 )
+        own_config = getattr(getattr(self.learner, "config", None), "to_json", None)
+        if callable(own_config) and meta.get("config") != json.loads(json.dumps(own_config())):
+            raise ValueError(
+                f"{str(stem) + '.json'!r}: the learner config differs from this run's "
+                "(a checkpoint of another run?)"
+            )
         try:
             self.learner.load_state_dict(tensors, meta)
         except (*LOAD_ERRORS, ValueError) as err:
