@@ -25,7 +25,8 @@ from safe_sac import SAC, GoalFrameSpec, SACConfig, SACLag, SACLagConfig, safe_j
 from safe_sac.checkpoint import LOAD_ERRORS, load_checkpoint
 from safe_sac.evaluation import ActionScaler, EvalResult, ObsLayout, evaluate
 from safe_sac.learner import EnvDims
-from safe_sac.trainer import TrainerConfig, TrainingInterrupted, latest_checkpoint
+from safe_sac.runfolder import latest_checkpoint
+from safe_sac.trainer import TrainerConfig, TrainingInterrupted
 from safenav_envs.registration import registered_ids
 from speis import SPEIS, SPEISConfig, family_of_env, get_preset
 

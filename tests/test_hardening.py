@@ -592,6 +592,13 @@ def test_latest_json_outside_the_run_folder_is_refused(run_folder, tmp_path) -> 
         (lambda d: {**d, "action_rng": []}, "action_rng"),
         (lambda d: {**d, "action_rng": {"state": {"state": "x"}}}, "action_rng"),
         (lambda d: {**d, "warm_action": [[1.0]]}, "warm_action"),
+        (
+            lambda d: {
+                **d,
+                "sample_rng": {**d["sample_rng"], "state": {"state": 10**400, "inc": 1}},
+            },
+            "sample_rng",
+        ),
         (lambda d: {**d, "env_id": "SafeNav/PointGoal-v0"}, "env_id"),
         (lambda d: {**d, "algo": "sac"}, "algo"),
         (lambda d: [], "trainer.json"),
@@ -1022,7 +1029,7 @@ def test_fuzz_run_folder_files(
 ) -> None:  # type: ignore[no-untyped-def]
     """Each run-folder loader on its file with one value replaced: accepted, or a ValueError
     that names the file."""
-    from safe_sac.trainer import _check_trainer_state, latest_checkpoint
+    from safe_sac.runfolder import check_trainer_state, latest_checkpoint
 
     common = _app("_common")
     folder = _latest(run_folder)
@@ -1034,7 +1041,7 @@ def test_fuzz_run_folder_files(
     }
     doc = _mutate(json.loads(files[which].read_text()), path, value)
     if which == "trainer.json":
-        refused_or_accepted(lambda: _check_trainer_state(doc, "'trainer.json'"), "trainer.json")
+        refused_or_accepted(lambda: check_trainer_state(doc, "'trainer.json'"), "trainer.json")
         return
     import shutil
 

@@ -143,7 +143,8 @@ def load_checkpoint(
     actual = {k: list(v.shape) for k, v in tensors.items()}
     if shapes != actual:
         raise ValueError(
-            f"{str(tensor_path)!r}: tensor names/shapes differ from those recorded in the JSON"
+            f"{str(tensor_path)!r}: tensor names/shapes differ from the field 'shapes' of "
+            f"{json_path.name}"
         )
     for name, tensor in tensors.items():
         if tensor.is_floating_point() and not bool(torch.isfinite(tensor).all()):
@@ -294,7 +295,7 @@ def numpy_rng_state(rng: Any) -> dict[str, Any]:
 def set_numpy_rng_state(rng: Any, state: Mapping[str, Any], name: str) -> None:
     try:
         rng.bit_generator.state = dict(state)
-    except (TypeError, ValueError, KeyError) as err:
+    except (TypeError, ValueError, KeyError, OverflowError, AttributeError) as err:
         raise ValueError(
             f"checkpoint RNG state {name!r} does not fit {type(rng.bit_generator).__name__}: {err}"
         ) from err

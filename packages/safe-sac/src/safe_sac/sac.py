@@ -611,27 +611,28 @@ class SAC:
     def load(cls, path: str | Path) -> typing.Self:
         """Rebuild a learner from :meth:`save` output (config and dims come from the JSON)."""
         tensors, meta = load_checkpoint(path, kind=f"learner/{cls.algo}")
+        where = repr(str(Path(path).with_name(Path(path).name + ".json")))
         try:
             dims = EnvDims(**meta["dims"])
             config = cls.config_class.from_json(meta["config"])
         except LOAD_ERRORS as err:
-            raise ValueError(f"checkpoint {str(path)!r} has malformed dims/config: {err}") from err
+            raise ValueError(f"checkpoint {where} has malformed dims/config: {err}") from err
         for name, value in (*dataclasses.asdict(dims).items(), ("seed", meta.get("seed", 0))):
             if type(value) is not int or not 0 <= value < 2**63:
                 raise ValueError(
-                    f"checkpoint {str(path)!r}: {name} must be an integer >= 0, got {value!r:.40}"
+                    f"checkpoint {where}: {name} must be an integer >= 0, got {value!r:.40}"
                 )
         try:
             learner = cls(dims, config, seed=meta.get("seed", 0))
         except (*LOAD_ERRORS, ValueError, RuntimeError, MemoryError) as err:  # e.g. huge nets
             raise ValueError(
-                f"checkpoint {str(path)!r}: cannot build the learner its config describes "
+                f"checkpoint {where}: cannot build the learner its config describes "
                 f"({type(err).__name__}: {str(err)[:200]})"
             ) from err
         try:
             learner.load_state_dict(tensors, meta)
         except (*LOAD_ERRORS, ValueError) as err:
             raise ValueError(
-                f"checkpoint {str(path)!r}: malformed learner state ({type(err).__name__}: {err})"
+                f"checkpoint {where}: malformed learner state ({type(err).__name__}: {err})"
             ) from err
         return learner

@@ -19,6 +19,16 @@ state, every checkpoint step ends the running training episodes (stored as trunc
 still bootstrap) and resets all envs with a seed derived from (seed, checkpoint index); the
 uninterrupted run does exactly the same. With the default interval (50k steps) this cuts a
 negligible number of episodes.
+
+A run folder is untrusted input on resume: ``latest.json`` may only name one of the run's own
+``step_<10 digits>`` folders (:func:`~safe_sac.runfolder.latest_checkpoint`), the learner JSON's SHA-256s cover the
+weights, ``buffer.npz`` and ``trainer.json``, every field of ``trainer.json`` is checked
+(:func:`~safe_sac.runfolder.check_trainer_state`), and a buffer or checkpoint of another run (capacity, dims,
+episode length, env, algorithm, learner config) is refused with a message saying which.
+
+Ctrl-C: the first one ends :meth:`OffPolicyTrainer.train` after the current step and its
+updates with a checkpoint at that step and :class:`TrainingInterrupted`; a second one stops at
+once (``KeyboardInterrupt``; the last checkpoint stays valid).
 """
 
 from __future__ import annotations
@@ -27,7 +37,6 @@ import dataclasses
 import json
 import math
 import os
-import re
 import shutil
 import signal
 import threading
@@ -49,19 +58,18 @@ from safe_sac.checkpoint import numpy_rng_state, set_numpy_rng_state
 from safe_sac.evaluation import ActionScaler, EvalResult, ObsLayout, evaluate
 from safe_sac.learner import EnvDims, Learner, TrainBatch
 from safe_sac.noise import EpisodeNoise
+from safe_sac.runfolder import (
+    STATE_FORMAT,
+    STATE_VERSION,
+    check_trainer_state,
+    latest_checkpoint,
+)
 from safe_sac.runlog import RunLogger
 
 MakeLearner = Callable[[EnvDims, int], Learner]
 """Builds a fresh learner for the env's dims with the given seed."""
 
-_STATE_FORMAT = "safe-sac-trainer-state"
-_STATE_VERSION = 2
-"""2: the learner's JSON records the SHA-256 of ``buffer.npz`` and ``trainer.json``, and the
-state names its env and algorithm (1: neither; still read)."""
 _ATTACHMENTS = ("buffer.npz", "trainer.json")
-_CHECKPOINT_NAME = re.compile(r"step_[0-9]{10}")
-_MAX_COUNT = 10**15
-"""Largest env step / update / episode count a trainer state may hold."""
 
 
 class TrainingInterrupted(KeyboardInterrupt):
@@ -101,38 +109,6 @@ class _StopOnInterrupt:
         if self._previous is not None:
             signal.signal(signal.SIGINT, self._previous)
             self._previous = None
-
-
-def latest_checkpoint(checkpoint_dir: str | Path) -> Path:
-    """The checkpoint folder ``checkpoints/latest.json`` points at, confined to
-    ``checkpoint_dir``: the pointer must name a ``step_<10 digits>`` folder there (no path, no
-    link out of it), whose step matches the pointer's ``env_steps``."""
-    checkpoint_dir = Path(checkpoint_dir)
-    latest = checkpoint_dir / "latest.json"
-    where = repr(str(latest))
-    if not latest.is_file():
-        raise ValueError(f"{str(checkpoint_dir.parent)!r} has no checkpoint (no {where})")
-    pointer = safe_json.load(latest)
-    name = safe_json.field(pointer, "checkpoint", where)
-    if not isinstance(name, str) or not _CHECKPOINT_NAME.fullmatch(name):
-        raise ValueError(
-            f"{where}: field 'checkpoint' must name a step_<10 digits> folder of the run, got "
-            f"{safe_json.short(name)}"
-        )
-    steps = safe_json.integer(
-        safe_json.field(pointer, "env_steps", where),
-        f"{where} field 'env_steps'",
-        lo=0,
-        hi=_MAX_COUNT,
-    )
-    if steps != int(name.removeprefix("step_")):
-        raise ValueError(f"{where}: env_steps {steps} does not match checkpoint {name!r}")
-    folder = checkpoint_dir / name
-    if not folder.is_dir():
-        raise ValueError(f"latest checkpoint {str(folder)!r} is missing")
-    if folder.resolve().parent != checkpoint_dir.resolve():
-        raise ValueError(f"{where}: checkpoint {name!r} leads outside {str(checkpoint_dir)!r}")
-    return folder
 
 
 def claim_run_dir(parent: str | Path, name: str) -> Path:
@@ -292,82 +268,6 @@ class TrainResult:
 def derived_seed(seed: int, index: int) -> int:
     """A 31-bit seed for reset number ``index`` of a run (distinct streams per index)."""
     return int(np.random.SeedSequence([int(seed), int(index)]).generate_state(1)[0] & 0x7FFFFFFF)
-
-
-def _floats(value: Any, where: str) -> list[float]:
-    if not isinstance(value, list):
-        raise ValueError(f"{where} must be a list of numbers, got {safe_json.short(value)}")
-    return [safe_json.number(v, where, allow_nan=True) for v in value]
-
-
-def _check_trainer_state(state: Any, where: str) -> dict[str, Any]:
-    """A trainer state read from ``trainer.json``, every field checked by type and range."""
-    if safe_json.field(state, "format", where) != _STATE_FORMAT:
-        raise ValueError(f"{where} is not a safe-sac trainer state")
-    version = safe_json.field(state, "version", where)
-    if version not in (1, _STATE_VERSION) or isinstance(version, bool):
-        raise ValueError(f"{where}: unsupported trainer state version {safe_json.short(version)}")
-    out: dict[str, Any] = {"version": version}
-    for key in ("env_steps", "updates", "episodes", "reset_index"):
-        value = safe_json.field(state, key, where)
-        out[key] = safe_json.integer(value, f"{where} field {key!r}", lo=0, hi=_MAX_COUNT)
-    for key in ("demo_episodes", "demo_transitions", "warm_step"):  # absent in older states
-        value = state.get(key, 0)
-        out[key] = safe_json.integer(value, f"{where} field {key!r}", lo=0, hi=_MAX_COUNT)
-    out["elapsed"] = safe_json.number(
-        safe_json.field(state, "elapsed", where), f"{where} field 'elapsed'", lo=0.0
-    )
-    origin = safe_json.field(state, "update_origin", where)
-    out["update_origin"] = (
-        None
-        if origin is None
-        else safe_json.integer(origin, f"{where} field 'update_origin'", lo=0, hi=_MAX_COUNT)
-    )
-    waited = safe_json.field(state, "waited_for_data", where)
-    if not isinstance(waited, bool):
-        raise ValueError(f"{where} field 'waited_for_data' must be true or false, got {waited!r}")
-    out["waited_for_data"] = waited
-    for key in ("action_rng", "sample_rng"):
-        out[key] = safe_json.obj(safe_json.field(state, key, where), f"{where} field {key!r}")
-    warm = state.get("warm_action")
-    if warm is not None:
-        if not isinstance(warm, list) or not all(isinstance(r, list) for r in warm):
-            raise ValueError(f"{where} field 'warm_action' must be a list of actions")
-        warm = [_floats(r, f"{where} field 'warm_action'") for r in warm]
-    out["warm_action"] = warm
-    window = safe_json.obj(safe_json.field(state, "window", where), f"{where} field 'window'")
-    out["window"] = {str(k): _floats(v, f"{where} field 'window.{k}'") for k, v in window.items()}
-    episodes = safe_json.field(state, "window_episodes", where)
-    if not isinstance(episodes, list):
-        raise ValueError(f"{where} field 'window_episodes' must be a list")
-    out["window_episodes"] = [_floats(e, f"{where} field 'window_episodes'") for e in episodes]
-    if any(len(e) != 5 for e in out["window_episodes"]):
-        raise ValueError(f"{where} field 'window_episodes' must hold 5 numbers per episode")
-    out["epoch_costs"] = _floats(
-        safe_json.field(state, "epoch_costs", where), f"{where} field 'epoch_costs'"
-    )
-    last = safe_json.obj(safe_json.field(state, "last_eval", where), f"{where} field 'last_eval'")
-    out["last_eval"] = {
-        str(k): safe_json.number(v, f"{where} field 'last_eval.{k}'", allow_nan=True)
-        for k, v in last.items()
-    }
-    logs = safe_json.obj(safe_json.field(state, "logs", where), f"{where} field 'logs'")
-    for which in ("progress", "eval"):
-        log = safe_json.obj(safe_json.field(logs, which, where), f"{where} field 'logs.{which}'")
-        rows = safe_json.field(log, "rows", f"{where} field 'logs.{which}'")
-        safe_json.integer(rows, f"{where} field 'logs.{which}.rows'", lo=0, hi=_MAX_COUNT)
-        names = safe_json.field(log, "fieldnames", f"{where} field 'logs.{which}'")
-        if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
-            raise ValueError(f"{where} field 'logs.{which}.fieldnames' must be a list of names")
-    out["logs"] = logs
-    for key in ("env_id", "algo"):
-        value = state.get(key)
-        if value is not None and not isinstance(value, str):
-            raise ValueError(
-                f"{where} field {key!r} must be a string, got {safe_json.short(value)}"
-            )
-        out[key] = value
-    return out
 
 
 def _vec_field(
@@ -876,8 +776,8 @@ class OffPolicyTrainer:
     def _trainer_state(self) -> dict[str, Any]:
         assert self._logger is not None
         return {
-            "format": _STATE_FORMAT,
-            "version": _STATE_VERSION,
+            "format": STATE_FORMAT,
+            "version": STATE_VERSION,
             "env_id": self._env_id(),
             "algo": self.learner.algo,
             "env_steps": self.env_steps,
@@ -970,7 +870,7 @@ class OffPolicyTrainer:
         tensors, meta = load_checkpoint(
             stem, kind=f"learner/{self.learner.algo}", attachments=recorded
         )
-        state = _check_trainer_state(safe_json.load(state_path), repr(str(state_path)))
+        state = check_trainer_state(safe_json.load(state_path), repr(str(state_path)))
         missing = sorted(set(_ATTACHMENTS) - set(recorded))
         if state["version"] >= 2 and missing:
             raise ValueError(
