@@ -193,6 +193,8 @@ class RunLogger:
         target.write({"global_step": step, **row})
         if self._tb is not None:
             for key, value in row.items():
+                if which != "progress" and key == "updates":
+                    continue  # a progress row logs it (twice would be two points at one step)
                 if isinstance(value, int | float) and not (
                     isinstance(value, float) and math.isnan(value)
                 ):
