@@ -11,6 +11,7 @@ mean cost and the median per-action inference time, and trajectory PNGs of the f
 
 from __future__ import annotations
 
+import json
 import sys
 from dataclasses import dataclass
 from datetime import UTC, datetime
@@ -80,7 +81,16 @@ def run(args: Args, print_fn: Any = print) -> EvalOutcome:
     torch.set_num_threads(1)
     run_dir, stem = resolve_checkpoint(args.path)
     learner = load_learner(stem)
-    run_env = read_app_meta(run_dir)["env"] if run_dir is not None else None
+    run_env = None
+    if run_dir is not None:
+        meta = read_app_meta(run_dir)
+        run_env = meta["env"]
+        own = json.loads(json.dumps(learner.config.to_json()))
+        if meta["learner"]["config"] != own or meta["learner"]["algo"] != learner.algo:
+            raise ValueError(
+                f"{str(run_dir / 'app.json')!r}: field 'learner' differs from the checkpoint "
+                f"{str(stem)!r} (a checkpoint of another run?)"
+            )
     if args.env is not None:
         check_env(args.env)
         if run_env is not None and args.env != run_env:

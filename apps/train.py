@@ -257,9 +257,16 @@ def check_args(args: Args) -> None:
             )
         return
     check_int("--num-envs", args.num_envs, minimum=1, maximum=4096)
-    check_int("--batch-size", args.batch_size, minimum=1)
+    capacity = TrainerConfig().buffer_capacity  # a batch larger would never be sampled
+    check_int("--batch-size", args.batch_size, minimum=1, maximum=capacity)
     for width in args.hidden_sizes:
-        check_int("--hidden-sizes", width, minimum=1)
+        check_int("--hidden-sizes", width, minimum=1, maximum=65_536)
+    check_int("--subgoal-components", args.subgoal_components, minimum=1, maximum=1024)
+    check_optional_int("--prior-samples", args.prior_samples, minimum=1)
+    if args.prior_samples is not None:
+        check_int("--prior-samples", args.prior_samples, minimum=1, maximum=10_000)
+    check_int("--demo-episodes", args.demo_episodes, minimum=0, maximum=1_000_000)
+    check_number("--demo-speed", args.demo_speed, minimum=0.0, strict=True)
     check_int("--learning-starts", args.learning_starts, minimum=0)
     check_int("--warmup-action-hold", args.warmup_action_hold, minimum=1)
     check_int("--eval-interval", args.eval_interval, minimum=0)
@@ -324,9 +331,15 @@ def run(args: Args, print_fn: Any = print) -> TrainOutcome:
         return cls(dims, config, seed=seed)
 
     if args.resume is not None:
-        trainer = OffPolicyTrainer.resume(
-            run_dir, envs, make_learner, eval_env=eval_env, total_env_steps=args.total_env_steps
-        )
+        try:
+            trainer = OffPolicyTrainer.resume(
+                run_dir, envs, make_learner, eval_env=eval_env, total_env_steps=args.total_env_steps
+            )
+        except (RuntimeError, MemoryError) as err:  # networks too large for this machine
+            raise ValueError(
+                f"{str(run_dir / 'app.json')!r}: cannot build the learner it describes: "
+                f"{str(err)[:200]}"
+            ) from err
         trainer.config = dataclasses.replace(trainer.config, progress_bar=args.progress_bar)
     else:
         demo_episodes, demo_failed = (
@@ -352,6 +365,9 @@ def run(args: Args, print_fn: Any = print) -> TrainOutcome:
         try:
             tcfg = dataclasses.replace(tcfg, run_name=run_dir.name)
             trainer = OffPolicyTrainer(envs, make_learner, tcfg, eval_env=eval_env)
+        except (RuntimeError, MemoryError) as err:  # e.g. networks too large to allocate
+            run_dir.rmdir()
+            raise ValueError(f"cannot build the learner: {str(err)[:200]}") from err
         except BaseException:
             run_dir.rmdir()  # still empty: nothing of this run is left behind
             raise

@@ -628,6 +628,17 @@ def test_hostile_trainer_json_is_refused(run_folder, tmp_path, change, needle: s
         ("app.json", lambda d: {**d, "learner": {"algo": "speis", "config": {"x": 1}}}, "learner"),
         ("app.json", lambda d: {**d, "algo": "ppo"}, "algo"),
         (
+            "app.json",
+            lambda d: {
+                **d,
+                "learner": {
+                    **d["learner"],
+                    "config": {**d["learner"]["config"], "hidden_sizes": [2**40]},
+                },
+            },
+            "cannot build|hidden|differs",
+        ),
+        (
             "config.json",
             lambda d: {**d, "trainer": {**d["trainer"], "total_env_steps": [1]}},
             "config.json",
@@ -714,6 +725,11 @@ _TINY_FLAGS = [
         (["--hidden-sizes", "0"], "--hidden-sizes"),
         (["--alpha", "nan"], "alpha"),
         (["--n-step", "0"], "n_step"),
+        (["--batch-size", "600000"], "--batch-size"),
+        (["--hidden-sizes", "100000"], "--hidden-sizes"),
+        (["--prior-samples", "100000"], "--prior-samples"),
+        (["--subgoal-components", "5000"], "--subgoal-components"),
+        (["--demo-speed", "nan"], "--demo-speed"),
     ],
 )
 def test_bad_train_options_fail_before_any_folder_or_training(
