@@ -265,8 +265,9 @@ def check_args(args: Args) -> None:
     check_optional_int("--prior-samples", args.prior_samples, minimum=1)
     if args.prior_samples is not None:
         check_int("--prior-samples", args.prior_samples, minimum=1, maximum=10_000)
-    check_int("--demo-episodes", args.demo_episodes, minimum=0, maximum=1_000_000)
-    check_number("--demo-speed", args.demo_speed, minimum=0.0, strict=True)
+    check_int("--demo-episodes", args.demo_episodes, minimum=0)
+    if not (math.isfinite(args.demo_speed) and args.demo_speed > 0.0):
+        raise ValueError(f"--demo-speed must be a finite number > 0 m/s, got {args.demo_speed!r}")
     check_int("--learning-starts", args.learning_starts, minimum=0)
     check_int("--warmup-action-hold", args.warmup_action_hold, minimum=1)
     check_int("--eval-interval", args.eval_interval, minimum=0)
