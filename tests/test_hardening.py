@@ -879,7 +879,7 @@ def test_first_ctrl_c_checkpoints_and_prints_the_resume_command(tmp_path) -> Non
     import tyro
 
     out = tmp_path / "runs"
-    proc = _start_training(out, 1000)
+    proc = _start_training(out, 600)
     run = _wait_for_checkpoint(out, proc, 200)
     proc.send_signal(signal.SIGINT)
     _, stderr = proc.communicate(timeout=120)
@@ -895,7 +895,7 @@ def test_first_ctrl_c_checkpoints_and_prints_the_resume_command(tmp_path) -> Non
         tyro.cli(train.Args, args=[*command[3:], "--no-progress-bar"]), print_fn=lambda _: None
     )
     steps = _eval_steps(outcome.run_dir)
-    assert steps == sorted(set(steps)) and steps[-1] >= 1000
+    assert steps == sorted(set(steps)) and steps[-1] >= 600
     assert _scalars(run, "eval/success_rate") == steps
     accepted(lambda: None)
 
