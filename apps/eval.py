@@ -11,6 +11,7 @@ mean cost and the median per-action inference time, and trajectory PNGs of the f
 
 from __future__ import annotations
 
+import json
 import sys
 from dataclasses import dataclass
 from datetime import UTC, datetime
@@ -35,6 +36,7 @@ from _common import (
     rollout,
     subgoals_along,
 )
+from _options import check_int, check_optional_int, check_out_folder
 
 
 @dataclass(frozen=True)
@@ -71,10 +73,24 @@ class EvalOutcome:
 def run(args: Args, print_fn: Any = print) -> EvalOutcome:
     """Evaluate and write the outputs; ``ValueError`` for a missing/foreign checkpoint or an
     env that does not match it."""
+    check_optional_int("--max-tasks", args.max_tasks, minimum=1)
+    check_int("--plots", args.plots, minimum=0)
+    check_int("--subgoals", args.subgoals, minimum=0)
+    if args.out is not None:
+        check_out_folder("--out", args.out)
     torch.set_num_threads(1)
     run_dir, stem = resolve_checkpoint(args.path)
     learner = load_learner(stem)
-    run_env = read_app_meta(run_dir)["env"] if run_dir is not None else None
+    run_env = None
+    if run_dir is not None:
+        meta = read_app_meta(run_dir)
+        run_env = meta["env"]
+        own = json.loads(json.dumps(learner.config.to_json()))
+        if meta["learner"]["config"] != own or meta["learner"]["algo"] != learner.algo:
+            raise ValueError(
+                f"{str(run_dir / 'app.json')!r}: field 'learner' differs from the checkpoint "
+                f"{str(stem)!r} (a checkpoint of another run?)"
+            )
     if args.env is not None:
         check_env(args.env)
         if run_env is not None and args.env != run_env:

@@ -43,6 +43,12 @@ from _common import (
     subgoals_along,
     write_app_meta,
 )
+from _options import (
+    check_int,
+    check_number,
+    check_optional_int,
+    check_out_folder,
+)
 
 from safe_sac.trainer import OffPolicyTrainer, TrainerConfig, claim_run_dir
 
@@ -225,9 +231,59 @@ def _subgoal_overrides(args: Args, algo: str) -> dict[str, Any]:
     return out
 
 
+_DEFAULTS = Args()
+_RESUME_OPTIONS = ("resume", "total_env_steps", "plot_task", "progress_bar", "torch_threads")
+"""The options a resumed run takes from the command line (the rest come from its app.json)."""
+
+
+def check_args(args: Args) -> None:
+    """The options that need no env: checked before anything is built or written."""
+    check_int("--torch-threads", args.torch_threads, minimum=1, maximum=1024)
+    check_out_folder("--out", args.out)
+    check_optional_int("--total-env-steps", args.total_env_steps, minimum=1)
+    check_int("--plot-task", args.plot_task, minimum=0)
+    check_int("--seed", args.seed, minimum=0, maximum=2**63 - 1)
+    if args.resume is not None:  # the run's own options come from its app.json
+        ignored = [
+            "--" + f.name.replace("_", "-")
+            for f in dataclasses.fields(Args)
+            if f.name not in _RESUME_OPTIONS and getattr(args, f.name) != getattr(_DEFAULTS, f.name)
+        ]
+        if ignored:
+            raise ValueError(
+                f"{', '.join(ignored)} cannot be changed with --resume (the run's app.json "
+                "sets them); only --total-env-steps, --plot-task, --progress-bar and "
+                "--torch-threads can"
+            )
+        return
+    check_int("--num-envs", args.num_envs, minimum=1, maximum=4096)
+    capacity = TrainerConfig().buffer_capacity  # a batch larger would never be sampled
+    check_int("--batch-size", args.batch_size, minimum=1, maximum=capacity)
+    for width in args.hidden_sizes:
+        check_int("--hidden-sizes", width, minimum=1, maximum=65_536)
+    check_int("--subgoal-components", args.subgoal_components, minimum=1, maximum=1024)
+    check_optional_int("--prior-samples", args.prior_samples, minimum=1)
+    if args.prior_samples is not None:
+        check_int("--prior-samples", args.prior_samples, minimum=1, maximum=10_000)
+    check_int("--demo-episodes", args.demo_episodes, minimum=0)
+    if not (math.isfinite(args.demo_speed) and args.demo_speed > 0.0):
+        raise ValueError(f"--demo-speed must be a finite number > 0 m/s, got {args.demo_speed!r}")
+    check_int("--learning-starts", args.learning_starts, minimum=0)
+    check_int("--warmup-action-hold", args.warmup_action_hold, minimum=1)
+    check_int("--eval-interval", args.eval_interval, minimum=0)
+    check_int("--checkpoint-interval", args.checkpoint_interval, minimum=0)
+    check_optional_int("--eval-max-tasks", args.eval_max_tasks, minimum=1)
+    check_number("--updates-per-step", args.updates_per_step, minimum=0.0)
+    check_number("--exploration-noise-beta", args.exploration_noise_beta, minimum=0.0)
+    if args.collision_cost is not None:
+        check_number("--collision-cost", args.collision_cost, minimum=0.0)
+
+
 def run(args: Args, print_fn: Any = print) -> TrainOutcome:
-    """Train (or resume) and write the run folder; raises ``ValueError`` on bad options."""
+    """Train (or resume) and write the run folder; raises ``ValueError`` on bad options (all
+    of them before any folder is created or any training runs)."""
     t0 = time.perf_counter()
+    check_args(args)
     torch.set_num_threads(int(args.torch_threads))
     if args.resume is not None:
         if args.demo_episodes != 0:
@@ -268,14 +324,23 @@ def run(args: Args, print_fn: Any = print) -> TrainOutcome:
         }
     envs = make_vector_env(env_id, num_envs)
     eval_env = gym.make(env_id)
+    n_tasks = len(eval_env.unwrapped.validation_tasks())  # type: ignore[attr-defined]
+    if not 0 <= args.plot_task < n_tasks:
+        raise ValueError(f"--plot-task must be in [0, {n_tasks}), got {args.plot_task}")
 
     def make_learner(dims: Any, seed: int) -> Any:
         return cls(dims, config, seed=seed)
 
     if args.resume is not None:
-        trainer = OffPolicyTrainer.resume(
-            run_dir, envs, make_learner, eval_env=eval_env, total_env_steps=args.total_env_steps
-        )
+        try:
+            trainer = OffPolicyTrainer.resume(
+                run_dir, envs, make_learner, eval_env=eval_env, total_env_steps=args.total_env_steps
+            )
+        except (RuntimeError, MemoryError) as err:  # networks too large for this machine
+            raise ValueError(
+                f"{str(run_dir / 'app.json')!r}: cannot build the learner it describes: "
+                f"{str(err)[:200]}"
+            ) from err
         trainer.config = dataclasses.replace(trainer.config, progress_bar=args.progress_bar)
     else:
         demo_episodes, demo_failed = (
@@ -287,19 +352,26 @@ def run(args: Args, print_fn: Any = print) -> TrainOutcome:
         )
         stamp = datetime.now(UTC).strftime("%Y%m%d-%H%M%S")
         total = DEFAULT_TOTAL_ENV_STEPS if args.total_env_steps is None else args.total_env_steps
-        run_name = claim_run_dir(
-            Path(args.out), f"{env_slug(env_id)}__{algo}__seed{args.seed}__{stamp}"
-        ).name
-        tcfg = TrainerConfig(
+        tcfg = TrainerConfig(  # validated before the run folder exists
             total_env_steps=int(total),
             seed=args.seed,
             runs_dir=args.out,
             env_name=env_slug(env_id),
-            run_name=run_name,
             progress_bar=args.progress_bar,
             **trainer_overrides,
         )
-        trainer = OffPolicyTrainer(envs, make_learner, tcfg, eval_env=eval_env)
+        run_dir = claim_run_dir(
+            Path(args.out), f"{env_slug(env_id)}__{algo}__seed{args.seed}__{stamp}"
+        )
+        try:
+            tcfg = dataclasses.replace(tcfg, run_name=run_dir.name)
+            trainer = OffPolicyTrainer(envs, make_learner, tcfg, eval_env=eval_env)
+        except (RuntimeError, MemoryError) as err:  # e.g. networks too large to allocate
+            run_dir.rmdir()
+            raise ValueError(f"cannot build the learner: {str(err)[:200]}") from err
+        except BaseException:
+            run_dir.rmdir()  # still empty: nothing of this run is left behind
+            raise
         run_dir = trainer.run_dir
         for ep in demo_episodes:
             trainer.add_demonstration(
@@ -338,14 +410,12 @@ def run(args: Args, print_fn: Any = print) -> TrainOutcome:
             },
         )
     print_fn(f"training {algo} on {env_id} -> {run_dir}")
-    result = trainer.train()
+    result = trainer.train()  # the first Ctrl-C: a checkpoint, then TrainingInterrupted
     envs.close()
 
     learner: Any = trainer.learner
     unwrapped: Any = eval_env.unwrapped
     tasks = unwrapped.validation_tasks()
-    if not 0 <= args.plot_task < len(tasks):
-        raise ValueError(f"plot_task must be in [0, {len(tasks)}), got {args.plot_task}")
     states, goal, _ = rollout(
         learner, eval_env, tasks[args.plot_task], seed=10_000 + args.plot_task
     )

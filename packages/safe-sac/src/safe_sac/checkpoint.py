@@ -12,8 +12,9 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -22,8 +23,13 @@ from safetensors import SafetensorError
 from safetensors.torch import load_file, save_file
 from torch import Tensor, nn
 
+from safe_sac import safe_json
+
 FORMAT = "safe-sac-checkpoint"
 VERSION = 1
+LOAD_ERRORS = (KeyError, TypeError, AttributeError, IndexError, OverflowError, RecursionError)
+"""What restoring a malformed (but well-formed JSON) learner state can raise; the loaders turn
+them into ``ValueError`` naming the file."""
 
 
 def _sha256(path: Path) -> str:
@@ -41,9 +47,17 @@ def _atomic_write_text(path: Path, text: str) -> None:
 
 
 def save_checkpoint(
-    stem: str | Path, tensors: Mapping[str, Tensor], meta: Mapping[str, Any], *, kind: str
+    stem: str | Path,
+    tensors: Mapping[str, Tensor],
+    meta: Mapping[str, Any],
+    *,
+    kind: str,
+    attachments: Sequence[str] = (),
 ) -> None:
-    """Write ``stem.safetensors`` and ``stem.json`` (the JSON last, so its presence means complete)."""
+    """Write ``stem.safetensors`` and ``stem.json`` (the JSON last, so its presence means complete).
+
+    ``attachments``: names of files already written next to ``stem`` (a replay buffer, a
+    trainer state) whose SHA-256 the JSON records too, so that they load only with it."""
     stem = Path(stem)
     stem.parent.mkdir(parents=True, exist_ok=True)
     tensor_path = stem.with_name(stem.name + ".safetensors")
@@ -57,25 +71,39 @@ def save_checkpoint(
         "shapes": {k: list(v.shape) for k, v in contiguous.items()},
         "meta": dict(meta),
     }
+    if attachments:
+        doc["attachments"] = {name: _sha256(stem.parent / name) for name in attachments}
     _atomic_write_text(
         stem.with_name(stem.name + ".json"), json.dumps(doc, indent=1, sort_keys=True)
     )
 
 
-def load_checkpoint(stem: str | Path, *, kind: str) -> tuple[dict[str, Tensor], dict[str, Any]]:
-    """Read a checkpoint written by :func:`save_checkpoint`; returns (tensors, meta)."""
+def recorded_attachments(stem: str | Path) -> list[str]:
+    """The names of the files whose SHA-256 a checkpoint's JSON records (none if it is not
+    readable: :func:`load_checkpoint` then says why)."""
+    stem = Path(stem)
+    try:
+        doc = safe_json.load(stem.with_name(stem.name + ".json"))
+    except ValueError:
+        return []
+    recorded = doc.get("attachments") if isinstance(doc, dict) else None
+    return sorted(k for k in recorded if isinstance(k, str)) if isinstance(recorded, dict) else []
+
+
+def load_checkpoint(
+    stem: str | Path, *, kind: str, attachments: Sequence[str] = ()
+) -> tuple[dict[str, Tensor], dict[str, Any]]:
+    """Read a checkpoint written by :func:`save_checkpoint`; returns (tensors, meta).
+
+    ``attachments``: files next to ``stem`` whose SHA-256 the JSON must record and that must
+    match it (a learner exported alone has none it needs)."""
     stem = Path(stem)
     json_path = stem.with_name(stem.name + ".json")
     tensor_path = stem.with_name(stem.name + ".safetensors")
     for p in (json_path, tensor_path):
         if not p.is_file():
             raise ValueError(f"checkpoint file {str(p)!r} does not exist")
-    try:
-        doc = json.loads(json_path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as err:
-        raise ValueError(
-            f"{str(json_path)!r} is not valid JSON (truncated or foreign file?): {err}"
-        ) from err
+    doc = safe_json.load(json_path)
     if not isinstance(doc, dict) or doc.get("format") != FORMAT:
         raise ValueError(f"{str(json_path)!r} is not a safe-sac checkpoint (format tag missing)")
     if doc.get("version") != VERSION:
@@ -86,6 +114,21 @@ def load_checkpoint(stem: str | Path, *, kind: str) -> tuple[dict[str, Tensor], 
         raise ValueError(
             f"{str(json_path)!r} holds a {doc.get('kind')!r} checkpoint, expected {kind!r}"
         )
+    recorded = doc.get("attachments", {})
+    if not isinstance(recorded, dict) or not all(
+        isinstance(k, str) and "/" not in k and k not in ("", ".", "..") for k in recorded
+    ):
+        raise ValueError(f"{str(json_path)!r}: 'attachments' must map file names to SHA-256s")
+    missing = sorted(set(attachments) - set(recorded))
+    if missing:
+        raise ValueError(f"{str(json_path)!r} records no SHA-256 for {missing} (older or foreign?)")
+    for name in attachments:
+        path = stem.parent / name
+        if not path.is_file() or _sha256(path) != recorded[name]:
+            raise ValueError(
+                f"{str(path)!r} does not match the SHA-256 recorded in {json_path.name} "
+                "(tampered with, truncated, or from another checkpoint)"
+            )
     digest = _sha256(tensor_path)
     if digest != doc.get("sha256"):
         raise ValueError(
@@ -100,8 +143,12 @@ def load_checkpoint(stem: str | Path, *, kind: str) -> tuple[dict[str, Tensor], 
     actual = {k: list(v.shape) for k, v in tensors.items()}
     if shapes != actual:
         raise ValueError(
-            f"{str(tensor_path)!r}: tensor names/shapes differ from those recorded in the JSON"
+            f"{str(tensor_path)!r}: tensor names/shapes differ from the field 'shapes' of "
+            f"{json_path.name}"
         )
+    for name, tensor in tensors.items():
+        if tensor.is_floating_point() and not bool(torch.isfinite(tensor).all()):
+            raise ValueError(f"{str(tensor_path)!r}: tensor {name!r} holds NaN or inf")
     meta = doc.get("meta")
     if not isinstance(meta, dict):
         raise ValueError(f"{str(json_path)!r}: 'meta' must be a JSON object")
@@ -187,9 +234,37 @@ def load_optimizer_tensors(
             )
         merged = dict(mine)
         for k, v in theirs.items():
+            if k != "params":
+                _check_group_value(prefix, k, mine.get(k, _MISSING), v)
             merged[k] = tuple(v) if isinstance(mine.get(k), tuple) else v
         new_groups.append(merged)
     optimizer.load_state_dict({"state": state, "param_groups": new_groups})
+
+
+_MISSING = object()
+
+
+def _check_group_value(prefix: str, key: str, mine: Any, theirs: Any) -> None:
+    """A saved optimizer hyperparameter must have the kind of value the optimizer has (a
+    finite number for a number, a bool for a bool, numbers of the same count for a tuple)."""
+    where = f"checkpoint optimizer {prefix.rstrip('.')!r} param group entry {key!r}"
+
+    def number(v: Any) -> bool:
+        return not isinstance(v, bool) and isinstance(v, int | float) and math.isfinite(v)
+
+    if mine is _MISSING:
+        raise ValueError(f"{where} is unknown to the optimizer")
+    if isinstance(mine, bool) or mine is None:
+        ok = type(theirs) is type(mine)
+    elif isinstance(mine, int | float):
+        ok = number(theirs)
+    elif isinstance(mine, tuple | list):
+        ok = isinstance(theirs, list | tuple) and len(theirs) == len(mine)
+        ok = ok and all(number(v) for v in theirs)
+    else:
+        ok = type(theirs) is type(mine)
+    if not ok:
+        raise ValueError(f"{where} must be like {mine!r}, got {str(theirs)[:40]!r}")
 
 
 # ----------------------------------------------------------------- RNG states
@@ -220,7 +295,7 @@ def numpy_rng_state(rng: Any) -> dict[str, Any]:
 def set_numpy_rng_state(rng: Any, state: Mapping[str, Any], name: str) -> None:
     try:
         rng.bit_generator.state = dict(state)
-    except (TypeError, ValueError, KeyError) as err:
+    except (TypeError, ValueError, KeyError, OverflowError, AttributeError) as err:
         raise ValueError(
             f"checkpoint RNG state {name!r} does not fit {type(rng.bit_generator).__name__}: {err}"
         ) from err

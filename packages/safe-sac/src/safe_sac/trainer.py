@@ -19,6 +19,16 @@ state, every checkpoint step ends the running training episodes (stored as trunc
 still bootstrap) and resets all envs with a seed derived from (seed, checkpoint index); the
 uninterrupted run does exactly the same. With the default interval (50k steps) this cuts a
 negligible number of episodes.
+
+A run folder is untrusted input on resume: ``latest.json`` may only name one of the run's own
+``step_<10 digits>`` folders (:func:`~safe_sac.runfolder.latest_checkpoint`), the learner JSON's SHA-256s cover the
+weights, ``buffer.npz`` and ``trainer.json``, every field of ``trainer.json`` is checked
+(:func:`~safe_sac.runfolder.check_trainer_state`), and a buffer or checkpoint of another run (capacity, dims,
+episode length, env, algorithm, learner config) is refused with a message saying which.
+
+Ctrl-C: the first one ends :meth:`OffPolicyTrainer.train` after the current step and its
+updates with a checkpoint at that step and :class:`TrainingInterrupted`; a second one stops at
+once (``KeyboardInterrupt``; the last checkpoint stays valid).
 """
 
 from __future__ import annotations
@@ -28,6 +38,8 @@ import json
 import math
 import os
 import shutil
+import signal
+import threading
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -40,18 +52,63 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 
 from goal_her import HerReplayBuffer, RelabelFractions
+from safe_sac import safe_json
 from safe_sac.background import ForkedEvaluation, can_fork
 from safe_sac.checkpoint import numpy_rng_state, set_numpy_rng_state
 from safe_sac.evaluation import ActionScaler, EvalResult, ObsLayout, evaluate
 from safe_sac.learner import EnvDims, Learner, TrainBatch
 from safe_sac.noise import EpisodeNoise
+from safe_sac.runfolder import (
+    STATE_FORMAT,
+    STATE_VERSION,
+    check_trainer_state,
+    latest_checkpoint,
+)
 from safe_sac.runlog import RunLogger
 
 MakeLearner = Callable[[EnvDims, int], Learner]
 """Builds a fresh learner for the env's dims with the given seed."""
 
-_STATE_FORMAT = "safe-sac-trainer-state"
-_STATE_VERSION = 1
+_ATTACHMENTS = ("buffer.npz", "trainer.json")
+
+
+class TrainingInterrupted(KeyboardInterrupt):
+    """Training stopped by Ctrl-C after writing a checkpoint of where it stopped."""
+
+    def __init__(self, run_dir: Path, env_steps: int, total_env_steps: int, checkpoint: Path):
+        super().__init__(
+            f"stopped at env step {env_steps} of {total_env_steps}; checkpoint {checkpoint}"
+        )
+        self.run_dir = run_dir
+        self.env_steps = env_steps
+        self.total_env_steps = total_env_steps
+        self.checkpoint = checkpoint
+
+
+class _StopOnInterrupt:
+    """While active (main thread only), the first SIGINT only sets :attr:`requested`; the
+    trainer then finishes the current step and update, writes a checkpoint and raises
+    :class:`TrainingInterrupted`. A second SIGINT raises ``KeyboardInterrupt`` at once."""
+
+    def __init__(self) -> None:
+        self.requested = False
+        self._previous: Any = None
+
+    def _handle(self, signum: int, frame: Any) -> None:
+        if self.requested:
+            signal.signal(signal.SIGINT, self._previous)
+            raise KeyboardInterrupt
+        self.requested = True
+
+    def __enter__(self) -> _StopOnInterrupt:
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGINT, self._handle)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+            self._previous = None
 
 
 def claim_run_dir(parent: str | Path, name: str) -> Path:
@@ -137,6 +194,12 @@ class TrainerConfig:
     """Show a tqdm bar with live SR / CR / steps per second."""
 
     def __post_init__(self) -> None:
+        if (
+            isinstance(self.seed, bool)
+            or not isinstance(self.seed, int)
+            or not (0 <= self.seed < 2**63)
+        ):
+            raise ValueError(f"seed must be an integer in [0, 2**63), got {self.seed!r:.40}")
         positive = (
             "total_env_steps",
             "buffer_capacity",
@@ -391,8 +454,12 @@ class OffPolicyTrainer:
         config_path = run_dir / "config.json"
         if not config_path.is_file():
             raise ValueError(f"{str(run_dir)!r} is not a run folder (no config.json)")
-        data = json.loads(config_path.read_text())
-        config = TrainerConfig.from_json(data["trainer"])
+        where = repr(str(config_path))
+        data = safe_json.field(safe_json.load(config_path), "trainer", where)
+        try:
+            config = TrainerConfig.from_json(safe_json.obj(data, f"{where} field 'trainer'"))
+        except (TypeError, OverflowError, ValueError) as err:
+            raise ValueError(f"{where} field 'trainer': {err}") from err
         if total_env_steps is not None:
             config = dataclasses.replace(config, total_env_steps=int(total_env_steps))
         trainer = cls(envs, make_learner, config, eval_env=eval_env, run_dir=run_dir, **kwargs)
@@ -709,8 +776,10 @@ class OffPolicyTrainer:
     def _trainer_state(self) -> dict[str, Any]:
         assert self._logger is not None
         return {
-            "format": _STATE_FORMAT,
-            "version": _STATE_VERSION,
+            "format": STATE_FORMAT,
+            "version": STATE_VERSION,
+            "env_id": self._env_id(),
+            "algo": self.learner.algo,
             "env_steps": self.env_steps,
             "updates": self.updates,
             "episodes": self.episodes,
@@ -743,9 +812,16 @@ class OffPolicyTrainer:
         from safe_sac.checkpoint import save_checkpoint
 
         tensors, meta = self.learner.state_dict()
-        save_checkpoint(tmp / "learner", tensors, meta, kind=f"learner/{self.learner.algo}")
-        self.buffer.save(tmp / "buffer.npz")
+        self.buffer.save(tmp / "buffer.npz", label=self._buffer_label())
         (tmp / "trainer.json").write_text(json.dumps(self._trainer_state()))
+        # the learner's JSON last: it records the SHA-256 of the buffer and the trainer state
+        save_checkpoint(
+            tmp / "learner",
+            tensors,
+            meta,
+            kind=f"learner/{self.learner.algo}",
+            attachments=_ATTACHMENTS,
+        )
         if final.exists():
             shutil.rmtree(final)
         os.replace(tmp, final)
@@ -758,43 +834,117 @@ class OffPolicyTrainer:
             shutil.rmtree(old, ignore_errors=True)
         return final
 
-    def _restore_latest(self) -> None:
-        from safe_sac.checkpoint import load_checkpoint
+    def _buffer_label(self) -> str:
+        """What the saved buffer records about where its data came from."""
+        return f"env {self._env_id()}, algo {self.learner.algo}"
 
-        latest = self.checkpoint_dir / "latest.json"
-        if not latest.is_file():
+    def _env_id(self) -> str | None:
+        spec = getattr(self.envs, "spec", None)
+        env_id = getattr(spec, "id", None)
+        return env_id if isinstance(env_id, str) else None
+
+    def _stop_with_checkpoint(self) -> TrainingInterrupted:
+        """After a Ctrl-C: the checkpoint boundary of the loop, at this step (the pending
+        evaluation is waited for, so its point is in the checkpoint)."""
+        assert self._logger is not None
+        self._collect_eval(wait=True)
+        self._cut_running_episodes()
+        self.reset_index += 1
+        self._logger.flush()
+        folder = self.save_checkpoint()
+        return TrainingInterrupted(
+            self.run_dir, self.env_steps, self.config.total_env_steps, folder
+        )
+
+    def _restore_latest(self) -> None:
+        from safe_sac.checkpoint import LOAD_ERRORS, load_checkpoint, recorded_attachments
+
+        folder = latest_checkpoint(self.checkpoint_dir)
+        state_path = folder / "trainer.json"
+        if not state_path.is_file():
+            raise ValueError(f"checkpoint {str(folder)!r} has no trainer.json")
+        # integrity first: the SHA-256s the learner JSON records of the weights, the buffer
+        # and trainer.json (a version-2 state must have them all)
+        stem = folder / "learner"
+        recorded = recorded_attachments(stem)
+        tensors, meta = load_checkpoint(
+            stem, kind=f"learner/{self.learner.algo}", attachments=recorded
+        )
+        state = check_trainer_state(safe_json.load(state_path), repr(str(state_path)))
+        missing = sorted(set(_ATTACHMENTS) - set(recorded))
+        if state["version"] >= 2 and missing:
             raise ValueError(
-                f"{str(self.run_dir)!r} has no checkpoint to resume from (no checkpoints/latest.json)"
+                f"{str(stem) + '.json'!r} records no SHA-256 for {missing} (tampered with?)"
             )
-        pointer = json.loads(latest.read_text())
-        folder = self.checkpoint_dir / str(pointer.get("checkpoint", ""))
-        if not folder.is_dir():
-            raise ValueError(f"latest checkpoint {str(folder)!r} is missing")
-        tensors, meta = load_checkpoint(folder / "learner", kind=f"learner/{self.learner.algo}")
-        self.learner.load_state_dict(tensors, meta)
+        where = repr(str(folder))
+        if state["env_steps"] != int(folder.name.removeprefix("step_")):
+            raise ValueError(
+                f"{str(state_path)!r}: env_steps {state['env_steps']} does not match its "
+                f"checkpoint folder {folder.name!r}"
+            )
+        for key, ours in (("env_id", self._env_id()), ("algo", self.learner.algo)):
+            theirs = state.get(key)
+            if theirs is not None and ours is not None and theirs != ours:
+                raise ValueError(
+                    f"checkpoint {where} is from {key} {theirs!r}, this run has {ours!r} "
+                    "(a checkpoint of another run?)"
+                )
+        own_config = getattr(getattr(self.learner, "config", None), "to_json", None)
+        if callable(own_config) and meta.get("config") != json.loads(json.dumps(own_config())):
+            raise ValueError(
+                f"{str(stem) + '.json'!r}: the learner config differs from this run's "
+                "(a checkpoint of another run?)"
+            )
+        try:
+            self.learner.load_state_dict(tensors, meta)
+        except (*LOAD_ERRORS, ValueError) as err:
+            raise ValueError(
+                f"{str(folder / 'learner.json')!r}: malformed learner state "
+                f"({type(err).__name__}: {err})"
+            ) from err
+        # the buffer must be this run's: the same shapes, capacity and episode length
+        expect: dict[str, int | str] = {
+            "capacity": self.config.buffer_capacity,
+            "obs_dim": self.dims.obs_dim,
+            "action_dim": self.dims.action_dim,
+            "goal_dim": self.dims.goal_dim,
+            "n_envs": 1,
+            "max_episode_steps": self.max_episode_steps,
+        }
+        if state["version"] >= 2:  # buffers of version-2 checkpoints carry their origin
+            expect["label"] = self._buffer_label()
         self.buffer = HerReplayBuffer.load(
             folder / "buffer.npz",
             compute_reward=self._compute_reward,
             compute_terminated=self._compute_terminated,
+            expect=expect,
         )
-        state = json.loads((folder / "trainer.json").read_text())
-        if state.get("format") != _STATE_FORMAT or state.get("version") != _STATE_VERSION:
-            raise ValueError(f"{str(folder / 'trainer.json')!r} is not a safe-sac trainer state")
-        self.env_steps = int(state["env_steps"])
-        self.updates = int(state["updates"])
-        self.episodes = int(state["episodes"])
-        self.reset_index = int(state["reset_index"])
-        self.elapsed = float(state["elapsed"])
-        self.demo_episodes = int(state.get("demo_episodes", 0))  # absent before demonstrations
-        self.demo_transitions = int(state.get("demo_transitions", 0))
-        origin = state["update_origin"]
-        self._update_origin = None if origin is None else int(origin)
-        self._waited_for_data = bool(state["waited_for_data"])
+        if state["env_steps"] > self.config.total_env_steps:
+            raise ValueError(
+                f"{str(state_path)!r}: env_steps {state['env_steps']} is past this run's "
+                f"total_env_steps {self.config.total_env_steps}"
+            )
+        self.env_steps = state["env_steps"]
+        self.updates = state["updates"]
+        self.episodes = state["episodes"]
+        self.reset_index = state["reset_index"]
+        self.elapsed = state["elapsed"]
+        self.demo_episodes = state["demo_episodes"]
+        self.demo_transitions = state["demo_transitions"]
+        self._update_origin = state["update_origin"]
+        self._waited_for_data = state["waited_for_data"]
         set_numpy_rng_state(self.action_rng, state["action_rng"], "action_rng")
         set_numpy_rng_state(self.sample_rng, state["sample_rng"], "sample_rng")
-        warm = state.get("warm_action")  # absent in checkpoints written before the option
-        self._warm_action = None if warm is None else np.asarray(warm, np.float32)
-        self._warm_step = int(state.get("warm_step", 0))
+        warm = state["warm_action"]
+        if warm is not None:
+            warm = np.asarray(warm, np.float32)
+            if warm.shape != (self.n_envs, self.dims.action_dim):
+                raise ValueError(
+                    f"{str(state_path)!r}: warm_action has shape {warm.shape}, this run "
+                    f"needs ({self.n_envs}, {self.dims.action_dim})"
+                )
+        self._warm_action = warm
+        self._warm_step = state["warm_step"]
         self._window = {k: list(v) for k, v in state["window"].items()}
         self._window_episodes = [list(e) for e in state["window_episodes"]]
         self._epoch_costs = list(state["epoch_costs"])
@@ -823,7 +973,7 @@ class OffPolicyTrainer:
         self._logger = RunLogger(
             self.run_dir,
             tensorboard=cfg.tensorboard,
-            purge_step=self.env_steps if resumed else None,
+            resume_step=self.env_steps if resumed else None,
         )
         if resumed:
             self._logger.resume(self._resume_logs)
@@ -840,8 +990,12 @@ class OffPolicyTrainer:
         t_window = time.perf_counter()
         steps_window = 0
         t_last = time.perf_counter()
+        stop = _StopOnInterrupt()
         try:
+            stop.__enter__()
             while self.env_steps < cfg.total_env_steps:
+                if stop.requested:
+                    raise self._stop_with_checkpoint()
                 before = self.env_steps
                 self._collect_eval(wait=False)
                 produced = self._collect_step()
@@ -898,6 +1052,7 @@ class OffPolicyTrainer:
                 if callback is not None:
                     callback(self)
         finally:
+            stop.__exit__()
             if self._pending_eval is not None:  # stopped by an error or an interrupt
                 self._pending_eval[2].cancel()
                 self._pending_eval = None
