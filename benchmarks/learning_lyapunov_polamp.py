@@ -37,13 +37,24 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--envs", type=int, default=4)
     parser.add_argument("--runs-dir", default="runs/lyapunov_polamp")
+    parser.add_argument(
+        "--episode-steps",
+        type=int,
+        default=EPISODE_STEPS,
+        help="episode limit; below 100 a crash (−100) never beats a timeout (−1 a step)",
+    )
+    parser.add_argument(
+        "--margin", type=float, default=6.0, help="starts and goals keep this far from the walls, m"
+    )
     args = parser.parse_args()
     torch.set_num_threads(1)
 
-    kwargs = obstacle_free_polamp_kwargs(np.random.default_rng(args.seed), tasks=2000)
+    kwargs = obstacle_free_polamp_kwargs(
+        np.random.default_rng(args.seed), tasks=2000, margin=args.margin
+    )
 
     def make_env() -> gym.Env:  # type: ignore[type-arg]
-        return gym.make("SafeNav/PolampLevel1-v0", max_episode_steps=EPISODE_STEPS, **kwargs)
+        return gym.make("SafeNav/PolampLevel1-v0", max_episode_steps=args.episode_steps, **kwargs)
 
     eval_env = make_env()
     inner = eval_env.unwrapped
@@ -68,7 +79,7 @@ def main() -> None:
         return LyapunovTD3(dims, config, sink=sink, seed=seed)
 
     envs = gym.vector.SyncVectorEnv([make_env for _ in range(args.envs)])
-    run_name = f"seed{args.seed}_{args.steps}"
+    run_name = f"seed{args.seed}_{args.steps}_T{args.episode_steps}_m{args.margin:g}"
     trainer = OffPolicyTrainer(
         envs,
         make,
@@ -79,7 +90,7 @@ def main() -> None:
             warmup_action_hold=10,
             exploration_noise_beta=1.0,
             buffer_capacity=200_000,
-            max_episode_steps=EPISODE_STEPS,
+            max_episode_steps=args.episode_steps,
             log_interval=2_000,
             eval_interval=max(args.steps // 3, 1),
             eval_episodes=50,
