@@ -46,6 +46,9 @@ def main() -> None:
     parser.add_argument(
         "--margin", type=float, default=6.0, help="starts and goals keep this far from the walls, m"
     )
+    parser.add_argument(
+        "--kappa", type=float, default=0.2, help="weight of the Lyapunov term in the actor loss"
+    )
     args = parser.parse_args()
     torch.set_num_threads(1)
 
@@ -70,7 +73,7 @@ def main() -> None:
         lyapunov_hidden_sizes=(64, 64),
         batch_size=256,
         exploration_noise=0.2,
-        actor_coefficient=0.2,
+        actor_coefficient=args.kappa,
         q_sigma=0.0,
         lyapunov=LyapunovLossConfig(upper_bound=15.0, position_dims=2),
     )
@@ -79,7 +82,9 @@ def main() -> None:
         return LyapunovTD3(dims, config, sink=sink, seed=seed)
 
     envs = gym.vector.SyncVectorEnv([make_env for _ in range(args.envs)])
-    run_name = f"seed{args.seed}_{args.steps}_T{args.episode_steps}_m{args.margin:g}"
+    run_name = (
+        f"seed{args.seed}_{args.steps}_T{args.episode_steps}_m{args.margin:g}_k{args.kappa:g}"
+    )
     trainer = OffPolicyTrainer(
         envs,
         make,
