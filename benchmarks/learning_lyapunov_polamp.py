@@ -31,6 +31,12 @@ from safe_sac.trainer import OffPolicyTrainer, TrainerConfig
 EPISODE_STEPS = 200
 
 
+def _ahead(task: object, degrees: float) -> bool:
+    (x, y, heading), (gx, gy, _) = task.start, task.goal  # type: ignore[attr-defined]
+    bearing = np.arctan2(gy - y, gx - x) - heading
+    return bool(abs(np.degrees(np.remainder(bearing + np.pi, 2 * np.pi) - np.pi)) <= degrees)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=30_000, help="env steps")
@@ -49,12 +55,23 @@ def main() -> None:
     parser.add_argument(
         "--kappa", type=float, default=0.2, help="weight of the Lyapunov term in the actor loss"
     )
+    parser.add_argument(
+        "--ahead",
+        type=float,
+        default=None,
+        help="keep only tasks whose goal lies within this many degrees of the start heading",
+    )
     args = parser.parse_args()
     torch.set_num_threads(1)
 
     kwargs = obstacle_free_polamp_kwargs(
-        np.random.default_rng(args.seed), tasks=2000, margin=args.margin
+        np.random.default_rng(args.seed),
+        tasks=6000 if args.ahead is not None else 2000,
+        margin=args.margin,
     )
+    if args.ahead is not None:
+        for key in ("tasks", "validation_tasks"):
+            kwargs[key] = [t for t in kwargs[key] if _ahead(t, args.ahead)]
 
     def make_env() -> gym.Env:  # type: ignore[type-arg]
         return gym.make("SafeNav/PolampLevel1-v0", max_episode_steps=args.episode_steps, **kwargs)
@@ -84,6 +101,7 @@ def main() -> None:
     envs = gym.vector.SyncVectorEnv([make_env for _ in range(args.envs)])
     run_name = (
         f"seed{args.seed}_{args.steps}_T{args.episode_steps}_m{args.margin:g}_k{args.kappa:g}"
+        + ("" if args.ahead is None else f"_ahead{args.ahead:g}")
     )
     trainer = OffPolicyTrainer(
         envs,
