@@ -364,6 +364,59 @@ def _as_np(a: Any, name: str, width: int) -> np.ndarray:
     return arr
 
 
+def policy_inputs(dims: EnvDims, device: torch.device, obs: Any, goal: Any) -> Tensor:
+    """The actor's input ``[obs, goal]`` ``(n, obs_dim + goal_dim)`` from one row or n rows of
+    each; ``ValueError`` naming the wrong shape (shared by every learner's ``act``)."""
+    o = _as_np(obs, "obs", dims.obs_dim)
+    g = (
+        _as_np(goal, "goal", dims.goal_dim)
+        if dims.goal_dim
+        else np.zeros((o.shape[0], 0), np.float32)
+    )
+    if g.shape[0] != o.shape[0]:
+        raise ValueError(
+            f"obs and goal must have the same leading size, got {o.shape[0]} and {g.shape[0]}"
+        )
+    return torch.as_tensor(np.concatenate((o, g), axis=1), device=device)
+
+
+L = TypeVar("L")
+
+
+def load_learner(cls: type[L], path: str | Path) -> L:
+    """Rebuild a learner of class ``cls`` (with ``algo``, ``config_class`` and
+    ``load_state_dict``) from ``save`` output, checking the checkpoint's dims, config, seed and
+    state; every failure is a ``ValueError`` naming the JSON file (shared by every learner's
+    ``load``)."""
+    algo = cls.algo  # type: ignore[attr-defined]
+    tensors, meta = load_checkpoint(path, kind=f"learner/{algo}")
+    where = repr(str(Path(path).with_name(Path(path).name + ".json")))
+    try:
+        dims = EnvDims(**meta["dims"])
+        config = cls.config_class.from_json(meta["config"])  # type: ignore[attr-defined]
+    except LOAD_ERRORS as err:
+        raise ValueError(f"checkpoint {where} has malformed dims/config: {err}") from err
+    for name, value in (*dataclasses.asdict(dims).items(), ("seed", meta.get("seed", 0))):
+        if type(value) is not int or not 0 <= value < 2**63:
+            raise ValueError(
+                f"checkpoint {where}: {name} must be an integer >= 0, got {value!r:.40}"
+            )
+    try:
+        learner = cls(dims, config, seed=meta.get("seed", 0))  # type: ignore[call-arg]
+    except (*LOAD_ERRORS, ValueError, RuntimeError, MemoryError) as err:  # e.g. huge nets
+        raise ValueError(
+            f"checkpoint {where}: cannot build the learner its config describes "
+            f"({type(err).__name__}: {str(err)[:200]})"
+        ) from err
+    try:
+        learner.load_state_dict(tensors, meta)  # type: ignore[attr-defined]
+    except (*LOAD_ERRORS, ValueError) as err:
+        raise ValueError(
+            f"checkpoint {where}: malformed learner state ({type(err).__name__}: {err})"
+        ) from err
+    return learner
+
+
 class SAC:
     """Goal-conditioned SAC learner (implements :class:`safe_sac.learner.Learner`)."""
 
@@ -420,17 +473,7 @@ class SAC:
 
     # ------------------------------------------------------------------ acting
     def _inputs(self, obs: Any, goal: Any) -> Tensor:
-        o = _as_np(obs, "obs", self.dims.obs_dim)
-        g = (
-            _as_np(goal, "goal", self.dims.goal_dim)
-            if self.dims.goal_dim
-            else np.zeros((o.shape[0], 0), np.float32)
-        )
-        if g.shape[0] != o.shape[0]:
-            raise ValueError(
-                f"obs and goal must have the same leading size, got {o.shape[0]} and {g.shape[0]}"
-            )
-        return torch.as_tensor(np.concatenate((o, g), axis=1), device=self.device)
+        return policy_inputs(self.dims, self.device, obs, goal)
 
     @torch.inference_mode()
     def act(
@@ -610,29 +653,4 @@ class SAC:
     @classmethod
     def load(cls, path: str | Path) -> typing.Self:
         """Rebuild a learner from :meth:`save` output (config and dims come from the JSON)."""
-        tensors, meta = load_checkpoint(path, kind=f"learner/{cls.algo}")
-        where = repr(str(Path(path).with_name(Path(path).name + ".json")))
-        try:
-            dims = EnvDims(**meta["dims"])
-            config = cls.config_class.from_json(meta["config"])
-        except LOAD_ERRORS as err:
-            raise ValueError(f"checkpoint {where} has malformed dims/config: {err}") from err
-        for name, value in (*dataclasses.asdict(dims).items(), ("seed", meta.get("seed", 0))):
-            if type(value) is not int or not 0 <= value < 2**63:
-                raise ValueError(
-                    f"checkpoint {where}: {name} must be an integer >= 0, got {value!r:.40}"
-                )
-        try:
-            learner = cls(dims, config, seed=meta.get("seed", 0))
-        except (*LOAD_ERRORS, ValueError, RuntimeError, MemoryError) as err:  # e.g. huge nets
-            raise ValueError(
-                f"checkpoint {where}: cannot build the learner its config describes "
-                f"({type(err).__name__}: {str(err)[:200]})"
-            ) from err
-        try:
-            learner.load_state_dict(tensors, meta)
-        except (*LOAD_ERRORS, ValueError) as err:
-            raise ValueError(
-                f"checkpoint {where}: malformed learner state ({type(err).__name__}: {err})"
-            ) from err
-        return learner
+        return load_learner(cls, path)

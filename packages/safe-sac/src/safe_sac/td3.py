@@ -32,7 +32,6 @@ from torch import Tensor, nn
 
 from safe_sac.checkpoint import (
     generator_state_tensor,
-    load_checkpoint,
     load_module_tensors,
     load_optimizer_tensors,
     module_tensors,
@@ -42,7 +41,7 @@ from safe_sac.checkpoint import (
 )
 from safe_sac.learner import BatchRequest, EnvDims, TrainBatch
 from safe_sac.nets import MLP, EnsembleCritic, freeze, polyak_update
-from safe_sac.sac import config_from_json
+from safe_sac.sac import config_from_json, load_learner, policy_inputs
 
 __all__ = [
     "TD3",
@@ -278,15 +277,6 @@ def compute_losses(
     return TD3Losses(critic=critic, actor=loss, q_target=target.detach(), q_pi=q_pi.detach().mean())
 
 
-def _as_np(a: Any, name: str, width: int) -> np.ndarray:
-    arr = np.asarray(a, dtype=np.float32)
-    if arr.ndim == 1:
-        arr = arr[None]
-    if arr.ndim != 2 or arr.shape[1] != width:
-        raise ValueError(f"{name} must have shape (n, {width}), got {np.shape(a)}")
-    return arr
-
-
 class TD3:
     """Goal-conditioned TD3 learner (implements :class:`safe_sac.learner.Learner`)."""
 
@@ -321,17 +311,7 @@ class TD3:
 
     # ------------------------------------------------------------------ acting
     def _inputs(self, obs: Any, goal: Any) -> Tensor:
-        o = _as_np(obs, "obs", self.dims.obs_dim)
-        g = (
-            _as_np(goal, "goal", self.dims.goal_dim)
-            if self.dims.goal_dim
-            else np.zeros((o.shape[0], 0), np.float32)
-        )
-        if g.shape[0] != o.shape[0]:
-            raise ValueError(
-                f"obs and goal must have the same leading size, got {o.shape[0]} and {g.shape[0]}"
-            )
-        return torch.as_tensor(np.concatenate((o, g), axis=1), device=self.device)
+        return policy_inputs(self.dims, self.device, obs, goal)
 
     @torch.inference_mode()
     def act(
@@ -473,13 +453,6 @@ class TD3:
 
     @classmethod
     def load(cls, path: str | Path) -> typing.Self:
-        """Rebuild a learner from :meth:`save` output (config and dims come from the JSON)."""
-        tensors, meta = load_checkpoint(path, kind=f"learner/{cls.algo}")
-        try:
-            dims = EnvDims(**meta["dims"])
-            config = cls.config_class.from_json(meta["config"])
-        except (KeyError, TypeError) as err:
-            raise ValueError(f"checkpoint {str(path)!r} has malformed dims/config: {err}") from err
-        learner = cls(dims, config, seed=int(meta.get("seed", 0)))
-        learner.load_state_dict(tensors, meta)
-        return learner
+        """Rebuild a learner from :meth:`save` output (config and dims come from the JSON), with
+        the same checks as :meth:`safe_sac.sac.SAC.load`."""
+        return load_learner(cls, path)
