@@ -20,8 +20,9 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import torch
+from safenav_core import safe_json
 
-from safe_sac import SAC, GoalFrameSpec, SACConfig, SACLag, SACLagConfig, safe_json
+from safe_sac import SAC, GoalFrameSpec, SACConfig, SACLag, SACLagConfig
 from safe_sac.checkpoint import LOAD_ERRORS, load_checkpoint
 from safe_sac.evaluation import ActionScaler, EvalResult, ObsLayout, evaluate
 from safe_sac.learner import EnvDims

@@ -4,24 +4,15 @@ fault and bad-input suite (``tests/test_hardening.py``), printed at the end of t
 from __future__ import annotations
 
 import os
-import sys
 
 import pytest
-from hypothesis import HealthCheck, settings
+from safenav_core.testing import load_hypothesis_profile
 
 os.environ.setdefault("MUJOCO_GL", "egl")
-sys.path.insert(0, os.path.dirname(__file__))
 
 import hardening_tally
 
-settings.register_profile(
-    "ci",
-    derandomize=True,
-    deadline=None,
-    max_examples=40,
-    suppress_health_check=[HealthCheck.too_slow],
-)
-settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
+load_hypothesis_profile(max_examples=40)
 
 
 def pytest_terminal_summary(terminalreporter: pytest.TerminalReporter) -> None:

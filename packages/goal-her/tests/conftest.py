@@ -1,15 +1,3 @@
-import os
-import sys
+from safenav_core.testing import load_hypothesis_profile
 
-from hypothesis import HealthCheck, settings
-
-sys.path.insert(0, os.path.dirname(__file__))
-
-settings.register_profile(
-    "ci",
-    derandomize=True,
-    deadline=None,
-    max_examples=60,
-    suppress_health_check=[HealthCheck.too_slow],
-)
-settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
+load_hypothesis_profile(max_examples=60)

@@ -1,17 +1,6 @@
-import os
-import sys
-
 import torch
-from hypothesis import HealthCheck, settings
+from safenav_core.testing import load_hypothesis_profile
 
-sys.path.insert(0, os.path.dirname(__file__))
 torch.set_num_threads(1)
 
-settings.register_profile(
-    "ci",
-    derandomize=True,
-    deadline=None,
-    max_examples=30,
-    suppress_health_check=[HealthCheck.too_slow],
-)
-settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
+load_hypothesis_profile(max_examples=30)

@@ -1,21 +1,10 @@
-import os
-import sys
 from collections.abc import Iterator
 
 import pytest
 import torch
-from hypothesis import HealthCheck, settings
+from safenav_core.testing import load_hypothesis_profile
 
-sys.path.insert(0, os.path.dirname(__file__))
-
-settings.register_profile(
-    "ci",
-    derandomize=True,
-    deadline=None,
-    max_examples=40,
-    suppress_health_check=[HealthCheck.too_slow],
-)
-settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
+load_hypothesis_profile(max_examples=40)
 
 
 @pytest.fixture(autouse=True)

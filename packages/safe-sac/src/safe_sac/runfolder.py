@@ -3,7 +3,7 @@
 :func:`latest_checkpoint` resolves ``checkpoints/latest.json`` to one of the run's own
 ``step_<10 digits>`` folders; :func:`check_trainer_state` checks every field of a
 checkpoint's ``trainer.json`` by type and range. Both raise ``ValueError`` naming the file, the
-field and the value (the JSON itself is read through :mod:`safe_sac.safe_json`).
+field and the value (the JSON itself is read through :mod:`safenav_core.safe_json`).
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import re
 from pathlib import Path
 from typing import Any
 
-from safe_sac import safe_json
+from safenav_core import safe_json
 
 __all__ = ["STATE_FORMAT", "STATE_VERSION", "check_trainer_state", "latest_checkpoint"]
 

@@ -19,6 +19,7 @@ from typing import Any, ClassVar, Literal, TypeVar
 
 import numpy as np
 import torch
+from safenav_core.config_json import config_from_json
 from torch import Tensor, nn
 
 from safe_sac.checkpoint import (
@@ -133,32 +134,6 @@ class SACConfig:
     def from_json(cls: type[C], data: Mapping[str, Any]) -> C:
         """Rebuild a config from :meth:`to_json` output; unknown fields raise ``ValueError``."""
         return config_from_json(cls, data)
-
-
-def config_from_json(cls: type[T], data: Mapping[str, Any]) -> T:
-    """Build dataclass ``cls`` from JSON: unknown fields raise ``ValueError``, lists become tuples
-    where the field is a tuple, nested dataclass fields are built recursively."""
-    names = {f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
-    unknown = sorted(set(data) - names)
-    if unknown:
-        raise ValueError(f"unknown {cls.__name__} field(s) {unknown}")
-    hints = typing.get_type_hints(cls)
-    kwargs: dict[str, Any] = {}
-    for key, value in data.items():
-        hint = hints[key]
-        nested = [
-            a
-            for a in (hint, *typing.get_args(hint))
-            if isinstance(a, type) and dataclasses.is_dataclass(a)
-        ]
-        if nested and isinstance(value, Mapping):  # a nested config, e.g. goal_frame
-            kwargs[key] = config_from_json(nested[0], value)
-            continue
-        origins = {typing.get_origin(hint)} | {typing.get_origin(a) for a in typing.get_args(hint)}
-        if isinstance(value, list) and (tuple in origins or typing.get_origin(hint) is tuple):
-            value = tuple(value)
-        kwargs[key] = value
-    return cls(**kwargs)
 
 
 @dataclass

@@ -50,9 +50,9 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
+from safenav_core import safe_json
 
 from goal_her import HerReplayBuffer, RelabelFractions
-from safe_sac import safe_json
 from safe_sac.background import ForkedEvaluation, can_fork
 from safe_sac.checkpoint import numpy_rng_state, set_numpy_rng_state
 from safe_sac.evaluation import ActionScaler, EvalResult, ObsLayout, evaluate

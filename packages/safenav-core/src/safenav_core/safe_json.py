@@ -1,8 +1,7 @@
-"""The one boundary for the JSON files of a run folder (``config.json``, ``latest.json``,
-``trainer.json``, the learner checkpoint's JSON; the apps' ``app.json``): bounded size and
-nesting depth, numbers checked by type, finiteness and range, and fields read with errors that
-name them. (safe-sac cannot import safenav-envs, which has the same module for its map, task and
-level files.)
+"""The one boundary for every JSON file SafeNav reads: the envs' map, task and level files and
+tasks passed in as dicts, and a run folder's ``config.json``, ``latest.json``, ``trainer.json``,
+checkpoint JSON and ``app.json``. Bounded size and nesting depth, numbers checked by type,
+finiteness and range, and fields read with errors that name them.
 
 Every failure is a ``ValueError`` that names the file (or the argument), the field and the
 value, never a ``RecursionError``, ``OverflowError``, ``TypeError`` or ``KeyError``.
@@ -19,9 +18,11 @@ from typing import Any
 __all__ = ["MAX_BYTES", "MAX_DEPTH", "field", "integer", "load", "loads", "number", "obj", "short"]
 
 MAX_BYTES = 64 * 1024 * 1024
-"""Largest JSON file read (a learner checkpoint's JSON is a few kB, trainer.json under 1 MB)."""
+"""Largest JSON file read (a checkpoint's JSON is a few kB, trainer.json and the shipped level
+files under 1 MB)."""
 MAX_DEPTH = 32
-"""Deepest nesting of lists and objects accepted (run-folder files nest at most 6 deep)."""
+"""Deepest nesting of lists and objects accepted (the shipped and run-folder files nest at most
+6 deep)."""
 _FLOAT_MAX = 1.7976931348623157e308
 
 

@@ -1,4 +1,4 @@
-"""safenav_envs.safe_json: the JSON boundary of map, task and level files."""
+"""safenav_core.safe_json: the JSON boundary of every file SafeNav reads."""
 
 from __future__ import annotations
 
@@ -8,8 +8,7 @@ from pathlib import Path
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
-
-from safenav_envs import safe_json
+from safenav_core import safe_json
 
 
 @pytest.mark.parametrize(

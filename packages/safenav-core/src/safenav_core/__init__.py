@@ -1,0 +1,11 @@
+"""safenav-core: what every SafeNav package shares, and nothing else (numpy-free, torch-free).
+
+- :mod:`safenav_core.safe_json`: the bounded, checked JSON boundary of every file SafeNav reads;
+- :mod:`safenav_core.config_json`: frozen config dataclasses to JSON and back;
+- :mod:`safenav_core.testing`: the shared Hypothesis profile of the test suites.
+"""
+
+from safenav_core import safe_json
+from safenav_core.config_json import config_from_json, config_to_json
+
+__all__ = ["config_from_json", "config_to_json", "safe_json"]
