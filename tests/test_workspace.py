@@ -26,6 +26,7 @@ IMPORT_NAMES = {
     "rich": "rich",
     "tyro": "tyro",
     "ompl": "ompl",
+    "safenav-core": "safenav_core",
     "goal-her": "goal_her",
     "safenav-envs": "safenav_envs",
     "safe-sac": "safe_sac",
