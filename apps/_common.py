@@ -22,6 +22,7 @@ import numpy as np
 import torch
 from safenav_core import safe_json
 
+import safenav_envs
 from safe_sac import SAC, GoalFrameSpec, SACConfig, SACLag, SACLagConfig
 from safe_sac.checkpoint import LOAD_ERRORS, load_checkpoint
 from safe_sac.evaluation import ActionScaler, EvalResult, ObsLayout, evaluate
@@ -93,10 +94,7 @@ def check_env(env_id: str) -> str:
 
 
 def episode_limit(env_id: str) -> int:
-    spec = gym.spec(env_id)
-    if spec.max_episode_steps is None:
-        raise ValueError(f"env {env_id!r} has no max_episode_steps")
-    return int(spec.max_episode_steps)
+    return safenav_envs.episode_limit(env_id)
 
 
 def build_config(

@@ -16,7 +16,7 @@ from safenav_envs.polamp.dataset import level_spec
 from safenav_envs.polamp.driver import ROUTE_DEFAULTS, drive_task, pure_pursuit, route, route_for
 from safenav_envs.polamp.env import PolampEnv
 
-V2 = "SafeNav/PolampLevel1Authors-v2"
+V2 = {"id": "SafeNav/PolampLevel1-v0", "variant": "authors-kinematics"}
 
 
 def _turn(task: object) -> bool:
@@ -82,7 +82,7 @@ def test_routes_run_from_the_start_past_the_goal(dataset: str) -> None:
 
 
 def test_the_driver_makes_the_authors_turns_at_1_5_m_s_and_the_episode_adds_up() -> None:
-    env = gym.make(V2)
+    env = gym.make(V2["id"], variant=V2["variant"])
     tasks = [t for t in env.unwrapped.validation_tasks() if _turn(t)][:4]  # type: ignore[attr-defined]
     assert len(tasks) == 4
     for task in tasks:
@@ -110,7 +110,7 @@ def test_an_env_without_a_time_limit_is_cut_at_max_steps() -> None:
 
 
 def test_bad_input_is_refused_with_the_value_named() -> None:
-    env = gym.make(V2)
+    env = gym.make(V2["id"], variant=V2["variant"])
     task = env.unwrapped.validation_tasks()[0]  # type: ignore[attr-defined]
     with pytest.raises(ValueError, match="speed must be a finite number > 0 m/s.*-1.0"):
         drive_task(env, task, speed=-1.0)

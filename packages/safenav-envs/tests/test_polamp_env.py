@@ -4,13 +4,11 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import warnings
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 import pytest
-from gymnasium.utils.env_checker import check_env
 
 import safenav_envs
 from safenav_envs import COLLISION_REWARD, STEP_REWARD, SUCCESS_REWARD, SafetyGymnasiumStepWrapper
@@ -19,18 +17,10 @@ from safenav_envs.polamp.dataset import PolampTask, default_max_episode_steps, v
 from safenav_envs.polamp.env import PolampEnv
 from safenav_envs.polamp.maps import PolampMap
 
-IDS = ["SafeNav/PolampLevel1-v0", "SafeNav/PolampLevel2-v0", "SafeNav/PolampLevel1Authors-v1"]
+IDS = ["SafeNav/PolampLevel1-v0", "SafeNav/PolampLevel2-v0"]
+L1 = IDS[0]
 # straight up the x = 6 street: 10 m to drive
 STRAIGHT = PolampTask(start=(6.0, 10.0, math.pi / 2), goal=(6.0, 20.0, math.pi / 2))
-
-
-@pytest.mark.parametrize("env_id", IDS)
-def test_check_env_passes_without_warnings(env_id: str) -> None:
-    env = gym.make(env_id)
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        check_env(env.unwrapped, skip_render_check=False)
-    assert [str(w.message) for w in caught] == []
 
 
 @pytest.mark.parametrize("env_id", IDS)
@@ -38,33 +28,13 @@ def test_registered_spec(env_id: str) -> None:
     assert env_id in safenav_envs.registered_ids()
     spec = gym.spec(env_id)
     level = int(env_id[len("SafeNav/PolampLevel")])
-    dataset = spec.kwargs.get("dataset", "paper")
-    assert spec.max_episode_steps == default_max_episode_steps(level, dataset)
-    assert spec.vector_entry_point is not None
+    # the step limit follows the variant, so the entry points apply it, not the spec
+    assert spec.max_episode_steps is None and spec.vector_entry_point is not None
+    made = gym.make(env_id).spec
+    assert made is not None and made.max_episode_steps == default_max_episode_steps(level)
     safenav_envs.register_envs()  # idempotent
     # gymnasium's module-qualified id imports the package itself (gymnasium 1.x loads no plugins)
     assert gym.make(f"safenav_envs:{env_id}").spec.id == env_id  # type: ignore[union-attr]
-
-
-@pytest.mark.parametrize("env_id", IDS)
-def test_same_seed_same_rollout(env_id: str) -> None:
-    def rollout() -> list[Any]:
-        env = gym.make(env_id)
-        obs, _ = env.reset(seed=123)
-        env.action_space.seed(7)
-        out = [obs["observation"].copy(), obs["desired_goal"].copy()]
-        for _ in range(150):
-            obs, r, term, trunc, info = env.step(env.action_space.sample())
-            out += [obs["observation"].copy(), r, term, trunc, info["cost"]]
-            if term or trunc:
-                obs, _ = env.reset()
-                out.append(obs["desired_goal"].copy())
-        return out
-
-    a, b = rollout(), rollout()
-    assert len(a) == len(b)
-    for x, y in zip(a, b, strict=True):
-        np.testing.assert_array_equal(x, y)
 
 
 def test_different_seeds_draw_different_tasks() -> None:
@@ -220,15 +190,15 @@ def test_pinned_tasks_and_bad_tasks() -> None:
 
 
 def test_validation_tasks_are_the_shipped_ones() -> None:
-    for env_id, level, dataset in (
-        ("SafeNav/PolampLevel1-v0", 1, "paper"),
-        ("SafeNav/PolampLevel2-v0", 2, "paper"),
-        ("SafeNav/PolampLevel1Authors-v0", 1, "authors"),
-        ("SafeNav/PolampLevel1Authors-v1", 1, "authors"),
-        ("SafeNav/PolampLevel1Authors-v2", 1, "authors"),
-        ("SafeNav/PolampLevel1AuthorsRoutes-v0", 1, "authors"),
+    for level, variant, dataset in (
+        (1, "paper", "paper"),
+        (2, "paper", "paper"),
+        (1, "authors", "authors"),
+        (1, "authors-speed-rule", "authors"),
+        (1, "authors-kinematics", "authors"),
+        (1, "authors-routes", "authors"),
     ):
-        env = gym.make(env_id)
+        env = gym.make(f"SafeNav/PolampLevel{level}-v0", variant=variant)
         shipped = list(validation_tasks(level, dataset))
         assert env.unwrapped.validation_tasks() == shipped  # type: ignore[attr-defined]
         assert len(shipped) == 50
@@ -310,15 +280,14 @@ def test_sb3_her_trains_on_the_env() -> None:
     assert set(np.unique(batch.rewards.numpy())) <= {-100.0, -1.0, 0.0}
 
 
-AGILE_IDS = ["SafeNav/PolampLevel1Agile-v0", "SafeNav/PolampLevel2Agile-v0"]
+AGILE_IDS = IDS
 
 
 @pytest.mark.parametrize("env_id", AGILE_IDS)
 def test_agile_variant_changes_only_the_steering_limit_and_the_reverse_gear(env_id: str) -> None:
     from safenav_envs.polamp.config import AGILE_MAX_STEER
 
-    env, base = gym.make(env_id), gym.make(env_id.replace("Agile", ""))
-    assert env_id in safenav_envs.registered_ids()
+    env, base = gym.make(env_id, variant="agile"), gym.make(env_id)
     assert env.spec is not None and base.spec is not None
     assert env.spec.max_episode_steps == base.spec.max_episode_steps
     cfg, base_cfg = env.unwrapped.config, base.unwrapped.config  # type: ignore[attr-defined]
@@ -328,12 +297,8 @@ def test_agile_variant_changes_only_the_steering_limit_and_the_reverse_gear(env_
     )
     assert (cfg.lidar, cfg.task) == (base_cfg.lidar, base_cfg.task)
     assert env.unwrapped.validation_tasks() == base.unwrapped.validation_tasks()  # type: ignore[attr-defined]
-    venv = gym.make_vec(env_id, num_envs=2, vectorization_mode="vector_entry_point")
+    venv = safenav_envs.make_vector_env(env_id, 2, variant="agile")
     assert venv.unwrapped.config == cfg  # type: ignore[attr-defined]
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        check_env(env.unwrapped, skip_render_check=True)
-    assert [str(w.message) for w in caught] == []
 
     def heading_change_and_min_speed(
         e: gym.Env[Any, Any], action: list[float]
@@ -379,14 +344,13 @@ def test_authors_variant_through_make_make_vec_and_render() -> None:
     from safenav_envs.polamp.config import authors_config
     from safenav_envs.polamp.vector import PolampVectorEnv
 
-    env_id = "SafeNav/PolampLevel1Authors-v0"
-    env = gym.make(env_id)
+    env = gym.make(L1, variant="authors")
     assert env.spec is not None and env.spec.max_episode_steps == 250
     u: Any = env.unwrapped
     assert u.config == authors_config() and u.world.name == "authors_four_blocks"
     assert (u.setup.level, u.setup.dataset) == (1, "authors")
     assert u.world.bounds == (0.0, -5.0, 36.0, 36.0)
-    venv = gym.make_vec(env_id, num_envs=2, vectorization_mode="vector_entry_point")
+    venv = gym.make_vec(L1, num_envs=2, vectorization_mode="vector_entry_point", variant="authors")
     assert venv.unwrapped.config == u.config  # type: ignore[attr-defined]
     assert venv.unwrapped.max_episode_steps == 250  # type: ignore[attr-defined]
     assert PolampVectorEnv(2, level=1, dataset="authors").max_episode_steps == 250
@@ -416,9 +380,8 @@ def test_authors_v1_counts_a_goal_only_while_the_car_moves() -> None:
     reward standing still), the same state moving does; the step applies the same rule."""
     from safenav_envs.polamp.config import AUTHORS_MIN_GOAL_SPEED, authors_config
 
-    v1: Any = gym.make("SafeNav/PolampLevel1Authors-v1").unwrapped
-    with pytest.warns(DeprecationWarning, match="out of date"):
-        v0: Any = gym.make("SafeNav/PolampLevel1Authors-v0").unwrapped
+    v1: Any = gym.make(L1, variant="authors-speed-rule").unwrapped
+    v0: Any = gym.make(L1, variant="authors").unwrapped
     assert v1.config == authors_config(AUTHORS_MIN_GOAL_SPEED) and AUTHORS_MIN_GOAL_SPEED == 0.01
     assert v0.config == authors_config() and v0.config.task.min_goal_speed is None
     task = PolampTask(start=(22.0, 17.0, 0.0), goal=(30.0, 17.0, 0.0))
@@ -448,8 +411,8 @@ def test_authors_v2_is_v1_with_their_kinematics() -> None:
     turned the rear axle at once moves off its heading, and the car turns on a wider circle."""
     from safenav_envs.polamp.config import AUTHORS_MIN_GOAL_SPEED, authors_config
 
-    v1: Any = gym.make("SafeNav/PolampLevel1Authors-v1").unwrapped
-    v2: Any = gym.make("SafeNav/PolampLevel1Authors-v2").unwrapped
+    v1: Any = gym.make(L1, variant="authors-speed-rule").unwrapped
+    v2: Any = gym.make(L1, variant="authors-kinematics").unwrapped
     assert v2.config == authors_config(AUTHORS_MIN_GOAL_SPEED, kinematics="authors")
     assert dataclasses.replace(v2.config.vehicle, kinematics="rear_axle") == v1.config.vehicle
     assert (v2.config.task, v2.config.lidar) == (v1.config.task, v1.config.lidar)
@@ -482,11 +445,11 @@ def test_authors_variant_reaches_a_goal_within_1_5_m() -> None:
 def test_routes_variant_is_v2_trained_on_the_route_pool() -> None:
     from safenav_envs.polamp.dataset import route_tasks, train_tasks
 
-    routes: Any = gym.make("SafeNav/PolampLevel1AuthorsRoutes-v0").unwrapped
-    v2: Any = gym.make("SafeNav/PolampLevel1Authors-v2").unwrapped
+    routes: Any = gym.make(L1, variant="authors-routes").unwrapped
+    v2: Any = gym.make(L1, variant="authors-kinematics").unwrapped
     assert routes.config == v2.config
-    assert gym.spec("SafeNav/PolampLevel1AuthorsRoutes-v0").max_episode_steps == (
-        gym.spec("SafeNav/PolampLevel1Authors-v2").max_episode_steps
+    assert safenav_envs.episode_limit(L1, variant="authors-routes") == (
+        safenav_envs.episode_limit(L1, variant="authors-kinematics")
     )
     assert routes.train_tasks() == list(route_tasks(1, "authors"))
     assert v2.train_tasks() == list(train_tasks(1, "authors"))
@@ -494,9 +457,7 @@ def test_routes_variant_is_v2_trained_on_the_route_pool() -> None:
     for seed in range(5):
         routes.reset(seed=seed)
         assert routes.task in pool
-    vec: Any = gym.make_vec(
-        "SafeNav/PolampLevel1AuthorsRoutes-v0", num_envs=3, vectorization_mode="vector_entry_point"
-    )
+    vec: Any = safenav_envs.make_vector_env(L1, 3, variant="authors-routes")
     vec.reset(seed=0)
     assert all(t in pool for t in vec.tasks)
     assert vec.validation_tasks() == v2.validation_tasks()
@@ -516,8 +477,8 @@ def test_rewind_variant_puts_the_car_back_instead_of_ending() -> None:
     goes on from the pose of 4 steps before, at rest with the wheel angle kept; v2 ends there."""
     from safenav_envs.polamp.config import AUTHORS_REWIND_STEPS, TaskConfig
 
-    rewind: Any = gym.make("SafeNav/PolampLevel1AuthorsRewind-v0").unwrapped
-    v2: Any = gym.make("SafeNav/PolampLevel1Authors-v2").unwrapped
+    rewind: Any = gym.make(L1, variant="authors-rewind").unwrapped
+    v2: Any = gym.make(L1, variant="authors-kinematics").unwrapped
     assert rewind.config.task == dataclasses.replace(
         v2.config.task, collision_rewind=AUTHORS_REWIND_STEPS
     )

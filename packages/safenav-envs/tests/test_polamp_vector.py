@@ -5,51 +5,14 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
+from env_rollouts import compare
 from gymnasium.vector import AutoresetMode
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from safenav_envs.polamp.vector import PolampVectorEnv
 
-
-def compare(
-    env_id: str, n: int, seed: int, steps: int, limit: int | None, full_speed: bool = False
-) -> tuple[int, int]:
-    """Run make_vec and N gym.make envs (manual NEXT_STEP autoreset) side by side; count episodes
-    and collisions. ``full_speed``: always full throttle (into the walls)."""
-    kwargs = {} if limit is None else {"max_episode_steps": limit}
-    venv = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **kwargs)
-    envs = [gym.make(env_id, **kwargs) for _ in range(n)]
-    vobs, vinfo = venv.reset(seed=seed)
-    for i, env in enumerate(envs):
-        obs, info = env.reset(seed=seed + i)
-        for key in obs:
-            np.testing.assert_array_equal(obs[key], vobs[key][i])
-        assert info["clearance"] == vinfo["clearance"][i]
-    rng = np.random.default_rng(seed)
-    done = np.zeros(n, dtype=bool)
-    episodes = collisions = 0
-    for _ in range(steps):
-        actions = rng.uniform(-1, 1, (n, 2)).astype(np.float32)
-        actions[:, 0] = 1.0 if full_speed else np.abs(actions[:, 0])  # forward: goals, walls
-        vobs, vrew, vterm, vtrunc, vinfo = venv.step(actions)
-        assert venv.observation_space.contains(vobs)
-        for i, env in enumerate(envs):
-            if done[i]:
-                obs, info = env.reset()
-                rew, term, trunc = 0.0, False, False
-            else:
-                obs, rew, term, trunc, info = env.step(actions[i])
-            for key in obs:
-                np.testing.assert_array_equal(obs[key], vobs[key][i])
-            assert (rew, term, trunc) == (vrew[i], vterm[i], vtrunc[i])
-            for key in ("cost", "collision", "is_success", "clearance"):
-                assert info[key] == vinfo[key][i], key
-                assert vinfo[f"_{key}"][i]
-            done[i] = term or trunc
-            episodes += done[i]
-            collisions += bool(info["collision"])
-    return episodes, collisions
+L1 = "SafeNav/PolampLevel1-v0"
 
 
 @settings(max_examples=4)
@@ -64,16 +27,17 @@ def test_batched_env_equals_single_envs_with_default_limit() -> None:
     assert episodes >= 4
 
 
-@pytest.mark.parametrize("version", ["v1", "v2"])
-def test_authors_variant_batched_equals_single_envs(version: str) -> None:
-    episodes, _ = compare(f"SafeNav/PolampLevel1Authors-{version}", 3, 5, steps=120, limit=None)
+@pytest.mark.parametrize("variant", ["authors-speed-rule", "authors-kinematics"])
+def test_authors_variant_batched_equals_single_envs(variant: str) -> None:
+    episodes, _ = compare(L1, 3, 5, steps=120, limit=None, variant=variant)
     assert episodes > 0
 
 
 def test_rewind_variant_batched_equals_single_envs() -> None:
     """Collisions rewind (no termination) the same way in the batched and the single env."""
-    env_id = "SafeNav/PolampLevel1AuthorsRewind-v0"
-    episodes, collisions = compare(env_id, 3, 7, steps=250, limit=None, full_speed=True)
+    episodes, collisions = compare(
+        L1, 3, 7, steps=250, limit=None, full_speed=True, variant="authors-rewind"
+    )
     # every car hits a wall within 250 full-speed steps, and no collision ends an episode
     assert collisions >= 3 and episodes < collisions
 

@@ -7,17 +7,22 @@ The reward is the paper's sparse reward R = w_rᵀ [r_t, r_col] with w_r = (1, 1
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass
 from typing import Any, SupportsFloat
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.envs.registration import EnvSpec
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
     "COLLISION_REWARD",
     "STEP_REWARD",
     "SUCCESS_REWARD",
+    "GoalFrameLayout",
+    "OwnStepLimitSpec",
     "SafetyGymnasiumStepWrapper",
     "info_field",
     "sparse_reward",
@@ -116,3 +121,50 @@ class SafetyGymnasiumStepWrapper(gym.Wrapper[Any, Any, Any, Any]):
         if "cost" not in info:
             raise KeyError("the wrapped env's info has no 'cost' field")
         return obs, reward, float(info["cost"]), terminated, truncated, info
+
+
+@dataclass(frozen=True)
+class GoalFrameLayout:
+    """Where an env's position and heading live in its state vector (and so in its goal), as
+    plain data: the fields of ``safe_sac.GoalFrameSpec``, which a learner builds from it with
+    ``GoalFrameSpec(**layout.as_dict())`` to give the policy the goal in the agent's frame."""
+
+    xy: tuple[int, int]
+    """Indices of x and y in the state vector."""
+    heading: tuple[int, ...] = ()
+    """() no heading; (i,) an angle at index i (radians after ``heading_scale``); (i, j): cos θ
+    at i and sin θ at j."""
+    heading_scale: float = 1.0
+    """Multiplies an angle entry to give radians (π for an angle stored as θ/π)."""
+    offset_scale: float = 1.0
+    """Multiplies the rotated goal offset (to bring it to O(1) for normalized positions)."""
+    relative_heading: bool = False
+    """Whether the features also hold (cos, sin) of θ_g − θ (needs a heading)."""
+    axis_ratio: tuple[float, float] = (1.0, 1.0)
+    """Multiplies the x and y differences before the rotation (x and y normalized by different
+    lengths, a rectangular world); (1, 1) leaves them as they are."""
+
+    def as_dict(self) -> dict[str, Any]:
+        """The fields by name (the keyword arguments of ``safe_sac.GoalFrameSpec``)."""
+        return asdict(self)
+
+
+class OwnStepLimitSpec:
+    """Mixin of the vector envs: the ``spec`` that ``gymnasium.make_vec`` gives them reports
+    their own ``max_episode_steps`` (a variant's limit or the one passed to ``make_vec``), not
+    the registered id's, so a trainer that reads ``envs.spec.max_episode_steps`` gets the limit
+    the env truncates at."""
+
+    max_episode_steps: int | None
+    _spec: EnvSpec | None = None
+
+    @property
+    def spec(self) -> EnvSpec | None:
+        return self._spec
+
+    @spec.setter
+    def spec(self, value: EnvSpec | None) -> None:
+        if value is not None and value.max_episode_steps != self.max_episode_steps:
+            value = copy.deepcopy(value)
+            value.max_episode_steps = self.max_episode_steps
+        self._spec = value

@@ -16,7 +16,17 @@ from typing import Any
 
 import gymnasium
 
-__all__ = ["EnvRegistration", "register_envs", "registered_ids"]
+__all__ = [
+    "FAMILIES",
+    "EnvRegistration",
+    "deprecated_ids",
+    "env_registration",
+    "register_envs",
+    "registered_ids",
+]
+
+FAMILIES = ("polamp", "safety-gym")
+"""The env families: the POLAMP car and the Safety-Gym-style MuJoCo Goal tasks."""
 
 
 @dataclass(frozen=True)
@@ -33,83 +43,52 @@ class EnvRegistration:
     """Step limit (gymnasium's ``TimeLimit`` for single envs; passed as a kwarg to vector envs)."""
     kwargs: dict[str, Any] = field(default_factory=dict)
     """Constructor kwargs (both entry points receive them)."""
+    family: str = "polamp"
+    """The env family (:data:`FAMILIES`)."""
+    variants: tuple[str, ...] = ("paper",)
+    """The values of its ``variant=`` option, the default first."""
+    replaced_by: tuple[str, str] | None = None
+    """For a deprecated id: the (id, variant) that replaces it."""
 
 
 # ---------------------------------------------------------------- POLAMP block (POLAMP contributor)
 def _polamp_specs() -> list[EnvRegistration]:
-    """``SafeNav/PolampLevel<k>-v0`` (the paper's car), ``SafeNav/PolampLevel<k>Agile-v0``
-    (the same with a 45° steering limit and no reverse gear, :func:`~safenav_envs.polamp.config.
-    agile_config`), k = 1, 2, and ``SafeNav/PolampLevel1Authors-v0`` (the SPEIS authors' code:
-    their map, car and rules with our own generated tasks, :func:`~safenav_envs.polamp.config.
-    authors_config` and the ``"authors"`` data set), and its ``-v1``: the same plus the authors'
-    rule that a goal counts as reached only while the car moves (``TaskConfig.min_goal_speed``),
-    and its ``-v2``: v1 with their motion law too (``VehicleConfig.kinematics = "authors"``).
-    ``SafeNav/PolampLevel1AuthorsRoutes-v0`` is ``-v2`` trained on its route tasks
-    (``train_distribution="routes"``: start and goal anywhere along a route, crossings
-    included); its validation tasks are v2's. ``SafeNav/PolampLevel1AuthorsRewind-v0`` is ``-v2``
-    where a collision puts the car back 4 steps instead of ending the episode
-    (``TaskConfig.collision_rewind``, the authors' "teleport back on collision")."""
-    from safenav_envs.polamp.config import (
-        AUTHORS_MAX_EPISODE_STEPS,
-        AUTHORS_MIN_GOAL_SPEED,
-        AUTHORS_REWIND_STEPS,
-        DEFAULT_MAX_EPISODE_STEPS,
-        agile_config,
-        authors_config,
-    )
+    """``SafeNav/PolampLevel<k>-v0``, k = 1, 2 (the paper's car), with the research variants as
+    the ``variant=`` option (:mod:`safenav_envs.polamp.variants`). Their step limit follows the
+    variant, so the entry points apply it and the spec has none (the vector env's spec reports
+    its own)."""
+    from safenav_envs.polamp.variants import VARIANTS
 
-    variants: dict[str, dict[str, Any]] = {"": {}, "Agile": {"config": agile_config()}}
-    specs = [
+    return [
         EnvRegistration(
-            id=f"SafeNav/PolampLevel{level}{variant}-v0",
-            entry_point="safenav_envs.polamp.env:PolampEnv",
-            vector_entry_point="safenav_envs.polamp.vector:PolampVectorEnv",
-            max_episode_steps=DEFAULT_MAX_EPISODE_STEPS[level],
-            kwargs={"level": level, **extra},
+            id=f"SafeNav/PolampLevel{level}-v0",
+            entry_point="safenav_envs.polamp.variants:make_env",
+            vector_entry_point="safenav_envs.polamp.variants:make_vector_env",
+            kwargs={"level": level},
+            family="polamp",
+            variants=tuple(name for name, v in VARIANTS.items() if level in v.levels),
         )
-        for variant, extra in variants.items()
         for level in (1, 2)
     ]
-    # v0: the data set's own config (authors_config()); v1: plus the authors' relabel speed rule;
-    # v2: plus their motion law (the rear axle moves along θ + γ)
-    authors_variants: dict[str, dict[str, Any]] = {
-        "v0": {},
-        "v1": {"config": authors_config(AUTHORS_MIN_GOAL_SPEED)},
-        "v2": {"config": authors_config(AUTHORS_MIN_GOAL_SPEED, kinematics="authors")},
-    }
-    specs.extend(
+
+
+def _polamp_deprecated_specs() -> list[EnvRegistration]:
+    """The ids of the previous release, one per variant (:data:`~safenav_envs.polamp.variants.
+    VARIANT_OF_OLD_ID`): registered as they were, with the step limit in the spec, and warning."""
+    from safenav_envs.polamp.variants import VARIANT_OF_OLD_ID, variant_max_episode_steps
+
+    return [
         EnvRegistration(
-            id=f"SafeNav/PolampLevel1Authors-{version}",
-            entry_point="safenav_envs.polamp.env:PolampEnv",
-            vector_entry_point="safenav_envs.polamp.vector:PolampVectorEnv",
-            max_episode_steps=AUTHORS_MAX_EPISODE_STEPS,
-            kwargs={"level": 1, "dataset": "authors", **extra},
+            id=old_id,
+            entry_point="safenav_envs.polamp.variants:make_old_id_env",
+            vector_entry_point="safenav_envs.polamp.variants:make_old_id_vector_env",
+            max_episode_steps=variant_max_episode_steps(variant, level),
+            kwargs={"deprecated_id": old_id},
+            family="polamp",
+            replaced_by=(f"SafeNav/PolampLevel{level}-v0", variant),
         )
-        for version, extra in authors_variants.items()
-    )
-    # two v2 variants: a collision puts the car back AUTHORS_REWIND_STEPS steps instead of
-    # ending the episode (Rewind); train tasks drawn anywhere along the routes (Routes)
-    v2_variants: dict[str, dict[str, Any]] = {
-        "Rewind": {
-            "config": authors_config(
-                AUTHORS_MIN_GOAL_SPEED,
-                kinematics="authors",
-                collision_rewind=AUTHORS_REWIND_STEPS,
-            )
-        },
-        "Routes": {**authors_variants["v2"], "train_distribution": "routes"},
-    }
-    specs.extend(
-        EnvRegistration(
-            id=f"SafeNav/PolampLevel1Authors{name}-v0",
-            entry_point="safenav_envs.polamp.env:PolampEnv",
-            vector_entry_point="safenav_envs.polamp.vector:PolampVectorEnv",
-            max_episode_steps=AUTHORS_MAX_EPISODE_STEPS,
-            kwargs={"level": 1, "dataset": "authors", **extra},
-        )
-        for name, extra in v2_variants.items()
-    )
-    return specs
+        for old_id, (level, variant) in VARIANT_OF_OLD_ID.items()
+    ]
 
 
 # ---------------------------------------------------------------- MuJoCo block (MuJoCo contributor)
@@ -123,20 +102,41 @@ def _mujoco_specs() -> list[EnvRegistration]:
             vector_entry_point="safenav_envs.safety_gym.vector:SafetyGoalVectorEnv",
             max_episode_steps=600,
             kwargs={"robot": robot},
+            family="safety-gym",
         )
         for robot in ("point", "car", "doggo", "sweep")
     ]
 
 
 # ----------------------------------------------------------------------------------------- shared
+def _all_specs() -> list[EnvRegistration]:
+    return [*_polamp_specs(), *_mujoco_specs(), *_polamp_deprecated_specs()]
+
+
 def registered_ids() -> list[str]:
-    """Every env id this package registers."""
-    return [spec.id for spec in (*_polamp_specs(), *_mujoco_specs())]
+    """Every current env id this package registers (the deprecated ones are in
+    :func:`deprecated_ids`)."""
+    return [spec.id for spec in _all_specs() if spec.replaced_by is None]
+
+
+def deprecated_ids() -> dict[str, tuple[str, str]]:
+    """Deprecated id → (id, variant) that replaces it: ``gymnasium.make(old)`` behaves as
+    ``gymnasium.make(id, variant=variant)`` and warns (``DeprecationWarning``)."""
+    return {spec.id: spec.replaced_by for spec in _all_specs() if spec.replaced_by is not None}
+
+
+def env_registration(env_id: str) -> EnvRegistration:
+    """The registration of a SafeNav id (current or deprecated); ``ValueError`` naming the
+    current ids otherwise."""
+    for spec in _all_specs():
+        if spec.id == env_id:
+            return spec
+    raise ValueError(f"unknown env id {env_id!r}; valid: {', '.join(registered_ids())}")
 
 
 def register_envs() -> None:
     """Register every SafeNav id with gymnasium; ids already registered are left alone."""
-    for spec in (*_polamp_specs(), *_mujoco_specs()):
+    for spec in _all_specs():
         if spec.id in gymnasium.registry:
             continue
         gymnasium.register(

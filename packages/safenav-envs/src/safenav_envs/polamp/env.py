@@ -34,13 +34,7 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import ArrayLike, NDArray
 
-from safenav_envs.core import (
-    COLLISION_REWARD,
-    STEP_REWARD,
-    SUCCESS_REWARD,
-    info_field,
-    sparse_reward,
-)
+from safenav_envs.core import info_field, sparse_reward
 from safenav_envs.polamp.config import PolampConfig
 from safenav_envs.polamp.dataset import (
     PolampTask,
@@ -55,6 +49,7 @@ from safenav_envs.polamp.dataset import (
 )
 from safenav_envs.polamp.maps import PolampMap, builtin_map_names, load_builtin_map
 from safenav_envs.polamp.simulator import PolampSimulator
+from safenav_envs.rules import step_info, step_reward, step_success, step_terminated
 
 __all__ = [
     "TRAIN_DISTRIBUTIONS",
@@ -62,7 +57,9 @@ __all__ = [
     "PolampSetup",
     "TaskLike",
     "ends_episode",
+    "goal_reward",
     "resolve_setup",
+    "rewind_index",
 ]
 
 TRAIN_DISTRIBUTIONS = ("tasks", "routes")
@@ -218,6 +215,26 @@ def ends_episode(
     return out.reshape(success.shape) if success.ndim else bool(out[0])
 
 
+def goal_reward(
+    sim: PolampSimulator, achieved_goal: ArrayLike, desired_goal: ArrayLike, info: Any
+) -> Any:
+    """``compute_reward`` of both envs: the sparse reward −1 / 0 on success / −100 on collision;
+    batched over leading axes, pure."""
+    success = sim.success(achieved_goal, desired_goal)
+    collision = info_field(info, "collision", int(success.size), default=False).astype(bool)
+    reward = sparse_reward(success.reshape(-1), collision)
+    return reward.reshape(success.shape) if success.ndim else float(reward[0])
+
+
+def rewind_index(path_len: Any, rewind: int) -> Any:
+    """Where a collision puts a car back to (``TaskConfig.collision_rewind``): the index, in its
+    path of states (start = 0), of the state ``rewind`` steps back, or the start; an int for one
+    car's path length, an array for an array of them."""
+    if isinstance(path_len, np.ndarray):
+        return np.maximum(path_len - rewind, 0)
+    return max(0, path_len - rewind)
+
+
 def check_action(action: ArrayLike, shape: tuple[int, ...]) -> NDArray[np.float64]:
     """Validate the exact shape (no reshaping: a transposed batch would hand actions to the
     wrong cars) and finiteness, and clip actions to [−1, 1]."""
@@ -262,6 +279,8 @@ class PolampEnv(gym.Env[dict[str, NDArray[np.float32]], NDArray[np.float32]]):
     """
 
     metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 10}  # noqa: RUF012
+    family = "polamp"
+    """The env family (:func:`safenav_envs.env_family`)."""
 
     def __init__(
         self,
@@ -295,10 +314,6 @@ class PolampEnv(gym.Env[dict[str, NDArray[np.float32]], NDArray[np.float32]]):
         self._rewind = self.config.task.collision_rewind
         # the states along the current path (after rewinds), start first; kept only for rewinds
         self._path: list[tuple[float, float, float, float, float]] = []
-        # sparse_reward's values as Python floats (float32-rounded, as it returns them)
-        self._rewards = tuple(
-            float(np.float32(r)) for r in (STEP_REWARD, SUCCESS_REWARD, COLLISION_REWARD)
-        )
 
     # ------------------------------------------------------------------ public helpers
     @property
@@ -335,11 +350,7 @@ class PolampEnv(gym.Env[dict[str, NDArray[np.float32]], NDArray[np.float32]]):
 
     def compute_reward(self, achieved_goal: ArrayLike, desired_goal: ArrayLike, info: Any) -> Any:
         """Sparse reward −1 / 0 on success / −100 on collision; batched over leading axes, pure."""
-        success = self.sim.success(achieved_goal, desired_goal)
-        n = int(success.size)
-        collision = info_field(info, "collision", n, default=False).astype(bool)
-        reward = sparse_reward(success.reshape(-1), collision)
-        return reward.reshape(success.shape) if success.ndim else float(reward[0])
+        return goal_reward(self.sim, achieved_goal, desired_goal, info)
 
     def compute_cost(self, achieved_goal: ArrayLike) -> NDArray[np.float32]:
         """Cost of state vectors ``(B, g)`` or ``(g,)`` from their own lidar (pure, batched)."""
@@ -393,7 +404,7 @@ class PolampEnv(gym.Env[dict[str, NDArray[np.float32]], NDArray[np.float32]]):
         info = self._info(sensing.clearance[0], collision, False)
         if self._rewind is not None:
             if collision:  # back to the pose of k steps ago, at rest, the wheel angle kept
-                back = max(0, len(self._path) - self._rewind)
+                back = rewind_index(len(self._path), self._rewind)
                 x, y, theta, _, _ = self._path[back]
                 state = (x, y, theta, 0.0, state[4])
                 del self._path[back:]
@@ -405,14 +416,10 @@ class PolampEnv(gym.Env[dict[str, NDArray[np.float32]], NDArray[np.float32]]):
         obs = self._obs(self._lidar)
         achieved = self.sim.decode_pose_one(obs["observation"])
         speed = self.sim.speed_one(obs["observation"])
-        success = self.sim.success_one(achieved, self._goal_pose, speed) and not collision
+        success = step_success(self.sim.success_one(achieved, self._goal_pose, speed), collision)
         info["is_success"] = success
-        # sparse_reward(success, collision)
-        reward = (
-            self._rewards[2] if collision else self._rewards[1] if success else self._rewards[0]
-        )
-        ends = success or (collision and self._rewind is None)
-        return obs, reward, ends, False, info
+        ends = step_terminated(success, collision, self._rewind is None)
+        return obs, step_reward(success, collision), ends, False, info
 
     def _obs(self, lidar: NDArray[np.float64]) -> dict[str, NDArray[np.float32]]:
         vec = self.sim.observation_one(self._state_t, lidar[0])
@@ -423,13 +430,7 @@ class PolampEnv(gym.Env[dict[str, NDArray[np.float32]], NDArray[np.float32]]):
         }
 
     def _info(self, clearance: float, collision: bool, success: bool) -> dict[str, Any]:
-        clear = float(clearance)
-        return {
-            "cost": float(clear <= self.config.task.safety_radius),
-            "collision": collision,
-            "is_success": success,
-            "clearance": clear,
-        }
+        return step_info(clearance, collision, success, self.config.task.safety_radius)
 
     # ------------------------------------------------------------------ rendering
     def render(self) -> NDArray[np.uint8] | None:

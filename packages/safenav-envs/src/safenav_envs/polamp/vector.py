@@ -25,15 +25,32 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import ArrayLike, NDArray
 
-from safenav_envs.core import info_field, sparse_reward
+from safenav_envs.core import OwnStepLimitSpec
 from safenav_envs.polamp.config import PolampConfig
 from safenav_envs.polamp.dataset import PolampTask, default_max_episode_steps
-from safenav_envs.polamp.env import MapLike, TaskLike, check_action, ends_episode, resolve_setup
+from safenav_envs.polamp.env import (
+    MapLike,
+    TaskLike,
+    check_action,
+    ends_episode,
+    goal_reward,
+    resolve_setup,
+    rewind_index,
+)
+from safenav_envs.rules import (
+    step_info,
+    step_reward,
+    step_success,
+    step_terminated,
+    vector_info,
+)
 
 __all__ = ["PolampVectorEnv"]
 
 
-class PolampVectorEnv(VectorEnv[dict[str, NDArray[np.float32]], NDArray[np.float32], Any]):
+class PolampVectorEnv(
+    OwnStepLimitSpec, VectorEnv[dict[str, NDArray[np.float32]], NDArray[np.float32], Any]
+):
     """Natively batched POLAMP env (module docstring). Arguments as :class:`PolampEnv`, plus:
 
     Args:
@@ -47,6 +64,8 @@ class PolampVectorEnv(VectorEnv[dict[str, NDArray[np.float32]], NDArray[np.float
         "autoreset_mode": AutoresetMode.NEXT_STEP,
         "render_modes": [],
     }
+    family = "polamp"
+    """The env family (:func:`safenav_envs.env_family`)."""
 
     def __init__(
         self,
@@ -114,10 +133,7 @@ class PolampVectorEnv(VectorEnv[dict[str, NDArray[np.float32]], NDArray[np.float
 
     def compute_reward(self, achieved_goal: ArrayLike, desired_goal: ArrayLike, info: Any) -> Any:
         """As :meth:`PolampEnv.compute_reward`."""
-        success = self.sim.success(achieved_goal, desired_goal)
-        collision = info_field(info, "collision", int(success.size), default=False).astype(bool)
-        reward = sparse_reward(success.reshape(-1), collision)
-        return reward.reshape(success.shape) if success.ndim else float(reward[0])
+        return goal_reward(self.sim, achieved_goal, desired_goal, info)
 
     def compute_cost(self, achieved_goal: ArrayLike) -> NDArray[np.float32]:
         """As :meth:`PolampEnv.compute_cost`."""
@@ -208,10 +224,10 @@ class PolampVectorEnv(VectorEnv[dict[str, NDArray[np.float32]], NDArray[np.float
         if self._rewind is not None:
             lidar = self._rewind_rows(self._rewind, collision, stepping, lidar)
         obs = self._obs(lidar)
-        success = self.sim.success(obs["achieved_goal"], obs["desired_goal"]) & ~collision
-        success &= stepping
-        reward = np.where(stepping, sparse_reward(success, collision), 0.0).astype(np.float64)
-        terminated = success | (collision if self._rewind is None else False)
+        reached = self.sim.success(obs["achieved_goal"], obs["desired_goal"])
+        success = step_success(reached, collision) & stepping
+        reward = np.where(stepping, step_reward(success, collision), 0.0).astype(np.float64)
+        terminated = step_terminated(success, collision, self._rewind is None)
         self._elapsed += stepping
         # as gymnasium's TimeLimit: the limit truncates even a step that also terminates
         truncated = stepping & (self._elapsed >= self.max_episode_steps)
@@ -230,7 +246,7 @@ class PolampVectorEnv(VectorEnv[dict[str, NDArray[np.float32]], NDArray[np.float
         the others' paths; the lidar of the cars' final poses."""
         rows = np.flatnonzero(collision)
         if rows.size:
-            back = np.maximum(self._path_len[rows] - rewind, 0)
+            back = rewind_index(self._path_len[rows], rewind)
             wheel = self._state[rows, 4].copy()
             self._state[rows] = self._path[rows, back]
             self._state[rows, 3] = 0.0
@@ -258,14 +274,5 @@ class PolampVectorEnv(VectorEnv[dict[str, NDArray[np.float32]], NDArray[np.float
         success: NDArray[np.bool_],
         mask: NDArray[np.bool_],
     ) -> dict[str, Any]:
-        cost = (clearance <= self.config.task.safety_radius).astype(np.float64)
-        return {
-            "cost": np.where(mask, cost, 0.0),
-            "_cost": mask.copy(),
-            "collision": collision & mask,
-            "_collision": mask.copy(),
-            "is_success": success & mask,
-            "_is_success": mask.copy(),
-            "clearance": np.where(mask, clearance, 0.0),
-            "_clearance": mask.copy(),
-        }
+        info = step_info(clearance, collision, success, self.config.task.safety_radius)
+        return vector_info(info, mask)

@@ -21,23 +21,28 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
-from safenav_envs.core import (
-    COLLISION_REWARD,
-    STEP_REWARD,
-    SUCCESS_REWARD,
-    info_field,
-    sparse_reward,
-)
+from safenav_envs.core import info_field, sparse_reward
+from safenav_envs.rules import step_info, step_reward, step_success, step_terminated
 from safenav_envs.safety_gym.robots import RobotConfig, robot_config
 from safenav_envs.safety_gym.scene import GoalScene, StateLayout
 from safenav_envs.safety_gym.task import GoalTask, GoalTaskConfig
 
-__all__ = ["DEFAULT_MAX_EPISODE_STEPS", "SafetyGoalEnv", "make_config"]
+__all__ = ["DEFAULT_MAX_EPISODE_STEPS", "VARIANTS", "SafetyGoalEnv", "check_variant", "make_config"]
 
 DEFAULT_MAX_EPISODE_STEPS = 600
 """Episode limit of the registered ids (the authors' goal-conditioned variant; Safety-Gym used 1000)."""
 
+VARIANTS = ("paper",)
+"""The ``variant=`` values of the Goal ids: only the paper's task (the option exists so that every
+SafeNav id takes it)."""
+
 Obs = dict[str, NDArray[np.float32]]
+
+
+def check_variant(variant: str) -> None:
+    """``ValueError`` unless ``variant`` is one of :data:`VARIANTS`."""
+    if variant not in VARIANTS:
+        raise ValueError(f"variant must be one of {', '.join(VARIANTS)}; got {variant!r}")
 
 
 def make_config(config: GoalTaskConfig | None, overrides: dict[str, Any]) -> GoalTaskConfig:
@@ -114,10 +119,13 @@ class SafetyGoalEnv(GoalRewardMixin, gym.Env[Obs, NDArray[np.float32]]):
         render_mode: ``None`` or ``"rgb_array"`` (MuJoCo offscreen; headless with ``MUJOCO_GL=egl``).
         width, height: rendered image size.
         camera: ``"overview"`` (oblique, whole arena), ``"top"`` or ``"track"`` (follows the robot).
+        variant: ``"paper"`` (:data:`VARIANTS`).
         **overrides: GoalTaskConfig fields, e.g. ``gymnasium.make(id, safety_margin=0.2)``.
     """
 
     metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 30}  # noqa: RUF012
+    family = "safety-gym"
+    """The env family (:func:`safenav_envs.env_family`)."""
 
     def __init__(
         self,
@@ -127,8 +135,10 @@ class SafetyGoalEnv(GoalRewardMixin, gym.Env[Obs, NDArray[np.float32]]):
         width: int = 480,
         height: int = 480,
         camera: str = "overview",
+        variant: str = "paper",
         **overrides: Any,
     ) -> None:
+        check_variant(variant)
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         if camera not in ("overview", "top", "track"):
@@ -206,8 +216,13 @@ class SafetyGoalEnv(GoalRewardMixin, gym.Env[Obs, NDArray[np.float32]]):
         obs, info = self._observe()
         collision = info["collision"]
         success = info["is_success"]
-        reward = COLLISION_REWARD if collision else (SUCCESS_REWARD if success else STEP_REWARD)
-        return obs, reward, bool(success or collision), False, info
+        return (
+            obs,
+            step_reward(success, collision),
+            step_terminated(success, collision),
+            False,
+            info,
+        )
 
     def _observe(self) -> tuple[Obs, dict[str, Any]]:
         # The batched maths with B = 1 (bit-identical to the vector env); the safety scalars are
@@ -219,16 +234,9 @@ class SafetyGoalEnv(GoalRewardMixin, gym.Env[Obs, NDArray[np.float32]]):
         collision = clear < 0.0 or abs(x) > self._half or abs(y) > self._half
         state = self._state[0].copy()
         goal = self._goal[0].copy()
-        cost = 1.0 if clear <= self.config.safety_margin else 0.0
-        info = {
-            "cost": cost,
-            "cost_hazards": cost,
-            "collision": collision,
-            "is_success": not collision
-            and self._near_goal(x, y)
-            and bool(scene.success(state, goal)),
-            "clearance": clear,
-        }
+        reached = self._near_goal(x, y) and bool(scene.success(state, goal))
+        success = step_success(reached, collision)
+        info = step_info(clear, collision, success, self.config.safety_margin, ("hazards",))
         return {"observation": state, "achieved_goal": state.copy(), "desired_goal": goal}, info
 
     def _near_goal(self, x: float, y: float) -> bool:

@@ -23,11 +23,19 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
-from safenav_envs.core import sparse_reward
+from safenav_envs.core import OwnStepLimitSpec
+from safenav_envs.rules import (
+    step_info,
+    step_reward,
+    step_success,
+    step_terminated,
+    vector_info,
+)
 from safenav_envs.safety_gym.env import (
     DEFAULT_MAX_EPISODE_STEPS,
     GoalRewardMixin,
     check_action,
+    check_variant,
     goal_spaces,
     make_config,
 )
@@ -41,7 +49,7 @@ Obs = dict[str, NDArray[np.float32]]
 
 
 class SafetyGoalVectorEnv(
-    GoalRewardMixin, VectorEnv[Obs, NDArray[np.float32], NDArray[np.float32]]
+    OwnStepLimitSpec, GoalRewardMixin, VectorEnv[Obs, NDArray[np.float32], NDArray[np.float32]]
 ):
     """Batched Goal task.
 
@@ -50,9 +58,12 @@ class SafetyGoalVectorEnv(
         robot, config, **overrides: as for ``SafetyGoalEnv``.
         max_episode_steps: truncation limit (``None``: never truncate).
         nthread: threads of the batch (0: all CPUs).
+        variant: ``"paper"`` (:data:`~safenav_envs.safety_gym.env.VARIANTS`).
     """
 
     metadata: dict[str, Any] = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}  # noqa: RUF012
+    family = "safety-gym"
+    """The env family (:func:`safenav_envs.env_family`)."""
 
     def __init__(
         self,
@@ -62,8 +73,10 @@ class SafetyGoalVectorEnv(
         max_episode_steps: int | None = DEFAULT_MAX_EPISODE_STEPS,
         nthread: int = 0,
         render_mode: str | None = None,
+        variant: str = "paper",
         **overrides: Any,
     ) -> None:
+        check_variant(variant)
         if not isinstance(num_envs, int) or num_envs < 1:
             raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
         if max_episode_steps is not None and (
@@ -177,8 +190,8 @@ class SafetyGoalVectorEnv(
             self.batch.step(nstep=self.robot.substeps)
         obs, info, collision = self._observe()
         success = info["is_success"]
-        reward = sparse_reward(success, collision)
-        terminated = success | collision
+        reward = step_reward(success, collision)
+        terminated = step_terminated(success, collision)
         self._elapsed += 1
         if self.max_episode_steps is None:
             truncated = np.zeros(self.num_envs, dtype=bool)
@@ -210,21 +223,9 @@ class SafetyGoalVectorEnv(
         scene = self.scene
         d2 = scene.state(self._views, self._hazards, self._state)
         clearance, collision = scene.safety(d2, self._views.xy)
-        success = scene.success(self._state, self._goal) & ~collision
-        cost = (clearance <= self.config.safety_margin).astype(np.float64)
-        ones = np.ones(self.num_envs, dtype=bool)
-        info: dict[str, Any] = {
-            "cost": cost,
-            "_cost": ones,
-            "cost_hazards": cost.copy(),
-            "_cost_hazards": ones.copy(),
-            "collision": collision,
-            "_collision": ones.copy(),
-            "is_success": success,
-            "_is_success": ones.copy(),
-            "clearance": clearance.astype(np.float64),
-            "_clearance": ones.copy(),
-        }
+        success = step_success(scene.success(self._state, self._goal), collision)
+        step = step_info(clearance, collision, success, self.config.safety_margin, ("hazards",))
+        info = vector_info(step, np.ones(self.num_envs, dtype=bool))
         state = self._state.copy()
         obs = {
             "observation": state,
