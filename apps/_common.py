@@ -76,8 +76,8 @@ def interrupted_line(stop: TrainingInterrupted) -> str:
 
 
 def valid_env_ids() -> list[str]:
-    """Every registered SafeNav env id."""
-    return list(registered_ids())
+    """Every registered SafeNav env id (the deprecated ones too, for one release)."""
+    return [*registered_ids(), *safenav_envs.deprecated_ids()]
 
 
 def check_algo(algo: str) -> str:
