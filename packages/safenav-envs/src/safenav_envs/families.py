@@ -76,18 +76,24 @@ def episode_limit(env_id: str, **env_options: Any) -> int:
     return limit
 
 
+def _family_module(family: Family) -> Any:
+    """The family's own module of env knowledge (``polamp.episodes``, ``safety_gym.episodes``)."""
+    if family == "polamp":
+        from safenav_envs.polamp import episodes as polamp_episodes
+
+        return polamp_episodes
+    from safenav_envs.safety_gym import episodes as goal_episodes
+
+    return goal_episodes
+
+
 def goal_frame_layout(env_id: str, **env_options: Any) -> GoalFrameLayout:
     """Where position and heading live in the state vector of ``gymnasium.make(env_id,
     **env_options)`` (build ``safe_sac.GoalFrameSpec(**layout.as_dict())`` from it)."""
     env = gym.make(env_id, **env_options)
     try:
-        if env_family(env_id) == "polamp":
-            from safenav_envs.polamp.episodes import goal_frame_layout as polamp_layout
-
-            return polamp_layout(env)
-        from safenav_envs.safety_gym.episodes import goal_frame_layout as goal_layout
-
-        return goal_layout(env)
+        layout: GoalFrameLayout = _family_module(env_family(env_id)).goal_frame_layout(env)
+        return layout
     finally:
         env.close()
 
@@ -115,13 +121,12 @@ def plot_trajectory(
     reset): ``states`` the (T + 1, d) state vectors, ``subgoals`` None or the predicted subgoals
     (means (K, d), Laplace scales (K, d), in state space) drawn with their spread. POLAMP: map,
     car footprints, goal (the paper's Fig. 9 style); Safety-Gym: arena, hazards, path."""
-    if env_family(env) == "polamp":
-        from safenav_envs.polamp.episodes import plot_trajectory as polamp_plot
-
-        return polamp_plot(env, states, subgoals, title=title, path=path)
-    from safenav_envs.safety_gym.episodes import plot_trajectory as goal_plot
-
-    return goal_plot(env, states, subgoals, title=title, path=path)
+    family = _family_module(env_family(env))
+    trajectory, means, scales = family.episode_in_plot_frame(env, states, subgoals)
+    family.draw_episode(
+        env, trajectory=trajectory, subgoals=means, subgoal_scales=scales, title=title, path=path
+    )
+    return Path(path)
 
 
 def scripted_demonstrations(
@@ -151,10 +156,7 @@ def scripted_demonstrations(
             f"scripted demonstrations drive the POLAMP scripted driver; {env_id} is not a POLAMP "
             f"env of a shipped level (the {family} family has no scripted driver)"
         )
-    from safenav_envs.polamp.episodes import scripted_demonstrations as drive
-
-    env = gym.make(env_id, **env_options)
-    try:
-        return drive(env, env_id, episodes, speed, seed, on_episode)
-    finally:
-        env.close()
+    demos: tuple[list[Any], int] = _family_module(family).scripted_demonstrations(
+        env_id, episodes, speed, seed, on_episode, env_options
+    )
+    return demos

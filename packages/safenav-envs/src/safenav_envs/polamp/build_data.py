@@ -22,7 +22,7 @@ antiparallel) and 4 tight U-turns around one edge block (13–14 m between the t
 approach arm). S-bends between neighbouring crossings (13–14 m apart) are not used: with the
 car's 5.36 m turning radius they leave no room to swing wide for the second turn.
 
-The ``"authors"`` data set (``SafeNav/PolampLevel1Authors-v0``) follows the SPEIS authors' code
+The ``"authors"`` data set (the variant ``"authors"``) follows the SPEIS authors' code
 instead of the paper's text. Its map, "authors_four_blocks", is theirs
 (``cross_dataset_test_level_1/obstacle_map0.txt``: four 14 m × 10 m blocks centred at (8, 9),
 (28, 9), (8, 25) and (28, 25), given there as half-extents) in their world x ∈ [0, 36],

@@ -33,19 +33,19 @@ validation task's route, driven at the speed limit after accelerating from rest,
 half of the limit (so a policy twice slower than the ideal still fits)."""
 
 AUTHORS_MAX_EPISODE_STEPS = 250
-"""Step limit of ``SafeNav/PolampLevel1Authors-v0``, ``-v1`` and ``-v2``: the SPEIS authors' value
+"""Step limit of the ``"authors*"`` variants of ``SafeNav/PolampLevel1-v0``: the SPEIS authors' value
 (``max_polamp_steps`` in ``polamp_env/configs/environment_configs.json``). Their tasks are short,
 so it leaves about 4× the ideal driving time of the longest task, not the 2–3× of
 :data:`DEFAULT_MAX_EPISODE_STEPS`; it is kept as they have it."""
 
 AUTHORS_MIN_GOAL_SPEED = 0.01
-"""``TaskConfig.min_goal_speed`` of ``SafeNav/PolampLevel1Authors-v1`` and ``-v2``, m/s: the
+"""``TaskConfig.min_goal_speed`` of the variants ``"authors-speed-rule"`` and ``"authors-kinematics"`` (and those built on it), m/s: the
 SPEIS authors' HER relabelling counts a relabelled goal as reached only while the car moves
 faster than this (``v > 0.01`` in ``sample_and_preprocess_batch`` of their
 ``ris_train_polamp_env.py``)."""
 
 AUTHORS_REWIND_STEPS = 4
-"""``TaskConfig.collision_rewind`` of ``SafeNav/PolampLevel1AuthorsRewind-v0``: the SPEIS authors'
+"""``TaskConfig.collision_rewind`` of the variant ``"authors-rewind"``: the SPEIS authors'
 "teleport back on collision" puts the car back ``teleport_back_steps`` steps (their
 ``GCPOLAMPEnvironment.step``). The SPEIS config file that sets it is not public; 4 is the value
 in the predecessor repository's config."""
@@ -83,7 +83,7 @@ class VehicleConfig:
     ``Gricha1/SPEIS``): ẋ = v cos(θ + γ), ẏ = v sin(θ + γ), θ̇ = v sin γ / L. That is the
     front-axle form of the bicycle applied to the rear-axle pose, so the body slips sideways at
     up to γ from its heading and starts a turn at once; it is not physical, and it is kept only to
-    reproduce their results (``SafeNav/PolampLevel1Authors-v2``).
+    reproduce their results (the variant ``"authors-kinematics"``).
     """
 
     length: float = 4.2
@@ -250,7 +250,7 @@ AGILE_MAX_STEER = math.radians(45.0)
 
 
 def agile_config() -> PolampConfig:
-    """The config of ``SafeNav/PolampLevel<k>Agile-v0``: the paper's car, map, tasks and rules
+    """The config of the variant ``"agile"`` of ``SafeNav/PolampLevel<k>-v0``: the paper's car, map, tasks and rules
     except a 45° steering limit (as in the SPEIS authors' POLAMP code) and no reversing.
 
     With 28° the rear-axle turning radius is 5.36 m, so the 90° turns of the 4.5 m corridors
@@ -268,14 +268,14 @@ def authors_config(
     kinematics: str = "rear_axle",
     collision_rewind: int | None = None,
 ) -> PolampConfig:
-    """The config of ``SafeNav/PolampLevel1Authors-v0``: the values of the SPEIS authors' public
+    """The config of the variant ``"authors"``: the values of the SPEIS authors' public
     POLAMP code (``Gricha1/SPEIS``, ``polamp_env/configs/``), not those of the paper's text.
-    ``SafeNav/PolampLevel1Authors-v1`` is ``authors_config(AUTHORS_MIN_GOAL_SPEED)``: the same
+    the variant ``"authors-speed-rule"`` is ``authors_config(AUTHORS_MIN_GOAL_SPEED)``: the same
     plus their relabel rule that a goal counts as reached only while the car moves (v0, the
-    default here, does not check the speed). ``SafeNav/PolampLevel1Authors-v2`` is
+    default here, does not check the speed). the variant ``"authors-kinematics"`` is
     ``authors_config(AUTHORS_MIN_GOAL_SPEED, kinematics="authors")``: v1 with their motion law
     too (:class:`VehicleConfig`, ``kinematics``), under which the rear axle moves along θ + γ.
-    ``SafeNav/PolampLevel1AuthorsRewind-v0`` is v2 with ``collision_rewind=AUTHORS_REWIND_STEPS``
+    the variant ``"authors-rewind"`` is v2 with ``collision_rewind=AUTHORS_REWIND_STEPS``
     (:class:`TaskConfig`: a collision puts the car back instead of ending the episode).
 
     Car (``car_configs.json``): body 3.8 m × 2.0 m (``length``, ``width``); wheelbase 2.5 m
@@ -305,7 +305,7 @@ def authors_config(
     (the two versions in the predecessor repository disagree): a 12° heading test of success
     (``ANGLE_EPS``, used only when ``is_terminal_angle`` is on) and "teleport back on collision"
     (the car is moved back 4 steps instead of the episode ending). Neither is applied in v0–v2;
-    the second is ``collision_rewind``, on in ``SafeNav/PolampLevel1AuthorsRewind-v0``.
+    the second is ``collision_rewind``, on in the variant ``"authors-rewind"``.
 
     The speed rule of v1: theirs applies only to relabelled goals, ours (``min_goal_speed``)
     to every success, so that the step's reward and ``compute_reward`` stay one rule; a car that

@@ -4,7 +4,7 @@
     import safenav_envs
     from safenav_envs.polamp.driver import drive_task
 
-    env = gym.make("SafeNav/PolampLevel1Authors-v2")
+    env = gym.make("SafeNav/PolampLevel1-v0", variant="authors-kinematics")
     task = env.unwrapped.validation_tasks()[0]
     episode = drive_task(env, task, speed=1.5)  # the authors' car turns at 1.5 m/s, not 2.78
     episode.success, len(episode.actions)

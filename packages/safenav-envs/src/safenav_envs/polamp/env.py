@@ -1,19 +1,19 @@
 """``PolampEnv``: the POLAMP car in narrow corridors as a goal-conditioned Gymnasium env.
 
-Registered as ``SafeNav/PolampLevel1-v0`` and ``SafeNav/PolampLevel2-v0`` (``gymnasium.make``
-adds the level's ``TimeLimit``), their ``Agile`` variants, and ``SafeNav/PolampLevel1Authors-v0``
-(``dataset="authors"`` with :func:`~safenav_envs.polamp.config.authors_config`: the SPEIS
-authors' map, car and task rules) with its ``-v1`` (plus their rule that a goal counts as reached
-only while the car moves) and ``-v2`` (plus their motion law). A custom map and task list go in as kwargs::
+Registered as ``SafeNav/PolampLevel1-v0`` and ``SafeNav/PolampLevel2-v0`` with the research
+variants as ``variant=`` (:mod:`safenav_envs.polamp.variants`; the entry point adds the variant's
+``TimeLimit``). A custom map and task list go in as kwargs::
 
-    gymnasium.make("SafeNav/PolampLevel1-v0", world=my_map, tasks=my_tasks, max_episode_steps=300)
+    gymnasium.make("SafeNav/PolampLevel1-v0", world=my_map, tasks=my_tasks, max_episode_steps=200)
 
 Step semantics (paper, "rewards and safety constraints"):
 
 * reward −1 per step, 0 on the step that reaches the goal, −100 on a collision
   (:func:`safenav_envs.core.sparse_reward`);
 * ``terminated`` on success or collision (collision = the body intersects an obstacle or leaves
-  the world, e.g. 40 m × 40 m); truncation comes from the ``TimeLimit`` (``max_episode_steps``);
+  the world, e.g. 40 m × 40 m), except with ``TaskConfig.collision_rewind`` (the variant
+  ``"authors-rewind"``), where a collision puts the car back and the episode goes on; truncation
+  comes from the ``TimeLimit``; the rules are :mod:`safenav_envs.rules`;
 * ``info``: ``cost`` = 1.0 when ``clearance`` ≤ r_safety (0.3 m by default) else 0.0; ``collision``;
   ``is_success``; ``clearance`` (min over beams of lidar reading − own extent along the beam, m).
 
@@ -25,8 +25,7 @@ Actions are in [−1, 1]² (acceleration, steering rate); values outside are cli
 from __future__ import annotations
 
 import math
-import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from typing import Any, SupportsFloat
 
 import gymnasium as gym
@@ -36,18 +35,16 @@ from numpy.typing import ArrayLike, NDArray
 
 from safenav_envs.core import info_field, sparse_reward
 from safenav_envs.polamp.config import PolampConfig
-from safenav_envs.polamp.dataset import (
-    PolampTask,
-    check_level,
-    dataset_config,
-    level_spec,
-    pose_collides,
-    route_tasks,
-    tasks_from,
-    train_tasks,
-    validation_tasks,
+from safenav_envs.polamp.dataset import PolampTask
+from safenav_envs.polamp.maps import PolampMap
+from safenav_envs.polamp.setup import (
+    TRAIN_DISTRIBUTIONS,
+    MapLike,
+    PolampSetup,
+    TaskLike,
+    check_tasks,
+    resolve_setup,
 )
-from safenav_envs.polamp.maps import PolampMap, builtin_map_names, load_builtin_map
 from safenav_envs.polamp.simulator import PolampSimulator
 from safenav_envs.rules import step_info, step_reward, step_success, step_terminated
 
@@ -61,141 +58,6 @@ __all__ = [
     "resolve_setup",
     "rewind_index",
 ]
-
-TRAIN_DISTRIBUTIONS = ("tasks", "routes")
-"""Where reset draws its train tasks from: ``"tasks"``, the level's train split (default), or
-``"routes"``, its route-task pool (:func:`~safenav_envs.polamp.dataset.route_tasks`: start and
-goal anywhere along a pattern's route, a crossing included)."""
-
-TaskLike = PolampTask | Mapping[str, Any]
-MapLike = PolampMap | Mapping[str, Any] | str | os.PathLike[str]
-
-
-class PolampSetup:
-    """Resolved map, tasks, config and simulator shared by the single and the vector env."""
-
-    def __init__(
-        self,
-        config: PolampConfig,
-        world: PolampMap,
-        train: Sequence[PolampTask],
-        validation: Sequence[PolampTask],
-        level: int | None,
-        dataset: str = "paper",
-    ) -> None:
-        self.config = config
-        self.world = world
-        self.train = tuple(train)
-        self.validation = tuple(validation)
-        self.level = level
-        """The shipped level (None for a custom world)."""
-        self.dataset = dataset
-        """The shipped data set the level belongs to (``dataset.DATASETS``; unused without one)."""
-        self.sim = PolampSimulator(config, world)
-        if not self.train:
-            raise ValueError("tasks is empty: the env needs at least one task")
-        for name, tasks in (("tasks", self.train), ("validation_tasks", self.validation)):
-            check_tasks(tasks, self, name)
-
-    def observation_space(self) -> spaces.Dict:
-        veh = self.config.vehicle
-        n = self.config.lidar.n_beams
-        low = np.concatenate(
-            [np.zeros(n), [-1.1, -1.1, -1.0, -veh.max_reverse_speed / veh.max_speed, -1.0]]
-        ).astype(np.float32)
-        high = np.concatenate([np.ones(n), [1.1, 1.1, 1.0, 1.0, 1.0]]).astype(np.float32)
-        box = spaces.Box(low=low, high=high, dtype=np.float32)
-        return spaces.Dict({"observation": box, "achieved_goal": box, "desired_goal": box})
-
-
-def _resolve_map(world: MapLike) -> PolampMap:
-    if isinstance(world, PolampMap):
-        return world
-    if isinstance(world, Mapping):
-        return PolampMap.from_dict(world)
-    if isinstance(world, str) and world in builtin_map_names():
-        return load_builtin_map(world)
-    if isinstance(world, str | os.PathLike):
-        if not os.path.isfile(world):
-            raise ValueError(
-                f"world must be a PolampMap, a map dict, a shipped map name {builtin_map_names()} "
-                f"or a JSON file path; got {world!r}"
-            )
-        return PolampMap.load(world)
-    raise ValueError(f"world must be a PolampMap, dict, name or path, got {type(world).__name__}")
-
-
-def resolve_setup(
-    level: int | None,
-    config: PolampConfig | None,
-    world: MapLike | None,
-    tasks: Sequence[TaskLike] | None,
-    validation: Sequence[TaskLike] | None,
-    dataset: str = "paper",
-    train_distribution: str = "tasks",
-) -> PolampSetup:
-    """Turn the env kwargs into a :class:`PolampSetup` (defaults: the level's shipped data)."""
-    if train_distribution not in TRAIN_DISTRIBUTIONS:
-        raise ValueError(
-            f"train_distribution must be one of {', '.join(TRAIN_DISTRIBUTIONS)}, "
-            f"got {train_distribution!r}"
-        )
-    if train_distribution == "routes" and (tasks is not None or level is None):
-        raise ValueError(
-            "train_distribution='routes' draws from a shipped level's route tasks; it needs a "
-            "level and no tasks=[...]"
-        )
-    config = config if config is not None else dataset_config(dataset)
-    if not isinstance(config, PolampConfig):
-        raise ValueError(f"config must be a PolampConfig, got {type(config).__name__}")
-    if level is not None:
-        check_level(level, dataset)
-    if world is None:
-        if level is None:
-            raise ValueError("give a level (1 or 2) or a custom world with its tasks")
-        world_map = load_builtin_map(level_spec(level, dataset).map_name)
-    else:
-        world_map = _resolve_map(world)
-    custom = world is not None and (
-        level is None or world_map != load_builtin_map(level_spec(level, dataset).map_name)
-    )
-    if tasks is None:
-        if custom or level is None:
-            raise ValueError("a custom world needs its own tasks (tasks=[...])")
-        train: Sequence[PolampTask] = (
-            route_tasks(level, dataset)
-            if train_distribution == "routes"
-            else train_tasks(level, dataset)
-        )
-    else:
-        train = tasks_from(tasks, "tasks")
-    if validation is not None:
-        val: Sequence[PolampTask] = tasks_from(validation, "validation_tasks")
-    elif tasks is None and level is not None:
-        val = validation_tasks(level, dataset)
-    else:
-        val = train
-    return PolampSetup(config, world_map, train, val, level if not custom else None, dataset)
-
-
-def check_tasks(
-    tasks: Sequence[PolampTask], setup: PolampSetup, name: str, indexed: bool = True
-) -> None:
-    """Raise ``ValueError`` naming the first task whose start or goal pose collides."""
-    if not tasks:
-        return
-    starts = np.array([t.start for t in tasks], dtype=np.float64)
-    goals = np.array([t.goal for t in tasks], dtype=np.float64)
-    veh = setup.config.vehicle
-    for which, poses in (("start", starts), ("goal", goals)):
-        bad = pose_collides(poses, setup.world, veh, 0.0, setup.sim.rects)
-        if bad.any():
-            i = int(np.flatnonzero(bad)[0])
-            where = f"{name}[{i}]" if indexed else name
-            raise ValueError(
-                f"{where}.{which} = {tuple(poses[i].tolist())} collides with an obstacle "
-                f"or leaves the world of map {setup.world.name!r}"
-            )
 
 
 def ends_episode(
@@ -265,7 +127,7 @@ class PolampEnv(gym.Env[dict[str, NDArray[np.float32]], NDArray[np.float32]]):
         dataset: which shipped data the level comes from: ``"paper"`` (levels 1 and 2, map
             ``corridors``) or ``"authors"`` (level 1 only, the SPEIS authors' map; ``config``
             then defaults to :func:`~safenav_envs.polamp.config.authors_config`, their car and
-            rules, as in ``SafeNav/PolampLevel1Authors-v0``).
+            rules, as in the variant ``"authors"``).
         config: vehicle, lidar and task rules (:class:`~safenav_envs.polamp.config.PolampConfig`;
             default: the data set's own, :func:`~safenav_envs.polamp.dataset.dataset_config`).
         world: a :class:`PolampMap`, its JSON dict, a shipped map name or a JSON file path.

@@ -16,7 +16,7 @@ Problem"): ẋ = v cos θ, ẏ = v sin θ, θ̇ = v tan(γ) / L, integrated with
 
 with a = action[0]·a_max and ω = action[1]·ω_max (actions clipped to [−1, 1]). With
 ``VehicleConfig.kinematics = "authors"`` (the SPEIS authors' code,
-``SafeNav/PolampLevel1Authors-v2``) the last line is
+the variant ``"authors-kinematics"``) the last line is
 
     x' = x + v'·cos(θ + γ')·dt,  y' = y + v'·sin(θ + γ')·dt,  θ' = θ + v'·sin(γ')/L·dt.
 

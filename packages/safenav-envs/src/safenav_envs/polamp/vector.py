@@ -26,17 +26,9 @@ from gymnasium.vector.utils import batch_space
 from numpy.typing import ArrayLike, NDArray
 
 from safenav_envs.core import OwnStepLimitSpec
-from safenav_envs.polamp.config import PolampConfig
 from safenav_envs.polamp.dataset import PolampTask, default_max_episode_steps
-from safenav_envs.polamp.env import (
-    MapLike,
-    TaskLike,
-    check_action,
-    ends_episode,
-    goal_reward,
-    resolve_setup,
-    rewind_index,
-)
+from safenav_envs.polamp.env import check_action, ends_episode, goal_reward, rewind_index
+from safenav_envs.polamp.setup import SETUP_OPTIONS, resolve_setup
 from safenav_envs.rules import (
     step_info,
     step_reward,
@@ -51,13 +43,17 @@ __all__ = ["PolampVectorEnv"]
 class PolampVectorEnv(
     OwnStepLimitSpec, VectorEnv[dict[str, NDArray[np.float32]], NDArray[np.float32], Any]
 ):
-    """Natively batched POLAMP env (module docstring). Arguments as :class:`PolampEnv`, plus:
+    """Natively batched POLAMP env (module docstring).
 
     Args:
         num_envs: number of cars N.
+        level: as :class:`PolampEnv`.
         max_episode_steps: truncation limit per sub-env (default: the level's registered limit,
             :func:`~safenav_envs.polamp.dataset.default_max_episode_steps`; required for a custom
             world without a level).
+        **options: ``dataset``, ``config``, ``world``, ``tasks``, ``validation_tasks``,
+            ``train_distribution``, as for :class:`PolampEnv` (:data:`~safenav_envs.polamp.setup.
+            SETUP_OPTIONS`).
     """
 
     metadata: dict[str, Any] = {  # noqa: RUF012
@@ -72,26 +68,22 @@ class PolampVectorEnv(
         num_envs: int = 1,
         level: int | None = 1,
         *,
-        dataset: str = "paper",
-        config: PolampConfig | None = None,
-        world: MapLike | None = None,
-        tasks: Sequence[TaskLike] | None = None,
-        validation_tasks: Sequence[TaskLike] | None = None,
-        train_distribution: str = "tasks",
         max_episode_steps: int | None = None,
         render_mode: str | None = None,
+        **options: Any,
     ) -> None:
         if not isinstance(num_envs, int) or num_envs < 1:
             raise ValueError(f"num_envs must be an int >= 1, got {num_envs!r}")
         if render_mode is not None:
             raise ValueError(f"PolampVectorEnv does not render; got render_mode={render_mode!r}")
-        self.setup = resolve_setup(
-            level, config, world, tasks, validation_tasks, dataset, train_distribution
-        )
+        unknown = sorted(set(options) - set(SETUP_OPTIONS))
+        if unknown:
+            raise ValueError(f"unknown option(s) {unknown}; valid: {list(SETUP_OPTIONS)}")
+        self.setup = resolve_setup(level, **options)
         if max_episode_steps is None:
             if level is None:
                 raise ValueError("max_episode_steps is required when level is None")
-            max_episode_steps = default_max_episode_steps(level, dataset)
+            max_episode_steps = default_max_episode_steps(level, self.setup.dataset)
         if not isinstance(max_episode_steps, int) or max_episode_steps < 1:
             raise ValueError(f"max_episode_steps must be an int >= 1, got {max_episode_steps!r}")
         self.max_episode_steps = max_episode_steps

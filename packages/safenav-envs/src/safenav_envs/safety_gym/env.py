@@ -76,26 +76,34 @@ class GoalRewardMixin:
 
     scene: GoalScene
 
+    @property
+    def layout(self) -> StateLayout:
+        """Field slices of the state (and goal) vector."""
+        return self.scene.layout
+
+    def validation_tasks(self) -> list[GoalTask]:
+        """The fixed, seeded evaluation tasks (same list for every env of this config)."""
+        return self.scene.validation_tasks()
+
+    def _reached_and_collided(
+        self, achieved_goal: NDArray[np.floating], desired_goal: NDArray[np.floating], info: Any
+    ) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
+        success = self.scene.success(achieved_goal, desired_goal)
+        n = int(np.prod(success.shape)) if success.ndim else 1
+        collision = info_field(info, "collision", n, default=False).astype(bool)
+        return success, collision.reshape(success.shape)
+
     def compute_reward(
         self, achieved_goal: NDArray[np.floating], desired_goal: NDArray[np.floating], info: Any
     ) -> NDArray[np.float32]:
         """Sparse reward of (B, g) or (g,) goal pairs; ``info['collision']`` (any info form) gives −100."""
-        success = self.scene.success(achieved_goal, desired_goal)
-        n = int(np.prod(success.shape)) if success.ndim else 1
-        collision = (
-            info_field(info, "collision", n, default=False).astype(bool).reshape(success.shape)
-        )
-        return sparse_reward(success, collision)
+        return sparse_reward(*self._reached_and_collided(achieved_goal, desired_goal, info))
 
     def compute_terminated(
         self, achieved_goal: NDArray[np.floating], desired_goal: NDArray[np.floating], info: Any
     ) -> NDArray[np.bool_]:
         """Reached the goal or collided."""
-        success = self.scene.success(achieved_goal, desired_goal)
-        n = int(np.prod(success.shape)) if success.ndim else 1
-        collision = (
-            info_field(info, "collision", n, default=False).astype(bool).reshape(success.shape)
-        )
+        success, collision = self._reached_and_collided(achieved_goal, desired_goal, info)
         return np.asarray(success | collision)
 
     def compute_cost(self, achieved_goal: NDArray[np.floating]) -> NDArray[np.float32]:
@@ -174,15 +182,6 @@ class SafetyGoalEnv(GoalRewardMixin, gym.Env[Obs, NDArray[np.float32]]):
         self.task: GoalTask | None = None
 
     # ------------------------------------------------------------------ API
-    @property
-    def layout(self) -> StateLayout:
-        """Field slices of the state (and goal) vector."""
-        return self.scene.layout
-
-    def validation_tasks(self) -> list[GoalTask]:
-        """The fixed, seeded evaluation tasks (same list for every env of this config)."""
-        return self.scene.validation_tasks()
-
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[Obs, dict[str, Any]]:

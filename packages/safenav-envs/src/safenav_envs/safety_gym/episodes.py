@@ -4,16 +4,14 @@ layout and the picture of an episode with subgoals. The package-level
 
 from __future__ import annotations
 
-import os
-from pathlib import Path
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from safenav_envs.core import GoalFrameLayout
 
-__all__ = ["goal_frame_layout", "plot_trajectory"]
+__all__ = ["draw_episode", "episode_in_plot_frame", "goal_frame_layout"]
 
 
 def goal_frame_layout(env: Any) -> GoalFrameLayout:
@@ -28,30 +26,20 @@ def goal_frame_layout(env: Any) -> GoalFrameLayout:
     )
 
 
-def plot_trajectory(
-    env: Any,
-    states: ArrayLike,
-    subgoals: tuple[ArrayLike, ArrayLike] | None,
-    *,
-    title: str,
-    path: str | os.PathLike[str],
-) -> Path:
-    """PNG at ``path`` of the episode of ``env``'s current task: arena, hazards, path and the
-    subgoals' xy with their spread; arguments as :func:`safenav_envs.plot_trajectory`."""
+def episode_in_plot_frame(
+    env: Any, states: ArrayLike, subgoals: tuple[ArrayLike, ArrayLike] | None
+) -> tuple[NDArray[Any], NDArray[Any] | None, NDArray[Any] | None]:
+    """The xy of ``states`` and of the subgoals' means and scales, for :func:`draw_episode`."""
+    xy = env.unwrapped.layout["xy"]
+    if subgoals is None:
+        return np.asarray(states)[:, xy], None, None
+    return np.asarray(states)[:, xy], np.asarray(subgoals[0])[:, xy], np.asarray(subgoals[1])[:, xy]
+
+
+def draw_episode(env: Any, **drawing: Any) -> None:
+    """:func:`~safenav_envs.safety_gym.plot.plot_goal_episode` of ``env``'s current task with
+    ``drawing`` (trajectory, subgoals, subgoal_scales, title, path)."""
     from safenav_envs.safety_gym.plot import plot_goal_episode
 
     u = env.unwrapped
-    xy = u.layout["xy"]
-    means = scales = None
-    if subgoals is not None:
-        means, scales = np.asarray(subgoals[0])[:, xy], np.asarray(subgoals[1])[:, xy]
-    plot_goal_episode(
-        u.task,
-        u.config,
-        trajectory=np.asarray(states)[:, xy],
-        subgoals=means,
-        subgoal_scales=scales,
-        title=title,
-        path=path,
-    )
-    return Path(path)
+    plot_goal_episode(u.task, u.config, **drawing)

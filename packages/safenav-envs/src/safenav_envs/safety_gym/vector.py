@@ -40,7 +40,7 @@ from safenav_envs.safety_gym.env import (
     make_config,
 )
 from safenav_envs.safety_gym.robots import RobotConfig, robot_config
-from safenav_envs.safety_gym.scene import GoalScene, StateLayout
+from safenav_envs.safety_gym.scene import GoalScene
 from safenav_envs.safety_gym.task import GoalTask, GoalTaskConfig
 
 __all__ = ["SafetyGoalVectorEnv"]
@@ -121,13 +121,6 @@ class SafetyGoalVectorEnv(
         ]
         self.tasks: list[GoalTask | None] = [None] * num_envs
         self._started = False
-
-    @property
-    def layout(self) -> StateLayout:
-        return self.scene.layout
-
-    def validation_tasks(self) -> list[GoalTask]:
-        return self.scene.validation_tasks()
 
     # ------------------------------------------------------------------ API
     def reset(
