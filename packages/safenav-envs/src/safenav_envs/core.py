@@ -155,7 +155,6 @@ class OwnStepLimitSpec:
     the registered id's, so a trainer that reads ``envs.spec.max_episode_steps`` gets the limit
     the env truncates at."""
 
-    max_episode_steps: int | None
     _spec: EnvSpec | None = None
 
     @property
@@ -164,7 +163,8 @@ class OwnStepLimitSpec:
 
     @spec.setter
     def spec(self, value: EnvSpec | None) -> None:
-        if value is not None and value.max_episode_steps != self.max_episode_steps:
+        limit = getattr(self, "max_episode_steps", None)
+        if value is not None and value.max_episode_steps != limit:
             value = copy.deepcopy(value)
-            value.max_episode_steps = self.max_episode_steps
+            value.max_episode_steps = limit
         self._spec = value

@@ -41,12 +41,12 @@ _ONE_STEP_REWARDS = tuple(
 
 def step_success(reached: Flag, collision: Flag) -> Flag:
     """Success of a step: the goal is ``reached`` and the step does not collide."""
-    return reached & (collision ^ True)  # type: ignore[no-any-return]
+    return reached & (collision ^ True)
 
 
 def step_terminated(success: Flag, collision: Flag, collision_ends_episode: bool = True) -> Flag:
     """Whether a step ends the episode: success, or a collision when ``collision_ends_episode``."""
-    return success | collision if collision_ends_episode else success  # type: ignore[no-any-return]
+    return success | collision if collision_ends_episode else success
 
 
 def step_reward(success: Any, collision: Any) -> Any:
