@@ -15,6 +15,7 @@ from gymnasium.utils.env_checker import check_env
 import safenav_envs
 from safenav_envs.polamp.config import AUTHORS_MAX_EPISODE_STEPS, DEFAULT_MAX_EPISODE_STEPS
 
+L1 = "SafeNav/PolampLevel1-v0"
 CASES = [(i, v) for i in safenav_envs.registered_ids() for v in safenav_envs.env_variants(i)]
 OLD_IDS = sorted(safenav_envs.deprecated_ids())
 
@@ -167,8 +168,11 @@ def test_only_the_rewind_variant_lets_a_collision_go_on() -> None:
     from safenav_envs.polamp.variants import VARIANTS
 
     assert [v.name for v in VARIANTS.values() if not v.collision_ends_episode] == ["authors-rewind"]
+    for v in VARIANTS.values():  # the flag says what the variant's config does
+        config = gym.make(L1, variant=v.name).unwrapped.config  # type: ignore[attr-defined]
+        assert v.collision_ends_episode == (config.task.collision_rewind is None)
     for variant in ("authors-kinematics", "authors-rewind"):
-        venv = safenav_envs.make_vector_env("SafeNav/PolampLevel1-v0", 3, variant=variant)
+        venv = safenav_envs.make_vector_env(L1, 3, variant=variant)
         venv.reset(seed=7)
         act = np.tile(np.array([[1.0, 0.3]], dtype=np.float32), (3, 1))
         for _ in range(250):
