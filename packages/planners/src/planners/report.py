@@ -44,15 +44,11 @@ _PAPER_ENVS = {"SafeNav/PolampLevel1-v0": 1, "SafeNav/PolampLevel2-v0": 2}
 
 
 def polamp_env_ids() -> list[str]:
-    """The registered SafeNav ids of POLAMP envs (the ones the planners drive)."""
-    import gymnasium as gym
+    """The registered SafeNav ids of POLAMP envs (the ones the planners drive; the deprecated
+    ones too, for one release)."""
+    from safenav_envs import deprecated_ids, env_family, registered_ids
 
-    from safenav_envs import registered_ids
-
-    return [i for i in registered_ids() if gym.spec(i).entry_point == _POLAMP_ENTRY]
-
-
-_POLAMP_ENTRY = "safenav_envs.polamp.env:PolampEnv"
+    return [i for i in (*registered_ids(), *deprecated_ids()) if env_family(i) == "polamp"]
 
 
 def paper_row(planner: str, env_id: str) -> dict[str, float] | None:
