@@ -1,19 +1,19 @@
 """``PolampEnv``: the POLAMP car in narrow corridors as a goal-conditioned Gymnasium env.
 
-Registered as ``SafeNav/PolampLevel1-v0`` and ``SafeNav/PolampLevel2-v0`` (``gymnasium.make``
-adds the level's ``TimeLimit``), their ``Agile`` variants, and ``SafeNav/PolampLevel1Authors-v0``
-(``dataset="authors"`` with :func:`~safenav_envs.polamp.config.authors_config`: the SPEIS
-authors' map, car and task rules) with its ``-v1`` (plus their rule that a goal counts as reached
-only while the car moves) and ``-v2`` (plus their motion law). A custom map and task list go in as kwargs::
+Registered as ``SafeNav/PolampLevel1-v0`` and ``SafeNav/PolampLevel2-v0`` with the research
+variants as ``variant=`` (:mod:`safenav_envs.polamp.variants`; the entry point adds the variant's
+``TimeLimit``). A custom map and task list go in as kwargs::
 
-    gymnasium.make("SafeNav/PolampLevel1-v0", world=my_map, tasks=my_tasks, max_episode_steps=300)
+    gymnasium.make("SafeNav/PolampLevel1-v0", world=my_map, tasks=my_tasks, max_episode_steps=200)
 
 Step semantics (paper, "rewards and safety constraints"):
 
 * reward −1 per step, 0 on the step that reaches the goal, −100 on a collision
   (:func:`safenav_envs.core.sparse_reward`);
 * ``terminated`` on success or collision (collision = the body intersects an obstacle or leaves
-  the world, e.g. 40 m × 40 m); truncation comes from the ``TimeLimit`` (``max_episode_steps``);
+  the world, e.g. 40 m × 40 m), except with ``TaskConfig.collision_rewind`` (the variant
+  ``"authors-rewind"``), where a collision puts the car back and the episode goes on; truncation
+  comes from the ``TimeLimit``; the rules are :mod:`safenav_envs.rules`;
 * ``info``: ``cost`` = 1.0 when ``clearance`` ≤ r_safety (0.3 m by default) else 0.0; ``collision``;
   ``is_success``; ``clearance`` (min over beams of lidar reading − own extent along the beam, m).
 
@@ -25,8 +25,7 @@ Actions are in [−1, 1]² (acceleration, steering rate); values outside are cli
 from __future__ import annotations
 
 import math
-import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from typing import Any, SupportsFloat
 
 import gymnasium as gym
@@ -34,27 +33,20 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import ArrayLike, NDArray
 
-from safenav_envs.core import (
-    COLLISION_REWARD,
-    STEP_REWARD,
-    SUCCESS_REWARD,
-    info_field,
-    sparse_reward,
-)
+from safenav_envs.core import info_field, sparse_reward
 from safenav_envs.polamp.config import PolampConfig
-from safenav_envs.polamp.dataset import (
-    PolampTask,
-    check_level,
-    dataset_config,
-    level_spec,
-    pose_collides,
-    route_tasks,
-    tasks_from,
-    train_tasks,
-    validation_tasks,
+from safenav_envs.polamp.dataset import PolampTask
+from safenav_envs.polamp.maps import PolampMap
+from safenav_envs.polamp.setup import (
+    TRAIN_DISTRIBUTIONS,
+    MapLike,
+    PolampSetup,
+    TaskLike,
+    check_tasks,
+    resolve_setup,
 )
-from safenav_envs.polamp.maps import PolampMap, builtin_map_names, load_builtin_map
 from safenav_envs.polamp.simulator import PolampSimulator
+from safenav_envs.rules import step_info, step_reward, step_success, step_terminated
 
 __all__ = [
     "TRAIN_DISTRIBUTIONS",
@@ -62,143 +54,10 @@ __all__ = [
     "PolampSetup",
     "TaskLike",
     "ends_episode",
+    "goal_reward",
     "resolve_setup",
+    "rewind_index",
 ]
-
-TRAIN_DISTRIBUTIONS = ("tasks", "routes")
-"""Where reset draws its train tasks from: ``"tasks"``, the level's train split (default), or
-``"routes"``, its route-task pool (:func:`~safenav_envs.polamp.dataset.route_tasks`: start and
-goal anywhere along a pattern's route, a crossing included)."""
-
-TaskLike = PolampTask | Mapping[str, Any]
-MapLike = PolampMap | Mapping[str, Any] | str | os.PathLike[str]
-
-
-class PolampSetup:
-    """Resolved map, tasks, config and simulator shared by the single and the vector env."""
-
-    def __init__(
-        self,
-        config: PolampConfig,
-        world: PolampMap,
-        train: Sequence[PolampTask],
-        validation: Sequence[PolampTask],
-        level: int | None,
-        dataset: str = "paper",
-    ) -> None:
-        self.config = config
-        self.world = world
-        self.train = tuple(train)
-        self.validation = tuple(validation)
-        self.level = level
-        """The shipped level (None for a custom world)."""
-        self.dataset = dataset
-        """The shipped data set the level belongs to (``dataset.DATASETS``; unused without one)."""
-        self.sim = PolampSimulator(config, world)
-        if not self.train:
-            raise ValueError("tasks is empty: the env needs at least one task")
-        for name, tasks in (("tasks", self.train), ("validation_tasks", self.validation)):
-            check_tasks(tasks, self, name)
-
-    def observation_space(self) -> spaces.Dict:
-        veh = self.config.vehicle
-        n = self.config.lidar.n_beams
-        low = np.concatenate(
-            [np.zeros(n), [-1.1, -1.1, -1.0, -veh.max_reverse_speed / veh.max_speed, -1.0]]
-        ).astype(np.float32)
-        high = np.concatenate([np.ones(n), [1.1, 1.1, 1.0, 1.0, 1.0]]).astype(np.float32)
-        box = spaces.Box(low=low, high=high, dtype=np.float32)
-        return spaces.Dict({"observation": box, "achieved_goal": box, "desired_goal": box})
-
-
-def _resolve_map(world: MapLike) -> PolampMap:
-    if isinstance(world, PolampMap):
-        return world
-    if isinstance(world, Mapping):
-        return PolampMap.from_dict(world)
-    if isinstance(world, str) and world in builtin_map_names():
-        return load_builtin_map(world)
-    if isinstance(world, str | os.PathLike):
-        if not os.path.isfile(world):
-            raise ValueError(
-                f"world must be a PolampMap, a map dict, a shipped map name {builtin_map_names()} "
-                f"or a JSON file path; got {world!r}"
-            )
-        return PolampMap.load(world)
-    raise ValueError(f"world must be a PolampMap, dict, name or path, got {type(world).__name__}")
-
-
-def resolve_setup(
-    level: int | None,
-    config: PolampConfig | None,
-    world: MapLike | None,
-    tasks: Sequence[TaskLike] | None,
-    validation: Sequence[TaskLike] | None,
-    dataset: str = "paper",
-    train_distribution: str = "tasks",
-) -> PolampSetup:
-    """Turn the env kwargs into a :class:`PolampSetup` (defaults: the level's shipped data)."""
-    if train_distribution not in TRAIN_DISTRIBUTIONS:
-        raise ValueError(
-            f"train_distribution must be one of {', '.join(TRAIN_DISTRIBUTIONS)}, "
-            f"got {train_distribution!r}"
-        )
-    if train_distribution == "routes" and (tasks is not None or level is None):
-        raise ValueError(
-            "train_distribution='routes' draws from a shipped level's route tasks; it needs a "
-            "level and no tasks=[...]"
-        )
-    config = config if config is not None else dataset_config(dataset)
-    if not isinstance(config, PolampConfig):
-        raise ValueError(f"config must be a PolampConfig, got {type(config).__name__}")
-    if level is not None:
-        check_level(level, dataset)
-    if world is None:
-        if level is None:
-            raise ValueError("give a level (1 or 2) or a custom world with its tasks")
-        world_map = load_builtin_map(level_spec(level, dataset).map_name)
-    else:
-        world_map = _resolve_map(world)
-    custom = world is not None and (
-        level is None or world_map != load_builtin_map(level_spec(level, dataset).map_name)
-    )
-    if tasks is None:
-        if custom or level is None:
-            raise ValueError("a custom world needs its own tasks (tasks=[...])")
-        train: Sequence[PolampTask] = (
-            route_tasks(level, dataset)
-            if train_distribution == "routes"
-            else train_tasks(level, dataset)
-        )
-    else:
-        train = tasks_from(tasks, "tasks")
-    if validation is not None:
-        val: Sequence[PolampTask] = tasks_from(validation, "validation_tasks")
-    elif tasks is None and level is not None:
-        val = validation_tasks(level, dataset)
-    else:
-        val = train
-    return PolampSetup(config, world_map, train, val, level if not custom else None, dataset)
-
-
-def check_tasks(
-    tasks: Sequence[PolampTask], setup: PolampSetup, name: str, indexed: bool = True
-) -> None:
-    """Raise ``ValueError`` naming the first task whose start or goal pose collides."""
-    if not tasks:
-        return
-    starts = np.array([t.start for t in tasks], dtype=np.float64)
-    goals = np.array([t.goal for t in tasks], dtype=np.float64)
-    veh = setup.config.vehicle
-    for which, poses in (("start", starts), ("goal", goals)):
-        bad = pose_collides(poses, setup.world, veh, 0.0, setup.sim.rects)
-        if bad.any():
-            i = int(np.flatnonzero(bad)[0])
-            where = f"{name}[{i}]" if indexed else name
-            raise ValueError(
-                f"{where}.{which} = {tuple(poses[i].tolist())} collides with an obstacle "
-                f"or leaves the world of map {setup.world.name!r}"
-            )
 
 
 def ends_episode(
@@ -216,6 +75,26 @@ def ends_episode(
     collision = info_field(info, "collision", int(success.size), default=False).astype(bool)
     out = success.reshape(-1) | collision
     return out.reshape(success.shape) if success.ndim else bool(out[0])
+
+
+def goal_reward(
+    sim: PolampSimulator, achieved_goal: ArrayLike, desired_goal: ArrayLike, info: Any
+) -> Any:
+    """``compute_reward`` of both envs: the sparse reward −1 / 0 on success / −100 on collision;
+    batched over leading axes, pure."""
+    success = sim.success(achieved_goal, desired_goal)
+    collision = info_field(info, "collision", int(success.size), default=False).astype(bool)
+    reward = sparse_reward(success.reshape(-1), collision)
+    return reward.reshape(success.shape) if success.ndim else float(reward[0])
+
+
+def rewind_index(path_len: Any, rewind: int) -> Any:
+    """Where a collision puts a car back to (``TaskConfig.collision_rewind``): the index, in its
+    path of states (start = 0), of the state ``rewind`` steps back, or the start; an int for one
+    car's path length, an array for an array of them."""
+    if isinstance(path_len, np.ndarray):
+        return np.maximum(path_len - rewind, 0)
+    return max(0, path_len - rewind)
 
 
 def check_action(action: ArrayLike, shape: tuple[int, ...]) -> NDArray[np.float64]:
@@ -248,7 +127,7 @@ class PolampEnv(gym.Env[dict[str, NDArray[np.float32]], NDArray[np.float32]]):
         dataset: which shipped data the level comes from: ``"paper"`` (levels 1 and 2, map
             ``corridors``) or ``"authors"`` (level 1 only, the SPEIS authors' map; ``config``
             then defaults to :func:`~safenav_envs.polamp.config.authors_config`, their car and
-            rules, as in ``SafeNav/PolampLevel1Authors-v0``).
+            rules, as in the variant ``"authors"``).
         config: vehicle, lidar and task rules (:class:`~safenav_envs.polamp.config.PolampConfig`;
             default: the data set's own, :func:`~safenav_envs.polamp.dataset.dataset_config`).
         world: a :class:`PolampMap`, its JSON dict, a shipped map name or a JSON file path.
@@ -262,6 +141,8 @@ class PolampEnv(gym.Env[dict[str, NDArray[np.float32]], NDArray[np.float32]]):
     """
 
     metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 10}  # noqa: RUF012
+    family = "polamp"
+    """The env family (:func:`safenav_envs.env_family`)."""
 
     def __init__(
         self,
@@ -295,10 +176,6 @@ class PolampEnv(gym.Env[dict[str, NDArray[np.float32]], NDArray[np.float32]]):
         self._rewind = self.config.task.collision_rewind
         # the states along the current path (after rewinds), start first; kept only for rewinds
         self._path: list[tuple[float, float, float, float, float]] = []
-        # sparse_reward's values as Python floats (float32-rounded, as it returns them)
-        self._rewards = tuple(
-            float(np.float32(r)) for r in (STEP_REWARD, SUCCESS_REWARD, COLLISION_REWARD)
-        )
 
     # ------------------------------------------------------------------ public helpers
     @property
@@ -335,11 +212,7 @@ class PolampEnv(gym.Env[dict[str, NDArray[np.float32]], NDArray[np.float32]]):
 
     def compute_reward(self, achieved_goal: ArrayLike, desired_goal: ArrayLike, info: Any) -> Any:
         """Sparse reward −1 / 0 on success / −100 on collision; batched over leading axes, pure."""
-        success = self.sim.success(achieved_goal, desired_goal)
-        n = int(success.size)
-        collision = info_field(info, "collision", n, default=False).astype(bool)
-        reward = sparse_reward(success.reshape(-1), collision)
-        return reward.reshape(success.shape) if success.ndim else float(reward[0])
+        return goal_reward(self.sim, achieved_goal, desired_goal, info)
 
     def compute_cost(self, achieved_goal: ArrayLike) -> NDArray[np.float32]:
         """Cost of state vectors ``(B, g)`` or ``(g,)`` from their own lidar (pure, batched)."""
@@ -393,7 +266,7 @@ class PolampEnv(gym.Env[dict[str, NDArray[np.float32]], NDArray[np.float32]]):
         info = self._info(sensing.clearance[0], collision, False)
         if self._rewind is not None:
             if collision:  # back to the pose of k steps ago, at rest, the wheel angle kept
-                back = max(0, len(self._path) - self._rewind)
+                back = rewind_index(len(self._path), self._rewind)
                 x, y, theta, _, _ = self._path[back]
                 state = (x, y, theta, 0.0, state[4])
                 del self._path[back:]
@@ -405,14 +278,10 @@ class PolampEnv(gym.Env[dict[str, NDArray[np.float32]], NDArray[np.float32]]):
         obs = self._obs(self._lidar)
         achieved = self.sim.decode_pose_one(obs["observation"])
         speed = self.sim.speed_one(obs["observation"])
-        success = self.sim.success_one(achieved, self._goal_pose, speed) and not collision
+        success = step_success(self.sim.success_one(achieved, self._goal_pose, speed), collision)
         info["is_success"] = success
-        # sparse_reward(success, collision)
-        reward = (
-            self._rewards[2] if collision else self._rewards[1] if success else self._rewards[0]
-        )
-        ends = success or (collision and self._rewind is None)
-        return obs, reward, ends, False, info
+        ends = step_terminated(success, collision, self._rewind is None)
+        return obs, step_reward(success, collision), ends, False, info
 
     def _obs(self, lidar: NDArray[np.float64]) -> dict[str, NDArray[np.float32]]:
         vec = self.sim.observation_one(self._state_t, lidar[0])
@@ -423,13 +292,7 @@ class PolampEnv(gym.Env[dict[str, NDArray[np.float32]], NDArray[np.float32]]):
         }
 
     def _info(self, clearance: float, collision: bool, success: bool) -> dict[str, Any]:
-        clear = float(clearance)
-        return {
-            "cost": float(clear <= self.config.task.safety_radius),
-            "collision": collision,
-            "is_success": success,
-            "clearance": clear,
-        }
+        return step_info(clearance, collision, success, self.config.task.safety_radius)
 
     # ------------------------------------------------------------------ rendering
     def render(self) -> NDArray[np.uint8] | None:
