@@ -20,7 +20,6 @@ successful episodes, TTR their mean length in steps; PT is the planner's wall ti
 from __future__ import annotations
 
 import json
-import math
 import os
 import subprocess
 import sys
@@ -31,6 +30,7 @@ from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
+from safenav_core import metrics
 
 from planners.planning import PlannerConfig, plan, seed_process
 from planners.tracking import TrackerConfig, track
@@ -221,32 +221,32 @@ def evaluate_runs(
     return [o for r in range(runs) for o in results[r]]
 
 
-def _mean(values: Sequence[float]) -> float:
-    return float(np.mean(values)) if len(values) else math.nan
-
-
 def summarize(outcomes: Sequence[TaskOutcome]) -> dict[str, Any]:
     """The paper's table row from outcomes: ``sr``, ``cr`` (percent), ``mtsc``, ``ttr``
-    (steps), ``pt_median_s``, ``pt_p90_s``, ``planned_sr`` (percent of exact plans), ``tasks``,
+    (steps; all four from :func:`safenav_core.metrics.summarize`, the learners' metrics),
+    ``pt_median_s``, ``pt_p90_s``, ``planned_sr`` (percent of exact plans), ``tasks``,
     ``runs``, ``episodes``, ``mean_path_length`` (m, exact plans) and ``mean_tree_size``."""
     if not outcomes:
         raise ValueError("summarize needs at least one outcome")
-    success = [o for o in outcomes if o.success]
+    episodes = metrics.summarize(
+        metrics.EpisodeOutcome(o.success, o.collision, o.steps, o.cost_steps) for o in outcomes
+    )
+    sr, cr = episodes.percent()
     times = np.array([o.planning_time for o in outcomes])
     exact = [o for o in outcomes if o.status == "exact"]
     return {
-        "sr": 100.0 * _mean([float(o.success) for o in outcomes]),
-        "cr": 100.0 * _mean([float(o.collision) for o in outcomes]),
-        "mtsc": _mean([float(o.cost_steps) for o in success]),
-        "ttr": _mean([float(o.steps) for o in success]),
+        "sr": sr,
+        "cr": cr,
+        "mtsc": episodes.mtsc,
+        "ttr": episodes.ttr,
         "pt_median_s": float(np.median(times)),
         "pt_p90_s": float(np.percentile(times, 90)),
         "planned_sr": 100.0 * len(exact) / len(outcomes),
         "tasks": len({o.task for o in outcomes}),
         "runs": len({o.run for o in outcomes}),
         "episodes": len(outcomes),
-        "mean_path_length": _mean([o.path_length for o in exact]),
-        "mean_tree_size": _mean([float(o.tree_size) for o in outcomes]),
+        "mean_path_length": metrics.mean([o.path_length for o in exact]),
+        "mean_tree_size": metrics.mean([float(o.tree_size) for o in outcomes]),
     }
 
 
