@@ -342,7 +342,9 @@ def test_colored_exploration_noise_is_one_sequence_per_episode(tmp_path: Path) -
 
     def recording_act(obs: Any, goal: Any, deterministic: bool = False, noise: Any = None) -> Any:
         if not deterministic:
-            calls.append((trainer._ep_len.copy(), None if noise is None else noise.copy()))
+            calls.append(
+                (trainer.collector.staging.length.copy(), None if noise is None else noise.copy())
+            )
         return act(obs, goal, deterministic=deterministic, noise=noise)
 
     trainer.learner.act = recording_act  # type: ignore[method-assign]

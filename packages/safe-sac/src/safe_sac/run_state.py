@@ -1,0 +1,239 @@
+"""Checkpoints of a training run: written atomically, read back only after every check.
+
+:class:`CheckpointFolder` is the mechanics any training loop shares: a ``step_<10 digits>``
+folder written under a temporary name and renamed, the learner's JSON written last with the
+SHA-256 of every attachment (``buffer.npz``, ``trainer.json``, ...), ``latest.json`` replaced
+atomically, old checkpoints pruned; and on resume the latest one resolved inside the run
+(:func:`~safe_sac.runfolder.latest_checkpoint`), its digests verified and the learner loaded,
+refusing a checkpoint of another algorithm or learner config.
+
+:func:`trainer_state` / :func:`restore_trainer` are what the off-policy trainer keeps in
+``trainer.json`` (counters, RNG states, the collector's warm-up, unfinished log windows, CSV row
+counts) and its replay buffer, checked field by field
+(:func:`~safe_sac.runfolder.check_trainer_state`).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, NamedTuple
+
+from safenav_core import safe_json
+
+from goal_her import HerReplayBuffer
+from safe_sac.checkpoint import (
+    LOAD_ERRORS,
+    load_checkpoint,
+    numpy_rng_state,
+    recorded_attachments,
+    save_checkpoint,
+    set_numpy_rng_state,
+)
+from safe_sac.learner import Learner
+from safe_sac.runfolder import STATE_FORMAT, STATE_VERSION, check_trainer_state, latest_checkpoint
+
+if TYPE_CHECKING:
+    from safe_sac.trainer import OffPolicyTrainer
+
+__all__ = [
+    "ATTACHMENTS",
+    "CheckpointFolder",
+    "OpenedCheckpoint",
+    "restore_trainer",
+    "trainer_state",
+]
+
+ATTACHMENTS = ("buffer.npz", "trainer.json")
+"""The files of an off-policy checkpoint besides the learner's."""
+
+
+class OpenedCheckpoint(NamedTuple):
+    """A verified checkpoint folder and its learner state, not yet loaded."""
+
+    folder: Path
+    stem: Path
+    recorded: tuple[str, ...]
+    """The attachments whose SHA-256 the learner's JSON records (all verified)."""
+    tensors: dict[str, Any]
+    meta: dict[str, Any]
+
+
+class CheckpointFolder:
+    """The ``checkpoints`` folder of a run, keeping the ``keep`` most recent checkpoints."""
+
+    def __init__(self, checkpoint_dir: Path, keep: int) -> None:
+        self.path = Path(checkpoint_dir)
+        self.keep = int(keep)
+
+    def write(
+        self, env_steps: int, learner: Learner, files: Mapping[str, Callable[[Path], None]]
+    ) -> Path:
+        """Write checkpoint ``step_<env_steps>``: ``files[name](path)`` writes each attachment,
+        then the learner's state with their SHA-256s. Returns the checkpoint folder."""
+        name = f"step_{env_steps:010d}"
+        final = self.path / name
+        tmp = self.path / f".tmp_{name}"
+        if tmp.exists():
+            shutil.rmtree(tmp)
+        tmp.mkdir(parents=True)
+        tensors, meta = learner.state_dict()
+        for filename, write in files.items():
+            write(tmp / filename)
+        # the learner's JSON last: it records the SHA-256 of every attachment
+        save_checkpoint(
+            tmp / "learner",
+            tensors,
+            meta,
+            kind=f"learner/{learner.algo}",
+            attachments=tuple(files),
+        )
+        if final.exists():
+            shutil.rmtree(final)
+        os.replace(tmp, final)
+        latest = self.path / "latest.json"
+        latest_tmp = self.path / "latest.json.tmp"
+        latest_tmp.write_text(json.dumps({"checkpoint": name, "env_steps": env_steps}))
+        os.replace(latest_tmp, latest)
+        kept = sorted(p for p in self.path.glob("step_*") if p.is_dir())
+        for old in kept[: -self.keep]:
+            shutil.rmtree(old, ignore_errors=True)
+        return final
+
+    def open_latest(self, learner: Learner, state_file: str) -> OpenedCheckpoint:
+        """The latest checkpoint, its ``state_file`` present and its learner files verified
+        against their SHA-256s (with every attachment the learner's JSON records)."""
+        folder = latest_checkpoint(self.path)
+        if not (folder / state_file).is_file():
+            raise ValueError(f"checkpoint {str(folder)!r} has no {state_file}")
+        stem = folder / "learner"
+        recorded = recorded_attachments(stem)
+        tensors, meta = load_checkpoint(stem, kind=f"learner/{learner.algo}", attachments=recorded)
+        return OpenedCheckpoint(folder, stem, tuple(recorded), tensors, meta)
+
+    @staticmethod
+    def require_attachments(opened: OpenedCheckpoint, required: Sequence[str]) -> None:
+        """``ValueError`` unless the learner's JSON records a SHA-256 for each of ``required``."""
+        missing = sorted(set(required) - set(opened.recorded))
+        if missing:
+            raise ValueError(
+                f"{str(opened.stem) + '.json'!r} records no SHA-256 for {missing} (tampered with?)"
+            )
+
+    @staticmethod
+    def load_learner(learner: Learner, opened: OpenedCheckpoint) -> None:
+        """Load the checkpoint's learner state into ``learner``, refusing another learner
+        config."""
+        own_config = getattr(getattr(learner, "config", None), "to_json", None)
+        if callable(own_config) and opened.meta.get("config") != json.loads(
+            json.dumps(own_config())
+        ):
+            raise ValueError(
+                f"{str(opened.stem) + '.json'!r}: the learner config differs from this run's "
+                "(a checkpoint of another run?)"
+            )
+        try:
+            learner.load_state_dict(opened.tensors, opened.meta)
+        except (*LOAD_ERRORS, ValueError) as err:
+            raise ValueError(
+                f"{str(opened.folder / 'learner.json')!r}: malformed learner state "
+                f"({type(err).__name__}: {err})"
+            ) from err
+
+
+def trainer_state(trainer: OffPolicyTrainer) -> dict[str, Any]:
+    """The off-policy trainer's ``trainer.json`` (JSON-ready)."""
+    assert trainer._logger is not None
+    collector = trainer.collector.state()
+    return {
+        "format": STATE_FORMAT,
+        "version": STATE_VERSION,
+        "env_id": trainer._env_id(),
+        "algo": trainer.learner.algo,
+        "env_steps": trainer.env_steps,
+        "updates": trainer.updates,
+        "episodes": trainer.episodes,
+        "reset_index": trainer.reset_index,
+        "elapsed": trainer.elapsed,
+        "demo_episodes": trainer.demo_episodes,
+        "demo_transitions": trainer.demo_transitions,
+        "update_origin": trainer._update_origin,
+        "waited_for_data": trainer._waited_for_data,
+        "action_rng": collector["action_rng"],
+        "sample_rng": numpy_rng_state(trainer.sample_rng),
+        "warm_action": collector["warm_action"],
+        "warm_step": collector["warm_step"],
+        "window": trainer._window,
+        "window_episodes": trainer._window_episodes,
+        "epoch_costs": trainer._epoch_costs,
+        "last_eval": trainer._last_eval,
+        "logs": trainer._logger.state(),
+    }
+
+
+def restore_trainer(trainer: OffPolicyTrainer) -> None:
+    """Load the latest checkpoint of ``trainer``'s run into it (learner, buffer, state)."""
+    checkpoints = CheckpointFolder(trainer.checkpoint_dir, trainer.config.keep_checkpoints)
+    # integrity first: the SHA-256s the learner JSON records of the weights, the buffer and
+    # trainer.json (a version-2 state must have them all)
+    opened = checkpoints.open_latest(trainer.learner, "trainer.json")
+    folder = opened.folder
+    state_path = folder / "trainer.json"
+    state = check_trainer_state(safe_json.load(state_path), repr(str(state_path)))
+    if state["version"] >= 2:
+        checkpoints.require_attachments(opened, ATTACHMENTS)
+    where = repr(str(folder))
+    if state["env_steps"] != int(folder.name.removeprefix("step_")):
+        raise ValueError(
+            f"{str(state_path)!r}: env_steps {state['env_steps']} does not match its "
+            f"checkpoint folder {folder.name!r}"
+        )
+    for key, ours in (("env_id", trainer._env_id()), ("algo", trainer.learner.algo)):
+        theirs = state.get(key)
+        if theirs is not None and ours is not None and theirs != ours:
+            raise ValueError(
+                f"checkpoint {where} is from {key} {theirs!r}, this run has {ours!r} "
+                "(a checkpoint of another run?)"
+            )
+    checkpoints.load_learner(trainer.learner, opened)
+    # the buffer must be this run's: the same shapes, capacity and episode length
+    dims = trainer.dims
+    expect: dict[str, int | str] = {
+        "capacity": trainer.config.buffer_capacity,
+        "obs_dim": dims.obs_dim,
+        "action_dim": dims.action_dim,
+        "goal_dim": dims.goal_dim,
+        "max_episode_steps": trainer.max_episode_steps,
+    }
+    if state["version"] >= 2:  # buffers of version-2 checkpoints carry their origin
+        expect["label"] = trainer._buffer_label()
+    trainer.buffer = HerReplayBuffer.load(
+        folder / "buffer.npz",
+        compute_reward=trainer._compute_reward,
+        compute_terminated=trainer._compute_terminated,
+        expect=expect,
+    )
+    if state["env_steps"] > trainer.config.total_env_steps:
+        raise ValueError(
+            f"{str(state_path)!r}: env_steps {state['env_steps']} is past this run's "
+            f"total_env_steps {trainer.config.total_env_steps}"
+        )
+    trainer.env_steps = state["env_steps"]
+    trainer.updates = state["updates"]
+    trainer.episodes = state["episodes"]
+    trainer.reset_index = state["reset_index"]
+    trainer.elapsed = state["elapsed"]
+    trainer.demo_episodes = state["demo_episodes"]
+    trainer.demo_transitions = state["demo_transitions"]
+    trainer._update_origin = state["update_origin"]
+    trainer._waited_for_data = state["waited_for_data"]
+    set_numpy_rng_state(trainer.sample_rng, state["sample_rng"], "sample_rng")
+    trainer.collector.load_state(state, repr(str(state_path)))
+    trainer._window = {k: list(v) for k, v in state["window"].items()}
+    trainer._window_episodes = [list(e) for e in state["window_episodes"]]
+    trainer._epoch_costs = list(state["epoch_costs"])
+    trainer._last_eval = dict(state["last_eval"])
+    trainer._resume_logs = state["logs"]
