@@ -530,4 +530,4 @@ def test_background_evaluations_log_what_inline_ones_do(
     for p, q in zip(_params(bg.learner), _params(inline.learner), strict=True):  # type: ignore[arg-type]
         assert torch.equal(p, q)
     # the checkpoints hold the same last evaluation (collected before each checkpoint)
-    assert bg._last_eval == inline._last_eval
+    assert bg.progress.last_eval == inline.progress.last_eval

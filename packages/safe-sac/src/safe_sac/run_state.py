@@ -15,6 +15,7 @@ counts) and its replay buffer, checked field by field
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import shutil
@@ -35,6 +36,8 @@ from safe_sac.checkpoint import (
 )
 from safe_sac.learner import Learner
 from safe_sac.runfolder import STATE_FORMAT, STATE_VERSION, check_trainer_state, latest_checkpoint
+from safe_sac.runlog import RunLogger
+from safe_sac.trainer_config import TrainerConfig
 
 if TYPE_CHECKING:
     from safe_sac.trainer import OffPolicyTrainer
@@ -43,6 +46,8 @@ __all__ = [
     "ATTACHMENTS",
     "CheckpointFolder",
     "OpenedCheckpoint",
+    "open_run",
+    "read_run_config",
     "restore_trainer",
     "trainer_state",
 ]
@@ -166,10 +171,7 @@ def trainer_state(trainer: OffPolicyTrainer) -> dict[str, Any]:
         "sample_rng": numpy_rng_state(trainer.sample_rng),
         "warm_action": collector["warm_action"],
         "warm_step": collector["warm_step"],
-        "window": trainer._window,
-        "window_episodes": trainer._window_episodes,
-        "epoch_costs": trainer._epoch_costs,
-        "last_eval": trainer._last_eval,
+        **trainer.progress.state(),
         "logs": trainer._logger.state(),
     }
 
@@ -232,8 +234,48 @@ def restore_trainer(trainer: OffPolicyTrainer) -> None:
     trainer._waited_for_data = state["waited_for_data"]
     set_numpy_rng_state(trainer.sample_rng, state["sample_rng"], "sample_rng")
     trainer.collector.load_state(state, repr(str(state_path)))
-    trainer._window = {k: list(v) for k, v in state["window"].items()}
-    trainer._window_episodes = [list(e) for e in state["window_episodes"]]
-    trainer._epoch_costs = list(state["epoch_costs"])
-    trainer._last_eval = dict(state["last_eval"])
+    trainer.progress.load_state(state)
     trainer._resume_logs = state["logs"]
+
+
+def read_run_config(run_dir: Path) -> TrainerConfig:
+    """The :class:`~safe_sac.trainer_config.TrainerConfig` a run folder's ``config.json``
+    records (``ValueError`` naming the file for anything else)."""
+    config_path = run_dir / "config.json"
+    if not config_path.is_file():
+        raise ValueError(f"{str(run_dir)!r} is not a run folder (no config.json)")
+    where = repr(str(config_path))
+    data = safe_json.field(safe_json.load(config_path), "trainer", where)
+    try:
+        return TrainerConfig.from_json(safe_json.obj(data, f"{where} field 'trainer'"))
+    except (TypeError, OverflowError, ValueError) as err:
+        raise ValueError(f"{where} field 'trainer': {err}") from err
+
+
+def open_run(trainer: OffPolicyTrainer) -> RunLogger:
+    """Start (or, after :func:`restore_trainer`, continue) ``trainer``'s run folder: a new run
+    writes ``config.json`` and refuses a folder that already holds one. Returns the run's
+    logger."""
+    resumed = hasattr(trainer, "_resume_logs")
+    if not resumed and (trainer.run_dir / "config.json").exists():
+        raise ValueError(
+            f"{str(trainer.run_dir)!r} already holds a run (config.json): resume it with "
+            "OffPolicyTrainer.resume or choose another run_dir / run_name"
+        )
+    trainer.run_dir.mkdir(parents=True, exist_ok=True)
+    config_doc = {
+        "trainer": trainer.config.to_json(),
+        "algo": trainer.learner.algo,
+        "learner": trainer.learner.state_dict()[1].get("config") if not resumed else None,
+        "dims": dataclasses.asdict(trainer.dims),
+    }
+    if not resumed:
+        (trainer.run_dir / "config.json").write_text(json.dumps(config_doc, indent=1))
+    logger = RunLogger(
+        trainer.run_dir,
+        tensorboard=trainer.config.tensorboard,
+        resume_step=trainer.env_steps if resumed else None,
+    )
+    if resumed:
+        logger.resume(trainer._resume_logs)
+    return logger

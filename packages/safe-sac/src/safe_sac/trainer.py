@@ -6,22 +6,24 @@ are, without copying:
 
 - :mod:`safe_sac.collector`: :class:`~safe_sac.collector.Collector` steps the vector env (all
   three autoreset modes), draws warm-up actions and colored exploration noise, stages running
-  episodes and hands each finished one to an *episode sink*, with its
-  :class:`~safe_sac.collector.EpisodeStats`. Here the sink is the replay buffer
-  (:meth:`OffPolicyTrainer._store`); an on-policy loop passes its own policy callable (which
-  may record log-probabilities) and a sink that keeps the rollout for its update;
-- :mod:`safe_sac.trainer_config`: :class:`TrainerConfig`, :class:`TrainResult`,
-  :class:`TrainingInterrupted`, :func:`claim_run_dir`, :func:`derived_seed`;
-- :mod:`safe_sac.runlog`: the run folder's CSV and TensorBoard logs (:class:`RunLogger`);
-- :mod:`safe_sac.evaluation` and :mod:`safe_sac.background`: the deterministic evaluation,
-  inline or in a forked child;
+  episodes (the one staging) and hands each finished one to an *episode sink*, returning its
+  :class:`~safe_sac.collector.EpisodeStats`. Here the sink stores it in the replay buffer; an
+  on-policy loop passes its own policy callable and a sink that keeps the rollout;
+- :mod:`safe_sac.progress`: :class:`~safe_sac.progress.RunProgress`, the logged windows
+  (update metrics, episode statistics, epoch costs) and the last / pending evaluation;
+- :mod:`safe_sac.runlog` (CSV and TensorBoard), :mod:`safe_sac.evaluation` and
+  :mod:`safe_sac.background` (the evaluation, inline or in a forked child);
 - :mod:`safe_sac.run_state`: :class:`~safe_sac.run_state.CheckpointFolder` (atomic checkpoint
-  folders with verified attachments, ``latest.json``, pruning, the learner's verified load) and
-  this trainer's ``trainer.json`` (:func:`~safe_sac.run_state.trainer_state`,
-  :func:`~safe_sac.run_state.restore_trainer`).
+  folders whose learner JSON verifies every attachment, ``latest.json``, pruning, the learner's
+  checked load), :func:`~safe_sac.run_state.read_run_config`, and this trainer's
+  ``trainer.json`` (:func:`~safe_sac.run_state.trainer_state`,
+  :func:`~safe_sac.run_state.restore_trainer`, :func:`~safe_sac.run_state.open_run`);
+- :mod:`safe_sac.trainer_config`: :class:`TrainerConfig`, :class:`TrainResult`,
+  :class:`TrainingInterrupted`, :func:`claim_run_dir`, :func:`derived_seed`.
 
-What is off-policy is only this module: the replay buffer, the update-to-data schedule
-(:meth:`OffPolicyTrainer._run_updates`) and the order of the steps in :meth:`OffPolicyTrainer.train`.
+Off-policy are only :mod:`safe_sac.replay` (the goal-her buffer, HER goal functions, episode
+storage) and this module: the update-to-data schedule (:meth:`OffPolicyTrainer._run_updates`)
+and the order of the steps in :meth:`OffPolicyTrainer.train`.
 
 Seeding: ``TrainerConfig.seed`` alone fixes env resets, warm-up actions, buffer sampling and the
 learner's init and policy noise (``make_learner(dims, seed)``); colored exploration noise
@@ -52,32 +54,38 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import signal
-import threading
 import time
 from collections.abc import Callable, Sequence
-from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium.vector import VectorEnv
-from safenav_core import safe_json
 
 from safe_sac.background import ForkedEvaluation, can_fork
 from safe_sac.collector import Collector, StagedEpisode
 from safe_sac.evaluation import ActionScaler, EvalResult, ObsLayout, evaluate
 from safe_sac.learner import EnvDims, Learner, TrainBatch
+from safe_sac.progress import RunProgress
 from safe_sac.replay import demonstration_episode, goal_functions, make_buffer, store_episode
-from safe_sac.run_state import CheckpointFolder, restore_trainer, trainer_state
+from safe_sac.run_state import (
+    CheckpointFolder,
+    open_run,
+    read_run_config,
+    restore_trainer,
+    trainer_state,
+)
 from safe_sac.runlog import RunLogger
 from safe_sac.trainer_config import (
     TrainerConfig,
     TrainingInterrupted,
     TrainResult,
+    _StopOnInterrupt,
     claim_run_dir,
     derived_seed,
+    episode_limit,
+    run_folder,
 )
 
 __all__ = [
@@ -92,32 +100,6 @@ __all__ = [
 
 MakeLearner = Callable[[EnvDims, int], Learner]
 """Builds a fresh learner for the env's dims with the given seed."""
-
-
-class _StopOnInterrupt:
-    """While active (main thread only), the first SIGINT only sets :attr:`requested`; the
-    trainer then finishes the current step and update, writes a checkpoint and raises
-    :class:`TrainingInterrupted`. A second SIGINT raises ``KeyboardInterrupt`` at once."""
-
-    def __init__(self) -> None:
-        self.requested = False
-        self._previous: Any = None
-
-    def _handle(self, signum: int, frame: Any) -> None:
-        if self.requested:
-            signal.signal(signal.SIGINT, self._previous)
-            raise KeyboardInterrupt
-        self.requested = True
-
-    def __enter__(self) -> _StopOnInterrupt:
-        if threading.current_thread() is threading.main_thread():
-            self._previous = signal.signal(signal.SIGINT, self._handle)
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        if self._previous is not None:
-            signal.signal(signal.SIGINT, self._previous)
-            self._previous = None
 
 
 def _rate(value: float | None) -> str:
@@ -161,7 +143,7 @@ class OffPolicyTrainer:
                 "SafeNav goals live in state space (achieved_goal == observation)"
             )
         self.dims = EnvDims(self.layout.obs_dim, self.layout.goal_dim, self.scaler.dim)
-        self.max_episode_steps = self._episode_limit()
+        self.max_episode_steps = episode_limit(config, envs)
 
         self._compute_reward, self._compute_terminated = goal_functions(
             envs, eval_env, compute_reward, compute_terminated, goal_task=self.dims.goal_dim > 0
@@ -182,17 +164,7 @@ class OffPolicyTrainer:
         self.action_rng = np.random.default_rng(seeds[0])
         self.sample_rng = np.random.default_rng(seeds[1])
 
-        if run_dir is None and config.run_name is not None:
-            run_dir = Path(config.runs_dir) / config.run_name
-        elif run_dir is None:
-            # a timestamped default name: claimed atomically, so two runs started in the same
-            # second get ``name`` and ``name-2`` instead of sharing (and corrupting) one folder
-            stamp = datetime.now(UTC).strftime("%Y%m%d-%H%M%S")
-            run_dir = claim_run_dir(
-                Path(config.runs_dir),
-                f"{config.env_name}__{self.learner.algo}__seed{config.seed}__{stamp}",
-            )
-        self.run_dir = Path(run_dir)
+        self.run_dir = run_folder(config, self.learner.algo, run_dir)
         self.checkpoint_dir = self.run_dir / "checkpoints"
 
         # counters and accumulators (all part of the trainer state)
@@ -206,12 +178,7 @@ class OffPolicyTrainer:
         self.demo_transitions = 0
         self._update_origin: int | None = None
         self._waited_for_data = False
-        self._window: dict[str, list[float]] = {}
-        self._window_episodes: list[list[float]] = []  # [return, cost, length, success, collision]
-        self._epoch_costs: list[float] = []
-        self._last_eval: dict[str, float] = {}
-        self._pending_eval: tuple[int, int, ForkedEvaluation] | None = None
-        """(env steps, updates, child) of an evaluation running in the background."""
+        self.progress = RunProgress()
         self._logger: RunLogger | None = None
         self.collector = Collector(
             envs,
@@ -221,18 +188,6 @@ class OffPolicyTrainer:
             noise_beta=config.exploration_noise_beta,
         )
         self.checkpoints = CheckpointFolder(self.checkpoint_dir, config.keep_checkpoints)
-
-    # ------------------------------------------------------------------ construction helpers
-    def _episode_limit(self) -> int:
-        if self.config.max_episode_steps is not None:
-            return int(self.config.max_episode_steps)
-        spec = getattr(self.envs, "spec", None)
-        limit = getattr(spec, "max_episode_steps", None) if spec is not None else None
-        if limit is None:
-            raise ValueError(
-                "the env spec has no max_episode_steps: set TrainerConfig.max_episode_steps"
-            )
-        return int(limit)
 
     @classmethod
     def resume(
@@ -248,15 +203,7 @@ class OffPolicyTrainer:
         """Continue a run from its latest checkpoint (config from ``run_dir/config.json``;
         ``total_env_steps`` may extend the budget)."""
         run_dir = Path(run_dir)
-        config_path = run_dir / "config.json"
-        if not config_path.is_file():
-            raise ValueError(f"{str(run_dir)!r} is not a run folder (no config.json)")
-        where = repr(str(config_path))
-        data = safe_json.field(safe_json.load(config_path), "trainer", where)
-        try:
-            config = TrainerConfig.from_json(safe_json.obj(data, f"{where} field 'trainer'"))
-        except (TypeError, OverflowError, ValueError) as err:
-            raise ValueError(f"{where} field 'trainer': {err}") from err
+        config = read_run_config(run_dir)
         if total_env_steps is not None:
             config = dataclasses.replace(config, total_env_steps=int(total_env_steps))
         trainer = cls(envs, make_learner, config, eval_env=eval_env, run_dir=run_dir, **kwargs)
@@ -321,10 +268,8 @@ class OffPolicyTrainer:
         """One vector step; returns the number of real transitions it produced."""
         warmup = self.env_steps < self.config.learning_starts
         produced, finished = self.collector.step(self._act, self._sink, warmup=warmup)
-        for stats in finished:
-            self._window_episodes.append(stats.as_list())
-            self._epoch_costs.append(stats.episode_cost)
-            self.episodes += 1
+        self.progress.add_episodes(finished)
+        self.episodes += len(finished)
         return produced
 
     # ------------------------------------------------------------------ updates
@@ -353,31 +298,9 @@ class OffPolicyTrainer:
             device = getattr(self.learner, "device", "cpu")
             metrics = self.learner.update(TrainBatch.from_numpy(batch, states, device=device))
             self.updates += 1
-            for key, value in metrics.items():
-                self._window.setdefault(key, []).append(float(value))
+            self.progress.add_metrics(metrics)
 
     # ------------------------------------------------------------------ logging / eval
-    def _progress_row(self, sps: float) -> dict[str, Any]:
-        eps = np.asarray(self._window_episodes, np.float64).reshape(-1, 5)
-        nan = math.nan
-        row: dict[str, Any] = {
-            "updates": self.updates,
-            "episodes": self.episodes,
-            "time_s": round(self.elapsed, 3),
-            "perf/sps": sps,
-            "charts/episode_return": float(eps[:, 0].mean()) if len(eps) else nan,
-            "charts/episode_cost": float(eps[:, 1].mean()) if len(eps) else nan,
-            "charts/episode_length": float(eps[:, 2].mean()) if len(eps) else nan,
-            "charts/success_rate": float(eps[:, 3].mean()) if len(eps) else nan,
-            "charts/collision_rate": float(eps[:, 4].mean()) if len(eps) else nan,
-            "charts/window_episodes": len(eps),
-        }
-        for key, values in sorted(self._window.items()):
-            row[key] = float(np.mean(values))
-        self._window = {}
-        self._window_episodes = []
-        return row
-
     def evaluate(self) -> EvalResult | None:
         """One deterministic evaluation round on the fixed task set (None without an eval env)."""
         if self.eval_env is None:
@@ -391,19 +314,10 @@ class OffPolicyTrainer:
             max_tasks=self.config.eval_max_tasks,
         )
 
-    def _log_eval(self, env_steps: int, updates: int, result: EvalResult) -> None:
-        assert self._logger is not None
-        self._last_eval = result.metrics()
-        self._logger.log("eval", env_steps, {"updates": updates, **self._last_eval})
-
     def _collect_eval(self, *, wait: bool) -> None:
         """Log the background evaluation once it is done (``wait``: wait for it)."""
-        if self._pending_eval is None:
-            return
-        env_steps, updates, child = self._pending_eval
-        if wait or child.ready():
-            self._pending_eval = None
-            self._log_eval(env_steps, updates, child.result())
+        assert self._logger is not None
+        self.progress.collect_eval(self._logger, wait=wait)
 
     # ------------------------------------------------------------------ checkpoints
     def _cut_running_episodes(self) -> None:
@@ -448,28 +362,7 @@ class OffPolicyTrainer:
     def train(self, callback: Callable[[OffPolicyTrainer], None] | None = None) -> TrainResult:
         """Run until ``total_env_steps``; ``callback(trainer)`` is called after every vector step."""
         cfg = self.config
-        resumed = hasattr(self, "_resume_logs")
-        if not resumed and (self.run_dir / "config.json").exists():
-            raise ValueError(
-                f"{str(self.run_dir)!r} already holds a run (config.json): resume it with "
-                "OffPolicyTrainer.resume or choose another run_dir / run_name"
-            )
-        self.run_dir.mkdir(parents=True, exist_ok=True)
-        config_doc = {
-            "trainer": cfg.to_json(),
-            "algo": self.learner.algo,
-            "learner": self.learner.state_dict()[1].get("config") if not resumed else None,
-            "dims": dataclasses.asdict(self.dims),
-        }
-        if not resumed:
-            (self.run_dir / "config.json").write_text(json.dumps(config_doc, indent=1))
-        self._logger = RunLogger(
-            self.run_dir,
-            tensorboard=cfg.tensorboard,
-            resume_step=self.env_steps if resumed else None,
-        )
-        if resumed:
-            self._logger.resume(self._resume_logs)
+        self._logger = open_run(self)
         from tqdm.auto import tqdm  # type: ignore[import-untyped]
 
         bar = tqdm(
@@ -507,34 +400,28 @@ class OffPolicyTrainer:
                     return interval > 0 and after // interval > before // interval
 
                 if crossed(cfg.epoch_env_steps):
-                    started = before >= cfg.learning_starts
-                    mean_cost = (
-                        float(np.mean(self._epoch_costs))
-                        if (self._epoch_costs and started)
-                        else None
-                    )
-                    for key, value in self.learner.on_epoch_end(mean_cost).items():
-                        self._window.setdefault(key, []).append(float(value))
-                    self._epoch_costs = []
+                    mean_cost = self.progress.end_epoch(started=before >= cfg.learning_starts)
+                    self.progress.add_metrics(self.learner.on_epoch_end(mean_cost))
                 if crossed(cfg.log_interval) or done:
                     sps = steps_window / max(time.perf_counter() - t_window, 1e-9)
-                    self._logger.log("progress", after, self._progress_row(sps))
+                    row = self.progress.progress_row(self.updates, self.episodes, self.elapsed, sps)
+                    self._logger.log("progress", after, row)
                     t_window, steps_window = time.perf_counter(), 0
                     bar.set_postfix(
-                        SR=_rate(self._last_eval.get("eval/success_rate")),
-                        CR=_rate(self._last_eval.get("eval/collision_rate")),
+                        SR=_rate(self.progress.last_eval.get("eval/success_rate")),
+                        CR=_rate(self.progress.last_eval.get("eval/collision_rate")),
                         sps=f"{sps:.0f}",
                     )
                 if (crossed(cfg.eval_interval) or done) and self.eval_env is not None:
                     self._collect_eval(wait=True)  # the previous one, long done by now
                     if cfg.eval_in_background and not done and can_fork():
                         child = ForkedEvaluation(self.evaluate)  # type: ignore[arg-type]
-                        self._pending_eval = (after, self.updates, child)
+                        self.progress.pending_eval = (after, self.updates, child)
                     else:
                         result = self.evaluate()
                         assert result is not None
                         final_eval = result
-                        self._log_eval(after, self.updates, result)
+                        self.progress.log_eval(self._logger, after, self.updates, result)
                 if crossed(cfg.checkpoint_interval) or done:
                     self._collect_eval(wait=True)  # the checkpoint holds its metrics
                     self._cut_running_episodes()
@@ -546,9 +433,7 @@ class OffPolicyTrainer:
                     callback(self)
         finally:
             stop.__exit__()
-            if self._pending_eval is not None:  # stopped by an error or an interrupt
-                self._pending_eval[2].cancel()
-                self._pending_eval = None
+            self.progress.cancel_eval()  # stopped by an error or an interrupt
             bar.close()
             self._logger.close()
         return TrainResult(self.run_dir, self.env_steps, self.updates, final_eval)

@@ -1,11 +1,15 @@
 """The trainer's settings and results: :class:`TrainerConfig`, :class:`TrainResult`,
-:class:`TrainingInterrupted`, and the run folder and seed helpers every training loop shares."""
+:class:`TrainingInterrupted` (and the Ctrl-C handling that raises it), and the run folder and
+seed helpers every training loop shares."""
 
 from __future__ import annotations
 
 import math
+import signal
+import threading
 from collections.abc import Mapping
 from dataclasses import dataclass
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
@@ -21,6 +25,8 @@ __all__ = [
     "TrainingInterrupted",
     "claim_run_dir",
     "derived_seed",
+    "episode_limit",
+    "run_folder",
 ]
 
 
@@ -35,6 +41,32 @@ class TrainingInterrupted(KeyboardInterrupt):
         self.env_steps = env_steps
         self.total_env_steps = total_env_steps
         self.checkpoint = checkpoint
+
+
+class _StopOnInterrupt:
+    """While active (main thread only), the first SIGINT only sets :attr:`requested`; the
+    trainer then finishes the current step and update, writes a checkpoint and raises
+    :class:`TrainingInterrupted`. A second SIGINT raises ``KeyboardInterrupt`` at once."""
+
+    def __init__(self) -> None:
+        self.requested = False
+        self._previous: Any = None
+
+    def _handle(self, signum: int, frame: Any) -> None:
+        if self.requested:
+            signal.signal(signal.SIGINT, self._previous)
+            raise KeyboardInterrupt
+        self.requested = True
+
+    def __enter__(self) -> _StopOnInterrupt:
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGINT, self._handle)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+            self._previous = None
 
 
 def claim_run_dir(parent: str | Path, name: str) -> Path:
@@ -182,3 +214,32 @@ class TrainResult:
 def derived_seed(seed: int, index: int) -> int:
     """A 31-bit seed for reset number ``index`` of a run (distinct streams per index)."""
     return int(np.random.SeedSequence([int(seed), int(index)]).generate_state(1)[0] & 0x7FFFFFFF)
+
+
+def episode_limit(config: TrainerConfig, envs: Any) -> int:
+    """The longest episode: ``config.max_episode_steps``, else the env spec's."""
+    if config.max_episode_steps is not None:
+        return int(config.max_episode_steps)
+    spec = getattr(envs, "spec", None)
+    limit = getattr(spec, "max_episode_steps", None) if spec is not None else None
+    if limit is None:
+        raise ValueError(
+            "the env spec has no max_episode_steps: set TrainerConfig.max_episode_steps"
+        )
+    return int(limit)
+
+
+def run_folder(config: TrainerConfig, algo: str, run_dir: str | Path | None) -> Path:
+    """The run's folder: ``run_dir``, else ``runs_dir/run_name``, else a new timestamped
+    ``<env>__<algo>__seed<seed>__<time>`` folder under ``runs_dir``."""
+    if run_dir is None and config.run_name is not None:
+        run_dir = Path(config.runs_dir) / config.run_name
+    elif run_dir is None:
+        # a timestamped default name: claimed atomically, so two runs started in the same
+        # second get ``name`` and ``name-2`` instead of sharing (and corrupting) one folder
+        stamp = datetime.now(UTC).strftime("%Y%m%d-%H%M%S")
+        run_dir = claim_run_dir(
+            Path(config.runs_dir),
+            f"{config.env_name}__{algo}__seed{config.seed}__{stamp}",
+        )
+    return Path(run_dir)
