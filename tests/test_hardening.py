@@ -402,7 +402,6 @@ def test_buffer_with_overlapping_episodes_is_refused(tmp_path) -> None:
             "obs_dim",
             "action_dim",
             "goal_dim",
-            "n_envs",
             "max_episode_steps",
             "head",
             "wrap_end",
@@ -432,9 +431,7 @@ def test_fuzz_buffer_metadata(
 
 @FUZZ
 @given(
-    name=st.sampled_from(
-        ["obs", "step", "flags", "row_episode", "ep_start", "ep_len", "stage_len"]
-    ),
+    name=st.sampled_from(["obs", "step", "flags", "row_episode", "ep_start", "ep_len", "ep_goal"]),
     rows=st.integers(0, 300),
     dtype=st.sampled_from(["<f4", "<f8", "<i8", "|u1", "|b1", "<i4"]),
 )

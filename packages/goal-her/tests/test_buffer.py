@@ -99,62 +99,6 @@ def test_ring_wraps_episodes_that_do_not_fit_at_the_end() -> None:
         assert ep in set(states[:, 0].astype(int).tolist())
 
 
-def test_parallel_add_matches_add_episode() -> None:
-    rng = np.random.default_rng(4)
-    episodes = [[make_episode(10 * e + k, 3 + e + k, rng) for k in range(3)] for e in range(2)]
-    par = make_buffer(n_envs=2)
-    ser = make_buffer()
-    step = [0, 0]
-    index = [0, 0]
-    while index[0] < 3 or index[1] < 3:
-        active = [e for e in range(2) if index[e] < 3]
-        if len(active) < 2:
-            break
-        rows = [episodes[e][index[e]] for e in range(2)]
-        t = step
-        par.add(
-            obs=np.stack([rows[e]["obs"][t[e]] for e in range(2)]),
-            action=np.stack([rows[e]["action"][t[e]] for e in range(2)]),
-            reward=np.array([rows[e]["reward"][t[e]] for e in range(2)]),
-            cost=np.array([rows[e]["cost"][t[e]] for e in range(2)]),
-            next_obs=np.stack([rows[e]["obs"][t[e] + 1] for e in range(2)]),
-            terminated=np.array([rows[e]["terminated"][t[e]] for e in range(2)]),
-            truncated=np.array([rows[e]["truncated"][t[e]] for e in range(2)]),
-            desired_goal=np.stack([rows[e]["desired_goal"] for e in range(2)]),
-            collision=np.array([rows[e]["collision"][t[e]] for e in range(2)]),
-        )
-        for e in range(2):
-            step[e] += 1
-            if step[e] == len(rows[e]["reward"]):
-                ser.add_episode(**rows[e])
-                index[e] += 1
-                step[e] = 0
-    assert len(par) == len(ser) and par.num_episodes == ser.num_episodes
-    a = par.sample_states(500, np.random.default_rng(0))
-    b = ser.sample_states(500, np.random.default_rng(0))
-    assert {tuple(r) for r in a[:, :2].tolist()} == {tuple(r) for r in b[:, :2].tolist()}
-
-
-def test_running_episodes_are_not_sampled() -> None:
-    rng = np.random.default_rng(5)
-    buf = make_buffer(n_envs=1)
-    ep = make_episode(0, 4, rng)
-    for t in range(3):
-        buf.add(
-            ep["obs"][t : t + 1],
-            ep["action"][t : t + 1],
-            ep["reward"][t : t + 1],
-            ep["cost"][t : t + 1],
-            ep["obs"][t + 1 : t + 2],
-            [False],
-            [False],
-            ep["desired_goal"][None],
-        )
-    assert len(buf) == 0
-    with pytest.raises(ValueError, match="empty buffer"):
-        buf.sample(1, rng)
-
-
 def test_terminated_and_truncated_kept_apart() -> None:
     rng = np.random.default_rng(6)
     buf = make_buffer(relabel=RelabelFractions(1.0, 0.0, 0.0))
@@ -258,63 +202,60 @@ def test_achieved_goal_fn_for_goals_smaller_than_states() -> None:
 
 
 # ---------------------------------------------------------------------- bad input
-def _one_step(**overrides: object) -> dict[str, object]:
-    step: dict[str, object] = {
-        "obs": np.zeros((2, OBS_DIM)),
+def _two_steps(**overrides: object) -> dict[str, object]:
+    episode: dict[str, object] = {
+        "obs": np.zeros((3, OBS_DIM)),
         "action": np.zeros((2, ACTION_DIM)),
         "reward": np.zeros(2),
         "cost": np.zeros(2),
-        "next_obs": np.zeros((2, OBS_DIM)),
-        "terminated": np.zeros(2, bool),
+        "terminated": np.array([False, True]),
         "truncated": np.zeros(2, bool),
-        "desired_goal": np.zeros((2, OBS_DIM)),
+        "desired_goal": np.zeros(OBS_DIM),
     }
-    step.update(overrides)
-    return step
+    episode.update(overrides)
+    return episode
 
 
 @pytest.mark.parametrize(
     ("field", "value", "message"),
     [
-        ("obs", np.zeros((2, OBS_DIM + 1)), "obs must have shape"),
-        ("obs", np.zeros((3, OBS_DIM)), "obs must have shape"),
+        ("obs", np.zeros((3, OBS_DIM + 1)), "obs must have shape"),
+        ("obs", np.zeros(3), "obs must have shape"),
         ("action", np.full((2, ACTION_DIM), np.nan), "action contains NaN"),
+        ("action", np.zeros((3, ACTION_DIM)), "action must have shape"),
         ("reward", np.array([0.0, np.inf]), "reward contains NaN or inf"),
         ("cost", np.array(["a", "b"]), "cost must hold real numbers"),
-        ("next_obs", np.full((2, OBS_DIM), -np.inf), "next_obs contains NaN"),
         ("terminated", np.array([0.5, 0.0]), "terminated must be boolean"),
         ("truncated", np.array([2, 0]), "truncated must be 0/1"),
         ("desired_goal", np.zeros((2, 1)), "desired_goal must have shape"),
         ("desired_goal", None, "desired_goal is required"),
     ],
 )
-def test_add_rejects_bad_input_naming_the_field(field: str, value: object, message: str) -> None:
-    buf = make_buffer(n_envs=2)
+def test_add_episode_rejects_bad_input_naming_the_field(
+    field: str, value: object, message: str
+) -> None:
+    buf = make_buffer()
     with pytest.raises(ValueError, match=message):
-        buf.add(**_one_step(**{field: value}))  # type: ignore[arg-type]
-    assert len(buf) == 0
-
-
-def test_boundary_mismatch_is_an_error() -> None:
-    buf = make_buffer(n_envs=2)
-    buf.add(**_one_step())  # type: ignore[arg-type]
-    with pytest.raises(ValueError, match="episode boundary mismatch for env 1"):
-        buf.add(**_one_step(obs=np.array([[0.0] * OBS_DIM, [1.0] * OBS_DIM])))  # type: ignore[arg-type]
-
-
-def test_goal_change_within_episode_is_an_error() -> None:
-    buf = make_buffer(n_envs=2)
-    buf.add(**_one_step())  # type: ignore[arg-type]
-    with pytest.raises(ValueError, match="desired_goal of env 0 changed"):
-        buf.add(**_one_step(desired_goal=np.array([[1.0] * OBS_DIM, [0.0] * OBS_DIM])))  # type: ignore[arg-type]
+        buf.add_episode(**_two_steps(**{field: value}))  # type: ignore[arg-type]
+    assert len(buf) == 0 and buf.num_episodes == 0
+    buf.add_episode(**_two_steps())  # type: ignore[arg-type]
+    assert len(buf) == 2
 
 
 def test_episode_longer_than_max_steps_is_an_error() -> None:
-    buf = make_buffer(n_envs=2, max_episode_steps=2)
-    buf.add(**_one_step())  # type: ignore[arg-type]
-    buf.add(**_one_step())  # type: ignore[arg-type]
-    with pytest.raises(ValueError, match="max_episode_steps=2"):
-        buf.add(**_one_step())  # type: ignore[arg-type]
+    buf = make_buffer(max_episode_steps=2)
+    buf.add_episode(**_two_steps())  # type: ignore[arg-type]
+    three = _two_steps(
+        obs=np.zeros((4, OBS_DIM)),
+        action=np.zeros((3, ACTION_DIM)),
+        reward=np.zeros(3),
+        cost=np.zeros(3),
+        terminated=np.array([False, False, True]),
+        truncated=np.zeros(3, bool),
+    )
+    with pytest.raises(ValueError, match="3 steps is longer than max_episode_steps=2"):
+        buf.add_episode(**three)  # type: ignore[arg-type]
+    assert len(buf) == 2
 
 
 def test_add_episode_with_early_termination_is_an_error() -> None:

@@ -22,32 +22,18 @@ from hypothesis import strategies as st
 from goal_her import HerReplayBuffer
 
 
-def make(seed: int, episodes: list[int], partial: int = 0) -> HerReplayBuffer:
+def make(seed: int, episodes: list[int]) -> HerReplayBuffer:
     rng = np.random.default_rng(seed)
     buf = HerReplayBuffer(
         50,
         OBS_DIM,
         ACTION_DIM,
-        n_envs=1,
         max_episode_steps=12,
         compute_reward=compute_reward,
         compute_terminated=compute_terminated,
     )
     for ep, steps in enumerate(episodes):
         buf.add_episode(**make_episode(ep, steps, rng))
-    if partial:
-        ep = make_episode(999, partial + 1, rng)
-        for t in range(partial):
-            buf.add(
-                ep["obs"][t : t + 1],
-                ep["action"][t : t + 1],
-                ep["reward"][t : t + 1],
-                ep["cost"][t : t + 1],
-                ep["obs"][t + 1 : t + 2],
-                [False],
-                [False],
-                ep["desired_goal"][None],
-            )
     return buf
 
 
@@ -59,14 +45,13 @@ def load(path: Path) -> HerReplayBuffer:
 
 @given(
     episodes=st.lists(st.integers(1, 12), min_size=1, max_size=10),
-    partial=st.integers(0, 5),
     seed=st.integers(0, 1000),
 )
 def test_round_trip_restores_the_same_future_samples(
-    tmp_path_factory: pytest.TempPathFactory, episodes: list[int], partial: int, seed: int
+    tmp_path_factory: pytest.TempPathFactory, episodes: list[int], seed: int
 ) -> None:
     path = tmp_path_factory.mktemp("buf") / "buffer.npz"
-    buf = make(seed, episodes, partial)
+    buf = make(seed, episodes)
     buf.save(path)
     loaded = load(path)
     assert (len(loaded), loaded.num_states, loaded.num_episodes) == (
@@ -78,7 +63,7 @@ def test_round_trip_restores_the_same_future_samples(
     a, b = buf.sample(n, np.random.default_rng(seed)), loaded.sample(n, np.random.default_rng(seed))
     for field in dataclasses.fields(a):
         np.testing.assert_array_equal(getattr(a, field.name), getattr(b, field.name))
-    # the running episode survives too: finishing it in both gives the same buffer
+    # both go on the same way: adding an episode to each gives the same buffer
     rng = np.random.default_rng(seed)
     ep = make_episode(5000, 12, rng)
     for target in (buf, loaded):
@@ -167,3 +152,51 @@ def test_file_holds_no_pickled_objects(tmp_path: Path) -> None:
     with np.load(path, allow_pickle=False) as data:  # would raise on object arrays
         for key in data.files:
             _ = data[key]
+
+
+def _as_version_1(path: Path, staged: int) -> None:
+    """Rewrite a saved buffer as goal-her's format 1 wrote it: one env's staging area, with
+    ``staged`` steps of a running episode in it."""
+    with np.load(path, allow_pickle=False) as data:
+        contents = {k: data[k] for k in data.files}
+    meta = json.loads(str(contents["__metadata__"]))
+    steps, d, a, g = (
+        meta["max_episode_steps"],
+        meta["obs_dim"],
+        meta["action_dim"],
+        meta["goal_dim"],
+    )
+    contents.update(
+        stage_obs=np.zeros((1, steps + 1, d), np.float32),
+        stage_action=np.zeros((1, steps, a), np.float32),
+        stage_reward=np.zeros((1, steps), np.float32),
+        stage_cost=np.zeros((1, steps), np.float32),
+        stage_collision=np.zeros((1, steps), bool),
+        stage_goal=np.zeros((1, g), np.float32),
+        stage_len=np.array([staged], np.int64),
+    )
+    contents["__metadata__"] = np.array(json.dumps({**meta, "version": 1, "n_envs": 1}))
+    with open(path, "wb") as f:
+        np.savez(f, **contents)
+
+
+def test_a_version_1_file_loads_when_nothing_was_staged(tmp_path: Path) -> None:
+    path = tmp_path / "buffer.npz"
+    buf = make(3, [4, 7, 2])
+    buf.save(path)
+    _as_version_1(path, staged=0)
+    loaded = load(path)
+    a, b = buf.sample(8, np.random.default_rng(0)), loaded.sample(8, np.random.default_rng(0))
+    for field in dataclasses.fields(a):
+        np.testing.assert_array_equal(getattr(a, field.name), getattr(b, field.name))
+    _as_version_1(path, staged=3)
+    with pytest.raises(ValueError, match="1 running episode"):
+        load(path)
+
+
+def test_a_version_2_file_has_no_staging(tmp_path: Path) -> None:
+    path = tmp_path / "buffer.npz"
+    make(0, [3]).save(path)
+    with np.load(path, allow_pickle=False) as data:
+        assert not [k for k in data.files if k.startswith("stage_")]
+        assert "n_envs" not in json.loads(str(data["__metadata__"]))

@@ -36,7 +36,6 @@ class BufferMachine(RuleBasedStateMachine):
             CAPACITY,
             OBS_DIM,
             ACTION_DIM,
-            n_envs=N_ENVS,
             max_episode_steps=MAX_STEPS,
             compute_reward=compute_reward,
             compute_terminated=compute_terminated,
@@ -63,27 +62,18 @@ class BufferMachine(RuleBasedStateMachine):
         self.episodes.append(ep)
 
     @rule(lengths=st.tuples(episode_lengths, episode_lengths))
-    def add_parallel_step(self, lengths: tuple[int, int]) -> None:
+    def step_parallel_episodes(self, lengths: tuple[int, int]) -> None:
         for i in range(N_ENVS):
             if self.running[i] is None:
                 self.running[i] = self._new_episode(lengths[i])
                 self.running_t[i] = 0
-        eps = [r for r in self.running if r is not None]
-        ts = self.running_t
-        self.buf.add(
-            obs=np.stack([e["obs"][t] for e, t in zip(eps, ts, strict=True)]),
-            action=np.stack([e["action"][t] for e, t in zip(eps, ts, strict=True)]),
-            reward=np.array([e["reward"][t] for e, t in zip(eps, ts, strict=True)]),
-            cost=np.array([e["cost"][t] for e, t in zip(eps, ts, strict=True)]),
-            next_obs=np.stack([e["obs"][t + 1] for e, t in zip(eps, ts, strict=True)]),
-            terminated=np.array([e["terminated"][t] for e, t in zip(eps, ts, strict=True)]),
-            truncated=np.array([e["truncated"][t] for e, t in zip(eps, ts, strict=True)]),
-            desired_goal=np.stack([e["desired_goal"] for e in eps]),
-            collision=np.array([e["collision"][t] for e, t in zip(eps, ts, strict=True)]),
-        )
-        for i, ep in enumerate(eps):
+        # one step of each running episode; an episode that ends is added whole, so whole
+        # episodes of parallel envs interleave in the order they end
+        for i, ep in enumerate(self.running):
+            assert ep is not None
             self.running_t[i] += 1
             if self.running_t[i] == len(ep["reward"]):
+                self.buf.add_episode(**ep)
                 self.episodes.append(ep)
                 self.running[i] = None
 

@@ -9,10 +9,9 @@ is never stored twice, and the next observation of a transition row ``r`` is sim
 Episodes never straddle the end of the ring: when the next episode does not fit before the end,
 writing wraps to row 0 and the rows left at the end stay unused until the ring comes round again.
 
-Episodes from ``n_envs`` parallel environments are staged per environment while they run and
-committed to the ring when they end (``terminated`` or ``truncated``), overwriting the *oldest
-whole episodes*: an episode is either fully stored and sampleable, or gone. Running episodes are
-not sampled (their future is unknown), but they are kept by :meth:`save`.
+Episodes are added whole (:meth:`HerReplayBuffer.add_episode`), once they have ended, overwriting
+the *oldest whole episodes*: an episode is either fully stored and sampleable, or gone. Running
+episodes are staged by whoever collects them (``safe_sac.collector`` for the trainer).
 
 The desired goal is stored once per episode, in a small episode table.
 """
@@ -47,7 +46,8 @@ IntArray = NDArray[np.int64]
 _FORMAT = "goal-her/replay-buffer"
 # Bits of the per-row flags byte.
 _TERMINATED, _TRUNCATED, _COLLISION, _TRANSITION = 1, 2, 4, 8
-_FORMAT_VERSION = 1
+_FORMAT_VERSION = 2
+"""2: no staging arrays and no ``n_envs`` (1: with them; read when nothing was staged)."""
 _MAX_METADATA_BYTES = 1 << 24
 """Largest metadata member of a saved buffer (it lists the live episode slots)."""
 _MAX_ROWS = 1 << 40
@@ -56,7 +56,6 @@ _META_RANGES: dict[str, tuple[int, int]] = {
     "obs_dim": (1, 1 << 20),
     "action_dim": (1, 1 << 20),
     "goal_dim": (0, 1 << 20),
-    "n_envs": (1, 1 << 16),
     "max_episode_steps": (1, _MAX_ROWS),
     "head": (0, _MAX_ROWS),
     "wrap_end": (0, _MAX_ROWS),
@@ -213,8 +212,8 @@ class HerReplayBuffer:
         action_dim: size of the action vector.
         goal_dim: size of the goal vector; defaults to ``obs_dim`` (goals in state space, where the
             achieved goal of a state is the state itself). ``0`` for tasks without goals.
-        n_envs: number of parallel environments feeding :meth:`add`.
-        max_episode_steps: longest episode :meth:`add` may see (sizes the per-env staging area).
+        max_episode_steps: longest episode :meth:`add_episode` accepts (an episode of T steps
+            needs T + 1 rows: the capacity must hold at least one of this length).
         compute_reward: batched reward for relabelled goals (GoalEnv signature); required unless
             all goals are the original ones (``relabel.original == 1``).
         compute_terminated: batched termination for relabelled goals; same requirement.
@@ -235,7 +234,6 @@ class HerReplayBuffer:
         action_dim: int,
         *,
         goal_dim: int | None = None,
-        n_envs: int = 1,
         max_episode_steps: int = 1000,
         compute_reward: ComputeReward | None = None,
         compute_terminated: ComputeTerminated | None = None,
@@ -248,7 +246,6 @@ class HerReplayBuffer:
         self.goal_dim = (
             self.obs_dim if goal_dim is None else _positive_int("goal_dim", goal_dim, minimum=0)
         )
-        self.n_envs = _positive_int("n_envs", n_envs)
         self.max_episode_steps = _positive_int("max_episode_steps", max_episode_steps)
         if self.max_episode_steps + 1 > self.capacity:
             raise ValueError(
@@ -299,15 +296,6 @@ class HerReplayBuffer:
         self._wrap_end = rows  # end of the used region before the last wrap
         self._n_rows = 0
         self._n_transitions = 0
-        # Per-env staging of running episodes.
-        steps = self.max_episode_steps
-        self._stage_obs = np.zeros((self.n_envs, steps + 1, self.obs_dim), np.float32)
-        self._stage_action = np.zeros((self.n_envs, steps, self.action_dim), np.float32)
-        self._stage_reward = np.zeros((self.n_envs, steps), np.float32)
-        self._stage_cost = np.zeros((self.n_envs, steps), np.float32)
-        self._stage_collision = np.zeros((self.n_envs, steps), np.bool_)
-        self._stage_goal = np.zeros((self.n_envs, self.goal_dim), np.float32)
-        self._stage_len = np.zeros(self.n_envs, np.int64)  # steps staged so far (0 = no episode)
 
     def episodes(self) -> Iterator[Episode]:
         """The stored whole episodes, oldest first, as copies (for inspecting what was
@@ -345,104 +333,10 @@ class HerReplayBuffer:
 
     @property
     def nbytes(self) -> int:
-        """Bytes held by all arrays of the buffer (storage, episode table and staging)."""
+        """Bytes held by all arrays of the buffer (storage and episode table)."""
         return sum(int(a.nbytes) for a in self._arrays().values())
 
     # ------------------------------------------------------------------ adding
-    def add(
-        self,
-        obs: ArrayLike,
-        action: ArrayLike,
-        reward: ArrayLike,
-        cost: ArrayLike,
-        next_obs: ArrayLike,
-        terminated: ArrayLike,
-        truncated: ArrayLike,
-        desired_goal: ArrayLike | None = None,
-        *,
-        collision: ArrayLike | None = None,
-    ) -> None:
-        """Add one step from each of the ``n_envs`` environments (every array has that leading axis).
-
-        An env's episode ends with ``terminated`` or ``truncated`` and is then committed; its next
-        call starts a new episode. Within an episode ``obs`` must equal the previous ``next_obs``
-        and the desired goal must not change. ``collision`` marks collision transitions (default:
-        none). ``desired_goal`` may be omitted when ``goal_dim == 0``.
-        """
-        n, d, a, g = self.n_envs, self.obs_dim, self.action_dim, self.goal_dim
-        obs_ = _check_array("obs", obs, (n, d))
-        action_ = _check_array("action", action, (n, a))
-        reward_ = _check_array("reward", reward, (n,))
-        cost_ = _check_array("cost", cost, (n,))
-        next_obs_ = _check_array("next_obs", next_obs, (n, d))
-        terminated_ = _check_array("terminated", terminated, (n,), kind="bool")
-        truncated_ = _check_array("truncated", truncated, (n,), kind="bool")
-        if desired_goal is None:
-            if g != 0:
-                raise ValueError(f"desired_goal is required (goal_dim={g})")
-            desired_goal = np.zeros((n, 0), np.float32)
-        goal_ = _check_array("desired_goal", desired_goal, (n, g))
-        collision_ = (
-            np.zeros(n, np.bool_)
-            if collision is None
-            else _check_array("collision", collision, (n,), kind="bool")
-        )
-
-        length = self._stage_len
-        running = length > 0
-        envs = np.arange(n)
-        if np.any(running):
-            last = self._stage_obs[envs, length]
-            mismatch = running & np.any(last != obs_, axis=1)
-            if np.any(mismatch):
-                i = int(np.flatnonzero(mismatch)[0])
-                raise ValueError(
-                    f"episode boundary mismatch for env {i}: obs does not equal the previous "
-                    "next_obs of its running episode (did an episode end without terminated/truncated?)"
-                )
-            goal_changed = running & np.any(self._stage_goal != goal_, axis=1)
-            if np.any(goal_changed):
-                i = int(np.flatnonzero(goal_changed)[0])
-                raise ValueError(
-                    f"desired_goal of env {i} changed within a running episode; "
-                    "an episode has one desired goal"
-                )
-        full = length >= self.max_episode_steps
-        if np.any(full):
-            i = int(np.flatnonzero(full)[0])
-            raise ValueError(
-                f"env {i} ran more than max_episode_steps={self.max_episode_steps} steps without "
-                "terminated or truncated; raise max_episode_steps"
-            )
-        fresh = ~running
-        self._stage_obs[fresh, 0] = obs_[fresh]
-        self._stage_goal[fresh] = goal_[fresh]
-        self._stage_action[envs, length] = action_
-        self._stage_reward[envs, length] = reward_
-        self._stage_cost[envs, length] = cost_
-        self._stage_collision[envs, length] = collision_
-        self._stage_obs[envs, length + 1] = next_obs_
-        self._stage_len += 1
-        done = terminated_ | truncated_
-        for env in np.flatnonzero(done):  # loops only over envs whose episode just ended
-            i = int(env)
-            steps = int(self._stage_len[i])
-            flags_term = np.zeros(steps, np.bool_)
-            flags_trunc = np.zeros(steps, np.bool_)
-            flags_term[-1] = terminated_[i]
-            flags_trunc[-1] = truncated_[i]
-            self._commit(
-                self._stage_obs[i, : steps + 1],
-                self._stage_action[i, :steps],
-                self._stage_reward[i, :steps],
-                self._stage_cost[i, :steps],
-                flags_term,
-                flags_trunc,
-                self._stage_collision[i, :steps],
-                self._stage_goal[i],
-            )
-            self._stage_len[i] = 0
-
     def add_episode(
         self,
         obs: ArrayLike,
@@ -465,6 +359,11 @@ class HerReplayBuffer:
                 f"obs must have shape (T + 1, {self.obs_dim}) with T >= 1, got {obs_arr.shape}"
             )
         steps = obs_arr.shape[0] - 1
+        if steps > self.max_episode_steps:
+            raise ValueError(
+                f"episode of {steps} steps is longer than max_episode_steps="
+                f"{self.max_episode_steps}"
+            )
         if steps + 1 > self.capacity:
             raise ValueError(
                 f"episode of {steps} steps needs {steps + 1} rows, more than capacity {self.capacity}"
@@ -792,13 +691,6 @@ class HerReplayBuffer:
             "ep_start": self._ep_start,
             "ep_len": self._ep_len,
             "ep_goal": self._ep_goal,
-            "stage_obs": self._stage_obs,
-            "stage_action": self._stage_action,
-            "stage_reward": self._stage_reward,
-            "stage_cost": self._stage_cost,
-            "stage_collision": self._stage_collision,
-            "stage_goal": self._stage_goal,
-            "stage_len": self._stage_len,
         }
 
     def _metadata(self) -> dict[str, Any]:
@@ -809,7 +701,6 @@ class HerReplayBuffer:
             "obs_dim": self.obs_dim,
             "action_dim": self.action_dim,
             "goal_dim": self.goal_dim,
-            "n_envs": self.n_envs,
             "max_episode_steps": self.max_episode_steps,
             "relabel": [self.relabel.original, self.relabel.random, self.relabel.future],
             "head": self._head,
@@ -821,7 +712,7 @@ class HerReplayBuffer:
         }
 
     def save(self, path: str | Path, *, label: str | None = None) -> None:
-        """Save everything (stored and running episodes) to one ``.npz`` file, without pickle.
+        """Save everything to one ``.npz`` file, without pickle.
 
         ``label``: free text kept in the metadata (e.g. the env and algorithm that collected
         the data), for ``load(..., expect={"label": ...})``."""
@@ -836,9 +727,8 @@ class HerReplayBuffer:
         """Dtype and shape of every array of a saved buffer, from its metadata alone (what
         :meth:`_arrays` holds), so a file can be checked before anything is allocated."""
         rows, d, a, g = meta["capacity"], meta["obs_dim"], meta["action_dim"], meta["goal_dim"]
-        n, steps = meta["n_envs"], meta["max_episode_steps"]
         f4, u1, i4, i8, b1 = (np.dtype(t) for t in ("float32", "uint8", "int32", "int64", "bool"))
-        return {
+        specs: dict[str, tuple[np.dtype[Any], tuple[int, ...]]] = {
             "obs": (f4, (rows, d)),
             "step": (f4, (rows, a + 2)),
             "flags": (u1, (rows,)),
@@ -846,14 +736,17 @@ class HerReplayBuffer:
             "ep_start": (i8, (n_slots,)),
             "ep_len": (i8, (n_slots,)),
             "ep_goal": (f4, (n_slots, g)),
-            "stage_obs": (f4, (n, steps + 1, d)),
-            "stage_action": (f4, (n, steps, a)),
-            "stage_reward": (f4, (n, steps)),
-            "stage_cost": (f4, (n, steps)),
-            "stage_collision": (b1, (n, steps)),
-            "stage_goal": (f4, (n, g)),
-            "stage_len": (i8, (n,)),
         }
+        if meta["version"] == 1:  # the staging area of the buffers that staged episodes
+            n, steps = meta["n_envs"], meta["max_episode_steps"]
+            specs["stage_obs"] = (f4, (n, steps + 1, d))
+            specs["stage_action"] = (f4, (n, steps, a))
+            specs["stage_reward"] = (f4, (n, steps))
+            specs["stage_cost"] = (f4, (n, steps))
+            specs["stage_collision"] = (b1, (n, steps))
+            specs["stage_goal"] = (f4, (n, g))
+            specs["stage_len"] = (i8, (n,))
+        return specs
 
     @staticmethod
     def _read_metadata(path: Path, headers: Mapping[str, MemberHeader]) -> dict[str, Any]:
@@ -877,13 +770,15 @@ class HerReplayBuffer:
             raise ValueError(f"{where}: metadata is not readable JSON: {err}") from err
         if not isinstance(meta, Mapping) or meta.get("format") != _FORMAT:
             raise ValueError(f"{where} is not a goal-her buffer file (format tag missing)")
-        if meta.get("version") != _FORMAT_VERSION:
+        version = meta.get("version")
+        if type(version) is not int or version not in (1, _FORMAT_VERSION):
             raise ValueError(
-                f"{where}: unsupported goal-her format version {meta.get('version')!r:.40} "
-                f"(this library reads version {_FORMAT_VERSION})"
+                f"{where}: unsupported goal-her format version {version!r:.40} "
+                f"(this library reads versions 1 and {_FORMAT_VERSION})"
             )
         out: dict[str, Any] = dict(meta)
-        for name, (lo, hi) in _META_RANGES.items():
+        ranges = {**_META_RANGES, "n_envs": (1, 1 << 16)} if version == 1 else _META_RANGES
+        for name, (lo, hi) in ranges.items():
             value = meta.get(name)
             if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
                 raise ValueError(
@@ -930,7 +825,7 @@ class HerReplayBuffer:
         Before any array is read, the zip directory and every member's ``.npy`` header are
         checked against the file's own metadata (names, dtypes, shapes, declared sizes, at most
         ``max_bytes`` in all), and the metadata against ``expect`` (values of ``capacity``,
-        ``obs_dim``, ``action_dim``, ``goal_dim``, ``n_envs``, ``max_episode_steps`` the
+        ``obs_dim``, ``action_dim``, ``goal_dim``, ``max_episode_steps`` the
         caller requires; ``label``, the text given to :meth:`save`, too). Then the arrays are checked for finiteness and internal consistency.
         Anything else raises ``ValueError`` naming the file, the field and the value."""
         path = Path(path)
@@ -959,7 +854,6 @@ class HerReplayBuffer:
                 meta["obs_dim"],
                 meta["action_dim"],
                 goal_dim=meta["goal_dim"],
-                n_envs=meta["n_envs"],
                 max_episode_steps=meta["max_episode_steps"],
                 compute_reward=compute_reward,
                 compute_terminated=compute_terminated,
@@ -985,10 +879,12 @@ class HerReplayBuffer:
             contents["ep_len"],
             contents["ep_goal"],
         )
-        buf._stage_obs, buf._stage_action = contents["stage_obs"], contents["stage_action"]
-        buf._stage_reward, buf._stage_cost = contents["stage_reward"], contents["stage_cost"]
-        buf._stage_collision, buf._stage_goal = contents["stage_collision"], contents["stage_goal"]
-        buf._stage_len = contents["stage_len"]
+        staged = contents.get("stage_len")  # version 1 only
+        if staged is not None and np.any(staged != 0):
+            raise ValueError(
+                f"{where}: holds {int(np.count_nonzero(staged))} running episode(s) staged by "
+                "a goal-her version that staged episodes; this one stores whole episodes only"
+            )
         buf._head = meta["head"]
         buf._wrap_end = meta["wrap_end"]
         buf._n_rows = meta["n_rows"]
@@ -1034,5 +930,3 @@ class HerReplayBuffer:
             raise ValueError(f"{where}: ring positions out of range")
         if int(np.count_nonzero(self._flags & _TRANSITION)) != self._n_transitions:
             raise ValueError(f"{where}: transition flags disagree with the episode table")
-        if np.any(self._stage_len < 0) or np.any(self._stage_len > self.max_episode_steps):
-            raise ValueError(f"{where}: staged episode lengths out of range")
