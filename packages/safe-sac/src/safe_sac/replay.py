@@ -113,10 +113,14 @@ def demonstration_episode(
     scaler: ActionScaler,
     max_episode_steps: int,
 ) -> StagedEpisode:
-    """An episode something else drove, checked (``ValueError`` naming the field) and in the
-    collector's form: ``observations`` are its T + 1 single-env observations, ``actions`` its T
-    actions in the env's action space; ``rewards``, ``costs`` and ``collisions`` have T entries;
-    one of ``terminated`` / ``truncated`` must hold."""
+    """An episode that something else drove (a scripted controller, a person), checked
+    (``ValueError`` naming the field) and in the collector's form, to be stored as the
+    trainer stores its own.
+
+    ``observations`` are the episode's T + 1 single-env observations (the reset one first),
+    ``actions`` its T actions in the env's action space; ``rewards``, ``costs`` (the env's
+    ``info["cost"]``) and ``collisions`` have T entries. One of ``terminated`` / ``truncated``
+    must hold: the episode has to have ended."""
     steps = len(actions)
     if steps < 1:
         raise ValueError("a demonstration needs at least one step, got 0 actions")

@@ -11,6 +11,21 @@ refusing a checkpoint of another algorithm or learner config.
 ``trainer.json`` (counters, RNG states, the collector's warm-up, unfinished log windows, CSV row
 counts) and its replay buffer, checked field by field
 (:func:`~safe_sac.runfolder.check_trainer_state`).
+
+Checkpoints (every ``checkpoint_interval`` env steps) hold the learner (weights, optimizers, λ,
+its RNG), the buffer (goal-her's npz), the trainer's RNG states, counters, unfinished log windows
+and CSV row counts. To make a resumed run *identical* to an uninterrupted one without pickling env
+state, every checkpoint step ends the running training episodes (stored as truncated, so they
+still bootstrap) and resets all envs with a seed derived from (seed, checkpoint index); the
+uninterrupted run does exactly the same. With the default interval (50k steps) this cuts a
+negligible number of episodes.
+
+A run folder is untrusted input on resume: ``latest.json`` may only name one of the run's own
+``step_<10 digits>`` folders (:func:`~safe_sac.runfolder.latest_checkpoint`), the learner JSON's
+SHA-256s cover the weights, ``buffer.npz`` and ``trainer.json``, every field of ``trainer.json``
+is checked (:func:`~safe_sac.runfolder.check_trainer_state`), and a buffer or checkpoint of
+another run (capacity, dims, episode length, env, algorithm, learner config) is refused with a
+message saying which.
 """
 
 from __future__ import annotations

@@ -29,20 +29,8 @@ Seeding: ``TrainerConfig.seed`` alone fixes env resets, warm-up actions, buffer 
 learner's init and policy noise (``make_learner(dims, seed)``); colored exploration noise
 (``exploration_noise_beta``) is drawn from the warm-up's action RNG.
 
-Checkpoints (every ``checkpoint_interval`` env steps) hold the learner (weights, optimizers, λ,
-its RNG), the buffer (goal-her's npz), the trainer's RNG states, counters, unfinished log windows
-and CSV row counts. To make a resumed run *identical* to an uninterrupted one without pickling env
-state, every checkpoint step ends the running training episodes (stored as truncated, so they
-still bootstrap) and resets all envs with a seed derived from (seed, checkpoint index); the
-uninterrupted run does exactly the same. With the default interval (50k steps) this cuts a
-negligible number of episodes.
-
-A run folder is untrusted input on resume: ``latest.json`` may only name one of the run's own
-``step_<10 digits>`` folders (:func:`~safe_sac.runfolder.latest_checkpoint`), the learner JSON's
-SHA-256s cover the weights, ``buffer.npz`` and ``trainer.json``, every field of ``trainer.json``
-is checked (:func:`~safe_sac.runfolder.check_trainer_state`), and a buffer or checkpoint of
-another run (capacity, dims, episode length, env, algorithm, learner config) is refused with a
-message saying which.
+Checkpoints (every ``checkpoint_interval`` env steps) make a resumed run *identical* to an
+uninterrupted one; what they hold and how a resume checks them: :mod:`safe_sac.run_state`.
 
 Ctrl-C: the first one ends :meth:`OffPolicyTrainer.train` after the current step and its
 updates with a checkpoint at that step and :class:`TrainingInterrupted`; a second one stops at
@@ -237,16 +225,10 @@ class OffPolicyTrainer:
         truncated: bool,
     ) -> None:
         """Store one episode that something else drove (a scripted controller, a person) in the
-        replay buffer, as the trainer stores its own: HER relabelling and ``collision_cost``
-        apply. Call it before :meth:`train`; the buffer is part of every checkpoint, so a
-        resumed run keeps its demonstrations (until the buffer's FIFO overwrites them).
-
-        ``observations`` are the episode's T + 1 single-env observations (the reset one first),
-        ``actions`` its T actions in the env's action space; ``rewards``, ``costs`` (the env's
-        ``info["cost"]``) and ``collisions`` have T entries. One of ``terminated`` /
-        ``truncated`` must hold: the episode has to have ended. Demonstrations do not count as
-        env steps; :attr:`demo_episodes` and :attr:`demo_transitions` count them.
-        """
+        replay buffer as the trainer stores its own (HER and ``collision_cost`` apply), checked
+        by :func:`~safe_sac.replay.demonstration_episode`. Call it before :meth:`train`; the
+        buffer is part of every checkpoint. Demonstrations do not count as env steps:
+        :attr:`demo_episodes` and :attr:`demo_transitions` count them."""
         episode = demonstration_episode(
             observations,
             actions,
@@ -260,9 +242,8 @@ class OffPolicyTrainer:
             max_episode_steps=self.max_episode_steps,
         )
         self._sink(episode, bool(terminated), bool(truncated))
-        steps = len(episode.actions)
         self.demo_episodes += 1
-        self.demo_transitions += steps
+        self.demo_transitions += len(episode.actions)
 
     def _collect_step(self) -> int:
         """One vector step; returns the number of real transitions it produced."""
