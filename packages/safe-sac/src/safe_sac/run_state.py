@@ -90,7 +90,7 @@ class CheckpointFolder:
         self.keep = int(keep)
 
     def write(
-        self, env_steps: int, learner: Learner, files: Mapping[str, Callable[[Path], None]]
+        self, env_steps: int, learner: Learner, files: Mapping[str, Callable[[Path], object]]
     ) -> Path:
         """Write checkpoint ``step_<env_steps>``: ``files[name](path)`` writes each attachment,
         then the learner's state with their SHA-256s. Returns the checkpoint folder."""
@@ -271,7 +271,8 @@ def open_run(trainer: OffPolicyTrainer) -> RunLogger:
     """Start (or, after :func:`restore_trainer`, continue) ``trainer``'s run folder: a new run
     writes ``config.json`` and refuses a folder that already holds one. Returns the run's
     logger."""
-    resumed = hasattr(trainer, "_resume_logs")
+    logs = trainer._resume_logs
+    resumed = logs is not None
     if not resumed and (trainer.run_dir / "config.json").exists():
         raise ValueError(
             f"{str(trainer.run_dir)!r} already holds a run (config.json): resume it with "
@@ -291,6 +292,6 @@ def open_run(trainer: OffPolicyTrainer) -> RunLogger:
         tensorboard=trainer.config.tensorboard,
         resume_step=trainer.env_steps if resumed else None,
     )
-    if resumed:
-        logger.resume(trainer._resume_logs)
+    if logs is not None:
+        logger.resume(logs)
     return logger

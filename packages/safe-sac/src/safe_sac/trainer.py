@@ -168,6 +168,8 @@ class OffPolicyTrainer:
         self._waited_for_data = False
         self.progress = RunProgress()
         self._logger: RunLogger | None = None
+        self._resume_logs: dict[str, Any] | None = None
+        """The logs' state of the checkpoint a resumed run starts from."""
         self.collector = Collector(
             envs,
             max_episode_steps=self.max_episode_steps,
