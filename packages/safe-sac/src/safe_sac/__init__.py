@@ -5,6 +5,7 @@ Shared primitives (reused by SPEIS and later baselines): :class:`SquashedGaussia
 The trainer/learner seam is the :class:`Learner` protocol.
 """
 
+from safe_sac.evaluation import EvalResult
 from safe_sac.features import GoalFrameFeatures, GoalFrameSpec
 from safe_sac.lagrange import Lagrange, per_step_cost_limit
 from safe_sac.learner import BatchRequest, EnvDims, Learner, TrainBatch
@@ -28,6 +29,13 @@ from safe_sac.sac import (
 )
 from safe_sac.sac_lag import SACLag, SACLagConfig
 from safe_sac.td3 import TD3, TD3Config
+from safe_sac.trainer import (
+    OffPolicyTrainer,
+    TrainerConfig,
+    TrainingInterrupted,
+    TrainResult,
+    claim_run_dir,
+)
 
 __all__ = [
     "MLP",
@@ -37,10 +45,12 @@ __all__ = [
     "BatchRequest",
     "EnsembleCritic",
     "EnvDims",
+    "EvalResult",
     "GoalFrameFeatures",
     "GoalFrameSpec",
     "Lagrange",
     "Learner",
+    "OffPolicyTrainer",
     "SACConfig",
     "SACLag",
     "SACLagConfig",
@@ -49,7 +59,11 @@ __all__ = [
     "SquashedGaussianActor",
     "TD3Config",
     "TrainBatch",
+    "TrainResult",
+    "TrainerConfig",
+    "TrainingInterrupted",
     "aggregate",
+    "claim_run_dir",
     "compute_losses",
     "config_from_json",
     "freeze",
