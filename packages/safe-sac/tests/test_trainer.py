@@ -342,7 +342,9 @@ def test_colored_exploration_noise_is_one_sequence_per_episode(tmp_path: Path) -
 
     def recording_act(obs: Any, goal: Any, deterministic: bool = False, noise: Any = None) -> Any:
         if not deterministic:
-            calls.append((trainer._ep_len.copy(), None if noise is None else noise.copy()))
+            calls.append(
+                (trainer.collector.staging.length.copy(), None if noise is None else noise.copy())
+            )
         return act(obs, goal, deterministic=deterministic, noise=noise)
 
     trainer.learner.act = recording_act  # type: ignore[method-assign]
@@ -528,4 +530,4 @@ def test_background_evaluations_log_what_inline_ones_do(
     for p, q in zip(_params(bg.learner), _params(inline.learner), strict=True):  # type: ignore[arg-type]
         assert torch.equal(p, q)
     # the checkpoints hold the same last evaluation (collected before each checkpoint)
-    assert bg._last_eval == inline._last_eval
+    assert bg.progress.last_eval == inline.progress.last_eval
