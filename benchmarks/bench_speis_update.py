@@ -17,23 +17,18 @@ from __future__ import annotations
 import argparse
 import copy
 import statistics
-import sys
 import tempfile
 import time
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "apps"))
-
-import train  # apps/train.py: the embedded default's options
-from _common import build_config, make_vector_env
-
 import speis.learner as speis_learner
 from safe_sac import TrainBatch
 from safe_sac.trainer import OffPolicyTrainer, TrainerConfig
+from safenav_train import ALGOS, DEFAULT_ENV, train_defaults
+from safenav_train.envs import make_vector_env
 
 
 def _params(learner: Any) -> list[torch.Tensor]:
@@ -47,21 +42,15 @@ def main() -> None:
     parser.add_argument("--updates", type=int, default=60, help="updates per round")
     args = parser.parse_args()
     torch.set_num_threads(1)
-    app = train.Args()
-    cls, config, _ = build_config(
-        "speis",
-        app.env,
-        preset=None,
-        overrides=train._overrides(app, "speis"),
-        subgoal_overrides=train._subgoal_overrides(app, "speis"),
-    )
+    app = train_defaults("speis", DEFAULT_ENV)  # what `uv run apps/train.py` trains
+    cls, config = ALGOS["speis"].learner, app.learner
     with tempfile.TemporaryDirectory() as tmp:
         trainer = OffPolicyTrainer(
-            make_vector_env(app.env, app.num_envs),
+            make_vector_env(app.run.env, app.run.num_envs),
             lambda dims, seed: cls(dims, config, seed=seed),
             TrainerConfig(
-                total_env_steps=app.learning_starts,
-                learning_starts=app.learning_starts,
+                total_env_steps=app.trainer.learning_starts,
+                learning_starts=app.trainer.learning_starts,
                 runs_dir=tmp,
                 progress_bar=False,
                 tensorboard=False,

@@ -42,15 +42,11 @@ import csv
 import json
 import re
 import shutil
-import sys
 from collections import defaultdict
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
 from compare_evals import read_evaluations  # the step rounding and eval.csv checks
 
 
@@ -87,9 +83,13 @@ def load_run(folder: Path) -> Run:
         raise SystemExit(f"{folder}: not a run folder (no app.json)")
     try:
         meta = json.loads(meta_path.read_text())
-        config = meta["learner"]["config"]
+        if "learner" in meta:  # an app.json of before the #29 refactor: it repeats the configs
+            config, overrides = meta["learner"]["config"], meta.get("trainer_overrides", {})
+        else:  # the trainer's config.json holds the learner and trainer configs
+            run_config = json.loads((folder / "config.json").read_text())
+            config, overrides = run_config["learner"], run_config["trainer"]
         missing = [key for key in ("algo", "env") if key not in meta]
-    except (json.JSONDecodeError, KeyError, TypeError) as err:
+    except (OSError, json.JSONDecodeError, KeyError, TypeError) as err:
         raise SystemExit(f"{meta_path}: not an apps/train.py app.json ({err!r})") from err
     if missing:
         raise SystemExit(f"{meta_path}: not an apps/train.py app.json (no {missing})")
@@ -120,7 +120,7 @@ def load_run(folder: Path) -> Run:
         label += "+gc" + "/".join("-" if c is None else f"{c:g}" for c in clip)
     if config.get("cost_aggregation", "min") != "min":
         label += f"+Qc{config['cost_aggregation']}"
-    cc = meta.get("trainer_overrides", {}).get("collision_cost")
+    cc = overrides.get("collision_cost")
     if cc is not None:
         label += f"+cc{cc:g}"
     if config.get("n_step", 1) != 1:
@@ -128,7 +128,6 @@ def load_run(folder: Path) -> Run:
     widths = [int(w) for w in config.get("hidden_sizes", (128, 128))]
     if widths != [128, 128]:  # the width every evidence run uses unless stated
         label += "+w" + "x".join(str(w) for w in widths)
-    overrides = meta.get("trainer_overrides", {})
     if overrides.get("learning_starts", 5000) != 5000:
         label += f"+ls{overrides['learning_starts']:g}"
     if overrides.get("warmup_action_hold", 1) != 1:

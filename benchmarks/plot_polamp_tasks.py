@@ -13,7 +13,7 @@ as start → goal arrows on the map, side by side.
 from __future__ import annotations
 
 import argparse
-import sys
+import math
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -32,9 +32,26 @@ from safenav_envs.polamp.dataset import (
 from safenav_envs.polamp.maps import load_builtin_map
 from safenav_envs.polamp.plot import plot_polamp
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+TURN_DEG = 45.0
+"""Start and goal headings further apart than this make a turn task."""
+IN_CROSSING_M = 3.0
+"""A turn task of a one-turn pattern starts in its crossing when its start is this close
+(Chebyshev distance) to the pattern's turn waypoint."""
 
-from diagnose_polamp_driving import TURN_DEG, starts_in_crossing, turn_degrees
+
+def turn_degrees(start: tuple[float, ...], goal: tuple[float, ...]) -> float:
+    """|wrap(θ_goal − θ_start)| in degrees."""
+    return abs(math.degrees(math.remainder(goal[2] - start[2], 2 * math.pi)))
+
+
+def starts_in_crossing(task: PolampTask, spec: LevelSpec) -> bool:
+    """Whether ``task`` is a turn task (:data:`TURN_DEG`) of a one-turn pattern of ``spec`` whose
+    start lies within :data:`IN_CROSSING_M` of the turn waypoint."""
+    pattern = spec.patterns[task.pattern]
+    if pattern.turns != 1 or turn_degrees(task.start, task.goal) <= TURN_DEG:
+        return False
+    gap = np.abs(np.asarray(task.start[:2]) - np.asarray(pattern.waypoints[1])).max()
+    return bool(gap < IN_CROSSING_M)
 
 
 def task_stats(tasks: Sequence[PolampTask], spec: LevelSpec) -> dict[str, float]:

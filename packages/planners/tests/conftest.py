@@ -1,6 +1,5 @@
-from safenav_core.testing import load_hypothesis_profile
-
 from planners import seed_process
+from safenav_core.testing import load_hypothesis_profile
 
 load_hypothesis_profile(max_examples=40)
 

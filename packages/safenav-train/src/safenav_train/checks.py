@@ -1,5 +1,5 @@
-"""The CLI boundary of ``apps/train.py`` and ``apps/eval.py``: options checked before any work
-starts or any folder is created. Every error names the option and its value."""
+"""Checks of user-given options before any work starts or any folder is created. Every error
+names the option and its value."""
 
 from __future__ import annotations
 

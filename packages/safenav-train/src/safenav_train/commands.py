@@ -1,0 +1,96 @@
+"""The options of one training, one resumed training and one evaluation, as frozen dataclasses.
+
+A training is the learner's own config (``speis.SPEISConfig``, ``safe_sac.SACLagConfig``,
+``safe_sac.SACConfig``), safe-sac's ``TrainerConfig`` and the :class:`RunOptions` that neither
+holds (the env and what is built around it). Their field docstrings are the CLI help; their
+defaults come from a named preset (:mod:`safenav_train.presets`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Annotated, Generic, TypeVar
+
+import tyro
+
+from safe_sac import SACConfig
+from safe_sac.trainer import TrainerConfig
+
+C = TypeVar("C", bound=SACConfig)
+
+DEFAULT_ENV = "SafeNav/SweepGoal-v0"
+"""The embedded default task (holonomic disc among 8 hazards: the cheapest SafeNav task)."""
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    """The env and what the app builds around the learner and the trainer."""
+
+    env: str = DEFAULT_ENV
+    """A SafeNav env id (SafeNav/PointGoal-v0, SafeNav/PolampLevel1-v0, ...); it also picks the
+    preset family."""
+    preset: str | None = None
+    """The named defaults of every option (speis / speis-nosafety: safety-gym/paper,
+    safety-gym/authors-code, polamp/paper, polamp/authors-code, each at this repo's CPU scale;
+    default: the env family's authors-code preset). See safenav_train.presets."""
+    num_envs: int = 4
+    """Parallel envs of the native vector env."""
+    demo_episodes: int = 0
+    """POLAMP only: put this many successful episodes of the scripted pure-pursuit driver
+    (safenav_envs.polamp.driver, on train tasks) into the replay buffer before training. A
+    diagnostic, not part of SPEIS: does the learner make the turns once it has seen them?"""
+    demo_speed: float = 1.5
+    """Target speed of the scripted driver's demonstrations, m/s (the authors' car makes every
+    validation turn at 1.5, not at its 2.78 top speed)."""
+    plot_task: int = 0
+    """Validation task index drawn in trajectory.png."""
+    torch_threads: int = 1
+    """torch intra-op threads (1 is fastest for small nets on a shared 2-core CPU)."""
+
+
+@dataclass(frozen=True)
+class Train(Generic[C]):
+    """Train one learner on one SafeNav env."""
+
+    learner: C
+    trainer: tyro.conf.OmitArgPrefixes[TrainerConfig]
+    run: tyro.conf.OmitArgPrefixes[RunOptions] = field(default_factory=RunOptions)
+
+
+@dataclass(frozen=True)
+class Resume:
+    """Continue a run from its latest checkpoint; everything else comes from its run folder."""
+
+    run_dir: tyro.conf.Positional[str]
+    """The run folder."""
+    total_env_steps: int | None = None
+    """The new env-step budget (default: the run's own)."""
+    plot_task: int = 0
+    """Validation task index drawn in trajectory.png."""
+    progress_bar: bool = True
+    """Show a progress bar."""
+    torch_threads: int = 1
+    """torch intra-op threads."""
+
+
+@dataclass(frozen=True)
+class EvalOptions:
+    """Evaluate a run folder or a learner checkpoint on the validation tasks of its env."""
+
+    path: Annotated[str, tyro.conf.Positional]
+    """A run folder (latest checkpoint), a checkpoints/step_* folder or a learner[.json] stem."""
+    env: str | None = None
+    """Env id; required for a bare checkpoint, checked against the run's env otherwise."""
+    max_tasks: int | None = None
+    """Evaluate on the first N validation tasks only (None: all)."""
+    plots: int = 4
+    """Trajectory PNGs of the first N validation tasks."""
+    subgoals: int = 6
+    """SPEIS: predicted subgoals drawn along each path."""
+    out: str | None = None
+    """Output folder (default: <run>/eval/<time>/, or ./eval-<time>/ for a bare checkpoint)."""
+    seed: int = 10_000
+    """Episode k resets with seed + k (the trainer's evaluation seed)."""
+    stochastic: bool = False
+    """Sample actions from the policy instead of taking its mean (the trainer evaluates the
+    mean); the samples come from the learner's generator, seeded with --seed."""

@@ -1,0 +1,213 @@
+"""What a run reports: the evaluation with per-action timing, the Markdown metrics table, one
+rolled-out episode, SPEIS' subgoals along it, and the pictures (learning curve, trajectory).
+
+The metrics and the episode loop of the evaluation are safe-sac's; the drawings are
+safenav-envs'.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch
+
+from safe_sac import SAC
+from safe_sac.evaluation import ActionScaler, EvalResult, ObsLayout, evaluate
+from speis import SPEIS
+
+
+@dataclasses.dataclass
+class TimedPolicy:
+    """The learner's policy (deterministic by default), timing every call (per-action inference
+    latency). Stochastic actions draw from the learner's own generator."""
+
+    learner: SAC
+    deterministic: bool = True
+    times: list[float] = dataclasses.field(default_factory=list)
+
+    def __call__(self, state: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        t0 = time.perf_counter()
+        action = self.learner.act(state, goal, deterministic=self.deterministic)
+        self.times.append(time.perf_counter() - t0)
+        return action
+
+    def median_ms(self) -> float:
+        return float(np.median(self.times) * 1e3) if self.times else math.nan
+
+
+def evaluate_learner(
+    learner: SAC,
+    env: gym.Env[Any, Any],
+    *,
+    max_tasks: int | None,
+    seed: int = 10_000,
+    deterministic: bool = True,
+) -> tuple[EvalResult, float]:
+    """safe-sac's evaluation on the env's validation tasks; also the median ms per action."""
+    policy = TimedPolicy(learner, deterministic=deterministic)
+    result = evaluate(policy, env, seed=seed, max_tasks=max_tasks)
+    return result, policy.median_ms()
+
+
+def metrics_table(rows: list[tuple[str, EvalResult, float | None]]) -> str:
+    """Markdown table: SR / CR (in %), MTSC, TTR, mean cost, episodes, inference ms ("–" where
+    it was not measured: train.py's final table; ``apps/eval.py`` measures it)."""
+    head = "| run | SR % | CR % | MTSC | TTR | mean cost | episodes | inference ms/action |\n"
+    head += "|---|---|---|---|---|---|---|---|\n"
+    lines = []
+    for name, r, ms in rows:
+        lines.append(
+            f"| {name} | {100 * r.success_rate:.1f} | {100 * r.collision_rate:.1f} | "
+            f"{r.mtsc:.2f} | {r.ttr:.1f} | {r.mean_cost:.2f} | {r.episodes} | "
+            f"{'–' if ms is None else f'{ms:.3f}'} |"
+        )
+    return head + "\n".join(lines) + "\n"
+
+
+def rollout(
+    learner: SAC, env: gym.Env[Any, Any], task: Any, seed: int, deterministic: bool = True
+) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+    """One episode on ``task`` (deterministic policy unless told otherwise): states (T+1, d),
+    the goal (d,), the last info."""
+    layout = ObsLayout.from_space(env.observation_space)
+    scaler = ActionScaler.from_space(env.action_space)
+    obs, info = env.reset(seed=seed, options={"task": task})
+    states = [layout.split(obs)[0][0]]
+    goal = layout.split(obs)[1][0]
+    while True:
+        state, g = layout.split(obs)
+        action = learner.act(state, g, deterministic=deterministic)[0]
+        obs, _, terminated, truncated, info = env.step(scaler.to_env(action))
+        states.append(layout.split(obs)[0][0])
+        if terminated or truncated:
+            break
+    return np.stack(states), goal, info
+
+
+def subgoals_along(
+    learner: SAC, states: np.ndarray, goal: np.ndarray, count: int
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """π^H's predicted subgoal mean and Laplace scale at ``count`` states spread along the path
+    (None for learners without a subgoal policy)."""
+    if not isinstance(learner, SPEIS) or count < 1:
+        return None
+    idx = np.unique(np.linspace(0, len(states) - 2, count).round().astype(int).clip(min=0))
+    s = torch.as_tensor(states[idx], dtype=torch.float32, device=learner.device)
+    g = torch.as_tensor(
+        np.repeat(goal[None], len(idx), 0), dtype=torch.float32, device=learner.device
+    )
+    with torch.no_grad():
+        mean, log_scale = learner.subgoal_trainer.policy(s, g)
+    return mean.cpu().numpy(), log_scale.exp().cpu().numpy()
+
+
+def plot_trajectory(
+    env: gym.Env[Any, Any],
+    states: np.ndarray,
+    subgoals: tuple[np.ndarray, np.ndarray] | None,
+    *,
+    title: str,
+    path: Path,
+) -> Path:
+    """Top-down picture of an episode with the predicted subgoals and their spread (POLAMP:
+    the paper's Fig. 9 style; Safety-Gym robots: arena, hazards, path)."""
+    u: Any = env.unwrapped
+    means = scales = None
+    if hasattr(u, "sim") and hasattr(u, "world"):  # POLAMP
+        from safenav_envs.polamp.plot import plot_polamp
+
+        poses = u.sim.decode_poses(states)
+        if subgoals is not None:
+            m, b = subgoals
+            means = u.sim.decode_poses(m)
+            scales = np.abs(u.sim.decode_poses(m + b) - means)[:, :2]
+        plot_polamp(
+            u.world,
+            u.config,
+            task=u.task,
+            trajectory=poses,
+            subgoals=means,
+            subgoal_scales=scales,
+            title=title,
+            path=path,
+        )
+    elif hasattr(u, "layout") and hasattr(u, "scene"):  # Safety-Gym style robots
+        from safenav_envs.safety_gym.plot import plot_goal_episode
+
+        xy = u.layout["xy"]
+        if subgoals is not None:
+            means, scales = subgoals[0][:, xy], subgoals[1][:, xy]
+        plot_goal_episode(
+            u.task,
+            u.config,
+            trajectory=states[:, xy],
+            subgoals=means,
+            subgoal_scales=scales,
+            title=title,
+            path=path,
+        )
+    else:
+        raise ValueError(f"no trajectory picture for env {type(u).__name__}")
+    return path
+
+
+def plot_learning_curve(run_dir: Path, path: Path, title: str) -> Path | None:
+    """SR / CR / mean cost of the evaluations (eval.csv) and the training success rate
+    (progress.csv) against env steps; None if nothing was logged yet."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    def read(name: str) -> list[dict[str, str]]:
+        f = run_dir / name
+        if not f.is_file():
+            return []
+        try:
+            with f.open(newline="") as fh:
+                return list(csv.DictReader(fh))
+        except (csv.Error, UnicodeDecodeError) as err:
+            raise ValueError(f"{str(f)!r} is not a readable CSV log: {err}") from err
+
+    def col(rows: list[dict[str, str]], key: str) -> np.ndarray:
+        try:
+            return np.array(
+                [float(r[key]) if r.get(key) not in (None, "") else np.nan for r in rows]
+            )
+        except (TypeError, ValueError) as err:
+            raise ValueError(f"{str(run_dir)!r}: column {key!r} of a CSV log: {err}") from err
+
+    ev, pr = read("eval.csv"), read("progress.csv")
+    if not ev and not pr:
+        return None
+    fig = Figure(figsize=(9, 3.6), dpi=100)
+    FigureCanvasAgg(fig)
+    ax1, ax2 = fig.subplots(1, 2)
+    if pr:
+        ax1.plot(
+            col(pr, "global_step"),
+            col(pr, "charts/success_rate"),
+            color="0.6",
+            lw=1,
+            label="train SR (episodes)",
+        )
+    if ev:
+        steps = col(ev, "global_step")
+        ax1.plot(steps, col(ev, "eval/success_rate"), "o-", label="eval SR")
+        ax1.plot(steps, col(ev, "eval/collision_rate"), "s-", label="eval CR")
+        ax2.plot(steps, col(ev, "eval/mean_cost"), "o-", color="tab:red", label="eval cost/episode")
+        if "eval/mtsc" in ev[0]:
+            ax2.plot(steps, col(ev, "eval/mtsc"), "^-", color="tab:purple", label="MTSC")
+    ax1.set(xlabel="env steps", ylabel="rate", ylim=(-0.02, 1.02), title=title)
+    ax2.set(xlabel="env steps", ylabel="cost steps", title="cost")
+    for ax in (ax1, ax2):
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path)
+    return path

@@ -1,0 +1,134 @@
+"""The run folder's metadata: what the app adds to the trainer's ``config.json``.
+
+The trainer writes ``config.json`` (the trainer config, the learner's tag and config, the env
+dims); the app writes ``app.json`` with only what that lacks: the env id, the CLI algorithm, the
+preset, the vector-env size, the demonstrations and the command. A resumed run or an evaluation
+rebuilds everything from the two. Run folders written before (whose ``app.json`` repeated the
+learner config and the trainer options) are read the same way: the repeated fields are ignored.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+from safe_sac import SAC, SACConfig
+from safe_sac.runfolder import latest_checkpoint
+from safe_sac.trainer import TrainerConfig
+from safenav_core import safe_json
+from safenav_train.registry import ALGOS, learner_from_json, valid_env_ids
+
+RUN_META = "app.json"
+"""The app's file of a run folder."""
+FORMAT = "safenav-run"
+LEGACY_FORMAT = "safenav-app-run"
+"""The format tag of ``app.json`` files that repeated the learner config (still readable)."""
+RUN_CONFIG = "config.json"
+"""The trainer's file of a run folder (trainer config, learner tag and config)."""
+
+
+@dataclass(frozen=True)
+class RunMeta:
+    """The app's part of a run folder."""
+
+    env: str
+    algo: str
+    preset: str | None
+    num_envs: int
+    demonstrations: dict[str, Any] | None = None
+    command: str | None = None
+
+
+def write_run_meta(run_dir: Path, meta: RunMeta) -> Path:
+    """Write ``run_dir/app.json``."""
+    path = run_dir / RUN_META
+    path.write_text(json.dumps({"format": FORMAT, **asdict(meta)}, indent=1))
+    return path
+
+
+def read_run_meta(run_dir: Path) -> RunMeta:
+    """The run folder's ``app.json``, checked field by field: the env must be a registered
+    SafeNav id (a run folder never picks what ``gym.make`` imports), the algo one of
+    :data:`~safenav_train.registry.ALGOS`."""
+    path = run_dir / RUN_META
+    if not path.is_file():
+        raise ValueError(f"{str(run_dir)!r} is not a SafeNav run folder (no {RUN_META})")
+    doc = safe_json.load(path)
+    where = repr(str(path))
+    if not isinstance(doc, dict) or doc.get("format") not in (FORMAT, LEGACY_FORMAT):
+        raise ValueError(f"{where} is not a SafeNav run description")
+    env_id = safe_json.field(doc, "env", where)
+    if env_id not in valid_env_ids():
+        raise ValueError(
+            f"{where}: field 'env' is {safe_json.short(env_id)}, not a registered SafeNav env "
+            f"id (valid: {', '.join(valid_env_ids())})"
+        )
+    algo = safe_json.field(doc, "algo", where)
+    if algo not in ALGOS:
+        raise ValueError(
+            f"{where}: field 'algo' is {safe_json.short(algo)}; valid: {', '.join(ALGOS)}"
+        )
+    num_envs = safe_json.integer(
+        safe_json.field(doc, "num_envs", where), f"{where} field 'num_envs'", lo=1, hi=4096
+    )
+    for key, kinds in (("preset", (str,)), ("command", (str,)), ("demonstrations", (dict,))):
+        value = doc.get(key)
+        if value is not None and not isinstance(value, kinds):
+            raise ValueError(f"{where}: field {key!r} is {safe_json.short(value)}")
+    return RunMeta(
+        env=env_id,
+        algo=algo,
+        preset=doc.get("preset"),
+        num_envs=int(num_envs),
+        demonstrations=doc.get("demonstrations"),
+        command=doc.get("command"),
+    )
+
+
+def read_run_config(run_dir: Path) -> tuple[type[SAC], SACConfig, TrainerConfig]:
+    """(learner class, learner config, trainer config) from the run's ``config.json``."""
+    path = run_dir / RUN_CONFIG
+    if not path.is_file():
+        raise ValueError(
+            f"{str(run_dir)!r} has no {RUN_CONFIG} (the trainer writes it when training starts)"
+        )
+    where = repr(str(path))
+    doc = safe_json.obj(safe_json.load(path), where)
+    cls, config = learner_from_json(
+        safe_json.field(doc, "algo", where), safe_json.field(doc, "learner", where), where
+    )
+    trainer = safe_json.obj(safe_json.field(doc, "trainer", where), f"{where} field 'trainer'")
+    try:
+        return cls, config, TrainerConfig.from_json(trainer)
+    except (TypeError, ValueError, OverflowError) as err:
+        raise ValueError(f"{where}: field 'trainer': {err}") from err
+
+
+def resolve_checkpoint(path: str | Path) -> tuple[Path | None, Path]:
+    """(run folder or None, learner checkpoint stem) for a run folder, a ``step_*`` checkpoint
+    folder or a learner stem (``.../learner`` or ``.../learner.json``). A run folder's
+    ``latest.json`` may only point at one of its own checkpoints."""
+    p = Path(path)
+    if p.suffix in (".json", ".safetensors"):
+        p = p.with_suffix("")
+    if p.is_dir() and (p / "checkpoints" / "latest.json").is_file():
+        return p, latest_checkpoint(p / "checkpoints") / "learner"
+    if p.is_dir() and (p / "learner.json").is_file():
+        stem = p / "learner"
+    elif p.with_name(p.name + ".json").is_file():
+        stem = p
+    elif p.is_dir() and (p / RUN_META).is_file():
+        raise ValueError(
+            f"run folder {str(p)!r} has no checkpoint yet (no checkpoints/latest.json)"
+        )
+    elif not p.exists() and not p.with_name(p.name + ".json").exists():
+        raise ValueError(f"{str(path)!r} does not exist (expected a run folder or a checkpoint)")
+    else:
+        raise ValueError(
+            f"{str(path)!r} is not a run folder or a learner checkpoint "
+            "(expected <run>/, <run>/checkpoints/step_*/ or .../learner[.json])"
+        )
+    run_dir = next((q for q in stem.parents if (q / RUN_META).is_file()), None)
+    return run_dir, stem

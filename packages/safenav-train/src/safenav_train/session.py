@@ -1,0 +1,379 @@
+"""One training, resumed training or evaluation, from its options to its written run folder.
+
+:func:`train` builds the envs, the learner and safe-sac's trainer from a
+:class:`~safenav_train.commands.Train`, trains, and writes the pictures and ``results.md``;
+:func:`resume` rebuilds all of that from a run folder; :func:`evaluate_run` evaluates a run or a
+checkpoint. Every option is checked before any folder is created or any training runs, and a bad
+one is a ``ValueError`` that names it and its value.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import shlex
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import torch
+
+from safe_sac import SAC, SACConfig
+from safe_sac.trainer import OffPolicyTrainer, TrainerConfig, TrainingInterrupted, TrainResult
+from safenav_train.checks import check_int, check_number, check_out_folder
+from safenav_train.commands import EvalOptions, Resume, Train
+from safenav_train.envs import (
+    check_env_matches,
+    make_vector_env,
+    scripted_demonstrations,
+)
+from safenav_train.registry import ALGOS, algo_of, check_env, load_learner
+from safenav_train.report import (
+    evaluate_learner,
+    metrics_table,
+    plot_learning_curve,
+    plot_trajectory,
+    rollout,
+    subgoals_along,
+)
+from safenav_train.runmeta import (
+    RUN_META,
+    RunMeta,
+    read_run_config,
+    read_run_meta,
+    resolve_checkpoint,
+    write_run_meta,
+)
+
+Printer = Callable[[str], None]
+
+
+@dataclass(frozen=True)
+class TrainOutcome:
+    """What a training wrote."""
+
+    run_dir: Path
+    checkpoint: Path
+    metrics_csv: Path
+    learning_curve: Path | None
+    trajectory: Path
+    results: Path
+    table: str
+    wall_s: float
+
+
+@dataclass(frozen=True)
+class EvalOutcome:
+    """What an evaluation wrote."""
+
+    table: str
+    markdown: Path
+    plots: list[Path]
+    inference_ms: float
+
+
+def check_train(cmd: Train[Any]) -> None:
+    """The options that need no env, checked before anything is built or written."""
+    run, learner = cmd.run, cmd.learner
+    check_env(run.env)
+    expected = ALGOS[algo_of(learner)].config_class
+    if type(learner) is not expected:
+        raise ValueError(f"learner config {type(learner).__name__} is not {expected.__name__}")
+    check_int("--torch-threads", run.torch_threads, minimum=1, maximum=1024)
+    check_out_folder("--runs-dir", cmd.trainer.runs_dir)
+    check_int("--plot-task", run.plot_task, minimum=0)
+    check_int("--num-envs", run.num_envs, minimum=1, maximum=4096)
+    capacity = cmd.trainer.buffer_capacity  # a batch larger would never be sampled
+    check_int("--learner.batch-size", learner.batch_size, minimum=1, maximum=capacity)
+    for width in learner.hidden_sizes:
+        check_int("--learner.hidden-sizes", width, minimum=1, maximum=65_536)
+    subgoal = getattr(learner, "subgoal", None)
+    if subgoal is not None:
+        for width in subgoal.hidden_sizes:
+            check_int("--learner.subgoal.hidden-sizes", width, minimum=1, maximum=65_536)
+        check_int("--learner.subgoal.components", subgoal.components, minimum=1, maximum=1024)
+        check_int("--learner.prior-samples", learner.prior_samples, minimum=1, maximum=10_000)  # type: ignore[attr-defined]
+    check_int("--demo-episodes", run.demo_episodes, minimum=0)
+    check_number("--demo-speed", run.demo_speed, minimum=0.0, strict=True)
+
+
+def _plot_task_count(eval_env: gym.Env[Any, Any], plot_task: int) -> None:
+    n_tasks = len(eval_env.unwrapped.validation_tasks())  # type: ignore[attr-defined]
+    if not 0 <= plot_task < n_tasks:
+        raise ValueError(f"--plot-task must be in [0, {n_tasks}), got {plot_task}")
+
+
+def _learner_factory(cls: type[SAC], config: SACConfig) -> Callable[[Any, int], SAC]:
+    def make_learner(dims: Any, seed: int) -> SAC:
+        return cls(dims, config, seed=seed)
+
+    return make_learner
+
+
+def train(cmd: Train[Any], print_fn: Printer = print) -> TrainOutcome:
+    """Train and write the run folder; ``ValueError`` on bad options (all of them before any
+    folder is created or any training runs)."""
+    t0 = time.perf_counter()
+    check_train(cmd)
+    run, config, algo = cmd.run, cmd.learner, algo_of(cmd.learner)
+    torch.set_num_threads(int(run.torch_threads))
+    envs = make_vector_env(run.env, run.num_envs)
+    eval_env = gym.make(run.env)
+    _plot_task_count(eval_env, run.plot_task)
+    demo_episodes, demo_failed = (
+        scripted_demonstrations(
+            run.env, run.demo_episodes, run.demo_speed, cmd.trainer.seed, cmd.trainer.progress_bar
+        )
+        if run.demo_episodes != 0
+        else ([], 0)
+    )
+    make_learner = _learner_factory(ALGOS[algo].learner, config)
+    try:  # the trainer claims the run folder once the learner is built
+        trainer = OffPolicyTrainer(envs, make_learner, cmd.trainer, eval_env=eval_env)
+    except (RuntimeError, MemoryError) as err:  # e.g. networks too large to allocate
+        raise ValueError(f"cannot build the learner: {str(err)[:200]}") from err
+    for ep in demo_episodes:
+        trainer.add_demonstration(
+            ep.observations,
+            ep.actions,
+            ep.rewards,
+            ep.costs,
+            ep.collisions,
+            terminated=ep.terminated,
+            truncated=ep.truncated,
+        )
+    demos = None
+    if demo_episodes:
+        demos = {
+            "episodes": trainer.demo_episodes,
+            "transitions": trainer.demo_transitions,
+            "speed": run.demo_speed,
+            "failed_tries": demo_failed,
+        }
+        print_fn(
+            f"{trainer.demo_episodes} scripted demonstrations ({trainer.demo_transitions} "
+            f"transitions; {demo_failed} failed tries dropped) at {run.demo_speed} m/s "
+            "in the replay buffer"
+        )
+    meta = RunMeta(run.env, algo, run.preset, run.num_envs, demos, " ".join(sys.argv))
+    write_run_meta(trainer.run_dir, meta)
+    return _finish(trainer, meta, run.plot_task, envs, eval_env, print_fn, t0)
+
+
+def resume(cmd: Resume, print_fn: Printer = print) -> TrainOutcome:
+    """Continue a run from its latest checkpoint, rebuilt from its run folder."""
+    t0 = time.perf_counter()
+    check_int("--torch-threads", cmd.torch_threads, minimum=1, maximum=1024)
+    if cmd.total_env_steps is not None:
+        check_int("--total-env-steps", cmd.total_env_steps, minimum=1)
+    check_int("--plot-task", cmd.plot_task, minimum=0)
+    torch.set_num_threads(int(cmd.torch_threads))
+    run_dir = Path(cmd.run_dir)
+    meta = read_run_meta(run_dir)
+    cls, config, _ = read_run_config(run_dir)
+    envs = make_vector_env(meta.env, meta.num_envs)
+    eval_env = gym.make(meta.env)
+    _plot_task_count(eval_env, cmd.plot_task)
+    try:
+        trainer = OffPolicyTrainer.resume(
+            run_dir,
+            envs,
+            _learner_factory(cls, config),
+            eval_env=eval_env,
+            total_env_steps=cmd.total_env_steps,
+        )
+    except (RuntimeError, MemoryError) as err:  # networks too large for this machine
+        raise ValueError(
+            f"{str(run_dir / 'config.json')!r}: cannot build the learner it describes: "
+            f"{str(err)[:200]}"
+        ) from err
+    trainer.config = dataclasses.replace(trainer.config, progress_bar=cmd.progress_bar)
+    return _finish(trainer, meta, cmd.plot_task, envs, eval_env, print_fn, t0)
+
+
+def _finish(
+    trainer: OffPolicyTrainer,
+    meta: RunMeta,
+    plot_task: int,
+    envs: Any,
+    eval_env: gym.Env[Any, Any],
+    print_fn: Printer,
+    t0: float,
+) -> TrainOutcome:
+    """Train, then write the pictures and ``results.md``."""
+    run_dir, algo, env_id = trainer.run_dir, meta.algo, meta.env
+    print_fn(f"training {algo} on {env_id} -> {run_dir}")
+    result: TrainResult = (
+        trainer.train()
+    )  # the first Ctrl-C: a checkpoint, then TrainingInterrupted
+    envs.close()
+    learner: Any = trainer.learner
+    tasks = eval_env.unwrapped.validation_tasks()  # type: ignore[attr-defined]
+    states, goal, _ = rollout(learner, eval_env, tasks[plot_task], seed=10_000 + plot_task)
+    trajectory = plot_trajectory(
+        eval_env,
+        states,
+        subgoals_along(learner, states, goal, 6),
+        title=f"{algo} on {env_id}, validation task {plot_task}",
+        path=run_dir / "trajectory.png",
+    )
+    curve = plot_learning_curve(run_dir, run_dir / "learning_curve.png", f"{algo} on {env_id}")
+    eval_env.close()
+    table = ""
+    if result.final_eval is not None:
+        table = metrics_table([(f"{algo} seed {trainer.config.seed}", result.final_eval, None)])
+    results = run_dir / "results.md"
+    results.write_text(
+        f"# {algo} on {env_id}\n\n{result.env_steps} env steps, {result.updates} updates.\n\n{table}"
+    )
+    outcome = TrainOutcome(
+        run_dir=run_dir,
+        checkpoint=sorted((run_dir / "checkpoints").glob("step_*"))[-1],
+        metrics_csv=run_dir / "eval.csv",
+        learning_curve=curve,
+        trajectory=trajectory,
+        results=results,
+        table=table,
+        wall_s=time.perf_counter() - t0,
+    )
+    print_fn("")
+    print_fn(table)
+    print_fn(f"wall time     {outcome.wall_s:.0f} s")
+    print_fn(f"checkpoint    {outcome.checkpoint}")
+    print_fn(f"metrics       {outcome.metrics_csv} (and progress.csv)")
+    print_fn(f"curve         {outcome.learning_curve}")
+    print_fn(f"trajectory    {outcome.trajectory}")
+    print_fn(f"results       {outcome.results}")
+    return outcome
+
+
+def evaluate_run(opts: EvalOptions, print_fn: Printer = print) -> EvalOutcome:
+    """Evaluate and write the outputs; ``ValueError`` for a missing or foreign checkpoint or an
+    env that does not match it."""
+    if opts.max_tasks is not None:
+        check_int("--max-tasks", opts.max_tasks, minimum=1)
+    check_int("--plots", opts.plots, minimum=0)
+    check_int("--subgoals", opts.subgoals, minimum=0)
+    if opts.out is not None:
+        check_out_folder("--out", opts.out)
+    torch.set_num_threads(1)
+    run_dir, stem = resolve_checkpoint(opts.path)
+    learner = load_learner(stem)
+    run_env = None
+    if run_dir is not None:
+        run_env = read_run_meta(run_dir).env
+        if (run_dir / "config.json").is_file():
+            _, config, _ = read_run_config(run_dir)
+            own = json.loads(json.dumps(learner.config.to_json()))
+            if json.loads(json.dumps(config.to_json())) != own:
+                raise ValueError(
+                    f"{str(run_dir / 'config.json')!r}: the learner config differs from the "
+                    f"checkpoint {str(stem)!r} (a checkpoint of another run?)"
+                )
+    if opts.env is not None:
+        check_env(opts.env)
+        if run_env is not None and opts.env != run_env:
+            raise ValueError(
+                f"env/checkpoint mismatch: the run was trained on {run_env}, --env is {opts.env}"
+            )
+    env_id = opts.env or run_env
+    if env_id is None:
+        raise ValueError(f"{str(stem)!r} is not inside a run folder: pass --env <id>")
+    env = gym.make(env_id)
+    check_env_matches(learner, env, env_id)
+    deterministic = not opts.stochastic
+    if opts.stochastic:
+        learner.generator.manual_seed(opts.seed)
+    result, ms = evaluate_learner(
+        learner, env, max_tasks=opts.max_tasks, seed=opts.seed, deterministic=deterministic
+    )
+    stamp = datetime.now(UTC).strftime("%Y%m%d-%H%M%S")
+    if opts.out is not None:
+        out = Path(opts.out)
+    elif run_dir is not None:
+        out = run_dir / "eval" / stamp
+    else:
+        out = Path(f"eval-{stamp}")
+    out.mkdir(parents=True, exist_ok=True)
+    mode = "deterministic" if deterministic else "stochastic"
+    name = f"{learner.algo} ({stem.parent.name}{', stochastic' if opts.stochastic else ''})"
+    table = metrics_table([(name, result, ms)])
+    tasks = env.unwrapped.validation_tasks()  # type: ignore[attr-defined]
+    plots = []
+    for k in range(min(opts.plots, len(tasks))):
+        states, goal, info = rollout(
+            learner, env, tasks[k], seed=opts.seed + k, deterministic=deterministic
+        )
+        outcome = (
+            "success"
+            if info.get("is_success")
+            else ("collision" if info.get("collision") else "timeout")
+        )
+        plots.append(
+            plot_trajectory(
+                env,
+                states,
+                subgoals_along(learner, states, goal, opts.subgoals),
+                title=f"{learner.algo} on {env_id}, task {k}: {outcome}",
+                path=out / f"trajectory_task{k:03d}.png",
+            )
+        )
+    env.close()
+    md = out / "results.md"
+    md.write_text(
+        f"# Evaluation of `{stem}`\n\nenv `{env_id}`, {result.episodes} validation tasks, "
+        f"{mode} policy; inference = median wall time of one `act` call (1 obs, "
+        f"1 torch thread).\n\n{table}"
+    )
+    print_fn(table)
+    print_fn(f"results     {md}")
+    for p in plots:
+        print_fn(f"trajectory  {p}")
+    return EvalOutcome(table=table, markdown=md, plots=plots, inference_ms=ms)
+
+
+def interrupted_line(stop: TrainingInterrupted) -> str:
+    """The one line a Ctrl-C prints: where training stopped and the exact resume command."""
+    command = (
+        f"uv run apps/train.py resume {shlex.quote(str(stop.run_dir))} "
+        f"--total-env-steps {stop.total_env_steps}"
+    )
+    return (
+        f"interrupted at env step {stop.env_steps} of {stop.total_env_steps}, checkpoint "
+        f"{stop.checkpoint}; resume with: {command}"
+    )
+
+
+def run_cli(fn: Callable[[Any], Any], args: Any) -> None:
+    """Call ``fn(args)``; a ``ValueError`` becomes ``error: ...`` on stderr and exit status 2
+    (bad options, missing or foreign checkpoints), a Ctrl-C exit status 130."""
+    try:
+        fn(args)
+    except ValueError as err:
+        print(f"error: {err}", file=sys.stderr)
+        raise SystemExit(2) from err
+    except TrainingInterrupted as stop:  # the first Ctrl-C: a checkpoint was written
+        print(f"\n{interrupted_line(stop)}", file=sys.stderr)
+        raise SystemExit(130) from None
+    except KeyboardInterrupt:  # a second Ctrl-C (or one outside training): stopped at once
+        print("\ninterrupted: stopped at once (resume from the last checkpoint)", file=sys.stderr)
+        raise SystemExit(130) from None
+
+
+__all__ = [
+    "RUN_META",
+    "EvalOutcome",
+    "TrainOutcome",
+    "TrainerConfig",
+    "check_train",
+    "evaluate_run",
+    "interrupted_line",
+    "resume",
+    "run_cli",
+    "train",
+]

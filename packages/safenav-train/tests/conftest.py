@@ -1,0 +1,3 @@
+from safenav_core.testing import load_hypothesis_profile
+
+load_hypothesis_profile(max_examples=40)
