@@ -6,7 +6,6 @@ from __future__ import annotations
 import os
 
 import pytest
-
 from safenav_core.testing import load_hypothesis_profile
 
 os.environ.setdefault("MUJOCO_GL", "egl")

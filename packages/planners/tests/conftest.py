@@ -1,5 +1,6 @@
-from planners import seed_process
 from safenav_core.testing import load_hypothesis_profile
+
+from planners import seed_process
 
 load_hypothesis_profile(max_examples=40)
 

@@ -1,5 +1,4 @@
 import torch
-
 from safenav_core.testing import load_hypothesis_profile
 
 torch.set_num_threads(1)

@@ -2,7 +2,6 @@ from collections.abc import Iterator
 
 import pytest
 import torch
-
 from safenav_core.testing import load_hypothesis_profile
 
 load_hypothesis_profile(max_examples=15)

@@ -19,11 +19,10 @@ from pathlib import Path
 from typing import Any
 
 import torch
+from safenav_core import safe_json
 from safetensors import SafetensorError
 from safetensors.torch import load_file, save_file
 from torch import Tensor, nn
-
-from safenav_core import safe_json
 
 FORMAT = "safe-sac-checkpoint"
 VERSION = 1

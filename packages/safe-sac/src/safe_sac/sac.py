@@ -19,6 +19,7 @@ from typing import Any, ClassVar, Literal, TypeVar
 
 import numpy as np
 import torch
+from safenav_core.config_json import config_from_json
 from torch import Tensor, nn
 
 from safe_sac.checkpoint import (
@@ -35,7 +36,6 @@ from safe_sac.checkpoint import (
 from safe_sac.features import GoalFrameFeatures, GoalFrameSpec
 from safe_sac.learner import BatchRequest, EnvDims, TrainBatch
 from safe_sac.nets import EnsembleCritic, SquashedGaussianActor, freeze, polyak_update
-from safenav_core.config_json import config_from_json
 
 Aggregation = Literal["min", "max", "mean"]
 C = TypeVar("C", bound="SACConfig")

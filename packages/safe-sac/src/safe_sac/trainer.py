@@ -50,6 +50,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
+from safenav_core import safe_json
 
 from goal_her import HerReplayBuffer, RelabelFractions
 from safe_sac.background import ForkedEvaluation, can_fork
@@ -64,7 +65,6 @@ from safe_sac.runfolder import (
     latest_checkpoint,
 )
 from safe_sac.runlog import RunLogger
-from safenav_core import safe_json
 
 MakeLearner = Callable[[EnvDims, int], Learner]
 """Builds a fresh learner for the env's dims with the given seed."""

@@ -11,9 +11,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from safenav_core import safe_json
+
 from safe_sac import SAC, SACConfig, SACLag, SACLagConfig
 from safe_sac.checkpoint import LOAD_ERRORS, load_checkpoint
-from safenav_core import safe_json
 from safenav_envs.registration import registered_ids
 from speis import SPEIS, SPEISConfig
 

@@ -14,10 +14,11 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
+from safenav_core import safe_json
+
 from safe_sac import SAC, SACConfig
 from safe_sac.runfolder import latest_checkpoint
 from safe_sac.trainer import TrainerConfig
-from safenav_core import safe_json
 from safenav_train.registry import ALGOS, learner_from_json, valid_env_ids
 
 RUN_META = "app.json"

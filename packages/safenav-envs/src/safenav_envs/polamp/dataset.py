@@ -48,8 +48,8 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-
 from safenav_core import safe_json
+
 from safenav_envs.polamp.config import (
     AUTHORS_MAX_EPISODE_STEPS,
     DEFAULT_MAX_EPISODE_STEPS,

@@ -31,8 +31,8 @@ from typing import Any
 import numpy as np
 import shapely
 from numpy.typing import NDArray
-
 from safenav_core import safe_json
+
 from safenav_envs.plotting import rectangle_corners
 from safenav_envs.polamp.geometry import RectangleArrays, wall_rectangles
 
