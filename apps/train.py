@@ -3,6 +3,7 @@
     uv run apps/train.py                                   # the embedded default: speis on SweepGoal
     uv run apps/train.py sac-lag --env SafeNav/PolampLevel1-v0 --total-env-steps 500000
     uv run apps/train.py speis --preset safety-gym/paper --learner.alpha 0.1
+    uv run apps/train.py --preset polamp-level1/demos --seed 1   # a recipe of docs/RESULTS.md
     uv run apps/train.py resume runs/<run-folder> [--total-env-steps 800000]
     uv run apps/train.py speis --env SafeNav/PointGoal-v0 --help   # every option, its preset value
 
@@ -25,7 +26,7 @@ import tyro
 from safe_sac import GoalFrameSpec
 from safenav_train import ALGOS, Resume, Train, goal_frame_spec, resume, run_cli, train
 from safenav_train.commands import DEFAULT_ENV
-from safenav_train.presets import train_defaults
+from safenav_train.presets import recipe_command, train_defaults
 
 
 def _flag(argv: Sequence[str], flag: str) -> str | None:
@@ -60,10 +61,16 @@ def _goal_frame_rule(env_id: str) -> tyro.constructors.ConstructorRegistry:
 
 def parse(argv: Sequence[str]) -> Train[Any] | Resume:
     """The command ``argv`` asks for; the defaults of an algorithm are its preset on the env
-    that ``argv`` names (the embedded default with no arguments)."""
-    env_id = _flag(argv, "--env") or DEFAULT_ENV
-    chosen = next((a for a in argv if a in ALGOS), "speis")
+    that ``argv`` names (the embedded default with no arguments; options without a subcommand
+    are speis')."""
+    argv = list(argv)
     preset = _flag(argv, "--preset")
+    recipe = recipe_command(preset)
+    if argv and argv[0] not in (*ALGOS, "resume", "-h", "--help"):
+        # options without a subcommand are those of the recipe's or the default algorithm
+        argv.insert(0, "speis" if recipe is None else recipe[0])
+    env_id = _flag(argv, "--env") or (DEFAULT_ENV if recipe is None else recipe[1])
+    chosen = argv[0] if argv and argv[0] in ALGOS else "speis"
     options: list[Any] = []
     for name, algo in ALGOS.items():
         default = train_defaults(name, env_id, preset if name == chosen else None)

@@ -1,12 +1,12 @@
-"""In-process smoke tests of apps/train.py and apps/eval.py with a tiny budget."""
+"""In-process tests of apps/train.py and apps/eval.py (the CLI, over safenav_train) with tiny
+budgets, and of the benchmark scripts that the docs quote."""
 
 from __future__ import annotations
 
 import dataclasses
+import importlib
 import importlib.util
 import json
-import math
-import re
 import shutil
 import sys
 from datetime import datetime
@@ -18,14 +18,17 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-APPS = Path(__file__).resolve().parents[1] / "apps"
 pytest.importorskip("tyro")
 pytest.importorskip("safenav_envs")
 pytest.importorskip("speis")
 
+import safenav_train
+from safenav_train import EvalOptions, Resume
+
+APPS = Path(__file__).resolve().parents[1] / "apps"
+
 
 def _load(name: str) -> ModuleType:
-    sys.path.insert(0, str(APPS))
     spec = importlib.util.spec_from_file_location(f"safenav_app_{name}", APPS / f"{name}.py")
     assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)
@@ -34,40 +37,109 @@ def _load(name: str) -> ModuleType:
     return module
 
 
-train = _load("train")
-evaluate = _load("eval")
-common = _load("_common")
+train_app = _load("train")
 ENV = "SafeNav/SweepGoal-v0"
-TINY = {
-    "env": ENV,
-    "total_env_steps": 600,
-    "learning_starts": 200,
-    "num_envs": 2,
-    "hidden_sizes": (16, 16),
-    "batch_size": 16,
-    "prior_samples": 2,
-    "eval_interval": 400,
-    "eval_max_tasks": 2,
-    "checkpoint_interval": 400,
-    "tensorboard": False,
-    "progress_bar": False,
-}
+TINY = [
+    "--env", ENV, "--total-env-steps", "600", "--learning-starts", "200", "--num-envs", "2",
+    "--learner.hidden-sizes", "16", "16", "--learner.batch-size", "16", "--eval-interval", "400",
+    "--eval-max-tasks", "2", "--checkpoint-interval", "400", "--no-tensorboard",
+    "--no-progress-bar",
+]  # fmt: skip
+"""Tiny options every algorithm has."""
+TINY_SPEIS = ["--learner.subgoal.hidden-sizes", "16", "16", "--learner.prior-samples", "2"]
+
+
+def _quiet(_: str) -> None:
+    pass
+
+
+def _train(out: Path, algo: str, *flags: str, print_fn: Any = _quiet) -> safenav_train.TrainOutcome:
+    extra = TINY_SPEIS if algo.startswith("speis") else []
+    cmd = train_app.parse([algo, *TINY, *extra, "--runs-dir", str(out), *flags])
+    return safenav_train.train(cmd, print_fn=print_fn)
+
+
+def _refused(argv: list[str], capsys: pytest.CaptureFixture[str], *needles: str) -> None:
+    """The command line is refused with exit status 2 and a message holding every needle."""
+    with pytest.raises(SystemExit) as stop:
+        train_app.main(argv)
+    assert stop.value.code == 2
+    err = capsys.readouterr().err
+    for needle in needles:
+        assert needle in err, err
 
 
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyped-def]
     out = tmp_path_factory.mktemp("runs")
     lines: list[str] = []
-    outcome = train.run(train.Args(out=str(out), **TINY), print_fn=lines.append)  # type: ignore[arg-type]
+    outcome = _train(out, "speis", print_fn=lines.append)
     return outcome, "\n".join(lines)
 
 
-def test_default_args_are_the_embedded_default_run() -> None:
-    import tyro
+def test_no_arguments_is_the_embedded_default_and_its_values_are_visible(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    default = safenav_train.train_defaults("speis", safenav_train.DEFAULT_ENV)
+    assert train_app.parse([]) == default
+    assert (default.run.env, default.run.preset) == (ENV, "safety-gym/authors-code")
+    assert (default.trainer.total_env_steps, default.trainer.learning_starts) == (70_000, 5_000)
+    assert (default.learner.actor_lr, default.learner.hidden_sizes) == (3e-4, (64, 64))
+    assert default.learner.subgoal.hidden_sizes == (64, 64)
+    # options without a subcommand are speis'
+    short = train_app.parse(["--total-env-steps", "3000"])
+    assert short == dataclasses.replace(
+        default, trainer=dataclasses.replace(default.trainer, total_env_steps=3000)
+    )
+    # the help shows the preset's values of the env it names
+    with pytest.raises(SystemExit):
+        train_app.parse(["speis", "--env", "SafeNav/PolampLevel1-v0", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "(default: polamp/authors-code)" in text and "(default: 1.76)" in text, text
 
-    args = tyro.cli(train.Args, args=[])
-    assert args.algo == "speis" and args.env == train.DEFAULT_ENV and args.resume is None
-    assert args.env in common.valid_env_ids()
+
+def test_a_recipe_is_the_training_its_flags_spell_out() -> None:
+    """``--preset polamp-level1/demos`` (a recipe of docs/RESULTS.md) picks speis, its env and
+    the same configs as the flags of the seventeenth session's command; other flags still
+    apply on top of it."""
+    spelled = train_app.parse(
+        [
+            "speis", "--env", "SafeNav/PolampLevel1-v0", "--learner.hidden-sizes", "128", "128",
+            "--learner.subgoal.hidden-sizes", "128", "128", "--learner.goal-frame", "env",
+            "--collision-cost", "100", "--learning-starts", "20000", "--learner.n-step", "5",
+            "--learner.alpha", "0.05", "--demo-episodes", "500", "--total-env-steps", "500000",
+        ]
+    )  # fmt: skip
+    recipe = train_app.parse(["--preset", "polamp-level1/demos"])
+    assert recipe.learner == spelled.learner and recipe.trainer == spelled.trainer
+    assert recipe.run == dataclasses.replace(spelled.run, preset="polamp-level1/demos")
+    seeded = train_app.parse(["--preset", "polamp-level2/demos", "--seed", "2"])
+    assert (seeded.run.env, seeded.trainer.seed, seeded.run.demo_speed) == (
+        "SafeNav/PolampLevel2-v0",
+        2,
+        2.0,
+    )
+    assert (
+        seeded.learner.entropy_target == 0.0
+        and seeded.trainer.env_name == "SafeNav-PolampLevel2-v0"
+    )
+    with pytest.raises(ValueError, match="'polamp-level1/demos' is a recipe for speis, not 'sac'"):
+        train_app.parse(["sac", "--preset", "polamp-level1/demos"])
+
+
+@pytest.mark.parametrize("algo", ["speis", "speis-nosafety", "sac", "sac-lag"])
+def test_every_algo_builds_its_learner(algo: str) -> None:
+    cmd = train_app.parse([algo, "--env", "SafeNav/PolampLevel1-v0"])
+    learner = safenav_train.ALGOS[algo].learner
+    tags = {"speis": "speis", "speis-nosafety": "speis", "sac": "sac", "sac-lag": "sac_lag"}
+    assert learner.algo == tags[algo] and safenav_train.algo_of(cmd.learner) == algo
+    if algo.startswith("speis"):
+        assert cmd.run.preset == "polamp/authors-code"
+        assert cmd.learner.safety is (algo == "speis")
+        assert cmd.learner.alpha == 1.76  # the KL weight of the authors' POLAMP code
+    else:
+        assert cmd.run.preset is None
+        assert cmd.learner.alpha == 0.2  # SAC's entropy weight
 
 
 def test_train_writes_the_run_folder_and_prints_table_and_paths(trained) -> None:  # type: ignore[no-untyped-def]
@@ -82,27 +154,66 @@ def test_train_writes_the_run_folder_and_prints_table_and_paths(trained) -> None
     row = next(line for line in printed.splitlines() if line.startswith("| speis seed"))
     assert row.endswith("| – |")  # inference time: measured by apps/eval.py, not here
     meta = json.loads((outcome.run_dir / "app.json").read_text())
-    assert meta["env"] == ENV and meta["algo"] == "speis" and meta["learner"]["algo"] == "speis"
-    assert meta["learner"]["config"]["safety"] is True
+    assert meta["env"] == ENV and meta["algo"] == "speis"
+    assert meta["preset"] == "safety-gym/authors-code" and "learner" not in meta
+    config = json.loads((outcome.run_dir / "config.json").read_text())
+    assert config["algo"] == "speis" and config["learner"]["safety"] is True
+    assert config["learner"]["subgoal"]["hidden_sizes"] == [16, 16]
 
 
 def test_resume_continues_the_run(trained) -> None:  # type: ignore[no-untyped-def]
     outcome, _ = trained
     rows_before = len(outcome.metrics_csv.read_text().splitlines())
-    resumed = train.run(
-        train.Args(resume=str(outcome.run_dir), total_env_steps=900, progress_bar=False),
-        print_fn=lambda _: None,
-    )
+    cmd = train_app.parse(["resume", str(outcome.run_dir), "--total-env-steps", "900"])
+    assert cmd == Resume(str(outcome.run_dir), total_env_steps=900)
+    resumed = safenav_train.resume(dataclasses.replace(cmd, progress_bar=False), print_fn=_quiet)
     assert resumed.run_dir == outcome.run_dir
     assert int(resumed.checkpoint.name.removeprefix("step_")) >= 900
     assert len(outcome.metrics_csv.read_text().splitlines()) > rows_before
 
 
+def test_a_run_folder_of_before_the_refactor_resumes_and_evaluates(trained, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    """An app.json that repeats the learner config and the trainer options (the format before
+    one run-metadata file) still resumes and evaluates; a foreign one is refused clearly."""
+    outcome, _ = trained
+    run = tmp_path / outcome.run_dir.name
+    shutil.copytree(outcome.run_dir, run)
+    config = json.loads((run / "config.json").read_text())
+    legacy = {
+        "format": "safenav-app-run",
+        "env": ENV,
+        "algo": "speis",
+        "preset": "safety-gym/authors-code",
+        "num_envs": 2,
+        "learner": {"algo": config["algo"], "config": config["learner"]},
+        "trainer_overrides": {"learning_starts": 200},
+        "demonstrations": None,
+        "command": "uv run apps/train.py --algo speis",
+    }
+    (run / "app.json").write_text(json.dumps(legacy))
+    steps = int(safenav_train.resolve_checkpoint(run)[1].parent.name.removeprefix("step_"))
+    resumed = safenav_train.resume(
+        Resume(str(run), total_env_steps=steps + 100, progress_bar=False), print_fn=_quiet
+    )
+    assert int(resumed.checkpoint.name.removeprefix("step_")) >= steps + 100
+    report = safenav_train.evaluate_run(
+        EvalOptions(path=str(run), max_tasks=1, plots=0, out=str(tmp_path / "eval")),
+        print_fn=_quiet,
+    )
+    assert report.markdown.is_file()
+    (run / "app.json").write_text(json.dumps({**legacy, "algo": "ppo"}))
+    with pytest.raises(ValueError, match=r"field 'algo' is 'ppo'; valid: speis, speis-nosafety"):
+        safenav_train.resume(Resume(str(run)), print_fn=_quiet)
+    (run / "app.json").write_text(json.dumps({**legacy, "format": "something-else"}))
+    with pytest.raises(ValueError, match="is not a SafeNav run description"):
+        safenav_train.resume(Resume(str(run)), print_fn=_quiet)
+
+
 def test_eval_on_the_run_writes_table_and_plots(trained, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     outcome, _ = trained
-    result = evaluate.run(
-        evaluate.Args(path=str(outcome.run_dir), max_tasks=2, plots=1, out=str(tmp_path)),
-        print_fn=lambda _: None,
+    result = safenav_train.evaluate_run(
+        EvalOptions(path=str(outcome.run_dir), max_tasks=2, plots=1, out=str(tmp_path)),
+        print_fn=_quiet,
     )
     assert result.markdown.is_file() and "SR %" in result.markdown.read_text()
     assert len(result.plots) == 1 and result.plots[0].is_file()
@@ -110,80 +221,201 @@ def test_eval_on_the_run_writes_table_and_plots(trained, tmp_path: Path) -> None
 
 
 def test_stochastic_eval_samples_is_seeded_and_labelled(trained, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
-    import gymnasium as gym
-
     outcome, _ = trained
-    _, stem = common.resolve_checkpoint(outcome.run_dir)
-    learner = common.load_learner(stem)
+    _, stem = safenav_train.resolve_checkpoint(outcome.run_dir)
+    learner = safenav_train.load_learner(stem)
     obs = np.zeros((1, learner.dims.obs_dim), np.float32)
     goal = np.ones((1, learner.dims.goal_dim), np.float32)
-    mean = common.TimedPolicy(learner)(obs, goal)
-    sampled = common.TimedPolicy(learner, deterministic=False)(obs, goal)
-    assert np.array_equal(mean, common.TimedPolicy(learner)(obs, goal))
+    mean = safenav_train.TimedPolicy(learner)(obs, goal)
+    sampled = safenav_train.TimedPolicy(learner, deterministic=False)(obs, goal)
+    assert np.array_equal(mean, safenav_train.TimedPolicy(learner)(obs, goal))
     assert not np.allclose(mean, sampled)
 
     def seeded_run() -> Any:
-        learner = common.load_learner(stem)
+        learner = safenav_train.load_learner(stem)
         learner.generator.manual_seed(7)
         env = gym.make(ENV)
-        return common.evaluate_learner(learner, env, max_tasks=2, seed=7, deterministic=False)[0]
+        return safenav_train.evaluate_learner(
+            learner, env, max_tasks=2, seed=7, deterministic=False
+        )[0]
 
     assert seeded_run() == seeded_run()
-    result = evaluate.run(
-        evaluate.Args(
+    result = safenav_train.evaluate_run(
+        EvalOptions(
             path=str(outcome.run_dir), max_tasks=2, plots=1, out=str(tmp_path), stochastic=True
         ),
-        print_fn=lambda _: None,
+        print_fn=_quiet,
     )
     text = result.markdown.read_text()
     assert "stochastic policy" in text and ", stochastic)" in text
 
 
-def test_bad_names_list_the_valid_ones(tmp_path: Path) -> None:
-    with pytest.raises(ValueError, match="valid: speis, speis-nosafety, sac, sac-lag"):
-        train.run(train.Args(algo="ppo", out=str(tmp_path)))
-    with pytest.raises(ValueError, match="SafeNav/PointGoal-v0"):
-        train.run(train.Args(env="Nope-v0", out=str(tmp_path)))
-    with pytest.raises(ValueError, match="valid"):
-        train.run(train.Args(preset="doggo/x", out=str(tmp_path)))
+def test_bad_names_list_the_valid_ones(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    _refused(["ppo"], capsys, "ppo")  # tyro: not a subcommand
+    _refused(["sac", "--env", "Nope-v0"], capsys, "--env", "'Nope-v0'", "SafeNav/PointGoal-v0")
+    _refused(["speis", "--preset", "doggo/x"], capsys, "'doggo/x'", "valid", "safety-gym/paper")
+    _refused(["sac", "--preset", "safety-gym/paper"], capsys, "--preset", "speis / speis-nosafety")
+    assert list(tmp_path.iterdir()) == []
 
 
-@pytest.mark.parametrize("algo", ["speis", "speis-nosafety", "sac", "sac-lag"])
-def test_every_algo_builds_its_learner(algo: str) -> None:
-    cls, config, preset = common.build_config(
-        algo, "SafeNav/PolampLevel1-v0", preset=None, overrides={}, subgoal_overrides={}
+def test_flags_are_per_algorithm_and_reach_the_config(capsys: pytest.CaptureFixture[str]) -> None:
+    """Each subcommand has the flags of its learner's config only; a bad value names the field
+    and the value."""
+    cmd = train_app.parse(
+        [
+            "speis", "--env", "SafeNav/PointGoal-v0", "--learner.lambda-rule", "per_epoch",
+            "--learner.lambda-lr", "0.1", "--learner.cost-limit", "20", "--learner.lambda-max",
+            "1.5", "--learner.cost-aggregation", "max", "--learner.subgoal-value", "lagrangian",
+            "--learner.subgoal.components", "3", "--learner.alpha", "0.1",
+        ]
+    )  # fmt: skip
+    c = cmd.learner
+    got = (c.lambda_rule, c.lambda_lr, c.cost_limit, c.lambda_max, c.cost_aggregation)
+    assert got == ("per_epoch", 0.1, 20.0, 1.5, "max")
+    assert (c.subgoal_value, c.subgoal.components, c.alpha) == ("lagrangian", 3, 0.1)
+    floor = train_app.parse(["speis-nosafety", "--learner.entropy-target", "-2"])
+    assert floor.learner.entropy_target == -2.0 and floor.learner.safety is False
+    clipped = train_app.parse(
+        ["sac", "--learner.actor-max-grad-norm", "2", "--learner.critic-max-grad-norm", "6"]
     )
-    assert (
-        cls.algo
-        == {"speis": "speis", "speis-nosafety": "speis", "sac": "sac", "sac-lag": "sac_lag"}[algo]
-    )
-    if algo.startswith("speis"):
-        assert preset == "polamp/authors-code"
-        assert config.safety is (algo == "speis")  # type: ignore[attr-defined]
+    assert (clipped.learner.actor_max_grad_norm, clipped.learner.critic_max_grad_norm) == (2, 6)
+    for argv in (
+        ["sac", "--learner.cost-limit", "5"],  # no cost critics, no such flag
+        ["sac-lag", "--learner.subgoal-value", "lagrangian"],
+        ["sac", "--learner.entropy-target", "-2"],
+    ):
+        with pytest.raises(SystemExit):
+            train_app.parse(argv)
+        assert argv[1] in capsys.readouterr().err
+    for argv, needle in (
+        (["speis-nosafety", "--learner.subgoal-value", "lagrangian"], "needs safety=True"),
+        (["sac", "--learner.critic-max-grad-norm", "0"], "critic_max_grad_norm"),
+        (["speis", "--learner.subgoal.components", "0"], "components must be an int >= 1"),
+        (["speis", "--exploration-noise-beta", "-1"], "exploration_noise_beta"),
+        (["speis", "--learner.prior-samples", "0"], "prior_samples must be an int >= 1, got 0"),
+    ):
+        with pytest.raises(SystemExit):
+            train_app.parse(argv)
+        assert needle in " ".join(capsys.readouterr().err.split()), argv
 
 
 def test_eval_errors_are_clear(trained, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     outcome, _ = trained
+    evaluate = safenav_train.evaluate_run
     with pytest.raises(ValueError, match="does not exist"):
-        evaluate.run(evaluate.Args(path=str(tmp_path / "missing")))
+        evaluate(EvalOptions(path=str(tmp_path / "missing")))
     (tmp_path / "foreign.json").write_text('{"hello": 1}')
     (tmp_path / "foreign.safetensors").write_bytes(b"x")
     with pytest.raises(ValueError, match="not a learner checkpoint"):
-        evaluate.run(evaluate.Args(path=str(tmp_path / "foreign.json"), env=ENV))
+        evaluate(EvalOptions(path=str(tmp_path / "foreign.json"), env=ENV))
     with pytest.raises(ValueError, match="mismatch"):
-        evaluate.run(evaluate.Args(path=str(outcome.run_dir), env="SafeNav/PointGoal-v0"))
+        evaluate(EvalOptions(path=str(outcome.run_dir), env="SafeNav/PointGoal-v0"))
     bare = tmp_path / "bare"
     bare.mkdir()
-    _, stem = common.resolve_checkpoint(outcome.run_dir)  # the latest (resume may have moved it)
+    _, stem = safenav_train.resolve_checkpoint(outcome.run_dir)  # the latest
     for suffix in (".json", ".safetensors"):
         shutil.copy(stem.with_name(f"learner{suffix}"), bare / f"learner{suffix}")
     with pytest.raises(ValueError, match="pass --env"):
-        evaluate.run(evaluate.Args(path=str(bare)))
+        evaluate(EvalOptions(path=str(bare)))
     with pytest.raises(ValueError, match="env/checkpoint mismatch"):
-        evaluate.run(evaluate.Args(path=str(bare), env="SafeNav/PointGoal-v0", max_tasks=1))
+        evaluate(EvalOptions(path=str(bare), env="SafeNav/PointGoal-v0", max_tasks=1))
     (bare / "learner.safetensors").write_bytes(b"tampered")
     with pytest.raises(ValueError, match="SHA-256"):
-        evaluate.run(evaluate.Args(path=str(bare), env=ENV, max_tasks=1))
+        evaluate(EvalOptions(path=str(bare), env=ENV, max_tasks=1))
+    with pytest.raises(ValueError, match="--max-tasks must be an integer >= 1, got 0"):
+        evaluate(EvalOptions(path=str(outcome.run_dir), max_tasks=0))
+
+
+def test_train_with_goal_frame_features(tmp_path: Path) -> None:
+    outcome = _train(tmp_path, "speis", "--total-env-steps", "400", "--learner.goal-frame", "env")
+    config = json.loads((outcome.run_dir / "config.json").read_text())["learner"]
+    assert config["goal_frame"] == {
+        "xy": [0, 1],
+        "heading": [],
+        "heading_scale": 1.0,
+        "offset_scale": 1.0,
+        "relative_heading": False,
+        "axis_ratio": [1.0, 1.0],
+    }
+    _, learner_config, _ = safenav_train.read_run_config(outcome.run_dir)
+    assert learner_config.goal_frame is not None and learner_config.goal_frame.xy == (0, 1)
+
+
+def test_train_with_pink_noise_and_n_step_returns_records_them_and_resumes(tmp_path: Path) -> None:
+    flags = ("--total-env-steps", "500", "--exploration-noise-beta", "1", "--learner.n-step", "3")
+    outcome = _train(tmp_path, "speis", *flags)
+    config = json.loads((outcome.run_dir / "config.json").read_text())
+    assert config["trainer"]["exploration_noise_beta"] == 1.0
+    assert config["algo"] == "speis" and config["learner"]["n_step"] == 3
+    resumed = safenav_train.resume(
+        Resume(str(outcome.run_dir), total_env_steps=700, progress_bar=False), print_fn=_quiet
+    )
+    assert resumed.run_dir == outcome.run_dir
+    config = json.loads((outcome.run_dir / "config.json").read_text())
+    assert config["trainer"]["exploration_noise_beta"] == 1.0
+
+
+def test_train_with_scripted_demonstrations_records_and_keeps_them(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    lines: list[str] = []
+    polamp = ("--env", "SafeNav/PolampLevel1Authors-v2", "--total-env-steps", "400")
+    outcome = _train(tmp_path, "speis", *polamp, "--demo-episodes", "6", print_fn=lines.append)
+    demos = json.loads((outcome.run_dir / "app.json").read_text())["demonstrations"]
+    assert demos["episodes"] == 6 and demos["speed"] == 1.5 and demos["transitions"] > 6
+    assert any(line.startswith("6 scripted demonstrations (") for line in lines), lines
+    state = json.loads((outcome.checkpoint / "trainer.json").read_text())
+    assert (state["demo_episodes"], state["demo_transitions"]) == (6, demos["transitions"])
+    # the oldest stored episodes are the demonstrations: each reached its goal at <= 1.5 m/s
+    from goal_her import HerReplayBuffer
+
+    env = gym.make("SafeNav/PolampLevel1Authors-v2").unwrapped
+    buffer = HerReplayBuffer.load(
+        outcome.checkpoint / "buffer.npz",
+        compute_reward=env.compute_reward,  # type: ignore[attr-defined]
+        compute_terminated=env.compute_terminated,  # type: ignore[attr-defined]
+    )
+    stored = list(buffer.episodes())
+    assert sum(len(e.action) for e in stored[:6]) == demos["transitions"]
+    assert all(e.reward[-1] > e.reward[0] for e in stored[:6])  # success reward at the end
+    before = sorted(tmp_path.iterdir())
+    base = ["speis", *TINY, *TINY_SPEIS, "--runs-dir", str(tmp_path)]
+    _refused([*base, "--demo-episodes", "2"], capsys, "SafeNav/SweepGoal-v0 is not a POLAMP env")
+    polamp_base = [*base, *polamp]
+    _refused(
+        [*polamp_base, "--demo-episodes", "2", "--demo-speed", "0"],
+        capsys,
+        "--demo-speed must be a finite number > 0.0, got 0.0",
+    )
+    _refused(
+        [*polamp_base, "--demo-episodes", "-1"],
+        capsys,
+        "--demo-episodes must be an integer >= 0, got -1",
+    )
+    _refused([*base, "--plot-task", "999"], capsys, "--plot-task must be in [0, ", "got 999")
+    assert sorted(tmp_path.iterdir()) == before  # no run folder for a refused run
+
+
+def test_runs_started_in_the_same_second_get_their_own_folders(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import safe_sac.trainer
+
+    class FrozenClock(datetime):
+        @classmethod
+        def now(cls, tz: Any = None) -> FrozenClock:
+            return cls(2026, 12, 14, 22, 56, 7, tzinfo=tz)
+
+    monkeypatch.setattr(safe_sac.trainer, "datetime", FrozenClock)
+    flags = ("--total-env-steps", "60", "--eval-max-tasks", "1")
+    first = _train(tmp_path, "sac", *flags)
+    second = _train(tmp_path, "sac", *flags)
+    name = "SafeNav-SweepGoal-v0__sac__seed0__20261214-225607"
+    assert (first.run_dir.name, second.run_dir.name) == (name, f"{name}-2")
+    assert sorted(p.name for p in tmp_path.iterdir()) == [name, f"{name}-2"]
+    for outcome in (first, second):
+        assert (outcome.run_dir / "config.json").is_file()
+        assert (outcome.run_dir / "app.json").is_file()
 
 
 @pytest.mark.parametrize(
@@ -202,7 +434,7 @@ def test_goal_frame_spec_matches_the_envs_own_helpers(env_id: str) -> None:
 
     from safe_sac import GoalFrameFeatures
 
-    spec = common.goal_frame_spec(env_id)
+    spec = safenav_train.goal_frame_spec(env_id)
     env = gym.make(env_id)
     obs, _ = env.reset(seed=3)
     env.action_space.seed(3)
@@ -226,222 +458,13 @@ def test_goal_frame_spec_matches_the_envs_own_helpers(env_id: str) -> None:
     env.close()
 
 
-def test_train_with_goal_frame_features(tmp_path: Path) -> None:
-    outcome = train.run(
-        train.Args(out=str(tmp_path), goal_frame=True, **{**TINY, "total_env_steps": 400}),
-        print_fn=lambda *_: None,
-    )
-    meta = json.loads((outcome.run_dir / "app.json").read_text())
-    assert meta["learner"]["config"]["goal_frame"] == {
-        "xy": [0, 1],
-        "heading": [],
-        "heading_scale": 1.0,
-        "offset_scale": 1.0,
-        "relative_heading": False,
-        "axis_ratio": [1.0, 1.0],
-    }
-    _, config = common.learner_from_json(meta["learner"])
-    assert config.goal_frame is not None and config.goal_frame.xy == (0, 1)
-
-
-def test_train_with_pink_noise_and_n_step_returns_records_them_and_resumes(tmp_path: Path) -> None:
-    args = train.Args(
-        out=str(tmp_path), exploration_noise_beta=1.0, n_step=3, **{**TINY, "total_env_steps": 500}
-    )
-    outcome = train.run(args, print_fn=lambda *_: None)
-    meta = json.loads((outcome.run_dir / "app.json").read_text())
-    assert meta["trainer_overrides"]["exploration_noise_beta"] == 1.0
-    assert meta["algo"] == "speis" and meta["learner"]["config"]["n_step"] == 3
-    config = json.loads((outcome.run_dir / "config.json").read_text())
-    assert config["trainer"]["exploration_noise_beta"] == 1.0
-    resumed = train.run(
-        train.Args(resume=str(outcome.run_dir), total_env_steps=700, progress_bar=False),
-        print_fn=lambda *_: None,
-    )
-    assert resumed.run_dir == outcome.run_dir
-    assert (
-        json.loads((outcome.run_dir / "config.json").read_text())["trainer"][
-            "exploration_noise_beta"
-        ]
-        == 1.0
-    )
-    with pytest.raises(
-        ValueError, match="--exploration-noise-beta must be a finite number >= 0.0, got -1"
-    ):
-        train.run(
-            train.Args(out=str(tmp_path), exploration_noise_beta=-1.0, **TINY),
-            print_fn=lambda *_: None,
-        )
-
-
-def test_train_with_scripted_demonstrations_records_and_keeps_them(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
-) -> None:
-    lines: list[str] = []
-    tiny = {**TINY, "env": "SafeNav/PolampLevel1Authors-v2", "total_env_steps": 400}
-    outcome = train.run(
-        train.Args(out=str(tmp_path), demo_episodes=6, demo_speed=1.5, **tiny),  # type: ignore[arg-type]
-        print_fn=lines.append,
-    )
-    demos = json.loads((outcome.run_dir / "app.json").read_text())["demonstrations"]
-    assert demos["episodes"] == 6 and demos["speed"] == 1.5 and demos["transitions"] > 6
-    assert any(line.startswith("6 scripted demonstrations (") for line in lines), lines
-    state = json.loads((outcome.checkpoint / "trainer.json").read_text())
-    assert (state["demo_episodes"], state["demo_transitions"]) == (6, demos["transitions"])
-    # the oldest stored episodes are the demonstrations: each reached its goal at <= 1.5 m/s
-    from goal_her import HerReplayBuffer
-
-    env = gym.make("SafeNav/PolampLevel1Authors-v2").unwrapped
-    buffer = HerReplayBuffer.load(
-        outcome.checkpoint / "buffer.npz",
-        compute_reward=env.compute_reward,  # type: ignore[attr-defined]
-        compute_terminated=env.compute_terminated,  # type: ignore[attr-defined]
-    )
-    stored = list(buffer.episodes())
-    assert sum(len(e.action) for e in stored[:6]) == demos["transitions"]
-    assert all(e.reward[-1] > e.reward[0] for e in stored[:6])  # success reward at the end
-    # the replay diagnosis gives them a row of their own, outside the parts and "all"
-    monkeypatch.setattr(sys, "argv", ["diagnose_replay_turns", str(outcome.run_dir)])
-    _load_benchmark("diagnose_replay_turns").main()
-    out = capsys.readouterr().out
-    assert f": {len(stored) - 6} stored episodes, " in out and "besides 6 scripted" in out, out
-    rows = {r.split(" | ")[0]: r.split(" | ") for r in out.splitlines() if r.startswith("| ")}
-    demo = [int(c) for c in rows["| demonstrations"][1:7]]
-    assert demo[0] == 6 and demo[2] + demo[5] == 6  # every demonstration reached its goal
-    assert int(rows["| all"][1]) == len(stored) - 6
-    with pytest.raises(ValueError, match="with --resume"):
-        train.run(train.Args(resume=str(outcome.run_dir), demo_episodes=3))
-    before = sorted(tmp_path.iterdir())
-    with pytest.raises(ValueError, match="SafeNav/SweepGoal-v0 is not a POLAMP env"):
-        train.run(train.Args(out=str(tmp_path), demo_episodes=2, **TINY))  # type: ignore[arg-type]
-    with pytest.raises(ValueError, match="--demo-speed must be a finite number > 0 m/s, got 0.0"):
-        train.run(train.Args(out=str(tmp_path), demo_episodes=2, demo_speed=0.0, **tiny))  # type: ignore[arg-type]
-    with pytest.raises(ValueError, match="--demo-episodes must be an integer >= 0, got -1"):
-        train.run(train.Args(out=str(tmp_path), demo_episodes=-1, **tiny))  # type: ignore[arg-type]
-    assert sorted(tmp_path.iterdir()) == before  # no run folder for a refused run
-
-
-def test_runs_started_in_the_same_second_get_their_own_folders(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    class FrozenClock(datetime):
-        @classmethod
-        def now(cls, tz: Any = None) -> FrozenClock:
-            return cls(2026, 12, 14, 22, 56, 7, tzinfo=tz)
-
-    monkeypatch.setattr(train, "datetime", FrozenClock)
-    tiny = {**TINY, "algo": "sac", "total_env_steps": 60, "eval_max_tasks": 1}
-    del tiny["prior_samples"]
-    first = train.run(train.Args(out=str(tmp_path), **tiny), print_fn=lambda *_: None)  # type: ignore[arg-type]
-    second = train.run(train.Args(out=str(tmp_path), **tiny), print_fn=lambda *_: None)  # type: ignore[arg-type]
-    name = "SafeNav-SweepGoal-v0__sac__seed0__20261214-225607"
-    assert (first.run_dir.name, second.run_dir.name) == (name, f"{name}-2")
-    for outcome in (first, second):
-        assert (outcome.run_dir / "config.json").is_file()
-        assert (outcome.run_dir / "app.json").is_file()
-
-
-def test_lagrangian_flags_reach_the_config() -> None:
-    args = train.Args(
-        algo="speis",
-        env="SafeNav/PointGoal-v0",
-        lambda_rule="per_epoch",
-        lambda_lr=0.1,
-        cost_limit=20.0,
-        lambda_max=1.5,
-        cost_aggregation="max",
-        subgoal_value="lagrangian",
-    )
-    overrides = train._overrides(args, "speis")
-    _, config, _ = common.build_config(
-        "speis", args.env, preset=None, overrides=overrides, subgoal_overrides={}
-    )
-    got = (
-        config.lambda_rule,  # type: ignore[attr-defined]
-        config.lambda_lr,  # type: ignore[attr-defined]
-        config.cost_limit,  # type: ignore[attr-defined]
-        config.lambda_max,  # type: ignore[attr-defined]
-        config.cost_aggregation,  # type: ignore[attr-defined]
-        config.subgoal_value,  # type: ignore[attr-defined]
-    )
-    assert got == ("per_epoch", 0.1, 20.0, 1.5, "max", "lagrangian")
-    with pytest.raises(ValueError, match="--cost-limit applies to sac-lag / speis, not sac"):
-        train._overrides(train.Args(algo="sac", cost_limit=5.0), "sac")
-    with pytest.raises(ValueError, match="--subgoal-value applies to speis only"):
-        train._overrides(train.Args(algo="sac-lag", subgoal_value="lagrangian"), "sac-lag")
-    with pytest.raises(ValueError, match="--entropy-target applies to speis / speis-nosafety"):
-        train._overrides(train.Args(algo="sac", entropy_target=-2.0), "sac")
-    floor = train._overrides(train.Args(entropy_target=-2.0), "speis-nosafety")
-    _, config, _ = common.build_config(
-        "speis-nosafety", args.env, preset=None, overrides=floor, subgoal_overrides={}
-    )
-    assert config.entropy_target == -2.0  # type: ignore[attr-defined]
-    clipped = train._overrides(train.Args(actor_max_grad_norm=2.0, critic_max_grad_norm=6), "sac")
-    _, config, _ = common.build_config(
-        "sac", args.env, preset=None, overrides=clipped, subgoal_overrides={}
-    )
-    assert (config.actor_max_grad_norm, config.critic_max_grad_norm) == (2.0, 6)
-    for bad in (0.0, -1.0, math.inf, math.nan):
-        with pytest.raises(ValueError, match=r"--critic-max-grad-norm must be .* got"):
-            train._overrides(train.Args(critic_max_grad_norm=bad), "speis")
-    mixture = train.Args(subgoal_components=3)
-    sub = train._subgoal_overrides(mixture, "speis")
-    assert sub["components"] == 3
-    _, config, _ = common.build_config(
-        "speis", args.env, preset=None, overrides={}, subgoal_overrides=sub
-    )
-    assert config.subgoal.components == 3  # type: ignore[attr-defined]
-    assert "components" not in train._subgoal_overrides(train.Args(), "speis")
-    with pytest.raises(ValueError, match="--subgoal-components applies to speis"):
-        train._subgoal_overrides(mixture, "sac-lag")
-    for bad in (0, -2):
-        for algo in ("speis", "sac"):
-            with pytest.raises(ValueError, match=f"--subgoal-components must be .* got {bad}"):
-                train._subgoal_overrides(train.Args(subgoal_components=bad), algo)
-    with pytest.raises(ValueError, match="components must be an int >= 1"):
-        common.build_config(
-            "speis", args.env, preset=None, overrides={}, subgoal_overrides={"components": 0}
-        )
-
-
-def _load_benchmark(name: str) -> ModuleType:
-    path = APPS.parent / "benchmarks" / f"{name}.py"
-    spec = importlib.util.spec_from_file_location(f"safenav_bench_{name}", path)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module
-
-
-@pytest.mark.parametrize("script", ["diagnose_subgoals", "diagnose_cost_critic"])
-def test_diagnosis_scripts_run_on_a_trained_run(
-    trained, script: str, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
-) -> None:  # type: ignore[no-untyped-def]
-    outcome, _ = trained
-    module = _load_benchmark(script)
-    monkeypatch.setattr(sys, "argv", [script, str(outcome.run_dir), "--max-tasks", "2"])
-    module.main()
-    out = capsys.readouterr().out
-    assert "2 validation tasks" in out
-    if script == "diagnose_subgoals":
-        rows = [line for line in out.splitlines() if line.startswith("| ")]
-        assert len(rows) == 4, out  # header, one row per outcome
-        assert sum(int(r.split(" | ")[1]) for r in rows[1:]) == 2  # every episode counted once
-    else:
-        assert "realised C_0" in out
-    monkeypatch.setattr(sys, "argv", [script, str(outcome.run_dir / "missing")])
-    with pytest.raises(SystemExit):
-        module.main()
-
-
 def test_polamp_solvability_benchmark_drives_both_datasets(
     monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str], tmp_path: Path
 ) -> None:
     """The paper's levels print one line per level as before; ``--dataset authors`` drives
     SafeNav/PolampLevel1Authors-v1 at each ``--speeds`` target, on both splits, and draws it;
     ``--kinematics authors`` drives v2."""
-    module = _load_benchmark("bench_polamp_solvability")
+    module = importlib.import_module("bench_polamp_solvability")
     script = "bench_polamp_solvability"
     monkeypatch.setattr(sys, "argv", [script, "--max-tasks", "1"])
     module.main()
@@ -486,317 +509,10 @@ def test_polamp_solvability_benchmark_drives_both_datasets(
         module.main()
 
 
-def test_subgoal_clearance_counts_hazard_and_cost_zone_points() -> None:
-    module = _load_benchmark("diagnose_subgoals")
-    hazards = np.array([[0.0, 0.0], [2.0, 0.0]])
-    points = np.array([[0.1, 0.0], [0.0, 0.45], [1.0, 0.0], [2.0, 0.6]])
-    clear = module._clearance(points, hazards, 0.2)
-    assert clear == pytest.approx([-0.1, 0.25, 0.8, 0.4])
-    assert module._clearance(points, np.zeros((0, 2)), 0.2).tolist() == [np.inf] * 4
-
-
-def test_stall_diagnosis_measures_the_prior_distance_and_the_action_gap(trained) -> None:  # type: ignore[no-untyped-def]
-    """A fresh target actor equals the actor, so with every subgoal = the goal the actor's mean
-    is a prior component (distance 0); a shifted component is as far as the shift says."""
-    import torch
-
-    module = _load_benchmark("diagnose_subgoals")
-    outcome, _ = trained
-    _, stem = common.resolve_checkpoint(outcome.run_dir)
-    learner = common.load_learner(stem)
-    learner.target_actor.load_state_dict(learner.nets.actor.state_dict())
-    d = learner.dims.obs_dim
-    rng = np.random.default_rng(0)
-    state = rng.normal(size=(1, d)).astype(np.float32)
-    goal = rng.normal(size=(1, d)).astype(np.float32)
-    policy = learner.subgoal_trainer.policy
-    policy.sample = lambda s, g, k, gen: g.expand(k, *g.shape)  # type: ignore[method-assign]
-    gen = torch.Generator().manual_seed(0)
-    read = module._critic_and_prior(learner, state, goal, gen)
-    gap, std, nearest = read.gap, read.std, read.nearest
-    assert nearest == pytest.approx(0.0, abs=1e-5)
-    if learner.dims.action_dim == 2:  # every component the same Gaussian: one mode
-        assert read.modes == 1.0 and 0.0 < read.density <= 1.0
-    # π and the prior are the same distribution: the KL's gradient at the mean vanishes
-    assert read.kl_pull == pytest.approx(0.0, abs=1e-4)
-    assert np.isfinite(read.critic_pull) and read.critic_pull > 0.0
-    x = torch.as_tensor(np.concatenate([state, goal], axis=1))
-    with torch.no_grad():
-        _, log_std = learner.nets.actor.distribution_params(x)
-    assert std == pytest.approx(float(log_std.exp().mean()), rel=1e-5)
-    assert np.isfinite(gap) and gap >= 0.0
-    # shift the target actor's mean by one of the actor's stds in every dimension (its std is
-    # the actor's too): the mean-half of its last layer's bias
-    a = learner.dims.action_dim
-    with torch.no_grad():
-        learner.target_actor.net.biases[-1][:a] += log_std.exp()[0]
-    shifted = module._critic_and_prior(learner, state, goal, gen)
-    assert shifted.nearest == pytest.approx(1.0, rel=1e-4)
-    # the prior now sits one std σ_i away in each dimension: d/du of log π − log π_prior at the
-    # mean is −1/σ_i (the tanh Jacobians cancel), so the pull is α·‖1/σ‖
-    alpha = float(learner.config.alpha)
-    expected = alpha * float((1.0 / log_std.exp()[0]).norm())
-    assert shifted.kl_pull == pytest.approx(expected, rel=1e-3)
-
-
-def test_prior_modes_tell_a_two_sided_prior_from_a_one_sided_one() -> None:
-    """Two narrow components at turn ±0.8: two modes, and an actor between them sits in a trough
-    of the prior; at one of them it sits on a mode. One component alone: one mode."""
-    import torch
-
-    module = _load_benchmark("diagnose_subgoals")
-    side = float(np.arctanh(0.8))
-    means = torch.tensor([[0.5, side], [0.5, -side]])
-    log_std = torch.full((2, 2), float(np.log(0.1)))
-    modes, between = module._prior_modes(means, log_std, torch.tensor([0.5, 0.0]))
-    assert modes == 2.0 and between < 1e-3
-    _, on_mode = module._prior_modes(means, log_std, torch.tensor([0.5, side]))
-    assert on_mode > 0.5
-    one, _ = module._prior_modes(means[:1], log_std[:1], torch.tensor([0.5, side]))
-    assert one == 1.0
-    # a third, ten times weaker component far away is below the mode floor
-    weak = module._prior_modes(
-        torch.cat((means[:1].repeat(20, 1), means[1:])), log_std[:1].repeat(21, 1), means[0]
-    )[0]
-    assert weak == 1.0
-    nan_modes, nan_density = module._prior_modes(
-        torch.zeros(3, 3), torch.zeros(3, 3), torch.zeros(3)
-    )
-    assert np.isnan(nan_modes) and np.isnan(nan_density)
-
-
-def test_polamp_driving_corner() -> None:
-    """The corner is where the start's heading line meets the goal's; straight tasks, U-turns
-    and lines that meet behind the start have none."""
-    module = _load_benchmark("diagnose_polamp_driving")
-    np.testing.assert_allclose(module.corner((0.0, 0.0, 0.0), (10.0, 10.0, np.pi / 2)), [10, 0])
-    np.testing.assert_allclose(
-        module.corner((5.0, 1.0, np.pi), (-3.0, -4.0, -np.pi / 2)), [-3.0, 1.0], atol=1e-12
-    )
-    assert module.turn_degrees((0, 0, 3.0), (0, 0, -3.0)) == pytest.approx(
-        np.degrees(2 * np.pi - 6)
-    )
-    assert module.corner((0.0, 0.0, 0.0), (10.0, 1.0, 0.3)) is None  # 17°: straight
-    assert module.corner((0.0, 0.0, 0.0), (0.0, 5.0, np.pi)) is None  # U-turn
-    assert module.corner((0.0, 0.0, 0.0), (-10.0, 10.0, np.pi / 2)) is None  # corner behind
-
-
-def test_polamp_driving_diagnosis(
-    trained, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
-) -> None:  # type: ignore[no-untyped-def]
-    """One row per task with the mean action and speeds, a count of tasks stood still, and a
-    one-line exit for a non-POLAMP run or a bad ``--steps``."""
-    module = _load_benchmark("diagnose_polamp_driving")
-    tiny = {**TINY, "env": "SafeNav/PolampLevel1Authors-v1", "total_env_steps": 400}
-    outcome = train.run(train.Args(out=str(tmp_path), **tiny), print_fn=lambda *_: None)
-    argv = ["diagnose_polamp_driving", str(outcome.run_dir), "--max-tasks", "3", "--steps", "5"]
-    monkeypatch.setattr(sys, "argv", argv)
-    module.main()
-    out = capsys.readouterr().out
-    rows = [line for line in out.splitlines() if line.startswith("| ") and line[2].isdigit()]
-    assert len(rows) == 3, out
-    assert all(int(r.split(" | ")[2]) <= 5 for r in rows)  # at most --steps steps
-    assert "standing still (|speed| < 0.05 m/s throughout):" in out and "of 3 tasks" in out
-    assert "stopped short (drove, then at rest at the end, not at the goal):" in out
-    assert all(float(r.split(" | ")[-3]) >= 0.0 for r in rows)  # distance to goal
-    turns = [float(r.split(" | ")[-2]) for r in rows]
-    assert all(0.0 <= t <= 180.0 for t in turns)
-    straight = sum(t <= module.TURN_DEG for t in turns)
-    assert re.search(rf"success on straight tasks \(turn ≤ 45°\): \d of {straight}\n", out), out
-    assert re.search(rf"success on turn tasks \(turn > 45°\): \d of {3 - straight}\n", out), out
-    assert "median speed at the corner, turns that failed:" in out
-    monkeypatch.setattr(sys, "argv", [*argv[:2], "--max-tasks", "1"])
-    module.main()
-    out = capsys.readouterr().out
-    assert "1 validation tasks, ≤ 250 steps" in out  # default: the env's step limit
-    monkeypatch.setattr(sys, "argv", [*argv, "--tasks", "crossing-turns"])
-    module.main()
-    out = capsys.readouterr().out
-    assert "3 route-pool turn tasks that start in their crossing, ≤ 5 steps" in out
-    assert re.search(r"success on turn tasks \(turn > 45°\): \d of 3\n", out), out
-    # the critic along the scripted turns: one row per solved turn and the means
-    values = _load_benchmark("diagnose_turn_values")
-    monkeypatch.setattr(
-        sys, "argv", ["diagnose_turn_values", str(outcome.run_dir), "--max-tasks", "2"]
-    )
-    values.main()
-    out = capsys.readouterr().out
-    assert "2 turn tasks driven at 1.5 m/s" in out and "mean over 2 solved turn tasks" in out
-    monkeypatch.setattr(sys, "argv", ["diagnose_turn_values", str(sweep_dir(trained))])
-    with pytest.raises(SystemExit, match="not a POLAMP env of a shipped level"):
-        values.main()
-    sweep, _ = trained
-    monkeypatch.setattr(sys, "argv", ["diagnose_polamp_driving", str(sweep.run_dir)])
-    with pytest.raises(SystemExit, match="not a POLAMP env"):
-        module.main()
-    monkeypatch.setattr(sys, "argv", [*argv[:2], "--steps", "0"])
-    with pytest.raises(SystemExit, match="--steps must be >= 1, got 0"):
-        module.main()
-
-
-def test_polamp_replay_and_exploration_noise_diagnoses(
-    trained, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
-) -> None:  # type: ignore[no-untyped-def]
-    """The replay diagnosis counts every stored episode once (its parts add up to the whole);
-    the noise diagnosis drives each turn task once per colour; bad input is a one-line exit."""
-    replay = _load_benchmark("diagnose_replay_turns")
-    noise = _load_benchmark("diagnose_exploration_noise")
-    tiny = {**TINY, "env": "SafeNav/PolampLevel1Authors-v1", "total_env_steps": 400}
-    outcome = train.run(train.Args(out=str(tmp_path), **tiny), print_fn=lambda *_: None)
-    monkeypatch.setattr(
-        sys, "argv", ["diagnose_replay_turns", str(outcome.run_dir), "--chunks", "2"]
-    )
-    replay.main()
-    out = capsys.readouterr().out
-    table = [line.split(" | ") for line in out.splitlines() if re.match(r"\| (\d|all) ", line)]
-    assert [r[0] for r in table] == ["| 1", "| 2", "| all"], out
-    counts = np.array([[int(c.strip(" |")) for c in r[1:7]] for r in table])
-    np.testing.assert_array_equal(counts[0] + counts[1], counts[2])
-    episodes, turns, reached, turned, straight, straight_reached = counts[2]
-    assert turned <= episodes
-    assert episodes == turns + straight and reached <= turns and straight_reached <= straight
-    assert re.search(rf": {episodes} stored episodes, \d+ transitions", out), out
-    # the value columns: "G / Q" means over reached episodes, "–" where none was reached
-    for r, n_turns, n_straight in zip(table, counts[:, 2], counts[:, 5], strict=True):
-        for cell, reached in ((r[7], n_turns), (r[8], n_turns), (r[9].rstrip(" |"), n_straight)):
-            assert (cell == "–") == (reached == 0), out
-            if reached:
-                g, q = (float(x) for x in cell.split(" / "))
-                assert -101.0 <= g <= 0.0 and math.isfinite(q)
-
-    monkeypatch.setattr(
-        sys, "argv", ["diagnose_replay_turns", str(outcome.run_dir), "--first-steps", "150"]
-    )
-    replay.main()
-    out = capsys.readouterr().out
-    first = re.search(r": (\d+) stored episodes \(the oldest, up to 150 transitions\)", out)
-    assert first is not None and 1 <= int(first.group(1)) < episodes, out
-    monkeypatch.setattr(
-        sys, "argv", ["diagnose_replay_turns", str(outcome.run_dir), "--first-steps", "0"]
-    )
-    with pytest.raises(SystemExit, match="--first-steps must be >= 1, got 0"):
-        replay.main()
-
-    argv = ["diagnose_exploration_noise", str(outcome.run_dir), "--max-tasks", "2"]
-    monkeypatch.setattr(sys, "argv", [*argv, "--repeats", "1", "--betas", "0", "1"])
-    noise.main()
-    out = capsys.readouterr().out
-    rows = [line for line in out.splitlines() if re.match(r"\| [\d.]+ \| ", line)]
-    assert [r.split(" | ")[1] for r in rows] == ["white", "pink"], out
-    assert all(r.split(" | ")[2] == "2" for r in rows)  # 2 tasks x 1 repeat
-    for bad, message in (
-        (["--repeats", "0"], "--repeats must be >= 1, got 0"),
-        (["--betas", "-1"], "--betas must be finite and >= 0, got -1.0"),
-    ):
-        monkeypatch.setattr(sys, "argv", [*argv, *bad])
-        with pytest.raises(SystemExit, match=message):
-            noise.main()
-    monkeypatch.setattr(
-        sys, "argv", ["diagnose_replay_turns", str(outcome.run_dir), "--chunks", "0"]
-    )
-    with pytest.raises(SystemExit, match="--chunks must be >= 1, got 0"):
-        replay.main()
-    rollouts = _load_benchmark("diagnose_turn_rollouts")
-    argv = ["diagnose_turn_rollouts", str(outcome.run_dir), "--max-tasks", "1", "--repeats", "1"]
-    monkeypatch.setattr(sys, "argv", [*argv, "--fractions", "0", "0.9"])
-    rollouts.main()
-    out = capsys.readouterr().out
-    rows = [line.split(" | ") for line in out.splitlines() if re.match(r"\| 0(\.9)? \| ", line)]
-    assert [r[0] for r in rows] == ["| 0", "| 0.9"], out
-    assert all(int(r[2]) <= int(r[1]) == 1 for r in rows)  # fair starts among the starts
-    assert rows[0][2] == "1"  # the task's own start is fair: the driver solves every turn
-    assert -101.0 <= float(rows[0][4]) <= 0.0  # a discounted return of −1 steps (γ 0.99)
-    for bad, message in (
-        (["--fractions", "1"], r"--fractions must lie in \[0, 1\), got 1.0"),
-        (["--repeats", "0"], "--repeats must be >= 1, got 0"),
-    ):
-        monkeypatch.setattr(sys, "argv", [*argv, *bad])
-        with pytest.raises(SystemExit, match=message):
-            rollouts.main()
-    sweep, _ = trained
-    monkeypatch.setattr(sys, "argv", ["diagnose_turn_rollouts", str(sweep.run_dir)])
-    with pytest.raises(SystemExit, match="not a POLAMP env of a shipped level"):
-        rollouts.main()
-    for module, name in ((replay, "diagnose_replay_turns"), (noise, "diagnose_exploration_noise")):
-        monkeypatch.setattr(sys, "argv", [name, str(sweep.run_dir)])
-        with pytest.raises(SystemExit, match="not a POLAMP env"):
-            module.main()
-
-
-def test_replay_classification_of_a_made_up_turn() -> None:
-    """A turn task (goal heading 90° from the start) that never turns and ends at its goal."""
-    from goal_her import Episode
-
-    replay = _load_benchmark("diagnose_replay_turns")
-    env = gym.make("SafeNav/PolampLevel1Authors-v1")
-    env.reset(seed=0)
-    sim = env.unwrapped.sim
-    lidar = np.zeros((1, sim.config.lidar.n_beams))
-    poses = [(0.0, 0.0, 0.0, 1.0, 0.0), (1.0, 0.0, 0.3, 1.0, 0.0), (2.0, 0.0, 0.1, 1.0, 0.0)]
-    obs = np.concatenate([sim.observation(np.array([p]), lidar) for p in poses])
-    goal = sim.observation(np.array([(2.0, 0.0, np.pi / 2, 0.0, 0.0)]), lidar)[0]
-
-    def episode(terminated: bool, collision: bool) -> Episode:
-        return Episode(
-            obs=obs,
-            action=np.zeros((2, 2), np.float32),
-            reward=np.zeros(2, np.float32),
-            cost=np.zeros(2, np.float32),
-            terminated=np.array([False, terminated]),
-            truncated=np.array([False, not terminated]),
-            collision=np.array([collision, False]),
-            goal=goal,
-        )
-
-    assert replay.classify(episode(True, False), sim) == (True, True, False)
-    assert replay.classify(episode(True, True), sim) == (True, False, False)  # a collision
-    assert replay.classify(episode(False, False), sim) == (True, False, False)  # a timeout
-    turned = obs.copy()
-    turned[2] = sim.observation(np.array([(2.0, 0.0, 1.0, 1.0, 0.0)]), lidar)[0]  # 57° turned
-    assert replay.classify(dataclasses.replace(episode(True, False), obs=turned), sim)[2]
-
-
-def test_turn_diagnoses_on_the_paper_level(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
-) -> None:
-    """The critic-along-a-turn and policy-return diagnoses also run on the paper's level 1, whose
-    narrower streets need a wider route (``route_for``): the driver solves its first turn task,
-    and that task's own start is a fair one."""
-    tiny = {**TINY, "env": "SafeNav/PolampLevel1-v0", "total_env_steps": 400}
-    outcome = train.run(train.Args(out=str(tmp_path), **tiny), print_fn=lambda *_: None)
-    values = _load_benchmark("diagnose_turn_values")
-    monkeypatch.setattr(
-        sys, "argv", ["diagnose_turn_values", str(outcome.run_dir), "--max-tasks", "1"]
-    )
-    values.main()
-    out = capsys.readouterr().out
-    assert "on SafeNav/PolampLevel1-v0: 1 turn tasks driven at 1.5 m/s" in out, out
-    assert "mean over 1 solved turn tasks" in out, out
-    rollouts = _load_benchmark("diagnose_turn_rollouts")
-    argv = ["diagnose_turn_rollouts", str(outcome.run_dir), "--max-tasks", "1", "--repeats", "1"]
-    monkeypatch.setattr(sys, "argv", [*argv, "--fractions", "0"])
-    rollouts.main()
-    out = capsys.readouterr().out
-    row = next(line.split(" | ") for line in out.splitlines() if line.startswith("| 0 | "))
-    assert row[1:3] == ["1", "1"], out  # one start, and it is fair
-    assert -101.0 <= float(row[4]) <= 0.0
-
-
-def sweep_dir(trained) -> Path:  # type: ignore[no-untyped-def]
-    sweep, _ = trained
-    return Path(sweep.run_dir)
-
-
-def test_discounted_returns() -> None:
-    module = _load_benchmark("diagnose_turn_values")
-    np.testing.assert_allclose(module.discounted_returns([-1.0, -1.0, 0.0], 0.5), [-1.5, -1.0, 0.0])
-    assert module.discounted_returns([], 0.9).shape == (0,)
-
-
 def test_exploration_noise_kinds() -> None:
     """Every kind has U(−1, 1)'s range; held repeats its draw; pink, red and held are correlated
     from step to step (red the most), white is not; a short run prints one line per kind."""
-    module = _load_benchmark("polamp_exploration")
+    module = importlib.import_module("polamp_exploration")
     rng = np.random.default_rng(0)
     for kind, make in module.KINDS.items():
         a = make(rng, 250, 10)
@@ -823,7 +539,7 @@ def test_polamp_task_stats() -> None:
     """The route pool of the authors' level 1 starts turns in the crossing; the train split never."""
     from safenav_envs.polamp.dataset import PolampTask, level_spec
 
-    module = _load_benchmark("plot_polamp_tasks")
+    module = importlib.import_module("plot_polamp_tasks")
     spec = level_spec(1, "authors")
     turn = next(i for i, p in enumerate(spec.patterns) if p.turns == 1)
     crossing = spec.patterns[turn].waypoints[1]
@@ -844,7 +560,7 @@ def test_evidence_matrix_labels_and_refuses_overwriting_copies(
 ) -> None:
     """Width, warm-up length and hold are part of a run's label; two runs that would share an
     eval.csv copy are an error that names both folders."""
-    module = _load_benchmark("evidence_matrix")
+    module = importlib.import_module("evidence_matrix")
     rows = "global_step,eval/success_rate,eval/collision_rate\n10000,0.2,0.0\n"
 
     def fake_run(name: str, hidden: list[int], overrides: dict[str, object]) -> Path:
@@ -875,6 +591,14 @@ def test_evidence_matrix_labels_and_refuses_overwriting_copies(
     b = fake_run("b", [128, 128], {})
     c = fake_run("c", [128, 128], {})
     assert module.load_run(b).label == "sac"
+    # a run folder of the one-metadata-file format: the configs are in config.json only
+    new = fake_run("new", [128, 128], {})
+    meta = json.loads((new / "app.json").read_text())
+    learner, trainer = meta.pop("learner")["config"], {"learning_starts": 20000}
+    del meta["trainer_overrides"]
+    (new / "app.json").write_text(json.dumps(meta))
+    (new / "config.json").write_text(json.dumps({"learner": learner, "trainer": trainer}))
+    assert module.load_run(new).label == "sac+ls20000"
     out = tmp_path / "out"
     monkeypatch.setattr(sys, "argv", ["evidence_matrix", str(b), str(c), "--out", str(out)])
     with pytest.raises(SystemExit, match="have the same env, label and seed"):

@@ -464,7 +464,6 @@ def _app(name: str):  # type: ignore[no-untyped-def]
     import importlib.util
     import sys
 
-    sys.path.insert(0, str(APPS))
     key = f"safenav_app_{name}"
     if key in sys.modules:
         return sys.modules[key]
@@ -476,27 +475,29 @@ def _app(name: str):  # type: ignore[no-untyped-def]
     return module
 
 
-TINY_RUN = {
-    "env": "SafeNav/SweepGoal-v0",
-    "total_env_steps": 600,
-    "learning_starts": 200,
-    "num_envs": 2,
-    "hidden_sizes": (16, 16),
-    "batch_size": 16,
-    "prior_samples": 2,
-    "eval_interval": 200,
-    "eval_max_tasks": 2,
-    "checkpoint_interval": 200,
-    "tensorboard": True,
-    "progress_bar": False,
-}
+def _cli(argv: list) -> None:  # type: ignore[type-arg]
+    """``apps/train.py argv`` in-process; a refusal (exit status 2) becomes the ``ValueError``
+    of its stderr message."""
+    import contextlib
+    import io
+
+    import safenav_train
+
+    err = io.StringIO()
+    try:
+        with contextlib.redirect_stderr(err):
+            safenav_train.train(_app("train").parse(argv), print_fn=lambda _: None)
+    except SystemExit as stop:
+        raise ValueError(" ".join(err.getvalue().split())) from stop
 
 
 @pytest.fixture(scope="module")
 def run_folder(tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyped-def]
-    train = _app("train")
+    import safenav_train
+
     out = tmp_path_factory.mktemp("runs")
-    return train.run(train.Args(out=str(out), **TINY_RUN), print_fn=lambda _: None).run_dir
+    argv = [*_TINY_FLAGS, "--total-env-steps", "600", "--runs-dir", str(out)]
+    return safenav_train.train(_app("train").parse(argv), print_fn=lambda _: None).run_dir
 
 
 def _copy(run_dir, tmp_path):  # type: ignore[no-untyped-def]
@@ -526,15 +527,17 @@ def _rehash(folder) -> None:  # type: ignore[no-untyped-def]
 
 
 def _resume(run, **kw):  # type: ignore[no-untyped-def]
-    train = _app("train")
-    return train.run(train.Args(resume=str(run), progress_bar=False, **kw), print_fn=lambda _: None)
+    import safenav_train
+
+    cmd = safenav_train.Resume(str(run), progress_bar=False, **kw)
+    return safenav_train.resume(cmd, print_fn=lambda _: None)
 
 
 def _eval(run, **kw):  # type: ignore[no-untyped-def]
-    evaluate = _app("eval")
-    return evaluate.run(
-        evaluate.Args(path=str(run), plots=0, max_tasks=1, **kw), print_fn=lambda _: None
-    )
+    import safenav_train
+
+    opts = safenav_train.EvalOptions(path=str(run), plots=0, max_tasks=1, **kw)
+    return safenav_train.evaluate_run(opts, print_fn=lambda _: None)
 
 
 def _edit_json(path, change) -> None:  # type: ignore[no-untyped-def]
@@ -624,18 +627,13 @@ def test_hostile_trainer_json_is_refused(run_folder, tmp_path, change, needle: s
         ("learner.json", lambda d: {**d, "meta": {**d["meta"], "updates": "x"}}, "learner"),
         ("app.json", lambda d: "[" * 5000 + "]" * 5000, "nested"),
         ("app.json", lambda d: {**d, "num_envs": 10**30}, "num_envs"),
-        ("app.json", lambda d: {**d, "learner": {"algo": "speis", "config": []}}, "learner"),
-        ("app.json", lambda d: {**d, "learner": {"algo": "speis", "config": {"x": 1}}}, "learner"),
         ("app.json", lambda d: {**d, "algo": "ppo"}, "algo"),
+        ("config.json", lambda d: {**d, "learner": []}, "learner"),
+        ("config.json", lambda d: {**d, "learner": {"x": 1}}, "learner"),
+        ("config.json", lambda d: {**d, "algo": "ppo"}, "learner"),
         (
-            "app.json",
-            lambda d: {
-                **d,
-                "learner": {
-                    **d["learner"],
-                    "config": {**d["learner"]["config"], "hidden_sizes": [2**40]},
-                },
-            },
+            "config.json",
+            lambda d: {**d, "learner": {**d["learner"], "hidden_sizes": [2**40]}},
             "cannot build|hidden|differs",
         ),
         (
@@ -658,8 +656,7 @@ def test_hostile_run_files_are_refused(
     path = (_latest(run) / which) if which == "learner.json" else (run / which)
     _edit_json(path, change)
     refused(lambda: _resume(run, total_env_steps=800), needle)
-    if which != "config.json":
-        refused(lambda: _eval(run), needle if which == "app.json" else "learner")
+    refused(lambda: _eval(run), needle if which == "app.json" else "learner|config.json")
 
 
 # ------------------------------------------------------------------ 3/4. the checkpoint's buffer
@@ -699,10 +696,10 @@ def test_resume_refuses_a_foreign_buffer(run_folder, tmp_path, field: str, make)
 
 # ------------------------------------------------------------------ 10. the CLI
 _TINY_FLAGS = [
-    "--env", "SafeNav/SweepGoal-v0", "--learning-starts", "200", "--num-envs", "2",
-    "--hidden-sizes", "16", "16", "--batch-size", "16", "--prior-samples", "2",
-    "--eval-interval", "200", "--eval-max-tasks", "2", "--checkpoint-interval", "200",
-    "--no-progress-bar",
+    "speis", "--env", "SafeNav/SweepGoal-v0", "--learning-starts", "200", "--num-envs", "2",
+    "--learner.hidden-sizes", "16", "16", "--learner.subgoal.hidden-sizes", "16", "16",
+    "--learner.batch-size", "16", "--learner.prior-samples", "2", "--eval-interval", "200",
+    "--eval-max-tasks", "2", "--checkpoint-interval", "200", "--no-progress-bar",
 ]  # fmt: skip
 
 
@@ -712,24 +709,25 @@ _TINY_FLAGS = [
         (["--torch-threads", "0"], "--torch-threads"),
         (["--plot-task", "999"], "--plot-task"),
         (["--eval-max-tasks", "0"], "--eval-max-tasks"),
-        (["--learning-starts", "-1"], "--learning-starts"),
-        (["--eval-interval", "-1"], "--eval-interval"),
-        (["--checkpoint-interval", "-1"], "--checkpoint-interval"),
-        (["--updates-per-step", "-1"], "--updates-per-step"),
-        (["--warmup-action-hold", "0"], "--warmup-action-hold"),
-        (["--collision-cost", "-1"], "--collision-cost"),
+        (["--learning-starts", "-1"], "learning.starts"),
+        (["--eval-interval", "-1"], "eval.interval"),
+        (["--checkpoint-interval", "-1"], "checkpoint.interval"),
+        (["--updates-per-step", "-1"], "updates.per.step"),
+        (["--warmup-action-hold", "0"], "warmup.action.hold"),
+        (["--collision-cost", "-1"], "collision.cost"),
         (["--num-envs", "0"], "--num-envs"),
-        (["--seed", "-1"], "--seed"),
-        (["--total-env-steps", "0"], "--total-env-steps"),
-        (["--batch-size", "0"], "--batch-size"),
-        (["--hidden-sizes", "0"], "--hidden-sizes"),
-        (["--alpha", "nan"], "alpha"),
-        (["--n-step", "0"], "n_step"),
-        (["--batch-size", "600000"], "--batch-size"),
-        (["--hidden-sizes", "100000"], "--hidden-sizes"),
-        (["--prior-samples", "100000"], "--prior-samples"),
-        (["--subgoal-components", "5000"], "--subgoal-components"),
+        (["--seed", "-1"], "seed"),
+        (["--total-env-steps", "0"], "total.env.steps"),
+        (["--learner.batch-size", "0"], "batch.size"),
+        (["--learner.hidden-sizes", "0"], "hidden.sizes"),
+        (["--learner.alpha", "nan"], "alpha"),
+        (["--learner.n-step", "0"], "n_step"),
+        (["--learner.batch-size", "600000"], "--learner.batch-size"),
+        (["--learner.hidden-sizes", "100000"], "--learner.hidden-sizes"),
+        (["--learner.prior-samples", "100000"], "--learner.prior-samples"),
+        (["--learner.subgoal.components", "5000"], "--learner.subgoal.components"),
         (["--demo-speed", "nan"], "--demo-speed"),
+        (["--env", "SafeNav/Nope-v0"], "--env"),
     ],
 )
 def test_bad_train_options_fail_before_any_folder_or_training(
@@ -737,42 +735,34 @@ def test_bad_train_options_fail_before_any_folder_or_training(
 ) -> None:  # type: ignore[no-untyped-def]
     import time
 
-    import tyro
-
-    train = _app("train")
     out = tmp_path / "runs"
-    args = tyro.cli(
-        train.Args, args=[*_TINY_FLAGS, "--total-env-steps", "600", "--out", str(out), *flags]
-    )
+    argv = [*_TINY_FLAGS, "--total-env-steps", "600", "--runs-dir", str(out), *flags]
     t0 = time.perf_counter()
-    refused(lambda: train.run(args, print_fn=lambda _: None), needle)
+    refused(lambda: _cli(argv), needle, flags[-1] if flags[-1] != "nan" else "nan")
     assert not out.exists() or not any(out.iterdir()), "a run folder was left behind"
     assert time.perf_counter() - t0 < 20  # refused before training (600 steps take longer)
 
 
 def test_out_under_a_regular_file_is_refused(tmp_path) -> None:  # type: ignore[no-untyped-def]
-    import tyro
+    import safenav_train
 
-    train, evaluate = _app("train"), _app("eval")
     blocker = tmp_path / "file"
     blocker.write_text("x")
     for out in (blocker, blocker / "runs"):
-        args = tyro.cli(train.Args, args=[*_TINY_FLAGS, "--out", str(out)])
-        refused(lambda args=args: train.run(args, print_fn=lambda _: None), "--out", "regular file")
-        refused(
-            lambda out=out: evaluate.run(evaluate.Args(path=str(tmp_path), out=str(out))), "--out"
-        )
+        argv = [*_TINY_FLAGS, "--runs-dir", str(out)]
+        refused(lambda argv=argv: _cli(argv), "--runs-dir", "regular file")
+        opts = safenav_train.EvalOptions(path=str(tmp_path), out=str(out))
+        refused(lambda opts=opts: safenav_train.evaluate_run(opts), "--out")
 
 
 def test_bad_eval_options_are_refused(run_folder) -> None:  # type: ignore[no-untyped-def]
-    evaluate = _app("eval")
     for kw, needle in (
         ({"max_tasks": -1}, "--max-tasks"),
         ({"max_tasks": 0}, "--max-tasks"),
         ({"plots": -1}, "--plots"),
         ({"subgoals": -2}, "--subgoals"),
     ):
-        refused(lambda kw=kw: evaluate.run(evaluate.Args(path=str(run_folder), **kw)), needle)
+        refused(lambda kw=kw: _eval(run_folder, **kw), needle)
 
 
 def test_the_cli_prints_one_error_line_without_a_traceback(tmp_path) -> None:  # type: ignore[no-untyped-def]
@@ -785,7 +775,7 @@ def test_the_cli_prints_one_error_line_without_a_traceback(tmp_path) -> None:  #
         [
             sys.executable,
             str(APPS / "train.py"),
-            "--out",
+            "--runs-dir",
             str(blocker / "runs"),
             "--torch-threads",
             "1",
@@ -795,7 +785,9 @@ def test_the_cli_prints_one_error_line_without_a_traceback(tmp_path) -> None:  #
         timeout=120,
         check=False,
     )
-    refused(lambda: (_ for _ in ()).throw(ValueError(proc.stderr)), "^error: --out .* regular file")
+    refused(
+        lambda: (_ for _ in ()).throw(ValueError(proc.stderr)), "^error: --runs-dir .* regular file"
+    )
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1
 
@@ -818,7 +810,7 @@ def _start_training(out, total: int):  # type: ignore[no-untyped-def]
     import subprocess
     import sys
 
-    flags = [*_TINY_FLAGS, "--total-env-steps", str(total), "--out", str(out)]
+    flags = [*_TINY_FLAGS, "--total-env-steps", str(total), "--runs-dir", str(out)]
     return subprocess.Popen(
         [sys.executable, str(APPS / "train.py"), *flags],
         stdout=subprocess.DEVNULL,
@@ -876,8 +868,6 @@ def test_first_ctrl_c_checkpoints_and_prints_the_resume_command(tmp_path) -> Non
     import shlex
     import signal
 
-    import tyro
-
     out = tmp_path / "runs"
     proc = _start_training(out, 600)
     run = _wait_for_checkpoint(out, proc, 200)
@@ -889,11 +879,11 @@ def test_first_ctrl_c_checkpoints_and_prints_the_resume_command(tmp_path) -> Non
     stopped = int(lines[0].split("env step ")[1].split()[0])
     assert json.loads((run / "checkpoints" / "latest.json").read_text())["env_steps"] == stopped
     command = shlex.split(lines[0].split("resume with: ")[1])
-    assert command[:3] == ["uv", "run", "apps/train.py"] and command[4] == str(run)
-    train = _app("train")
-    outcome = train.run(
-        tyro.cli(train.Args, args=[*command[3:], "--no-progress-bar"]), print_fn=lambda _: None
-    )
+    assert command[:4] == ["uv", "run", "apps/train.py", "resume"] and command[4] == str(run)
+    import safenav_train
+
+    resume = _app("train").parse([*command[3:], "--no-progress-bar"])
+    outcome = safenav_train.resume(resume, print_fn=lambda _: None)
     steps = _eval_steps(outcome.run_dir)
     assert steps == sorted(set(steps)) and steps[-1] >= 600
     assert _scalars(run, "eval/success_rate") == steps
@@ -1045,9 +1035,9 @@ def test_fuzz_run_folder_files(
 ) -> None:  # type: ignore[no-untyped-def]
     """Each run-folder loader on its file with one value replaced: accepted, or a ValueError
     that names the file."""
+    import safenav_train
     from safe_sac.runfolder import check_trainer_state, latest_checkpoint
 
-    common = _app("_common")
     folder = _latest(run_folder)
     files = {
         "trainer.json": folder / "trainer.json",
@@ -1066,8 +1056,8 @@ def test_fuzz_run_folder_files(
     target = dst / files[which].relative_to(run_folder)
     target.write_text(json.dumps(doc))
     loaders = {
-        "app.json": lambda: common.read_app_meta(dst),
+        "app.json": lambda: safenav_train.read_run_meta(dst),
         "latest.json": lambda: latest_checkpoint(dst / "checkpoints"),
-        "learner.json": lambda: common.load_learner(_latest(dst) / "learner"),
+        "learner.json": lambda: safenav_train.load_learner(_latest(dst) / "learner"),
     }
     refused_or_accepted(loaders[which], which)

@@ -30,9 +30,11 @@ class RunOptions:
     """A SafeNav env id (SafeNav/PointGoal-v0, SafeNav/PolampLevel1-v0, ...); it also picks the
     preset family."""
     preset: str | None = None
-    """The named defaults of every option (speis / speis-nosafety: safety-gym/paper,
-    safety-gym/authors-code, polamp/paper, polamp/authors-code, each at this repo's CPU scale;
-    default: the env family's authors-code preset). See safenav_train.presets."""
+    """The named defaults of every option: for speis / speis-nosafety safety-gym/paper,
+    safety-gym/authors-code, polamp/paper or polamp/authors-code, each at this repo's CPU scale
+    (default: the env family's authors-code preset); or a recipe of docs/RESULTS.md
+    (point-goal/lagrangian, polamp-level1/demos, polamp-level2/demos), which also picks the
+    algorithm and the default env. See safenav_train.presets."""
     num_envs: int = 4
     """Parallel envs of the native vector env."""
     demo_episodes: int = 0

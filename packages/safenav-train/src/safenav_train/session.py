@@ -88,6 +88,8 @@ def check_train(cmd: Train[Any]) -> None:
     check_out_folder("--runs-dir", cmd.trainer.runs_dir)
     check_int("--plot-task", run.plot_task, minimum=0)
     check_int("--num-envs", run.num_envs, minimum=1, maximum=4096)
+    if cmd.trainer.eval_max_tasks is not None:
+        check_int("--eval-max-tasks", cmd.trainer.eval_max_tasks, minimum=1)
     capacity = cmd.trainer.buffer_capacity  # a batch larger would never be sampled
     check_int("--learner.batch-size", learner.batch_size, minimum=1, maximum=capacity)
     for width in learner.hidden_sizes:

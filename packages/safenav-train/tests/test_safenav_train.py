@@ -1,0 +1,141 @@
+"""safenav_train without training: the registry, the presets, the run metadata and the option
+checks."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from safe_sac import SACConfig, SACLagConfig
+from safenav_train import (
+    ALGOS,
+    DEFAULT_ENV,
+    RunMeta,
+    algo_of,
+    learner_defaults,
+    preset_name,
+    read_run_meta,
+    resolve_checkpoint,
+    train_defaults,
+)
+from safenav_train.checks import check_int, check_number
+from safenav_train.presets import CPU_SCALE, RECIPES, TRAINER
+from safenav_train.runmeta import write_run_meta
+from speis import PRESETS, SPEISConfig
+
+
+@pytest.mark.parametrize("algo", list(ALGOS))
+def test_each_algorithm_builds_its_own_config_class(algo: str) -> None:
+    config = learner_defaults(algo, DEFAULT_ENV, None)
+    assert type(config) is ALGOS[algo].config_class and algo_of(config) == algo
+    for name, value in CPU_SCALE.items():  # the CPU scale is visible as the config's value
+        assert getattr(config, name) == value
+
+
+def test_the_speis_presets_keep_their_values_but_the_cpu_scale() -> None:
+    config = learner_defaults("speis", "SafeNav/PolampLevel1-v0", "polamp/paper")
+    assert isinstance(config, SPEISConfig)
+    paper = PRESETS["polamp/paper"].config
+    assert config == dataclasses.replace(
+        paper,
+        subgoal=dataclasses.replace(paper.subgoal, hidden_sizes=(64, 64)),
+        limit_horizon=config.limit_horizon,
+        **CPU_SCALE,
+    )
+    assert preset_name("speis", "SafeNav/PointGoal-v0", None) == "safety-gym/authors-code"
+    assert preset_name("speis-nosafety", "SafeNav/PolampLevel2-v0", None) == "polamp/authors-code"
+    assert preset_name("sac", DEFAULT_ENV, None) is None
+    sac_lag = learner_defaults("sac-lag", DEFAULT_ENV, None)
+    assert isinstance(sac_lag, SACLagConfig) and not isinstance(
+        learner_defaults("sac", DEFAULT_ENV, None), SACLagConfig
+    )
+    assert isinstance(learner_defaults("sac", DEFAULT_ENV, None), SACConfig)
+
+
+def test_bad_presets_and_envs_name_the_flag_and_the_value() -> None:
+    with pytest.raises(ValueError, match=r"--preset 'safety-gym/paper' is for speis"):
+        preset_name("sac-lag", DEFAULT_ENV, "safety-gym/paper")
+    with pytest.raises(ValueError, match=r"unknown --preset 'nope'; valid: point-goal/lagrangian"):
+        preset_name("speis", DEFAULT_ENV, "nope")
+    with pytest.raises(
+        ValueError, match=r"unknown env 'Nope-v0' \(--env\); valid: .*SafeNav/SweepGoal-v0"
+    ):
+        train_defaults("sac", "Nope-v0")
+    with pytest.raises(
+        ValueError, match="unknown algo 'ppo'; valid: speis, speis-nosafety, sac, sac-lag"
+    ):
+        train_defaults("ppo", DEFAULT_ENV)
+
+
+def test_the_trainer_defaults_differ_from_trainer_config_only_where_the_preset_says() -> None:
+    default = train_defaults("speis", DEFAULT_ENV)
+    assert default.trainer == dataclasses.replace(TRAINER, env_name="SafeNav-SweepGoal-v0")
+    assert (TRAINER.total_env_steps, TRAINER.learning_starts, TRAINER.updates_per_step) == (
+        70_000,
+        5_000,
+        0.5,
+    )
+    for name, recipe in RECIPES.items():
+        assert recipe.algo in ALGOS and recipe.source.startswith("docs/RESULTS.md"), name
+
+
+def test_run_meta_round_trips_and_old_run_folders_read(tmp_path: Path) -> None:
+    meta = RunMeta(DEFAULT_ENV, "sac", None, 4, None, "uv run apps/train.py sac")
+    write_run_meta(tmp_path, meta)
+    assert read_run_meta(tmp_path) == meta
+    legacy = {
+        "format": "safenav-app-run",
+        "env": DEFAULT_ENV,
+        "algo": "speis",
+        "preset": "safety-gym/authors-code",
+        "num_envs": 4,
+        "learner": {"algo": "speis", "config": {}},
+        "trainer_overrides": {},
+        "demonstrations": None,
+        "command": "uv run apps/train.py",
+    }
+    (tmp_path / "app.json").write_text(json.dumps(legacy))
+    assert read_run_meta(tmp_path) == RunMeta(
+        DEFAULT_ENV, "speis", "safety-gym/authors-code", 4, None, "uv run apps/train.py"
+    )
+    for field, value, needle in (
+        ("env", "this:X", "field 'env' is 'this:X', not a registered SafeNav env id"),
+        ("algo", "ppo", "field 'algo' is 'ppo'; valid: speis"),
+        ("num_envs", 0, "num_envs"),
+        ("preset", 3, "field 'preset' is 3"),
+    ):
+        (tmp_path / "app.json").write_text(json.dumps({**legacy, field: value}))
+        with pytest.raises(ValueError, match=needle):
+            read_run_meta(tmp_path)
+    with pytest.raises(ValueError, match="is not a SafeNav run folder"):
+        read_run_meta(tmp_path / "missing")
+
+
+def test_checkpoint_paths_that_are_no_checkpoint_are_named(tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match="does not exist"):
+        resolve_checkpoint(tmp_path / "missing")
+    with pytest.raises(ValueError, match="is not a run folder or a learner checkpoint"):
+        resolve_checkpoint(tmp_path)
+    write_run_meta(tmp_path, RunMeta(DEFAULT_ENV, "sac", None, 1))
+    with pytest.raises(ValueError, match="has no checkpoint yet"):
+        resolve_checkpoint(tmp_path)
+
+
+@given(st.integers(-5, 5), st.integers(0, 3))
+def test_check_int_accepts_exactly_the_range_and_names_the_flag(value: int, minimum: int) -> None:
+    if value >= minimum:
+        assert check_int("--x", value, minimum=minimum) == value
+    else:
+        with pytest.raises(ValueError, match=rf"--x must be an integer >= {minimum}, got {value}"):
+            check_int("--x", value, minimum=minimum)
+
+
+@pytest.mark.parametrize("value", [float("nan"), float("inf"), -1.0, True, "1"])
+def test_check_number_refuses_what_is_no_finite_number_in_range(value: object) -> None:
+    with pytest.raises(ValueError, match="--y must be a finite number >= 0.0, got"):
+        check_number("--y", value, minimum=0.0)
