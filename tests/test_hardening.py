@@ -486,7 +486,9 @@ def _cli(argv: list) -> None:  # type: ignore[type-arg]
     err = io.StringIO()
     try:
         with contextlib.redirect_stderr(err):
-            safenav_train.train(_app("train").parse(argv), print_fn=lambda _: None)
+            command = _app("train").parse(argv)
+            run = safenav_train.resume if argv[0] == "resume" else safenav_train.train
+            run(command, print_fn=lambda _: None)
     except SystemExit as stop:
         raise ValueError(" ".join(err.getvalue().split())) from stop
 
@@ -536,7 +538,7 @@ def _resume(run, **kw):  # type: ignore[no-untyped-def]
 def _eval(run, **kw):  # type: ignore[no-untyped-def]
     import safenav_train
 
-    opts = safenav_train.EvalOptions(path=str(run), plots=0, max_tasks=1, **kw)
+    opts = safenav_train.EvalOptions(path=str(run), **{"plots": 0, "max_tasks": 1, **kw})
     return safenav_train.evaluate_run(opts, print_fn=lambda _: None)
 
 
@@ -913,14 +915,17 @@ def test_resume_refuses_a_buffer_of_another_env_with_the_same_shapes(run_folder,
 
 
 def test_resume_refuses_options_it_would_ignore(run_folder) -> None:  # type: ignore[no-untyped-def]
-    for kw, needle in (
-        ({"algo": "sac"}, "--algo"),
-        ({"env": "SafeNav/PointGoal-v0"}, "--env"),
-        ({"seed": 3}, "--seed"),
-        ({"out": "elsewhere"}, "--out"),
-        ({"batch_size": 7, "num_envs": 1}, "--num-envs, --batch-size"),
+    """``train.py resume`` has only the options a resumed run can change: the rest come from
+    the run folder, and naming one is an error that names it."""
+    for flags in (
+        ["--env", "SafeNav/PointGoal-v0"],
+        ["--seed", "3"],
+        ["--runs-dir", "elsewhere"],
+        ["--learner.batch-size", "7", "--num-envs", "1"],
+        ["--demo-episodes", "3"],
     ):
-        refused(lambda kw=kw: _resume(run_folder, **kw), needle, "--resume")
+        argv = ["resume", str(run_folder), *flags]
+        refused(lambda argv=argv: _cli(argv), flags[0], "unrecognized|unknown")
 
 
 @pytest.mark.parametrize(

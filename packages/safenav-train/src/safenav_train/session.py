@@ -110,8 +110,8 @@ def _plot_task_count(eval_env: gym.Env[Any, Any], plot_task: int) -> None:
         raise ValueError(f"--plot-task must be in [0, {n_tasks}), got {plot_task}")
 
 
-def _learner_factory(cls: type[SAC], config: SACConfig) -> Callable[[Any, int], SAC]:
-    def make_learner(dims: Any, seed: int) -> SAC:
+def _learner_factory(cls: type[SAC], config: SACConfig) -> Callable[[Any, int], Any]:
+    def make_learner(dims: Any, seed: int) -> Any:
         return cls(dims, config, seed=seed)
 
     return make_learner
