@@ -17,7 +17,9 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import torch
+from safenav_core.episodes import run_episode
 
+import safenav_envs
 from safe_sac import SAC
 from safe_sac.evaluation import ActionScaler, EvalResult, ObsLayout, evaluate
 from speis import SPEIS
@@ -74,21 +76,20 @@ def metrics_table(rows: list[tuple[str, EvalResult, float | None]]) -> str:
 def rollout(
     learner: SAC, env: gym.Env[Any, Any], task: Any, seed: int, deterministic: bool = True
 ) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
-    """One episode on ``task`` (deterministic policy unless told otherwise): states (T+1, d),
-    the goal (d,), the last info."""
+    """One episode on ``task`` (deterministic policy unless told otherwise), through the one
+    episode loop (``safenav_core.episodes``): states (T+1, d), the goal (d,), the last info."""
     layout = ObsLayout.from_space(env.observation_space)
     scaler = ActionScaler.from_space(env.action_space)
-    obs, info = env.reset(seed=seed, options={"task": task})
-    states = [layout.split(obs)[0][0]]
-    goal = layout.split(obs)[1][0]
-    while True:
-        state, g = layout.split(obs)
-        action = learner.act(state, g, deterministic=deterministic)[0]
-        obs, _, terminated, truncated, info = env.step(scaler.to_env(action))
-        states.append(layout.split(obs)[0][0])
-        if terminated or truncated:
-            break
-    return np.stack(states), goal, info
+
+    def policy(obs: Any) -> np.ndarray:
+        state, goal = layout.split(obs)
+        return scaler.to_env(learner.act(state, goal, deterministic=deterministic)[0])
+
+    record = run_episode(
+        env, policy, seed=seed, options={"task": task}, observe=lambda obs: layout.split(obs)[0][0]
+    )
+    goal = layout.split(record.observations[0])[1][0]
+    return np.stack(record.states), goal, dict(record.final_info)
 
 
 def subgoals_along(
@@ -116,46 +117,10 @@ def plot_trajectory(
     title: str,
     path: Path,
 ) -> Path:
-    """Top-down picture of an episode with the predicted subgoals and their spread (POLAMP:
-    the paper's Fig. 9 style; Safety-Gym robots: arena, hazards, path)."""
-    u: Any = env.unwrapped
-    means = scales = None
-    if hasattr(u, "sim") and hasattr(u, "world"):  # POLAMP
-        from safenav_envs.polamp.plot import plot_polamp
-
-        poses = u.sim.decode_poses(states)
-        if subgoals is not None:
-            m, b = subgoals
-            means = u.sim.decode_poses(m)
-            scales = np.abs(u.sim.decode_poses(m + b) - means)[:, :2]
-        plot_polamp(
-            u.world,
-            u.config,
-            task=u.task,
-            trajectory=poses,
-            subgoals=means,
-            subgoal_scales=scales,
-            title=title,
-            path=path,
-        )
-    elif hasattr(u, "layout") and hasattr(u, "scene"):  # Safety-Gym style robots
-        from safenav_envs.safety_gym.plot import plot_goal_episode
-
-        xy = u.layout["xy"]
-        if subgoals is not None:
-            means, scales = subgoals[0][:, xy], subgoals[1][:, xy]
-        plot_goal_episode(
-            u.task,
-            u.config,
-            trajectory=states[:, xy],
-            subgoals=means,
-            subgoal_scales=scales,
-            title=title,
-            path=path,
-        )
-    else:
-        raise ValueError(f"no trajectory picture for env {type(u).__name__}")
-    return path
+    """Top-down picture of an episode with the predicted subgoals and their spread, drawn by
+    the env's family (``safenav_envs.plot_trajectory``: POLAMP in the paper's Fig. 9 style,
+    the Goal robots with arena, hazards and path)."""
+    return safenav_envs.plot_trajectory(env, states, subgoals, title=title, path=path)
 
 
 def plot_learning_curve(run_dir: Path, path: Path, title: str) -> Path | None:
