@@ -143,7 +143,7 @@ def _objective(learner: SPEIS, x: torch.Tensor, actions: torch.Tensor) -> torch.
     n = nets.reward_heads
     objective = -q[:n].amin(dim=0)
     if nets.cost_heads and learner.config.safety:
-        lam = learner.lagrange.value.to(learner.device)
+        lam = learner.constraint.value.to(learner.device)
         objective = objective + lam * aggregate(q[n:], learner.config.cost_aggregation)
     return objective
 

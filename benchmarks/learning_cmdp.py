@@ -120,8 +120,8 @@ def main() -> None:
                 "deterministic_action": float(evals[-1]["eval/mean_return"]),
                 "deterministic_cost": float(evals[-1]["eval/mean_cost"]),
                 "stochastic_mean_cost": float(np.mean(np.maximum(stoch, 0.0) ** 2)),
-                "lambda": float(trainer.learner.lagrange.value)
-                if hasattr(trainer.learner, "lagrange")
+                "lambda": float(trainer.learner.constraint.value)
+                if getattr(trainer.learner, "constraint", None) is not None
                 else "",
                 "a_star": a_star,
                 "lambda_star": lam_star,

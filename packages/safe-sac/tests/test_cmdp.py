@@ -80,7 +80,7 @@ def test_sac_lag_converges_to_the_constrained_optimum(tmp_path: Path, rule: dict
     actions = trainer.learner.act(np.zeros((2000, 1)), np.zeros((2000, 0)))  # the stochastic policy
     mean_cost = float(np.mean(np.maximum(actions, 0.0) ** 2))
     assert mean_cost <= 1.25 * LIMIT
-    lam = float(trainer.learner.lagrange.value)  # type: ignore[attr-defined]
+    lam = float(trainer.learner.constraint.value)  # type: ignore[attr-defined]
     assert 0.6 * lam_star < lam < 1.6 * lam_star
 
 

@@ -86,34 +86,34 @@ def test_per_step_rule_steps_every_k_env_steps() -> None:
     batch = random_batch(8, 3, 3, 2)
     learner.on_env_steps(5)
     learner.update(batch)
-    assert learner.lambda_updates == 0
+    assert learner.constraint.updates == 0
     for total in (9, 10, 11):
         learner.on_env_steps(total)
         learner.update(batch)
-    assert learner.lambda_updates == 1
+    assert learner.constraint.updates == 1
     learner.on_env_steps(35)  # two blocks crossed in one call still give one step
     learner.update(batch)
     learner.update(batch)
-    assert learner.lambda_updates == 2
+    assert learner.constraint.updates == 2
     learner.on_epoch_end(100.0)  # the epoch hook does nothing under the per-step rule
-    assert learner.lambda_updates == 2
+    assert learner.constraint.updates == 2
 
 
 def test_per_epoch_rule_uses_episode_cost_against_d() -> None:
     learner = _learner(lambda_rule="per_epoch", cost_limit=3.0, lambda_lr=0.1)
-    assert learner.lagrange.limit == 3.0
-    lam0 = float(learner.lagrange.value)
+    assert learner.constraint.limit == 3.0
+    lam0 = float(learner.constraint.value)
     learner.on_env_steps(10_000)
     learner.update(random_batch(8, 3, 3, 2))
-    assert learner.lambda_updates == 0
+    assert learner.constraint.updates == 0
     metrics = learner.on_epoch_end(10.0)
     assert metrics["train/lambda"] > lam0
     for _ in range(5):  # Adam has momentum: a few epochs under the limit turn λ around
         low = learner.on_epoch_end(0.0)["train/lambda"]
     assert low < metrics["train/lambda"]
-    before = learner.lambda_updates
+    before = learner.constraint.updates
     learner.on_epoch_end(None)
-    assert learner.lambda_updates == before
+    assert learner.constraint.updates == before
 
 
 def test_default_config_follows_the_paper() -> None:
@@ -126,7 +126,7 @@ def test_default_config_follows_the_paper() -> None:
     )
     assert cfg.alpha == 0.2 and not cfg.learn_alpha and cfg.cost_aggregation == "min"
     assert cfg.lambda_limit == pytest.approx(3.0 * (1 - 0.99**1000) / (0.01 * 1000))
-    assert math.isclose(float(_learner().lagrange.value), 0.5, rel_tol=1e-6)
+    assert math.isclose(float(_learner().constraint.value), 0.5, rel_tol=1e-6)
 
 
 def test_config_validation() -> None:

@@ -54,7 +54,7 @@ def test_update_returns_finite_namespaced_metrics(safety: bool) -> None:
 def test_safety_off_has_no_cost_critic_and_no_multiplier() -> None:
     learner = make_learner(safety=False)
     assert learner.nets.cost_heads == 0
-    assert learner._lambda() is None
+    assert learner.constraint is None
     learner.update(hand_batch(8, 5, 2))
     learner.on_env_steps(10_000)
     assert learner.on_epoch_end(50.0) == {}
@@ -80,13 +80,13 @@ def test_safety_off_ignores_costs_and_safety_on_does_not(seed: int) -> None:
 def test_per_step_lambda_rule_moves_lambda_every_k_steps() -> None:
     learner = make_learner(lambda_interval_steps=10, lambda_lr=0.5)
     batch = dataclasses.replace(hand_batch(8, 5, 2), cost=torch.ones(8))
-    lam0 = float(learner.lagrange.value)
+    lam0 = float(learner.constraint.value)
     learner.update(batch)
-    assert float(learner.lagrange.value) == lam0  # not due yet
+    assert float(learner.constraint.value) == lam0  # not due yet
     learner.on_env_steps(10)
     learner.update(batch)
-    assert learner.lambda_updates == 1
-    assert float(learner.lagrange.value) != lam0
+    assert learner.constraint.updates == 1
+    assert float(learner.constraint.value) != lam0
 
 
 @given(st.booleans(), st.integers(0, 2**16))
@@ -115,8 +115,10 @@ def test_updates_without_a_lambda_step_skip_q_cost_and_learn_the_same(safety, se
         finally:
             speis_learner.compute_critic_losses = original
     assert asked == [False, False, safety, False]  # q_cost only where the λ step reads it
-    assert cheap.lambda_updates == full.lambda_updates == int(safety)
-    assert torch.equal(cheap.lagrange.value, full.lagrange.value)
+    assert (cheap.constraint is None) is (full.constraint is None) is (not safety)
+    if cheap.constraint is not None and full.constraint is not None:
+        assert cheap.constraint.updates == full.constraint.updates == 1
+        assert torch.equal(cheap.constraint.value, full.constraint.value)
     assert all(torch.equal(x, y) for x, y in zip(_params(cheap), _params(full), strict=True))
 
 
@@ -228,7 +230,7 @@ def test_lagrangian_subgoal_value_is_the_reward_value_minus_lambda_times_cost(
 ) -> None:
     learner = make_learner(subgoal_value="lagrangian", cost_aggregation=agg, seed=seed)
     with torch.no_grad():
-        learner.lagrange.raw.fill_(inverse_softplus(lam))
+        learner.constraint.multiplier.raw.fill_(inverse_softplus(lam))
     batch = hand_batch(6, 5, 2, seed=seed)
     nets = learner.nets
     with torch.no_grad():
@@ -239,7 +241,7 @@ def test_lagrangian_subgoal_value_is_the_reward_value_minus_lambda_times_cost(
         cost = q[n:].amax(0) if agg == "max" else q[n:].amin(0)
         got = learner.value_function(batch.obs, batch.goal)
         reward_only = PolicyValue(nets)(batch.obs, batch.goal)
-    assert float(learner.lagrange.value) == pytest.approx(lam, rel=1e-5)
+    assert float(learner.constraint.value) == pytest.approx(lam, rel=1e-5)
     assert torch.allclose(got, q[:n].amin(0) - lam * cost, atol=1e-5)
     assert torch.allclose(reward_only, q[:n].amin(0), atol=1e-6)
 

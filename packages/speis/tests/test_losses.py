@@ -26,7 +26,7 @@ def _losses(learner, batch, **kw):  # type: ignore[no-untyped-def]
         alpha=kw.pop("alpha", cfg.alpha),
         prior_samples=cfg.prior_samples,
         subgoal_config=cfg.subgoal,
-        lagrange_lambda=learner._lambda(),
+        lagrange_lambda=learner.lagrange_lambda(),
         cost_aggregation=cfg.cost_aggregation,
         generator=torch.Generator().manual_seed(kw.pop("seed", 0)),
     )

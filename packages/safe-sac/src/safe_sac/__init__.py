@@ -1,10 +1,16 @@
-"""safe-sac: SAC, SAC-Lagrangian and the one shared goal-conditioned off-policy trainer.
+"""safe-sac: SAC, SAC-Lagrangian, TD3 and the one shared goal-conditioned off-policy trainer.
 
 Shared primitives (reused by SPEIS and later baselines): :class:`SquashedGaussianActor`,
-:class:`EnsembleCritic` (stacked weights), :func:`polyak_update`, :class:`Lagrange`.
+:class:`EnsembleCritic` (stacked weights), :func:`polyak_update`, the SAC-family parts
+:class:`ActorCritic`, the constraint :class:`LagrangeConstraint` (λ and its update rule), the
+update steps of :mod:`safe_sac.steps` and the checkpoint helpers of :mod:`safe_sac.learner_io`.
 The trainer/learner seam is the :class:`Learner` protocol.
 """
 
+from safenav_core.config_json import config_from_json
+
+from safe_sac.actor_critic import ActorCritic
+from safe_sac.constraint import LagrangeConstraint
 from safe_sac.features import GoalFrameFeatures, GoalFrameSpec
 from safe_sac.lagrange import Lagrange, per_step_cost_limit
 from safe_sac.learner import BatchRequest, EnvDims, Learner, TrainBatch
@@ -16,23 +22,19 @@ from safe_sac.nets import (
     polyak_update,
     squashed_log_prob,
 )
-from safe_sac.sac import (
-    SAC,
-    Aggregation,
-    SACConfig,
-    SACLosses,
-    SACNets,
-    aggregate,
-    compute_losses,
-    config_from_json,
-)
-from safe_sac.sac_lag import SACLag, SACLagConfig
+from safe_sac.sac import SAC
+from safe_sac.sac_config import Aggregation, SACConfig, SACLagConfig
+from safe_sac.sac_lag import SACLag
+from safe_sac.sac_losses import SACLosses, aggregate, compute_losses
+from safe_sac.sac_nets import SACNets
+from safe_sac.steps import gradient_step, scalar_metrics
 from safe_sac.td3 import TD3, TD3Config
 
 __all__ = [
     "MLP",
     "SAC",
     "TD3",
+    "ActorCritic",
     "Aggregation",
     "BatchRequest",
     "EnsembleCritic",
@@ -40,6 +42,7 @@ __all__ = [
     "GoalFrameFeatures",
     "GoalFrameSpec",
     "Lagrange",
+    "LagrangeConstraint",
     "Learner",
     "SACConfig",
     "SACLag",
@@ -53,8 +56,10 @@ __all__ = [
     "compute_losses",
     "config_from_json",
     "freeze",
+    "gradient_step",
     "per_step_cost_limit",
     "polyak_update",
+    "scalar_metrics",
     "squashed_log_prob",
 ]
 __version__ = "0.1.0"

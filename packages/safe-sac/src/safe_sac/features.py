@@ -19,13 +19,13 @@ apart from the first layers' widths.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import torch
+from safenav_core.config_json import config_from_json, config_to_json
 from torch import Tensor, nn
 
 __all__ = ["GoalFrameFeatures", "GoalFrameSpec"]
@@ -84,13 +84,11 @@ class GoalFrameSpec:
                 )
 
     def to_json(self) -> dict[str, Any]:
-        return dataclasses.asdict(self)
+        return config_to_json(self)
 
     @classmethod
     def from_json(cls, data: Mapping[str, Any]) -> GoalFrameSpec:
         """Inverse of :meth:`to_json`; unknown fields raise ``ValueError``."""
-        from safe_sac.sac import config_from_json  # sac imports this module
-
         return config_from_json(cls, data)
 
 

@@ -11,7 +11,8 @@ candidates) declares it in :class:`BatchRequest` and finds the extra samples in 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Protocol, runtime_checkable
+from pathlib import Path
+from typing import Any, Protocol, Self, runtime_checkable
 
 import numpy as np
 import torch
@@ -112,18 +113,30 @@ class TrainBatch:
 
 @runtime_checkable
 class Learner(Protocol):
-    """What the off-policy trainer needs from a learner.
+    """The learner protocol: what the off-policy trainer and the apps need from a learner.
+
+    SAC, SAC-Lag, SPEIS, TD3 and Lyapunov-TD3 implement it; a new algorithm (CPO, SAC-NCMP)
+    implements these members and nothing else is asked of it. The shared parts it can build on:
+    :class:`safe_sac.actor_critic.ActorCritic` (SAC-family networks and optimizers),
+    :class:`safe_sac.constraint.LagrangeConstraint` (λ and its rule), :mod:`safe_sac.steps`
+    (gradient step, metrics) and :mod:`safe_sac.learner_io` (checkpoint state, save / load).
 
     ``act`` works on numpy arrays with a leading batch axis and returns actions in [-1, 1]
     (the trainer rescales them to the env's action bounds). ``state_dict`` returns
     (tensors, JSON-able metadata) so that the trainer can write it as safetensors + JSON,
     including optimizer states and the learner's own RNG state.
+
+    Constructed as ``cls(dims: EnvDims, config, *, seed: int)``, with class attributes ``algo``
+    and ``config_class`` (the config's ``to_json`` / ``from_json`` round trip is how ``load``
+    rebuilds it).
     """
 
     algo: str
-    """Short name used in run folder names (``"sac"``, ``"sac_lag"``, ``"speis"``)."""
+    """Short name used in run folder names and checkpoint kinds (``"sac"``, ``"sac_lag"``,
+    ``"speis"``, ``"td3"``)."""
 
     batch_request: BatchRequest
+    """What :meth:`update` wants in each batch (size, extra state samples, n-step)."""
 
     def act(
         self,
@@ -159,4 +172,14 @@ class Learner(Protocol):
 
     def load_state_dict(self, tensors: dict[str, Tensor], meta: dict[str, Any]) -> None:
         """Restore :meth:`state_dict`; ``ValueError`` if it does not fit this learner."""
+        ...
+
+    def save(self, path: str | Path) -> None:
+        """Write :meth:`state_dict` as ``path.safetensors`` + ``path.json``."""
+        ...
+
+    @classmethod
+    def load(cls, path: str | Path) -> Self:
+        """Rebuild a learner from :meth:`save` output (dims, config and seed from the JSON);
+        ``ValueError`` for a missing, foreign or tampered checkpoint."""
         ...

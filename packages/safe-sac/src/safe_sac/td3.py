@@ -18,30 +18,39 @@ code, the actor step uses the critic *after* its step in the same update.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import typing
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 import torch
+from safenav_core.config_json import config_from_json, config_to_json
 from torch import Tensor, nn
 
-from safe_sac.checkpoint import (
-    generator_state_tensor,
-    load_module_tensors,
-    load_optimizer_tensors,
-    module_tensors,
-    optimizer_tensors,
-    save_checkpoint,
-    set_generator_state,
-)
 from safe_sac.learner import BatchRequest, EnvDims, TrainBatch
-from safe_sac.nets import MLP, EnsembleCritic, freeze, polyak_update
-from safe_sac.sac import config_from_json, load_learner, policy_inputs
+from safe_sac.learner_io import (
+    check_learner_meta,
+    checked_config,
+    learner_meta,
+    load_learner,
+    load_parts,
+    policy_inputs,
+    save_learner,
+    save_parts,
+)
+from safe_sac.steps import gradient_step, scalar_metrics
+from safe_sac.td3_losses import (
+    DeterministicActor,
+    TD3Losses,
+    TD3Nets,
+    actor_loss,
+    compute_losses,
+    critic_loss,
+    smoothed_target_action,
+)
 
 __all__ = [
     "TD3",
@@ -110,171 +119,12 @@ class TD3Config:
                 raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
 
     def to_json(self) -> dict[str, Any]:
-        return dataclasses.asdict(self)
+        return config_to_json(self)
 
     @classmethod
     def from_json(cls: type[C], data: Mapping[str, Any]) -> C:
         """Rebuild a config from :meth:`to_json` output; unknown fields raise ``ValueError``."""
         return config_from_json(cls, data)
-
-
-class DeterministicActor(nn.Module):
-    """μ(x) = tanh(MLP(x)) with x = s ‖ g: actions in (−1, 1)^action_dim."""
-
-    def __init__(
-        self,
-        in_dim: int,
-        action_dim: int,
-        hidden_sizes: Sequence[int],
-        *,
-        generator: torch.Generator,
-    ) -> None:
-        super().__init__()
-        self.in_dim = int(in_dim)
-        self.action_dim = int(action_dim)
-        self.net = MLP(in_dim, hidden_sizes, action_dim, generator=generator)
-
-    def forward(self, x: Tensor) -> Tensor:
-        return torch.tanh(self.net(x))
-
-
-@dataclass
-class TD3Nets:
-    """The actor, the critic ensemble and their frozen Polyak targets."""
-
-    actor: DeterministicActor
-    target_actor: DeterministicActor
-    critic: EnsembleCritic
-    target_critic: EnsembleCritic
-
-    @classmethod
-    def build(
-        cls,
-        dims: EnvDims,
-        hidden_sizes: tuple[int, ...],
-        *,
-        critics: int,
-        generator: torch.Generator,
-    ) -> TD3Nets:
-        actor = DeterministicActor(
-            dims.input_dim, dims.action_dim, hidden_sizes, generator=generator
-        )
-        target_actor = DeterministicActor(
-            dims.input_dim, dims.action_dim, hidden_sizes, generator=generator
-        )
-        target_actor.load_state_dict(actor.state_dict())
-        critic = EnsembleCritic(
-            dims.input_dim, dims.action_dim, critics, hidden_sizes, generator=generator
-        )
-        target_critic = EnsembleCritic(
-            dims.input_dim, dims.action_dim, critics, hidden_sizes, generator=generator
-        )
-        target_critic.load_state_dict(critic.state_dict())
-        freeze(target_actor)
-        freeze(target_critic)
-        return cls(actor, target_actor, critic, target_critic)
-
-    def to(self, device: torch.device | str) -> TD3Nets:
-        for module in (self.actor, self.target_actor, self.critic, self.target_critic):
-            module.to(device)
-        return self
-
-    def update_targets(self, tau: float) -> None:
-        """θ⁻ ← (1 − τ) θ⁻ + τ θ for the actor and the critics, in one fused call."""
-        polyak_update(
-            [*self.target_actor.parameters(), *self.target_critic.flat_params()],
-            [*self.actor.parameters(), *self.critic.flat_params()],
-            tau,
-        )
-
-
-@dataclass
-class TD3Losses:
-    """Named losses of one update (scalars with graphs) and detached diagnostics."""
-
-    critic: Tensor
-    """Σ_j mean (Q_j(s, a) − y)²."""
-    actor: Tensor | None
-    """−mean Q₁(s, μ(s)); None when the update has no actor step."""
-    q_target: Tensor
-    """Mean critic target y (detached)."""
-    q_pi: Tensor | None = None
-    """Mean Q₁(s, μ(s)) (detached); None without an actor step."""
-
-
-def smoothed_target_action(
-    nets: TD3Nets,
-    next_x: Tensor,
-    *,
-    policy_noise: float,
-    noise_clip: float,
-    generator: torch.Generator | None,
-) -> Tensor:
-    """ã' = clip(μ⁻(s') + clip(σ ε, −c, c), −1, 1): target policy smoothing (no graph)."""
-    with torch.no_grad():
-        action: Tensor = nets.target_actor(next_x)
-        eps = torch.randn(
-            action.shape, generator=generator, dtype=action.dtype, device=action.device
-        )
-        noise = (policy_noise * eps).clamp(-noise_clip, noise_clip)
-        return (action + noise).clamp(-1.0, 1.0)
-
-
-def critic_loss(
-    nets: TD3Nets,
-    batch: TrainBatch,
-    *,
-    gamma: float,
-    policy_noise: float,
-    noise_clip: float,
-    generator: torch.Generator | None,
-) -> tuple[Tensor, Tensor]:
-    """(critic loss, mean target y) of clipped double Q with target policy smoothing.
-
-    ``batch.discount`` (γ^m of m-step returns), when set, replaces γ per sample."""
-    x = torch.cat((batch.obs, batch.goal), dim=-1)
-    next_x = torch.cat((batch.next_obs, batch.goal), dim=-1)
-    next_action = smoothed_target_action(
-        nets, next_x, policy_noise=policy_noise, noise_clip=noise_clip, generator=generator
-    )
-    with torch.no_grad():
-        discount = gamma if batch.discount is None else batch.discount
-        q_next = nets.target_critic(next_x, next_action).amin(dim=0)
-        target = batch.reward + discount * (1.0 - batch.terminated) * q_next
-    q = nets.critic(x, batch.action)
-    return (q - target).square().mean(dim=1).sum(), target.mean()
-
-
-def actor_loss(nets: TD3Nets, batch: TrainBatch) -> tuple[Tensor, Tensor]:
-    """(−mean Q₁(s, μ(s)), the per-sample Q₁(s, μ(s)) with graph to the actor only)."""
-    x = torch.cat((batch.obs, batch.goal), dim=-1)
-    q_pi = nets.critic(x, nets.actor(x), params=nets.critic.detached_params(), heads=1)[0]
-    return -q_pi.mean(), q_pi
-
-
-def compute_losses(
-    nets: TD3Nets,
-    batch: TrainBatch,
-    *,
-    gamma: float,
-    policy_noise: float = 0.2,
-    noise_clip: float = 0.5,
-    generator: torch.Generator | None = None,
-    actor: bool = True,
-) -> TD3Losses:
-    """Both TD3 losses from the same network state (the learner steps the critic in between)."""
-    critic, target = critic_loss(
-        nets,
-        batch,
-        gamma=gamma,
-        policy_noise=policy_noise,
-        noise_clip=noise_clip,
-        generator=generator,
-    )
-    if not actor:
-        return TD3Losses(critic=critic, actor=None, q_target=target.detach())
-    loss, q_pi = actor_loss(nets, batch)
-    return TD3Losses(critic=critic, actor=loss, q_target=target.detach(), q_pi=q_pi.detach().mean())
 
 
 class TD3:
@@ -284,11 +134,7 @@ class TD3:
     config_class: ClassVar[type[TD3Config]] = TD3Config
 
     def __init__(self, dims: EnvDims, config: TD3Config | None = None, *, seed: int = 0) -> None:
-        config = self.config_class() if config is None else config
-        if not isinstance(config, self.config_class):
-            raise ValueError(
-                f"{type(self).__name__} needs a {self.config_class.__name__}, got {type(config).__name__}"
-            )
+        config = checked_config(type(self), config)
         self.dims = dims
         self.config = config
         self.seed = int(seed)
@@ -352,26 +198,17 @@ class TD3:
             noise_clip=cfg.noise_clip,
             generator=self.generator,
         )
-        self.critic_optimizer.zero_grad(set_to_none=True)
-        loss.backward()  # type: ignore[no-untyped-call]
-        self.critic_optimizer.step()
-        names = ["train/critic_loss", "train/q_target"]
-        values = [loss.detach(), target]
+        gradient_step(loss, [self.critic_optimizer])
+        values = {"train/critic_loss": loss, "train/q_target": target}
         extra = self._after_critic_step(batch)
         self.updates += 1
         if self.updates % cfg.policy_delay == 0:
             total, actor_metrics = self._actor_losses(batch)
-            self.actor_optimizer.zero_grad(set_to_none=True)
-            total.backward()  # type: ignore[no-untyped-call]
-            self.actor_optimizer.step()
+            gradient_step(total, [self.actor_optimizer])
             self._update_targets()
-            names.append("train/actor_loss")
-            values.append(total.detach())
-            for key, value in actor_metrics.items():
-                names.append(key)
-                values.append(value.detach())
-        numbers = torch.stack(values).tolist()  # one conversion for all metrics
-        metrics = dict(zip(names, numbers, strict=True))
+            values["train/actor_loss"] = total
+            values.update(actor_metrics)
+        metrics = scalar_metrics(values)
         metrics.update(extra)
         return metrics
 
@@ -407,49 +244,25 @@ class TD3:
         return {"actor": self.actor_optimizer, "critic": self.critic_optimizer}
 
     def state_dict(self) -> tuple[dict[str, Tensor], dict[str, Any]]:
-        tensors: dict[str, Tensor] = {}
-        for name, module in self._modules().items():
-            tensors.update(module_tensors(module, f"{name}."))
-        tensors["rng.policy"] = generator_state_tensor(self.generator)
-        groups: dict[str, Any] = {}
-        for name, opt in self._optimizers().items():
-            t, g = optimizer_tensors(opt, f"optim.{name}.")
-            tensors.update(t)
-            groups[name] = g
-        meta: dict[str, Any] = {
-            "algo": self.algo,
-            "config": self.config.to_json(),
-            "dims": dataclasses.asdict(self.dims),
-            "seed": self.seed,
-            "updates": self.updates,
-            "param_groups": groups,
-        }
-        return tensors, meta
+        tensors, groups = save_parts(
+            modules=self._modules(), optimizers=self._optimizers(), generator=self.generator
+        )
+        return tensors, learner_meta(self, groups)
 
     def load_state_dict(self, tensors: dict[str, Tensor], meta: dict[str, Any]) -> None:
-        if meta.get("algo") != self.algo:
-            raise ValueError(
-                f"checkpoint is for algo {meta.get('algo')!r}, this learner is {self.algo!r}"
-            )
-        dims = meta.get("dims")
-        if dims != dataclasses.asdict(self.dims):
-            raise ValueError(
-                f"checkpoint was made for env dims {dims}, this learner has {dataclasses.asdict(self.dims)}"
-            )
-        for name, module in self._modules().items():
-            load_module_tensors(module, tensors, f"{name}.")
-        if "rng.policy" not in tensors:
-            raise ValueError("checkpoint has no 'rng.policy' entry")
-        set_generator_state(self.generator, tensors["rng.policy"], "rng.policy")
-        groups = meta.get("param_groups", {})
-        for name, opt in self._optimizers().items():
-            load_optimizer_tensors(opt, tensors, groups.get(name, []), f"optim.{name}.")
+        check_learner_meta(self, meta)
+        load_parts(
+            tensors,
+            meta.get("param_groups", {}),
+            modules=self._modules(),
+            optimizers=self._optimizers(),
+            generator=self.generator,
+        )
         self.updates = int(meta.get("updates", 0))
 
     def save(self, path: str | Path) -> None:
         """Write ``path.safetensors`` + ``path.json`` (weights, optimizers, RNG, config)."""
-        tensors, meta = self.state_dict()
-        save_checkpoint(path, tensors, meta, kind=f"learner/{self.algo}")
+        save_learner(self, path)
 
     @classmethod
     def load(cls, path: str | Path) -> typing.Self:

@@ -10,6 +10,7 @@ from speis.config import (
     ALPHA_CODE_POLAMP,
     ALPHA_CODE_SAFETY_GYM,
     ALPHA_PAPER,
+    FAMILIES,
     PRESETS,
     PRIOR_SAMPLES_POLAMP,
     PRIOR_SAMPLES_SAFETY_GYM,
@@ -17,6 +18,7 @@ from speis.config import (
     SPEISConfig,
     family_of_env,
     get_preset,
+    preset_for,
 )
 from speis.learner import SPEIS
 from speis.losses import (
@@ -35,6 +37,7 @@ __all__ = [
     "ALPHA_CODE_POLAMP",
     "ALPHA_CODE_SAFETY_GYM",
     "ALPHA_PAPER",
+    "FAMILIES",
     "PRESETS",
     "PRIOR_SAMPLES_POLAMP",
     "PRIOR_SAMPLES_SAFETY_GYM",
@@ -50,6 +53,7 @@ __all__ = [
     "compute_losses",
     "family_of_env",
     "get_preset",
+    "preset_for",
     "sample_subgoals",
     "subgoal_prior_log_prob",
 ]

@@ -21,11 +21,12 @@ repo's CPU scale (``SACConfig`` defaults unless overridden); the authors used 25
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal
+
+from safenav_core.config_json import config_from_json
 
 from safe_sac import SACLagConfig
 from subgoals import SubgoalConfig
@@ -129,24 +130,14 @@ class SPEISConfig(SACLagConfig):
         """τ of the target actor's polyak update."""
         return float(self.tau if self.prior_tau is None else self.prior_tau)
 
-    def to_json(self) -> dict[str, Any]:
-        out = super().to_json()
-        out["subgoal"] = self.subgoal.to_dict()
-        return out
-
     @classmethod
     def from_json(cls, data: Mapping[str, Any]) -> SPEISConfig:
-        """Rebuild from :meth:`to_json`; unknown fields raise ``ValueError``."""
-        from safe_sac import config_from_json
-
-        rest = dict(data)
-        sub = rest.pop("subgoal", None)
-        base = config_from_json(cls, rest)
-        if sub is None:
-            return base
-        if not isinstance(sub, Mapping):
+        """Rebuild from :meth:`to_json` (``subgoal`` is a nested object); unknown fields raise
+        ``ValueError``."""
+        sub = data.get("subgoal") if isinstance(data, Mapping) else None
+        if sub is not None and not isinstance(sub, Mapping):
             raise ValueError(f"subgoal must be a JSON object, got {sub!r}")
-        return dataclasses.replace(base, subgoal=SubgoalConfig.from_dict(sub))
+        return config_from_json(cls, data)
 
 
 @dataclass(frozen=True)
@@ -221,8 +212,25 @@ PRESETS: dict[str, Preset] = {
 """Every preset by name: ``"<family>/<source>"``."""
 
 
+FAMILIES: tuple[Family, ...] = ("safety-gym", "polamp")
+"""The env families that have presets (an env declares its family)."""
+DEFAULT_SOURCE: Source = "authors-code"
+"""The preset source used when none is named (see docs/RESULTS.md ## speis)."""
+
+
+def preset_for(family: str, source: str = DEFAULT_SOURCE) -> Preset:
+    """The preset of an env family (``"polamp"`` or ``"safety-gym"``, as the env declares it)
+    from ``source`` (``"authors-code"`` or ``"paper"``); ``ValueError`` naming the valid ones."""
+    if family not in FAMILIES:
+        raise ValueError(f"unknown env family {family!r}; valid: {', '.join(FAMILIES)}")
+    if source not in ("paper", "authors-code"):
+        raise ValueError(f"unknown preset source {source!r}; valid: paper, authors-code")
+    return PRESETS[f"{family}/{source}"]
+
+
 def family_of_env(env_id: str) -> Family:
-    """The preset family of a SafeNav env id (POLAMP levels vs the Safety-Gym-style robots)."""
+    """The preset family guessed from a SafeNav env id's name, for callers that cannot ask the
+    env (an env's own family is the one to pass to :func:`preset_for`)."""
     return "polamp" if "polamp" in env_id.lower() else "safety-gym"
 
 

@@ -1,30 +1,42 @@
-"""The SPEIS learner: safe-sac's SAC-Lagrangian critics and λ, a RIS-style subgoal policy, and the
-actor's KL to the subgoal prior in place of the entropy term (paper §"Safe Policy with Subgoals").
+"""The SPEIS learner: safe-sac's SAC-family networks (:class:`~safe_sac.ActorCritic`), the
+constraint λ (:class:`~safe_sac.LagrangeConstraint`), a RIS-style subgoal policy, and the actor's
+KL to the subgoal prior in place of the entropy term (paper §"Safe Policy with Subgoals").
 
-``SPEISConfig(safety=False)`` is SPEIS-noSAFETY (= RIS): no cost critics, no λ; everything else
-is the same code path.
+``SPEISConfig(safety=False)`` is SPEIS-noSAFETY (= RIS): no cost critics and no constraint;
+everything else is the same code path.
 """
 
 from __future__ import annotations
 
 import copy
 import math
+import typing
+from pathlib import Path
 from typing import Any, ClassVar
 
+import numpy as np
 import torch
 from torch import Tensor
 
 from safe_sac import (
-    SAC,
-    Aggregation,
-    SACConfig,
-    SACLag,
+    ActorCritic,
+    LagrangeConstraint,
+    SACNets,
     SquashedGaussianActor,
     freeze,
+    gradient_step,
     polyak_update,
+    scalar_metrics,
 )
 from safe_sac.checkpoint import load_module_tensors, module_tensors
 from safe_sac.learner import BatchRequest, EnvDims, TrainBatch
+from safe_sac.learner_io import (
+    check_learner_meta,
+    checked_config,
+    learner_meta,
+    load_learner,
+    save_learner,
+)
 from speis.config import SPEISConfig
 from speis.losses import (
     LagrangianPolicyValue,
@@ -36,8 +48,10 @@ from speis.losses import (
 from subgoals import SubgoalTrainer
 
 
-class SPEIS(SACLag):
-    """SPEIS learner (implements :class:`safe_sac.Learner`).
+class SPEIS:
+    """SPEIS learner (implements :class:`safe_sac.Learner`): an :class:`~safe_sac.ActorCritic`,
+    a :class:`~safe_sac.LagrangeConstraint` (None without safety), the subgoal policy's trainer
+    and a polyak-averaged target actor for the prior.
 
     One :meth:`update` follows Algorithm 1 (lines 7–10) in order, each step seeing the result of
     the previous one:
@@ -56,8 +70,7 @@ class SPEIS(SACLag):
     """
 
     algo: ClassVar[str] = "speis"
-    config_class: ClassVar[type[SACConfig]] = SPEISConfig
-    config: SPEISConfig
+    config_class: ClassVar[type[SPEISConfig]] = SPEISConfig
 
     def __init__(self, dims: EnvDims, config: SPEISConfig | None = None, *, seed: int = 0) -> None:
         if dims.goal_dim != dims.obs_dim:
@@ -65,8 +78,14 @@ class SPEIS(SACLag):
                 "SPEIS needs goals in the state's layout (subgoals are states): goal_dim must "
                 f"equal obs_dim, got goal_dim={dims.goal_dim}, obs_dim={dims.obs_dim}"
             )
-        super().__init__(dims, config, seed=seed)
-        cfg = self.config
+        cfg = checked_config(type(self), config)
+        self.dims = dims
+        self.config = cfg
+        self.seed = int(seed)
+        cost_heads = int(cfg.cost_critics) if cfg.safety else 0
+        self.core = ActorCritic(dims, cfg, cost_heads=cost_heads, seed=self.seed)
+        self.constraint = LagrangeConstraint.from_config(cfg) if cfg.safety else None
+        self.updates = 0
         self.target_actor: SquashedGaussianActor = freeze(copy.deepcopy(self.nets.actor))  # type: ignore[assignment]
         sub_seed = int(torch.randint(0, 2**62, (), generator=self.generator))
         self.subgoal_trainer = SubgoalTrainer.create(
@@ -74,8 +93,10 @@ class SPEIS(SACLag):
         )
         self.value_function: PolicyValue
         if cfg.subgoal_value == "lagrangian":
+            constraint = self.constraint
+            assert constraint is not None  # SPEISConfig: 'lagrangian' needs safety
             self.value_function = LagrangianPolicyValue(
-                self.nets, lambda: self.lagrange.value.to(self.device), cfg.cost_aggregation
+                self.nets, lambda: constraint.value.to(self.device), cfg.cost_aggregation
             )
         else:
             self.value_function = PolicyValue(self.nets)
@@ -97,6 +118,20 @@ class SPEIS(SACLag):
             self.entropy_optimizer = torch.optim.Adam([self.log_entropy_coef], lr=cfg.entropy_lr)
 
     @property
+    def nets(self) -> SACNets:
+        """The actor, the critic ensemble and its target."""
+        return self.core.nets
+
+    @property
+    def generator(self) -> torch.Generator:
+        """The noise stream of acting, the losses' samples and the subgoal draws."""
+        return self.core.generator
+
+    @property
+    def device(self) -> torch.device:
+        return self.core.device
+
+    @property
     def entropy_coef(self) -> Tensor | None:
         """β of the entropy floor (a detached scalar), None when ``entropy_target`` is None."""
         return None if self.log_entropy_coef is None else self.log_entropy_coef.detach().exp()
@@ -106,24 +141,31 @@ class SPEIS(SACLag):
         """π^H(s_g | s, g) (a :class:`subgoals.LaplaceSubgoalPolicy`)."""
         return self.subgoal_trainer.policy
 
-    # ------------------------------------------------------------------ safety switch
-    def _cost_heads(self) -> int:
-        return int(self.config.cost_critics) if self.config.safety else 0
+    def act(
+        self,
+        obs: np.ndarray,
+        goal: np.ndarray,
+        deterministic: bool = False,
+        noise: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """Actions (n, action_dim) in [-1, 1]: one actor forward pass, no subgoals."""
+        return self.core.act(obs, goal, deterministic, noise)
 
-    def _lambda(self) -> Tensor | None:
-        return self.lagrange.value.to(self.device) if self.config.safety else None
-
-    def _cost_aggregation(self) -> Aggregation:
-        return self.config.cost_aggregation
+    # ------------------------------------------------------------------ the constraint
+    def lagrange_lambda(self) -> Tensor | None:
+        """λ on the learner's device for the actor loss; None without safety."""
+        return None if self.constraint is None else self.constraint.value.to(self.device)
 
     def on_env_steps(self, total_env_steps: int) -> None:
-        if self.config.safety:
-            super().on_env_steps(total_env_steps)
+        """The constraint's every-K-env-steps schedule (nothing without safety)."""
+        if self.constraint is not None:
+            self.constraint.on_env_steps(total_env_steps, learner_updates=self.updates)
 
     def on_epoch_end(self, mean_episode_cost: float | None) -> dict[str, float]:
-        if not self.config.safety:
+        """The constraint's per-epoch rule and ``train/lambda`` ({} without safety)."""
+        if self.constraint is None:
             return {}
-        return super().on_epoch_end(mean_episode_cost)
+        return self.constraint.on_epoch_end(mean_episode_cost)
 
     # ------------------------------------------------------------------ learning
     def update(self, batch: TrainBatch) -> dict[str, float]:
@@ -135,107 +177,88 @@ class SPEIS(SACLag):
                 "SPEIS.update needs batch.state_samples (subgoal candidates, BatchRequest."
                 f"state_samples = batch size) of shape {tuple(batch.obs.shape)}, got {got}"
             )
+        core, constraint = self.core, self.constraint
         # 1. policy evaluation
         critic = compute_critic_losses(
-            self.nets,
+            core.nets,
             batch,
             gamma=cfg.gamma,
             cost_aggregation=cfg.cost_aggregation,
-            generator=self.generator,
-            policy_cost=cfg.safety and self._lambda_pending,  # only the λ step reads q_cost
+            generator=core.generator,
+            # only the λ step reads q_cost
+            policy_cost=constraint is not None and constraint.step_due,
         )
         critic_total = critic.critic
         if critic.cost_critic is not None:
             critic_total = critic_total + critic.cost_critic
-        self.critic_optimizer.zero_grad(set_to_none=True)
-        critic_total.backward()  # type: ignore[no-untyped-call]
-        grad_norms = self.clip_gradients(critic=True)
-        self.critic_optimizer.step()
+        grad_norms = gradient_step(critic_total, [core.critic_optimizer], [core.critic_clip()])
         # 2. multiplier optimisation (per_step rule, when due)
-        if cfg.safety and self._lambda_pending and critic.q_cost is not None:
-            self._lambda_pending = False
-            self.lagrange.update(critic.q_cost.cpu())
-            self.lambda_updates += 1
+        if constraint is not None:
+            constraint.on_update(critic.q_cost)
         # 3. subgoal policy improvement (V from the updated reward critics)
         metrics = self.subgoal_trainer.update(
             self.value_function, batch.obs, batch.goal, batch.state_samples
         )
         # 4. safe policy improvement with subgoals
         subgoals = sample_subgoals(
-            self.subgoal_trainer.policy, batch.obs, batch.goal, cfg.prior_samples, self.generator
+            self.subgoal_trainer.policy, batch.obs, batch.goal, cfg.prior_samples, core.generator
         )
         actor = compute_actor_loss(
-            self.nets,
+            core.nets,
             self.target_actor,
             batch.obs,
             batch.goal,
             subgoals,
             alpha=self._alpha_value,
-            lagrange_lambda=self._lambda(),
+            lagrange_lambda=self.lagrange_lambda(),
             cost_aggregation=cfg.cost_aggregation,
-            generator=self.generator,
+            generator=core.generator,
             entropy_coef=self.entropy_coef,
         )
-        self.actor_optimizer.zero_grad(set_to_none=True)
-        actor.actor.backward()  # type: ignore[no-untyped-call]
-        grad_norms.update(self.clip_gradients(actor=True))
-        self.actor_optimizer.step()
+        grad_norms.update(gradient_step(actor.actor, [core.actor_optimizer], [core.actor_clip()]))
         if self.log_entropy_coef is not None and self.entropy_optimizer is not None:
             # SAC's temperature rule: β grows while the entropy −E[log π] is under the target.
             target = float(cfg.entropy_target)  # type: ignore[arg-type]
             coef_loss = -self.log_entropy_coef * (actor.log_prob + target)
-            self.entropy_optimizer.zero_grad(set_to_none=True)
-            coef_loss.backward()  # type: ignore[no-untyped-call]
-            self.entropy_optimizer.step()
-        polyak_update(
-            self.nets.target_critic.flat_params(), self.nets.critic.flat_params(), cfg.tau
-        )
+            gradient_step(coef_loss, [self.entropy_optimizer])
+        core.update_target_critic()
         polyak_update(
             list(self.target_actor.parameters()),
-            list(self.nets.actor.parameters()),
+            list(core.nets.actor.parameters()),
             cfg.target_actor_tau,
         )
         self.updates += 1
 
-        names = [
-            "train/critic_loss",
-            "train/actor_loss",
-            "train/kl",
-            "train/entropy",
-            "train/q_reward",
-            "train/alpha",
-        ]
-        values: list[Tensor] = [
-            critic.critic.detach(),
-            actor.actor.detach(),
-            actor.kl,
-            -actor.log_prob,
-            actor.q_reward,
-            torch.tensor(self._alpha_value),
-        ]
-        if critic.cost_critic is not None and actor.q_cost is not None:
-            names += ["train/cost_critic_loss", "train/q_cost", "train/lambda"]
-            values += [critic.cost_critic.detach(), actor.q_cost, self.lagrange.value]
+        values: dict[str, Tensor] = {
+            "train/critic_loss": critic.critic,
+            "train/actor_loss": actor.actor,
+            "train/kl": actor.kl,
+            "train/entropy": -actor.log_prob,
+            "train/q_reward": actor.q_reward,
+            "train/alpha": torch.tensor(self._alpha_value),
+        }
+        if constraint is not None and critic.cost_critic is not None and actor.q_cost is not None:
+            values["train/cost_critic_loss"] = critic.cost_critic
+            values["train/q_cost"] = actor.q_cost
+            values["train/lambda"] = constraint.value
         if self.entropy_coef is not None:
-            names.append("train/entropy_coef")
-            values.append(self.entropy_coef)
-        numbers = torch.stack([v.reshape(()).float().cpu() for v in values]).tolist()
-        metrics.update(zip(names, numbers, strict=True))
+            values["train/entropy_coef"] = self.entropy_coef
+        metrics.update(scalar_metrics(values))
         metrics.update(grad_norms)
         return metrics
 
     # ------------------------------------------------------------------ persistence
     def _optimizers(self) -> dict[str, torch.optim.Optimizer]:
-        out = super()._optimizers()
-        if self.entropy_optimizer is not None:
-            out["entropy"] = self.entropy_optimizer
-        return out
+        """The optimizers besides the :class:`~safe_sac.ActorCritic`'s (the entropy floor's)."""
+        return {} if self.entropy_optimizer is None else {"entropy": self.entropy_optimizer}
 
     def state_dict(self) -> tuple[dict[str, Tensor], dict[str, Any]]:
-        if self.config.safety:
-            tensors, meta = super().state_dict()
-        else:  # no λ: the checkpoint holds no multiplier state at all
-            tensors, meta = SAC.state_dict(self)
+        tensors, groups = self.core.state_dict(self._optimizers())
+        meta = learner_meta(self, groups)
+        if self.constraint is not None:  # without safety the checkpoint has no λ state at all
+            lt, lm = self.constraint.state_dict()
+            tensors.update(lt)
+            meta.update(lm)
         tensors.update(module_tensors(self.target_actor, "target_actor."))
         if self.log_entropy_coef is not None:
             tensors["entropy.log_coef"] = self.log_entropy_coef.detach().clone()
@@ -250,10 +273,11 @@ class SPEIS(SACLag):
             raise ValueError(
                 f"checkpoint has safety={saved_safety}, this learner has safety={self.config.safety}"
             )
-        if self.config.safety:
-            super().load_state_dict(tensors, meta)
-        else:
-            SAC.load_state_dict(self, tensors, meta)
+        check_learner_meta(self, meta)
+        self.core.load_state_dict(tensors, meta.get("param_groups", {}), self._optimizers())
+        self.updates = int(meta.get("updates", 0))
+        if self.constraint is not None:
+            self.constraint.load_state_dict(tensors, meta)
         load_module_tensors(self.target_actor, tensors, "target_actor.")
         if self.log_entropy_coef is not None:
             coef = tensors.get("entropy.log_coef")
@@ -269,3 +293,13 @@ class SPEIS(SACLag):
         if not isinstance(info, dict) or "num_updates" not in info:
             raise ValueError("checkpoint has no 'subgoal_trainer' metadata")
         self.subgoal_trainer.num_updates = int(info["num_updates"])
+
+    def save(self, path: str | Path) -> None:
+        """Write ``path.safetensors`` + ``path.json`` (weights, optimizers, RNG, λ, subgoal
+        policy, config)."""
+        save_learner(self, path)
+
+    @classmethod
+    def load(cls, path: str | Path) -> typing.Self:
+        """Rebuild a learner from :meth:`save` output (config and dims come from the JSON)."""
+        return load_learner(cls, path)

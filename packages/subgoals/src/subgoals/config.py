@@ -7,11 +7,12 @@ Every number that the SPEIS authors or RIS chose differently is a field here, an
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, Literal
+
+from safenav_core.config_json import config_from_json, config_to_json
 
 TEMPERATURE_SPEIS_SAFETY_GYM = 0.05
 """AWR temperature of the SPEIS authors' Safety-Gym scripts (their ``Lambda=0.05``)."""
@@ -94,6 +95,9 @@ class SubgoalConfig:
     weighted median of the candidates)."""
 
     def __post_init__(self) -> None:
+        for name in ("hidden_sizes", "adam_betas"):
+            if not isinstance(getattr(self, name), list | tuple):
+                raise ValueError(f"{name} must be a tuple, got {getattr(self, name)!r}")
         hidden = tuple(self.hidden_sizes)
         if len(hidden) == 0 or any(
             isinstance(h, bool) or not isinstance(h, int) or h <= 0 for h in hidden
@@ -178,26 +182,14 @@ class SubgoalConfig:
 
     # ------------------------------------------------------------------ JSON
     def to_dict(self) -> dict[str, Any]:
-        """A JSON-ready dict (tuples become lists)."""
-        out = dataclasses.asdict(self)
-        out["hidden_sizes"] = list(self.hidden_sizes)
-        out["adam_betas"] = list(self.adam_betas)
-        return out
+        """A JSON-ready dict (:func:`safenav_core.config_json.config_to_json`)."""
+        return config_to_json(self)
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> SubgoalConfig:
-        """Inverse of :meth:`to_dict`; unknown keys are an error, missing keys take defaults."""
-        known = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise ValueError(f"unknown SubgoalConfig field(s) {unknown}; valid: {sorted(known)}")
-        kwargs = dict(data)
-        for name in ("hidden_sizes", "adam_betas"):
-            if name in kwargs:
-                if not isinstance(kwargs[name], list | tuple):
-                    raise ValueError(f"{name} must be a list, got {kwargs[name]!r}")
-                kwargs[name] = tuple(kwargs[name])
-        return cls(**kwargs)
+        """Inverse of :meth:`to_dict` (:func:`safenav_core.config_json.config_from_json`);
+        unknown keys are an error, missing keys take defaults."""
+        return config_from_json(cls, data)
 
 
 def _is_real(value: object) -> bool:

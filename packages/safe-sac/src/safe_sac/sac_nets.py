@@ -1,0 +1,81 @@
+"""The networks of one SAC-family learner (SAC, SAC-Lag, SPEIS) as one bundle."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+
+from safe_sac.features import GoalFrameFeatures, GoalFrameSpec
+from safe_sac.learner import EnvDims
+from safe_sac.nets import EnsembleCritic, SquashedGaussianActor, freeze
+
+__all__ = ["SACNets"]
+
+
+@dataclass
+class SACNets:
+    """The networks of one (goal-conditioned) SAC / SAC-Lag learner.
+
+    ``critic`` holds ``reward_heads`` reward critics followed by ``cost_heads`` cost critics in one
+    stacked ensemble; ``target_critic`` is its frozen polyak copy."""
+
+    actor: SquashedGaussianActor
+    critic: EnsembleCritic
+    target_critic: EnsembleCritic
+    reward_heads: int
+    cost_heads: int = 0
+
+    @classmethod
+    def build(
+        cls,
+        dims: EnvDims,
+        hidden_sizes: tuple[int, ...],
+        *,
+        reward_heads: int,
+        cost_heads: int,
+        log_std_bounds: tuple[float, float],
+        generator: torch.Generator,
+        goal_frame: GoalFrameSpec | None = None,
+    ) -> SACNets:
+        features = None
+        if goal_frame is not None:
+            if dims.goal_dim != dims.obs_dim:
+                raise ValueError(
+                    "goal_frame features need goals with the state's layout "
+                    f"(goal_dim == obs_dim), got goal_dim {dims.goal_dim} and obs_dim {dims.obs_dim}"
+                )
+            features = GoalFrameFeatures(goal_frame, dims.obs_dim)
+        actor = SquashedGaussianActor(
+            dims.input_dim,
+            dims.action_dim,
+            hidden_sizes,
+            log_std_bounds=log_std_bounds,
+            features=features,
+            generator=generator,
+        )
+        critic = EnsembleCritic(
+            dims.input_dim,
+            dims.action_dim,
+            reward_heads + cost_heads,
+            hidden_sizes,
+            features=features,
+            generator=generator,
+        )
+        target = EnsembleCritic(
+            dims.input_dim,
+            dims.action_dim,
+            reward_heads + cost_heads,
+            hidden_sizes,
+            features=features,
+            generator=generator,
+        )
+        target.load_state_dict(critic.state_dict())
+        freeze(target)
+        return cls(actor, critic, target, reward_heads, cost_heads)
+
+    def to(self, device: torch.device | str) -> SACNets:
+        self.actor.to(device)
+        self.critic.to(device)
+        self.target_critic.to(device)
+        return self
