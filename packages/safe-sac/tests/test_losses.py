@@ -72,6 +72,30 @@ def test_entropy_term_enters_target_and_actor() -> None:
     assert losses.cost_critic is None and losses.q_cost is None and losses.alpha is None
 
 
+@given(alpha=st.floats(0.05, 2.0), gamma=st.floats(0.5, 0.99), seed=st.integers(0, 2**16))
+def test_entropy_bonus_enters_the_critic_target_with_a_minus_sign(
+    alpha: float, gamma: float, seed: int
+) -> None:
+    """y_r = r + γ (1 − term) (min_j Q_r^tgt_j(s', a') − α log π(a'|s', g)), a' ~ π(·|s', g):
+    with constant target critics the only other term is the next action's log-probability,
+    drawn first from the generator, so the target is known exactly (a flipped sign fails)."""
+    nets = make_nets([0.0, 0.0], [], [-3.0, -4.0], [])
+    batch = random_batch(32, 3, 3, 2, seed=seed, terminal_frac=0.3)
+    next_x = torch.cat((batch.next_obs, batch.goal), dim=-1)
+    with torch.no_grad():
+        _, next_log_pi = nets.actor(next_x, generator=torch.Generator().manual_seed(seed))
+    losses = compute_losses(
+        nets,
+        batch,
+        gamma=gamma,
+        alpha=torch.tensor(alpha),
+        generator=torch.Generator().manual_seed(seed),
+    )
+    y_r = batch.reward + gamma * (1 - batch.terminated) * (-4.0 - alpha * next_log_pi)
+    expected = 0.5 * 2 * (y_r**2).mean()  # both online heads are 0
+    torch.testing.assert_close(losses.critic, expected)
+
+
 def test_losses_touch_only_their_own_parameters() -> None:
     nets = make_nets([1.0, 2.0], [0.5, 0.3], [0.0, 0.0], [0.0, 0.0])
     with torch.no_grad():  # non-constant critics so that gradients are informative
