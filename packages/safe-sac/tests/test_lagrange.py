@@ -10,7 +10,14 @@ from hypothesis import given
 from hypothesis import strategies as st
 from safe_sac_strategies import random_batch
 
-from safe_sac import EnvDims, Lagrange, SACLag, SACLagConfig, per_step_cost_limit
+from safe_sac import (
+    EnvDims,
+    Lagrange,
+    LagrangeConstraint,
+    SACLag,
+    SACLagConfig,
+    per_step_cost_limit,
+)
 
 
 def test_per_step_limit_formula() -> None:
@@ -149,3 +156,79 @@ def test_update_metrics_are_namespaced_floats() -> None:
     } <= set(m)
     assert all(isinstance(v, float) and k.startswith("train/") for k, v in m.items())
     _ = torch  # keep import for type checkers
+
+
+def test_constraint_from_config_carries_the_rule_and_limit() -> None:
+    cfg = SACLagConfig(lambda_rule="per_epoch", cost_limit=2.0, lambda_max=4.0)
+    constraint = LagrangeConstraint.from_config(cfg)
+    assert (constraint.rule, constraint.limit, constraint.multiplier.max_value) == (
+        "per_epoch",
+        2.0,
+        4.0,
+    )
+    per_step = LagrangeConstraint.from_config(SACLagConfig(lambda_interval_steps=7))
+    assert per_step.interval_steps == 7 and per_step.limit == SACLagConfig().lambda_limit
+    with pytest.raises(ValueError, match="lambda_rule"):
+        LagrangeConstraint(init=0.5, lr=1e-3, limit=1.0, rule="sometimes")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="lambda_interval_steps"):
+        LagrangeConstraint(init=0.5, lr=1e-3, limit=1.0, interval_steps=0)
+
+
+def test_constraint_per_step_schedule_waits_for_an_update_and_a_measurement() -> None:
+    constraint = LagrangeConstraint(init=0.5, lr=0.1, limit=1.0, interval_steps=10)
+    constraint.on_env_steps(10, learner_updates=0)  # no update yet: nothing is due
+    assert not constraint.step_due
+    constraint.on_env_steps(25, learner_updates=3)
+    assert constraint.step_due
+    constraint.on_update(None)  # an update without Q_c keeps the step due
+    assert constraint.step_due and constraint.updates == 0
+    before = float(constraint.value)
+    constraint.on_update(torch.tensor(5.0))  # Q_c above the limit: λ grows
+    assert not constraint.step_due and constraint.updates == 1
+    assert float(constraint.value) > before
+    assert constraint.on_epoch_end(100.0) == {"train/lambda": float(constraint.value)}
+    assert constraint.updates == 1  # the epoch rule is off under 'per_step'
+
+
+def test_constraint_state_round_trip_and_missing_state() -> None:
+    constraint = LagrangeConstraint(init=0.5, lr=0.1, limit=1.0, interval_steps=10)
+    constraint.on_env_steps(30, learner_updates=1)
+    constraint.on_update(torch.tensor(3.0))
+    constraint.on_env_steps(40, learner_updates=2)
+    tensors, meta = constraint.state_dict()
+    assert "lagrange.raw" in tensors and all(name.startswith("lagrange.") for name in tensors)
+    assert set(meta) == {"lagrange", "lambda_schedule"}
+    other = LagrangeConstraint(init=0.5, lr=0.1, limit=1.0, interval_steps=10)
+    other.load_state_dict(tensors, meta)
+    assert (other.blocks, other.step_due, other.updates) == (4, True, 1)
+    assert torch.equal(other.value, constraint.value)
+    constraint.on_update(torch.tensor(0.0))
+    other.on_update(torch.tensor(0.0))
+    assert torch.equal(other.value, constraint.value)  # Adam's moments came along
+    with pytest.raises(ValueError, match="no Lagrange multiplier state"):
+        other.load_state_dict(tensors, {"lagrange": meta["lagrange"]})
+
+
+def test_checkpoint_names_stay_those_of_older_checkpoints() -> None:
+    """Old checkpoints load and the behaviour fingerprints hash tensor names: the layout of a
+    SAC-Lag checkpoint is fixed."""
+    learner = _learner()
+    learner.on_env_steps(1)
+    learner.update(random_batch(8, 3, 3, 2))
+    tensors, meta = learner.state_dict()
+    prefixes = {name.split(".")[0] for name in tensors}
+    assert prefixes == {"actor", "critic", "target_critic", "log_alpha", "rng", "optim", "lagrange"}
+    optims = {name.split(".")[1] for name in tensors if name.startswith("optim.")}
+    assert optims == {"actor", "critic"}  # α is fixed: its optimizer has no state
+    assert set(meta["param_groups"]) == {"actor", "critic", "alpha"}
+    assert {"lagrange.raw", "rng.policy", "log_alpha"} <= set(tensors)
+    assert set(meta) == {
+        "algo",
+        "config",
+        "dims",
+        "seed",
+        "updates",
+        "param_groups",
+        "lagrange",
+        "lambda_schedule",
+    }

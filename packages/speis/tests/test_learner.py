@@ -15,6 +15,7 @@ from speis_strategies import EnvDims, hand_batch, make_learner, small_config
 from safe_sac import SAC, Learner, SACConfig
 from safe_sac.lagrange import inverse_softplus
 from speis import (
+    FAMILIES,
     PRESETS,
     SPEIS,
     LagrangianPolicyValue,
@@ -22,6 +23,7 @@ from speis import (
     SPEISConfig,
     family_of_env,
     get_preset,
+    preset_for,
 )
 
 
@@ -222,6 +224,17 @@ def test_presets_carry_the_paper_and_code_values_with_sources() -> None:
         get_preset("doggo")
     assert family_of_env("SafeNav/PolampLevel2-v0") == "polamp"
     assert family_of_env("SafeNav/PointGoal-v0") == "safety-gym"
+
+
+def test_preset_for_takes_the_env_family() -> None:
+    for family in FAMILIES:
+        assert preset_for(family) is get_preset(f"{family}/authors-code")
+        assert preset_for(family, "paper") is get_preset(f"{family}/paper")
+        assert preset_for(family).family == family
+    with pytest.raises(ValueError, match="unknown env family 'doggo'"):
+        preset_for("doggo")
+    with pytest.raises(ValueError, match="unknown preset source 'blog'"):
+        preset_for("polamp", "blog")
 
 
 @given(lam=st.floats(0.01, 5.0), seed=st.integers(0, 50), agg=st.sampled_from(["min", "max"]))

@@ -20,7 +20,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from safe_sac.spaces import ActionScaler, ObsLayout
+from safe_sac.spaces import ActionScaler as ActionScaler
+from safe_sac.spaces import ObsLayout as ObsLayout
 
 Policy = Callable[[np.ndarray, np.ndarray], np.ndarray]
 """(obs (n, obs_dim), goal (n, goal_dim)) -> actions (n, action_dim) in [-1, 1]."""

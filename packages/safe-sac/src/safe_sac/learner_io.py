@@ -47,12 +47,11 @@ L = TypeVar("L")
 def checked_config(cls: type[Any], config: C | None) -> C:
     """``config``, or ``cls.config_class()`` when None; ``ValueError`` unless it is an instance of
     ``cls.config_class`` (a learner's constructor check)."""
-    config = cls.config_class() if config is None else config
-    if not isinstance(config, cls.config_class):
-        raise ValueError(
-            f"{cls.__name__} needs a {cls.config_class.__name__}, got {type(config).__name__}"
-        )
-    return config
+    wanted: type[C] = cls.config_class
+    out = wanted() if config is None else config
+    if not isinstance(out, wanted):
+        raise ValueError(f"{cls.__name__} needs a {wanted.__name__}, got {type(out).__name__}")
+    return out
 
 
 def _as_np(a: Any, name: str, width: int) -> np.ndarray:

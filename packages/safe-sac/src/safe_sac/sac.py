@@ -15,7 +15,6 @@ import typing
 from pathlib import Path
 from typing import Any, ClassVar
 
-import numpy as np
 import torch
 from safenav_core.config_json import config_from_json
 from torch import Tensor
@@ -70,6 +69,13 @@ class SAC:
         self.core = ActorCritic(
             dims, config, cost_heads=0 if lag is None else int(lag.cost_critics), seed=self.seed
         )
+        self.nets: SACNets = self.core.nets
+        """The actor, the critic ensemble and its target (the core's)."""
+        self.generator: torch.Generator = self.core.generator
+        """The policy-noise stream of acting and of the losses' samples (the core's)."""
+        self.device: torch.device = self.core.device
+        self.act = self.core.act
+        """Actions (n, action_dim) in [-1, 1] (:meth:`ActorCritic.act`)."""
         self.constraint = None if lag is None else LagrangeConstraint.from_config(lag)
         self.cost_aggregation: Aggregation = "min" if lag is None else lag.cost_aggregation
         self.batch_request = BatchRequest(
@@ -78,33 +84,9 @@ class SAC:
         self.updates = 0
 
     @property
-    def nets(self) -> SACNets:
-        """The actor, the critic ensemble and its target."""
-        return self.core.nets
-
-    @property
-    def generator(self) -> torch.Generator:
-        """The policy-noise stream (acting and the losses' samples)."""
-        return self.core.generator
-
-    @property
-    def device(self) -> torch.device:
-        return self.core.device
-
-    @property
     def alpha(self) -> Tensor:
         """Current entropy coefficient α (a detached scalar tensor)."""
         return self.core.alpha
-
-    def act(
-        self,
-        obs: np.ndarray,
-        goal: np.ndarray,
-        deterministic: bool = False,
-        noise: np.ndarray | None = None,
-    ) -> np.ndarray:
-        """Actions (n, action_dim) in [-1, 1] (:meth:`ActorCritic.act`)."""
-        return self.core.act(obs, goal, deterministic, noise)
 
     # ------------------------------------------------------------------ learning
     def compute_losses(self, batch: TrainBatch) -> SACLosses:

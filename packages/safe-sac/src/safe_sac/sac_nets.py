@@ -54,21 +54,17 @@ class SACNets:
             features=features,
             generator=generator,
         )
-        critic = EnsembleCritic(
-            dims.input_dim,
-            dims.action_dim,
-            reward_heads + cost_heads,
-            hidden_sizes,
-            features=features,
-            generator=generator,
-        )
-        target = EnsembleCritic(
-            dims.input_dim,
-            dims.action_dim,
-            reward_heads + cost_heads,
-            hidden_sizes,
-            features=features,
-            generator=generator,
+        heads = reward_heads + cost_heads
+        critic, target = (  # the online critic's weights are drawn first, then the target's
+            EnsembleCritic(
+                dims.input_dim,
+                dims.action_dim,
+                heads,
+                hidden_sizes,
+                features=features,
+                generator=generator,
+            )
+            for _ in range(2)
         )
         target.load_state_dict(critic.state_dict())
         freeze(target)

@@ -19,16 +19,6 @@ from torch import Tensor, nn
 from safe_sac.learner import EnvDims, TrainBatch
 from safe_sac.nets import MLP, EnsembleCritic, freeze, polyak_update
 
-__all__ = [
-    "DeterministicActor",
-    "TD3Losses",
-    "TD3Nets",
-    "actor_loss",
-    "compute_losses",
-    "critic_loss",
-    "smoothed_target_action",
-]
-
 
 class DeterministicActor(nn.Module):
     """μ(x) = tanh(MLP(x)) with x = s ‖ g: actions in (−1, 1)^action_dim."""

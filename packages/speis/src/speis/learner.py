@@ -14,7 +14,6 @@ import typing
 from pathlib import Path
 from typing import Any, ClassVar
 
-import numpy as np
 import torch
 from torch import Tensor
 
@@ -84,6 +83,13 @@ class SPEIS:
         self.seed = int(seed)
         cost_heads = int(cfg.cost_critics) if cfg.safety else 0
         self.core = ActorCritic(dims, cfg, cost_heads=cost_heads, seed=self.seed)
+        self.nets: SACNets = self.core.nets
+        """The actor, the critic ensemble and its target (the core's)."""
+        self.generator: torch.Generator = self.core.generator
+        """The noise stream of acting, the losses' samples and the subgoal draws (the core's)."""
+        self.device: torch.device = self.core.device
+        self.act = self.core.act
+        """Actions (n, action_dim) in [-1, 1]: one actor forward pass, no subgoals."""
         self.constraint = LagrangeConstraint.from_config(cfg) if cfg.safety else None
         self.updates = 0
         self.target_actor: SquashedGaussianActor = freeze(copy.deepcopy(self.nets.actor))  # type: ignore[assignment]
@@ -118,20 +124,6 @@ class SPEIS:
             self.entropy_optimizer = torch.optim.Adam([self.log_entropy_coef], lr=cfg.entropy_lr)
 
     @property
-    def nets(self) -> SACNets:
-        """The actor, the critic ensemble and its target."""
-        return self.core.nets
-
-    @property
-    def generator(self) -> torch.Generator:
-        """The noise stream of acting, the losses' samples and the subgoal draws."""
-        return self.core.generator
-
-    @property
-    def device(self) -> torch.device:
-        return self.core.device
-
-    @property
     def entropy_coef(self) -> Tensor | None:
         """β of the entropy floor (a detached scalar), None when ``entropy_target`` is None."""
         return None if self.log_entropy_coef is None else self.log_entropy_coef.detach().exp()
@@ -140,16 +132,6 @@ class SPEIS:
     def subgoal_policy(self) -> torch.nn.Module:
         """π^H(s_g | s, g) (a :class:`subgoals.LaplaceSubgoalPolicy`)."""
         return self.subgoal_trainer.policy
-
-    def act(
-        self,
-        obs: np.ndarray,
-        goal: np.ndarray,
-        deterministic: bool = False,
-        noise: np.ndarray | None = None,
-    ) -> np.ndarray:
-        """Actions (n, action_dim) in [-1, 1]: one actor forward pass, no subgoals."""
-        return self.core.act(obs, goal, deterministic, noise)
 
     # ------------------------------------------------------------------ the constraint
     def lagrange_lambda(self) -> Tensor | None:
