@@ -15,6 +15,7 @@ from speis_strategies import EnvDims, hand_batch, make_learner, small_config
 from safe_sac import SAC, Learner, SACConfig
 from safe_sac.lagrange import inverse_softplus
 from speis import (
+    FAMILIES,
     PRESETS,
     SPEIS,
     LagrangianPolicyValue,
@@ -22,6 +23,7 @@ from speis import (
     SPEISConfig,
     family_of_env,
     get_preset,
+    preset_for,
 )
 
 
@@ -54,7 +56,7 @@ def test_update_returns_finite_namespaced_metrics(safety: bool) -> None:
 def test_safety_off_has_no_cost_critic_and_no_multiplier() -> None:
     learner = make_learner(safety=False)
     assert learner.nets.cost_heads == 0
-    assert learner._lambda() is None
+    assert learner.constraint is None
     learner.update(hand_batch(8, 5, 2))
     learner.on_env_steps(10_000)
     assert learner.on_epoch_end(50.0) == {}
@@ -80,13 +82,13 @@ def test_safety_off_ignores_costs_and_safety_on_does_not(seed: int) -> None:
 def test_per_step_lambda_rule_moves_lambda_every_k_steps() -> None:
     learner = make_learner(lambda_interval_steps=10, lambda_lr=0.5)
     batch = dataclasses.replace(hand_batch(8, 5, 2), cost=torch.ones(8))
-    lam0 = float(learner.lagrange.value)
+    lam0 = float(learner.constraint.value)
     learner.update(batch)
-    assert float(learner.lagrange.value) == lam0  # not due yet
+    assert float(learner.constraint.value) == lam0  # not due yet
     learner.on_env_steps(10)
     learner.update(batch)
-    assert learner.lambda_updates == 1
-    assert float(learner.lagrange.value) != lam0
+    assert learner.constraint.updates == 1
+    assert float(learner.constraint.value) != lam0
 
 
 @given(st.booleans(), st.integers(0, 2**16))
@@ -115,8 +117,10 @@ def test_updates_without_a_lambda_step_skip_q_cost_and_learn_the_same(safety, se
         finally:
             speis_learner.compute_critic_losses = original
     assert asked == [False, False, safety, False]  # q_cost only where the λ step reads it
-    assert cheap.lambda_updates == full.lambda_updates == int(safety)
-    assert torch.equal(cheap.lagrange.value, full.lagrange.value)
+    assert (cheap.constraint is None) is (full.constraint is None) is (not safety)
+    if cheap.constraint is not None and full.constraint is not None:
+        assert cheap.constraint.updates == full.constraint.updates == 1
+        assert torch.equal(cheap.constraint.value, full.constraint.value)
     assert all(torch.equal(x, y) for x, y in zip(_params(cheap), _params(full), strict=True))
 
 
@@ -222,13 +226,24 @@ def test_presets_carry_the_paper_and_code_values_with_sources() -> None:
     assert family_of_env("SafeNav/PointGoal-v0") == "safety-gym"
 
 
+def test_preset_for_takes_the_env_family() -> None:
+    for family in FAMILIES:
+        assert preset_for(family) is get_preset(f"{family}/authors-code")
+        assert preset_for(family, "paper") is get_preset(f"{family}/paper")
+        assert preset_for(family).family == family
+    with pytest.raises(ValueError, match="unknown env family 'doggo'"):
+        preset_for("doggo")
+    with pytest.raises(ValueError, match="unknown preset source 'blog'"):
+        preset_for("polamp", "blog")
+
+
 @given(lam=st.floats(0.01, 5.0), seed=st.integers(0, 50), agg=st.sampled_from(["min", "max"]))
 def test_lagrangian_subgoal_value_is_the_reward_value_minus_lambda_times_cost(
     lam: float, seed: int, agg: str
 ) -> None:
     learner = make_learner(subgoal_value="lagrangian", cost_aggregation=agg, seed=seed)
     with torch.no_grad():
-        learner.lagrange.raw.fill_(inverse_softplus(lam))
+        learner.constraint.multiplier.raw.fill_(inverse_softplus(lam))
     batch = hand_batch(6, 5, 2, seed=seed)
     nets = learner.nets
     with torch.no_grad():
@@ -239,7 +254,7 @@ def test_lagrangian_subgoal_value_is_the_reward_value_minus_lambda_times_cost(
         cost = q[n:].amax(0) if agg == "max" else q[n:].amin(0)
         got = learner.value_function(batch.obs, batch.goal)
         reward_only = PolicyValue(nets)(batch.obs, batch.goal)
-    assert float(learner.lagrange.value) == pytest.approx(lam, rel=1e-5)
+    assert float(learner.constraint.value) == pytest.approx(lam, rel=1e-5)
     assert torch.allclose(got, q[:n].amin(0) - lam * cost, atol=1e-5)
     assert torch.allclose(reward_only, q[:n].amin(0), atol=1e-6)
 
