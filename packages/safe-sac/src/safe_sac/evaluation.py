@@ -19,13 +19,17 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from safenav_core.episodes import run_episodes
-from safenav_core.metrics import summarize
+from safenav_core.metrics import EpisodeMetrics, summarize
 
 from safe_sac.spaces import ActionScaler as ActionScaler
 from safe_sac.spaces import ObsLayout as ObsLayout
 
 Policy = Callable[[np.ndarray, np.ndarray], np.ndarray]
 """(obs (n, obs_dim), goal (n, goal_dim)) -> actions (n, action_dim) in [-1, 1]."""
+
+
+EvalResult = EpisodeMetrics
+"""Metrics of one evaluation round: :class:`safenav_core.metrics.EpisodeMetrics`."""
 
 
 def evaluate(
