@@ -21,7 +21,6 @@ from speis import (
     LagrangianPolicyValue,
     PolicyValue,
     SPEISConfig,
-    family_of_env,
     get_preset,
     preset_for,
 )
@@ -222,8 +221,6 @@ def test_presets_carry_the_paper_and_code_values_with_sources() -> None:
         assert preset.sources["alpha"] == ("paper" if preset.source == "paper" else "authors' code")
     with pytest.raises(ValueError, match="valid"):
         get_preset("doggo")
-    assert family_of_env("SafeNav/PolampLevel2-v0") == "polamp"
-    assert family_of_env("SafeNav/PointGoal-v0") == "safety-gym"
 
 
 def test_preset_for_takes_the_env_family() -> None:

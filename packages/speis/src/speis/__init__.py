@@ -16,7 +16,6 @@ from speis.config import (
     PRIOR_SAMPLES_SAFETY_GYM,
     Preset,
     SPEISConfig,
-    family_of_env,
     get_preset,
     preset_for,
 )
@@ -51,7 +50,6 @@ __all__ = [
     "compute_actor_loss",
     "compute_critic_losses",
     "compute_losses",
-    "family_of_env",
     "get_preset",
     "preset_for",
     "sample_subgoals",

@@ -62,6 +62,10 @@ class SPEISConfig(SACLagConfig):
     E[Q_r − λ Q_c − α KL(π(·|s,g) ‖ π_prior(·|s,g))]; the entropy term of SAC is replaced by the KL.
     """
 
+    alpha: float = 0.2
+    """α, the weight of the KL to the subgoal prior in the actor loss (not an entropy weight:
+    SPEIS has no entropy term unless ``entropy_target`` is set; paper 0.5, authors 0.05
+    Safety-Gym and 1.76 POLAMP: see the presets)."""
     safety: bool = True
     """True: SPEIS (cost critics + λ). False: SPEIS-noSAFETY (= RIS): no cost critics, no λ."""
     prior_samples: int = PRIOR_SAMPLES_SAFETY_GYM
@@ -226,12 +230,6 @@ def preset_for(family: str, source: str = DEFAULT_SOURCE) -> Preset:
     if source not in ("paper", "authors-code"):
         raise ValueError(f"unknown preset source {source!r}; valid: paper, authors-code")
     return PRESETS[f"{family}/{source}"]
-
-
-def family_of_env(env_id: str) -> Family:
-    """The preset family guessed from a SafeNav env id's name, for callers that cannot ask the
-    env (an env's own family is the one to pass to :func:`preset_for`)."""
-    return "polamp" if "polamp" in env_id.lower() else "safety-gym"
 
 
 def get_preset(name: str) -> Preset:
