@@ -399,14 +399,14 @@ def test_train_with_scripted_demonstrations_records_and_keeps_them(
 def test_runs_started_in_the_same_second_get_their_own_folders(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    import safe_sac.trainer
+    import safe_sac.trainer_config
 
     class FrozenClock(datetime):
         @classmethod
         def now(cls, tz: Any = None) -> FrozenClock:
             return cls(2026, 12, 14, 22, 56, 7, tzinfo=tz)
 
-    monkeypatch.setattr(safe_sac.trainer, "datetime", FrozenClock)
+    monkeypatch.setattr(safe_sac.trainer_config, "datetime", FrozenClock)
     flags = ("--total-env-steps", "60", "--eval-max-tasks", "1")
     first = _train(tmp_path, "sac", *flags)
     second = _train(tmp_path, "sac", *flags)

@@ -15,7 +15,7 @@ from safenav_core import safe_json
 
 from safe_sac import SAC, SACConfig, SACLag, SACLagConfig
 from safe_sac.checkpoint import LOAD_ERRORS, load_checkpoint
-from safenav_envs.registration import registered_ids
+from safenav_envs.registration import deprecated_ids, registered_ids
 from speis import SPEIS, SPEISConfig
 
 
@@ -59,8 +59,9 @@ def algo_of(config: SACConfig) -> str:
 
 
 def valid_env_ids() -> list[str]:
-    """Every registered SafeNav env id."""
-    return list(registered_ids())
+    """Every registered SafeNav env id, then the previous release's ids (they still work, with a
+    ``DeprecationWarning`` naming the id and variant that replace them)."""
+    return [*registered_ids(), *deprecated_ids()]
 
 
 def check_env(env_id: str, flag: str = "--env") -> str:
