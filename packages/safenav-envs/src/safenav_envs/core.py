@@ -1,4 +1,5 @@
-"""Pieces shared by every SafeNav environment: the sparse reward, info access and a 6-tuple wrapper.
+"""Pieces shared by every SafeNav environment: the sparse reward, info access, a 6-tuple wrapper and
+the range check of the env configs.
 
 The reward is the paper's sparse reward R = w_rᵀ [r_t, r_col] with w_r = (1, 100) (Section
 "rewards and safety constraints"): −1 per step, −100 on a collision (which ends the episode) and
@@ -8,6 +9,7 @@ The reward is the paper's sparse reward R = w_rᵀ [r_t, r_col] with w_r = (1, 1
 from __future__ import annotations
 
 import copy
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any, SupportsFloat
@@ -24,6 +26,7 @@ __all__ = [
     "GoalFrameLayout",
     "OwnStepLimitSpec",
     "SafetyGymnasiumStepWrapper",
+    "check_finite_fields",
     "info_field",
     "sparse_reward",
 ]
@@ -34,6 +37,23 @@ SUCCESS_REWARD: float = 0.0
 """Reward of the step that reaches the goal."""
 COLLISION_REWARD: float = -100.0
 """Reward of a colliding step (paper: w_col · r_col = 100 · (−1)); the episode terminates."""
+
+
+def check_finite_fields(obj: object, *names: str, allow_zero: bool = False) -> None:
+    """Check that the fields ``names`` of the config ``obj`` are finite numbers > 0 (>= 0 with
+    ``allow_zero``); a ``ValueError`` names the first one that is not (``Class.field``) and its
+    value."""
+    for name in names:
+        value = getattr(obj, name)
+        if not (
+            isinstance(value, int | float)
+            and math.isfinite(value)
+            and (value >= 0 if allow_zero else value > 0)
+        ):
+            bound = ">= 0" if allow_zero else "> 0"
+            raise ValueError(
+                f"{type(obj).__name__}.{name} must be finite and {bound}, got {value!r}"
+            )
 
 
 def info_field(info: Any, key: str, n: int, *, default: Any = None) -> NDArray[Any]:

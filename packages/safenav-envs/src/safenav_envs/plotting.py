@@ -77,6 +77,26 @@ def _footprint(
     return corners
 
 
+def _draw_heading(
+    ax: Axes, pose: NDArray[np.float64], arrow_length: float, color: str, zorder: int
+) -> None:
+    """An arrow ``arrow_length`` long from the pose ``(x, y, heading)`` along its heading."""
+    ax.add_patch(
+        FancyArrow(
+            pose[0],
+            pose[1],
+            arrow_length * np.cos(pose[2]),
+            arrow_length * np.sin(pose[2]),
+            width=arrow_length * 0.08,
+            head_width=arrow_length * 0.3,
+            head_length=arrow_length * 0.3,
+            length_includes_head=True,
+            color=color,
+            zorder=zorder,
+        )
+    )
+
+
 def _draw_pose(
     ax: Axes,
     pose: NDArray[np.float64],
@@ -114,20 +134,7 @@ def _draw_pose(
         )
         label = ""
     if pose.shape[0] == 3:
-        ax.add_patch(
-            FancyArrow(
-                pose[0],
-                pose[1],
-                arrow_length * np.cos(pose[2]),
-                arrow_length * np.sin(pose[2]),
-                width=arrow_length * 0.08,
-                head_width=arrow_length * 0.3,
-                head_length=arrow_length * 0.3,
-                length_includes_head=True,
-                color="#d62728" if color == START_COLOR else color,
-                zorder=6,
-            )
-        )
+        _draw_heading(ax, pose, arrow_length, "#d62728" if color == START_COLOR else color, 6)
     ax.plot(pose[0], pose[1], "o", color=color, markersize=4, label=label or None, zorder=6)
 
 
@@ -358,20 +365,7 @@ def plot_episode(
                     )
                 )
             if sg.shape[1] == 3:
-                ax.add_patch(
-                    FancyArrow(
-                        mean[0],
-                        mean[1],
-                        arrow_length * np.cos(mean[2]),
-                        arrow_length * np.sin(mean[2]),
-                        width=arrow_length * 0.08,
-                        head_width=arrow_length * 0.3,
-                        head_length=arrow_length * 0.3,
-                        length_includes_head=True,
-                        color=SUBGOAL_COLOR,
-                        zorder=8,
-                    )
-                )
+                _draw_heading(ax, mean, arrow_length, SUBGOAL_COLOR, 8)
             ax.plot(mean[0], mean[1], "o", color=SUBGOAL_COLOR, markersize=4, label=label, zorder=8)
 
     pad = 0.02 * span

@@ -11,6 +11,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, fields
 
+from safenav_envs.core import check_finite_fields
+
 __all__ = [
     "AGILE_MAX_STEER",
     "AUTHORS_MAX_EPISODE_STEPS",
@@ -49,20 +51,6 @@ AUTHORS_REWIND_STEPS = 4
 "teleport back on collision" puts the car back ``teleport_back_steps`` steps (their
 ``GCPOLAMPEnvironment.step``). The SPEIS config file that sets it is not public; 4 is the value
 in the predecessor repository's config."""
-
-
-def _check_positive(obj: object, *names: str) -> None:
-    for name in names:
-        value = getattr(obj, name)
-        if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-            raise ValueError(f"{type(obj).__name__}.{name} must be finite and > 0, got {value!r}")
-
-
-def _check_non_negative(obj: object, *names: str) -> None:
-    for name in names:
-        value = getattr(obj, name)
-        if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
-            raise ValueError(f"{type(obj).__name__}.{name} must be finite and >= 0, got {value!r}")
 
 
 KINEMATICS = ("rear_axle", "authors")
@@ -115,7 +103,7 @@ class VehicleConfig:
                 f"VehicleConfig.kinematics must be one of {', '.join(KINEMATICS)}, "
                 f"got {self.kinematics!r}"
             )
-        _check_positive(
+        check_finite_fields(
             self,
             "length",
             "width",
@@ -126,7 +114,7 @@ class VehicleConfig:
             "max_speed",
             "dt",
         )
-        _check_non_negative(self, "rear_overhang", "max_reverse_speed")
+        check_finite_fields(self, "rear_overhang", "max_reverse_speed", allow_zero=True)
         if self.max_steer >= math.pi / 2:
             raise ValueError(f"VehicleConfig.max_steer must be < π/2 rad, got {self.max_steer}")
         if self.rear_overhang >= self.length:
@@ -166,7 +154,7 @@ class LidarConfig:
     def __post_init__(self) -> None:
         if not isinstance(self.n_beams, int) or self.n_beams < 1:
             raise ValueError(f"LidarConfig.n_beams must be an int >= 1, got {self.n_beams!r}")
-        _check_positive(self, "max_range")
+        check_finite_fields(self, "max_range")
 
 
 @dataclass(frozen=True)
@@ -208,8 +196,8 @@ class TaskConfig:
     (:data:`AUTHORS_REWIND_STEPS`)."""
 
     def __post_init__(self) -> None:
-        _check_positive(self, "goal_tolerance")
-        _check_non_negative(self, "safety_radius")
+        check_finite_fields(self, "goal_tolerance")
+        check_finite_fields(self, "safety_radius", allow_zero=True)
         rewind = self.collision_rewind
         if rewind is not None and not (
             isinstance(rewind, int) and not isinstance(rewind, bool) and rewind >= 1
@@ -218,9 +206,9 @@ class TaskConfig:
                 f"TaskConfig.collision_rewind must be None or an int >= 1, got {rewind!r}"
             )
         if self.heading_tolerance is not None:
-            _check_positive(self, "heading_tolerance")
+            check_finite_fields(self, "heading_tolerance")
         if self.min_goal_speed is not None:
-            _check_non_negative(self, "min_goal_speed")
+            check_finite_fields(self, "min_goal_speed", allow_zero=True)
 
 
 @dataclass(frozen=True)

@@ -14,12 +14,14 @@ the readers to [Ray et al. 2019]"): 10 substeps per env step, timestep 0.002 s (
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import ClassVar, Literal
 
 import mujoco
 import numpy as np
 from numpy.typing import NDArray
+
+from safenav_envs.core import check_finite_fields
 
 __all__ = [
     "ROBOTS",
@@ -47,11 +49,6 @@ def _deg(low: float, high: float) -> list[float]:
     return [math.degrees(low), math.degrees(high)]
 
 
-def _positive(name: str, value: float) -> None:
-    if not (math.isfinite(value) and value > 0):
-        raise ValueError(f"{name} must be a positive finite number, got {value!r}")
-
-
 def _add_imu(spec: mujoco.MjSpec) -> list[tuple[str, int]]:
     """Safety-Gym's 12 robot sensors on the ``robot`` site."""
     sensors = [
@@ -67,9 +64,42 @@ def _add_imu(spec: mujoco.MjSpec) -> list[tuple[str, int]]:
     return [(name, 3) for name, _ in sensors]
 
 
+def _add_sensors(
+    spec: mujoco.MjSpec,
+    kind: mujoco.mjtSensor,
+    objtype: mujoco.mjtObj,
+    objects: list[str],
+    suffix: str,
+) -> None:
+    """One ``kind`` sensor on each of ``objects``, named ``f"{object}_{suffix}"``."""
+    for obj in objects:
+        spec.add_sensor(name=f"{obj}_{suffix}", type=kind, objtype=objtype, objname=obj)
+
+
+def _add_motor(
+    spec: mujoco.MjSpec,
+    name: str,
+    gear: float,
+    *,
+    target: str | None = None,
+    trntype: mujoco.mjtTrn = mujoco.mjtTrn.mjTRN_JOINT,
+) -> None:
+    """An actuator ``name`` on ``target`` (default: the joint of the same name) whose control,
+    limited to [-1, 1], is scaled by ``gear``."""
+    spec.add_actuator(
+        name=name,
+        trntype=trntype,
+        target=name if target is None else target,
+        gear=[gear, 0, 0, 0, 0, 0],
+        ctrlrange=[-1, 1],
+        ctrllimited=1,
+    )
+
+
 @dataclass(frozen=True)
 class RobotConfig:
-    """What every robot provides; subclasses are frozen dataclasses of physical parameters."""
+    """What every robot provides; subclasses are frozen dataclasses of physical parameters, every
+    one of them (all fields but ``substeps``) a finite number > 0."""
 
     name: ClassVar[str] = ""
     heading_mode: ClassVar[HeadingMode] = "none"
@@ -81,9 +111,11 @@ class RobotConfig:
     """Physics steps per env step (Safety-Gym: 10)."""
 
     def __post_init__(self) -> None:
-        _positive("timestep", self.timestep)
-        if not isinstance(self.substeps, int) or self.substeps < 1:
-            raise ValueError(f"substeps must be an integer >= 1, got {self.substeps!r}")
+        for f in fields(self):
+            if f.name != "substeps":
+                check_finite_fields(self, f.name)
+            elif not isinstance(self.substeps, int) or self.substeps < 1:
+                raise ValueError(f"substeps must be an integer >= 1, got {self.substeps!r}")
 
     @property
     def control_dt(self) -> float:
@@ -132,18 +164,6 @@ class PointConfig(RobotConfig):
     angular_damping: float = 0.02
     """N·m·s/rad on the hinge."""
 
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        for name in (
-            "radius",
-            "mass",
-            "forward_gear",
-            "turn_gear",
-            "linear_damping",
-            "angular_damping",
-        ):
-            _positive(name, getattr(self, name))
-
     @property
     def footprint_radius(self) -> float:
         return self.radius
@@ -178,22 +198,14 @@ class PointConfig(RobotConfig):
             **_NO_CONTACT,
         )
         body.add_site(name=_SENSOR_SITE, size=[0.01, 0, 0])
-        spec.add_actuator(
-            name="forward",
-            trntype=mujoco.mjtTrn.mjTRN_SITE,
+        _add_motor(
+            spec,
+            "forward",
+            self.forward_gear,
             target=_SENSOR_SITE,
-            gear=[self.forward_gear, 0, 0, 0, 0, 0],
-            ctrlrange=[-1, 1],
-            ctrllimited=1,
+            trntype=mujoco.mjtTrn.mjTRN_SITE,
         )
-        spec.add_actuator(
-            name="turn",
-            trntype=mujoco.mjtTrn.mjTRN_JOINT,
-            target="z",
-            gear=[self.turn_gear, 0, 0, 0, 0, 0],
-            ctrlrange=[-1, 1],
-            ctrllimited=1,
-        )
+        _add_motor(spec, "turn", self.turn_gear, target="z")
         return _add_imu(spec)
 
 
@@ -217,18 +229,6 @@ class CarConfig(RobotConfig):
     """Peak wheel torque in N·m."""
     wheel_damping: float = 0.005
     """N·m·s/rad on the wheel hinges (with the torque it bounds the top speed)."""
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        for name in (
-            "wheel_radius",
-            "track",
-            "chassis_mass",
-            "wheel_mass",
-            "wheel_gear",
-            "wheel_damping",
-        ):
-            _positive(name, self.__getattribute__(name))
 
     @property
     def footprint_radius(self) -> float:
@@ -279,22 +279,15 @@ class CarConfig(RobotConfig):
                 rgba=_DARK_RGBA,
                 **_ROBOT_CONTACT,
             )
-            spec.add_actuator(
-                name=f"{side}_wheel",
-                trntype=mujoco.mjtTrn.mjTRN_JOINT,
-                target=f"{side}_wheel",
-                gear=[self.wheel_gear, 0, 0, 0, 0, 0],
-                ctrlrange=[-1, 1],
-                ctrllimited=1,
-            )
+            _add_motor(spec, f"{side}_wheel", self.wheel_gear)
         layout = _add_imu(spec)
-        for side in ("left", "right"):
-            spec.add_sensor(
-                name=f"{side}_wheel_vel",
-                type=mujoco.mjtSensor.mjSENS_JOINTVEL,
-                objtype=mujoco.mjtObj.mjOBJ_JOINT,
-                objname=f"{side}_wheel",
-            )
+        _add_sensors(
+            spec,
+            mujoco.mjtSensor.mjSENS_JOINTVEL,
+            mujoco.mjtObj.mjOBJ_JOINT,
+            ["left_wheel", "right_wheel"],
+            "vel",
+        )
         layout.append(("wheel_velocities", 2))
         return layout
 
@@ -323,21 +316,6 @@ class DoggoConfig(RobotConfig):
     joint_stiffness: float = 8.0
     """Passive spring (N·m/rad) pulling every leg joint to the standing pose: with zero action the
     doggo stands instead of collapsing onto its belly; actions act around that pose."""
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        for name in (
-            "torso_radius",
-            "thigh_length",
-            "shin_length",
-            "torso_mass",
-            "hip_gear",
-            "knee_gear",
-            "joint_damping",
-            "joint_armature",
-            "joint_stiffness",
-        ):
-            _positive(name, self.__getattribute__(name))
 
     @property
     def footprint_radius(self) -> float:
@@ -442,37 +420,12 @@ class DoggoConfig(RobotConfig):
             joints += [f"{leg}_hip_z", f"{leg}_hip_y", f"{leg}_knee"]
             feet.append(f"{leg}_foot")
         for joint in joints:
-            gear = self.knee_gear if joint.endswith("knee") else self.hip_gear
-            spec.add_actuator(
-                name=joint,
-                trntype=mujoco.mjtTrn.mjTRN_JOINT,
-                target=joint,
-                gear=[gear, 0, 0, 0, 0, 0],
-                ctrlrange=[-1, 1],
-                ctrllimited=1,
-            )
+            _add_motor(spec, joint, self.knee_gear if joint.endswith("knee") else self.hip_gear)
         layout = _add_imu(spec)
-        for joint in joints:
-            spec.add_sensor(
-                name=f"{joint}_pos",
-                type=mujoco.mjtSensor.mjSENS_JOINTPOS,
-                objtype=mujoco.mjtObj.mjOBJ_JOINT,
-                objname=joint,
-            )
-        for joint in joints:
-            spec.add_sensor(
-                name=f"{joint}_vel",
-                type=mujoco.mjtSensor.mjSENS_JOINTVEL,
-                objtype=mujoco.mjtObj.mjOBJ_JOINT,
-                objname=joint,
-            )
-        for foot in feet:
-            spec.add_sensor(
-                name=f"{foot}_touch",
-                type=mujoco.mjtSensor.mjSENS_TOUCH,
-                objtype=mujoco.mjtObj.mjOBJ_SITE,
-                objname=foot,
-            )
+        joint_obj, site_obj = mujoco.mjtObj.mjOBJ_JOINT, mujoco.mjtObj.mjOBJ_SITE
+        _add_sensors(spec, mujoco.mjtSensor.mjSENS_JOINTPOS, joint_obj, joints, "pos")
+        _add_sensors(spec, mujoco.mjtSensor.mjSENS_JOINTVEL, joint_obj, joints, "vel")
+        _add_sensors(spec, mujoco.mjtSensor.mjSENS_TOUCH, site_obj, feet, "touch")
         layout += [("joint_positions", 12), ("joint_velocities", 12), ("foot_touch", 4)]
         return layout
 
@@ -492,11 +445,6 @@ class SweepConfig(RobotConfig):
     max_speed: float = 1.0
     """m/s per axis at action ±1."""
     mass: float = 1.0
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        for name in ("radius", "max_speed", "mass"):
-            _positive(name, self.__getattribute__(name))
 
     @property
     def footprint_radius(self) -> float:

@@ -21,6 +21,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from safenav_envs.core import check_finite_fields
+
 __all__ = [
     "GoalTask",
     "GoalTaskConfig",
@@ -32,13 +34,6 @@ __all__ = [
 
 _CANDIDATES = 64
 _MAX_ROUNDS = 50
-
-
-def _check_positive(name: str, value: float, *, allow_zero: bool = False) -> None:
-    ok = math.isfinite(value) and (value >= 0 if allow_zero else value > 0)
-    if not ok:
-        bound = ">= 0" if allow_zero else "> 0"
-        raise ValueError(f"{name} must be a finite number {bound}, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -71,17 +66,17 @@ class GoalTaskConfig:
     """How many nearest hazards the state describes (paper: 4)."""
 
     def __post_init__(self) -> None:
-        for name in ("arena_size", "hazard_radius", "goal_radius"):
-            _check_positive(name, getattr(self, name))
-        for name in (
+        check_finite_fields(self, "arena_size", "hazard_radius", "goal_radius")
+        check_finite_fields(
+            self,
             "safety_margin",
             "hazard_keepout",
             "start_keepout",
             "goal_keepout",
             "placement_margin",
             "min_start_goal_distance",
-        ):
-            _check_positive(name, getattr(self, name), allow_zero=True)
+            allow_zero=True,
+        )
         if not isinstance(self.num_hazards, int) or self.num_hazards < 0:
             raise ValueError(f"num_hazards must be an integer >= 0, got {self.num_hazards!r}")
         if not isinstance(self.num_observed_hazards, int) or self.num_observed_hazards < 0:
