@@ -97,6 +97,28 @@ def _draw_heading(
     )
 
 
+def _draw_dashed_circle(
+    ax: Axes,
+    centre: NDArray[np.float64],
+    radius: float,
+    color: str,
+    linewidth: float,
+    zorder: int,
+) -> None:
+    """The dashed outline of the circle of ``radius`` around ``centre[:2]``."""
+    ax.add_patch(
+        Circle(
+            (centre[0], centre[1]),
+            radius,
+            fill=False,
+            linestyle="--",
+            edgecolor=color,
+            linewidth=linewidth,
+            zorder=zorder,
+        )
+    )
+
+
 def _draw_pose(
     ax: Axes,
     pose: NDArray[np.float64],
@@ -106,7 +128,7 @@ def _draw_pose(
     robot_radius: float | None,
     label: str,
     arrow_length: float,
-    fill_alpha: float = 0.35,
+    fill_alpha: float,
 ) -> None:
     if footprint is not None:
         ax.add_patch(
@@ -246,17 +268,7 @@ def plot_episode(
         )
         if safety_margin > 0:
             for c in circ:
-                ax.add_patch(
-                    Circle(
-                        (c[0], c[1]),
-                        c[2] + safety_margin,
-                        fill=False,
-                        linestyle="--",
-                        edgecolor=MARGIN_COLOR,
-                        linewidth=0.8,
-                        zorder=2,
-                    )
-                )
+                _draw_dashed_circle(ax, c, c[2] + safety_margin, MARGIN_COLOR, 0.8, 2)
 
     if lidar_endpoints is not None:
         if lidar_origin is None:
@@ -288,56 +300,31 @@ def plot_episode(
                     )
                 )
 
+    def draw_pose(pose: NDArray[np.float64], color: str, label: str, fill_alpha: float) -> None:
+        _draw_pose(
+            ax,
+            pose,
+            color,
+            footprint,
+            footprint_offset,
+            robot_radius,
+            label,
+            arrow_length,
+            fill_alpha,
+        )
+
     start_pose = _pose_array(start, "start")
     goal_pose = _pose_array(goal, "goal")
     if goal_pose is not None:
-        _draw_pose(
-            ax,
-            goal_pose,
-            GOAL_COLOR,
-            footprint,
-            footprint_offset,
-            robot_radius,
-            "goal",
-            arrow_length,
-        )
+        draw_pose(goal_pose, GOAL_COLOR, "goal", 0.35)
         if goal_tolerance is not None:
-            ax.add_patch(
-                Circle(
-                    (goal_pose[0], goal_pose[1]),
-                    goal_tolerance,
-                    fill=False,
-                    linestyle="--",
-                    edgecolor=GOAL_COLOR,
-                    linewidth=1.2,
-                    zorder=6,
-                )
-            )
+            _draw_dashed_circle(ax, goal_pose, goal_tolerance, GOAL_COLOR, 1.2, 6)
     if start_pose is not None:
-        _draw_pose(
-            ax,
-            start_pose,
-            START_COLOR,
-            footprint,
-            footprint_offset,
-            robot_radius,
-            "start",
-            arrow_length,
-        )
+        draw_pose(start_pose, START_COLOR, "start", 0.35)
 
     robot_pose = _pose_array(robot, "robot")
     if robot_pose is not None:
-        _draw_pose(
-            ax,
-            robot_pose,
-            START_COLOR,
-            footprint,
-            footprint_offset,
-            robot_radius,
-            "robot",
-            arrow_length,
-            fill_alpha=0.9,
-        )
+        draw_pose(robot_pose, START_COLOR, "robot", 0.9)
 
     if subgoals is not None:
         sg = np.asarray(subgoals, dtype=np.float64)

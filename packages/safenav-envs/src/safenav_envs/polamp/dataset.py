@@ -41,7 +41,7 @@ import functools
 import json
 import math
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from importlib import resources
 from typing import Any
@@ -379,36 +379,21 @@ def pose_collides(
     return out
 
 
-def _keep_clear(
-    out: list[PolampTask],
-    n: int,
-    pattern_index: int,
-    start: NDArray[np.float64],
-    goal: NDArray[np.float64],
-    route: NDArray[np.float64],
-    ok: NDArray[np.bool_],
-    spec: LevelSpec,
-    world: PolampMap,
-    vehicle: VehicleConfig,
-    rects: RectangleArrays,
-) -> None:
-    """Append to ``out`` (up to ``n``) the candidates that are ``ok`` and whose start and goal
-    poses clear the level's margin, in order."""
-    m = spec.clearance_margin
-    ok = ok & ~pose_collides(start, world, vehicle, m, rects)
-    ok &= ~pose_collides(goal, world, vehicle, m, rects)
-    for i in np.flatnonzero(ok)[: n - len(out)]:
-        out.append(
-            PolampTask(
-                start=(start[i, 0], start[i, 1], start[i, 2]),
-                goal=(goal[i, 0], goal[i, 1], goal[i, 2]),
-                pattern=pattern_index,
-                route_length=float(route[i]),
-            )
-        )
+_Candidates = tuple[
+    NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]
+]
+"""One round of candidate tasks: start poses ``(B, 3)``, goal poses ``(B, 3)``, route lengths
+``(B,)`` and which of them meet the sampler's own rules ``(B,)``."""
+
+_Sampler = Callable[
+    [LevelSpec, Pattern, NDArray[np.float64], NDArray[np.float64], np.random.Generator],
+    _Candidates,
+]
+"""Draws one round of candidates from ``(spec, pattern, waypoints (W, 2), segment lengths
+(W - 1,), rng)``."""
 
 
-def _sample_pattern(
+def _draw_pattern(
     spec: LevelSpec,
     pattern_index: int,
     n: int,
@@ -416,49 +401,101 @@ def _sample_pattern(
     world: PolampMap,
     vehicle: VehicleConfig,
     rects: RectangleArrays,
+    sampler: _Sampler,
+    failure: str,
 ) -> list[PolampTask]:
+    """``n`` tasks of one pattern: rounds of ``sampler`` candidates, keeping in order those that
+    meet its rules and whose start and goal poses clear the level's margin; after
+    :data:`_MAX_ROUNDS` rounds a ``ValueError`` that ends with ``failure``."""
     pattern = spec.patterns[pattern_index]
     w = np.asarray(pattern.waypoints, dtype=np.float64)
-    seg = np.diff(w, axis=0)
-    seg_len = np.linalg.norm(seg, axis=1)
+    seg_len = np.linalg.norm(np.diff(w, axis=0), axis=1)
     if np.any(seg_len <= 0):
         raise ValueError(f"pattern {pattern.name!r} has a zero-length segment")
-    u = seg / seg_len[:, None]
-    lo, hi = spec.distance
+    m = spec.clearance_margin
     out: list[PolampTask] = []
     for _ in range(_MAX_ROUNDS):
-        if pattern.turns == 0:
-            a = rng.uniform(0.0, seg_len[0], _BATCH)  # start arc position
-            d = rng.uniform(lo, hi, _BATCH)
-            b_arc = a + d
-            ok = b_arc <= seg_len[0]
-            start_xy = w[0] + a[:, None] * u[0]
-            goal_xy = w[0] + b_arc[:, None] * u[0]
-            route = d
-        else:
-            a = rng.uniform(spec.before_turn, seg_len[0], _BATCH)
-            b = rng.uniform(spec.after_turn, seg_len[-1], _BATCH)
-            ok = np.ones(_BATCH, dtype=bool)
-            start_xy = w[1] - a[:, None] * u[0]
-            goal_xy = w[-2] + b[:, None] * u[-1]
-            route = a + seg_len[1:-1].sum() + b
-        lat = rng.uniform(-spec.lateral_jitter, spec.lateral_jitter, (_BATCH, 2))
-        dhead = rng.uniform(-spec.heading_jitter, spec.heading_jitter, (_BATCH, 2))
-        normal0 = np.array([-u[0, 1], u[0, 0]])
-        normal1 = np.array([-u[-1, 1], u[-1, 0]])
-        start_xy = start_xy + lat[:, 0:1] * normal0
-        goal_xy = goal_xy + lat[:, 1:2] * normal1
-        start = np.column_stack([start_xy, math.atan2(u[0, 1], u[0, 0]) + dhead[:, 0]])
-        goal = np.column_stack([goal_xy, math.atan2(u[-1, 1], u[-1, 0]) + dhead[:, 1]])
-        dist = np.linalg.norm(goal_xy - start_xy, axis=1)
-        ok &= (dist >= lo) & (dist <= hi)
-        _keep_clear(out, n, pattern_index, start, goal, route, ok, spec, world, vehicle, rects)
+        start, goal, route, ok = sampler(spec, pattern, w, seg_len, rng)
+        ok = ok & ~pose_collides(start, world, vehicle, m, rects)
+        ok &= ~pose_collides(goal, world, vehicle, m, rects)
+        for i in np.flatnonzero(ok)[: n - len(out)]:
+            out.append(
+                PolampTask(
+                    start=(start[i, 0], start[i, 1], start[i, 2]),
+                    goal=(goal[i, 0], goal[i, 1], goal[i, 2]),
+                    pattern=pattern_index,
+                    route_length=float(route[i]),
+                )
+            )
         if len(out) == n:
             return out
     raise ValueError(
         f"pattern {pattern_index} ({pattern.name!r}) of level {spec.level}: could not draw {n} "
-        f"valid tasks in {_MAX_ROUNDS} rounds; its geometry does not fit the level's rules"
+        f"{failure}"
     )
+
+
+def _draw_tasks(
+    spec: LevelSpec,
+    n_tasks: int,
+    rng: np.random.Generator,
+    world: PolampMap | None,
+    vehicle: VehicleConfig | None,
+    sampler: _Sampler,
+    failure: str,
+) -> list[PolampTask]:
+    """``n_tasks`` tasks of ``sampler``, task i of pattern i mod P; the patterns draw their shares
+    from ``rng`` in turn (:func:`_draw_pattern`)."""
+    world = world if world is not None else load_builtin_map(spec.map_name)
+    vehicle = vehicle if vehicle is not None else VehicleConfig()
+    rects = world.collision_rectangles()
+    n_patterns = len(spec.patterns)
+    per_pattern = [len(range(p, n_tasks, n_patterns)) for p in range(n_patterns)]
+    drawn = [
+        _draw_pattern(spec, p, k, rng, world, vehicle, rects, sampler, failure) if k else []
+        for p, k in enumerate(per_pattern)
+    ]
+    return [drawn[i % n_patterns][i // n_patterns] for i in range(n_tasks)]
+
+
+def _pattern_candidates(
+    spec: LevelSpec,
+    pattern: Pattern,
+    w: NDArray[np.float64],
+    seg_len: NDArray[np.float64],
+    rng: np.random.Generator,
+) -> _Candidates:
+    """:func:`generate_tasks`' candidates: start on the first segment, goal on the last (both on
+    the one segment of a straight pattern), each with the level's jitters."""
+    seg = np.diff(w, axis=0)
+    u = seg / seg_len[:, None]
+    lo, hi = spec.distance
+    if pattern.turns == 0:
+        a = rng.uniform(0.0, seg_len[0], _BATCH)  # start arc position
+        d = rng.uniform(lo, hi, _BATCH)
+        b_arc = a + d
+        ok = b_arc <= seg_len[0]
+        start_xy = w[0] + a[:, None] * u[0]
+        goal_xy = w[0] + b_arc[:, None] * u[0]
+        route = d
+    else:
+        a = rng.uniform(spec.before_turn, seg_len[0], _BATCH)
+        b = rng.uniform(spec.after_turn, seg_len[-1], _BATCH)
+        ok = np.ones(_BATCH, dtype=bool)
+        start_xy = w[1] - a[:, None] * u[0]
+        goal_xy = w[-2] + b[:, None] * u[-1]
+        route = a + seg_len[1:-1].sum() + b
+    lat = rng.uniform(-spec.lateral_jitter, spec.lateral_jitter, (_BATCH, 2))
+    dhead = rng.uniform(-spec.heading_jitter, spec.heading_jitter, (_BATCH, 2))
+    normal0 = np.array([-u[0, 1], u[0, 0]])
+    normal1 = np.array([-u[-1, 1], u[-1, 0]])
+    start_xy = start_xy + lat[:, 0:1] * normal0
+    goal_xy = goal_xy + lat[:, 1:2] * normal1
+    start = np.column_stack([start_xy, math.atan2(u[0, 1], u[0, 0]) + dhead[:, 0]])
+    goal = np.column_stack([goal_xy, math.atan2(u[-1, 1], u[-1, 0]) + dhead[:, 1]])
+    dist = np.linalg.norm(goal_xy - start_xy, axis=1)
+    ok &= (dist >= lo) & (dist <= hi)
+    return start, goal, route, ok
 
 
 def generate_tasks(
@@ -476,16 +513,8 @@ def generate_tasks(
     """
     if n_tasks < 0:
         raise ValueError(f"n_tasks must be >= 0, got {n_tasks}")
-    world = world if world is not None else load_builtin_map(spec.map_name)
-    vehicle = vehicle if vehicle is not None else VehicleConfig()
-    rects = world.collision_rectangles()
-    n_patterns = len(spec.patterns)
-    per_pattern = [len(range(p, n_tasks, n_patterns)) for p in range(n_patterns)]
-    drawn = [
-        _sample_pattern(spec, p, k, rng, world, vehicle, rects) if k else []
-        for p, k in enumerate(per_pattern)
-    ]
-    return [drawn[i % n_patterns][i // n_patterns] for i in range(n_tasks)]
+    failure = f"valid tasks in {_MAX_ROUNDS} rounds; its geometry does not fit the level's rules"
+    return _draw_tasks(spec, n_tasks, rng, world, vehicle, _pattern_candidates, failure)
 
 
 def save_tasks(
@@ -576,43 +605,30 @@ def _route_points(
     return xy, heading, normal
 
 
-def _sample_route(
+def _route_candidates(
     spec: LevelSpec,
-    pattern_index: int,
-    n: int,
+    pattern: Pattern,
+    w: NDArray[np.float64],
+    seg_len: NDArray[np.float64],
     rng: np.random.Generator,
-    world: PolampMap,
-    vehicle: VehicleConfig,
-    rects: RectangleArrays,
+    *,
     min_distance: float,
     heading_jitter: float,
-) -> list[PolampTask]:
-    pattern = spec.patterns[pattern_index]
-    w = np.asarray(pattern.waypoints, dtype=np.float64)
-    seg_len = np.linalg.norm(np.diff(w, axis=0), axis=1)
-    if np.any(seg_len <= 0):
-        raise ValueError(f"pattern {pattern.name!r} has a zero-length segment")
+) -> _Candidates:
+    """:func:`generate_route_tasks`' candidates: two arc positions along the whole route."""
     total = float(seg_len.sum())
-    out: list[PolampTask] = []
-    for _ in range(_MAX_ROUNDS):
-        arcs = np.sort(rng.uniform(0.0, total, (_BATCH, 2)), axis=1)  # start before goal
-        lat = rng.uniform(-spec.lateral_jitter, spec.lateral_jitter, (_BATCH, 2))
-        dhead = rng.uniform(-heading_jitter, heading_jitter, (_BATCH, 2))
-        poses = []
-        for k in range(2):
-            xy, heading, normal = _route_points(w, arcs[:, k])
-            poses.append(np.column_stack([xy + lat[:, k : k + 1] * normal, heading + dhead[:, k]]))
-        start, goal = poses
-        dist = np.linalg.norm(goal[:, :2] - start[:, :2], axis=1)
-        ok = (dist >= min_distance) & (dist <= spec.distance[1])
-        route = arcs[:, 1] - arcs[:, 0]
-        _keep_clear(out, n, pattern_index, start, goal, route, ok, spec, world, vehicle, rects)
-        if len(out) == n:
-            return out
-    raise ValueError(
-        f"pattern {pattern_index} ({pattern.name!r}) of level {spec.level}: could not draw {n} "
-        f"valid route tasks in {_MAX_ROUNDS} rounds"
-    )
+    arcs = np.sort(rng.uniform(0.0, total, (_BATCH, 2)), axis=1)  # start before goal
+    lat = rng.uniform(-spec.lateral_jitter, spec.lateral_jitter, (_BATCH, 2))
+    dhead = rng.uniform(-heading_jitter, heading_jitter, (_BATCH, 2))
+    poses = []
+    for k in range(2):
+        xy, heading, normal = _route_points(w, arcs[:, k])
+        poses.append(np.column_stack([xy + lat[:, k : k + 1] * normal, heading + dhead[:, k]]))
+    start, goal = poses
+    dist = np.linalg.norm(goal[:, :2] - start[:, :2], axis=1)
+    ok = (dist >= min_distance) & (dist <= spec.distance[1])
+    route = arcs[:, 1] - arcs[:, 0]
+    return start, goal, route, ok
 
 
 def generate_route_tasks(
@@ -644,18 +660,11 @@ def generate_route_tasks(
         )
     if not 0 <= heading_jitter < math.pi:
         raise ValueError(f"heading_jitter must be in [0, pi), got {heading_jitter}")
-    world = world if world is not None else load_builtin_map(spec.map_name)
-    vehicle = vehicle if vehicle is not None else VehicleConfig()
-    rects = world.collision_rectangles()
-    n_patterns = len(spec.patterns)
-    per_pattern = [len(range(p, n_tasks, n_patterns)) for p in range(n_patterns)]
-    drawn = [
-        _sample_route(spec, p, k, rng, world, vehicle, rects, min_distance, heading_jitter)
-        if k
-        else []
-        for p, k in enumerate(per_pattern)
-    ]
-    return [drawn[i % n_patterns][i // n_patterns] for i in range(n_tasks)]
+    sampler = functools.partial(
+        _route_candidates, min_distance=min_distance, heading_jitter=heading_jitter
+    )
+    failure = f"valid route tasks in {_MAX_ROUNDS} rounds"
+    return _draw_tasks(spec, n_tasks, rng, world, vehicle, sampler, failure)
 
 
 def route_tasks(level: int, dataset: str = "paper") -> tuple[PolampTask, ...]:

@@ -108,6 +108,22 @@ def goal_in_robot_frame(
     )
 
 
+def _add_marker(
+    body: mujoco.MjsBody, name: str, radius: float, half_height: float, rgba: list[float]
+) -> None:
+    """A cylinder that collides with nothing, standing on the floor at the body's origin (the
+    env moves it by ``geom_pos``)."""
+    body.add_geom(
+        name=name,
+        type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+        size=[radius, half_height, 0],
+        pos=[0, 0, half_height],
+        rgba=rgba,
+        contype=0,
+        conaffinity=0,
+    )
+
+
 class GoalScene:
     """The model of one robot in the Goal arena, plus the batched state/safety functions."""
 
@@ -242,24 +258,8 @@ class GoalScene:
                 conaffinity=0,
             )
         for i in range(cfg.num_hazards):
-            wb.add_geom(
-                name=f"hazard_{i}",
-                type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-                size=[cfg.hazard_radius, 0.01, 0],
-                pos=[0, 0, 0.01],
-                rgba=HAZARD_RGBA,
-                contype=0,
-                conaffinity=0,
-            )
-        wb.add_geom(
-            name="goal",
-            type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-            size=[cfg.goal_radius, 0.15, 0],
-            pos=[0, 0, 0.15],
-            rgba=GOAL_RGBA,
-            contype=0,
-            conaffinity=0,
-        )
+            _add_marker(wb, f"hazard_{i}", cfg.hazard_radius, 0.01, HAZARD_RGBA)
+        _add_marker(wb, "goal", cfg.goal_radius, 0.15, GOAL_RGBA)
         wb.add_camera(
             name="overview",
             pos=[0, -1.25 * cfg.arena_size, 1.3 * cfg.arena_size],
