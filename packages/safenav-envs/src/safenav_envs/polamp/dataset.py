@@ -44,7 +44,7 @@ import os
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from importlib import resources
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -385,12 +385,29 @@ _Candidates = tuple[
 """One round of candidate tasks: start poses ``(B, 3)``, goal poses ``(B, 3)``, route lengths
 ``(B,)`` and which of them meet the sampler's own rules ``(B,)``."""
 
-_Sampler = Callable[
-    [LevelSpec, Pattern, NDArray[np.float64], NDArray[np.float64], np.random.Generator],
-    _Candidates,
-]
-"""Draws one round of candidates from ``(spec, pattern, waypoints (W, 2), segment lengths
-(W - 1,), rng)``."""
+
+class _Polyline(NamedTuple):
+    """A pattern's centre line, m."""
+
+    points: NDArray[np.float64]
+    """The waypoints ``(W, 2)``."""
+    lengths: NDArray[np.float64]
+    """Segment lengths ``(W - 1,)``, all > 0."""
+    directions: NDArray[np.float64]
+    """Unit direction of each segment ``(W - 1, 2)``."""
+
+
+def _polyline(pattern: Pattern) -> _Polyline:
+    w = np.asarray(pattern.waypoints, dtype=np.float64)
+    seg = np.diff(w, axis=0)
+    seg_len = np.linalg.norm(seg, axis=1)
+    if np.any(seg_len <= 0):
+        raise ValueError(f"pattern {pattern.name!r} has a zero-length segment")
+    return _Polyline(w, seg_len, seg / seg_len[:, None])
+
+
+_Sampler = Callable[[LevelSpec, _Polyline, np.random.Generator], _Candidates]
+"""Draws one round of candidates of a pattern from ``(spec, its centre line, rng)``."""
 
 
 def _draw_pattern(
@@ -408,14 +425,11 @@ def _draw_pattern(
     meet its rules and whose start and goal poses clear the level's margin; after
     :data:`_MAX_ROUNDS` rounds a ``ValueError`` that ends with ``failure``."""
     pattern = spec.patterns[pattern_index]
-    w = np.asarray(pattern.waypoints, dtype=np.float64)
-    seg_len = np.linalg.norm(np.diff(w, axis=0), axis=1)
-    if np.any(seg_len <= 0):
-        raise ValueError(f"pattern {pattern.name!r} has a zero-length segment")
+    line = _polyline(pattern)
     m = spec.clearance_margin
     out: list[PolampTask] = []
     for _ in range(_MAX_ROUNDS):
-        start, goal, route, ok = sampler(spec, pattern, w, seg_len, rng)
+        start, goal, route, ok = sampler(spec, line, rng)
         ok = ok & ~pose_collides(start, world, vehicle, m, rects)
         ok &= ~pose_collides(goal, world, vehicle, m, rects)
         for i in np.flatnonzero(ok)[: n - len(out)]:
@@ -458,19 +472,12 @@ def _draw_tasks(
     return [drawn[i % n_patterns][i // n_patterns] for i in range(n_tasks)]
 
 
-def _pattern_candidates(
-    spec: LevelSpec,
-    pattern: Pattern,
-    w: NDArray[np.float64],
-    seg_len: NDArray[np.float64],
-    rng: np.random.Generator,
-) -> _Candidates:
+def _pattern_candidates(spec: LevelSpec, line: _Polyline, rng: np.random.Generator) -> _Candidates:
     """:func:`generate_tasks`' candidates: start on the first segment, goal on the last (both on
     the one segment of a straight pattern), each with the level's jitters."""
-    seg = np.diff(w, axis=0)
-    u = seg / seg_len[:, None]
+    w, seg_len, u = line
     lo, hi = spec.distance
-    if pattern.turns == 0:
+    if len(seg_len) == 1:  # no turn
         a = rng.uniform(0.0, seg_len[0], _BATCH)  # start arc position
         d = rng.uniform(lo, hi, _BATCH)
         b_arc = a + d
@@ -589,14 +596,12 @@ def _train_tasks(level: int, dataset: str) -> tuple[PolampTask, ...]:
 
 
 def _route_points(
-    w: NDArray[np.float64], arc: NDArray[np.float64]
+    line: _Polyline, arc: NDArray[np.float64]
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """Points, headings and unit normals at arc positions ``arc`` along the polyline ``w``.
+    """Points, headings and unit normals at arc positions ``arc`` along ``line``.
 
     A point on a waypoint belongs to the segment it starts (the last one at the route's end)."""
-    seg = np.diff(w, axis=0)
-    seg_len = np.linalg.norm(seg, axis=1)
-    u = seg / seg_len[:, None]
+    w, seg_len, u = line
     cum = np.concatenate([[0.0], np.cumsum(seg_len)])
     idx = np.clip(np.searchsorted(cum, arc, side="right") - 1, 0, len(seg_len) - 1)
     xy = w[idx] + (arc - cum[idx])[:, None] * u[idx]
@@ -607,22 +612,20 @@ def _route_points(
 
 def _route_candidates(
     spec: LevelSpec,
-    pattern: Pattern,
-    w: NDArray[np.float64],
-    seg_len: NDArray[np.float64],
+    line: _Polyline,
     rng: np.random.Generator,
     *,
     min_distance: float,
     heading_jitter: float,
 ) -> _Candidates:
     """:func:`generate_route_tasks`' candidates: two arc positions along the whole route."""
-    total = float(seg_len.sum())
+    total = float(line.lengths.sum())
     arcs = np.sort(rng.uniform(0.0, total, (_BATCH, 2)), axis=1)  # start before goal
     lat = rng.uniform(-spec.lateral_jitter, spec.lateral_jitter, (_BATCH, 2))
     dhead = rng.uniform(-heading_jitter, heading_jitter, (_BATCH, 2))
     poses = []
     for k in range(2):
-        xy, heading, normal = _route_points(w, arcs[:, k])
+        xy, heading, normal = _route_points(line, arcs[:, k])
         poses.append(np.column_stack([xy + lat[:, k : k + 1] * normal, heading + dhead[:, k]]))
     start, goal = poses
     dist = np.linalg.norm(goal[:, :2] - start[:, :2], axis=1)
