@@ -77,6 +77,28 @@ def _footprint(
     return corners
 
 
+def _draw_dashed_circle(
+    ax: Axes,
+    centre: NDArray[np.float64],
+    radius: float,
+    color: str,
+    linewidth: float,
+    zorder: int,
+) -> None:
+    """The dashed outline of the circle of ``radius`` around ``centre[:2]``."""
+    ax.add_patch(
+        Circle(
+            (centre[0], centre[1]),
+            radius,
+            fill=False,
+            linestyle="--",
+            edgecolor=color,
+            linewidth=linewidth,
+            zorder=zorder,
+        )
+    )
+
+
 def _draw_heading(
     ax: Axes, pose: NDArray[np.float64], arrow_length: float, color: str, zorder: int
 ) -> None:
@@ -136,28 +158,6 @@ def _draw_pose(
     if pose.shape[0] == 3:
         _draw_heading(ax, pose, arrow_length, "#d62728" if color == START_COLOR else color, 6)
     ax.plot(pose[0], pose[1], "o", color=color, markersize=4, label=label or None, zorder=6)
-
-
-def _draw_dashed_circle(
-    ax: Axes,
-    centre: NDArray[np.float64],
-    radius: float,
-    color: str,
-    linewidth: float,
-    zorder: int,
-) -> None:
-    """The dashed outline of the circle of ``radius`` around ``centre[:2]``."""
-    ax.add_patch(
-        Circle(
-            (centre[0], centre[1]),
-            radius,
-            fill=False,
-            linestyle="--",
-            edgecolor=color,
-            linewidth=linewidth,
-            zorder=zorder,
-        )
-    )
 
 
 def plot_episode(
