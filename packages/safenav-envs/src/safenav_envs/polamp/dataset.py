@@ -398,6 +398,7 @@ class _Polyline(NamedTuple):
 
 
 def _polyline(pattern: Pattern) -> _Polyline:
+    """The centre line of ``pattern``; a ``ValueError`` if two waypoints in a row coincide."""
     w = np.asarray(pattern.waypoints, dtype=np.float64)
     seg = np.diff(w, axis=0)
     seg_len = np.linalg.norm(seg, axis=1)
