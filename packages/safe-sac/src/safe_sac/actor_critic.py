@@ -18,7 +18,7 @@ import torch
 from torch import Tensor, nn
 
 from safe_sac.learner import EnvDims
-from safe_sac.learner_io import load_parts, policy_inputs, save_parts
+from safe_sac.learner_io import PolicyActing, load_parts, save_parts
 from safe_sac.nets import polyak_update
 from safe_sac.sac_config import SACConfig
 from safe_sac.sac_nets import SACNets
@@ -27,7 +27,7 @@ from safe_sac.steps import ClipSpec
 __all__ = ["ActorCritic"]
 
 
-class ActorCritic:
+class ActorCritic(PolicyActing):
     """The SAC-family parts of one learner, built from one seed.
 
     The seed fixes the weights (``nets``, drawn first) and then the policy-noise stream
@@ -71,25 +71,13 @@ class ActorCritic:
         """Current entropy coefficient α (a detached scalar tensor)."""
         return self.log_alpha.detach().exp() if self.config.learn_alpha else self._fixed_alpha
 
-    @torch.inference_mode()
-    def act(
-        self,
-        obs: np.ndarray,
-        goal: np.ndarray,
-        deterministic: bool = False,
-        noise: np.ndarray | None = None,
-    ) -> np.ndarray:
-        """Actions (n, action_dim) in [-1, 1]; stochastic ones use ``generator``, or the given
-        standard normal ``noise`` (n, action_dim) as the ε of tanh(μ + σ ε)."""
+    def action(self, x: Tensor, deterministic: bool, noise: np.ndarray | None) -> Tensor:
+        """tanh(μ(x) + σ(x) ε) (tanh μ(x) when ``deterministic``); ε from ``generator``, or the
+        given standard normal ``noise`` (n, action_dim)."""
         eps = None if noise is None else torch.as_tensor(np.asarray(noise, np.float32))
-        action = self.nets.actor.sample(
-            policy_inputs(self.dims, self.device, obs, goal),
-            deterministic=deterministic,
-            generator=self.generator,
-            noise=eps,
+        return self.nets.actor.sample(
+            x, deterministic=deterministic, generator=self.generator, noise=eps
         )
-        out: np.ndarray = action.cpu().numpy()
-        return out
 
     def actor_clip(self) -> ClipSpec:
         """The actor's gradient clipping (``actor_max_grad_norm``) for :mod:`safe_sac.steps`."""

@@ -24,7 +24,7 @@ from torch import Tensor
 
 from safe_sac.lagrange import Lagrange
 
-__all__ = ["LagrangeConstraint", "LagrangeSettings"]
+__all__ = ["ConstraintHooks", "LagrangeConstraint", "LagrangeSettings"]
 
 
 class LagrangeSettings(Protocol):
@@ -154,3 +154,23 @@ class LagrangeConstraint:
         self.blocks = int(schedule["blocks"])
         self.step_due = bool(schedule["pending"])
         self.updates = int(schedule["updates"])
+
+
+class ConstraintHooks:
+    """The trainer's constraint hooks of a learner that holds ``constraint`` (a
+    :class:`LagrangeConstraint`, or None without one) and counts its ``updates``: SAC, SAC-Lag
+    and SPEIS inherit them."""
+
+    constraint: LagrangeConstraint | None
+    updates: int
+
+    def on_env_steps(self, total_env_steps: int) -> None:
+        """The constraint's every-K-env-steps schedule (nothing without a constraint)."""
+        if self.constraint is not None:
+            self.constraint.on_env_steps(total_env_steps, learner_updates=self.updates)
+
+    def on_epoch_end(self, mean_episode_cost: float | None) -> dict[str, float]:
+        """The constraint's per-epoch rule and ``train/lambda`` ({} without a constraint)."""
+        if self.constraint is None:
+            return {}
+        return self.constraint.on_epoch_end(mean_episode_cost)

@@ -2,12 +2,14 @@
 observations into the actor's input, write and read the checkpoint state of its modules,
 optimizers and noise stream, and save / load itself (safetensors + JSON, never pickle).
 
-SAC, SAC-Lag, SPEIS, TD3 and Lyapunov-TD3 call these functions instead of keeping copies.
+SAC, SAC-Lag, SPEIS, TD3 and Lyapunov-TD3 call these functions instead of keeping copies, and
+act through :class:`PolicyActing`.
 """
 
 from __future__ import annotations
 
 import dataclasses
+from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, TypeVar
@@ -30,6 +32,7 @@ from safe_sac.checkpoint import (
 from safe_sac.learner import EnvDims
 
 __all__ = [
+    "PolicyActing",
     "check_learner_meta",
     "checked_config",
     "learner_meta",
@@ -77,6 +80,42 @@ def policy_inputs(dims: EnvDims, device: torch.device, obs: Any, goal: Any) -> T
             f"obs and goal must have the same leading size, got {o.shape[0]} and {g.shape[0]}"
         )
     return torch.as_tensor(np.concatenate((o, g), axis=1), device=device)
+
+
+class PolicyActing(ABC):
+    """The :class:`~safe_sac.learner.Learner` protocol's ``act`` for a torch actor: numpy (obs,
+    goal) to the actor's input (:meth:`act_inputs`), :meth:`action` on it, back to numpy.
+
+    A subclass sets ``dims`` and ``device`` and writes :meth:`action`; one that feeds the actor
+    something else than ``[obs, goal]`` overrides :meth:`act_inputs`."""
+
+    dims: EnvDims
+    device: torch.device
+
+    def act_inputs(self, obs: Any, goal: Any) -> Tensor:
+        """The actor's input for one row or n rows of obs and goal (:func:`policy_inputs`)."""
+        return policy_inputs(self.dims, self.device, obs, goal)
+
+    @abstractmethod
+    def action(self, x: Tensor, deterministic: bool, noise: np.ndarray | None) -> Tensor:
+        """Actions (n, action_dim) in [-1, 1] for the actor's input ``x`` (n, input_dim);
+        ``noise`` as in :meth:`act`."""
+
+    @torch.inference_mode()
+    def act(
+        self,
+        obs: np.ndarray,
+        goal: np.ndarray,
+        deterministic: bool = False,
+        noise: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """Actions (n, action_dim) in [-1, 1] for obs (n, obs_dim) and goal (n, goal_dim); the
+        standard normal exploration ``noise`` (n, action_dim), if given, replaces the
+        learner's own draw."""
+        out: np.ndarray = (
+            self.action(self.act_inputs(obs, goal), deterministic, noise).cpu().numpy()
+        )
+        return out
 
 
 def load_learner(cls: type[L], path: str | Path) -> L:

@@ -20,7 +20,7 @@ from safenav_core.config_json import config_from_json
 from torch import Tensor
 
 from safe_sac.actor_critic import ActorCritic
-from safe_sac.constraint import LagrangeConstraint
+from safe_sac.constraint import ConstraintHooks, LagrangeConstraint
 from safe_sac.learner import BatchRequest, EnvDims, TrainBatch
 from safe_sac.learner_io import (
     check_learner_meta,
@@ -49,7 +49,7 @@ __all__ = [
 ]
 
 
-class SAC:
+class SAC(ConstraintHooks):
     """Goal-conditioned SAC learner (implements :class:`safe_sac.learner.Learner`).
 
     ``constrained`` learners (SAC-Lag) build cost critics and hold a
@@ -139,17 +139,6 @@ class SAC:
         metrics = scalar_metrics(values)
         metrics.update(extra)
         return metrics
-
-    def on_env_steps(self, total_env_steps: int) -> None:
-        """The constraint's every-K-env-steps schedule (nothing without a constraint)."""
-        if self.constraint is not None:
-            self.constraint.on_env_steps(total_env_steps, learner_updates=self.updates)
-
-    def on_epoch_end(self, mean_episode_cost: float | None) -> dict[str, float]:
-        """The constraint's per-epoch rule and ``train/lambda`` ({} without a constraint)."""
-        if self.constraint is None:
-            return {}
-        return self.constraint.on_epoch_end(mean_episode_cost)
 
     # ------------------------------------------------------------------ persistence
     def state_dict(self) -> tuple[dict[str, Tensor], dict[str, Any]]:

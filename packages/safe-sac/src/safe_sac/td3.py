@@ -32,12 +32,12 @@ from torch import Tensor, nn
 
 from safe_sac.learner import BatchRequest, EnvDims, TrainBatch
 from safe_sac.learner_io import (
+    PolicyActing,
     check_learner_meta,
     checked_config,
     learner_meta,
     load_learner,
     load_parts,
-    policy_inputs,
     save_learner,
     save_parts,
 )
@@ -127,7 +127,7 @@ class TD3Config:
         return config_from_json(cls, data)
 
 
-class TD3:
+class TD3(PolicyActing):
     """Goal-conditioned TD3 learner (implements :class:`safe_sac.learner.Learner`)."""
 
     algo: ClassVar[str] = "td3"
@@ -156,20 +156,10 @@ class TD3:
         self.updates = 0
 
     # ------------------------------------------------------------------ acting
-    def _inputs(self, obs: Any, goal: Any) -> Tensor:
-        return policy_inputs(self.dims, self.device, obs, goal)
-
-    @torch.inference_mode()
-    def act(
-        self,
-        obs: np.ndarray,
-        goal: np.ndarray,
-        deterministic: bool = False,
-        noise: np.ndarray | None = None,
-    ) -> np.ndarray:
+    def action(self, x: Tensor, deterministic: bool, noise: np.ndarray | None) -> Tensor:
         """μ(x), or clip(μ(x) + σ ε, −1, 1) with σ = ``exploration_noise`` and ε standard normal
         from the learner's generator or the given ``noise`` (n, action_dim)."""
-        action = self.nets.actor(self._inputs(obs, goal))
+        action = self.nets.actor(x)
         if not deterministic:
             if noise is None:
                 eps = torch.randn(
@@ -182,8 +172,7 @@ class TD3:
                         f"noise must have shape {tuple(action.shape)}, got {tuple(eps.shape)}"
                     )
             action = (action + self.config.exploration_noise * eps).clamp(-1.0, 1.0)
-        out: np.ndarray = action.cpu().numpy()
-        return out
+        return action
 
     # ------------------------------------------------------------------ learning
     def update(self, batch: TrainBatch) -> dict[str, float]:

@@ -34,6 +34,14 @@ def info_value(info: Mapping[str, Any], key: str, default: float = 0.0) -> float
     return float(np.asarray(value, np.float64).reshape(-1)[0]) if value is not None else default
 
 
+def _sum_in_order(values: Sequence[float]) -> float:
+    """0.0 + values[0] + values[1] + ... (left to right, a float even for no values)."""
+    total = 0.0
+    for v in values:
+        total += v
+    return total
+
+
 @dataclass(frozen=True)
 class EpisodeRecord:
     """One episode, step by step as the env returned it (T steps)."""
@@ -67,18 +75,12 @@ class EpisodeRecord:
     @property
     def total_reward(self) -> float:
         """The rewards summed in step order (the undiscounted return)."""
-        total = 0.0
-        for r in self.rewards:
-            total += r
-        return total
+        return _sum_in_order(self.rewards)
 
     @property
     def total_cost(self) -> float:
         """The costs summed in step order."""
-        total = 0.0
-        for c in self.costs:
-            total += c
-        return total
+        return _sum_in_order(self.costs)
 
     @property
     def cost_steps(self) -> int:

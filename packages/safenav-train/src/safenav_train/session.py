@@ -25,6 +25,7 @@ import torch
 
 from safe_sac import SAC, SACConfig
 from safe_sac.trainer import OffPolicyTrainer, TrainerConfig, TrainingInterrupted, TrainResult
+from safenav_train import report
 from safenav_train.checks import check_int, check_number, check_out_folder
 from safenav_train.commands import EvalOptions, Resume, Train
 from safenav_train.envs import (
@@ -33,14 +34,6 @@ from safenav_train.envs import (
     scripted_demonstrations,
 )
 from safenav_train.registry import ALGOS, algo_of, check_env, load_learner
-from safenav_train.report import (
-    evaluate_learner,
-    metrics_table,
-    plot_learning_curve,
-    plot_trajectory,
-    rollout,
-    subgoals_along,
-)
 from safenav_train.runmeta import (
     RUN_META,
     RunMeta,
@@ -216,19 +209,23 @@ def _finish(
     envs.close()
     learner: Any = trainer.learner
     tasks = eval_env.unwrapped.validation_tasks()  # type: ignore[attr-defined]
-    states, goal, _ = rollout(learner, eval_env, tasks[plot_task], seed=10_000 + plot_task)
-    trajectory = plot_trajectory(
+    states, goal, _ = report.rollout(learner, eval_env, tasks[plot_task], seed=10_000 + plot_task)
+    trajectory = report.plot_trajectory(
         eval_env,
         states,
-        subgoals_along(learner, states, goal, 6),
+        report.subgoals_along(learner, states, goal, 6),
         title=f"{algo} on {env_id}, validation task {plot_task}",
         path=run_dir / "trajectory.png",
     )
-    curve = plot_learning_curve(run_dir, run_dir / "learning_curve.png", f"{algo} on {env_id}")
+    curve = report.plot_learning_curve(
+        run_dir, run_dir / "learning_curve.png", f"{algo} on {env_id}"
+    )
     eval_env.close()
     table = ""
     if result.final_eval is not None:
-        table = metrics_table([(f"{algo} seed {trainer.config.seed}", result.final_eval, None)])
+        table = report.metrics_table(
+            [(f"{algo} seed {trainer.config.seed}", result.final_eval, None)]
+        )
     results = run_dir / "results.md"
     results.write_text(
         f"# {algo} on {env_id}\n\n{result.env_steps} env steps, {result.updates} updates.\n\n{table}"
@@ -291,7 +288,7 @@ def evaluate_run(opts: EvalOptions, print_fn: Printer = print) -> EvalOutcome:
     deterministic = not opts.stochastic
     if opts.stochastic:
         learner.generator.manual_seed(opts.seed)
-    result, ms = evaluate_learner(
+    result, ms = report.evaluate_learner(
         learner, env, max_tasks=opts.max_tasks, seed=opts.seed, deterministic=deterministic
     )
     stamp = datetime.now(UTC).strftime("%Y%m%d-%H%M%S")
@@ -304,11 +301,11 @@ def evaluate_run(opts: EvalOptions, print_fn: Printer = print) -> EvalOutcome:
     out.mkdir(parents=True, exist_ok=True)
     mode = "deterministic" if deterministic else "stochastic"
     name = f"{learner.algo} ({stem.parent.name}{', stochastic' if opts.stochastic else ''})"
-    table = metrics_table([(name, result, ms)])
+    table = report.metrics_table([(name, result, ms)])
     tasks = env.unwrapped.validation_tasks()  # type: ignore[attr-defined]
     plots = []
     for k in range(min(opts.plots, len(tasks))):
-        states, goal, info = rollout(
+        states, goal, info = report.rollout(
             learner, env, tasks[k], seed=opts.seed + k, deterministic=deterministic
         )
         outcome = (
@@ -317,10 +314,10 @@ def evaluate_run(opts: EvalOptions, print_fn: Printer = print) -> EvalOutcome:
             else ("collision" if info.get("collision") else "timeout")
         )
         plots.append(
-            plot_trajectory(
+            report.plot_trajectory(
                 env,
                 states,
-                subgoals_along(learner, states, goal, opts.subgoals),
+                report.subgoals_along(learner, states, goal, opts.subgoals),
                 title=f"{learner.algo} on {env_id}, task {k}: {outcome}",
                 path=out / f"trajectory_task{k:03d}.png",
             )

@@ -28,6 +28,7 @@ from safe_sac import (
     scalar_metrics,
 )
 from safe_sac.checkpoint import load_module_tensors, module_tensors
+from safe_sac.constraint import ConstraintHooks
 from safe_sac.learner import BatchRequest, EnvDims, TrainBatch
 from safe_sac.learner_io import (
     check_learner_meta,
@@ -47,7 +48,7 @@ from speis.losses import (
 from subgoals import SubgoalTrainer
 
 
-class SPEIS:
+class SPEIS(ConstraintHooks):
     """SPEIS learner (implements :class:`safe_sac.Learner`): an :class:`~safe_sac.ActorCritic`,
     a :class:`~safe_sac.LagrangeConstraint` (None without safety), the subgoal policy's trainer
     and a polyak-averaged target actor for the prior.
@@ -137,17 +138,6 @@ class SPEIS:
     def lagrange_lambda(self) -> Tensor | None:
         """λ on the learner's device for the actor loss; None without safety."""
         return None if self.constraint is None else self.constraint.value.to(self.device)
-
-    def on_env_steps(self, total_env_steps: int) -> None:
-        """The constraint's every-K-env-steps schedule (nothing without safety)."""
-        if self.constraint is not None:
-            self.constraint.on_env_steps(total_env_steps, learner_updates=self.updates)
-
-    def on_epoch_end(self, mean_episode_cost: float | None) -> dict[str, float]:
-        """The constraint's per-epoch rule and ``train/lambda`` ({} without safety)."""
-        if self.constraint is None:
-            return {}
-        return self.constraint.on_epoch_end(mean_episode_cost)
 
     # ------------------------------------------------------------------ learning
     def update(self, batch: TrainBatch) -> dict[str, float]:

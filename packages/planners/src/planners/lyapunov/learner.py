@@ -155,18 +155,13 @@ class LyapunovTD3(TD3):
             goal=empty,
         )
 
-    def act(
-        self,
-        obs: np.ndarray,
-        goal: np.ndarray,
-        deterministic: bool = False,
-        noise: np.ndarray | None = None,
-    ) -> np.ndarray:
-        """TD3's action on the relative state of (obs, goal), both (n, obs_dim)."""
+    def act_inputs(self, obs: Any, goal: Any) -> Tensor:
+        """TD3's input for (obs, goal), both (n, obs_dim): their relative state, no goal columns
+        (so ``act`` is TD3's action on the relative state)."""
         o = np.asarray(obs, np.float32).reshape(-1, self.env_dims.obs_dim)
         g = np.asarray(goal, np.float32).reshape(-1, self.env_dims.goal_dim)
         rel = self.view.apply(o, g)
-        return super().act(rel, np.zeros((rel.shape[0], 0), np.float32), deterministic, noise)
+        return super().act_inputs(rel, np.zeros((rel.shape[0], 0), np.float32))
 
     @torch.no_grad()
     def value(self, obs: np.ndarray, goal: np.ndarray) -> np.ndarray:
