@@ -20,19 +20,17 @@ apart from the first layers' widths.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
 
 import torch
-from safenav_core.config_json import config_from_json, config_to_json
+from safenav_core.config_json import JsonConfig
 from torch import Tensor, nn
 
 __all__ = ["GoalFrameFeatures", "GoalFrameSpec"]
 
 
 @dataclass(frozen=True)
-class GoalFrameSpec:
+class GoalFrameSpec(JsonConfig):
     """Where the agent's position and heading live in the state vector (and so in the goal)."""
 
     xy: tuple[int, int]
@@ -82,14 +80,6 @@ class GoalFrameSpec:
                 raise ValueError(
                     f"goal-frame {name} index {bad[0]} is outside the state vector of {state_dim}"
                 )
-
-    def to_json(self) -> dict[str, Any]:
-        return config_to_json(self)
-
-    @classmethod
-    def from_json(cls, data: Mapping[str, Any]) -> GoalFrameSpec:
-        """Inverse of :meth:`to_json`; unknown fields raise ``ValueError``."""
-        return config_from_json(cls, data)
 
 
 def _norm(a: Tensor, b: Tensor) -> Tensor:

@@ -18,12 +18,10 @@ With K = 1000 and lr 5e-4, λ barely moves within 10⁵ steps, so the limit rare
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, Literal, TypeVar
+from typing import Literal
 
-from safenav_core.config_json import config_from_json, config_to_json
-
+from safe_sac.base_config import ActorCriticConfig
 from safe_sac.features import GoalFrameSpec
 from safe_sac.lagrange import per_step_cost_limit
 
@@ -33,23 +31,13 @@ Aggregation = Literal["min", "max", "mean"]
 """How critic heads are combined (:func:`safe_sac.sac_losses.aggregate`)."""
 LambdaRule = Literal["per_step", "per_epoch"]
 """When and against what λ steps (see the module docstring)."""
-C = TypeVar("C", bound="SACConfig")
 
 
 @dataclass(frozen=True)
-class SACConfig:
-    """Hyper-parameters of goal-conditioned SAC (defaults: paper / authors' scripts where stated)."""
+class SACConfig(ActorCriticConfig):
+    """Hyper-parameters of goal-conditioned SAC (defaults: paper / authors' scripts where stated);
+    the first six fields are :class:`~safe_sac.base_config.ActorCriticConfig`'s."""
 
-    hidden_sizes: tuple[int, ...] = (256, 256)
-    """Hidden layer widths of the actor and of every critic head (authors: 256×256)."""
-    batch_size: int = 256
-    """Transitions per update."""
-    gamma: float = 0.99
-    """Discount γ (authors: 0.99)."""
-    tau: float = 0.005
-    """Polyak coefficient τ of the target critics (authors: 0.005)."""
-    actor_lr: float = 3e-4
-    """Adam learning rate of the actor."""
     critic_lr: float = 1e-3
     """Adam learning rate of the critic ensemble (authors: 1e-3)."""
     alpha: float = 0.2
@@ -83,20 +71,11 @@ class SACConfig:
     usual one-step targets."""
 
     def __post_init__(self) -> None:
-        if not self.hidden_sizes or any(int(h) < 1 for h in self.hidden_sizes):
-            raise ValueError(
-                f"hidden_sizes must be non-empty positive integers, got {self.hidden_sizes!r}"
-            )
+        super().__post_init__()
         if int(self.batch_size) < 1:
             raise ValueError(f"batch_size must be >= 1, got {self.batch_size!r}")
-        if not 0.0 < self.gamma <= 1.0:
-            raise ValueError(f"gamma must be in (0, 1], got {self.gamma!r}")
-        if not 0.0 <= self.tau <= 1.0:
-            raise ValueError(f"tau must be in [0, 1], got {self.tau!r}")
-        for name in ("actor_lr", "critic_lr", "alpha_lr"):
-            value = getattr(self, name)
-            if not (value > 0.0 and math.isfinite(value)):
-                raise ValueError(f"{name} must be finite and > 0, got {value!r}")
+        if not (self.alpha_lr > 0.0 and math.isfinite(self.alpha_lr)):
+            raise ValueError(f"alpha_lr must be finite and > 0, got {self.alpha_lr!r}")
         if not (self.alpha >= 0.0 and math.isfinite(self.alpha)):
             raise ValueError(f"alpha must be finite and >= 0, got {self.alpha!r}")
         if self.learn_alpha and self.alpha <= 0.0:
@@ -120,14 +99,6 @@ class SACConfig:
             raise ValueError(
                 f"goal_frame must be a GoalFrameSpec or None, got {type(self.goal_frame).__name__}"
             )
-
-    def to_json(self) -> dict[str, Any]:
-        return config_to_json(self)
-
-    @classmethod
-    def from_json(cls: type[C], data: Mapping[str, Any]) -> C:
-        """Rebuild a config from :meth:`to_json` output; unknown fields raise ``ValueError``."""
-        return config_from_json(cls, data)
 
 
 @dataclass(frozen=True)

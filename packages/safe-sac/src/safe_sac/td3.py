@@ -20,16 +20,15 @@ from __future__ import annotations
 
 import math
 import typing
-from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, ClassVar, TypeVar
+from typing import Any, ClassVar
 
 import numpy as np
 import torch
-from safenav_core.config_json import config_from_json, config_to_json
 from torch import Tensor, nn
 
+from safe_sac.base_config import ActorCriticConfig
 from safe_sac.learner import BatchRequest, EnvDims, TrainBatch
 from safe_sac.learner_io import (
     PolicyActing,
@@ -64,25 +63,12 @@ __all__ = [
     "smoothed_target_action",
 ]
 
-C = TypeVar("C", bound="TD3Config")
-
 
 @dataclass(frozen=True)
-class TD3Config:
-    """Hyper-parameters of goal-conditioned TD3 (defaults: Fujimoto et al. 2018)."""
+class TD3Config(ActorCriticConfig):
+    """Hyper-parameters of goal-conditioned TD3 (defaults: Fujimoto et al. 2018); the first six
+    fields are :class:`~safe_sac.base_config.ActorCriticConfig`'s."""
 
-    hidden_sizes: tuple[int, ...] = (256, 256)
-    """Hidden layer widths of the actor and of both critics (TD3 paper: 256 × 256)."""
-    batch_size: int = 256
-    """Transitions per update (TD3 paper: 256)."""
-    gamma: float = 0.99
-    """Discount γ."""
-    tau: float = 0.005
-    """Polyak coefficient τ of the actor and critic targets."""
-    actor_lr: float = 3e-4
-    """Adam learning rate of the actor."""
-    critic_lr: float = 3e-4
-    """Adam learning rate of the twin critics."""
     critics: int = 2
     """Number of critic heads; the target takes their minimum, the actor follows the first."""
     policy_noise: float = 0.2
@@ -97,34 +83,15 @@ class TD3Config:
     """Torch device of the networks."""
 
     def __post_init__(self) -> None:
-        if not self.hidden_sizes or any(int(h) < 1 for h in self.hidden_sizes):
-            raise ValueError(
-                f"hidden_sizes must be non-empty positive integers, got {self.hidden_sizes!r}"
-            )
+        super().__post_init__()
         for name in ("batch_size", "critics", "policy_delay"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
-        if not 0.0 < self.gamma <= 1.0:
-            raise ValueError(f"gamma must be in (0, 1], got {self.gamma!r}")
-        if not 0.0 <= self.tau <= 1.0:
-            raise ValueError(f"tau must be in [0, 1], got {self.tau!r}")
-        for name in ("actor_lr", "critic_lr"):
-            value = getattr(self, name)
-            if not (value > 0.0 and math.isfinite(value)):
-                raise ValueError(f"{name} must be finite and > 0, got {value!r}")
         for name in ("policy_noise", "noise_clip", "exploration_noise"):
             value = getattr(self, name)
             if not (value >= 0.0 and math.isfinite(value)):
                 raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
-
-    def to_json(self) -> dict[str, Any]:
-        return config_to_json(self)
-
-    @classmethod
-    def from_json(cls: type[C], data: Mapping[str, Any]) -> C:
-        """Rebuild a config from :meth:`to_json` output; unknown fields raise ``ValueError``."""
-        return config_from_json(cls, data)
 
 
 class TD3(PolicyActing):

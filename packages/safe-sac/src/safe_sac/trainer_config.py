@@ -7,14 +7,13 @@ from __future__ import annotations
 import math
 import signal
 import threading
-from collections.abc import Mapping
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from safenav_core import config_from_json, config_to_json
+from safenav_core.config_json import JsonConfig
 
 from goal_her import RelabelFractions
 from safe_sac.evaluation import EvalResult
@@ -86,7 +85,7 @@ def claim_run_dir(parent: str | Path, name: str) -> Path:
 
 
 @dataclass(frozen=True)
-class TrainerConfig:
+class TrainerConfig(JsonConfig):
     """Settings of one training run (all counts are env steps = transitions over all envs)."""
 
     total_env_steps: int = 100_000
@@ -192,13 +191,6 @@ class TrainerConfig:
                 f"her_fractions must be (original, random, future), got {self.her_fractions!r}"
             )
         RelabelFractions(*self.her_fractions)  # validates the sum
-
-    def to_json(self) -> dict[str, Any]:
-        return config_to_json(self)
-
-    @classmethod
-    def from_json(cls, data: Mapping[str, Any]) -> TrainerConfig:
-        return config_from_json(cls, data)
 
 
 @dataclass(frozen=True)

@@ -3,6 +3,9 @@
     data = config_to_json(config)              # plain dicts, lists and numbers (json.dumps-able)
     same = config_from_json(type(config), data)
 
+A config class gets ``to_json`` / ``from_json`` methods over these two by inheriting
+:class:`JsonConfig`.
+
 ``config_from_json`` is strict: an unknown field is a ``ValueError`` naming the class and the
 field; JSON lists become tuples where the field is a tuple; a field whose type is a dataclass
 (or an optional one) is rebuilt recursively. Each dataclass's own ``__post_init__`` then checks
@@ -14,9 +17,9 @@ from __future__ import annotations
 import dataclasses
 import typing
 from collections.abc import Mapping
-from typing import Any, TypeVar
+from typing import Any, Self, TypeVar
 
-__all__ = ["config_from_json", "config_to_json"]
+__all__ = ["JsonConfig", "config_from_json", "config_to_json"]
 
 T = TypeVar("T")
 
@@ -53,3 +56,17 @@ def config_from_json(cls: type[T], data: Mapping[str, Any]) -> T:
             value = tuple(value)
         kwargs[key] = value
     return cls(**kwargs)
+
+
+class JsonConfig:
+    """Mixin of a frozen config dataclass: its ``to_json`` / ``from_json`` round trip."""
+
+    def to_json(self) -> dict[str, Any]:
+        """The config as plain JSON values (:func:`config_to_json`)."""
+        return config_to_json(self)
+
+    @classmethod
+    def from_json(cls, data: Mapping[str, Any]) -> Self:
+        """Rebuild a config from :meth:`to_json` output; unknown fields raise ``ValueError``
+        (:func:`config_from_json`)."""
+        return config_from_json(cls, data)
