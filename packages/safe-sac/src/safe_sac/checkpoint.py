@@ -10,7 +10,6 @@ tensors whose names/shapes do not match the object they are loaded into.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import math
 import os
@@ -20,6 +19,7 @@ from typing import Any
 
 import torch
 from safenav_core import safe_json
+from safenav_core.tagged_files import check_recorded_sha256, file_sha256, read_tagged_json
 from safetensors import SafetensorError
 from safetensors.torch import load_file, save_file
 from torch import Tensor, nn
@@ -29,14 +29,6 @@ VERSION = 1
 LOAD_ERRORS = (KeyError, TypeError, AttributeError, IndexError, OverflowError, RecursionError)
 """What restoring a malformed (but well-formed JSON) learner state can raise; the loaders turn
 them into ``ValueError`` naming the file."""
-
-
-def _sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with path.open("rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
 
 
 def _atomic_write_text(path: Path, text: str) -> None:
@@ -66,12 +58,12 @@ def save_checkpoint(
         "format": FORMAT,
         "version": VERSION,
         "kind": kind,
-        "sha256": _sha256(tensor_path),
+        "sha256": file_sha256(tensor_path),
         "shapes": {k: list(v.shape) for k, v in contiguous.items()},
         "meta": dict(meta),
     }
     if attachments:
-        doc["attachments"] = {name: _sha256(stem.parent / name) for name in attachments}
+        doc["attachments"] = {name: file_sha256(stem.parent / name) for name in attachments}
     _atomic_write_text(
         stem.with_name(stem.name + ".json"), json.dumps(doc, indent=1, sort_keys=True)
     )
@@ -97,18 +89,9 @@ def load_checkpoint(
     ``attachments``: files next to ``stem`` whose SHA-256 the JSON must record and that must
     match it (a learner exported alone has none it needs)."""
     stem = Path(stem)
-    json_path = stem.with_name(stem.name + ".json")
-    tensor_path = stem.with_name(stem.name + ".safetensors")
-    for p in (json_path, tensor_path):
-        if not p.is_file():
-            raise ValueError(f"checkpoint file {str(p)!r} does not exist")
-    doc = safe_json.load(json_path)
-    if not isinstance(doc, dict) or doc.get("format") != FORMAT:
-        raise ValueError(f"{str(json_path)!r} is not a safe-sac checkpoint (format tag missing)")
-    if doc.get("version") != VERSION:
-        raise ValueError(
-            f"{str(json_path)!r}: unsupported checkpoint version {doc.get('version')!r}"
-        )
+    doc, json_path, tensor_path = read_tagged_json(
+        stem, what="safe-sac checkpoint", fmt=FORMAT, version=VERSION
+    )
     if doc.get("kind") != kind:
         raise ValueError(
             f"{str(json_path)!r} holds a {doc.get('kind')!r} checkpoint, expected {kind!r}"
@@ -123,17 +106,12 @@ def load_checkpoint(
         raise ValueError(f"{str(json_path)!r} records no SHA-256 for {missing} (older or foreign?)")
     for name in attachments:
         path = stem.parent / name
-        if not path.is_file() or _sha256(path) != recorded[name]:
+        if not path.is_file() or file_sha256(path) != recorded[name]:
             raise ValueError(
                 f"{str(path)!r} does not match the SHA-256 recorded in {json_path.name} "
                 "(tampered with, truncated, or from another checkpoint)"
             )
-    digest = _sha256(tensor_path)
-    if digest != doc.get("sha256"):
-        raise ValueError(
-            f"{str(tensor_path)!r} does not match the SHA-256 recorded in {json_path.name} "
-            "(tampered with, truncated, or from another checkpoint)"
-        )
+    check_recorded_sha256(doc, json_path, tensor_path, what="checkpoint")
     try:
         tensors = load_file(str(tensor_path))
     except (SafetensorError, OSError, ValueError) as err:

@@ -26,7 +26,6 @@ Tables are saved as ``<stem>.safetensors`` (levels and radii, float64) and ``<st
 
 from __future__ import annotations
 
-import hashlib
 import json
 import math
 import os
@@ -38,6 +37,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from safenav_core.tagged_files import check_recorded_sha256, file_sha256, read_tagged_json
 
 __all__ = [
     "FORMAT",
@@ -233,10 +233,6 @@ def build_roa_table(
 
 
 # ----------------------------------------------------------------- files
-def _sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
-
-
 def _paths(stem: str | Path) -> tuple[Path, Path]:
     stem = Path(stem)
     return stem.with_name(stem.name + ".safetensors"), stem.with_name(stem.name + ".json")
@@ -257,7 +253,7 @@ def save_roa_table(table: RoaTable, stem: str | Path) -> None:
     doc = {
         "format": FORMAT,
         "version": VERSION,
-        "sha256": _sha256(tensor_path),
+        "sha256": file_sha256(tensor_path),
         "state_dim": table.state_dim,
         "position_dims": table.position_dims,
         "build_seconds": table.build_seconds if math.isfinite(table.build_seconds) else None,
@@ -277,27 +273,10 @@ def load_roa_table(stem: str | Path, *, state_dim: int | None = None) -> RoaTabl
     from safetensors import SafetensorError
     from safetensors.numpy import load_file
 
-    tensor_path, json_path = _paths(stem)
-    for p in (json_path, tensor_path):
-        if not p.is_file():
-            raise ValueError(f"ROA table file {str(p)!r} does not exist")
-    try:
-        doc = json.loads(json_path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as err:
-        raise ValueError(
-            f"{str(json_path)!r} is not valid JSON (truncated or foreign file?): {err}"
-        ) from err
-    if not isinstance(doc, dict) or doc.get("format") != FORMAT:
-        raise ValueError(f"{str(json_path)!r} is not a ROA table: field 'format' is not {FORMAT!r}")
-    if doc.get("version") != VERSION:
-        raise ValueError(
-            f"{str(json_path)!r}: field 'version' is {doc.get('version')!r}, expected {VERSION}"
-        )
-    if _sha256(tensor_path) != doc.get("sha256"):
-        raise ValueError(
-            f"{str(tensor_path)!r} does not match field 'sha256' of {json_path.name} "
-            "(tampered with, truncated, or from another table)"
-        )
+    doc, json_path, tensor_path = read_tagged_json(
+        stem, what="ROA table", fmt=FORMAT, version=VERSION
+    )
+    check_recorded_sha256(doc, json_path, tensor_path, what="table")
     try:
         tensors = load_file(str(tensor_path))
     except (SafetensorError, OSError, ValueError) as err:
