@@ -126,7 +126,7 @@ class TD3(PolicyActing):
     def action(self, x: Tensor, deterministic: bool, noise: np.ndarray | None) -> Tensor:
         """μ(x), or clip(μ(x) + σ ε, −1, 1) with σ = ``exploration_noise`` and ε standard normal
         from the learner's generator or the given ``noise`` (n, action_dim)."""
-        action = self.nets.actor(x)
+        action: Tensor = self.nets.actor(x)
         if not deterministic:
             if noise is None:
                 eps = torch.randn(
