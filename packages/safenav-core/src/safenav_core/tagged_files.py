@@ -40,8 +40,8 @@ def read_tagged_json(
         raise ValueError(f"{str(json_path)!r} is not a {what} (format tag 'format' is not {fmt!r})")
     if doc.get("version") != version:
         raise ValueError(
-            f"{str(json_path)!r}: unsupported {what} version: field 'version' is "
-            f"{doc.get('version')!r}, expected {version}"
+            f"{str(json_path)!r}: unsupported {what} version {doc.get('version')!r} "
+            f"(field 'version', expected {version})"
         )
     return doc, json_path, tensor_path
 

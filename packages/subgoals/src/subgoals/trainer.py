@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 import torch
+from safenav_core.tagged_files import read_tagged_json
 from safetensors.torch import load_file, save_file
 
 from subgoals.config import SubgoalConfig
@@ -21,8 +22,9 @@ from subgoals.policy import LaplaceSubgoalPolicy
 
 CHECKPOINT_FORMAT = "subgoals.SubgoalTrainer"
 CHECKPOINT_VERSION = 1
-TENSORS_FILE = "subgoal_trainer.safetensors"
-METADATA_FILE = "subgoal_trainer.json"
+CHECKPOINT_STEM = "subgoal_trainer"
+TENSORS_FILE = f"{CHECKPOINT_STEM}.safetensors"
+METADATA_FILE = f"{CHECKPOINT_STEM}.json"
 
 
 class SubgoalTrainer:
@@ -207,17 +209,12 @@ class SubgoalTrainer:
                 raise FileNotFoundError(
                     f"{path / name} does not exist (not a SubgoalTrainer checkpoint?)"
                 )
-        try:
-            meta = json.loads((path / METADATA_FILE).read_text())
-        except json.JSONDecodeError as error:
-            raise ValueError(f"{path / METADATA_FILE} is not valid JSON: {error}") from error
-        if not isinstance(meta, dict) or meta.get("format") != CHECKPOINT_FORMAT:
-            raise ValueError(f"{path / METADATA_FILE} is not a {CHECKPOINT_FORMAT} checkpoint")
-        if meta.get("version") != CHECKPOINT_VERSION:
-            raise ValueError(
-                f"checkpoint version {meta.get('version')!r} is not supported "
-                f"(this build reads version {CHECKPOINT_VERSION})"
-            )
+        meta, _, _ = read_tagged_json(
+            path / CHECKPOINT_STEM,
+            what=f"{CHECKPOINT_FORMAT} checkpoint",
+            fmt=CHECKPOINT_FORMAT,
+            version=CHECKPOINT_VERSION,
+        )
         for key in ("state_dim", "seed", "num_updates", "config"):
             if key not in meta:
                 raise ValueError(f"{path / METADATA_FILE} lacks the field {key!r}")
