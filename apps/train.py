@@ -39,7 +39,7 @@ def _flag(argv: Sequence[str], flag: str) -> str | None:
     return None
 
 
-def _goal_frame_rule(env_id: str) -> tyro.constructors.ConstructorRegistry:
+def _goal_frame_rule(env_id: str, variant: str | None) -> tyro.constructors.ConstructorRegistry:
     """``--learner.goal-frame {None,env}``: no goal-frame features, or those of the env's layout."""
     registry = tyro.constructors.ConstructorRegistry()
 
@@ -50,7 +50,9 @@ def _goal_frame_rule(env_id: str) -> tyro.constructors.ConstructorRegistry:
         return tyro.constructors.PrimitiveConstructorSpec(
             nargs=1,
             metavar="{None,env}",
-            instance_from_str=lambda args: None if args[0] == "None" else goal_frame_spec(env_id),
+            instance_from_str=lambda args: (
+                None if args[0] == "None" else goal_frame_spec(env_id, variant)
+            ),
             is_instance=lambda x: x is None or isinstance(x, GoalFrameSpec),
             str_from_instance=lambda x: ["None" if x is None else "env"],
             choices=("None", "env"),
@@ -70,16 +72,17 @@ def parse(argv: Sequence[str]) -> Train[Any] | Resume:
         # options without a subcommand are those of the recipe's or the default algorithm
         argv.insert(0, "speis" if recipe is None else recipe[0])
     env_id = _flag(argv, "--env") or (DEFAULT_ENV if recipe is None else recipe[1])
+    variant = _flag(argv, "--variant")
     chosen = argv[0] if argv and argv[0] in ALGOS else "speis"
     options: list[Any] = []
     for name, algo in ALGOS.items():
-        default = train_defaults(name, env_id, preset if name == chosen else None)
+        default = train_defaults(name, env_id, preset if name == chosen else None, variant)
         about = f"Train {algo.learner.__name__} ({algo.config_class.__name__}) on one env."
         marker = tyro.conf.subcommand(name, default=default, description=about)
         options.append(Annotated[Train[algo.config_class], marker])  # type: ignore[name-defined]
     options.append(Annotated[Resume, tyro.conf.subcommand("resume")])
-    embedded = train_defaults("speis", env_id, preset if chosen == "speis" else None)
-    with _goal_frame_rule(env_id):
+    embedded = train_defaults("speis", env_id, preset if chosen == "speis" else None, variant)
+    with _goal_frame_rule(env_id, variant):
         return tyro.cli(
             Union[tuple(options)],  # type: ignore[arg-type]  # noqa: UP007
             args=list(argv),

@@ -139,3 +139,25 @@ def test_check_int_accepts_exactly_the_range_and_names_the_flag(value: int, mini
 def test_check_number_refuses_what_is_no_finite_number_in_range(value: object) -> None:
     with pytest.raises(ValueError, match="--y must be a finite number >= 0.0, got"):
         check_number("--y", value, minimum=0.0)
+
+
+def test_a_variant_sets_the_env_dependent_defaults_and_bad_ones_are_named() -> None:
+    paper = train_defaults("sac-lag", "SafeNav/PolampLevel1-v0")
+    authors = train_defaults("sac-lag", "SafeNav/PolampLevel1-v0", variant="authors-kinematics")
+    assert authors.run.variant == "authors-kinematics" and paper.run.variant is None
+    # the per-step cost limit's horizon follows the variant's episode limit (300 -> 250)
+    assert (paper.learner.limit_horizon, authors.learner.limit_horizon) == (300, 250)
+    with pytest.raises(ValueError, match=r"--variant 'authors' is not a variant of "):
+        train_defaults("sac", "SafeNav/PolampLevel2-v0", variant="authors")
+    with pytest.raises(ValueError, match="valid: paper$"):
+        train_defaults("sac", "SafeNav/PointGoal-v0", variant="agile")
+
+
+def test_run_meta_keeps_the_variant_and_refuses_an_unknown_one(tmp_path: Path) -> None:
+    meta = RunMeta("SafeNav/PolampLevel1-v0", "sac", None, 2, variant="agile")
+    write_run_meta(tmp_path, meta)
+    assert read_run_meta(tmp_path) == meta
+    doc = json.loads((tmp_path / "app.json").read_text())
+    (tmp_path / "app.json").write_text(json.dumps({**doc, "variant": "rocket"}))
+    with pytest.raises(ValueError, match=r"field 'variant': --variant 'rocket' is not a variant"):
+        read_run_meta(tmp_path)

@@ -29,6 +29,10 @@ class RunOptions:
     env: str = DEFAULT_ENV
     """A SafeNav env id (SafeNav/PointGoal-v0, SafeNav/PolampLevel1-v0, ...); it also picks the
     preset family."""
+    variant: str | None = None
+    """A research variant of the env (``gymnasium.make(env, variant=...)``; None: the paper's
+    set-up). POLAMP level 1: agile, authors, authors-speed-rule, authors-kinematics,
+    authors-routes, authors-rewind; level 2: agile (packages/safenav-envs/README.md)."""
     preset: str | None = None
     """The named defaults of every option: for speis / speis-nosafety safety-gym/paper,
     safety-gym/authors-code, polamp/paper or polamp/authors-code, each at this repo's CPU scale
@@ -83,6 +87,8 @@ class EvalOptions:
     """A run folder (latest checkpoint), a checkpoints/step_* folder or a learner[.json] stem."""
     env: str | None = None
     """Env id; required for a bare checkpoint, checked against the run's env otherwise."""
+    variant: str | None = None
+    """The env's variant (default: the run's own; for a bare checkpoint: the paper's set-up)."""
     max_tasks: int | None = None
     """Evaluate on the first N validation tasks only (None: all)."""
     plots: int = 4

@@ -22,13 +22,32 @@ from safenav_envs import Family
 __all__ = [
     "Family",
     "check_env_matches",
+    "check_variant",
     "env_family",
     "env_slug",
     "episode_limit",
     "goal_frame_spec",
+    "make_env",
     "make_vector_env",
     "scripted_demonstrations",
 ]
+
+
+def _options(variant: str | None) -> dict[str, Any]:
+    """The env options of ``variant`` (None: the id's default variant, no option passed)."""
+    return {} if variant is None else {"variant": variant}
+
+
+def check_variant(env_id: str, variant: str | None) -> str | None:
+    """``variant`` if ``env_id`` has it (None always passes); ``ValueError`` naming ``--variant``
+    and the valid values otherwise."""
+    if variant is None:
+        return None
+    valid = safenav_envs.env_variants(env_id)
+    if variant not in valid:
+        names = ", ".join(valid) if valid else "none (a deprecated id: use the id that replaces it)"
+        raise ValueError(f"--variant {variant!r} is not a variant of {env_id}; valid: {names}")
+    return variant
 
 
 def env_family(env_id: str) -> Family:
@@ -41,18 +60,30 @@ def env_slug(env_id: str) -> str:
     return env_id.replace("/", "-")
 
 
-def episode_limit(env_id: str) -> int:
-    """The time limit of ``env_id``'s episodes."""
-    return safenav_envs.episode_limit(env_id)
+def episode_limit(env_id: str, variant: str | None = None) -> int:
+    """The time limit of ``env_id``'s episodes (in ``variant``)."""
+    return safenav_envs.episode_limit(env_id, **_options(variant))
 
 
-def make_vector_env(env_id: str, num_envs: int) -> gym.vector.VectorEnv[Any, Any, Any]:
-    """The native vector env of ``env_id`` with ``num_envs`` envs."""
-    return safenav_envs.make_vector_env(env_id, num_envs)
+def make_env(env_id: str, variant: str | None = None) -> gym.Env[Any, Any]:
+    """The single env of ``env_id`` (in ``variant``): the one evaluations run on."""
+    return gym.make(env_id, **_options(variant))
+
+
+def make_vector_env(
+    env_id: str, num_envs: int, variant: str | None = None
+) -> gym.vector.VectorEnv[Any, Any, Any]:
+    """The native vector env of ``env_id`` (in ``variant``) with ``num_envs`` envs."""
+    return safenav_envs.make_vector_env(env_id, num_envs, **_options(variant))
 
 
 def scripted_demonstrations(
-    env_id: str, episodes: int, speed: float, seed: int, progress_bar: bool = True
+    env_id: str,
+    episodes: int,
+    speed: float,
+    seed: int,
+    progress_bar: bool = True,
+    variant: str | None = None,
 ) -> tuple[list[Any], int]:
     """``episodes`` successful scripted-driver episodes on train tasks of a POLAMP env at target
     ``speed`` m/s, and how many tries failed (``safenav_envs.scripted_demonstrations``, with a
@@ -66,14 +97,14 @@ def scripted_demonstrations(
         raise ValueError(f"--demo-speed must be a finite number > 0 m/s, got {speed!r}")
     with tqdm(total=episodes, disable=not progress_bar, desc="demonstrations") as bar:
         return safenav_envs.scripted_demonstrations(
-            env_id, episodes, speed, seed, on_episode=lambda: bar.update(1)
+            env_id, episodes, speed, seed, on_episode=lambda: bar.update(1), **_options(variant)
         )
 
 
-def goal_frame_spec(env_id: str) -> GoalFrameSpec:
-    """Where position and heading live in ``env_id``'s state vector, for goal-frame features
-    (``safenav_envs.goal_frame_layout``)."""
-    return GoalFrameSpec(**safenav_envs.goal_frame_layout(env_id).as_dict())
+def goal_frame_spec(env_id: str, variant: str | None = None) -> GoalFrameSpec:
+    """Where position and heading live in ``env_id``'s state vector (in ``variant``), for
+    goal-frame features (``safenav_envs.goal_frame_layout``)."""
+    return GoalFrameSpec(**safenav_envs.goal_frame_layout(env_id, **_options(variant)).as_dict())
 
 
 def check_env_matches(learner: SAC, env: gym.Env[Any, Any], env_id: str) -> None:

@@ -17,7 +17,14 @@ from typing import Any
 from safe_sac import SACConfig, SACLagConfig
 from safe_sac.trainer import TrainerConfig
 from safenav_train.commands import RunOptions, Train
-from safenav_train.envs import Family, env_family, env_slug, episode_limit, goal_frame_spec
+from safenav_train.envs import (
+    Family,
+    check_variant,
+    env_family,
+    env_slug,
+    episode_limit,
+    goal_frame_spec,
+)
 from safenav_train.registry import check_algo, check_env
 from speis import PRESETS as SPEIS_PRESETS
 from speis import SPEISConfig
@@ -126,8 +133,11 @@ def preset_name(algo: str, env_id: str, preset: str | None) -> str | None:
     return name
 
 
-def learner_defaults(algo: str, env_id: str, preset: str | None) -> SACConfig:
-    """The learner config of ``algo`` on ``env_id`` under ``preset`` (see :func:`preset_name`)."""
+def learner_defaults(
+    algo: str, env_id: str, preset: str | None, variant: str | None = None
+) -> SACConfig:
+    """The learner config of ``algo`` on ``env_id`` (in ``variant``) under ``preset`` (see
+    :func:`preset_name`)."""
     check_env(env_id)
     name = preset_name(algo, env_id, preset)
     if name in RECIPES:
@@ -139,26 +149,31 @@ def learner_defaults(algo: str, env_id: str, preset: str | None) -> SACConfig:
         return dataclasses.replace(
             base,
             subgoal=sub,
-            limit_horizon=episode_limit(env_id),
+            limit_horizon=episode_limit(env_id, variant),
             safety=algo == "speis",
             **CPU_SCALE,
         )
     if algo == "sac-lag":
-        return SACLagConfig(limit_horizon=episode_limit(env_id), **CPU_SCALE)
+        return SACLagConfig(limit_horizon=episode_limit(env_id, variant), **CPU_SCALE)
     return SACConfig(**CPU_SCALE)
 
 
-def train_defaults(algo: str, env_id: str, preset: str | None = None) -> Train[Any]:
-    """Every default of a training of ``algo`` on ``env_id`` under ``preset`` (a speis preset
-    or a recipe)."""
-    learner = learner_defaults(algo, env_id, preset)
+def train_defaults(
+    algo: str, env_id: str, preset: str | None = None, variant: str | None = None
+) -> Train[Any]:
+    """Every default of a training of ``algo`` on ``env_id`` (in ``variant``) under ``preset``
+    (a speis preset or a recipe)."""
+    check_variant(env_id, variant)
+    learner = learner_defaults(algo, env_id, preset, variant)
     trainer = dataclasses.replace(TRAINER, env_name=env_slug(env_id))
-    run = RunOptions(env=env_id, preset=preset_name(algo, env_id, preset), num_envs=NUM_ENVS)
+    run = RunOptions(
+        env=env_id, variant=variant, preset=preset_name(algo, env_id, preset), num_envs=NUM_ENVS
+    )
     recipe = RECIPES.get(preset or "")
     if recipe is not None:
         fields = dict(recipe.learner)
         if fields.pop("goal_frame", False):
-            fields["goal_frame"] = goal_frame_spec(env_id)
+            fields["goal_frame"] = goal_frame_spec(env_id, variant)
         if recipe.subgoal:
             fields["subgoal"] = dataclasses.replace(learner.subgoal, **recipe.subgoal)  # type: ignore[attr-defined]
         learner = dataclasses.replace(learner, **fields)

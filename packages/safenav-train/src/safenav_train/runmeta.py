@@ -19,6 +19,7 @@ from safenav_core import safe_json
 from safe_sac import SAC, SACConfig
 from safe_sac.runfolder import latest_checkpoint
 from safe_sac.trainer import TrainerConfig
+from safenav_train.envs import check_variant
 from safenav_train.registry import ALGOS, learner_from_json, valid_env_ids
 
 RUN_META = "app.json"
@@ -40,6 +41,8 @@ class RunMeta:
     num_envs: int
     demonstrations: dict[str, Any] | None = None
     command: str | None = None
+    variant: str | None = None
+    """The env's variant (None: the paper's set-up; absent in run folders of earlier releases)."""
 
 
 def write_run_meta(run_dir: Path, meta: RunMeta) -> Path:
@@ -74,7 +77,12 @@ def read_run_meta(run_dir: Path) -> RunMeta:
     num_envs = safe_json.integer(
         safe_json.field(doc, "num_envs", where), f"{where} field 'num_envs'", lo=1, hi=4096
     )
-    for key, kinds in (("preset", (str,)), ("command", (str,)), ("demonstrations", (dict,))):
+    for key, kinds in (
+        ("preset", (str,)),
+        ("command", (str,)),
+        ("demonstrations", (dict,)),
+        ("variant", (str,)),
+    ):
         value = doc.get(key)
         if value is not None and not isinstance(value, kinds):
             raise ValueError(f"{where}: field {key!r} is {safe_json.short(value)}")
@@ -85,7 +93,15 @@ def read_run_meta(run_dir: Path) -> RunMeta:
         num_envs=int(num_envs),
         demonstrations=doc.get("demonstrations"),
         command=doc.get("command"),
+        variant=_variant(env_id, doc.get("variant"), where),
     )
+
+
+def _variant(env_id: str, variant: str | None, where: str) -> str | None:
+    try:
+        return check_variant(env_id, variant)
+    except ValueError as err:
+        raise ValueError(f"{where}: field 'variant': {err}") from None
 
 
 def read_run_config(run_dir: Path) -> tuple[type[SAC], SACConfig, TrainerConfig]:

@@ -30,6 +30,8 @@ from safenav_train.checks import check_int, check_number, check_out_folder
 from safenav_train.commands import EvalOptions, Resume, Train
 from safenav_train.envs import (
     check_env_matches,
+    check_variant,
+    make_env,
     make_vector_env,
     scripted_demonstrations,
 )
@@ -74,6 +76,7 @@ def check_train(cmd: Train[Any]) -> None:
     """The options that need no env, checked before anything is built or written."""
     run, learner = cmd.run, cmd.learner
     check_env(run.env)
+    check_variant(run.env, run.variant)
     expected = ALGOS[algo_of(learner)].config_class
     if type(learner) is not expected:
         raise ValueError(f"learner config {type(learner).__name__} is not {expected.__name__}")
@@ -117,12 +120,17 @@ def train(cmd: Train[Any], print_fn: Printer = print) -> TrainOutcome:
     check_train(cmd)
     run, config, algo = cmd.run, cmd.learner, algo_of(cmd.learner)
     torch.set_num_threads(int(run.torch_threads))
-    envs = make_vector_env(run.env, run.num_envs)
-    eval_env = gym.make(run.env)
+    envs = make_vector_env(run.env, run.num_envs, run.variant)
+    eval_env = make_env(run.env, run.variant)
     _plot_task_count(eval_env, run.plot_task)
     demo_episodes, demo_failed = (
         scripted_demonstrations(
-            run.env, run.demo_episodes, run.demo_speed, cmd.trainer.seed, cmd.trainer.progress_bar
+            run.env,
+            run.demo_episodes,
+            run.demo_speed,
+            cmd.trainer.seed,
+            cmd.trainer.progress_bar,
+            variant=run.variant,
         )
         if run.demo_episodes != 0
         else ([], 0)
@@ -155,7 +163,9 @@ def train(cmd: Train[Any], print_fn: Printer = print) -> TrainOutcome:
             f"transitions; {demo_failed} failed tries dropped) at {run.demo_speed} m/s "
             "in the replay buffer"
         )
-    meta = RunMeta(run.env, algo, run.preset, run.num_envs, demos, " ".join(sys.argv))
+    meta = RunMeta(
+        run.env, algo, run.preset, run.num_envs, demos, " ".join(sys.argv), variant=run.variant
+    )
     write_run_meta(trainer.run_dir, meta)
     return _finish(trainer, meta, run.plot_task, envs, eval_env, print_fn, t0)
 
@@ -171,8 +181,8 @@ def resume(cmd: Resume, print_fn: Printer = print) -> TrainOutcome:
     run_dir = Path(cmd.run_dir)
     meta = read_run_meta(run_dir)
     cls, config, _ = read_run_config(run_dir)
-    envs = make_vector_env(meta.env, meta.num_envs)
-    eval_env = gym.make(meta.env)
+    envs = make_vector_env(meta.env, meta.num_envs, meta.variant)
+    eval_env = make_env(meta.env, meta.variant)
     _plot_task_count(eval_env, cmd.plot_task)
     try:
         trainer = OffPolicyTrainer.resume(
@@ -263,9 +273,10 @@ def evaluate_run(opts: EvalOptions, print_fn: Printer = print) -> EvalOutcome:
     torch.set_num_threads(1)
     run_dir, stem = resolve_checkpoint(opts.path)
     learner = load_learner(stem)
-    run_env = None
+    run_env = run_variant = None
     if run_dir is not None:
-        run_env = read_run_meta(run_dir).env
+        meta = read_run_meta(run_dir)
+        run_env, run_variant = meta.env, meta.variant
         if (run_dir / "config.json").is_file():
             _, config, _ = read_run_config(run_dir)
             own = json.loads(json.dumps(learner.config.to_json()))
@@ -283,7 +294,8 @@ def evaluate_run(opts: EvalOptions, print_fn: Printer = print) -> EvalOutcome:
     env_id = opts.env or run_env
     if env_id is None:
         raise ValueError(f"{str(stem)!r} is not inside a run folder: pass --env <id>")
-    env = gym.make(env_id)
+    variant = check_variant(env_id, opts.variant if opts.variant is not None else run_variant)
+    env = make_env(env_id, variant)
     check_env_matches(learner, env, env_id)
     deterministic = not opts.stochastic
     if opts.stochastic:
