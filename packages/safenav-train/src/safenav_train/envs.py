@@ -14,10 +14,11 @@ from typing import Any
 import gymnasium as gym
 
 import safenav_envs
-from safe_sac import SAC, GoalFrameSpec
+from safe_sac import GoalFrameSpec
 from safe_sac.evaluation import ActionScaler, ObsLayout
 from safe_sac.learner import EnvDims
 from safenav_envs import Family
+from safenav_train.registry import AnyLearner
 
 __all__ = [
     "Family",
@@ -107,7 +108,7 @@ def goal_frame_spec(env_id: str, variant: str | None = None) -> GoalFrameSpec:
     return GoalFrameSpec(**safenav_envs.goal_frame_layout(env_id, **_options(variant)).as_dict())
 
 
-def check_env_matches(learner: SAC, env: gym.Env[Any, Any], env_id: str) -> None:
+def check_env_matches(learner: AnyLearner, env: gym.Env[Any, Any], env_id: str) -> None:
     """``ValueError`` unless ``env``'s dims are those the learner was built for."""
     layout = ObsLayout.from_space(env.observation_space)
     dims = EnvDims(layout.obs_dim, layout.goal_dim, ActionScaler.from_space(env.action_space).dim)

@@ -18,13 +18,16 @@ from safe_sac.checkpoint import LOAD_ERRORS, load_checkpoint
 from safenav_envs.registration import deprecated_ids, registered_ids
 from speis import SPEIS, SPEISConfig
 
+AnyLearner = SAC | SPEIS
+"""A learner the apps train and evaluate (SAC and SAC-Lag, or SPEIS and SPEIS-noSAFETY)."""
+
 
 @dataclass(frozen=True)
 class Algo:
     """One CLI algorithm: its name, learner class and config class."""
 
     name: str
-    learner: type[SAC]
+    learner: type[AnyLearner]
     config_class: type[SACConfig]
     uses_presets: bool
     """Whether ``--preset`` picks its defaults (the SPEIS family)."""
@@ -40,7 +43,7 @@ ALGOS: dict[str, Algo] = {
     )
 }
 """Every CLI algorithm by name."""
-LEARNERS: dict[str, type[SAC]] = {"speis": SPEIS, "sac": SAC, "sac_lag": SACLag}
+LEARNERS: dict[str, type[AnyLearner]] = {"speis": SPEIS, "sac": SAC, "sac_lag": SACLag}
 """Learner class by its ``algo`` tag (the checkpoint kind is ``learner/<algo>``)."""
 
 
@@ -72,7 +75,7 @@ def check_env(env_id: str, flag: str = "--env") -> str:
     return env_id
 
 
-def learner_from_json(tag: Any, config: Any, where: str) -> tuple[type[SAC], SACConfig]:
+def learner_from_json(tag: Any, config: Any, where: str) -> tuple[type[AnyLearner], SACConfig]:
     """(learner class, config) from a learner tag and its config's JSON (``where``: the file)."""
     if not isinstance(tag, str) or tag not in LEARNERS:
         raise ValueError(f"{where}: learner {safe_json.short(tag)}; known: {sorted(LEARNERS)}")
@@ -87,7 +90,7 @@ def learner_from_json(tag: Any, config: Any, where: str) -> tuple[type[SAC], SAC
         raise ValueError(f"{where}: the learner config: {err}") from err
 
 
-def load_learner(stem: Path) -> SAC:
+def load_learner(stem: Path) -> AnyLearner:
     """Load a learner of whichever class its checkpoint names (``ValueError`` if foreign)."""
     json_path = stem.with_name(stem.name + ".json")
     try:

@@ -20,8 +20,8 @@ import torch
 from safenav_core.episodes import run_episode
 
 import safenav_envs
-from safe_sac import SAC
 from safe_sac.evaluation import ActionScaler, EvalResult, ObsLayout, evaluate
+from safenav_train.registry import AnyLearner
 from speis import SPEIS
 
 
@@ -30,7 +30,7 @@ class TimedPolicy:
     """The learner's policy (deterministic by default), timing every call (per-action inference
     latency). Stochastic actions draw from the learner's own generator."""
 
-    learner: SAC
+    learner: AnyLearner
     deterministic: bool = True
     times: list[float] = dataclasses.field(default_factory=list)
 
@@ -45,7 +45,7 @@ class TimedPolicy:
 
 
 def evaluate_learner(
-    learner: SAC,
+    learner: AnyLearner,
     env: gym.Env[Any, Any],
     *,
     max_tasks: int | None,
@@ -74,7 +74,7 @@ def metrics_table(rows: list[tuple[str, EvalResult, float | None]]) -> str:
 
 
 def rollout(
-    learner: SAC, env: gym.Env[Any, Any], task: Any, seed: int, deterministic: bool = True
+    learner: AnyLearner, env: gym.Env[Any, Any], task: Any, seed: int, deterministic: bool = True
 ) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
     """One episode on ``task`` (deterministic policy unless told otherwise), through the one
     episode loop (``safenav_core.episodes``): states (T+1, d), the goal (d,), the last info."""
@@ -93,7 +93,7 @@ def rollout(
 
 
 def subgoals_along(
-    learner: SAC, states: np.ndarray, goal: np.ndarray, count: int
+    learner: AnyLearner, states: np.ndarray, goal: np.ndarray, count: int
 ) -> tuple[np.ndarray, np.ndarray] | None:
     """π^H's predicted subgoal mean and Laplace scale at ``count`` states spread along the path
     (None for learners without a subgoal policy)."""

@@ -16,11 +16,11 @@ from typing import Any
 
 from safenav_core import safe_json
 
-from safe_sac import SAC, SACConfig
+from safe_sac import SACConfig
 from safe_sac.runfolder import latest_checkpoint
 from safe_sac.trainer import TrainerConfig
 from safenav_train.envs import check_variant
-from safenav_train.registry import ALGOS, learner_from_json, valid_env_ids
+from safenav_train.registry import ALGOS, AnyLearner, learner_from_json, valid_env_ids
 
 RUN_META = "app.json"
 """The app's file of a run folder."""
@@ -104,7 +104,7 @@ def _variant(env_id: str, variant: str | None, where: str) -> str | None:
         raise ValueError(f"{where}: field 'variant': {err}") from None
 
 
-def read_run_config(run_dir: Path) -> tuple[type[SAC], SACConfig, TrainerConfig]:
+def read_run_config(run_dir: Path) -> tuple[type[AnyLearner], SACConfig, TrainerConfig]:
     """(learner class, learner config, trainer config) from the run's ``config.json``."""
     path = run_dir / RUN_CONFIG
     if not path.is_file():

@@ -23,7 +23,7 @@ from typing import Any
 import gymnasium as gym
 import torch
 
-from safe_sac import SAC, SACConfig
+from safe_sac import SACConfig
 from safe_sac.trainer import OffPolicyTrainer, TrainerConfig, TrainingInterrupted, TrainResult
 from safenav_train import report
 from safenav_train.checks import check_int, check_number, check_out_folder
@@ -35,7 +35,7 @@ from safenav_train.envs import (
     make_vector_env,
     scripted_demonstrations,
 )
-from safenav_train.registry import ALGOS, algo_of, check_env, load_learner
+from safenav_train.registry import ALGOS, AnyLearner, algo_of, check_env, load_learner
 from safenav_train.runmeta import (
     RUN_META,
     RunMeta,
@@ -106,9 +106,13 @@ def _plot_task_count(eval_env: gym.Env[Any, Any], plot_task: int) -> None:
         raise ValueError(f"--plot-task must be in [0, {n_tasks}), got {plot_task}")
 
 
-def _learner_factory(cls: type[SAC], config: SACConfig) -> Callable[[Any, int], Any]:
+def _learner_factory(cls: type[AnyLearner], config: SACConfig) -> Callable[[Any, int], Any]:
+    """``make_learner(dims, seed)`` for the trainer (``config`` is ``cls.config_class``'s: the
+    registry pairs them)."""
+    build: Callable[..., AnyLearner] = cls
+
     def make_learner(dims: Any, seed: int) -> Any:
-        return cls(dims, config, seed=seed)
+        return build(dims, config, seed=seed)
 
     return make_learner
 
