@@ -21,6 +21,7 @@ import os
 import statistics
 import time
 from collections.abc import Callable
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -118,36 +119,30 @@ def main() -> None:
     poses = np.array([t.start for t in env.train_tasks()[:n]])
     counter = {"i": 0}
 
-    def single() -> int:
-        counter["i"] = (counter["i"] + 1) % len(single_actions)
-        _, _, term, trunc, _ = env.step(single_actions[counter["i"]])
-        if term or trunc:
-            env.reset()
-        return 1
+    def single_steps(e: Any) -> Callable[[], int]:
+        """One step of the single env ``e`` a call (reset at an episode's end)."""
 
-    def single_wrapped() -> int:
-        counter["i"] = (counter["i"] + 1) % len(single_actions)
-        _, _, term, trunc, _ = wrapped.step(single_actions[counter["i"]])
-        if term or trunc:
-            wrapped.reset()
-        return 1
+        def step() -> int:
+            counter["i"] = (counter["i"] + 1) % len(single_actions)
+            _, _, term, trunc, _ = e.step(single_actions[counter["i"]])
+            if term or trunc:
+                e.reset()
+            return 1
 
-    def batched() -> int:
-        counter["i"] = (counter["i"] + 1) % len(batch_actions)
-        venv.step(batch_actions[counter["i"]])
-        return n
+        return step
 
-    def ref_single() -> int:
-        counter["i"] = (counter["i"] + 1) % len(single_actions)
-        _, _, term, trunc, _ = ref_env.step(single_actions[counter["i"]])
-        if term or trunc:
-            ref_env.reset()
-        return 1
+    def batched_steps(v: Any) -> Callable[[], int]:
+        """One step of the vector env ``v`` (``n`` env-steps) a call."""
 
-    def ref_batched() -> int:
-        counter["i"] = (counter["i"] + 1) % len(batch_actions)
-        ref_venv.step(batch_actions[counter["i"]])
-        return n
+        def step() -> int:
+            counter["i"] = (counter["i"] + 1) % len(batch_actions)
+            v.step(batch_actions[counter["i"]])
+            return n
+
+        return step
+
+    single, single_wrapped, ref_single = map(single_steps, (env, wrapped, ref_env))
+    batched, ref_batched = map(batched_steps, (venv, ref_venv))
 
     def scan_numpy() -> int:
         env.sim.sense(poses[:1])

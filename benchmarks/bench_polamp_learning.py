@@ -16,6 +16,7 @@ import time
 
 import gymnasium as gym
 import numpy as np
+from _bench import deterministic_episode, sb3_her_sac
 
 import safenav_envs  # noqa: F401
 from safenav_envs.polamp.config import PolampConfig, TaskConfig
@@ -25,14 +26,7 @@ def evaluate(model, env: gym.Env, tasks: list) -> tuple[float, float, float]:  #
     succ = coll = 0
     costs = []
     for task in tasks:
-        obs, _ = env.reset(options={"task": task})
-        cost = 0.0
-        while True:
-            action, _ = model.predict(obs, deterministic=True)
-            obs, _, term, trunc, info = env.step(action)
-            cost += info["cost"]
-            if term or trunc:
-                break
+        info, cost = deterministic_episode(model, env, task)
         succ += bool(info["is_success"])
         coll += bool(info["collision"])
         if info["is_success"]:
@@ -93,7 +87,6 @@ def main() -> None:
     args = parser.parse_args()
 
     import torch
-    from stable_baselines3 import SAC, HerReplayBuffer
     from stable_baselines3.common.callbacks import BaseCallback
 
     torch.set_num_threads(1)
@@ -105,18 +98,14 @@ def main() -> None:
     policy_kwargs: dict[str, object] = {"net_arch": [128, 128]}
     if args.car_frame_goal:
         policy_kwargs["features_extractor_class"] = car_frame_extractor(env)
-    model = SAC(
-        "MultiInputPolicy",
+    model = sb3_her_sac(
         env,
-        replay_buffer_class=HerReplayBuffer,
-        replay_buffer_kwargs={"n_sampled_goal": 4, "goal_selection_strategy": "future"},
+        policy_kwargs,
         learning_starts=2000,
         batch_size=256,
         buffer_size=300_000,
         gamma=0.98,
-        policy_kwargs=policy_kwargs,
         seed=args.seed,
-        device="cpu",
     )
     start = time.perf_counter()
     print(

@@ -14,6 +14,7 @@ Repetitions of the three are interleaved; medians and the ratio to SB3 are print
 from __future__ import annotations
 
 import argparse
+import functools
 import statistics
 import time
 from typing import Any
@@ -21,6 +22,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import torch
+from _bench import interleaved_seconds, median_rows
 
 from goal_her import HerReplayBuffer, RelabelFractions
 from safe_sac import SAC, EnvDims, SACConfig, SACLag, SACLagConfig, TrainBatch
@@ -131,22 +133,17 @@ def bench_updates(threads: int, reps: int, updates: int) -> None:
     }
     for run in runners.values():  # warm-up
         run(20)
-    rates: dict[str, list[float]] = {k: [] for k in runners}
-    for _ in range(reps):
-        for name, run in runners.items():
-            t = time.perf_counter()
-            run(updates)
-            rates[name].append(updates / (time.perf_counter() - t))
+    calls = {name: functools.partial(run, updates) for name, run in runners.items()}
+    seconds = interleaved_seconds(calls, reps)
+    rates = {name: [updates / t for t in ts] for name, ts in seconds.items()}
     print(
         f"update throughput, torch threads = {threads}, {reps} interleaved reps × {updates} updates "
         f"(256x256, batch 256, input 88, action 2, incl. buffer sampling)"
     )
-    sb3 = statistics.median(rates["SB3 SAC"])
-    for name, r in rates.items():
-        med = statistics.median(r)
+    for name, med, lo, hi, ratio in median_rows(rates, "SB3 SAC"):
         print(
-            f"  {name:18s} median {med:7.1f} updates/s  (min {min(r):6.1f}, max {max(r):6.1f})  "
-            f"ratio to SB3 {med / sb3:4.2f}x"
+            f"  {name:18s} median {med:7.1f} updates/s  (min {lo:6.1f}, max {hi:6.1f})  "
+            f"ratio to SB3 {ratio:4.2f}x"
         )
 
 

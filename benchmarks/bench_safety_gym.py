@@ -91,14 +91,15 @@ def ensure_sg_venv(venv: Path) -> Path:
     return python
 
 
+def uniform_actions(space: gym.spaces.Box, steps: int, seed: int) -> np.ndarray:
+    """``steps`` float32 actions of ``space``'s shape, uniform in [-1, 1], from ``seed``."""
+    return np.random.default_rng(seed).uniform(-1, 1, (steps, *space.shape)).astype(np.float32)
+
+
 def bench_single(env_id: str, steps: int, seed: int) -> float:
     env = gym.make(env_id)
     env.reset(seed=seed)
-    acts = (
-        np.random.default_rng(seed)
-        .uniform(-1, 1, (steps, *env.action_space.shape))
-        .astype(np.float32)
-    )
+    acts = uniform_actions(env.action_space, steps, seed)
     t = time.perf_counter()
     for a in acts:
         _, _, terminated, truncated, _ = env.step(a)
@@ -131,11 +132,7 @@ def bench_raw(env_id: str, steps: int, seed: int) -> float:
 def bench_batched(env_id: str, num_envs: int, steps: int, seed: int, nthread: int) -> float:
     venv = gym.make_vec(env_id, num_envs=num_envs, nthread=nthread)
     venv.reset(seed=seed)
-    acts = (
-        np.random.default_rng(seed)
-        .uniform(-1, 1, (steps, *venv.action_space.shape))
-        .astype(np.float32)
-    )
+    acts = uniform_actions(venv.action_space, steps, seed)
     t = time.perf_counter()
     for a in acts:
         venv.step(a)

@@ -16,11 +16,10 @@ from __future__ import annotations
 
 import argparse
 import itertools
-import statistics
-import time
 from collections.abc import Callable
 
 import torch
+from _bench import interleaved_seconds, median_rows
 from torch import nn
 
 from subgoals import LaplaceSubgoalPolicy, SubgoalConfig, SubgoalTrainer
@@ -128,15 +127,18 @@ def main() -> None:
         for _ in range(3):
             run()
     sync()
-    times: dict[str, list[float]] = {name: [] for name in runners}
-    for _ in range(args.reps):  # interleaved repetitions
-        for name, run in runners.items():
-            sync()
-            t0 = time.perf_counter()
+
+    def repeated(run: Callable[[], object]) -> Callable[[], None]:
+        def updates() -> None:
             for _ in range(args.updates_per_rep):
                 run()
-            sync()
-            times[name].append((time.perf_counter() - t0) / args.updates_per_rep * 1e3)
+
+        return updates
+
+    seconds = interleaved_seconds(
+        {name: repeated(run) for name, run in runners.items()}, args.reps, sync
+    )
+    times = {name: [t / args.updates_per_rep * 1e3 for t in ts] for name, ts in seconds.items()}
 
     where = torch.cuda.get_device_name(device) if device.type == "cuda" else "cpu"
     print(
@@ -144,12 +146,10 @@ def main() -> None:
         f"(actor + 2 critics, 256x256), device {where}, threads {args.threads}, "
         f"{args.reps} interleaved reps x {args.updates_per_rep} updates"
     )
-    base = statistics.median(times["ris-style"])
-    for name, values in times.items():
-        median = statistics.median(values)
+    for name, median, lo, hi, ratio in median_rows(times, "ris-style"):
         print(
-            f"  {name:<17} median {median:8.2f} ms  (min {min(values):7.2f}, "
-            f"max {max(values):7.2f})  ratio to ris-style {median / base:5.2f}"
+            f"  {name:<17} median {median:8.2f} ms  (min {lo:7.2f}, "
+            f"max {hi:7.2f})  ratio to ris-style {ratio:5.2f}"
         )
 
 

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
+from _bench import deterministic_episode, sb3_her_sac
 
 import safenav_envs  # noqa: F401  (registers the ids)
 
@@ -28,14 +29,7 @@ def evaluate(model, env_id: str, n_tasks: int) -> tuple[float, float, float]:  #
     success = collision = 0
     costs = []
     for task in tasks:
-        obs, _ = env.reset(seed=0, options={"task": task})
-        cost = 0.0
-        while True:
-            action, _ = model.predict(obs, deterministic=True)
-            obs, _, terminated, truncated, info = env.step(action)
-            cost += info["cost"]
-            if terminated or truncated:
-                break
+        info, cost = deterministic_episode(model, env, task, seed=0)
         success += info["is_success"]
         collision += info["collision"]
         costs.append(cost)
@@ -52,9 +46,7 @@ def main() -> None:
     args = parser.parse_args()
 
     import torch
-    from stable_baselines3 import SAC
     from stable_baselines3.common.callbacks import BaseCallback
-    from stable_baselines3.her import HerReplayBuffer
 
     torch.set_num_threads(1)
     robot = args.env.split("/")[1].removesuffix("Goal-v0").lower()
@@ -79,16 +71,12 @@ def main() -> None:
             return True
 
     env = gym.make(args.env)
-    model = SAC(
-        "MultiInputPolicy",
+    model = sb3_her_sac(
         env,
-        replay_buffer_class=HerReplayBuffer,
-        replay_buffer_kwargs={"n_sampled_goal": 4, "goal_selection_strategy": "future"},
+        {"net_arch": [128, 128]},
         learning_starts=2_000,
         batch_size=256,
-        policy_kwargs={"net_arch": [128, 128]},
         seed=args.seed,
-        device="cpu",
         verbose=0,
     )
     model.learn(total_timesteps=args.steps, callback=Eval())

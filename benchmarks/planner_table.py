@@ -45,6 +45,17 @@ def _cell(value: Any, digits: int) -> str:
     return f"{value:.{digits}f}" if isinstance(value, int | float) else str(value)
 
 
+def _metric_cells(record: Any, pt_digits: int) -> list[str]:
+    """The SR, CR, MTSC, TTR and median planning-time cells of a result or paper row."""
+    return [
+        _cell(record["sr"], 1),
+        _cell(record["cr"], 1),
+        _cell(record["mtsc"], 2),
+        _cell(record["ttr"], 1),
+        _cell(record["pt_median_s"], pt_digits),
+    ]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("folders", nargs="+", type=Path)
@@ -68,11 +79,7 @@ def main() -> None:
             name,
             env,
             planner,
-            _cell(r["sr"], 1),
-            _cell(r["cr"], 1),
-            _cell(r["mtsc"], 2),
-            _cell(r["ttr"], 1),
-            _cell(r["pt_median_s"], 3),
+            *_metric_cells(r, pt_digits=3),
             _cell(r["pt_p90_s"], 3),
             _cell(r["planned_sr"], 1),
             f"{r['tasks']} × {r['runs']}",
@@ -85,11 +92,7 @@ def main() -> None:
             "**paper**",
             env,
             planner,
-            _cell(p["sr"], 1),
-            _cell(p["cr"], 1),
-            _cell(p["mtsc"], 2),
-            _cell(p["ttr"], 1),
-            _cell(p["pt_median_s"], 1),
+            *_metric_cells(p, pt_digits=1),
             "–",
             "–",
             "–",

@@ -20,9 +20,13 @@ def refused(call: Callable[[], Any], *needles: str) -> str:
     try:
         call()
     except ValueError as err:
-        message = str(err)
-    else:
-        raise AssertionError(f"silently accepted (needles {needles})")
+        return _clear_error(err, needles)
+    raise AssertionError(f"silently accepted (needles {needles})")
+
+
+def _clear_error(err: ValueError, needles: tuple[str, ...]) -> str:
+    """The message of ``err``, checked to hold every ``needle``; counts a clear error."""
+    message = str(err)
     for needle in needles:
         assert re.search(needle, message, re.IGNORECASE), f"{needle!r} not in {message!r}"
     COUNTS["clear errors"] += 1
@@ -44,11 +48,7 @@ def refused_or_accepted(call: Callable[[], Any], *needles: str) -> bool:
     try:
         call()
     except ValueError as err:
-        message = str(err)
-    else:
-        COUNTS["accepted"] += 1
-        return True
-    for needle in needles:
-        assert re.search(needle, message, re.IGNORECASE), f"{needle!r} not in {message!r}"
-    COUNTS["clear errors"] += 1
-    return False
+        _clear_error(err, needles)
+        return False
+    COUNTS["accepted"] += 1
+    return True

@@ -11,12 +11,12 @@ import shutil
 import sys
 from datetime import datetime
 from pathlib import Path
-from types import ModuleType
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 import pytest
+from script_modules import load_app
 
 pytest.importorskip("tyro")
 pytest.importorskip("safenav_envs")
@@ -25,19 +25,7 @@ pytest.importorskip("speis")
 import safenav_train
 from safenav_train import EvalOptions, Resume
 
-APPS = Path(__file__).resolve().parents[1] / "apps"
-
-
-def _load(name: str) -> ModuleType:
-    spec = importlib.util.spec_from_file_location(f"safenav_app_{name}", APPS / f"{name}.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses look their module up while building classes
-    spec.loader.exec_module(module)
-    return module
-
-
-train_app = _load("train")
+train_app = load_app("train")
 ENV = "SafeNav/SweepGoal-v0"
 TINY = [
     "--env", ENV, "--total-env-steps", "600", "--learning-starts", "200", "--num-envs", "2",

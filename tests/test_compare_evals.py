@@ -3,28 +3,14 @@
 from __future__ import annotations
 
 import csv
-import importlib.util
-import sys
 from pathlib import Path
-from types import ModuleType
 
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+from script_modules import BENCHMARKS, load_script
 
-SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "compare_evals.py"
-
-
-def _load() -> ModuleType:
-    spec = importlib.util.spec_from_file_location("safenav_compare_evals", SCRIPT)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module
-
-
-ce = _load()
+ce = load_script(BENCHMARKS / "compare_evals.py", "safenav_compare_evals")
 
 
 def _eval_csv(path: Path, rows: list[tuple[int, float, float]]) -> Path:

@@ -3,31 +3,18 @@
 from __future__ import annotations
 
 import csv
-import importlib.util
 import json
 import sys
 from pathlib import Path
-from types import ModuleType
 from typing import Any
 
 import numpy as np
 import pytest
+from script_modules import BENCHMARKS, load_script
 
 pytest.importorskip("matplotlib")
 
-SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "evidence_matrix.py"
-
-
-def _load() -> ModuleType:
-    spec = importlib.util.spec_from_file_location("safenav_evidence_matrix", SCRIPT)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses look their module up while building classes
-    spec.loader.exec_module(module)
-    return module
-
-
-em = _load()
+em = load_script(BENCHMARKS / "evidence_matrix.py", "safenav_evidence_matrix")
 
 
 def _write_csv(path: Path, rows: list[dict[str, Any]]) -> None:

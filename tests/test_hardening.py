@@ -18,6 +18,7 @@ import pytest
 from hardening_tally import accepted, refused, refused_or_accepted
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from script_modules import APPS, load_app
 
 import safenav_envs
 from safenav_envs.polamp.env import PolampEnv
@@ -454,24 +455,6 @@ def test_fuzz_buffer_arrays(
 
 
 # ------------------------------------------------------------------ run folders (2, 4, 5, 7, 8)
-APPS = __import__("pathlib").Path(__file__).resolve().parents[1] / "apps"
-
-
-def _app(name: str):  # type: ignore[no-untyped-def]
-    import importlib.util
-    import sys
-
-    key = f"safenav_app_{name}"
-    if key in sys.modules:
-        return sys.modules[key]
-    spec = importlib.util.spec_from_file_location(key, APPS / f"{name}.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[key] = module
-    spec.loader.exec_module(module)
-    return module
-
-
 def _cli(argv: list) -> None:  # type: ignore[type-arg]
     """``apps/train.py argv`` in-process; a refusal (exit status 2) becomes the ``ValueError``
     of its stderr message."""
@@ -483,7 +466,7 @@ def _cli(argv: list) -> None:  # type: ignore[type-arg]
     err = io.StringIO()
     try:
         with contextlib.redirect_stderr(err):
-            command = _app("train").parse(argv)
+            command = load_app("train").parse(argv)
             run = safenav_train.resume if argv[0] == "resume" else safenav_train.train
             run(command, print_fn=lambda _: None)
     except SystemExit as stop:
@@ -496,7 +479,7 @@ def run_folder(tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-unt
 
     out = tmp_path_factory.mktemp("runs")
     argv = [*_TINY_FLAGS, "--total-env-steps", "600", "--runs-dir", str(out)]
-    return safenav_train.train(_app("train").parse(argv), print_fn=lambda _: None).run_dir
+    return safenav_train.train(load_app("train").parse(argv), print_fn=lambda _: None).run_dir
 
 
 def _copy(run_dir, tmp_path):  # type: ignore[no-untyped-def]
@@ -881,7 +864,7 @@ def test_first_ctrl_c_checkpoints_and_prints_the_resume_command(tmp_path) -> Non
     assert command[:4] == ["uv", "run", "apps/train.py", "resume"] and command[4] == str(run)
     import safenav_train
 
-    resume = _app("train").parse([*command[3:], "--no-progress-bar"])
+    resume = load_app("train").parse([*command[3:], "--no-progress-bar"])
     outcome = safenav_train.resume(resume, print_fn=lambda _: None)
     steps = _eval_steps(outcome.run_dir)
     assert steps == sorted(set(steps)) and steps[-1] >= 600

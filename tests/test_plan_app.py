@@ -3,27 +3,15 @@
 from __future__ import annotations
 
 import dataclasses
-import importlib.util
 import json
-import sys
 from pathlib import Path
-from types import ModuleType
 
 import pytest
+from script_modules import load_app
 
-APP = Path(__file__).resolve().parents[1] / "apps" / "plan.py"
+from planners.report import RESULT_KEYS
 
-
-def _load() -> ModuleType:
-    spec = importlib.util.spec_from_file_location("safenav_app_plan", APP)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses look their module up while building classes
-    spec.loader.exec_module(module)
-    return module
-
-
-plan_app = _load()
+plan_app = load_app("plan")
 
 
 def test_plan_app_writes_the_table_row_and_its_files(
@@ -33,17 +21,7 @@ def test_plan_app_writes_the_table_row_and_its_files(
     args = plan_app.Args(env="SafeNav/PolampLevel2-v0", tasks=2, runs=2, plots=1, out=str(out))
     summary = plan_app.main(args)
     record = json.loads((out / "results.json").read_text())
-    for key in (
-        "sr",
-        "cr",
-        "mtsc",
-        "ttr",
-        "pt_median_s",
-        "pt_p90_s",
-        "planned_sr",
-        "tasks",
-        "runs",
-    ):
+    for key in RESULT_KEYS:
         assert record[key] == summary[key]
     assert record["tasks"] == 2 and record["runs"] == 2 and record["planned_sr"] == 100.0
     assert record["paper"]["pt_median_s"] == 51.4  # the paper's level-2 row sits beside ours

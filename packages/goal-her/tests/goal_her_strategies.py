@@ -11,6 +11,8 @@ from typing import Any
 import numpy as np
 from hypothesis import strategies as st
 
+from goal_her import HerReplayBuffer
+
 OBS_DIM = 3
 ACTION_DIM = 2
 
@@ -59,3 +61,15 @@ def make_episode(
 
 
 episode_lengths = st.integers(min_value=1, max_value=12)
+
+
+def toy_buffer(capacity: int, max_episode_steps: int, **kw: Any) -> HerReplayBuffer:
+    """An empty ``HerReplayBuffer`` for ``make_episode``'s episodes (``OBS_DIM``, ``ACTION_DIM``,
+    ``compute_reward``, ``compute_terminated``); ``kw`` adds or overrides keyword arguments."""
+    functions: dict[str, Any] = {
+        "compute_reward": compute_reward,
+        "compute_terminated": compute_terminated,
+    }
+    return HerReplayBuffer(
+        capacity, OBS_DIM, ACTION_DIM, max_episode_steps=max_episode_steps, **{**functions, **kw}
+    )

@@ -12,6 +12,7 @@ from goal_her_strategies import (
     compute_reward,
     compute_terminated,
     make_episode,
+    toy_buffer,
 )
 
 from goal_her import Batch, HerReplayBuffer, RelabelFractions
@@ -181,12 +182,10 @@ def test_achieved_goal_fn_for_goals_smaller_than_states() -> None:
     def reward2(ach: np.ndarray, des: np.ndarray, info: dict) -> np.ndarray:
         return -np.linalg.norm(ach - des, axis=1)
 
-    buf = HerReplayBuffer(
+    buf = toy_buffer(
         60,
-        OBS_DIM,
-        ACTION_DIM,
+        10,
         goal_dim=2,
-        max_episode_steps=10,
         compute_reward=reward2,
         compute_terminated=lambda a, d, i: np.zeros(len(a), bool),
         achieved_goal_fn=lambda s: s[:, :2],
@@ -320,14 +319,7 @@ def test_constructor_validation() -> None:
 
 def test_user_function_with_wrong_output_shape_is_reported() -> None:
     rng = np.random.default_rng(0)
-    buf = HerReplayBuffer(
-        100,
-        OBS_DIM,
-        ACTION_DIM,
-        max_episode_steps=10,
-        compute_reward=lambda a, d, i: np.zeros(3),
-        compute_terminated=compute_terminated,
-    )
+    buf = toy_buffer(100, 10, compute_reward=lambda a, d, i: np.zeros(3))
     buf.add_episode(**make_episode(0, 5, rng))
     with pytest.raises(ValueError, match=r"compute_reward must return an array of shape \(5,\)"):
         buf.sample(5, rng)
@@ -335,15 +327,7 @@ def test_user_function_with_wrong_output_shape_is_reported() -> None:
 
 def test_n_step_returns_of_a_hand_made_episode() -> None:
     """Own-goal samples of a 4-step episode that reaches its goal at its last step."""
-    buf = HerReplayBuffer(
-        50,
-        OBS_DIM,
-        ACTION_DIM,
-        max_episode_steps=10,
-        compute_reward=compute_reward,
-        compute_terminated=compute_terminated,
-        relabel=RelabelFractions(1.0, 0.0, 0.0),
-    )
+    buf = toy_buffer(50, 10, relabel=RelabelFractions(1.0, 0.0, 0.0))
     obs = np.zeros((5, OBS_DIM), np.float32)
     obs[:, 0], obs[:, 1] = 7, np.arange(5)
     goal = obs[4].copy()

@@ -15,6 +15,7 @@ from goal_her_strategies import (
     compute_reward,
     compute_terminated,
     make_episode,
+    toy_buffer,
 )
 from hypothesis import given
 from hypothesis import strategies as st
@@ -24,14 +25,7 @@ from goal_her import HerReplayBuffer
 
 def make(seed: int, episodes: list[int]) -> HerReplayBuffer:
     rng = np.random.default_rng(seed)
-    buf = HerReplayBuffer(
-        50,
-        OBS_DIM,
-        ACTION_DIM,
-        max_episode_steps=12,
-        compute_reward=compute_reward,
-        compute_terminated=compute_terminated,
-    )
+    buf = toy_buffer(50, 12)
     for ep, steps in enumerate(episodes):
         buf.add_episode(**make_episode(ep, steps, rng))
     return buf

@@ -4,11 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 from goal_her_strategies import (
-    ACTION_DIM,
-    OBS_DIM,
-    compute_reward,
-    compute_terminated,
     make_episode,
+    toy_buffer,
 )
 from hypothesis import given
 from hypothesis import strategies as st
@@ -18,15 +15,7 @@ from goal_her import HerReplayBuffer, RelabelFractions
 
 def filled_buffer(relabel: RelabelFractions, seed: int = 0) -> HerReplayBuffer:
     rng = np.random.default_rng(seed)
-    buf = HerReplayBuffer(
-        8000,
-        OBS_DIM,
-        ACTION_DIM,
-        max_episode_steps=30,
-        relabel=relabel,
-        compute_reward=compute_reward,
-        compute_terminated=compute_terminated,
-    )
+    buf = toy_buffer(8000, 30, relabel=relabel)
     for ep in range(250):
         buf.add_episode(**make_episode(ep, int(rng.integers(5, 30)), rng))
     return buf
@@ -79,15 +68,7 @@ def test_future_goals_come_strictly_later_and_cover_the_final_state() -> None:
 
 def test_random_goals_are_uniform_over_stored_states() -> None:
     rng = np.random.default_rng(0)
-    buf = HerReplayBuffer(
-        500,
-        OBS_DIM,
-        ACTION_DIM,
-        max_episode_steps=30,
-        relabel=RelabelFractions(0, 1, 0),
-        compute_reward=compute_reward,
-        compute_terminated=compute_terminated,
-    )
+    buf = toy_buffer(500, 30, relabel=RelabelFractions(0, 1, 0))
     lengths = [2, 29, 9]
     for ep, steps in enumerate(lengths):
         buf.add_episode(**make_episode(ep, steps, rng))

@@ -9,12 +9,11 @@ from typing import Any
 import numpy as np
 import pytest
 from goal_her_strategies import (
-    ACTION_DIM,
-    OBS_DIM,
     compute_reward,
     compute_terminated,
     episode_lengths,
     make_episode,
+    toy_buffer,
 )
 from hypothesis import strategies as st
 from hypothesis.stateful import RuleBasedStateMachine, initialize, invariant, precondition, rule
@@ -32,14 +31,7 @@ class BufferMachine(RuleBasedStateMachine):
     def __init__(self) -> None:
         super().__init__()
         self.rng = np.random.default_rng(0)
-        self.buf = HerReplayBuffer(
-            CAPACITY,
-            OBS_DIM,
-            ACTION_DIM,
-            max_episode_steps=MAX_STEPS,
-            compute_reward=compute_reward,
-            compute_terminated=compute_terminated,
-        )
+        self.buf = toy_buffer(CAPACITY, MAX_STEPS)
         self.episodes: list[dict[str, Any]] = []  # the model
         self.running: list[dict[str, Any] | None] = [None] * N_ENVS
         self.running_t = [0] * N_ENVS

@@ -119,11 +119,15 @@ def test_bad_settings_are_refused_by_name() -> None:
         DiscChecker(world, math.nan)
 
 
-@given(
-    world=maps(),
-    point=st.tuples(st.floats(-3.0, 43.0), st.floats(-3.0, 43.0)),
-    radius=st.floats(0.0, 3.0),
-)
+# a random world, a point up to 3 m outside it and a disc radius
+DISC_CASES = {
+    "world": maps(),
+    "point": st.tuples(st.floats(-3.0, 43.0), st.floats(-3.0, 43.0)),
+    "radius": st.floats(0.0, 3.0),
+}
+
+
+@given(**DISC_CASES)
 def test_the_disc_equals_shapely_and_numpy(
     world: PolampMap, point: tuple[float, float], radius: float
 ) -> None:
@@ -141,11 +145,7 @@ def test_the_disc_equals_shapely_and_numpy(
     assert checker.collides(*point) == expected == bool(checker.collides_many([point])[0])
 
 
-@given(
-    world=maps(),
-    point=st.tuples(st.floats(-3.0, 43.0), st.floats(-3.0, 43.0)),
-    radius=st.floats(0.0, 3.0),
-)
+@given(**DISC_CASES)
 def test_the_disc_clearance_equals_shapely_and_its_collision_test(
     world: PolampMap, point: tuple[float, float], radius: float
 ) -> None:

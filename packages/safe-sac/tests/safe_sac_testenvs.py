@@ -2,10 +2,47 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
+
+from safe_sac import SAC, EnvDims, SACConfig
+from safe_sac.trainer import TrainerConfig
+
+TINY_SAC = SACConfig(hidden_sizes=(16,), batch_size=16)
+"""A 16-unit SAC with 16-transition batches: fast enough for many short trainer runs."""
+
+
+def tiny_sac(dims: EnvDims, seed: int) -> SAC:
+    """A learner factory (``OffPolicyTrainer``'s ``make``) for ``TINY_SAC``."""
+    return SAC(dims, TINY_SAC, seed=seed)
+
+
+# A short run on ``counting_vec`` envs: 300 env steps, evaluation every 100, 12-step episodes.
+COUNTING_RUN: dict[str, Any] = {
+    "total_env_steps": 300,
+    "log_interval": 50,
+    "eval_interval": 100,
+    "eval_episodes": 2,
+    "max_episode_steps": 12,
+}
+# One-step episodes of ``safe_sac.toy.QuadraticCostBandit``, learning from step 256, no evaluation.
+BANDIT_RUN: dict[str, Any] = {
+    "learning_starts": 256,
+    "log_interval": 1000,
+    "eval_interval": 0,
+    "eval_episodes": 1,
+    "max_episode_steps": 1,
+}
+
+
+def quiet_trainer_config(runs_dir: Path | str, **fields: Any) -> TrainerConfig:
+    """A TrainerConfig writing its run under ``runs_dir`` with no progress bar, no TensorBoard
+    and no checkpoints; ``fields`` set the other fields and may override these three."""
+    quiet: dict[str, Any] = {"progress_bar": False, "tensorboard": False, "checkpoint_interval": 0}
+    return TrainerConfig(**{"runs_dir": str(runs_dir), **quiet, **fields})
 
 
 class CountingEnv(gym.Env[Any, np.ndarray]):

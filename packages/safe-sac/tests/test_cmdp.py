@@ -13,10 +13,11 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import pytest
+from safe_sac_testenvs import BANDIT_RUN, quiet_trainer_config
 
 from safe_sac import SAC, EnvDims, SACConfig, SACLag, SACLagConfig
 from safe_sac.toy import QuadraticCostBandit
-from safe_sac.trainer import OffPolicyTrainer, TrainerConfig
+from safe_sac.trainer import OffPolicyTrainer
 
 LIMIT = 0.09
 COMMON: dict[str, Any] = {
@@ -30,19 +31,12 @@ COMMON: dict[str, Any] = {
 
 def run(tmp_path: Path, name: str, make: Any, steps: int) -> OffPolicyTrainer:
     envs = gym.vector.SyncVectorEnv([QuadraticCostBandit for _ in range(4)])
-    cfg = TrainerConfig(
+    cfg = quiet_trainer_config(
+        tmp_path,
+        **BANDIT_RUN,
         total_env_steps=steps,
-        learning_starts=256,
-        log_interval=1000,
-        eval_interval=0,
-        eval_episodes=1,
         epoch_env_steps=200,
-        checkpoint_interval=0,
-        runs_dir=str(tmp_path),
         run_name=name,
-        progress_bar=False,
-        tensorboard=False,
-        max_episode_steps=1,
         buffer_capacity=20_000,
     )
     trainer = OffPolicyTrainer(envs, make, cfg, eval_env=QuadraticCostBandit())

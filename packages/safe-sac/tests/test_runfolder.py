@@ -9,36 +9,24 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from safe_sac_testenvs import CountingEnv, counting_vec
+from safe_sac_testenvs import COUNTING_RUN, CountingEnv, counting_vec, quiet_trainer_config
+from safe_sac_testenvs import tiny_sac as sac
 
-from safe_sac import SAC, EnvDims, SACConfig
 from safe_sac.runfolder import check_trainer_state, latest_checkpoint
 from safe_sac.runlog import event_files, read_scalars
 from safe_sac.trainer import OffPolicyTrainer, TrainerConfig, TrainingInterrupted
 
-TINY = SACConfig(hidden_sizes=(16,), batch_size=16)
-
-
-def sac(dims: EnvDims, seed: int) -> SAC:
-    return SAC(dims, TINY, seed=seed)
-
 
 def _config(tmp_path: Path, **kw: Any) -> TrainerConfig:
-    base: dict[str, Any] = dict(
-        total_env_steps=300,
-        learning_starts=60,
-        log_interval=50,
-        eval_interval=100,
-        eval_episodes=2,
-        checkpoint_interval=100,
-        buffer_capacity=2_000,
-        runs_dir=str(tmp_path),
-        run_name="run",
-        progress_bar=False,
-        tensorboard=True,
-        max_episode_steps=12,
-    )
-    return TrainerConfig(**{**base, **kw})
+    run: dict[str, Any] = {
+        **COUNTING_RUN,
+        "learning_starts": 60,
+        "checkpoint_interval": 100,
+        "buffer_capacity": 2_000,
+        "run_name": "run",
+        "tensorboard": True,
+    }
+    return quiet_trainer_config(tmp_path, **{**run, **kw})
 
 
 def _train(tmp_path: Path, **kw: Any) -> OffPolicyTrainer:

@@ -6,9 +6,10 @@ import csv
 from pathlib import Path
 
 import pytest
+from safe_sac_testenvs import quiet_trainer_config
 
 from safe_sac import EnvDims, SACLag, SACLagConfig
-from safe_sac.trainer import OffPolicyTrainer, TrainerConfig
+from safe_sac.trainer import OffPolicyTrainer
 
 
 # POLAMP is left out only for test time (it takes ~1 min here under load); benchmarks use it.
@@ -18,17 +19,14 @@ def test_trainer_runs_on_native_vector_env(tmp_path: Path, env_id: str) -> None:
     import gymnasium as gym
 
     envs = gym.make_vec(env_id, num_envs=4, vectorization_mode="vector_entry_point")
-    cfg = TrainerConfig(
+    cfg = quiet_trainer_config(
+        tmp_path,
         total_env_steps=2_600,
         learning_starts=400,
         log_interval=500,
         eval_interval=0,
         eval_max_tasks=1,
-        checkpoint_interval=0,
         buffer_capacity=10_000,
-        runs_dir=str(tmp_path),
-        progress_bar=False,
-        tensorboard=False,
     )
 
     def make(dims: EnvDims, seed: int) -> SACLag:

@@ -12,11 +12,12 @@ import torch
 from hypothesis import given
 from hypothesis import strategies as st
 from safe_sac_strategies import random_batch
+from safe_sac_testenvs import BANDIT_RUN, quiet_trainer_config
 
 from safe_sac import TD3, EnvDims, Learner, TD3Config
 from safe_sac.td3 import TD3Nets, compute_losses, smoothed_target_action
 from safe_sac.toy import QuadraticCostBandit
-from safe_sac.trainer import OffPolicyTrainer, TrainerConfig
+from safe_sac.trainer import OffPolicyTrainer
 
 DIMS = EnvDims(3, 3, 2)
 TINY = TD3Config(hidden_sizes=(8,), batch_size=16)
@@ -170,19 +171,8 @@ def test_the_shared_trainer_teaches_td3_the_bandit_optimum(tmp_path: Path) -> No
     def make(dims: EnvDims, seed: int) -> TD3:
         return TD3(dims, TD3Config(hidden_sizes=(32, 32), batch_size=64, actor_lr=1e-3), seed=seed)
 
-    cfg = TrainerConfig(
-        total_env_steps=1500,
-        learning_starts=256,
-        log_interval=1000,
-        eval_interval=0,
-        eval_episodes=1,
-        checkpoint_interval=0,
-        runs_dir=str(tmp_path),
-        run_name="td3",
-        progress_bar=False,
-        tensorboard=False,
-        max_episode_steps=1,
-        buffer_capacity=5000,
+    cfg = quiet_trainer_config(
+        tmp_path, **BANDIT_RUN, total_env_steps=1500, run_name="td3", buffer_capacity=5000
     )
     envs = gym.vector.SyncVectorEnv([QuadraticCostBandit for _ in range(4)])
     trainer = OffPolicyTrainer(envs, make, cfg)

@@ -12,17 +12,19 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
-from safe_sac_testenvs import CountingEnv, counting_vec
+from safe_sac_testenvs import (
+    COUNTING_RUN,
+    TINY_SAC,
+    CountingEnv,
+    counting_vec,
+    quiet_trainer_config,
+)
+from safe_sac_testenvs import tiny_sac as sac
 
 from safe_sac import SAC, EnvDims, SACConfig, SACLag, SACLagConfig
 from safe_sac.trainer import OffPolicyTrainer, TrainerConfig, claim_run_dir
 
-TINY = SACConfig(hidden_sizes=(16,), batch_size=16)
 TINY_LAG = SACLagConfig(hidden_sizes=(16,), batch_size=16, lambda_interval_steps=20, lambda_lr=0.05)
-
-
-def sac(dims: EnvDims, seed: int) -> SAC:
-    return SAC(dims, TINY, seed=seed)
 
 
 def sac_lag(dims: EnvDims, seed: int) -> SACLag:
@@ -30,23 +32,14 @@ def sac_lag(dims: EnvDims, seed: int) -> SACLag:
 
 
 def config(tmp_path: Path, **kw: Any) -> TrainerConfig:
-    base: dict[str, Any] = dict(
-        total_env_steps=300,
-        learning_starts=10_000,
-        log_interval=50,
-        eval_interval=100,
-        eval_episodes=2,
-        epoch_env_steps=60,
-        checkpoint_interval=0,
-        buffer_capacity=5_000,
-        runs_dir=str(tmp_path),
-        env_name="counting",
-        progress_bar=False,
-        tensorboard=False,
-        max_episode_steps=12,
-    )
-    base.update(kw)
-    return TrainerConfig(**base)
+    run: dict[str, Any] = {
+        **COUNTING_RUN,
+        "learning_starts": 10_000,
+        "epoch_env_steps": 60,
+        "buffer_capacity": 5_000,
+        "env_name": "counting",
+    }
+    return quiet_trainer_config(tmp_path, **{**run, **kw})
 
 
 class _Joined:
@@ -383,7 +376,7 @@ def test_n_step_learners_get_n_step_batches(tmp_path: Path) -> None:
     seen: list[Any] = []
 
     def n_step_sac(dims: EnvDims, seed: int) -> SAC:
-        learner = SAC(dims, dataclasses.replace(TINY, n_step=4), seed=seed)
+        learner = SAC(dims, dataclasses.replace(TINY_SAC, n_step=4), seed=seed)
         update = learner.update
 
         def recording_update(batch: Any) -> Any:

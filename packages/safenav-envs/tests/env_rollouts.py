@@ -73,3 +73,20 @@ def compare(
         env.close()
     venv.close()
     return episodes, collisions
+
+
+def sb3_her_sac(env: gym.Env[Any, Any], **kw: Any) -> Any:
+    """Stable-Baselines3's SAC with its ``HerReplayBuffer`` (4 ``future`` goals a transition) on
+    ``env``: 32x32 nets, batch 32, seed 0, on the CPU; ``kw`` adds or overrides SAC arguments.
+    Needs stable-baselines3 (the callers skip without it)."""
+    from stable_baselines3 import SAC, HerReplayBuffer
+
+    her = {"n_sampled_goal": 4, "goal_selection_strategy": "future"}
+    small: dict[str, Any] = {"batch_size": 32, "policy_kwargs": {"net_arch": [32, 32]}}
+    return SAC(
+        "MultiInputPolicy",
+        env,
+        replay_buffer_class=HerReplayBuffer,
+        replay_buffer_kwargs=her,
+        **{**small, "seed": 0, "device": "cpu", **kw},
+    )

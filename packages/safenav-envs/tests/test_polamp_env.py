@@ -9,6 +9,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import pytest
+from env_rollouts import sb3_her_sac
 
 import safenav_envs
 from safenav_envs import COLLISION_REWARD, STEP_REWARD, SUCCESS_REWARD, SafetyGymnasiumStepWrapper
@@ -261,20 +262,8 @@ def test_safety_gymnasium_wrapper_returns_six_tuple() -> None:
 
 def test_sb3_her_trains_on_the_env() -> None:
     pytest.importorskip("stable_baselines3")
-    from stable_baselines3 import SAC, HerReplayBuffer
-
     env = gym.make("SafeNav/PolampLevel1-v0", max_episode_steps=40)
-    model = SAC(
-        "MultiInputPolicy",
-        env,
-        replay_buffer_class=HerReplayBuffer,
-        replay_buffer_kwargs={"n_sampled_goal": 4, "goal_selection_strategy": "future"},
-        learning_starts=50,
-        batch_size=32,
-        policy_kwargs={"net_arch": [32, 32]},
-        seed=0,
-        device="cpu",
-    )
+    model = sb3_her_sac(env, learning_starts=50)
     model.learn(total_timesteps=100)
     batch = model.replay_buffer.sample(16)  # type: ignore[union-attr]
     assert set(np.unique(batch.rewards.numpy())) <= {-100.0, -1.0, 0.0}

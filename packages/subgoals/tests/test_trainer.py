@@ -241,41 +241,26 @@ def test_load_errors(tmp_path: Path) -> None:
     trainer.save(tmp_path)
     meta_path = tmp_path / "subgoal_trainer.json"
     good = json.loads(meta_path.read_text())
-
-    def write(meta: object) -> None:
-        meta_path.write_text(json.dumps(meta))
-
+    config = good["config"]
+    refusals: list[tuple[object, str]] = [
+        (good | {"format": "something.else"}, "not a subgoals.SubgoalTrainer checkpoint"),
+        (good | {"version": 99}, "version 99"),
+        ({k: v for k, v in good.items() if k != "seed"}, "'seed'"),
+        (good | {"state_dim": 3}, r"policy\.\S+ has shape"),
+        (good | {"config": config | {"hidden_sizes": [16]}}, "missing"),
+        (good | {"config": config | {"temperature": -1.0}}, "temperature"),
+        (good | {"seed": "zero"}, "seed must be an int"),
+        (good | {"state_dim": 0}, "state_dim"),
+        (good | {"num_updates": -1}, "num_updates"),
+    ]
     meta_path.write_text("{not json")
     with pytest.raises(ValueError, match="not valid JSON"):
         SubgoalTrainer.load(tmp_path)
-    write(good | {"format": "something.else"})
-    with pytest.raises(ValueError, match="not a subgoals.SubgoalTrainer checkpoint"):
-        SubgoalTrainer.load(tmp_path)
-    write(good | {"version": 99})
-    with pytest.raises(ValueError, match="version 99"):
-        SubgoalTrainer.load(tmp_path)
-    write({k: v for k, v in good.items() if k != "seed"})
-    with pytest.raises(ValueError, match="'seed'"):
-        SubgoalTrainer.load(tmp_path)
-    write(good | {"state_dim": 3})
-    with pytest.raises(ValueError, match=r"policy\.\S+ has shape"):
-        SubgoalTrainer.load(tmp_path)
-    write(good | {"config": good["config"] | {"hidden_sizes": [16]}})
-    with pytest.raises(ValueError, match="missing"):
-        SubgoalTrainer.load(tmp_path)
-    write(good | {"config": good["config"] | {"temperature": -1.0}})
-    with pytest.raises(ValueError, match="temperature"):
-        SubgoalTrainer.load(tmp_path)
-    write(good | {"seed": "zero"})
-    with pytest.raises(ValueError, match="seed must be an int"):
-        SubgoalTrainer.load(tmp_path)
-    write(good | {"state_dim": 0})
-    with pytest.raises(ValueError, match="state_dim"):
-        SubgoalTrainer.load(tmp_path)
-    write(good | {"num_updates": -1})
-    with pytest.raises(ValueError, match="num_updates"):
-        SubgoalTrainer.load(tmp_path)
-    write(good)
+    for meta, match in refusals:
+        meta_path.write_text(json.dumps(meta))
+        with pytest.raises(ValueError, match=match):
+            SubgoalTrainer.load(tmp_path)
+    meta_path.write_text(json.dumps(good))
     assert SubgoalTrainer.load(tmp_path).num_updates == 0
 
 

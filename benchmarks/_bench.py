@@ -1,0 +1,75 @@
+"""Code the benchmark scripts share: SB3 peers, their deterministic episodes, interleaved timing.
+
+The scripts import it by name (``import _bench``): run as ``uv run python benchmarks/x.py``, the
+script's folder is on ``sys.path``; under pytest, ``benchmarks`` is on its ``pythonpath``.
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+from collections.abc import Callable, Iterator
+from typing import Any
+
+
+def sb3_her_sac(env: Any, policy_kwargs: dict[str, Any], **kw: Any) -> Any:
+    """Stable-Baselines3's SAC with its ``HerReplayBuffer`` (4 ``future`` goals a transition) on
+    the goal env ``env``, with ``policy_kwargs`` (``net_arch``, ...), on the CPU; ``kw`` adds SAC
+    arguments."""
+    from stable_baselines3 import SAC, HerReplayBuffer
+
+    return SAC(
+        "MultiInputPolicy",
+        env,
+        replay_buffer_class=HerReplayBuffer,
+        replay_buffer_kwargs={"n_sampled_goal": 4, "goal_selection_strategy": "future"},
+        policy_kwargs=policy_kwargs,
+        device="cpu",
+        **kw,
+    )
+
+
+def deterministic_episode(
+    model: Any, env: Any, task: Any, seed: int | None = None
+) -> tuple[dict[str, Any], float]:
+    """One episode of ``env`` from ``task`` (``reset(seed=seed, options={"task": task})``) with
+    the SB3 ``model``'s deterministic actions: the last step's info and the episode's summed
+    ``info["cost"]``."""
+    obs, _ = env.reset(seed=seed, options={"task": task})
+    cost = 0.0
+    while True:
+        action, _ = model.predict(obs, deterministic=True)
+        obs, _, terminated, truncated, info = env.step(action)
+        cost += info["cost"]
+        if terminated or truncated:
+            return info, cost
+
+
+def interleaved_seconds(
+    runners: dict[str, Callable[[], object]],
+    reps: int,
+    sync: Callable[[], object] = lambda: None,
+) -> dict[str, list[float]]:
+    """Wall-clock seconds of each runner's call, ``reps`` rounds that call every runner once in
+    turn (so a slow phase of the machine hits all of them); ``sync`` runs before each start and
+    stop (``torch.cuda.synchronize`` on a GPU)."""
+    seconds: dict[str, list[float]] = {name: [] for name in runners}
+    for _ in range(reps):
+        for name, run in runners.items():
+            sync()
+            t0 = time.perf_counter()
+            run()
+            sync()
+            seconds[name].append(time.perf_counter() - t0)
+    return seconds
+
+
+def median_rows(
+    values: dict[str, list[float]], baseline: str
+) -> Iterator[tuple[str, float, float, float, float]]:
+    """Per entry of ``values``: its name, median, min, max, and its median over the median of
+    ``values[baseline]``."""
+    base = statistics.median(values[baseline])
+    for name, v in values.items():
+        median = statistics.median(v)
+        yield name, median, min(v), max(v), median / base
