@@ -28,20 +28,25 @@ COUNTING_RUN: dict[str, Any] = {
     "eval_episodes": 2,
     "max_episode_steps": 12,
 }
-# One-step episodes of ``safe_sac.toy.QuadraticCostBandit``, learning from step 256, no evaluation.
+# One-step episodes of ``safe_sac.toy.QuadraticCostBandit``, learning from step 256.
 BANDIT_RUN: dict[str, Any] = {
     "learning_starts": 256,
     "log_interval": 1000,
-    "eval_interval": 0,
     "eval_episodes": 1,
     "max_episode_steps": 1,
 }
 
 
 def quiet_trainer_config(runs_dir: Path | str, **fields: Any) -> TrainerConfig:
-    """A TrainerConfig writing its run under ``runs_dir`` with no progress bar, no TensorBoard
-    and no checkpoints; ``fields`` set the other fields and may override these three."""
-    quiet: dict[str, Any] = {"progress_bar": False, "tensorboard": False, "checkpoint_interval": 0}
+    """A TrainerConfig writing its run under ``runs_dir`` with no progress bar, no TensorBoard,
+    no checkpoints and no evaluation before the final one; ``fields`` set the other fields and
+    may override these."""
+    quiet: dict[str, Any] = {
+        "progress_bar": False,
+        "tensorboard": False,
+        "checkpoint_interval": 0,
+        "eval_interval": 0,
+    }
     return TrainerConfig(**{"runs_dir": str(runs_dir), **quiet, **fields})
 
 
@@ -128,3 +133,8 @@ def counting_vec(
             mode
         ],
     )
+
+
+def counting_config(runs_dir: Path | str, **fields: Any) -> TrainerConfig:
+    """The ``quiet_trainer_config`` of a ``COUNTING_RUN``; ``fields`` add or override fields."""
+    return quiet_trainer_config(runs_dir, **{**COUNTING_RUN, **fields})

@@ -3,30 +3,29 @@ checkpoint's SHA-256s, TensorBoard compaction, and Ctrl-C."""
 
 from __future__ import annotations
 
+import functools
 import json
 import signal
 from pathlib import Path
 from typing import Any
 
 import pytest
-from safe_sac_testenvs import COUNTING_RUN, CountingEnv, counting_vec, quiet_trainer_config
+from safe_sac_testenvs import CountingEnv, counting_config, counting_vec
 from safe_sac_testenvs import tiny_sac as sac
 
 from safe_sac.runfolder import check_trainer_state, latest_checkpoint
 from safe_sac.runlog import event_files, read_scalars
-from safe_sac.trainer import OffPolicyTrainer, TrainerConfig, TrainingInterrupted
+from safe_sac.trainer import OffPolicyTrainer, TrainingInterrupted
 
-
-def _config(tmp_path: Path, **kw: Any) -> TrainerConfig:
-    run: dict[str, Any] = {
-        **COUNTING_RUN,
-        "learning_starts": 60,
-        "checkpoint_interval": 100,
-        "buffer_capacity": 2_000,
-        "run_name": "run",
-        "tensorboard": True,
-    }
-    return quiet_trainer_config(tmp_path, **{**run, **kw})
+# keyword arguments of a call override these (functools.partial)
+_config = functools.partial(
+    counting_config,
+    learning_starts=60,
+    checkpoint_interval=100,
+    buffer_capacity=2_000,
+    run_name="run",
+    tensorboard=True,
+)
 
 
 def _train(tmp_path: Path, **kw: Any) -> OffPolicyTrainer:

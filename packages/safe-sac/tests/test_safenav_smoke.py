@@ -24,7 +24,6 @@ def test_trainer_runs_on_native_vector_env(tmp_path: Path, env_id: str) -> None:
         total_env_steps=2_600,
         learning_starts=400,
         log_interval=500,
-        eval_interval=0,
         eval_max_tasks=1,
         buffer_capacity=10_000,
     )

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import functools
 import math
 from pathlib import Path
 from typing import Any
@@ -12,13 +13,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
-from safe_sac_testenvs import (
-    COUNTING_RUN,
-    TINY_SAC,
-    CountingEnv,
-    counting_vec,
-    quiet_trainer_config,
-)
+from safe_sac_testenvs import TINY_SAC, CountingEnv, counting_config, counting_vec
 from safe_sac_testenvs import tiny_sac as sac
 
 from safe_sac import SAC, EnvDims, SACConfig, SACLag, SACLagConfig
@@ -31,15 +26,14 @@ def sac_lag(dims: EnvDims, seed: int) -> SACLag:
     return SACLag(dims, TINY_LAG, seed=seed)
 
 
-def config(tmp_path: Path, **kw: Any) -> TrainerConfig:
-    run: dict[str, Any] = {
-        **COUNTING_RUN,
-        "learning_starts": 10_000,
-        "epoch_env_steps": 60,
-        "buffer_capacity": 5_000,
-        "env_name": "counting",
-    }
-    return quiet_trainer_config(tmp_path, **{**run, **kw})
+# keyword arguments of a call override these (functools.partial)
+config = functools.partial(
+    counting_config,
+    learning_starts=10_000,
+    epoch_env_steps=60,
+    buffer_capacity=5_000,
+    env_name="counting",
+)
 
 
 class _Joined:
