@@ -3,7 +3,6 @@ checkpoint's SHA-256s, TensorBoard compaction, and Ctrl-C."""
 
 from __future__ import annotations
 
-import functools
 import json
 import signal
 from pathlib import Path
@@ -15,17 +14,15 @@ from safe_sac_testenvs import tiny_sac as sac
 
 from safe_sac.runfolder import check_trainer_state, latest_checkpoint
 from safe_sac.runlog import event_files, read_scalars
-from safe_sac.trainer import OffPolicyTrainer, TrainingInterrupted
+from safe_sac.trainer import OffPolicyTrainer, TrainerConfig, TrainingInterrupted
 
-# keyword arguments of a call override these (functools.partial)
-_config = functools.partial(
-    counting_config,
-    learning_starts=60,
-    checkpoint_interval=100,
-    buffer_capacity=2_000,
-    run_name="run",
-    tensorboard=True,
-)
+
+def _config(tmp_path: Path, **kw: Any) -> TrainerConfig:
+    """A counting run named ``run`` with a checkpoint every 100 steps and TensorBoard on."""
+    checkpoints = {"learning_starts": 60, "checkpoint_interval": 100, "buffer_capacity": 2_000}
+    return counting_config(
+        tmp_path, **{**checkpoints, "run_name": "run", "tensorboard": True, **kw}
+    )
 
 
 def _train(tmp_path: Path, **kw: Any) -> OffPolicyTrainer:
