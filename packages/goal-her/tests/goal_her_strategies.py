@@ -62,14 +62,20 @@ def make_episode(
 
 episode_lengths = st.integers(min_value=1, max_value=12)
 
+TOY_FUNCTIONS: dict[str, Any] = {
+    "compute_reward": compute_reward,
+    "compute_terminated": compute_terminated,
+}
+"""The goal functions of ``make_episode``'s toy episodes, as ``HerReplayBuffer`` keywords."""
+
 
 def toy_buffer(capacity: int, max_episode_steps: int, **kw: Any) -> HerReplayBuffer:
     """An empty ``HerReplayBuffer`` for ``make_episode``'s episodes (``OBS_DIM``, ``ACTION_DIM``,
     ``compute_reward``, ``compute_terminated``); ``kw`` adds or overrides keyword arguments."""
-    functions: dict[str, Any] = {
-        "compute_reward": compute_reward,
-        "compute_terminated": compute_terminated,
-    }
     return HerReplayBuffer(
-        capacity, OBS_DIM, ACTION_DIM, max_episode_steps=max_episode_steps, **{**functions, **kw}
+        capacity,
+        OBS_DIM,
+        ACTION_DIM,
+        max_episode_steps=max_episode_steps,
+        **{**TOY_FUNCTIONS, **kw},
     )

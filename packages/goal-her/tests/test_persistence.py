@@ -12,8 +12,7 @@ import pytest
 from goal_her_strategies import (
     ACTION_DIM,
     OBS_DIM,
-    compute_reward,
-    compute_terminated,
+    TOY_FUNCTIONS,
     make_episode,
     toy_buffer,
 )
@@ -32,9 +31,7 @@ def make(seed: int, episodes: list[int]) -> HerReplayBuffer:
 
 
 def load(path: Path) -> HerReplayBuffer:
-    return HerReplayBuffer.load(
-        path, compute_reward=compute_reward, compute_terminated=compute_terminated
-    )
+    return HerReplayBuffer.load(path, **TOY_FUNCTIONS)
 
 
 @given(
