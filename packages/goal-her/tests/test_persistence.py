@@ -12,9 +12,9 @@ import pytest
 from goal_her_strategies import (
     ACTION_DIM,
     OBS_DIM,
-    compute_reward,
-    compute_terminated,
+    TOY_FUNCTIONS,
     make_episode,
+    toy_buffer,
 )
 from hypothesis import given
 from hypothesis import strategies as st
@@ -24,23 +24,14 @@ from goal_her import HerReplayBuffer
 
 def make(seed: int, episodes: list[int]) -> HerReplayBuffer:
     rng = np.random.default_rng(seed)
-    buf = HerReplayBuffer(
-        50,
-        OBS_DIM,
-        ACTION_DIM,
-        max_episode_steps=12,
-        compute_reward=compute_reward,
-        compute_terminated=compute_terminated,
-    )
+    buf = toy_buffer(50, 12)
     for ep, steps in enumerate(episodes):
         buf.add_episode(**make_episode(ep, steps, rng))
     return buf
 
 
 def load(path: Path) -> HerReplayBuffer:
-    return HerReplayBuffer.load(
-        path, compute_reward=compute_reward, compute_terminated=compute_terminated
-    )
+    return HerReplayBuffer.load(path, **TOY_FUNCTIONS)
 
 
 @given(

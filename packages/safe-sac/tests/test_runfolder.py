@@ -9,36 +9,20 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from safe_sac_testenvs import CountingEnv, counting_vec
+from safe_sac_testenvs import CountingEnv, counting_config, counting_vec
+from safe_sac_testenvs import tiny_sac as sac
 
-from safe_sac import SAC, EnvDims, SACConfig
 from safe_sac.runfolder import check_trainer_state, latest_checkpoint
 from safe_sac.runlog import event_files, read_scalars
 from safe_sac.trainer import OffPolicyTrainer, TrainerConfig, TrainingInterrupted
 
-TINY = SACConfig(hidden_sizes=(16,), batch_size=16)
-
-
-def sac(dims: EnvDims, seed: int) -> SAC:
-    return SAC(dims, TINY, seed=seed)
-
 
 def _config(tmp_path: Path, **kw: Any) -> TrainerConfig:
-    base: dict[str, Any] = dict(
-        total_env_steps=300,
-        learning_starts=60,
-        log_interval=50,
-        eval_interval=100,
-        eval_episodes=2,
-        checkpoint_interval=100,
-        buffer_capacity=2_000,
-        runs_dir=str(tmp_path),
-        run_name="run",
-        progress_bar=False,
-        tensorboard=True,
-        max_episode_steps=12,
+    """A counting run named ``run`` with a checkpoint every 100 steps and TensorBoard on."""
+    checkpoints = {"learning_starts": 60, "checkpoint_interval": 100, "buffer_capacity": 2_000}
+    return counting_config(
+        tmp_path, **{**checkpoints, "run_name": "run", "tensorboard": True, **kw}
     )
-    return TrainerConfig(**{**base, **kw})
 
 
 def _train(tmp_path: Path, **kw: Any) -> OffPolicyTrainer:
