@@ -20,7 +20,7 @@ import numpy as np
 import torch
 
 from safe_sac import SAC, SACConfig, SACLag, SACLagConfig
-from safe_sac.toy import QuadraticCostBandit
+from safe_sac.toy import BANDIT_LEARNER, QuadraticCostBandit
 from safe_sac.trainer import OffPolicyTrainer, TrainerConfig
 
 LIMIT = 0.09
@@ -28,13 +28,7 @@ STEPS = 8_000
 RUNS = Path("runs/evidence_cmdp")
 FIG = Path("docs/figures/safe_sac_cmdp.png")
 SUMMARY = Path("docs/figures/safe_sac_cmdp.csv")
-COMMON: dict[str, Any] = {
-    "hidden_sizes": (32, 32),
-    "batch_size": 64,
-    "alpha": 0.01,
-    "actor_lr": 3e-3,
-    "critic_lr": 3e-3,
-}
+COMMON = BANDIT_LEARNER
 VARIANTS: dict[str, Any] = {
     "SAC": lambda d, s: SAC(d, SACConfig(**COMMON), seed=s),
     "SAC-Lag per_step (K=4, lr 0.02)": lambda d, s: SACLag(

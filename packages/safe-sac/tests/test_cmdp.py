@@ -16,17 +16,11 @@ import pytest
 from safe_sac_testenvs import BANDIT_RUN, quiet_trainer_config
 
 from safe_sac import SAC, EnvDims, SACConfig, SACLag, SACLagConfig
-from safe_sac.toy import QuadraticCostBandit
+from safe_sac.toy import BANDIT_LEARNER, QuadraticCostBandit
 from safe_sac.trainer import OffPolicyTrainer
 
 LIMIT = 0.09
-COMMON: dict[str, Any] = {
-    "hidden_sizes": (32, 32),
-    "batch_size": 64,
-    "alpha": 0.01,
-    "actor_lr": 3e-3,
-    "critic_lr": 3e-3,
-}
+COMMON = BANDIT_LEARNER
 
 
 def run(tmp_path: Path, name: str, make: Any, steps: int) -> OffPolicyTrainer:

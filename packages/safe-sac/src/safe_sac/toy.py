@@ -18,6 +18,16 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+BANDIT_LEARNER: dict[str, Any] = {
+    "hidden_sizes": (32, 32),
+    "batch_size": 64,
+    "alpha": 0.01,
+    "actor_lr": 3e-3,
+    "critic_lr": 3e-3,
+}
+"""Learner config fields that solve the bandit in a few thousand steps (small nets, fast
+learning rates, little entropy): the CMDP test and ``benchmarks/learning_cmdp.py`` use them."""
+
 
 class QuadraticCostBandit(gym.Env[np.ndarray, np.ndarray]):
     """One-step CMDP: reward a, cost k·max(0, a − b)²; ``info["cost"]`` carries the cost."""
