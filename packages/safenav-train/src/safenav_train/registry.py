@@ -69,9 +69,11 @@ def valid_env_ids() -> list[str]:
 
 def check_env(env_id: str, flag: str = "--env") -> str:
     """``env_id`` if it is a registered SafeNav id; ``ValueError`` listing them otherwise."""
-    ids = valid_env_ids()
-    if env_id not in ids:
-        raise ValueError(f"unknown env {env_id!r} ({flag}); valid: {', '.join(ids)}")
+    if env_id not in valid_env_ids():
+        raise ValueError(
+            f"unknown env {env_id!r} ({flag}); valid: {', '.join(registered_ids())} (research "
+            "set-ups are --variant options of these; the previous release's ids still work)"
+        )
     return env_id
 
 
