@@ -1,4 +1,4 @@
-"""safe-sac: SAC, SAC-Lagrangian, TD3 and the one shared goal-conditioned off-policy trainer.
+"""safe-sac: SAC, SAC-Lagrangian, SAC-NCMP, TD3 and the one shared goal-conditioned off-policy trainer.
 
 Shared primitives (reused by SPEIS and later baselines): :class:`SquashedGaussianActor`,
 :class:`EnsembleCritic` (stacked weights), :func:`polyak_update`, the SAC-family parts
@@ -27,6 +27,7 @@ from safe_sac.sac import SAC
 from safe_sac.sac_config import Aggregation, SACConfig, SACLagConfig
 from safe_sac.sac_lag import SACLag
 from safe_sac.sac_losses import SACLosses, aggregate, compute_losses
+from safe_sac.sac_ncmp import SACNCMP, SACNCMPConfig
 from safe_sac.sac_nets import SACNets
 from safe_sac.steps import gradient_step, scalar_metrics
 from safe_sac.td3 import TD3, TD3Config
@@ -58,6 +59,8 @@ __all__ = [
     "SACLag",
     "SACLagConfig",
     "SACLosses",
+    "SACNCMP",
+    "SACNCMPConfig",
     "SACNets",
     "SquashedGaussianActor",
     "TD3Config",

@@ -33,7 +33,15 @@ class ActorCritic(PolicyActing):
     The seed fixes the weights (``nets``, drawn first) and then the policy-noise stream
     (``generator``, seeded from the weight stream), so one seed fixes both."""
 
-    def __init__(self, dims: EnvDims, config: SACConfig, *, cost_heads: int, seed: int) -> None:
+    def __init__(
+        self,
+        dims: EnvDims,
+        config: SACConfig,
+        *,
+        cost_heads: int,
+        seed: int,
+        actor_extra_inputs: int = 0,
+    ) -> None:
         self.dims = dims
         self.config = config
         self.device = torch.device(config.device)
@@ -46,6 +54,7 @@ class ActorCritic(PolicyActing):
             log_std_bounds=config.log_std_bounds,
             generator=init_gen,
             goal_frame=config.goal_frame,
+            actor_extra_inputs=actor_extra_inputs,
         ).to(self.device)
         self.generator = torch.Generator(device=self.device)
         self.generator.manual_seed(int(torch.randint(0, 2**62, (), generator=init_gen)))

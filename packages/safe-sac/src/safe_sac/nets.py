@@ -273,6 +273,22 @@ class EnsembleCritic(nn.Module):
         """The parameters detached from autograd (the critic seen as a fixed function)."""
         return [p.detach() for p in self.flat_params()]
 
+    def head_params(self, n: int) -> list[Tensor]:
+        """Views of the first ``n`` heads' tensors, in :meth:`flat_params` order (e.g. a polyak
+        update of the reward heads alone)."""
+        if not 1 <= int(n) <= self.heads:
+            raise ValueError(f"n must be in [1, {self.heads}], got {n!r}")
+        cols = int(n) * self.hidden0
+        w0, wa, *rest_w = self.weights
+        b0, *rest_b = self.biases
+        return [
+            w0[:, :cols],
+            wa[:, :cols],
+            *(w[:n] for w in rest_w),
+            b0[:cols],
+            *(b[:n] for b in rest_b),
+        ]
+
 
 @torch.no_grad()
 def polyak_update(target: Sequence[Tensor], source: Sequence[Tensor], tau: float) -> None:

@@ -8,7 +8,9 @@ use detached next actions, so the gradients do not mix.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Literal
 
 import torch
 from torch import Tensor
@@ -17,7 +19,12 @@ from safe_sac.learner import TrainBatch
 from safe_sac.sac_config import Aggregation
 from safe_sac.sac_nets import SACNets
 
-__all__ = ["SACLosses", "aggregate", "compute_losses"]
+__all__ = ["CostTarget", "SACLosses", "aggregate", "compute_losses"]
+
+CostTarget = Literal["clamped", "chance", "additive_entropy"]
+"""The cost critics' target (:func:`compute_losses`): ``"clamped"`` (SAC-Lag),
+``"chance"`` (a discounted probability of a violation, SAC-NCMP) or ``"additive_entropy"``
+(the SAC-NCMP source's risk target, with the reward target's −α log π term)."""
 
 
 def aggregate(values: Tensor, how: Aggregation) -> Tensor:
@@ -72,6 +79,9 @@ def compute_losses(
     cost_aggregation: Aggregation = "min",
     generator: torch.Generator | None = None,
     actor: bool = True,
+    actor_condition: Tensor | None = None,
+    cost_penalty: Callable[[Tensor], Tensor] | None = None,
+    cost_target: CostTarget = "clamped",
 ) -> SACLosses:
     """All SAC / SAC-Lag losses of one batch, from the current networks (pure: no optimizer steps).
 
@@ -82,6 +92,13 @@ def compute_losses(
     ``alpha`` and ``lagrange_lambda`` are used as constants; ``log_alpha`` (with grad) adds the
     temperature loss. ``generator`` drives the policy noise.
 
+    SAC-NCMP's parts (:mod:`safe_sac.sac_ncmp`): ``actor_condition`` (B, k) is appended to the
+    actor's inputs only (π sees s ‖ g ‖ condition, the critics s ‖ g); ``cost_penalty(agg Q_c)``
+    is added to the actor objective (per sample, with its graph); ``cost_target`` picks
+    ``"clamped"`` (y_c above), ``"chance"``: y_c = c + (1 − c) γ (1 − term) agg Q_c^tgt(s', a')
+    (c ∈ [0, 1]: a discounted probability of a violation from s on), or ``"additive_entropy"``:
+    y_c = c + γ (1 − term)(agg Q_c^tgt(s', a') − α log π(a'|s')).
+
     ``actor=False`` computes the critic losses only (``actor``, ``alpha``, ``log_prob``,
     ``q_reward`` and ``q_cost`` left at None / zero): no actor sample on s and no Q(s, π(s)).
     It still draws the actor sample's noise, so ``generator`` advances exactly as with
@@ -89,13 +106,17 @@ def compute_losses(
     own actor loss) keeps the same noise stream.
     """
     R, K = nets.reward_heads, nets.cost_heads
-    if K == 0 and lagrange_lambda is not None:
-        raise ValueError("lagrange_lambda needs cost critics (nets.cost_heads > 0)")
+    if K == 0 and (lagrange_lambda is not None or cost_penalty is not None):
+        raise ValueError("lagrange_lambda / cost_penalty need cost critics (nets.cost_heads > 0)")
     x = torch.cat((batch.obs, batch.goal), dim=-1)
     next_x = torch.cat((batch.next_obs, batch.goal), dim=-1)
+    x_pi, next_x_pi = x, next_x
+    if actor_condition is not None:
+        x_pi = torch.cat((x, actor_condition), dim=-1)
+        next_x_pi = torch.cat((next_x, actor_condition), dim=-1)
     alpha = alpha.detach()
     with torch.no_grad():  # targets are constants: no graph, no backward through a' ~ π(s')
-        next_action, next_log_pi = nets.actor(next_x, generator=generator)
+        next_action, next_log_pi = nets.actor(next_x_pi, generator=generator)
         q_next = nets.target_critic(next_x, next_action)
         # γ, or γ^m per sample for m-step returns (goal-her's ``sample(n_step=)``)
         discount = gamma if batch.discount is None else batch.discount
@@ -104,12 +125,16 @@ def compute_losses(
             q_next[:R].amin(dim=0) - alpha * next_log_pi
         )
         if K:
-            y_cost = (
-                batch.cost + discount * not_done * aggregate(q_next[R:], cost_aggregation)
-            ).clamp_min(0.0)
+            y_cost = _cost_target(
+                cost_target,
+                batch.cost,
+                discount * not_done,
+                aggregate(q_next[R:], cost_aggregation),
+                alpha * next_log_pi,
+            )
 
     if actor:
-        pi_action, log_pi = nets.actor(x, generator=generator)
+        pi_action, log_pi = nets.actor(x_pi, generator=generator)
     else:  # draw the skipped actor sample's noise (SquashedGaussianActor.forward's draw)
         shape = (x.shape[0], nets.actor.action_dim)
         torch.randn(shape, generator=generator, dtype=next_action.dtype, device=x.device)
@@ -131,6 +156,8 @@ def compute_losses(
         q_cost_mean = q_cost_pi.detach().mean()
         if lagrange_lambda is not None:
             actor_objective = actor_objective + lagrange_lambda.detach() * q_cost_pi
+        if cost_penalty is not None:
+            actor_objective = actor_objective + cost_penalty(q_cost_pi)
     actor_loss = actor_objective.mean()
     alpha_loss = None
     if log_alpha is not None:
@@ -144,3 +171,16 @@ def compute_losses(
         q_reward=q_reward_pi.detach().mean(),
         q_cost=q_cost_mean,
     )
+
+
+def _cost_target(
+    how: CostTarget, cost: Tensor, bootstrap: Tensor, q_next: Tensor, entropy: Tensor
+) -> Tensor:
+    """y_c of :func:`compute_losses` (``bootstrap`` = γ (1 − term), ``entropy`` = α log π')."""
+    if how == "clamped":
+        return (cost + bootstrap * q_next).clamp_min(0.0)
+    if how == "chance":
+        return cost + (1.0 - cost) * bootstrap * q_next
+    if how == "additive_entropy":
+        return cost + bootstrap * (q_next - entropy)
+    raise ValueError(f"cost_target must be 'clamped', 'chance' or 'additive_entropy', got {how!r}")

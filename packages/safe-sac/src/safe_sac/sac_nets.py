@@ -37,7 +37,10 @@ class SACNets:
         log_std_bounds: tuple[float, float],
         generator: torch.Generator,
         goal_frame: GoalFrameSpec | None = None,
+        actor_extra_inputs: int = 0,
     ) -> SACNets:
+        """The bundle; ``actor_extra_inputs`` widens the actor's input past x = s ‖ g (inputs
+        only the actor sees, appended after g: SAC-NCMP's risk bound)."""
         features = None
         if goal_frame is not None:
             if dims.goal_dim != dims.obs_dim:
@@ -47,7 +50,7 @@ class SACNets:
                 )
             features = GoalFrameFeatures(goal_frame, dims.obs_dim)
         actor = SquashedGaussianActor(
-            dims.input_dim,
+            dims.input_dim + int(actor_extra_inputs),
             dims.action_dim,
             hidden_sizes,
             log_std_bounds=log_std_bounds,
