@@ -115,11 +115,12 @@ def test_a_recipe_is_the_training_its_flags_spell_out() -> None:
         train_app.parse(["sac", "--preset", "polamp-level1/demos"])
 
 
-@pytest.mark.parametrize("algo", ["speis", "speis-nosafety", "sac", "sac-lag"])
+@pytest.mark.parametrize("algo", ["speis", "speis-nosafety", "sac", "sac-lag", "sac-ncmp"])
 def test_every_algo_builds_its_learner(algo: str) -> None:
     cmd = train_app.parse([algo, "--env", "SafeNav/PolampLevel1-v0"])
     learner = safenav_train.ALGOS[algo].learner
     tags = {"speis": "speis", "speis-nosafety": "speis", "sac": "sac", "sac-lag": "sac_lag"}
+    tags["sac-ncmp"] = "sac_ncmp"
     assert learner.algo == tags[algo] and safenav_train.algo_of(cmd.learner) == algo
     if algo.startswith("speis"):
         assert cmd.run.preset == "polamp/authors-code"
@@ -128,6 +129,33 @@ def test_every_algo_builds_its_learner(algo: str) -> None:
     else:
         assert cmd.run.preset is None
         assert cmd.learner.alpha == 0.2  # SAC's entropy weight
+
+
+def test_sac_ncmp_trains_on_polamp_with_the_check_resumes_and_evaluates(tmp_path: Path) -> None:
+    polamp = ["--env", "SafeNav/PolampLevel1-v0", *TINY[2:], "--learner.check-samples", "8"]
+    cmd = train_app.parse(["sac-ncmp", *polamp, "--runs-dir", str(tmp_path)])
+    assert cmd.learner.risk_signal == "fraction" and cmd.learner.check_samples == 8
+    outcome = safenav_train.train(cmd, print_fn=_quiet)
+    header = outcome.metrics_csv.with_name("progress.csv").read_text().splitlines()[0]
+    assert "train/risk" in header and "train/step_risk" in header
+    config = json.loads((outcome.run_dir / "config.json").read_text())
+    assert config["algo"] == "sac_ncmp" and config["learner"]["risk_signal"] == "fraction"
+    resumed = safenav_train.resume(
+        Resume(str(outcome.run_dir), total_env_steps=800, progress_bar=False), print_fn=_quiet
+    )
+    assert int(resumed.checkpoint.name.removeprefix("step_")) >= 800
+    result = safenav_train.evaluate_run(
+        EvalOptions(str(outcome.run_dir), max_tasks=2, plots=0), print_fn=_quiet
+    )
+    assert "sac_ncmp" in result.table
+
+
+def test_sac_ncmp_check_is_refused_off_polamp(tmp_path: Path) -> None:
+    cmd = train_app.parse(["sac-ncmp", *TINY, "--runs-dir", str(tmp_path)])
+    assert cmd.learner.risk_signal == "env_cost"  # the MuJoCo tasks have no one-step model
+    bad = dataclasses.replace(cmd, learner=dataclasses.replace(cmd.learner, risk_signal="fraction"))
+    with pytest.raises(ValueError, match="--learner.risk-signal 'fraction'.*POLAMP"):
+        safenav_train.train(bad, print_fn=_quiet)
 
 
 def test_train_writes_the_run_folder_and_prints_table_and_paths(trained) -> None:  # type: ignore[no-untyped-def]

@@ -18,7 +18,9 @@ from safenav_envs.polamp.simulator import PolampSimulator
 
 # one wall across the world at x = 20 m (0.4 m thick, 30 m long)
 WALL = PolampMap(
-    name="wall", bounds=(0.0, 0.0, 40.0, 40.0), obstacles=np.array([[20.0, 20.0, math.pi / 2, 0.4, 30.0]])
+    name="wall",
+    bounds=(0.0, 0.0, 40.0, 40.0),
+    obstacles=np.array([[20.0, 20.0, math.pi / 2, 0.4, 30.0]]),
 )
 SIM = PolampSimulator(PolampConfig(), WALL)
 

@@ -14,7 +14,7 @@ from typing import Any
 import gymnasium as gym
 
 import safenav_envs
-from safe_sac import GoalFrameSpec
+from safe_sac import GoalFrameSpec, SACNCMPConfig
 from safe_sac.evaluation import ActionScaler, ObsLayout
 from safe_sac.learner import EnvDims
 from safenav_envs import Family
@@ -29,6 +29,7 @@ __all__ = [
     "episode_limit",
     "goal_frame_spec",
     "make_env",
+    "make_train_envs",
     "make_vector_env",
     "scripted_demonstrations",
 ]
@@ -76,6 +77,33 @@ def make_vector_env(
 ) -> gym.vector.VectorEnv[Any, Any, Any]:
     """The native vector env of ``env_id`` (in ``variant``) with ``num_envs`` envs."""
     return safenav_envs.make_vector_env(env_id, num_envs, **_options(variant))
+
+
+def make_train_envs(
+    env_id: str, num_envs: int, variant: str | None, learner: Any
+) -> gym.vector.VectorEnv[Any, Any, Any]:
+    """The training vector env of ``learner``'s config: :func:`make_vector_env`, and for a
+    SAC-NCMP config whose ``risk_signal`` needs it the N-sample action-noise check around it
+    (``safenav_envs.polamp.risk.ActionNoiseRisk``: its per-step risk becomes the stored cost).
+    ``ValueError`` naming ``--learner.risk-signal`` for an env without the check (POLAMP only)."""
+    envs = make_vector_env(env_id, num_envs, variant)
+    if not isinstance(learner, SACNCMPConfig) or learner.risk_signal == "env_cost":
+        return envs
+    from safenav_envs.polamp.risk import ActionNoiseRisk
+
+    if env_family(env_id) != "polamp":
+        raise ValueError(
+            f"--learner.risk-signal {learner.risk_signal!r} needs the N-sample check, which only "
+            f"POLAMP envs have (a stateless one-step model); {env_id} is not one: use env_cost"
+        )
+    return ActionNoiseRisk(
+        envs,
+        samples=learner.check_samples,
+        noise_scale=learner.check_noise_scale,
+        signal=learner.risk_signal,
+        unsafe_above=learner.unsafe_above,
+        violation=learner.check_violation,
+    )
 
 
 def scripted_demonstrations(

@@ -14,7 +14,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from safe_sac import SACConfig, SACLagConfig
+from safe_sac import SACConfig, SACLagConfig, SACNCMPConfig
 from safe_sac.trainer import TrainerConfig
 from safenav_train.commands import RunOptions, Train
 from safenav_train.envs import (
@@ -155,6 +155,9 @@ def learner_defaults(
         )
     if algo == "sac-lag":
         return SACLagConfig(limit_horizon=episode_limit(env_id, variant), **CPU_SCALE)
+    if algo == "sac-ncmp":
+        signal = "fraction" if env_family(env_id) == "polamp" else "env_cost"
+        return SACNCMPConfig(risk_signal=signal, **CPU_SCALE)
     return SACConfig(**CPU_SCALE)
 
 

@@ -1,6 +1,6 @@
 """Algorithm names of the CLI and the learners behind them, and the registered env ids.
 
-Each CLI name (``speis``, ``speis-nosafety``, ``sac``, ``sac-lag``) is one :class:`Algo`: the
+Each CLI name (``speis``, ``speis-nosafety``, ``sac``, ``sac-lag``, ``sac-ncmp``) is one :class:`Algo`: the
 learner class and its frozen config class (whose field docstrings are the CLI help).
 SPEIS-noSAFETY (= RIS) is the SPEIS learner with ``safety=False``.
 """
@@ -13,13 +13,13 @@ from typing import Any
 
 from safenav_core import safe_json
 
-from safe_sac import SAC, SACConfig, SACLag, SACLagConfig
+from safe_sac import SAC, SACNCMP, SACConfig, SACLag, SACLagConfig, SACNCMPConfig
 from safe_sac.checkpoint import LOAD_ERRORS, load_checkpoint
 from safenav_envs.registration import deprecated_ids, registered_ids
 from speis import SPEIS, SPEISConfig
 
-AnyLearner = SAC | SPEIS
-"""A learner the apps train and evaluate (SAC and SAC-Lag, or SPEIS and SPEIS-noSAFETY)."""
+AnyLearner = SAC | SPEIS | SACNCMP
+"""A learner the apps train and evaluate (SAC and SAC-Lag, SPEIS and SPEIS-noSAFETY, SAC-NCMP)."""
 
 
 @dataclass(frozen=True)
@@ -40,10 +40,16 @@ ALGOS: dict[str, Algo] = {
         Algo("speis-nosafety", SPEIS, SPEISConfig, uses_presets=True),
         Algo("sac", SAC, SACConfig, uses_presets=False),
         Algo("sac-lag", SACLag, SACLagConfig, uses_presets=False),
+        Algo("sac-ncmp", SACNCMP, SACNCMPConfig, uses_presets=False),
     )
 }
 """Every CLI algorithm by name."""
-LEARNERS: dict[str, type[AnyLearner]] = {"speis": SPEIS, "sac": SAC, "sac_lag": SACLag}
+LEARNERS: dict[str, type[AnyLearner]] = {
+    "speis": SPEIS,
+    "sac": SAC,
+    "sac_lag": SACLag,
+    "sac_ncmp": SACNCMP,
+}
 """Learner class by its ``algo`` tag (the checkpoint kind is ``learner/<algo>``)."""
 
 
@@ -58,6 +64,8 @@ def algo_of(config: SACConfig) -> str:
     """The CLI algorithm name a learner config belongs to."""
     if isinstance(config, SPEISConfig):
         return "speis" if config.safety else "speis-nosafety"
+    if isinstance(config, SACNCMPConfig):
+        return "sac-ncmp"
     return "sac-lag" if isinstance(config, SACLagConfig) else "sac"
 
 

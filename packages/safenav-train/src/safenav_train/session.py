@@ -32,7 +32,7 @@ from safenav_train.envs import (
     check_env_matches,
     check_variant,
     make_env,
-    make_vector_env,
+    make_train_envs,
     scripted_demonstrations,
 )
 from safenav_train.registry import ALGOS, AnyLearner, algo_of, check_env, load_learner
@@ -124,7 +124,7 @@ def train(cmd: Train[Any], print_fn: Printer = print) -> TrainOutcome:
     check_train(cmd)
     run, config, algo = cmd.run, cmd.learner, algo_of(cmd.learner)
     torch.set_num_threads(int(run.torch_threads))
-    envs = make_vector_env(run.env, run.num_envs, run.variant)
+    envs = make_train_envs(run.env, run.num_envs, run.variant, config)
     eval_env = make_env(run.env, run.variant)
     _plot_task_count(eval_env, run.plot_task)
     demo_episodes, demo_failed = (
@@ -185,7 +185,7 @@ def resume(cmd: Resume, print_fn: Printer = print) -> TrainOutcome:
     run_dir = Path(cmd.run_dir)
     meta = read_run_meta(run_dir)
     cls, config, _ = read_run_config(run_dir)
-    envs = make_vector_env(meta.env, meta.num_envs, meta.variant)
+    envs = make_train_envs(meta.env, meta.num_envs, meta.variant, config)
     eval_env = make_env(meta.env, meta.variant)
     _plot_task_count(eval_env, cmd.plot_task)
     try:
