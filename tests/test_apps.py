@@ -150,6 +150,18 @@ def test_sac_ncmp_trains_on_polamp_with_the_check_resumes_and_evaluates(tmp_path
     assert "sac_ncmp" in result.table
 
 
+def test_sac_ncmp_recipe_stores_a_collision_as_risk_one() -> None:
+    cmd = train_app.parse(["--preset", "polamp-level1/sac-ncmp-demos", "--seed", "1"])
+    assert safenav_train.algo_of(cmd.learner) == "sac-ncmp"
+    assert (cmd.run.env, cmd.run.demo_episodes, cmd.trainer.collision_cost) == (
+        "SafeNav/PolampLevel1-v0",
+        500,
+        1.0,
+    )
+    assert cmd.learner.risk_signal == "fraction" and cmd.learner.goal_frame is not None
+    assert cmd.learner.risk_bound == 0.3 and cmd.learner.check_samples == 32
+
+
 def test_sac_ncmp_check_is_refused_off_polamp(tmp_path: Path) -> None:
     cmd = train_app.parse(["sac-ncmp", *TINY, "--runs-dir", str(tmp_path)])
     assert cmd.learner.risk_signal == "env_cost"  # the MuJoCo tasks have no one-step model

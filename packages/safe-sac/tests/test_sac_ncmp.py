@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 from safe_sac_strategies import random_batch
 from safe_sac_testenvs import CountingEnv, counting_config, counting_vec
 
-from safe_sac import SAC, EnvDims, SACConfig, SACNCMP, SACNCMPConfig, compute_losses
+from safe_sac import SAC, SACNCMP, EnvDims, SACConfig, SACNCMPConfig, compute_losses
 from safe_sac.sac_ncmp import risk_hinge
 from safe_sac.trainer import OffPolicyTrainer
 
@@ -273,7 +273,7 @@ def test_round_trip_continues_identically(tmp_path: Path) -> None:
         SAC.load(tmp_path / "ckpt")
 
 
-class Killed(Exception):
+class KilledError(Exception):
     pass
 
 
@@ -303,7 +303,7 @@ def test_killed_run_resumes_exactly(tmp_path: Path) -> None:
 
         def kill(trainer: OffPolicyTrainer) -> None:
             if trainer.env_steps >= 330:
-                raise Killed
+                raise KilledError
 
         part = OffPolicyTrainer(
             counting_vec(2),
@@ -311,7 +311,7 @@ def test_killed_run_resumes_exactly(tmp_path: Path) -> None:
             counting_config(tmp_path, run_name="part", **kw),
             eval_env=CountingEnv(),
         )
-        with pytest.raises(Killed):
+        with pytest.raises(KilledError):
             part.train(callback=kill)
         resumed = OffPolicyTrainer.resume(
             part.run_dir, counting_vec(2), make, eval_env=CountingEnv()

@@ -128,7 +128,7 @@ def test_wrapper_reports_the_check_of_the_stepped_actions() -> None:
         replay.bit_generator.state = envs.rng.bit_generator.state
         noise = replay.standard_normal((3, 16, 2))
         want = violation_fraction(envs.sim, states, action, noise)
-        obs, reward, term, trunc, info = envs.step(action)
+        obs, reward, _, _, info = envs.step(action)
         obs_p, reward_p, _, _, info_p = plain.step(action)
         # the wrapped env steps exactly like the plain one; the env's cost moves to cost_env
         np.testing.assert_array_equal(obs["observation"], obs_p["observation"])

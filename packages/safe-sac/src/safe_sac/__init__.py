@@ -42,6 +42,7 @@ from safe_sac.trainer import (
 __all__ = [
     "MLP",
     "SAC",
+    "SACNCMP",
     "TD3",
     "ActorCritic",
     "Aggregation",
@@ -59,7 +60,6 @@ __all__ = [
     "SACLag",
     "SACLagConfig",
     "SACLosses",
-    "SACNCMP",
     "SACNCMPConfig",
     "SACNets",
     "SquashedGaussianActor",

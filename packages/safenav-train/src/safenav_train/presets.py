@@ -75,6 +75,15 @@ _POLAMP_DEMOS = Recipe(
     trainer={"total_env_steps": 500_000, "collision_cost": 100.0, "learning_starts": 20_000},
     run={"demo_episodes": 500},
 )
+_NCMP_DEMOS = Recipe(
+    "sac-ncmp",
+    "SafeNav/PolampLevel1-v0",
+    "docs/RESULTS.md, ## sac-ncmp: SAC-Lag's demonstration settings on POLAMP (500 demonstrations, "
+    "α 0.05, 5-step returns); a collision is stored as risk 1 (a certain violation)",
+    learner={**_WIDE, "goal_frame": True, "n_step": 5, "alpha": 0.05},
+    trainer={"total_env_steps": 500_000, "collision_cost": 1.0, "learning_starts": 20_000},
+    run={"demo_episodes": 500},
+)
 RECIPES: dict[str, Recipe] = {
     "point-goal/lagrangian": Recipe(
         "speis",
@@ -100,6 +109,12 @@ RECIPES: dict[str, Recipe] = {
         source="docs/RESULTS.md, twentieth and twenty-first sessions: 94 / 0, 88 / 0 and 86 / 8 "
         "at 500k (seeds 0, 1, 2; SAC-Lag 92 / 2, 86 / 8, 62 / 2)",
         learner={**_POLAMP_DEMOS.learner, "entropy_target": 0.0},
+        run={"demo_episodes": 500, "demo_speed": 2.0},
+    ),
+    "polamp-level1/sac-ncmp-demos": _NCMP_DEMOS,
+    "polamp-level2/sac-ncmp-demos": dataclasses.replace(
+        _NCMP_DEMOS,
+        env="SafeNav/PolampLevel2-v0",
         run={"demo_episodes": 500, "demo_speed": 2.0},
     ),
 }
@@ -156,8 +171,10 @@ def learner_defaults(
     if algo == "sac-lag":
         return SACLagConfig(limit_horizon=episode_limit(env_id, variant), **CPU_SCALE)
     if algo == "sac-ncmp":
-        signal = "fraction" if env_family(env_id) == "polamp" else "env_cost"
-        return SACNCMPConfig(risk_signal=signal, **CPU_SCALE)
+        # the N-sample check needs POLAMP's one-step model; the MuJoCo tasks take their cost
+        if env_family(env_id) == "polamp":
+            return SACNCMPConfig(risk_signal="fraction", **CPU_SCALE)
+        return SACNCMPConfig(risk_signal="env_cost", **CPU_SCALE)
     return SACConfig(**CPU_SCALE)
 
 
