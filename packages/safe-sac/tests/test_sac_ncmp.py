@@ -151,15 +151,8 @@ def test_bound_one_with_the_bound_input_is_sac_on_that_input() -> None:
     state = ncmp.generator.get_state()
     ours = ncmp.compute_losses(batch)
     ncmp.generator.set_state(state)
-    plain = compute_losses(
-        ncmp.nets,
-        batch,
-        gamma=TINY.gamma,
-        alpha=ncmp.alpha,
-        generator=ncmp.generator,
-        actor_condition=torch.ones(16, 1),
-        cost_target="chance",
-    )
+    same = {"generator": ncmp.generator, "actor_condition": torch.ones(16, 1)}
+    plain = compute_losses(ncmp.nets, batch, gamma=TINY.gamma, alpha=ncmp.alpha, **same)
     assert torch.equal(ours.actor, plain.actor)  # type: ignore[arg-type]
     assert torch.equal(ours.critic, plain.critic)
 
@@ -280,15 +273,8 @@ class KilledError(Exception):
 def test_killed_run_resumes_exactly(tmp_path: Path) -> None:
     torch.use_deterministic_algorithms(True)
     try:
-        kw: dict[str, Any] = dict(
-            total_env_steps=400,
-            learning_starts=60,
-            checkpoint_interval=150,
-            eval_interval=100,
-            epoch_env_steps=60,
-            buffer_capacity=5_000,
-            env_name="counting",
-        )
+        kw: dict[str, Any] = {"total_env_steps": 400, "learning_starts": 60, "eval_interval": 100}
+        kw |= {"checkpoint_interval": 150, "epoch_env_steps": 60, "env_name": "counting"}
 
         def make(dims: EnvDims, seed: int) -> SACNCMP:
             return SACNCMP(dims, dataclasses.replace(TINY, risk_signal="env_cost"), seed=seed)

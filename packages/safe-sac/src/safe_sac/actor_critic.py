@@ -17,12 +17,12 @@ import numpy as np
 import torch
 from torch import Tensor, nn
 
-from safe_sac.learner import EnvDims
+from safe_sac.learner import BatchRequest, EnvDims
 from safe_sac.learner_io import PolicyActing, load_parts, save_parts
 from safe_sac.nets import polyak_update
 from safe_sac.sac_config import SACConfig
 from safe_sac.sac_nets import SACNets
-from safe_sac.steps import ClipSpec
+from safe_sac.steps import ClipSpec, gradient_step
 
 __all__ = ["ActorCritic"]
 
@@ -80,6 +80,11 @@ class ActorCritic(PolicyActing):
         """Current entropy coefficient α (a detached scalar tensor)."""
         return self.log_alpha.detach().exp() if self.config.learn_alpha else self._fixed_alpha
 
+    def batch_request(self) -> BatchRequest:
+        """The HER batch a SAC-family update of this config wants (size, n-step, γ)."""
+        cfg = self.config
+        return BatchRequest(batch_size=int(cfg.batch_size), n_step=cfg.n_step, gamma=cfg.gamma)
+
     def action(self, x: Tensor, deterministic: bool, noise: np.ndarray | None) -> Tensor:
         """tanh(μ(x) + σ(x) ε) (tanh μ(x) when ``deterministic``); ε from ``generator``, or the
         given standard normal ``noise`` (n, action_dim)."""
@@ -95,6 +100,14 @@ class ActorCritic(PolicyActing):
     def critic_clip(self) -> ClipSpec:
         """The critic ensemble's gradient clipping (``critic_max_grad_norm``)."""
         return ("critic", self.nets.critic, self.config.critic_max_grad_norm)
+
+    def gradient_step(self, loss: Tensor) -> dict[str, float]:
+        """One step of the critic, the actor and (``learn_alpha``) α optimizers on ``loss``, with
+        the configured clipping (:func:`safe_sac.steps.gradient_step`); the clipped norms."""
+        optimizers = [self.critic_optimizer, self.actor_optimizer]
+        if self.config.learn_alpha:
+            optimizers.append(self.alpha_optimizer)
+        return gradient_step(loss, optimizers, (self.actor_clip(), self.critic_clip()))
 
     def update_target_critic(self) -> None:
         """θ⁻ ← (1 − τ) θ⁻ + τ θ for the target critics."""

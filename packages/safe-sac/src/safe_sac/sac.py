@@ -21,7 +21,7 @@ from torch import Tensor
 
 from safe_sac.actor_critic import ActorCritic
 from safe_sac.constraint import ConstraintHooks, LagrangeConstraint
-from safe_sac.learner import BatchRequest, EnvDims, TrainBatch
+from safe_sac.learner import EnvDims, TrainBatch
 from safe_sac.learner_io import (
     check_learner_meta,
     checked_config,
@@ -33,7 +33,7 @@ from safe_sac.learner_io import (
 from safe_sac.sac_config import Aggregation, SACConfig, SACLagConfig
 from safe_sac.sac_losses import SACLosses, aggregate, compute_losses
 from safe_sac.sac_nets import SACNets
-from safe_sac.steps import gradient_step, scalar_metrics
+from safe_sac.steps import scalar_metrics
 
 __all__ = [
     "SAC",
@@ -78,9 +78,7 @@ class SAC(ConstraintHooks):
         """Actions (n, action_dim) in [-1, 1] (:meth:`ActorCritic.act`)."""
         self.constraint = None if lag is None else LagrangeConstraint.from_config(lag)
         self.cost_aggregation: Aggregation = "min" if lag is None else lag.cost_aggregation
-        self.batch_request = BatchRequest(
-            batch_size=int(config.batch_size), n_step=config.n_step, gamma=config.gamma
-        )
+        self.batch_request = self.core.batch_request()
         self.updates = 0
 
     @property
@@ -110,12 +108,7 @@ class SAC(ConstraintHooks):
         """One update of critics, actor (and α), then the due λ step; returns ``train/...``."""
         core = self.core
         losses = self.compute_losses(batch)
-        optimizers = [core.critic_optimizer, core.actor_optimizer]
-        if self.config.learn_alpha:
-            optimizers.append(core.alpha_optimizer)
-        grad_norms = gradient_step(
-            losses.total(), optimizers, (core.actor_clip(), core.critic_clip())
-        )
+        grad_norms = core.gradient_step(losses.total())
         core.update_target_critic()
         self.updates += 1
         extra: dict[str, float] = {}
@@ -123,16 +116,7 @@ class SAC(ConstraintHooks):
             self.constraint.on_update(losses.q_cost)
             extra = self.constraint.metrics()
         extra.update(grad_norms)
-        assert losses.actor is not None  # computed with actor=True
-        values = {
-            "train/critic_loss": losses.critic,
-            "train/actor_loss": losses.actor,
-            "train/entropy": -losses.log_prob,
-            "train/q_reward": losses.q_reward,
-            "train/alpha": core.alpha,
-        }
-        if losses.alpha is not None:
-            values["train/alpha_loss"] = losses.alpha
+        values = losses.sac_metrics(core.alpha)
         if losses.cost_critic is not None and losses.q_cost is not None:
             values["train/cost_critic_loss"] = losses.cost_critic
             values["train/q_cost"] = losses.q_cost

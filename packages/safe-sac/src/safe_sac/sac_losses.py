@@ -58,6 +58,21 @@ class SACLosses:
     q_cost: Tensor | None = None
     """Mean aggregated Q_c(s, a~π) (detached): what the per-step λ rule compares to its limit."""
 
+    def sac_metrics(self, alpha: Tensor) -> dict[str, Tensor]:
+        """The SAC part of an update's metrics (``train/...``, with the current ``alpha``):
+        critic and actor loss, entropy, Q_r, α and (learned α) its loss."""
+        assert self.actor is not None, "metrics need the actor terms (actor=True)"
+        values = {
+            "train/critic_loss": self.critic,
+            "train/actor_loss": self.actor,
+            "train/entropy": -self.log_prob,
+            "train/q_reward": self.q_reward,
+            "train/alpha": alpha,
+        }
+        if self.alpha is not None:
+            values["train/alpha_loss"] = self.alpha
+        return values
+
     def total(self) -> Tensor:
         out = self.critic if self.actor is None else self.critic + self.actor
         if self.cost_critic is not None:

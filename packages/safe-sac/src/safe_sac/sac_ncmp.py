@@ -47,22 +47,15 @@ import numpy as np
 import torch
 from torch import Tensor
 
+from safe_sac import learner_io
 from safe_sac.actor_critic import ActorCritic
 from safe_sac.constraint import ConstraintHooks
-from safe_sac.learner import BatchRequest, EnvDims, TrainBatch
-from safe_sac.learner_io import (
-    PolicyActing,
-    check_learner_meta,
-    checked_config,
-    learner_meta,
-    load_learner,
-    policy_inputs,
-    save_learner,
-)
+from safe_sac.learner import EnvDims, TrainBatch
+from safe_sac.learner_io import PolicyActing, policy_inputs
 from safe_sac.nets import polyak_update
 from safe_sac.sac_losses import SACLosses, compute_losses
 from safe_sac.sac_ncmp_config import SACNCMPConfig
-from safe_sac.steps import gradient_step, scalar_metrics
+from safe_sac.steps import scalar_metrics
 
 __all__ = ["SACNCMP", "SACNCMPConfig", "risk_hinge"]
 
@@ -89,7 +82,7 @@ class SACNCMP(ConstraintHooks, PolicyActing):
     def __init__(
         self, dims: EnvDims, config: SACNCMPConfig | None = None, *, seed: int = 0
     ) -> None:
-        config = checked_config(type(self), config)
+        config = learner_io.checked_config(type(self), config)
         self.dims = dims
         self.config = config
         self.seed = int(seed)
@@ -105,9 +98,7 @@ class SACNCMP(ConstraintHooks, PolicyActing):
         """The actor, the critic ensemble (reward heads, then risk heads) and its target."""
         self.generator: torch.Generator = self.core.generator
         self.device: torch.device = self.core.device
-        self.batch_request = BatchRequest(
-            batch_size=int(config.batch_size), n_step=config.n_step, gamma=config.gamma
-        )
+        self.batch_request = self.core.batch_request()
         self.updates = 0
 
     @property
@@ -169,30 +160,15 @@ class SACNCMP(ConstraintHooks, PolicyActing):
 
     def update(self, batch: TrainBatch) -> dict[str, float]:
         """One update of the critics (reward and risk), the actor (and α); returns ``train/...``."""
-        core = self.core
         losses = self.compute_losses(batch)
-        optimizers = [core.critic_optimizer, core.actor_optimizer]
-        if self.config.learn_alpha:
-            optimizers.append(core.alpha_optimizer)
-        grad_norms = gradient_step(
-            losses.total(), optimizers, (core.actor_clip(), core.critic_clip())
-        )
+        grad_norms = self.core.gradient_step(losses.total())
         self.update_targets()
         self.updates += 1
-        assert losses.actor is not None and losses.cost_critic is not None
-        assert losses.q_cost is not None
-        values = {
-            "train/critic_loss": losses.critic,
-            "train/actor_loss": losses.actor,
-            "train/risk_critic_loss": losses.cost_critic,
-            "train/risk": losses.q_cost,
-            "train/step_risk": batch.cost.mean(),
-            "train/entropy": -losses.log_prob,
-            "train/q_reward": losses.q_reward,
-            "train/alpha": core.alpha,
-        }
-        if losses.alpha is not None:
-            values["train/alpha_loss"] = losses.alpha
+        assert losses.cost_critic is not None and losses.q_cost is not None
+        values = losses.sac_metrics(self.core.alpha)
+        values["train/risk_critic_loss"] = losses.cost_critic
+        values["train/risk"] = losses.q_cost  # mean min_j R_j(s, π(s))
+        values["train/step_risk"] = batch.cost.mean()  # mean ρ of the batch
         metrics = scalar_metrics(values)
         metrics.update(grad_norms)
         return metrics
@@ -200,18 +176,18 @@ class SACNCMP(ConstraintHooks, PolicyActing):
     # ------------------------------------------------------------------ persistence
     def state_dict(self) -> tuple[dict[str, Tensor], dict[str, Any]]:
         tensors, groups = self.core.state_dict()
-        return tensors, learner_meta(self, groups)
+        return tensors, learner_io.learner_meta(self, groups)
 
     def load_state_dict(self, tensors: dict[str, Tensor], meta: dict[str, Any]) -> None:
-        check_learner_meta(self, meta)
+        learner_io.check_learner_meta(self, meta)
         self.core.load_state_dict(tensors, meta.get("param_groups", {}))
         self.updates = int(meta.get("updates", 0))
 
     def save(self, path: str | Path) -> None:
         """Write ``path.safetensors`` + ``path.json`` (weights, optimizers, RNG, config)."""
-        save_learner(self, path)
+        learner_io.save_learner(self, path)
 
     @classmethod
     def load(cls, path: str | Path) -> typing.Self:
         """Rebuild a learner from :meth:`save` output (config and dims come from the JSON)."""
-        return load_learner(cls, path)
+        return learner_io.load_learner(cls, path)

@@ -75,14 +75,12 @@ _POLAMP_DEMOS = Recipe(
     trainer={"total_env_steps": 500_000, "collision_cost": 100.0, "learning_starts": 20_000},
     run={"demo_episodes": 500},
 )
-_NCMP_DEMOS = Recipe(
-    "sac-ncmp",
-    "SafeNav/PolampLevel1-v0",
-    "docs/RESULTS.md, ## sac-ncmp: SAC-Lag's demonstration settings on POLAMP (500 demonstrations, "
-    "α 0.05, 5-step returns); a collision is stored as risk 1 (a certain violation)",
-    learner={**_WIDE, "goal_frame": True, "n_step": 5, "alpha": 0.05},
-    trainer={"total_env_steps": 500_000, "collision_cost": 1.0, "learning_starts": 20_000},
-    run={"demo_episodes": 500},
+_NCMP_DEMOS = dataclasses.replace(  # a collision is stored as risk 1 (a certain violation)
+    _POLAMP_DEMOS,
+    algo="sac-ncmp",
+    source="docs/RESULTS.md, ## sac-ncmp: the demonstration recipe's settings",
+    subgoal={},
+    trainer={**_POLAMP_DEMOS.trainer, "collision_cost": 1.0},
 )
 RECIPES: dict[str, Recipe] = {
     "point-goal/lagrangian": Recipe(
