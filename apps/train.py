@@ -10,7 +10,7 @@
 One subcommand per algorithm, over the learner's own config (``--learner.*``), safe-sac's
 TrainerConfig and the run options; their defaults are the preset the env family picks
 (``--preset``; safenav_train.presets). Writes ``<runs-dir>/<env>__<learner>__seed<seed>__<time>/``
-with ``config.json`` (trainer and learner), ``app.json`` (env, algorithm, preset),
+with ``config.json`` (trainer, learner, and the env, algorithm and preset),
 ``progress.csv``, ``eval.csv``, TensorBoard scalars, ``checkpoints/``, ``learning_curve.png``,
 ``trajectory.png`` and ``results.md``.
 """

@@ -2,7 +2,7 @@
 
     uv run python benchmarks/evidence_matrix.py runs/matrix/* --out docs/results/matrix
 
-Each argument is a run folder written by ``apps/train.py`` (``app.json``, ``eval.csv``,
+Each argument is a run folder written by ``apps/train.py`` (``config.json``, ``eval.csv``,
 ``progress.csv``). Runs are grouped by env and by a label made of the algo and the options that
 change the learning problem (SPEIS' α, ``+gf``: goal-frame features, ``+cc<c>``: collision
 cost ``c``, ``+λepoch<lr>``: the per-epoch λ rule with that learning rate, ``+λmax<x>``: λ
@@ -78,21 +78,26 @@ def _read_csv(path: Path) -> list[dict[str, str]]:
 
 
 def load_run(folder: Path) -> Run:
-    meta_path = folder / "app.json"
+    config_path, legacy_path = folder / "config.json", folder / "app.json"
+    meta_path = config_path if config_path.is_file() else legacy_path
     if not meta_path.is_file():
-        raise SystemExit(f"{folder}: not a run folder (no app.json)")
+        raise SystemExit(f"{folder}: not a run folder (no config.json)")
     try:
-        meta = json.loads(meta_path.read_text())
-        if "learner" in meta:  # an app.json of before the #29 refactor: it repeats the configs
-            config, overrides = meta["learner"]["config"], meta.get("trainer_overrides", {})
-        else:  # the trainer's config.json holds the learner and trainer configs
-            run_config = json.loads((folder / "config.json").read_text())
-            config, overrides = run_config["learner"], run_config["trainer"]
+        doc = json.loads(meta_path.read_text())
+        if "app" in doc:  # one run-metadata file: the app's record is in config.json
+            meta, config, overrides = doc["app"], doc["learner"], doc["trainer"]
+        else:  # earlier releases: app.json next to config.json, or app.json alone
+            meta_path = legacy_path
+            meta = json.loads(legacy_path.read_text())
+            if "learner" in meta:  # before the #29 refactor: app.json repeats the configs
+                config, overrides = meta["learner"]["config"], meta.get("trainer_overrides", {})
+            else:
+                config, overrides = doc["learner"], doc["trainer"]
         missing = [key for key in ("algo", "env") if key not in meta]
     except (OSError, json.JSONDecodeError, KeyError, TypeError) as err:
-        raise SystemExit(f"{meta_path}: not an apps/train.py app.json ({err!r})") from err
+        raise SystemExit(f"{meta_path}: not an apps/train.py run record ({err!r})") from err
     if missing:
-        raise SystemExit(f"{meta_path}: not an apps/train.py app.json (no {missing})")
+        raise SystemExit(f"{meta_path}: not an apps/train.py run record (no {missing})")
     label = meta["algo"]
     if label.startswith("speis"):  # the KL weight differs between presets and runs
         label += f"(α{config['alpha']:g})"
@@ -211,15 +216,9 @@ def _met(r: Run, target_sr: float, target_cr: float) -> np.ndarray:
 def coverage(runs: list[Run], target_sr: float = 0.7, target_cr: float = 0.05) -> str:
     """One row per env and algo (the issue's four algos for every env, "–" where none ran)."""
     sr_pct, cr_pct = _percent_labels(target_sr, target_cr)
-    lines = _header(
-        "env",
-        "algo",
-        "runs",
-        "seeds",
-        "furthest run (env steps)",
-        f"best SR % with CR ≤ {cr_pct}% (run, seed, at)",
-        f"any run with SR ≥ {sr_pct}% and CR ≤ {cr_pct}%",
-    )
+    best_col = f"best SR % with CR ≤ {cr_pct}% (run, seed, at)"
+    met_col = f"any run with SR ≥ {sr_pct}% and CR ≤ {cr_pct}%"
+    lines = _header("env", "algo", "runs", "seeds", "furthest run (env steps)", best_col, met_col)
     algos = list(ALGOS) + sorted({r.algo for r in runs} - set(ALGOS))
     for env in sorted({r.env for r in runs}):
         for algo in algos:
@@ -248,21 +247,9 @@ def coverage(runs: list[Run], target_sr: float = 0.7, target_cr: float = 0.05) -
 
 def table(runs: list[Run], target_sr: float = 0.7, target_cr: float = 0.05) -> str:
     sr_pct, cr_pct = _percent_labels(target_sr, target_cr)
-    lines = _header(
-        "env",
-        "run",
-        "seed",
-        "env steps",
-        "last eval at",
-        "SR %",
-        "CR %",
-        "MTSC",
-        "TTR",
-        "best SR % (at)",
-        f"best SR % with CR ≤ {cr_pct}% (at)",
-        f"first SR ≥ {sr_pct}% with CR ≤ {cr_pct}%",
-        "wall",
-    )
+    columns = ["env", "run", "seed", "env steps", "last eval at", "SR %", "CR %", "MTSC", "TTR"]
+    columns += ["best SR % (at)", f"best SR % with CR ≤ {cr_pct}% (at)"]
+    lines = _header(*columns, f"first SR ≥ {sr_pct}% with CR ≤ {cr_pct}%", "wall")
     for r in sorted(runs, key=lambda r: (r.env, r.label, r.seed)):
         if not r.eval_rows:
             lines.append(

@@ -39,6 +39,16 @@ VARIANTS = {
     "sac_lag_epoch": "SAC-Lag (per-epoch rule: mean episode cost vs d, 2k-step epochs, lr 0.05)",
 }
 COLORS = {"sac": "C0", "sac_lag": "C2", "sac_lag_fast": "C1", "sac_lag_epoch": "C3"}
+EVAL_PANELS = (
+    ("eval/success_rate", "eval SR"),
+    ("eval/collision_rate", "eval CR"),
+    ("eval/mean_cost", "eval mean episode cost"),
+)
+TRAIN_PANELS = (
+    ("charts/success_rate", "training-episode SR"),
+    ("charts/episode_cost", "training-episode cost"),
+    ("train/lambda", "λ"),
+)
 
 
 def _run_name(variant: str, seed: int, tag: str = "") -> str:
@@ -128,32 +138,16 @@ def plot(seed: int, tag: str, title: str) -> None:
         evals, progress = _read(run / "eval.csv"), _read(run / "progress.csv")
         if not evals:
             continue
-        steps = [int(r["global_step"]) for r in evals]
-        for ax, key, name in zip(
-            axes[0],
-            ("eval/success_rate", "eval/collision_rate", "eval/mean_cost"),
-            ("eval SR", "eval CR", "eval mean episode cost"),
-            strict=True,
+        for row, rows, panels, suffix, marker in (
+            (axes[0], evals, EVAL_PANELS, " (10 validation tasks, deterministic)", "o"),
+            (axes[1], progress, TRAIN_PANELS, "", None),
         ):
-            ax.plot(
-                steps, [_f(r[key]) for r in evals], marker="o", label=label, color=COLORS[variant]
-            )
-            ax.set_title(name + " (10 validation tasks, deterministic)", fontsize=9)
-        psteps = [int(r["global_step"]) for r in progress]
-        for ax, key, name in zip(
-            axes[1],
-            ("charts/success_rate", "charts/episode_cost", "train/lambda"),
-            ("training-episode SR", "training-episode cost", "λ"),
-            strict=True,
-        ):
-            if progress and key in progress[0]:
-                ax.plot(
-                    psteps,
-                    [_f(r.get(key, "")) for r in progress],
-                    label=label,
-                    color=COLORS[variant],
-                )
-            ax.set_title(name, fontsize=9)
+            for ax, (key, name) in zip(row, panels, strict=True):
+                if rows and key in rows[0]:
+                    steps = [int(r["global_step"]) for r in rows]
+                    values = [_f(r.get(key, "")) for r in rows]
+                    ax.plot(steps, values, marker=marker, label=label, color=COLORS[variant])
+                ax.set_title(name + suffix, fontsize=9)
         last = evals[-1]
         summary.append(
             {

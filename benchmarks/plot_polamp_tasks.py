@@ -77,11 +77,13 @@ def task_stats(tasks: Sequence[PolampTask], spec: LevelSpec) -> dict[str, float]
 
 
 def describe(name: str, stats: dict[str, float]) -> str:
+    quartiles = " / ".join(
+        f"{stats[k]:.1f}" for k in ("distance_q1", "distance_median", "distance_q3")
+    )
     return (
-        f"{name}: {stats['tasks']:.0f} tasks, {100 * stats['turn_share']:.0f}% turns, "
-        f"start-goal distance quartiles {stats['distance_q1']:.1f} / "
-        f"{stats['distance_median']:.1f} / {stats['distance_q3']:.1f} m, "
-        f"{100 * stats['turns_starting_in_crossing']:.0f}% of the turns start in the crossing"
+        f"{name}: {stats['tasks']:.0f} tasks, {100 * stats['turn_share']:.0f}% turns, start-goal "
+        f"distance quartiles {quartiles} m, {100 * stats['turns_starting_in_crossing']:.0f}% of "
+        "the turns start in the crossing"
     )
 
 

@@ -141,10 +141,11 @@ def test_train_writes_the_run_folder_and_prints_table_and_paths(trained) -> None
         assert header in printed
     row = next(line for line in printed.splitlines() if line.startswith("| speis seed"))
     assert row.endswith("| – |")  # inference time: measured by apps/eval.py, not here
-    meta = json.loads((outcome.run_dir / "app.json").read_text())
+    assert not (outcome.run_dir / "app.json").exists()  # one run-metadata file
+    config = json.loads((outcome.run_dir / "config.json").read_text())
+    meta = config["app"]
     assert meta["env"] == ENV and meta["algo"] == "speis"
     assert meta["preset"] == "safety-gym/authors-code" and "learner" not in meta
-    config = json.loads((outcome.run_dir / "config.json").read_text())
     assert config["algo"] == "speis" and config["learner"]["safety"] is True
     assert config["learner"]["subgoal"]["hidden_sizes"] == [16, 16]
 
@@ -167,6 +168,8 @@ def test_a_run_folder_of_before_the_refactor_resumes_and_evaluates(trained, tmp_
     run = tmp_path / outcome.run_dir.name
     shutil.copytree(outcome.run_dir, run)
     config = json.loads((run / "config.json").read_text())
+    del config["app"]  # an earlier release's config.json: the trainer's part only
+    (run / "config.json").write_text(json.dumps(config))
     legacy = {
         "format": "safenav-app-run",
         "env": ENV,
@@ -349,7 +352,7 @@ def test_train_with_scripted_demonstrations_records_and_keeps_them(
     lines: list[str] = []
     polamp = ("--env", "SafeNav/PolampLevel1Authors-v2", "--total-env-steps", "400")
     outcome = _train(tmp_path, "speis", *polamp, "--demo-episodes", "6", print_fn=lines.append)
-    demos = json.loads((outcome.run_dir / "app.json").read_text())["demonstrations"]
+    demos = json.loads((outcome.run_dir / "config.json").read_text())["app"]["demonstrations"]
     assert demos["episodes"] == 6 and demos["speed"] == 1.5 and demos["transitions"] > 6
     assert any(line.startswith("6 scripted demonstrations (") for line in lines), lines
     state = json.loads((outcome.checkpoint / "trainer.json").read_text())
@@ -402,8 +405,7 @@ def test_runs_started_in_the_same_second_get_their_own_folders(
     assert (first.run_dir.name, second.run_dir.name) == (name, f"{name}-2")
     assert sorted(p.name for p in tmp_path.iterdir()) == [name, f"{name}-2"]
     for outcome in (first, second):
-        assert (outcome.run_dir / "config.json").is_file()
-        assert (outcome.run_dir / "app.json").is_file()
+        assert "app" in json.loads((outcome.run_dir / "config.json").read_text())
 
 
 @pytest.mark.parametrize(
@@ -579,7 +581,7 @@ def test_evidence_matrix_labels_and_refuses_overwriting_copies(
     b = fake_run("b", [128, 128], {})
     c = fake_run("c", [128, 128], {})
     assert module.load_run(b).label == "sac"
-    # a run folder of the one-metadata-file format: the configs are in config.json only
+    # a run folder of the two-file format: the configs are in config.json only
     new = fake_run("new", [128, 128], {})
     meta = json.loads((new / "app.json").read_text())
     learner, trainer = meta.pop("learner")["config"], {"learning_starts": 20000}
@@ -587,6 +589,11 @@ def test_evidence_matrix_labels_and_refuses_overwriting_copies(
     (new / "app.json").write_text(json.dumps(meta))
     (new / "config.json").write_text(json.dumps({"learner": learner, "trainer": trainer}))
     assert module.load_run(new).label == "sac+ls20000"
+    # today's format: one config.json with the app's record under "app"
+    (new / "app.json").unlink()
+    doc = {"learner": learner, "trainer": {"learning_starts": 1000}, "app": meta}
+    (new / "config.json").write_text(json.dumps(doc))
+    assert module.load_run(new).label == "sac+ls1000"
     out = tmp_path / "out"
     monkeypatch.setattr(sys, "argv", ["evidence_matrix", str(b), str(c), "--out", str(out)])
     with pytest.raises(SystemExit, match="have the same env, label and seed"):

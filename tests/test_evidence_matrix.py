@@ -135,7 +135,7 @@ def test_bad_input_is_a_one_line_error(tmp_path: Path, monkeypatch: pytest.Monke
     bad = tmp_path / "bad__seed0__x"
     bad.mkdir()
     (bad / "app.json").write_text("{not json")
-    with pytest.raises(SystemExit, match="not an apps/train.py app.json"):
+    with pytest.raises(SystemExit, match="not an apps/train.py run record"):
         em.load_run(bad)
     monkeypatch.setattr(sys, "argv", ["evidence_matrix.py", str(tmp_path / "missing")])
     with pytest.raises(SystemExit, match="no such directory"):

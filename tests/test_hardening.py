@@ -528,12 +528,22 @@ def _edit_json(path, change) -> None:  # type: ignore[no-untyped-def]
     path.write_text(json.dumps(doc) if not isinstance(doc, str) else doc)
 
 
-def test_app_json_env_cannot_import_modules(run_folder, tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+def _edit_app(run, change) -> None:  # type: ignore[no-untyped-def]
+    """Replace the app's record in ``run/config.json`` by ``change(record)`` (a string: raw
+    JSON text)."""
+    doc = json.loads((run / "config.json").read_text())
+    new = change(doc["app"])
+    doc["app"] = "<raw>" if isinstance(new, str) else new
+    text = json.dumps(doc)
+    (run / "config.json").write_text(text.replace('"<raw>"', new) if isinstance(new, str) else text)
+
+
+def test_app_record_env_cannot_import_modules(run_folder, tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
     for env in ("this:X", "SafeNav/Nope-v0", "CartPole-v1", ["SafeNav/SweepGoal-v0"], None):
         run = _copy(run_folder, tmp_path / f"e{abs(hash(str(env)))}")
-        _edit_json(run / "app.json", lambda d, env=env: {**d, "env": env})
-        refused(lambda run=run: _eval(run), "app.json", "field 'env'")
-        refused(lambda run=run: _resume(run, total_env_steps=800), "app.json", "field 'env'")
+        _edit_app(run, lambda d, env=env: {**d, "env": env})
+        refused(lambda run=run: _eval(run), "config.json", "field 'app'", "field 'env'")
+        refused(lambda run=run: _resume(run, total_env_steps=800), "config.json", "field 'env'")
     assert "Beautiful is better" not in capsys.readouterr().out  # nothing imported from it
 
 
@@ -607,9 +617,9 @@ def test_hostile_trainer_json_is_refused(run_folder, tmp_path, change, needle: s
         ("learner.json", lambda d: {**d, "meta": {**d["meta"], "lagrange": 3}}, "learner"),
         ("learner.json", lambda d: {**d, "meta": {**d["meta"], "param_groups": []}}, "learner"),
         ("learner.json", lambda d: {**d, "meta": {**d["meta"], "updates": "x"}}, "learner"),
-        ("app.json", lambda d: "[" * 5000 + "]" * 5000, "nested"),
-        ("app.json", lambda d: {**d, "num_envs": 10**30}, "num_envs"),
-        ("app.json", lambda d: {**d, "algo": "ppo"}, "algo"),
+        ("app", lambda d: "[" * 5000 + "]" * 5000, "nested"),
+        ("app", lambda d: {**d, "num_envs": 10**30}, "num_envs"),
+        ("app", lambda d: {**d, "algo": "ppo"}, "algo"),
         ("config.json", lambda d: {**d, "learner": []}, "learner"),
         ("config.json", lambda d: {**d, "learner": {"x": 1}}, "learner"),
         ("config.json", lambda d: {**d, "algo": "ppo"}, "learner"),
@@ -635,10 +645,12 @@ def test_hostile_run_files_are_refused(
     run_folder, tmp_path, which: str, change, needle: str
 ) -> None:  # type: ignore[no-untyped-def]
     run = _copy(run_folder, tmp_path)
-    path = (_latest(run) / which) if which == "learner.json" else (run / which)
-    _edit_json(path, change)
+    if which == "app":  # the app's record in config.json
+        _edit_app(run, change)
+    else:
+        _edit_json((_latest(run) / which) if which == "learner.json" else (run / which), change)
     refused(lambda: _resume(run, total_env_steps=800), needle)
-    refused(lambda: _eval(run), needle if which == "app.json" else "learner|config.json")
+    refused(lambda: _eval(run), needle if which == "app" else "learner|config.json")
 
 
 # ------------------------------------------------------------------ 3/4. the checkpoint's buffer
@@ -1011,7 +1023,7 @@ def test_an_event_file_cut_short_by_a_kill_is_kept(run_folder, tmp_path) -> None
 
 @FUZZ
 @given(
-    which=st.sampled_from(["trainer.json", "app.json", "latest.json", "learner.json"]),
+    which=st.sampled_from(["trainer.json", "config.json", "latest.json", "learner.json"]),
     path=st.lists(st.integers(0, 50), min_size=1, max_size=3),
     value=_json_values(),
 )
@@ -1026,7 +1038,7 @@ def test_fuzz_run_folder_files(
     folder = _latest(run_folder)
     files = {
         "trainer.json": folder / "trainer.json",
-        "app.json": run_folder / "app.json",
+        "config.json": run_folder / "config.json",
         "latest.json": run_folder / "checkpoints" / "latest.json",
         "learner.json": folder / "learner.json",
     }
@@ -1041,7 +1053,7 @@ def test_fuzz_run_folder_files(
     target = dst / files[which].relative_to(run_folder)
     target.write_text(json.dumps(doc))
     loaders = {
-        "app.json": lambda: safenav_train.read_run_meta(dst),
+        "config.json": lambda: safenav_train.read_run_meta(dst),
         "latest.json": lambda: latest_checkpoint(dst / "checkpoints"),
         "learner.json": lambda: safenav_train.load_learner(_latest(dst) / "learner"),
     }

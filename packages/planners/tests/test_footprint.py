@@ -120,15 +120,12 @@ def test_bad_settings_are_refused_by_name() -> None:
 
 
 # a random world, a point up to 3 m outside it and a disc radius
-DISC_CASES = {
-    "world": maps(),
-    "point": st.tuples(st.floats(-3.0, 43.0), st.floats(-3.0, 43.0)),
-    "radius": st.floats(0.0, 3.0),
-}
-
-
-@given(**DISC_CASES)
-def test_the_disc_equals_shapely_and_numpy(
+@given(
+    world=maps(),
+    point=st.tuples(st.floats(-3.0, 43.0), st.floats(-3.0, 43.0)),
+    radius=st.floats(0.0, 3.0),
+)
+def test_the_disc_collision_and_clearance_equal_shapely_and_numpy(
     world: PolampMap, point: tuple[float, float], radius: float
 ) -> None:
     checker = DiscChecker(world, radius)
@@ -143,14 +140,7 @@ def test_the_disc_equals_shapely_and_numpy(
 
     expected = robust(oracle)
     assert checker.collides(*point) == expected == bool(checker.collides_many([point])[0])
-
-
-@given(**DISC_CASES)
-def test_the_disc_clearance_equals_shapely_and_its_collision_test(
-    world: PolampMap, point: tuple[float, float], radius: float
-) -> None:
-    checker = DiscChecker(world, radius)
-    x_min, y_min, x_max, y_max = world.bounds
+    # the clearance: the distance to the nearest obstacle or wall minus the radius
     got = float(checker.clearance([point])[0])
     if not (x_min <= point[0] <= x_max and y_min <= point[1] <= y_max):
         assert got == -math.inf

@@ -17,6 +17,7 @@ from safe_sac_testenvs import TINY_SAC, CountingEnv, counting_config, counting_v
 from safe_sac_testenvs import tiny_sac as sac
 
 from safe_sac import SAC, EnvDims, SACConfig, SACLag, SACLagConfig
+from safe_sac.replay import Demonstration
 from safe_sac.trainer import OffPolicyTrainer, TrainerConfig, claim_run_dir
 
 TINY_LAG = SACLagConfig(hidden_sizes=(16,), batch_size=16, lambda_interval_steps=20, lambda_lr=0.05)
@@ -432,7 +433,7 @@ def test_demonstrations_are_stored_as_the_trainer_stores_its_own(
     episodes = [_driven_episode(env, seed, 1.0) for seed in range(6)]
     assert any(any(e["collisions"]) for e in episodes)
     for e in episodes:
-        trainer.add_demonstration(**e)
+        trainer.add_demonstration(Demonstration(**e))
     n = sum(len(e["actions"]) for e in episodes)
     assert (trainer.demo_episodes, trainer.demo_transitions) == (6, n)
     assert len(trainer.buffer) == n and trainer.env_steps == 0
@@ -465,18 +466,18 @@ def test_a_bad_demonstration_is_refused_with_the_field_named(tmp_path: Path) -> 
     e = _driven_episode(CountingEnv(), 0, 0.5)
     T = len(e["actions"])
     with pytest.raises(ValueError, match=f"needs len\\(actions\\) \\+ 1 = {T + 1} observations"):
-        trainer.add_demonstration(**{**e, "observations": e["observations"][:-1]})
+        trainer.add_demonstration(Demonstration(**{**e, "observations": e["observations"][:-1]}))
     with pytest.raises(ValueError, match=f"rewards must have {T} entries"):
-        trainer.add_demonstration(**{**e, "rewards": e["rewards"][:-1]})
+        trainer.add_demonstration(Demonstration(**{**e, "rewards": e["rewards"][:-1]}))
     with pytest.raises(ValueError, match="costs must be finite"):
-        trainer.add_demonstration(**{**e, "costs": [math.nan] * T})
+        trainer.add_demonstration(Demonstration(**{**e, "costs": [math.nan] * T}))
     with pytest.raises(ValueError, match="must end"):
-        trainer.add_demonstration(**{**e, "terminated": False, "truncated": False})
+        trainer.add_demonstration(Demonstration(**{**e, "terminated": False, "truncated": False}))
     with pytest.raises(ValueError, match="inside the action space"):
-        trainer.add_demonstration(**{**e, "actions": [[3.0]] * T})
+        trainer.add_demonstration(Demonstration(**{**e, "actions": [[3.0]] * T}))
     with pytest.raises(ValueError, match="at least one step"):
         trainer.add_demonstration(
-            [e["observations"][0]], [], [], [], [], terminated=True, truncated=False
+            Demonstration([e["observations"][0]], [], [], [], [], True, False)
         )
     assert trainer.demo_episodes == 0 and len(trainer.buffer) == 0
 

@@ -7,7 +7,9 @@ import math
 import numpy as np
 from hypothesis import strategies as st
 
+from safenav_envs.polamp.config import PolampConfig
 from safenav_envs.polamp.maps import PolampMap
+from safenav_envs.polamp.simulator import PolampSimulator
 
 WORLD = 40.0
 
@@ -42,6 +44,18 @@ def poses(margin: float = 0.0) -> st.SearchStrategy[tuple[float, float, float]]:
         st.floats(-math.pi, math.pi),
     )
 
+
+@st.composite
+def sims_with_poses(
+    draw: st.DrawFn, pose: st.SearchStrategy[tuple[float, float, float]], max_poses: int = 6
+) -> tuple[PolampSimulator, np.ndarray]:
+    """A simulator (default config) on a random map, and 1 … max_poses poses (n, 3) of ``pose``."""
+    sim = PolampSimulator(PolampConfig(), draw(maps()))
+    return sim, np.array(draw(st.lists(pose, min_size=1, max_size=max_poses)))
+
+
+SimAndPoses = tuple[PolampSimulator, np.ndarray]
+"""What :func:`sims_with_poses` draws."""
 
 actions = st.tuples(st.floats(-3.0, 3.0), st.floats(-3.0, 3.0))
 """Actions, including out-of-range ones (clipped by the env)."""

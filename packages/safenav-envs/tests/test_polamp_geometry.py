@@ -9,7 +9,7 @@ import pytest
 import shapely
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from safenav_envs_strategies import maps, poses
+from safenav_envs_strategies import SimAndPoses, poses, sims_with_poses
 
 from safenav_envs.plotting import rectangle_corners
 from safenav_envs.polamp.config import LidarConfig, PolampConfig
@@ -43,12 +43,10 @@ def body_polygon(sim: PolampSimulator, pose: np.ndarray) -> shapely.Polygon:
 
 
 @settings(max_examples=25)
-@given(world=maps(), pose_list=st.lists(poses(margin=0.5), min_size=1, max_size=4))
-def test_lidar_equals_shapely_oracle(
-    world: PolampMap, pose_list: list[tuple[float, float, float]]
-) -> None:
-    sim = PolampSimulator(PolampConfig(), world)
-    p = np.array(pose_list)
+@given(case=sims_with_poses(poses(margin=0.5), max_poses=4))
+def test_lidar_equals_shapely_oracle(case: SimAndPoses) -> None:
+    sim, p = case
+    world = sim.world
     lidar = sim.sense(p).lidar
     assert lidar.shape == (len(p), 39)
     centers = sim.body_centers(p)
@@ -66,15 +64,12 @@ def test_lidar_equals_shapely_oracle(
 
 
 @settings(max_examples=40)
-@given(world=maps(), pose_list=st.lists(poses(margin=0.0), min_size=1, max_size=6))
-def test_collision_equals_shapely_intersection(
-    world: PolampMap, pose_list: list[tuple[float, float, float]]
-) -> None:
-    sim = PolampSimulator(PolampConfig(), world)
-    p = np.array(pose_list)
+@given(case=sims_with_poses(poses(margin=0.0)))
+def test_collision_equals_shapely_intersection(case: SimAndPoses) -> None:
+    sim, p = case
+    obstacles = shapely.union_all(list(sim.world.polygons()))
+    box = shapely.box(*sim.world.bounds)
     got = sim.sense(p).collision
-    obstacles = shapely.union_all(list(world.polygons()))
-    box = shapely.box(*world.bounds)
     for i, pose in enumerate(p):
         body = body_polygon(sim, pose)
         expected = bool(body.intersects(obstacles)) or not bool(box.contains(body))

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from safenav_envs_strategies import WORLD, maps
+from safenav_envs_strategies import WORLD, SimAndPoses, sims_with_poses
 
 from safenav_envs.polamp.config import PolampConfig, TaskConfig, authors_config
 from safenav_envs.polamp.env import _action_one, check_action
@@ -54,12 +54,9 @@ def assert_one_equals_batched(sim: PolampSimulator, p: np.ndarray) -> None:
 
 
 @settings(max_examples=40)
-@given(world=maps(), pose_list=st.lists(wide_poses, min_size=1, max_size=6))
-def test_sense_one_equals_batched_on_random_maps(
-    world: PolampMap, pose_list: list[tuple[float, float, float]]
-) -> None:
-    sim = PolampSimulator(PolampConfig(), world)
-    assert_one_equals_batched(sim, np.array(pose_list))
+@given(case=sims_with_poses(wide_poses))
+def test_sense_one_equals_batched_on_random_maps(case: SimAndPoses) -> None:
+    assert_one_equals_batched(*case)
 
 
 def test_sense_one_equals_batched_on_the_shipped_maps() -> None:
@@ -76,12 +73,10 @@ def test_sense_one_equals_batched_on_the_shipped_maps() -> None:
 
 
 @settings(max_examples=30)
-@given(world=maps(), pose_list=st.lists(wide_poses, min_size=1, max_size=6))
-def test_grid_culling_changes_no_bit(
-    world: PolampMap, pose_list: list[tuple[float, float, float]]
-) -> None:
+@given(case=sims_with_poses(wide_poses))
+def test_grid_culling_changes_no_bit(case: SimAndPoses) -> None:
     """The per-cell rectangle lists give the same bits as testing every rectangle."""
-    sim = PolampSimulator(PolampConfig(), world)
+    sim, pose_list = case
     veh = sim.config.vehicle
     plain = CarScene(
         sim.rects, sim.beam_angles, veh.length / 2, veh.width / 2, sim.config.lidar.max_range

@@ -25,7 +25,7 @@ from safenav_train import (
 )
 from safenav_train.checks import check_int, check_number
 from safenav_train.presets import CPU_SCALE, RECIPES, TRAINER
-from safenav_train.runmeta import write_run_meta
+from safenav_train.runmeta import FORMAT
 from speis import PRESETS, SPEISConfig
 
 
@@ -84,10 +84,18 @@ def test_the_trainer_defaults_differ_from_trainer_config_only_where_the_preset_s
         assert recipe.algo in ALGOS and recipe.source.startswith("docs/RESULTS.md"), name
 
 
+def write_run_meta(run_dir: Path, meta: RunMeta) -> None:
+    """A run folder's ``config.json`` with only the app's record (as the trainer writes it)."""
+    (run_dir / "config.json").write_text(
+        json.dumps({"app": {"format": FORMAT, **dataclasses.asdict(meta)}})
+    )
+
+
 def test_run_meta_round_trips_and_old_run_folders_read(tmp_path: Path) -> None:
     meta = RunMeta(DEFAULT_ENV, "sac", None, 4, None, "uv run apps/train.py sac")
     write_run_meta(tmp_path, meta)
     assert read_run_meta(tmp_path) == meta
+    (tmp_path / "config.json").unlink()  # an earlier release's run folder: app.json
     legacy = {
         "format": "safenav-app-run",
         "env": DEFAULT_ENV,
@@ -157,7 +165,8 @@ def test_run_meta_keeps_the_variant_and_refuses_an_unknown_one(tmp_path: Path) -
     meta = RunMeta("SafeNav/PolampLevel1-v0", "sac", None, 2, variant="agile")
     write_run_meta(tmp_path, meta)
     assert read_run_meta(tmp_path) == meta
-    doc = json.loads((tmp_path / "app.json").read_text())
-    (tmp_path / "app.json").write_text(json.dumps({**doc, "variant": "rocket"}))
+    doc = json.loads((tmp_path / "config.json").read_text())
+    doc["app"]["variant"] = "rocket"
+    (tmp_path / "config.json").write_text(json.dumps(doc))
     with pytest.raises(ValueError, match=r"field 'variant': --variant 'rocket' is not a variant"):
         read_run_meta(tmp_path)

@@ -62,4 +62,4 @@ def evaluate(
         seeds=[seed + k for k in range(episodes)],
         options=None if tasks is None else [{"task": task} for task in tasks],
     )
-    return summarize(records)
+    return summarize(r.outcome() for r in records)

@@ -4,7 +4,7 @@ it relabels with, and how whole episodes (collected or demonstrated) go into it.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -14,7 +14,35 @@ from safe_sac.evaluation import ActionScaler, ObsLayout
 from safe_sac.learner import EnvDims
 from safe_sac.trainer_config import TrainerConfig
 
-__all__ = ["demonstration_episode", "goal_functions", "make_buffer", "store_episode"]
+__all__ = [
+    "Demonstration",
+    "demonstration_episode",
+    "goal_functions",
+    "make_buffer",
+    "store_episode",
+]
+
+
+class Demonstration(NamedTuple):
+    """An episode that something else drove (a scripted controller, a person), as the env
+    returned it: ``observations`` are its T + 1 single-env observations (the reset one first),
+    ``actions`` its T actions in the env's action space; ``rewards``, ``costs`` (the env's
+    ``info["cost"]``) and ``collisions`` have T entries. One of ``terminated`` / ``truncated``
+    must hold: the episode has to have ended."""
+
+    observations: Sequence[Any]
+    actions: Any
+    rewards: Any
+    costs: Any
+    collisions: Any
+    terminated: bool
+    truncated: bool
+
+    @classmethod
+    def of(cls, episode: Any) -> Demonstration:
+        """The demonstration in any record with these fields (e.g. safenav_envs' POLAMP
+        ``DrivenEpisode``, which has more)."""
+        return cls(*(getattr(episode, name) for name in cls._fields))
 
 
 def goal_functions(
@@ -101,26 +129,11 @@ def store_episode(
 
 
 def demonstration_episode(
-    observations: Sequence[Any],
-    actions: Any,
-    rewards: Any,
-    costs: Any,
-    collisions: Any,
-    *,
-    terminated: bool,
-    truncated: bool,
-    layout: ObsLayout,
-    scaler: ActionScaler,
-    max_episode_steps: int,
+    demo: Demonstration, *, layout: ObsLayout, scaler: ActionScaler, max_episode_steps: int
 ) -> StagedEpisode:
-    """An episode that something else drove (a scripted controller, a person), checked
-    (``ValueError`` naming the field) and in the collector's form, to be stored as the
-    trainer stores its own.
-
-    ``observations`` are the episode's T + 1 single-env observations (the reset one first),
-    ``actions`` its T actions in the env's action space; ``rewards``, ``costs`` (the env's
-    ``info["cost"]``) and ``collisions`` have T entries. One of ``terminated`` / ``truncated``
-    must hold: the episode has to have ended."""
+    """``demo`` checked (``ValueError`` naming the field) and in the collector's form, to be
+    stored as the trainer stores its own episodes."""
+    observations, actions, rewards, costs, collisions, terminated, truncated = demo
     steps = len(actions)
     if steps < 1:
         raise ValueError("a demonstration needs at least one step, got 0 actions")

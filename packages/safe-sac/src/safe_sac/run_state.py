@@ -285,6 +285,8 @@ def open_run(trainer: OffPolicyTrainer) -> RunLogger:
         "learner": trainer.learner.state_dict()[1].get("config") if not resumed else None,
         "dims": dataclasses.asdict(trainer.dims),
     }
+    if trainer.run_metadata:
+        config_doc["app"] = trainer.run_metadata
     if not resumed:
         (trainer.run_dir / "config.json").write_text(json.dumps(config_doc, indent=1))
     logger = RunLogger(

@@ -43,7 +43,7 @@ import dataclasses
 import json
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -56,7 +56,13 @@ from safe_sac.collector import Collector, StagedEpisode
 from safe_sac.evaluation import ActionScaler, EvalResult, ObsLayout, evaluate
 from safe_sac.learner import EnvDims, Learner, TrainBatch
 from safe_sac.progress import RunProgress
-from safe_sac.replay import demonstration_episode, goal_functions, make_buffer, store_episode
+from safe_sac.replay import (
+    Demonstration,
+    demonstration_episode,
+    goal_functions,
+    make_buffer,
+    store_episode,
+)
 from safe_sac.run_state import (
     CheckpointFolder,
     open_run,
@@ -170,6 +176,9 @@ class OffPolicyTrainer:
         self._logger: RunLogger | None = None
         self._resume_logs: dict[str, Any] | None = None
         """The logs' state of the checkpoint a resumed run starts from."""
+        self.run_metadata: dict[str, Any] = {}
+        """JSON that a new run's ``config.json`` records under ``"app"`` (what the apps add: the
+        env id, the CLI algorithm, the preset), so that a run folder has one metadata file."""
         self.collector = Collector(
             envs,
             max_episode_steps=self.max_episode_steps,
@@ -215,35 +224,16 @@ class OffPolicyTrainer:
             return self.learner.act(state, goal, deterministic=False)
         return self.learner.act(state, goal, deterministic=False, noise=eps)
 
-    def add_demonstration(
-        self,
-        observations: Sequence[Any],
-        actions: Any,
-        rewards: Any,
-        costs: Any,
-        collisions: Any,
-        *,
-        terminated: bool,
-        truncated: bool,
-    ) -> None:
-        """Store one episode that something else drove (a scripted controller, a person) in the
-        replay buffer as the trainer stores its own (HER and ``collision_cost`` apply), checked
+    def add_demonstration(self, demo: Demonstration) -> None:
+        """Store one episode that something else drove (a :class:`~safe_sac.replay.Demonstration`:
+        a scripted controller's, a person's) in the replay buffer as the trainer stores its own (HER and ``collision_cost`` apply), checked
         by :func:`~safe_sac.replay.demonstration_episode`. Call it before :meth:`train`; the
         buffer is part of every checkpoint. Demonstrations do not count as env steps:
         :attr:`demo_episodes` and :attr:`demo_transitions` count them."""
         episode = demonstration_episode(
-            observations,
-            actions,
-            rewards,
-            costs,
-            collisions,
-            terminated=terminated,
-            truncated=truncated,
-            layout=self.layout,
-            scaler=self.scaler,
-            max_episode_steps=self.max_episode_steps,
+            demo, layout=self.layout, scaler=self.scaler, max_episode_steps=self.max_episode_steps
         )
-        self._sink(episode, bool(terminated), bool(truncated))
+        self._sink(episode, bool(demo.terminated), bool(demo.truncated))
         self.demo_episodes += 1
         self.demo_transitions += len(episode.actions)
 

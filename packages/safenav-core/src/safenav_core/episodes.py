@@ -21,6 +21,8 @@ from typing import Any
 
 import numpy as np
 
+from safenav_core.metrics import EpisodeOutcome
+
 __all__ = ["EpisodeRecord", "Policy", "info_value", "run_episode", "run_episodes"]
 
 Policy = Callable[[Any], Any]
@@ -96,6 +98,17 @@ class EpisodeRecord:
     def success(self) -> bool:
         """The goal was reached (last ``is_success``) and no step collided."""
         return self.reached and not self.collision
+
+    def outcome(self) -> EpisodeOutcome:
+        """What :func:`~safenav_core.metrics.summarize` reads of the episode."""
+        return EpisodeOutcome(
+            self.success,
+            self.collision,
+            self.length,
+            self.cost_steps,
+            self.total_reward,
+            self.total_cost,
+        )
 
 
 def _check_max_steps(max_steps: int | None) -> None:

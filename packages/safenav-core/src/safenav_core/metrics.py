@@ -1,7 +1,7 @@
 """The paper's evaluation metrics from episode outcomes, defined once.
 
     from safenav_core.metrics import summarize
-    metrics = summarize(records)          # records: EpisodeRecord, EpisodeOutcome, ...
+    metrics = summarize(r.outcome() for r in records)   # records: EpisodeRecord
     metrics.success_rate, metrics.mtsc
 
 - SR, ``success_rate``: the fraction of episodes that succeeded (reached the goal, no collision);
@@ -20,35 +20,18 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from typing import Protocol
 
 import numpy as np
 
-__all__ = ["EpisodeMetrics", "EpisodeOutcome", "Outcome", "mean", "summarize"]
-
-
-class Outcome(Protocol):
-    """What the metrics read of one episode (:class:`~safenav_core.episodes.EpisodeRecord` and
-    :class:`EpisodeOutcome` have it)."""
-
-    @property
-    def success(self) -> bool: ...
-    @property
-    def collision(self) -> bool: ...
-    @property
-    def length(self) -> int: ...
-    @property
-    def cost_steps(self) -> int: ...
-    @property
-    def total_reward(self) -> float: ...
-    @property
-    def total_cost(self) -> float: ...
+__all__ = ["EpisodeMetrics", "EpisodeOutcome", "mean", "summarize"]
 
 
 @dataclass(frozen=True)
 class EpisodeOutcome:
-    """One episode's outcome, for episodes that were not recorded step by step (a plan that was
-    never driven has ``length`` 0); the return and cost are NaN where unknown."""
+    """One episode's outcome: :meth:`EpisodeRecord.outcome
+    <safenav_core.episodes.EpisodeRecord.outcome>` of a recorded one, or made directly for
+    episodes that were not recorded step by step (a plan that was never driven has ``length``
+    0); the return and cost are NaN where unknown."""
 
     success: bool
     collision: bool
@@ -94,7 +77,7 @@ def mean(values: Sequence[float]) -> float:
     return float(np.mean(values)) if len(values) else math.nan
 
 
-def summarize(outcomes: Iterable[Outcome]) -> EpisodeMetrics:
+def summarize(outcomes: Iterable[EpisodeOutcome]) -> EpisodeMetrics:
     """The metrics of the module docstring over ``outcomes`` (``ValueError`` for none)."""
     episodes = list(outcomes)
     if not episodes:

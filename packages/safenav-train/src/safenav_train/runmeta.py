@@ -1,10 +1,11 @@
-"""The run folder's metadata: what the app adds to the trainer's ``config.json``.
+"""The run folder's metadata: one file, the trainer's ``config.json``.
 
 The trainer writes ``config.json`` (the trainer config, the learner's tag and config, the env
-dims); the app writes ``app.json`` with only what that lacks: the env id, the CLI algorithm, the
-preset, the vector-env size, the demonstrations and the command. A resumed run or an evaluation
-rebuilds everything from the two. Run folders written before (whose ``app.json`` repeated the
-learner config and the trainer options) are read the same way: the repeated fields are ignored.
+dims); the app adds, under its ``"app"`` key, what that lacks: the env id, the CLI algorithm,
+the preset, the vector-env size, the demonstrations, the env variant and the command. A resumed
+run or an evaluation rebuilds everything from it. Run folders of earlier releases kept the app's
+part in a second file, ``app.json`` (whose oldest form also repeated the learner config and the
+trainer options); they are read the same way, the repeated fields ignored.
 """
 
 from __future__ import annotations
@@ -18,12 +19,12 @@ from safenav_core import safe_json
 
 from safe_sac import SACConfig
 from safe_sac.runfolder import latest_checkpoint
-from safe_sac.trainer import TrainerConfig
+from safe_sac.trainer import OffPolicyTrainer, TrainerConfig
 from safenav_train.envs import check_variant
 from safenav_train.registry import ALGOS, AnyLearner, learner_from_json, valid_env_ids
 
 RUN_META = "app.json"
-"""The app's file of a run folder."""
+"""The app's file of run folders of earlier releases (read, never written)."""
 FORMAT = "safenav-run"
 LEGACY_FORMAT = "safenav-app-run"
 """The format tag of ``app.json`` files that repeated the learner config (still readable)."""
@@ -45,22 +46,42 @@ class RunMeta:
     """The env's variant (None: the paper's set-up; absent in run folders of earlier releases)."""
 
 
-def write_run_meta(run_dir: Path, meta: RunMeta) -> Path:
-    """Write ``run_dir/app.json``."""
-    path = run_dir / RUN_META
-    path.write_text(json.dumps({"format": FORMAT, **asdict(meta)}, indent=1))
-    return path
+def attach_run_meta(trainer: OffPolicyTrainer, meta: RunMeta) -> None:
+    """Have ``trainer`` record ``meta`` in its run's ``config.json`` (under ``"app"``)."""
+    trainer.run_metadata = json.loads(json.dumps({"format": FORMAT, **asdict(meta)}))
+
+
+def is_run_folder(path: Path) -> bool:
+    """Whether ``path`` holds an app's run (``config.json`` with an ``"app"`` record, or an
+    earlier release's ``app.json``)."""
+    return _app_record(path) is not None
+
+
+def _app_record(run_dir: Path) -> tuple[Any, str] | None:
+    """(the app's record, where it was read) or None if ``run_dir`` has none."""
+    config_path = run_dir / RUN_CONFIG
+    if config_path.is_file():
+        where = repr(str(config_path))
+        doc = safe_json.load(config_path)
+        if isinstance(doc, dict) and "app" in doc:
+            return doc["app"], f"{where} field 'app'"
+    legacy = run_dir / RUN_META
+    if legacy.is_file():
+        return safe_json.load(legacy), repr(str(legacy))
+    return None
 
 
 def read_run_meta(run_dir: Path) -> RunMeta:
-    """The run folder's ``app.json``, checked field by field: the env must be a registered
+    """The app's record of a run folder, checked field by field: the env must be a registered
     SafeNav id (a run folder never picks what ``gym.make`` imports), the algo one of
     :data:`~safenav_train.registry.ALGOS`."""
-    path = run_dir / RUN_META
-    if not path.is_file():
-        raise ValueError(f"{str(run_dir)!r} is not a SafeNav run folder (no {RUN_META})")
-    doc = safe_json.load(path)
-    where = repr(str(path))
+    record = _app_record(run_dir)
+    if record is None:
+        raise ValueError(
+            f"{str(run_dir)!r} is not a SafeNav run folder (no {RUN_CONFIG} with an 'app' "
+            f"record, nor an earlier release's {RUN_META})"
+        )
+    doc, where = record
     if not isinstance(doc, dict) or doc.get("format") not in (FORMAT, LEGACY_FORMAT):
         raise ValueError(f"{where} is not a SafeNav run description")
     env_id = safe_json.field(doc, "env", where)
@@ -136,7 +157,7 @@ def resolve_checkpoint(path: str | Path) -> tuple[Path | None, Path]:
         stem = p / "learner"
     elif p.with_name(p.name + ".json").is_file():
         stem = p
-    elif p.is_dir() and (p / RUN_META).is_file():
+    elif p.is_dir() and ((p / RUN_CONFIG).is_file() or (p / RUN_META).is_file()):
         raise ValueError(
             f"run folder {str(p)!r} has no checkpoint yet (no checkpoints/latest.json)"
         )
@@ -147,5 +168,12 @@ def resolve_checkpoint(path: str | Path) -> tuple[Path | None, Path]:
             f"{str(path)!r} is not a run folder or a learner checkpoint "
             "(expected <run>/, <run>/checkpoints/step_*/ or .../learner[.json])"
         )
-    run_dir = next((q for q in stem.parents if (q / RUN_META).is_file()), None)
-    return run_dir, stem
+    run_dir = next(
+        (
+            q
+            for q in stem.parents
+            if q.name != "checkpoints" and (q / "checkpoints") in stem.parents
+        ),
+        None,
+    )  # the folder whose checkpoints/ holds the stem, if it is an app's run
+    return (run_dir if run_dir is not None and is_run_folder(run_dir) else None), stem

@@ -24,6 +24,7 @@ import gymnasium as gym
 import torch
 
 from safe_sac import SACConfig
+from safe_sac.replay import Demonstration
 from safe_sac.trainer import OffPolicyTrainer, TrainerConfig, TrainingInterrupted, TrainResult
 from safenav_train import report
 from safenav_train.checks import check_int, check_number, check_out_folder
@@ -37,12 +38,11 @@ from safenav_train.envs import (
 )
 from safenav_train.registry import ALGOS, AnyLearner, algo_of, check_env, load_learner
 from safenav_train.runmeta import (
-    RUN_META,
     RunMeta,
+    attach_run_meta,
     read_run_config,
     read_run_meta,
     resolve_checkpoint,
-    write_run_meta,
 )
 
 Printer = Callable[[str], None]
@@ -145,15 +145,7 @@ def train(cmd: Train[Any], print_fn: Printer = print) -> TrainOutcome:
     except (RuntimeError, MemoryError) as err:  # e.g. networks too large to allocate
         raise ValueError(f"cannot build the learner: {str(err)[:200]}") from err
     for ep in demo_episodes:
-        trainer.add_demonstration(
-            ep.observations,
-            ep.actions,
-            ep.rewards,
-            ep.costs,
-            ep.collisions,
-            terminated=ep.terminated,
-            truncated=ep.truncated,
-        )
+        trainer.add_demonstration(Demonstration.of(ep))
     demos = None
     if demo_episodes:
         demos = {
@@ -170,7 +162,7 @@ def train(cmd: Train[Any], print_fn: Printer = print) -> TrainOutcome:
     meta = RunMeta(
         run.env, algo, run.preset, run.num_envs, demos, " ".join(sys.argv), variant=run.variant
     )
-    write_run_meta(trainer.run_dir, meta)
+    attach_run_meta(trainer, meta)
     return _finish(trainer, meta, run.plot_task, envs, eval_env, print_fn, t0)
 
 
@@ -381,7 +373,6 @@ def run_cli(fn: Callable[[Any], Any], args: Any) -> None:
 
 
 __all__ = [
-    "RUN_META",
     "EvalOutcome",
     "TrainOutcome",
     "TrainerConfig",

@@ -197,13 +197,11 @@ def compute_critic_losses(
     ``.q_cost``, the cost critics at fresh actor samples, is what the per-step λ rule reads.
     ``policy_cost=False`` skips it and the SAC actor terms (``.q_cost`` and ``.actor`` None), the
     cheap path for updates without a λ step; ``generator`` advances the same either way."""
-    zero = torch.zeros((), device=batch.obs.device)
     return sac_compute_losses(
         nets,
         batch,
         gamma=gamma,
-        alpha=zero,
-        lagrange_lambda=None,
+        alpha=torch.zeros((), device=batch.obs.device),  # no entropy bonus
         cost_aggregation=cost_aggregation,
         generator=generator,
         actor=policy_cost,

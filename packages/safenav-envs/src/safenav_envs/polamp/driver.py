@@ -24,6 +24,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
+from safenav_core.episodes import run_episode
 
 from safenav_envs.polamp.config import PolampConfig
 from safenav_envs.polamp.dataset import LevelSpec, PolampTask, level_spec
@@ -193,31 +194,23 @@ def drive_task(
         raise ValueError(f"max_steps must be an integer >= 1, got {max_steps!r}")
     if path is None:
         path = route_for(env, task)
-    obs, _ = env.reset(seed=seed, options={"task": task})
-    observations, states = [obs], [inner.state]
-    actions, rewards, costs, collisions = [], [], [], []
-    while True:
-        action = pure_pursuit(inner.state, path, inner.config, lookahead, speed)
-        obs, reward, terminated, truncated, info = env.step(action)
-        observations.append(obs)
-        states.append(inner.state)
-        actions.append(action)
-        rewards.append(float(reward))
-        costs.append(float(info["cost"]))
-        collisions.append(bool(info["collision"]))
-        if len(actions) >= max_steps and not terminated:
-            truncated = True
-        if terminated or truncated:
-            break
+    record = run_episode(
+        env,
+        lambda _obs: pure_pursuit(inner.state, path, inner.config, lookahead, speed),
+        seed=seed,
+        options={"task": task},
+        observe=lambda _obs: inner.state,
+        max_steps=max_steps,
+    )
     return DrivenEpisode(
         task=task,
-        observations=observations,
-        actions=np.array(actions, np.float32).reshape(-1, 2),
-        rewards=np.array(rewards, np.float32),
-        costs=np.array(costs, np.float32),
-        collisions=np.array(collisions, bool),
-        states=np.array(states, np.float64),
-        terminated=bool(terminated),
-        truncated=bool(truncated),
-        success=bool(info["is_success"]),
+        observations=list(record.observations),
+        actions=np.array(record.actions, np.float32).reshape(-1, 2),
+        rewards=np.array(record.rewards, np.float32),
+        costs=np.array(record.costs, np.float32),
+        collisions=np.array(record.collisions, bool),
+        states=np.array(record.states, np.float64),
+        terminated=record.terminated,
+        truncated=record.truncated,
+        success=record.reached,
     )

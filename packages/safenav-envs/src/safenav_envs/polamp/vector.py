@@ -175,8 +175,8 @@ class PolampVectorEnv(
         sensing = self.sim.sense(self._state)
         obs = self._obs(sensing.lidar)
         zeros = np.zeros(n, dtype=bool)
-        info = self._info(sensing.clearance, zeros, zeros, mask)
-        return obs, info
+        radius = self.config.task.safety_radius
+        return obs, vector_info(step_info(sensing.clearance, zeros, zeros, radius), mask)
 
     def _reset_rows(self, mask: NDArray[np.bool_]) -> None:
         rows = np.flatnonzero(mask)
@@ -224,8 +224,8 @@ class PolampVectorEnv(
         # as gymnasium's TimeLimit: the limit truncates even a step that also terminates
         truncated = stepping & (self._elapsed >= self.max_episode_steps)
         self._needs_reset = terminated | truncated
-        info = self._info(sensing.clearance, collision, success, np.ones(n, dtype=bool))
-        return obs, reward, terminated, truncated, info
+        info = step_info(sensing.clearance, collision, success, self.config.task.safety_radius)
+        return obs, reward, terminated, truncated, vector_info(info, np.ones(n, dtype=bool))
 
     def _rewind_rows(
         self,
@@ -258,13 +258,3 @@ class PolampVectorEnv(
             "achieved_goal": vec.copy(),
             "desired_goal": self._goal_vec.copy(),
         }
-
-    def _info(
-        self,
-        clearance: NDArray[np.float64],
-        collision: NDArray[np.bool_],
-        success: NDArray[np.bool_],
-        mask: NDArray[np.bool_],
-    ) -> dict[str, Any]:
-        info = step_info(clearance, collision, success, self.config.task.safety_radius)
-        return vector_info(info, mask)
