@@ -66,6 +66,7 @@ def test_exact_losses_with_constant_critics(target: str, risk: list[float], hing
     torch.testing.assert_close(losses.cost_critic, want)
     assert losses.q_cost is not None
     torch.testing.assert_close(losses.q_cost, torch.tensor(min(risk)))
+    assert float(learner.hinge_active) == (1.0 if hinge else 0.0)
 
 
 def test_the_hinge_lowers_the_policys_risk() -> None:

@@ -100,6 +100,8 @@ class SACNCMP(ConstraintHooks, PolicyActing):
         self.device: torch.device = self.core.device
         self.batch_request = self.core.batch_request()
         self.updates = 0
+        self.hinge_active = torch.zeros(())
+        """The fraction of the last batch whose hinge was active (``train/hinge_active``)."""
 
     @property
     def alpha(self) -> Tensor:
@@ -130,7 +132,9 @@ class SACNCMP(ConstraintHooks, PolicyActing):
 
         def penalty(risk: Tensor) -> Tensor:
             probability = cfg.risk_target == "chance"
-            return risk_hinge(risk, cfg.risk_bound, cfg.risk_coeff, probability=probability)
+            hinge = risk_hinge(risk, cfg.risk_bound, cfg.risk_coeff, probability=probability)
+            self.hinge_active = (hinge > 0.0).float().mean().detach()
+            return hinge
 
         return compute_losses(
             core.nets,
@@ -169,6 +173,7 @@ class SACNCMP(ConstraintHooks, PolicyActing):
         values["train/risk_critic_loss"] = losses.cost_critic
         values["train/risk"] = losses.q_cost  # mean min_j R_j(s, π(s))
         values["train/step_risk"] = batch.cost.mean()  # mean ρ of the batch
+        values["train/hinge_active"] = self.hinge_active
         metrics = scalar_metrics(values)
         metrics.update(grad_norms)
         return metrics
