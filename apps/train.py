@@ -1,9 +1,10 @@
-"""Train SPEIS, SPEIS-noSAFETY (= RIS), SAC-Lag or SAC on a SafeNav env.
+"""Train SPEIS, SPEIS-noSAFETY (= RIS), SAC-Lag, SAC or SAC-NCMP on a SafeNav env.
 
     uv run apps/train.py                                   # the embedded default: speis on SweepGoal
     uv run apps/train.py sac-lag --env SafeNav/PolampLevel1-v0 --total-env-steps 500000
     uv run apps/train.py speis --preset safety-gym/paper --learner.alpha 0.1
     uv run apps/train.py --preset polamp-level1/demos --seed 1   # a recipe of docs/RESULTS.md
+    uv run apps/train.py sac-ncmp --env SafeNav/PolampLevel1-v0   # risk critic on the N-sample check
     uv run apps/train.py resume runs/<run-folder> [--total-env-steps 800000]
     uv run apps/train.py speis --env SafeNav/PointGoal-v0 --help   # every option, its preset value
 
