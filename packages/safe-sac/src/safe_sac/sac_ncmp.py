@@ -169,14 +169,13 @@ class SACNCMP(ConstraintHooks, PolicyActing):
         self.update_targets()
         self.updates += 1
         assert losses.cost_critic is not None and losses.q_cost is not None
-        values = losses.sac_metrics(self.core.alpha)
-        values["train/risk_critic_loss"] = losses.cost_critic
-        values["train/risk"] = losses.q_cost  # mean min_j R_j(s, π(s))
-        values["train/step_risk"] = batch.cost.mean()  # mean ρ of the batch
-        values["train/hinge_active"] = self.hinge_active
-        metrics = scalar_metrics(values)
-        metrics.update(grad_norms)
-        return metrics
+        risk = {
+            "train/risk_critic_loss": losses.cost_critic,
+            "train/risk": losses.q_cost,  # mean min_j R_j(s, π(s))
+            "train/step_risk": batch.cost.mean(),  # mean ρ of the batch
+            "train/hinge_active": self.hinge_active,
+        }
+        return scalar_metrics(losses.sac_metrics(self.core.alpha) | risk) | grad_norms
 
     # ------------------------------------------------------------------ persistence
     def state_dict(self) -> tuple[dict[str, Tensor], dict[str, Any]]:
