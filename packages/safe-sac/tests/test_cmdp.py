@@ -1,8 +1,9 @@
 """A one-step CMDP with a known constrained optimum: SAC-Lag binds the limit, SAC violates it.
 
 Reward a, cost max(0, a)², limit d = 0.09 ⇒ a* = 0.3, λ* = 1/(2·0.3) ≈ 1.67 (see
-safe_sac.toy). Both λ rules are checked, with schedules fast enough for a test (K = 4 env steps,
-lr 0.02 for 'per_step'; 200-step epochs, lr 0.1 for 'per_epoch').
+safe_sac.toy). The three λ rules are checked, with schedules fast enough for a test (K = 4 env
+steps, lr 0.02 for 'per_step'; 200-step epochs, lr 0.1 for 'per_epoch'; the same epochs and
+gains K_p = 0.5, K_i = 1 for 'pid').
 """
 
 from __future__ import annotations
@@ -52,8 +53,9 @@ def test_known_optimum() -> None:
     [
         {"lambda_rule": "per_step", "lambda_interval_steps": 4, "lambda_lr": 0.02},
         {"lambda_rule": "per_epoch", "lambda_lr": 0.1},
+        {"lambda_rule": "pid", "lambda_pid": (0.5, 1.0, 0.0)},
     ],
-    ids=["per_step", "per_epoch"],
+    ids=["per_step", "per_epoch", "pid"],
 )
 def test_sac_lag_converges_to_the_constrained_optimum(tmp_path: Path, rule: dict[str, Any]) -> None:
     def make(dims: EnvDims, seed: int) -> SACLag:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import pytest
 import torch
@@ -14,6 +15,7 @@ from safe_sac import (
     EnvDims,
     Lagrange,
     LagrangeConstraint,
+    PIDLagrange,
     SACLag,
     SACLagConfig,
     per_step_cost_limit,
@@ -232,3 +234,91 @@ def test_checkpoint_names_stay_those_of_older_checkpoints() -> None:
         "lagrange",
         "lambda_schedule",
     }
+
+
+def _first_adam_step(init: float, lr: float, measured: float, limit: float) -> float:
+    """λ after one Adam step on J = softplus(λ_raw)(d − C), by hand: the first Adam step moves
+    λ_raw by lr · g / (|g| + ε) against g = σ(λ_raw)(d − C)."""
+    raw = init + math.log(-math.expm1(-init))
+    g = (1.0 / (1.0 + math.exp(-raw))) * (limit - measured)
+    raw -= lr * g / (abs(g) + 1e-8)
+    return math.log1p(math.exp(raw))
+
+
+@given(
+    init=st.floats(0.05, 5.0),
+    lr=st.floats(1e-4, 0.1),
+    measured=st.floats(-10, 10),
+    limit=st.floats(0.0, 10),
+)
+def test_one_lambda_step_moves_it_by_the_expected_amount(
+    init: float, lr: float, measured: float, limit: float
+) -> None:
+    expected = _first_adam_step(init, lr, measured, limit)
+    assert Lagrange(init, lr, limit).update(measured) == pytest.approx(expected, rel=1e-5)
+
+
+def test_each_rule_steps_lambda_by_the_expected_amount() -> None:
+    """per_step: one step on the batch's Q_c against the per-step limit; per_epoch: one step on
+    the epoch's mean episode cost against d. Over the limit λ rises by the hand-computed Adam
+    step, under it λ falls."""
+    for measured in (10.0, 0.01):
+        epoch = _learner(lambda_rule="per_epoch", cost_limit=3.0, lambda_lr=0.1)
+        lam = epoch.on_epoch_end(measured)["train/lambda"]
+        assert lam == pytest.approx(_first_adam_step(0.5, 0.1, measured, 3.0), rel=1e-5)
+        assert (lam > 0.5) == (measured > 3.0)
+        step = LagrangeConstraint(init=0.5, lr=0.02, limit=0.2, rule="per_step", interval_steps=1)
+        step.on_env_steps(1, learner_updates=1)
+        step.on_update(torch.tensor(measured))
+        assert float(step.value) == pytest.approx(
+            _first_adam_step(0.5, 0.02, measured, 0.2), rel=1e-5
+        )
+
+
+@given(
+    costs=st.lists(st.floats(0.0, 50.0), min_size=1, max_size=20),
+    gains=st.tuples(st.floats(0.0, 2.0), st.floats(0.0, 2.0), st.floats(0.0, 2.0)),
+    init=st.floats(0.0, 3.0),
+)
+def test_pid_lambda_follows_the_controller_by_hand(
+    costs: list[float], gains: tuple[float, float, float], init: float
+) -> None:
+    """λ = max(0, K_p e + I + K_d max(0, C − C_prev)), I = max(0, I + K_i e), e = C − d."""
+    limit, (kp, ki, kd) = 3.0, gains
+    pid = PIDLagrange(init, gains, limit)
+    integral, previous = init, None
+    for c in costs:
+        integral = max(0.0, integral + ki * (c - limit))
+        rise = 0.0 if previous is None else max(0.0, c - previous)
+        previous = c
+        expected = max(0.0, kp * (c - limit) + integral + kd * rise)
+        assert pid.update(c) == pytest.approx(expected, rel=1e-12, abs=1e-12)
+        assert float(pid.value) == pytest.approx(expected, rel=1e-6, abs=1e-6)
+
+
+def test_pid_lambda_rises_over_the_limit_falls_under_it_and_is_bounded() -> None:
+    pid = PIDLagrange(0.5, (0.1, 0.05, 0.0), 3.0, max_value=2.0)
+    rising = [pid.update(10.0) for _ in range(5)]
+    assert rising == sorted(rising) and rising[0] > 0.5
+    assert max(pid.update(1000.0) for _ in range(100)) == 2.0  # λ_max caps it
+    falling = [pid.update(0.0) for _ in range(300)]
+    assert falling[-1] == 0.0 and pid.integral == 0.0  # the integral does not go negative
+    with pytest.raises(ValueError, match="lambda_pid gains"):
+        PIDLagrange(0.5, (0.1, -1.0, 0.0), 3.0)
+    with pytest.raises(ValueError, match="lambda_pid must be 3 finite gains"):
+        SACLagConfig(lambda_pid=(0.1, math.nan, 0.0))
+
+
+def test_the_pid_rule_steps_once_per_epoch_and_survives_a_checkpoint(tmp_path: Path) -> None:
+    learner = _learner(lambda_rule="pid", cost_limit=3.0, lambda_pid=(0.1, 0.02, 0.5))
+    assert learner.constraint.limit == 3.0
+    learner.on_env_steps(10_000)
+    learner.update(random_batch(8, 3, 3, 2))
+    assert learner.constraint.updates == 0  # no per-step λ step under the pid rule
+    lam = learner.on_epoch_end(13.0)["train/lambda"]
+    assert lam == pytest.approx(0.1 * 10 + (0.5 + 0.02 * 10))
+    learner.on_epoch_end(15.0)
+    learner.save(tmp_path / "pid")
+    restored = SACLag.load(tmp_path / "pid")
+    assert restored.constraint.multiplier.previous == 15.0
+    assert restored.on_epoch_end(2.0) == learner.on_epoch_end(2.0)

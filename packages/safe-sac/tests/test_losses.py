@@ -1,4 +1,17 @@
-"""The pure loss function on hand-made batches with constant critics (exact targets)."""
+"""The pure loss function on hand-made batches with constant critics (exact targets).
+
+Every sign of every term is guarded: ``benchmarks/mutation_check.py`` flips each of these, one
+at a time, and checks that a test here or in ``test_lagrange.py`` fails:
+
+1. the target's entropy bonus −α log π(a'|s');
+2. the target's bootstrap +γ Q_r(s', a');
+3. the cost target's bootstrap +γ Q_c(s', a');
+4. the actor's +α log π;
+5. the actor's −min Q_r;
+6. SAC-Lag's actor term +λ Q_c;
+7. the temperature loss −log α (log π + H̄);
+8. the multiplier loss λ (d − C).
+"""
 
 from __future__ import annotations
 

@@ -7,6 +7,7 @@ import dataclasses
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
@@ -170,3 +171,56 @@ def test_run_meta_keeps_the_variant_and_refuses_an_unknown_one(tmp_path: Path) -
     (tmp_path / "config.json").write_text(json.dumps(doc))
     with pytest.raises(ValueError, match=r"field 'variant': --variant 'rocket' is not a variant"):
         read_run_meta(tmp_path)
+
+
+def _progress_and_eval(run: Path) -> None:
+    """A run folder's logs: three progress rows (1, 4 and 30 episodes), two evaluations."""
+    rows = [(1000, 1.0, 1), (2000, 0.25, 4), (3000, 0.5, 30)]
+    lines = ["global_step,charts/success_rate,charts/window_episodes"]
+    lines += [f"{s},{sr},{n}" for s, sr, n in rows]
+    (run / "progress.csv").write_text("\n".join(lines) + "\n")
+    evals = "global_step,eval/success_rate,eval/collision_rate,eval/mean_cost\n"
+    (run / "eval.csv").write_text(evals + "1500,0.1,0.2,9.0\n3000,0.4,0.1,2.5\n")
+
+
+def test_the_learning_curve_draws_the_budget_and_no_train_sr_of_few_episodes(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from matplotlib.axes import Axes
+
+    from safenav_train import report
+
+    _progress_and_eval(tmp_path)
+    lines: dict[str, tuple[list[float], list[float]]] = {}
+    budgets: list[float] = []
+    plot, axhline = Axes.plot, Axes.axhline
+
+    def record(ax: Axes, *args: object, **kw: object) -> object:
+        lines[str(kw.get("label"))] = (list(args[0]), list(args[1]))  # type: ignore[call-overload]
+        return plot(ax, *args, **kw)  # type: ignore[arg-type]
+
+    def record_budget(ax: Axes, y: float, **kw: object) -> object:
+        budgets.append(y)
+        return axhline(ax, y, **kw)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(Axes, "plot", record)
+    monkeypatch.setattr(Axes, "axhline", record_budget)
+    path = report.plot_learning_curve(tmp_path, tmp_path / "c.png", "t", cost_limit=3.0)
+    assert path is not None and path.stat().st_size > 1000
+    assert budgets == [3.0]
+    train = next(v for k, v in lines.items() if k.startswith("train SR"))
+    # the rows of 1 and 4 episodes are not drawn; the row of 30 is
+    assert np.isnan(train[1][0]) and np.isnan(train[1][1]) and train[1][2] == 0.5
+    report.plot_learning_curve(tmp_path, tmp_path / "d.png", "t")  # no budget: no line
+    assert budgets == [3.0]
+
+
+def test_the_metrics_table_puts_the_budget_next_to_the_mean_cost() -> None:
+    from safe_sac.evaluation import EvalResult
+    from safenav_train import report
+
+    result = EvalResult(0.9, 0.05, 1.5, 40.0, -3.0, 2.75, 50.0, 100)
+    with_d = report.metrics_table([("a", result, None)], 3.0).splitlines()
+    assert "| mean cost | budget d |" in with_d[0]
+    assert "| 2.75 | 3 | 100 | – |" in with_d[2]
+    assert "| 2.75 | – | 100 | 0.500 |" in report.metrics_table([("b", result, 0.5)])

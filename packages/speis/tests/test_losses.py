@@ -1,4 +1,9 @@
-"""The pure SPEIS losses on hand-made batches."""
+"""The pure SPEIS losses on hand-made batches.
+
+Every sign of the actor loss is guarded: ``benchmarks/mutation_check.py`` flips each of these,
+one at a time, and checks that a test here fails: +α KL, −min Q_r, +λ Q_c, the entropy floor's
++β log π, and the KL estimate log π − log π_prior.
+"""
 
 from __future__ import annotations
 

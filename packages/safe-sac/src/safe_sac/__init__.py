@@ -13,7 +13,7 @@ from safe_sac.actor_critic import ActorCritic
 from safe_sac.constraint import LagrangeConstraint
 from safe_sac.evaluation import EvalResult
 from safe_sac.features import GoalFrameFeatures, GoalFrameSpec
-from safe_sac.lagrange import Lagrange, per_step_cost_limit
+from safe_sac.lagrange import Lagrange, PIDLagrange, per_step_cost_limit
 from safe_sac.learner import BatchRequest, EnvDims, Learner, TrainBatch
 from safe_sac.nets import (
     MLP,
@@ -54,6 +54,7 @@ __all__ = [
     "LagrangeConstraint",
     "Learner",
     "OffPolicyTrainer",
+    "PIDLagrange",
     "SACConfig",
     "SACLag",
     "SACLagConfig",

@@ -10,6 +10,8 @@ learner forwards the trainer's hooks to it and feeds it what the rule measures:
   takes that step against the per-step limit.
 * ``"per_epoch"`` (OmniSafe style): :meth:`~LagrangeConstraint.on_epoch_end` takes one step on the
   epoch's mean episode cost against d.
+* ``"pid"`` (Stooke et al. 2020): :meth:`~LagrangeConstraint.on_epoch_end` sets λ by a PID
+  controller on the same measurement (:class:`safe_sac.lagrange.PIDLagrange`).
 
 λ = softplus(λ_raw) and its Adam step live in :class:`safe_sac.lagrange.Lagrange`.
 """
@@ -22,7 +24,10 @@ from typing import Any, Literal, Protocol
 import torch
 from torch import Tensor
 
-from safe_sac.lagrange import Lagrange
+from safe_sac.lagrange import Lagrange, PIDLagrange
+
+Rule = Literal["per_step", "per_epoch", "pid"]
+RULES: tuple[Rule, ...] = ("per_step", "per_epoch", "pid")
 
 __all__ = ["ConstraintHooks", "LagrangeConstraint", "LagrangeSettings"]
 
@@ -37,11 +42,13 @@ class LagrangeSettings(Protocol):
     @property
     def lambda_limit(self) -> float: ...
     @property
-    def lambda_rule(self) -> Literal["per_step", "per_epoch"]: ...
+    def lambda_rule(self) -> Rule: ...
     @property
     def lambda_interval_steps(self) -> int: ...
     @property
     def lambda_max(self) -> float | None: ...
+    @property
+    def lambda_pid(self) -> tuple[float, float, float]: ...
 
 
 class LagrangeConstraint:
@@ -52,9 +59,10 @@ class LagrangeConstraint:
         lr: Adam learning rate of λ_raw (authors: 5e-4).
         limit: what the measured cost is compared with: the per-step limit for ``"per_step"``,
             the episode cost limit d for ``"per_epoch"``.
-        rule: ``"per_step"`` or ``"per_epoch"``.
+        rule: ``"per_step"``, ``"per_epoch"`` or ``"pid"``.
         interval_steps: K, env steps between two λ steps of the ``"per_step"`` rule.
         max_value: optional upper bound on λ; None = unbounded.
+        pid_gains: (K_p, K_i, K_d) of the ``"pid"`` rule (``lr`` is not used by it).
     """
 
     def __init__(
@@ -63,15 +71,20 @@ class LagrangeConstraint:
         init: float,
         lr: float,
         limit: float,
-        rule: Literal["per_step", "per_epoch"] = "per_step",
+        rule: Rule = "per_step",
         interval_steps: int = 1000,
         max_value: float | None = None,
+        pid_gains: tuple[float, float, float] = (0.1, 0.01, 0.0),
     ) -> None:
-        if rule not in ("per_step", "per_epoch"):
-            raise ValueError(f"lambda_rule must be 'per_step' or 'per_epoch', got {rule!r}")
+        if rule not in RULES:
+            raise ValueError(f"lambda_rule must be one of {', '.join(RULES)}, got {rule!r}")
         if isinstance(interval_steps, bool) or int(interval_steps) < 1:
             raise ValueError(f"lambda_interval_steps must be >= 1, got {interval_steps!r}")
-        self.multiplier = Lagrange(init, lr, limit, max_value=max_value)
+        self.multiplier: Lagrange | PIDLagrange = (
+            PIDLagrange(init, pid_gains, limit, max_value=max_value)
+            if rule == "pid"
+            else Lagrange(init, lr, limit, max_value=max_value)
+        )
         self.rule = rule
         self.interval_steps = int(interval_steps)
         self.blocks = 0
@@ -92,6 +105,7 @@ class LagrangeConstraint:
             rule=config.lambda_rule,
             interval_steps=int(config.lambda_interval_steps),
             max_value=config.lambda_max,
+            pid_gains=config.lambda_pid,
         )
 
     @property
@@ -124,9 +138,9 @@ class LagrangeConstraint:
             self.updates += 1
 
     def on_epoch_end(self, mean_episode_cost: float | None) -> dict[str, float]:
-        """``"per_epoch"`` rule: one λ step on λ (d − mean episode cost); returns
-        :meth:`metrics`."""
-        if self.rule == "per_epoch" and mean_episode_cost is not None:
+        """``"per_epoch"`` rule: one λ step on λ (d − mean episode cost); ``"pid"``: one
+        controller step on it. Returns :meth:`metrics`."""
+        if self.rule in ("per_epoch", "pid") and mean_episode_cost is not None:
             self.multiplier.update(torch.tensor(float(mean_episode_cost)))
             self.updates += 1
         return self.metrics()

@@ -29,7 +29,7 @@ __all__ = ["Aggregation", "LambdaRule", "SACConfig", "SACLagConfig"]
 
 Aggregation = Literal["min", "max", "mean"]
 """How critic heads are combined (:func:`safe_sac.sac_losses.aggregate`)."""
-LambdaRule = Literal["per_step", "per_epoch"]
+LambdaRule = Literal["per_step", "per_epoch", "pid"]
 """When and against what λ steps (see the module docstring)."""
 
 
@@ -112,14 +112,17 @@ class SACLagConfig(SACConfig):
     lambda_lr: float = 5e-4
     """Adam learning rate of λ_raw (authors: 5e-4)."""
     lambda_rule: LambdaRule = "per_step"
-    """'per_step' (batch Q_c vs the per-step limit, every K env steps; authors) or 'per_epoch'
-    (mean episode cost vs d after each trainer epoch; OmniSafe)."""
+    """'per_step' (batch Q_c vs the per-step limit, every K env steps; authors), 'per_epoch'
+    (an Adam step on the mean episode cost vs d after each trainer epoch; OmniSafe) or 'pid' (a
+    PID controller on the same measurement; Stooke et al. 2020; gains: lambda_pid)."""
     lambda_interval_steps: int = 1000
     """K: env steps between two λ steps of the 'per_step' rule (authors: 1000)."""
     limit_horizon: int = 1000
     """T in the per-step limit d (1−γ^T)/((1−γ)T): the episode horizon."""
     lambda_max: float | None = None
     """Optional upper bound on λ (None = unbounded)."""
+    lambda_pid: tuple[float, float, float] = (0.1, 0.01, 0.0)
+    """(K_p, K_i, K_d) of the 'pid' rule, per epoch, on the error (mean episode cost − d)."""
     cost_critics: int = 2
     """Number of cost critic heads."""
     cost_aggregation: Aggregation = "min"
@@ -127,9 +130,14 @@ class SACLagConfig(SACConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        if self.lambda_rule not in ("per_step", "per_epoch"):
+        if self.lambda_rule not in ("per_step", "per_epoch", "pid"):
             raise ValueError(
-                f"lambda_rule must be 'per_step' or 'per_epoch', got {self.lambda_rule!r}"
+                f"lambda_rule must be 'per_step', 'per_epoch' or 'pid', got {self.lambda_rule!r}"
+            )
+        gains = tuple(self.lambda_pid)
+        if len(gains) != 3 or not all(math.isfinite(g) and g >= 0.0 for g in gains):
+            raise ValueError(
+                f"lambda_pid must be 3 finite gains (K_p, K_i, K_d) >= 0, got {self.lambda_pid!r}"
             )
         if self.cost_aggregation not in ("min", "max", "mean"):
             raise ValueError(
@@ -150,7 +158,7 @@ class SACLagConfig(SACConfig):
 
     @property
     def lambda_limit(self) -> float:
-        """The limit λ's rule compares against: d_step for 'per_step', d for 'per_epoch'."""
+        """The limit λ's rule compares against: d_step for 'per_step', d for the others."""
         if self.lambda_rule == "per_step":
             return per_step_cost_limit(self.cost_limit, self.gamma, int(self.limit_horizon))
         return float(self.cost_limit)

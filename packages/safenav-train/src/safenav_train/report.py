@@ -58,16 +58,26 @@ def evaluate_learner(
     return result, policy.median_ms()
 
 
-def metrics_table(rows: list[tuple[str, EvalResult, float | None]]) -> str:
-    """Markdown table: SR / CR (in %), MTSC, TTR, mean cost, episodes, inference ms ("–" where
-    it was not measured: train.py's final table; ``apps/eval.py`` measures it)."""
-    head = "| run | SR % | CR % | MTSC | TTR | mean cost | episodes | inference ms/action |\n"
-    head += "|---|---|---|---|---|---|---|---|\n"
+def cost_budget(learner: Any) -> float | None:
+    """The episode cost budget d that ``learner`` enforces (None for one without a constraint:
+    SAC, SPEIS-noSAFETY)."""
+    return float(learner.config.cost_limit) if getattr(learner, "constraint", None) else None
+
+
+def metrics_table(
+    rows: list[tuple[str, EvalResult, float | None]], budget: float | None = None
+) -> str:
+    """Markdown table: SR / CR (in %), MTSC, TTR, mean cost next to the episode cost budget d
+    (``budget``; "–" for a learner without one), episodes, inference ms ("–" where it was not
+    measured: train.py's final table; ``apps/eval.py`` measures it)."""
+    head = "| run | SR % | CR % | MTSC | TTR | mean cost | budget d | episodes | inference ms/action |\n"
+    head += "|---|---|---|---|---|---|---|---|---|\n"
+    d = "–" if budget is None else f"{budget:g}"
     lines = []
     for name, r, ms in rows:
         lines.append(
             f"| {name} | {100 * r.success_rate:.1f} | {100 * r.collision_rate:.1f} | "
-            f"{r.mtsc:.2f} | {r.ttr:.1f} | {r.mean_cost:.2f} | {r.episodes} | "
+            f"{r.mtsc:.2f} | {r.ttr:.1f} | {r.mean_cost:.2f} | {d} | {r.episodes} | "
             f"{'–' if ms is None else f'{ms:.3f}'} |"
         )
     return head + "\n".join(lines) + "\n"
@@ -123,9 +133,17 @@ def plot_trajectory(
     return safenav_envs.plot_trajectory(env, states, subgoals, title=title, path=path)
 
 
-def plot_learning_curve(run_dir: Path, path: Path, title: str) -> Path | None:
+MIN_WINDOW_EPISODES = 10
+"""The training SR is drawn only where its ``progress.csv`` row averages this many episodes."""
+
+
+def plot_learning_curve(
+    run_dir: Path, path: Path, title: str, cost_limit: float | None = None
+) -> Path | None:
     """SR / CR / mean cost of the evaluations (eval.csv) and the training success rate
-    (progress.csv) against env steps; None if nothing was logged yet."""
+    (progress.csv, rows of at least :data:`MIN_WINDOW_EPISODES` episodes) against env steps,
+    with the episode cost budget ``cost_limit`` (d) as a line on the cost panel; None if
+    nothing was logged yet."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -154,13 +172,11 @@ def plot_learning_curve(run_dir: Path, path: Path, title: str) -> Path | None:
     FigureCanvasAgg(fig)
     ax1, ax2 = fig.subplots(1, 2)
     if pr:
-        ax1.plot(
-            col(pr, "global_step"),
-            col(pr, "charts/success_rate"),
-            color="0.6",
-            lw=1,
-            label="train SR (episodes)",
-        )
+        train_sr = col(pr, "charts/success_rate")
+        if "charts/window_episodes" in pr[0]:  # a rate of one or two episodes is noise
+            train_sr[~(col(pr, "charts/window_episodes") >= MIN_WINDOW_EPISODES)] = np.nan
+        label = f"train SR (rows of ≥ {MIN_WINDOW_EPISODES} episodes)"
+        ax1.plot(col(pr, "global_step"), train_sr, color="0.6", lw=1, label=label)
     if ev:
         steps = col(ev, "global_step")
         ax1.plot(steps, col(ev, "eval/success_rate"), "o-", label="eval SR")
@@ -168,6 +184,8 @@ def plot_learning_curve(run_dir: Path, path: Path, title: str) -> Path | None:
         ax2.plot(steps, col(ev, "eval/mean_cost"), "o-", color="tab:red", label="eval cost/episode")
         if "eval/mtsc" in ev[0]:
             ax2.plot(steps, col(ev, "eval/mtsc"), "^-", color="tab:purple", label="MTSC")
+    if cost_limit is not None:
+        ax2.axhline(cost_limit, color="k", ls="--", lw=1, label=f"budget d = {cost_limit:g}")
     ax1.set(xlabel="env steps", ylabel="rate", ylim=(-0.02, 1.02), title=title)
     ax2.set(xlabel="env steps", ylabel="cost steps", title="cost")
     for ax in (ax1, ax2):

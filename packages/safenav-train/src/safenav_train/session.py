@@ -223,14 +223,15 @@ def _finish(
         title=f"{algo} on {env_id}, validation task {plot_task}",
         path=run_dir / "trajectory.png",
     )
+    budget = report.cost_budget(learner)
     curve = report.plot_learning_curve(
-        run_dir, run_dir / "learning_curve.png", f"{algo} on {env_id}"
+        run_dir, run_dir / "learning_curve.png", f"{algo} on {env_id}", cost_limit=budget
     )
     eval_env.close()
     table = ""
     if result.final_eval is not None:
         table = report.metrics_table(
-            [(f"{algo} seed {trainer.config.seed}", result.final_eval, None)]
+            [(f"{algo} seed {trainer.config.seed}", result.final_eval, None)], budget
         )
     results = run_dir / "results.md"
     results.write_text(
@@ -309,7 +310,8 @@ def evaluate_run(opts: EvalOptions, print_fn: Printer = print) -> EvalOutcome:
     out.mkdir(parents=True, exist_ok=True)
     mode = "deterministic" if deterministic else "stochastic"
     name = f"{learner.algo} ({stem.parent.name}{', stochastic' if opts.stochastic else ''})"
-    table = report.metrics_table([(name, result, ms)])
+    budget = report.cost_budget(learner)
+    table = report.metrics_table([(name, result, ms)], budget)
     tasks = env.unwrapped.validation_tasks()  # type: ignore[attr-defined]
     plots = []
     for k in range(min(opts.plots, len(tasks))):
