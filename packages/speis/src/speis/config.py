@@ -14,6 +14,25 @@ Presets (:data:`PRESETS`) come in two sources per env family, each value labelle
   1.76 POLAMP, AWR temperature 0.05 / 0.29, K = 20 / 10 prior samples, lr actor 1e-4,
   critic 1e-3, subgoal 1e-4, τ 0.005, γ 0.99; POLAMP also d = 5 and λ0 = softplus(1) ≈ 1.31).
 
+Three parts of the λ rule follow the paper's equations in *both* sources, where the authors'
+code differs (found by reading that code; kept deliberately, so that ``per_step`` is
+Eq. ``multiplier_optimization`` as printed):
+
+* **the horizon T** of the per-step limit d(1−γ^T)/((1−γ)T) is the env's episode limit
+  (``limit_horizon``, set from the env by the apps: 600 on the Goal tasks, 300 on POLAMP); the
+  authors hard-code T = 300 (250 on POLAMP), so with d = 3 on the Goal tasks their per-step
+  limit is 0.95 where this one is 0.50 (``safe_sac.per_step_cost_limit(3, 0.99, T)``). Set
+  ``limit_horizon`` to 300 / 250 for theirs.
+* **λ0**: Safety-Gym presets start λ at the paper's 0.5; the authors' Safety-Gym script starts
+  its raw multiplier at 0.5 and applies softplus, λ0 ≈ 0.97 (``lambda_init=0.974`` for theirs;
+  the POLAMP ``authors-code`` preset already applies their softplus).
+* **where Q_c is measured**: at fresh actions a ~ π(·|s), as Eq. ``multiplier_optimization``
+  writes it; the authors' code measures Q_c at the replay buffer's actions.
+
+With the paper's rule λ hardly moves at this project's budgets (0.500 → 0.507 in 60k steps of
+the embedded default, ``docs/RESULTS.md``); the per-epoch rules (``per_epoch``, ``pid``) act on
+the measured episode cost instead.
+
 Network widths and the batch size are *compute scale*, not algorithm: every preset keeps this
 repo's CPU scale (``SACConfig`` defaults unless overridden); the authors used 256×256 and batch
 2048 (4096 car) on GPUs (see ``Preset.sources``).
