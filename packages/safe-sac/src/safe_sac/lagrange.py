@@ -54,6 +54,13 @@ def inverse_softplus(value: float) -> float:
     return float(value + math.log(-math.expm1(-value)))
 
 
+def _check_limit_and_max(init: float, limit: float, max_value: float | None) -> None:
+    if not math.isfinite(limit):
+        raise ValueError(f"limit must be finite, got {limit!r}")
+    if max_value is not None and not max_value > init:
+        raise ValueError(f"lambda_max must be > lambda_init ({init}), got {max_value!r}")
+
+
 class Lagrange:
     """A learned multiplier λ = softplus(λ_raw) with its own Adam optimizer.
 
@@ -69,10 +76,7 @@ class Lagrange:
     ) -> None:
         if not lr > 0.0 or not math.isfinite(lr):
             raise ValueError(f"lambda_lr must be finite and > 0, got {lr!r}")
-        if not math.isfinite(limit):
-            raise ValueError(f"limit must be finite, got {limit!r}")
-        if max_value is not None and not max_value > init:
-            raise ValueError(f"lambda_max must be > lambda_init ({init}), got {max_value!r}")
+        _check_limit_and_max(init, limit, max_value)
         self.init = float(init)
         self.lr = float(lr)
         self.limit = float(limit)
@@ -160,10 +164,7 @@ class PIDLagrange:
             )
         if not (math.isfinite(init) and init >= 0.0):
             raise ValueError(f"lambda_init must be finite and >= 0, got {init!r}")
-        if not math.isfinite(limit):
-            raise ValueError(f"limit must be finite, got {limit!r}")
-        if max_value is not None and not max_value > init:
-            raise ValueError(f"lambda_max must be > lambda_init ({init}), got {max_value!r}")
+        _check_limit_and_max(init, limit, max_value)
         self.init = float(init)
         self.gains = (float(gains[0]), float(gains[1]), float(gains[2]))
         self.limit = float(limit)
