@@ -1,8 +1,9 @@
 """SAC-Lag on a one-step CMDP with a known constrained optimum (safe_sac.toy.QuadraticCostBandit).
 
 Reward a, cost max(0, a)², episode cost limit d = 0.09 ⇒ a* = 0.3, λ* ≈ 1.67. Plain SAC goes to
-a ≈ 1 (cost ≈ 1 ≫ d). Both λ rules are run with schedules sized for this toy (per_step: K = 4 env
-steps, lr 0.02; per_epoch: 200-step epochs, lr 0.1). The same check runs as a regular test
+a ≈ 1 (cost ≈ 1 ≫ d). The three λ rules are run with schedules sized for this toy (per_step:
+K = 4 env steps, lr 0.02; per_epoch: 200-step epochs, lr 0.1; pid: the same epochs, K_p = 0.5,
+K_i = 1). The same check runs as a regular test
 (packages/safe-sac/tests/test_cmdp.py); this script records the curves.
 
     nice -n 10 uv run python benchmarks/learning_cmdp.py
@@ -42,6 +43,13 @@ VARIANTS: dict[str, Any] = {
         d,
         SACLagConfig(
             **COMMON, cost_limit=LIMIT, limit_horizon=1, lambda_rule="per_epoch", lambda_lr=0.1
+        ),
+        seed=s,
+    ),
+    "SAC-Lag pid (200 steps, K_p 0.5, K_i 1)": lambda d, s: SACLag(
+        d,
+        SACLagConfig(
+            **COMMON, cost_limit=LIMIT, limit_horizon=1, lambda_rule="pid", lambda_pid=(0.5, 1, 0)
         ),
         seed=s,
     ),
