@@ -224,3 +224,25 @@ def test_the_metrics_table_puts_the_budget_next_to_the_mean_cost() -> None:
     assert "| mean cost | budget d |" in with_d[0]
     assert "| 2.75 | 3 | 100 | – |" in with_d[2]
     assert "| 2.75 | – | 100 | 0.500 |" in report.metrics_table([("b", result, 0.5)])
+
+
+@given(rows=st.lists(st.tuples(st.floats(0.0, 1.0), st.integers(0, 15)), min_size=1, max_size=30))
+def test_the_pooled_train_rate_is_the_rate_of_the_latest_ten_or_more_episodes(
+    rows: list[tuple[float, int]],
+) -> None:
+    from safenav_train.report import MIN_WINDOW_EPISODES, pooled_rate
+
+    rates = np.array([r if n else np.nan for r, n in rows])
+    counts = np.array([float(n) for _, n in rows])
+    got = pooled_rate(rates, counts)
+    for i in range(len(rows)):
+        n = s = 0.0
+        for j in range(i, -1, -1):  # brute force: walk back until enough episodes
+            n += counts[j]
+            s += (0.0 if np.isnan(rates[j]) else rates[j]) * counts[j]
+            if n >= MIN_WINDOW_EPISODES:
+                break
+        if n >= MIN_WINDOW_EPISODES:
+            assert got[i] == pytest.approx(s / n, abs=1e-9)
+        else:
+            assert np.isnan(got[i])

@@ -134,7 +134,26 @@ def plot_trajectory(
 
 
 MIN_WINDOW_EPISODES = 10
-"""The training SR is drawn only where its ``progress.csv`` row averages this many episodes."""
+"""The training SR at a ``progress.csv`` row pools the rows back to this many episodes."""
+
+
+def pooled_rate(rates: np.ndarray, counts: np.ndarray) -> np.ndarray:
+    """At each row, the rate over the fewest latest rows (this one included) that hold
+    :data:`MIN_WINDOW_EPISODES` episodes, weighted by their episode ``counts``; NaN until
+    that many episodes exist (rows without episodes have a NaN rate and count 0)."""
+    n = np.nan_to_num(counts, nan=0.0)
+    weighted = np.cumsum(np.nan_to_num(rates, nan=0.0) * n)
+    total = np.cumsum(n)
+    out = np.full(len(rates), np.nan)
+    for i in range(len(rates)):
+        # the latest start j with total[i] - total[j - 1] >= MIN_WINDOW_EPISODES
+        before = total[i] - MIN_WINDOW_EPISODES
+        j = int(np.searchsorted(total, before, side="right"))  # rows < j hold <= before
+        if total[i] >= MIN_WINDOW_EPISODES:
+            start_w = weighted[j - 1] if j > 0 else 0.0
+            start_n = total[j - 1] if j > 0 else 0.0
+            out[i] = (weighted[i] - start_w) / (total[i] - start_n)
+    return out
 
 
 def plot_learning_curve(
@@ -174,8 +193,8 @@ def plot_learning_curve(
     if pr:
         train_sr = col(pr, "charts/success_rate")
         if "charts/window_episodes" in pr[0]:  # a rate of one or two episodes is noise
-            train_sr[~(col(pr, "charts/window_episodes") >= MIN_WINDOW_EPISODES)] = np.nan
-        label = f"train SR (rows of ≥ {MIN_WINDOW_EPISODES} episodes)"
+            train_sr = pooled_rate(train_sr, col(pr, "charts/window_episodes"))
+        label = f"train SR (last ≥ {MIN_WINDOW_EPISODES} episodes)"
         ax1.plot(col(pr, "global_step"), train_sr, color="0.6", lw=1, label=label)
     if ev:
         steps = col(ev, "global_step")
