@@ -123,31 +123,36 @@ def plot_trajectory(
     return safenav_envs.plot_trajectory(env, states, subgoals, title=title, path=path)
 
 
+def read_csv_log(path: Path) -> list[dict[str, str]]:
+    """The rows of a run's CSV log (``eval.csv``, ``progress.csv``); [] if it does not exist,
+    ``ValueError`` naming the file if it cannot be read."""
+    if not path.is_file():
+        return []
+    try:
+        with path.open(newline="") as fh:
+            return list(csv.DictReader(fh))
+    except (csv.Error, UnicodeDecodeError) as err:
+        raise ValueError(f"{str(path)!r} is not a readable CSV log: {err}") from err
+
+
+def csv_column(rows: list[dict[str, str]], key: str, where: str) -> np.ndarray:
+    """Column ``key`` of CSV rows as floats (NaN where empty); ``ValueError`` naming ``where``."""
+    try:
+        return np.array([float(r[key]) if r.get(key) not in (None, "") else np.nan for r in rows])
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"{where}: column {key!r} of a CSV log: {err}") from err
+
+
 def plot_learning_curve(run_dir: Path, path: Path, title: str) -> Path | None:
     """SR / CR / mean cost of the evaluations (eval.csv) and the training success rate
     (progress.csv) against env steps; None if nothing was logged yet."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    def read(name: str) -> list[dict[str, str]]:
-        f = run_dir / name
-        if not f.is_file():
-            return []
-        try:
-            with f.open(newline="") as fh:
-                return list(csv.DictReader(fh))
-        except (csv.Error, UnicodeDecodeError) as err:
-            raise ValueError(f"{str(f)!r} is not a readable CSV log: {err}") from err
-
     def col(rows: list[dict[str, str]], key: str) -> np.ndarray:
-        try:
-            return np.array(
-                [float(r[key]) if r.get(key) not in (None, "") else np.nan for r in rows]
-            )
-        except (TypeError, ValueError) as err:
-            raise ValueError(f"{str(run_dir)!r}: column {key!r} of a CSV log: {err}") from err
+        return csv_column(rows, key, repr(str(run_dir)))
 
-    ev, pr = read("eval.csv"), read("progress.csv")
+    ev, pr = read_csv_log(run_dir / "eval.csv"), read_csv_log(run_dir / "progress.csv")
     if not ev and not pr:
         return None
     fig = Figure(figsize=(9, 3.6), dpi=100)

@@ -117,9 +117,10 @@ def _learner_factory(cls: type[AnyLearner], config: SACConfig) -> Callable[[Any,
     return make_learner
 
 
-def train(cmd: Train[Any], print_fn: Printer = print) -> TrainOutcome:
+def train(cmd: Train[Any], print_fn: Printer = print, command: str | None = None) -> TrainOutcome:
     """Train and write the run folder; ``ValueError`` on bad options (all of them before any
-    folder is created or any training runs)."""
+    folder is created or any training runs). ``command``: the command line recorded in the run
+    folder (default: this process's ``sys.argv``)."""
     t0 = time.perf_counter()
     check_train(cmd)
     run, config, algo = cmd.run, cmd.learner, algo_of(cmd.learner)
@@ -160,7 +161,13 @@ def train(cmd: Train[Any], print_fn: Printer = print) -> TrainOutcome:
             "in the replay buffer"
         )
     meta = RunMeta(
-        run.env, algo, run.preset, run.num_envs, demos, " ".join(sys.argv), variant=run.variant
+        run.env,
+        algo,
+        run.preset,
+        run.num_envs,
+        demos,
+        " ".join(sys.argv) if command is None else command,
+        variant=run.variant,
     )
     attach_run_meta(trainer, meta)
     return _finish(trainer, meta, run.plot_task, envs, eval_env, print_fn, t0)

@@ -1,0 +1,330 @@
+"""Benchmark grids: methods × envs × settings × seeds at one budget, declared as frozen data.
+
+A :class:`Grid` names the methods it compares (CLI algorithms of
+:data:`safenav_train.registry.ALGOS`, or planners of ``apps/plan.py``), the envs, the seeds,
+one :class:`Budget` and the :class:`Setting` s (named sets of options; most grids have one).
+Each (method, env, setting) is a :class:`Cell`; each (cell, seed) is one trial and one run
+folder. A method the grid expects but that is not registered yet (``pending``) is left out with
+a note, so CPO or Lyapunov-RRT join a grid by name once they are registered, with no change
+here. :data:`GRIDS` holds the shipped grids; :func:`narrow` applies ``--only``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import typing
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from safenav_train.registry import ALGOS, check_env
+
+POINT, CAR, DOGGO, SWEEP = (f"SafeNav/{r}Goal-v0" for r in ("Point", "Car", "Doggo", "Sweep"))
+LEVEL1, LEVEL2 = "SafeNav/PolampLevel1-v0", "SafeNav/PolampLevel2-v0"
+
+
+@functools.cache
+def planner_names() -> tuple[str, ...]:
+    """The planners of ``apps/plan.py`` (the values of ``planners.PlannerConfig.planner``; none
+    where the ``planners`` package is not installed). They run on POLAMP envs only."""
+    try:
+        from planners import PlannerConfig
+    except ImportError:
+        return ()
+    return tuple(typing.get_args(typing.get_type_hints(PlannerConfig)["planner"]))
+
+
+def is_planner(method: str) -> bool:
+    """Whether ``method`` is a planner of ``apps/plan.py`` (not a learner of ``train.py``)."""
+    return method not in ALGOS and method in planner_names()
+
+
+@dataclass(frozen=True)
+class Budget:
+    """How long each trial runs and how often it evaluates and checkpoints (env steps)."""
+
+    total_env_steps: int
+    eval_interval: int
+    checkpoint_interval: int
+    """A killed trial continues from its last checkpoint: the interval bounds the lost work."""
+    learning_starts: int | None = None
+    """Warm-up env steps (None: the preset's)."""
+    eval_max_tasks: int | None = None
+    """Evaluate on the first N validation tasks only (None: all)."""
+    num_envs: int | None = None
+    """Parallel envs per trial (None: the preset's)."""
+    planner_runs_tasks: int | None = None
+    """Planners: plan the first N validation tasks (None: all)."""
+
+
+@dataclass(frozen=True)
+class Setting:
+    """A named set of options applied to every cell of a grid (per method where they differ)."""
+
+    name: str = "default"
+    presets: Mapping[str, str] = field(default_factory=dict)
+    """Method name -> ``--preset`` (a speis preset or a recipe; methods without one: theirs)."""
+    learner: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    """Method name -> learner config fields (``subgoal`` takes a mapping of its fields)."""
+    trainer: Mapping[str, Any] = field(default_factory=dict)
+    """TrainerConfig fields for every learner (the budget's fields are set by the budget)."""
+    run: Mapping[str, Any] = field(default_factory=dict)
+    """RunOptions fields for every learner (``demo_episodes``, ``variant``, ...)."""
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One (method, env, setting) of a grid: one row of its table."""
+
+    method: str
+    env: str
+    setting: Setting
+
+    @property
+    def cell_id(self) -> str:
+        """The cell's folder name: ``<env>__<method>[__<setting>]``."""
+        tail = "" if self.setting.name == "default" else f"__{self.setting.name}"
+        return f"{self.env.replace('/', '-')}__{self.method}{tail}"
+
+    @property
+    def is_planner(self) -> bool:
+        return is_planner(self.method)
+
+
+@dataclass(frozen=True)
+class Grid:
+    """A named benchmark: every (method, env, setting) cell, each over every seed."""
+
+    name: str
+    description: str
+    methods: tuple[str, ...]
+    envs: tuple[str, ...]
+    seeds: tuple[int, ...]
+    budget: Budget
+    settings: tuple[Setting, ...] = (Setting(),)
+    pending: tuple[str, ...] = ()
+    """Methods the grid expects that may not be registered yet (left out until they are)."""
+    paper_table: str | None = None
+    """The paper's table these cells fill (a key of :data:`safenav_train.paper.TABLES`)."""
+
+    def available(self) -> tuple[str, ...]:
+        """The methods that can run now (pending ones only once registered)."""
+        return tuple(m for m in self.methods if m not in self.pending or _known(m))
+
+    def missing_methods(self) -> tuple[str, ...]:
+        """Pending methods not registered yet."""
+        return tuple(m for m in self.methods if m not in self.available())
+
+    def cells(self) -> list[Cell]:
+        """Every runnable cell, in declaration order (planners only on POLAMP envs)."""
+        return [
+            Cell(m, e, s)
+            for e in self.envs
+            for m in self.available()
+            for s in self.settings
+            if not is_planner(m) or e in (LEVEL1, LEVEL2)
+        ]
+
+    def trials(self) -> list[tuple[Cell, int]]:
+        """Every (cell, seed), cell-major."""
+        return [(c, s) for c in self.cells() for s in self.seeds]
+
+
+def _known(method: str) -> bool:
+    return method in ALGOS or is_planner(method)
+
+
+def _learner_fields(method: str) -> set[str]:
+    return {f.name for f in dataclasses.fields(ALGOS[method].config_class)}
+
+
+def check_grid(grid: Grid) -> Grid:
+    """``grid`` if it is well formed; ``ValueError`` naming the grid, the field and the value."""
+    where = f"grid {grid.name!r}"
+
+    def fail(msg: str) -> ValueError:
+        return ValueError(f"{where}: {msg}")
+
+    for name, values in (("methods", grid.methods), ("envs", grid.envs), ("seeds", grid.seeds)):
+        if not isinstance(values, tuple) or not values:
+            raise fail(f"field {name!r} must be a non-empty tuple, got {values!r:.80}")
+        if len(set(values)) != len(values):
+            raise fail(f"field {name!r} repeats a value: {values!r:.120}")
+    for m in grid.methods:
+        if m not in grid.pending and not _known(m):
+            raise fail(
+                f"field 'methods': unknown method {m!r}; valid: {', '.join([*ALGOS, *planner_names()])} "
+                "(or list it in 'pending' until it is registered)"
+            )
+    for p in grid.pending:
+        if p not in grid.methods:
+            raise fail(f"field 'pending': {p!r} is not one of the grid's methods")
+    for e in grid.envs:
+        try:
+            check_env(e, flag=f"{where} field 'envs'")
+        except ValueError as err:
+            raise ValueError(str(err)) from None
+    for s in grid.seeds:
+        if isinstance(s, bool) or not isinstance(s, int) or not 0 <= s < 2**31:
+            raise fail(f"field 'seeds': {s!r} is not an integer in [0, 2**31)")
+    b = grid.budget
+    for name in ("total_env_steps", "eval_interval", "checkpoint_interval"):
+        value = getattr(b, name)
+        if isinstance(value, bool) or not isinstance(value, int) or value < (name[0] == "t"):
+            raise fail(f"budget field {name!r} is {value!r}: an integer >= 0 (total: >= 1)")
+    names = [s.name for s in grid.settings]
+    if not names or len(set(names)) != len(names):
+        raise fail(f"field 'settings' needs distinct names, got {names!r}")
+    for s in grid.settings:
+        for kind, per_method in (("presets", s.presets), ("learner", s.learner)):
+            for m in per_method:
+                if m not in grid.methods:
+                    raise fail(f"setting {s.name!r} field {kind!r}: {m!r} is not a method")
+        for m, fields in s.learner.items():
+            if m in ALGOS:
+                unknown = sorted(set(fields) - _learner_fields(m))
+                if unknown:
+                    raise fail(
+                        f"setting {s.name!r} field 'learner' of {m!r}: no such config field "
+                        f"{', '.join(map(repr, unknown))} in {ALGOS[m].config_class.__name__}"
+                    )
+    return grid
+
+
+_GYM_BUDGET = Budget(total_env_steps=500_000, eval_interval=10_000, checkpoint_interval=25_000)
+_PAPER_SEEDS = (0, 1, 2)
+_ABLATION = Setting(
+    "paper-ablation",
+    presets={"speis": "safety-gym/paper", "speis-nosafety": "safety-gym/paper"},
+    learner={  # the paper's ablation: H = 0.2 fixed, d = 3, λ0 = 0.5, α = 0.5 (the preset's)
+        "sac": {"alpha": 0.2, "learn_alpha": False},
+        "sac-lag": {"alpha": 0.2, "learn_alpha": False, "cost_limit": 3.0, "lambda_init": 0.5},
+    },
+)
+
+GRIDS: dict[str, Grid] = {
+    g.name: check_grid(g)
+    for g in (
+        Grid(
+            "smoke",
+            "Four tiny trials (SPEIS and SAC-Lag on SweepGoal, seeds 0 and 1): the app end to end in "
+            "minutes; the numbers mean nothing at this budget.",
+            methods=("speis", "sac-lag"),
+            envs=(SWEEP,),
+            seeds=(0, 1),
+            budget=Budget(
+                total_env_steps=1_200,
+                eval_interval=600,
+                checkpoint_interval=400,
+                learning_starts=400,
+                eval_max_tasks=5,
+                num_envs=2,
+            ),
+            paper_table="safety-gym",
+        ),
+        Grid(
+            "paper-safety-gym",
+            "The paper's Safety Gym table: point, car, doggo and sweep; SPEIS, SPEIS-noSAFETY, "
+            "SAC-Lag, SAC (and CPO and Lyapunov-RRT once registered); each with its preset.",
+            methods=("speis", "speis-nosafety", "sac-lag", "sac", "cpo", "lyapunov-rrt"),
+            pending=("cpo", "lyapunov-rrt"),
+            envs=(POINT, CAR, DOGGO, SWEEP),
+            seeds=_PAPER_SEEDS,
+            budget=_GYM_BUDGET,
+            paper_table="safety-gym",
+        ),
+        Grid(
+            "paper-polamp",
+            "The paper's POLAMP tables: levels 1 and 2; SPEIS, SAC-Lag, SAC, RRT-Dubins (and "
+            "SAC-NCMP and Lyapunov-RRT once registered).",
+            methods=("speis", "sac-ncmp", "sac-lag", "sac", "rrt-dubins", "lyapunov-rrt"),
+            pending=("sac-ncmp", "lyapunov-rrt"),
+            envs=(LEVEL1, LEVEL2),
+            seeds=_PAPER_SEEDS,
+            budget=dataclasses.replace(_GYM_BUDGET, learning_starts=20_000),
+            paper_table="polamp",
+        ),
+        Grid(
+            "ablation",
+            "The paper's ablation (its Fig. 'ablation study'): SAC, SAC-Lag, SPEIS-noSAFETY and "
+            "SPEIS on PointGoal with the paper's values (SAC entropy weight 0.2 fixed, d = 3, "
+            "λ0 = 0.5, SPEIS α = 0.5).",
+            methods=("speis", "speis-nosafety", "sac-lag", "sac"),
+            envs=(POINT,),
+            seeds=_PAPER_SEEDS,
+            budget=_GYM_BUDGET,
+            settings=(_ABLATION,),
+            paper_table="safety-gym",
+        ),
+    )
+}
+"""Every shipped grid by name."""
+
+
+def get_grid(name: str) -> Grid:
+    """The shipped grid called ``name``; ``ValueError`` listing them otherwise."""
+    if name not in GRIDS:
+        raise ValueError(f"unknown grid {name!r}; valid: {', '.join(GRIDS)}")
+    return GRIDS[name]
+
+
+def parse_only(terms: Sequence[str]) -> dict[str, tuple[str, ...]]:
+    """``["algo=speis", "env=SafeNav/PointGoal-v0", "seeds=0,1"]`` as {key: values};
+    ``ValueError`` naming a malformed term or an unknown key."""
+    keys = {"algo": "algo", "method": "algo", "env": "env", "seeds": "seeds", "seed": "seeds"}
+    keys["setting"] = "setting"
+    out: dict[str, tuple[str, ...]] = {}
+    for term in terms:
+        key, sep, value = term.partition("=")
+        if not sep or not value or key not in keys:
+            raise ValueError(
+                f"--only {term!r}: expected KEY=VALUE[,VALUE...] with KEY one of "
+                "algo, env, seeds, setting"
+            )
+        out[keys[key]] = tuple(v.strip() for v in value.split(",") if v.strip())
+    return out
+
+
+def narrow(grid: Grid, terms: Sequence[str]) -> Grid:
+    """``grid`` restricted to the ``--only`` terms; every named value must be in the grid."""
+    only = parse_only(terms)
+    methods, envs, settings = grid.methods, grid.envs, grid.settings
+    seeds: tuple[int, ...] = grid.seeds
+    if "algo" in only:
+        for m in only["algo"]:
+            if m not in grid.available():
+                why = " (pending: not registered yet)" if m in grid.methods else ""
+                raise ValueError(
+                    f"--only algo={m}: not a method of grid {grid.name!r}{why}; "
+                    f"valid: {', '.join(grid.available())}"
+                )
+        methods = tuple(m for m in methods if m in only["algo"])
+    if "env" in only:
+        for e in only["env"]:
+            if e not in grid.envs:
+                raise ValueError(
+                    f"--only env={e}: not an env of grid {grid.name!r}; valid: {', '.join(envs)}"
+                )
+        envs = tuple(e for e in envs if e in only["env"])
+    if "seeds" in only:
+        try:
+            wanted = tuple(int(s) for s in only["seeds"])
+        except ValueError:
+            raise ValueError(f"--only seeds={','.join(only['seeds'])}: not integers") from None
+        seeds = wanted
+    if "setting" in only:
+        names = [s.name for s in grid.settings]
+        for n in only["setting"]:
+            if n not in names:
+                raise ValueError(f"--only setting={n}: valid: {', '.join(names)}")
+        settings = tuple(s for s in settings if s.name in only["setting"])
+    narrowed = dataclasses.replace(
+        grid,
+        methods=methods,
+        envs=envs,
+        seeds=seeds,
+        settings=settings,
+        pending=tuple(p for p in grid.pending if p in methods),
+    )
+    return check_grid(narrowed)

@@ -1,0 +1,336 @@
+"""A grid's tables and curves from its run folders alone (no Ray, no torch).
+
+Each cell's SR / CR / MTSC (TTR where logged, PT for planners) is the mean over its seeds of
+each run's final evaluation, with a 95% percentile-bootstrap confidence interval over the
+seeds, next to the paper's figure; the curves are the evaluations' SR and CR against env steps,
+mean and bootstrap band over the seeds. The resamples come from generators seeded by ``seed``
+and the cell, so the same folders give the same bytes. With three seeds the 95% bootstrap
+interval is the seeds' range (each extreme has resampling probability 1/27 > 2.5%).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import zlib
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from safenav_core import safe_json
+
+from safenav_train.grids import Cell, Grid
+from safenav_train.paper import TABLES, paper_row
+from safenav_train.report import csv_column, read_csv_log
+from safenav_train.runmeta import read_run_config, read_run_meta
+from safenav_train.trials import trial_dir, trial_state
+
+METRICS = ("sr", "cr", "mtsc", "ttr", "pt")
+"""The table's metrics: SR, CR (percent), MTSC, TTR (steps), PT (planning time, s)."""
+HEADS = {"sr": "SR, %", "cr": "CR, %", "mtsc": "MTSC", "ttr": "TTR", "pt": "PT, s"}
+RESAMPLES = 10_000
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """Mean over seeds with a bootstrap confidence interval (NaN: no seed has the value)."""
+
+    mean: float
+    low: float
+    high: float
+    n: int
+
+
+def bootstrap_band(
+    values: np.ndarray, rng: np.random.Generator, resamples: int = RESAMPLES, level: float = 0.95
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(mean, low, high) per column of ``values`` (seeds × points): the percentile bootstrap
+    of the mean over the rows, every column resampled with the same row draws."""
+    values = np.asarray(values, dtype=float)
+    if values.ndim != 2 or values.shape[0] == 0:
+        raise ValueError(f"bootstrap needs a (seeds, points) array with seeds >= 1, got {values.shape}")
+    if not 0.0 < level < 1.0:
+        raise ValueError(f"level must be in (0, 1), got {level}")
+    n = values.shape[0]
+    draws = rng.integers(0, n, size=(resamples, n))
+    means = values[draws].mean(axis=1)  # (resamples, points)
+    tail = (1.0 - level) / 2.0
+    low, high = np.quantile(means, [tail, 1.0 - tail], axis=0)
+    return values.mean(axis=0), low, high
+
+
+def bootstrap_ci(
+    values: Sequence[float], rng: np.random.Generator, resamples: int = RESAMPLES
+) -> Estimate:
+    """The mean of the finite ``values`` and its 95% percentile-bootstrap interval."""
+    finite = np.array([v for v in values if v is not None and math.isfinite(v)], dtype=float)
+    if finite.size == 0:
+        return Estimate(math.nan, math.nan, math.nan, 0)
+    mean, low, high = bootstrap_band(finite[:, None], rng, resamples)
+    return Estimate(float(mean[0]), float(low[0]), float(high[0]), int(finite.size))
+
+
+def _rng(seed: int, key: str) -> np.random.Generator:
+    return np.random.default_rng([seed, zlib.crc32(key.encode())])
+
+
+@dataclass(frozen=True)
+class TrialRecord:
+    """One finished trial's final figures, read from its run folder."""
+
+    seed: int
+    folder: str
+    metrics: dict[str, float]
+    env_steps: int
+    budget: int
+    wall_s: float
+    command: str
+    curve_steps: list[int] = field(default_factory=list)
+    curve_sr: list[float] = field(default_factory=list)
+    curve_cr: list[float] = field(default_factory=list)
+
+
+def _nan(value: float) -> float:
+    return value if math.isfinite(value) else math.nan
+
+
+def read_learner_trial(folder: Path, cell: Cell, seed: int) -> TrialRecord:
+    """A learner trial's record; ``ValueError`` if the folder belongs to another cell."""
+    where = repr(str(folder))
+    meta = read_run_meta(folder)
+    _, _, trainer = read_run_config(folder)
+    if (meta.env, meta.algo, trainer.seed) != (cell.env, cell.method, seed):
+        raise ValueError(
+            f"{where} holds {meta.algo} on {meta.env} seed {trainer.seed}, not the cell "
+            f"{cell.cell_id} seed {seed}"
+        )
+    rows = read_csv_log(folder / "eval.csv")
+    if not rows:
+        raise ValueError(f"{where}: eval.csv has no evaluation")
+    col = {k: csv_column(rows, f"eval/{k}", where) for k in ("success_rate", "collision_rate")}
+    steps = csv_column(rows, "global_step", where)
+    last = rows[-1]
+    final = {
+        "sr": 100.0 * col["success_rate"][-1],
+        "cr": 100.0 * col["collision_rate"][-1],
+        "mtsc": _nan(csv_column([last], "eval/mtsc", where)[0]),
+        "ttr": _nan(csv_column([last], "eval/ttr", where)[0]) if "eval/ttr" in last else math.nan,
+        "pt": math.nan,
+    }
+    progress = read_csv_log(folder / "progress.csv")
+    wall = float(csv_column(progress, "time_s", where)[-1]) if progress else math.nan
+    return TrialRecord(
+        seed=seed,
+        folder=str(folder),
+        metrics=final,
+        env_steps=int(steps[-1]),
+        budget=trainer.total_env_steps,
+        wall_s=wall,
+        command=meta.command or "",
+        curve_steps=[int(s) for s in steps],
+        curve_sr=[100.0 * v for v in col["success_rate"]],
+        curve_cr=[100.0 * v for v in col["collision_rate"]],
+    )
+
+
+def read_planner_trial(folder: Path, cell: Cell, seed: int) -> TrialRecord:
+    """A planner trial's record from its ``results.json`` (as ``apps/plan.py`` writes it)."""
+    path = folder / "results.json"
+    where = repr(str(path))
+    doc = safe_json.obj(safe_json.load(path), where)
+    settings = safe_json.obj(safe_json.field(doc, "settings", where), f"{where} field 'settings'")
+    planner = safe_json.obj(settings.get("planner"), f"{where} field 'settings.planner'")
+    if (settings.get("env"), planner.get("planner"), settings.get("seed")) != (
+        cell.env,
+        cell.method,
+        seed,
+    ):
+        raise ValueError(f"{where} is not a run of the cell {cell.cell_id} seed {seed}")
+
+    def num(key: str) -> float:
+        value = doc.get(key)
+        if value is None:
+            return math.nan
+        return float(safe_json.number(value, f"{where} field {key!r}", lo=-1e12, hi=1e12))
+
+    return TrialRecord(
+        seed=seed,
+        folder=str(folder),
+        metrics={
+            "sr": num("sr"),
+            "cr": num("cr"),
+            "mtsc": num("mtsc"),
+            "ttr": num("ttr"),
+            "pt": num("pt_median_s"),
+        },
+        env_steps=0,
+        budget=0,
+        wall_s=float(safe_json.number(settings.get("wall_time_s"), f"{where} wall", lo=0, hi=1e9)),
+        command=str(settings.get("command", "")),
+    )
+
+
+@dataclass(frozen=True)
+class CellRecord:
+    cell: Cell
+    trials: list[TrialRecord]
+
+
+def collect(root: Path, grid: Grid, partial: bool = False) -> list[CellRecord]:
+    """Every cell's finished trials; ``ValueError`` naming each cell and seed whose run is
+    missing or unfinished (``partial``: leave those out instead)."""
+    cells, missing = [], []
+    for cell in grid.cells():
+        records = []
+        for seed in grid.seeds:
+            folder = trial_dir(root, grid, cell, seed)
+            state = trial_state(folder, cell, grid.budget)
+            if state != "finished":
+                missing.append(f"{cell.cell_id} seed {seed} ({state}: {folder})")
+                continue
+            read = read_planner_trial if cell.is_planner else read_learner_trial
+            records.append(read(folder, cell, seed))
+        cells.append(CellRecord(cell, records))
+    if missing and not partial:
+        raise ValueError(
+            f"grid {grid.name!r}: {len(missing)} run(s) missing or unfinished under "
+            f"{str(root)!r}: {'; '.join(missing[:8])}{' ...' if len(missing) > 8 else ''} "
+            f"(run `uv run apps/benchmark.py {grid.name}` to finish them, or pass --partial)"
+        )
+    return cells
+
+
+def summary(cells: Sequence[CellRecord], seed: int = 0) -> list[dict[str, object]]:
+    """One row per cell: estimates per metric, seeds, budget, wall time, paper's figures."""
+    rows: list[dict[str, object]] = []
+    for rec in cells:
+        key = rec.cell.cell_id
+        estimates = {
+            m: asdict(bootstrap_ci([t.metrics[m] for t in rec.trials], _rng(seed, f"{key}/{m}")))
+            for m in METRICS
+        }
+        rows.append(
+            {
+                "cell": key,
+                "env": rec.cell.env,
+                "method": rec.cell.method,
+                "setting": rec.cell.setting.name,
+                "seeds": [t.seed for t in rec.trials],
+                "budget": max((t.budget for t in rec.trials), default=0),
+                "env_steps_min": min((t.env_steps for t in rec.trials), default=0),
+                "wall_s_mean": float(np.mean([t.wall_s for t in rec.trials]))
+                if rec.trials
+                else math.nan,
+                "metrics": estimates,
+                "paper": paper_row(rec.cell.env, rec.cell.method),
+            }
+        )
+    return rows
+
+
+def _fmt(e: dict[str, float], digits: int) -> str:
+    if e["n"] == 0:
+        return "–"
+    return f"{e['mean']:.{digits}f} [{e['low']:.{digits}f}, {e['high']:.{digits}f}]"
+
+
+def markdown(grid: Grid, rows: Sequence[dict[str, object]], command: str) -> str:
+    """The tables (one per env) as Markdown, the paper's figure after each of ours."""
+    paper = TABLES.get(grid.paper_table or "", "")
+    lines = [
+        f"# Benchmark grid `{grid.name}`",
+        "",
+        grid.description,
+        "",
+        f"Command: `{command}`. Each figure: mean over the seeds of the final evaluation "
+        "[95% percentile-bootstrap CI over the seeds]; *paper*: the paper's figure"
+        + (f" ({paper})" if paper else "")
+        + ". Budget: env steps per run; wall: mean training time per run, s.",
+    ]
+    if grid.missing_methods():
+        lines += ["", f"Not registered yet, left out: {', '.join(grid.missing_methods())}."]
+    for env in grid.envs:
+        env_rows = [r for r in rows if r["env"] == env]
+        if not env_rows:
+            continue
+        used = [
+            m
+            for m in METRICS
+            if any(r["metrics"][m]["n"] for r in env_rows)  # type: ignore[index]
+            or any((r["paper"] or {}).get(m) is not None for r in env_rows)  # type: ignore[attr-defined]
+        ]
+        head = ["method", "seeds", "budget"]
+        for m in used:
+            head += [HEADS[m], "paper"]
+        lines += ["", f"## {env}", "", "| " + " | ".join([*head, "wall, s"]) + " |"]
+        lines.append("|" + "---|" * (len(head) + 1))
+        for r in env_rows:
+            label = str(r["method"]) + ("" if r["setting"] == "default" else f" ({r['setting']})")
+            cells = [label, ",".join(map(str, r["seeds"])) or "–", f"{r['budget']:,}"]  # type: ignore[call-overload]
+            for m in used:
+                p = (r["paper"] or {}).get(m)  # type: ignore[attr-defined]
+                digits = 1 if m in ("sr", "cr", "ttr") else 2
+                cells += [_fmt(r["metrics"][m], digits), "–" if p is None else f"{p:g}"]  # type: ignore[index]
+            wall = r["wall_s_mean"]
+            cells.append("–" if not math.isfinite(wall) else f"{wall:.0f}")  # type: ignore[arg-type]
+            lines.append("| " + " | ".join(cells) + " |")
+        lines += ["", f"Curves: [curves/{env.replace('/', '-')}.png](curves/{env.replace('/', '-')}.png)"]
+    return "\n".join(lines) + "\n"
+
+
+def plot_curves(grid: Grid, cells: Sequence[CellRecord], out: Path, seed: int = 0) -> list[Path]:
+    """Per env, SR and CR of the evaluations against env steps: each cell's mean over its
+    seeds with a 95% bootstrap band, at the steps every seed evaluated."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for env in grid.envs:
+        learners = [c for c in cells if c.cell.env == env and c.trials and c.trials[0].curve_steps]
+        if not learners:
+            continue
+        fig = Figure(figsize=(9, 3.6), dpi=100)
+        FigureCanvasAgg(fig)
+        axes = fig.subplots(1, 2)
+        for rec in learners:
+            common = sorted(set.intersection(*(set(t.curve_steps) for t in rec.trials)))
+            for ax, name in zip(axes, ("sr", "cr"), strict=True):
+                table = np.array(
+                    [
+                        [dict(zip(t.curve_steps, getattr(t, f"curve_{name}"), strict=True))[s] for s in common]
+                        for t in rec.trials
+                    ]
+                )
+                mean, low, high = bootstrap_band(table, _rng(seed, f"{rec.cell.cell_id}/{name}"))
+                (line,) = ax.plot(common, mean, label=rec.cell.cell_id.split("__", 1)[1])
+                ax.fill_between(common, low, high, color=line.get_color(), alpha=0.2)
+        for ax, head in zip(axes, ("SR, %", "CR, %"), strict=True):
+            ax.set_xlabel("env steps")
+            ax.set_ylabel(head)
+            ax.set_ylim(-2, 102)
+            ax.grid(alpha=0.3)
+        axes[0].legend(fontsize=8)
+        fig.suptitle(f"{grid.name}: {env} (mean over seeds, 95% bootstrap band)")
+        fig.tight_layout()
+        path = out / f"{env.replace('/', '-')}.png"
+        fig.savefig(path, metadata={"Software": None})
+        paths.append(path)
+    return paths
+
+
+def write_tables(
+    root: Path, grid: Grid, out: Path, command: str, seed: int = 0, partial: bool = False
+) -> list[Path]:
+    """Write ``tables.md``, ``tables.json`` and ``curves/<env>.png`` for ``grid`` into
+    ``out``; the same run folders give the same bytes."""
+    cells = collect(root, grid, partial)
+    rows = summary(cells, seed)
+    out.mkdir(parents=True, exist_ok=True)
+    md, js = out / "tables.md", out / "tables.json"
+    md.write_text(markdown(grid, rows, command))
+    doc = {"grid": grid.name, "command": command, "bootstrap_seed": seed, "rows": rows}
+    js.write_text(json.dumps(doc, indent=1, sort_keys=True, allow_nan=True) + "\n")
+    return [md, js, *plot_curves(grid, cells, out / "curves", seed)]
