@@ -9,6 +9,7 @@ checkpoint.
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -66,6 +67,9 @@ class RayTuneExecutor:
     print_fn: Printer = print
 
     def run(self, root: Path, grid: Grid, trials: Sequence[Trial]) -> list[TrialResult]:
+        # Ray's `uv run` hook would copy the working tree and build a new venv for every
+        # worker: the workers run this interpreter instead (a cluster's nodes have their own)
+        os.environ.setdefault("RAY_ENABLE_UV_RUN_RUNTIME_ENV", "0")
         import ray
         from ray import tune
 
@@ -99,11 +103,11 @@ class RayTuneExecutor:
         failed = [
             f"{r.config['trial']}: {str(r.error).strip().splitlines()[-1][:300]}"
             for r in grid_results
-            if r.error is not None
+            if r.error is not None and r.config
         ]
         if failed:
             raise RuntimeError(f"{len(failed)} trial(s) failed: " + "; ".join(failed))
-        return [
+        results = [
             TrialResult(
                 lookup[r.config["trial"]][0].cell_id,
                 lookup[r.config["trial"]][1],
@@ -112,7 +116,14 @@ class RayTuneExecutor:
                 float(r.metrics["wall_s"]),
             )
             for r in grid_results
+            if r.config and r.metrics and "action" in r.metrics
         ]
+        if len(results) < len(lookup):
+            raise RuntimeError(
+                f"grid {grid.name!r} stopped with {len(lookup) - len(results)} of {len(lookup)} "
+                "trials unfinished: run the same command again to resume them"
+            )
+        return results
 
 
 def unfinished(root: Path, grid: Grid) -> list[Trial]:
@@ -124,11 +135,15 @@ def unfinished(root: Path, grid: Grid) -> list[Trial]:
     ]
 
 
-def run_grid(root: Path, grid: Grid, executor: Executor, print_fn: Printer = print) -> list[TrialResult]:
+def run_grid(
+    root: Path, grid: Grid, executor: Executor, print_fn: Printer = print
+) -> list[TrialResult]:
     """Run every unfinished trial of ``grid`` under ``root``; finished ones are not sent."""
     for method in grid.missing_methods():
         print_fn(f"{method}: not registered yet, left out of grid {grid.name!r}")
     todo = unfinished(root, grid)
     done = len(grid.trials()) - len(todo)
-    print_fn(f"grid {grid.name!r}: {len(grid.trials())} trials, {done} finished, {len(todo)} to run")
+    print_fn(
+        f"grid {grid.name!r}: {len(grid.trials())} trials, {done} finished, {len(todo)} to run"
+    )
     return executor.run(root, grid, todo) if todo else []

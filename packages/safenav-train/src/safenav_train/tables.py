@@ -18,7 +18,6 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
-
 from safenav_core import safe_json
 
 from safenav_train.grids import Cell, Grid
@@ -50,7 +49,9 @@ def bootstrap_band(
     of the mean over the rows, every column resampled with the same row draws."""
     values = np.asarray(values, dtype=float)
     if values.ndim != 2 or values.shape[0] == 0:
-        raise ValueError(f"bootstrap needs a (seeds, points) array with seeds >= 1, got {values.shape}")
+        raise ValueError(
+            f"bootstrap needs a (seeds, points) array with seeds >= 1, got {values.shape}"
+        )
     if not 0.0 < level < 1.0:
         raise ValueError(f"level must be in (0, 1), got {level}")
     n = values.shape[0]
@@ -276,7 +277,10 @@ def markdown(grid: Grid, rows: Sequence[dict[str, object]], command: str) -> str
             wall = r["wall_s_mean"]
             cells.append("–" if not math.isfinite(wall) else f"{wall:.0f}")  # type: ignore[arg-type]
             lines.append("| " + " | ".join(cells) + " |")
-        lines += ["", f"Curves: [curves/{env.replace('/', '-')}.png](curves/{env.replace('/', '-')}.png)"]
+        lines += [
+            "",
+            f"Curves: [curves/{env.replace('/', '-')}.png](curves/{env.replace('/', '-')}.png)",
+        ]
     return "\n".join(lines) + "\n"
 
 
@@ -300,7 +304,10 @@ def plot_curves(grid: Grid, cells: Sequence[CellRecord], out: Path, seed: int = 
             for ax, name in zip(axes, ("sr", "cr"), strict=True):
                 table = np.array(
                     [
-                        [dict(zip(t.curve_steps, getattr(t, f"curve_{name}"), strict=True))[s] for s in common]
+                        [
+                            dict(zip(t.curve_steps, getattr(t, f"curve_{name}"), strict=True))[s]
+                            for s in common
+                        ]
                         for t in rec.trials
                     ]
                 )

@@ -1,0 +1,132 @@
+"""apps/benchmark.py end to end: the smoke grid on a local Ray, its tables, and a smoke trial
+killed mid-way and resumed, compared with the uninterrupted one; the CLI's refusals."""
+
+from __future__ import annotations
+
+import json
+import os
+import shlex
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from script_modules import APPS, ROOT, load_app
+
+from safenav_train.grids import get_grid, narrow
+from safenav_train.tables import write_tables
+from safenav_train.trials import train_cli, train_command, trial_dir, trial_state
+
+ENV = {**os.environ, "OMP_NUM_THREADS": "1"}
+SMOKE = get_grid("smoke")
+
+
+def benchmark(*args: str, timeout: float = 400) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, str(APPS / "benchmark.py"), *args],
+        cwd=ROOT,
+        env=ENV,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        check=False,
+    )
+
+
+@pytest.fixture(scope="module")
+def ray_smoke(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The smoke grid run once on a local Ray with 2 CPUs (about 1-3 minutes on 2 cores)."""
+    root = tmp_path_factory.mktemp("ray-smoke")
+    done = benchmark("smoke", "--root", str(root), "--num-cpus", "2")
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert "ray ready in" in done.stdout
+    return root
+
+
+@pytest.mark.ray
+def test_the_smoke_grid_runs_on_a_local_ray_and_builds_its_tables(ray_smoke: Path) -> None:
+    for cell, seed in SMOKE.trials():
+        assert (
+            trial_state(trial_dir(ray_smoke, SMOKE, cell, seed), cell, SMOKE.budget) == "finished"
+        )
+    tables = json.loads((ray_smoke / "smoke/tables/tables.json").read_text())
+    assert [r["cell"] for r in tables["rows"]] == [c.cell_id for c in SMOKE.cells()]
+    assert all(r["seeds"] == [0, 1] and r["budget"] == 1_200 for r in tables["rows"])
+    md = (ray_smoke / "smoke/tables/tables.md").read_text()
+    assert "## SafeNav/SweepGoal-v0" in md and "| speis | 0,1 | 1,200 |" in md
+    assert (ray_smoke / "smoke/tables/curves/SafeNav-SweepGoal-v0.png").stat().st_size > 10_000
+    again = benchmark(
+        "smoke", "--root", str(ray_smoke), "--tables-only", "--out", str(ray_smoke / "t2")
+    )
+    assert again.returncode == 0, again.stderr[-2000:]
+    assert (ray_smoke / "t2/tables.json").read_bytes() == (
+        ray_smoke / "smoke/tables/tables.json"
+    ).read_bytes()
+    rerun = benchmark("smoke", "--root", str(ray_smoke), "--executor", "in-process")
+    assert "4 finished, 0 to run" in rerun.stdout  # finished trials are never rerun
+
+
+@pytest.mark.ray
+def test_a_killed_smoke_trial_resumes_like_an_uninterrupted_one(
+    ray_smoke: Path, tmp_path: Path
+) -> None:
+    cell = next(c for c in SMOKE.cells() if c.method == "speis")
+    folder = trial_dir(tmp_path, SMOKE, cell, 0)
+    only = ["--only", "algo=speis", "seeds=0", "--root", str(tmp_path), "--executor", "in-process"]
+    proc = subprocess.Popen(
+        [sys.executable, str(APPS / "benchmark.py"), "smoke", *only],
+        cwd=ROOT,
+        env=ENV,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    deadline = time.monotonic() + 300
+    while trial_state(folder, cell, SMOKE.budget) != "checkpointed" and proc.poll() is None:
+        assert time.monotonic() < deadline, "no checkpoint within 300 s"
+        time.sleep(0.1)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    steps = json.loads((folder / "checkpoints/latest.json").read_text())["env_steps"]
+    assert 0 < steps < SMOKE.budget.total_env_steps, "the trial was not killed mid-way"
+    resumed = benchmark("smoke", *only)
+    assert resumed.returncode == 0, resumed.stderr[-3000:]
+    assert "seed 0: resumed" in resumed.stdout
+    reference = trial_dir(ray_smoke, SMOKE, cell, 0)
+    assert (folder / "eval.csv").read_text() == (reference / "eval.csv").read_text()
+    one = narrow(SMOKE, ["algo=speis", "seeds=0"])  # the same trial's table from the Ray run
+    write_tables(ray_smoke, one, tmp_path / "reference", "cmd")
+    ours = json.loads((tmp_path / "smoke/tables/tables.json").read_text())["rows"]
+    theirs = json.loads((tmp_path / "reference/tables.json").read_text())["rows"]
+    for row in (*ours, *theirs):
+        del row["wall_s_mean"]  # the one figure a kill changes
+    assert json.dumps(ours) == json.dumps(theirs)
+
+
+def test_the_cli_refuses_bad_input_naming_it(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    app = load_app("benchmark")
+    for args, message in [
+        (["nope"], "error: unknown grid 'nope'; valid: smoke, paper-safety-gym"),
+        (["smoke", "--only", "algo=cpo"], "error: --only algo=cpo: not a method of grid 'smoke'"),
+        (["smoke", "--only", "env=SafeNav/Nope-v0"], "not an env of grid 'smoke'"),
+        (
+            ["smoke", "--tables-only", "--root", str(tmp_path)],
+            "error: grid 'smoke': 4 run(s) missing or unfinished",
+        ),
+    ]:
+        with pytest.raises(SystemExit) as stop:
+            app.run(args)
+        assert stop.value.code == 2 and message in capsys.readouterr().err, args
+
+
+def test_a_trial_command_is_the_train_app_command_of_the_same_training(tmp_path: Path) -> None:
+    train_app = load_app("train")
+    for grid in (get_grid("ablation"), SMOKE):
+        for cell in grid.cells():
+            folder = tmp_path / cell.cell_id / "seed1"
+            words = shlex.split(train_cli(cell, 1, grid.budget, folder))
+            assert words[:3] == ["uv", "run", "apps/train.py"]
+            assert train_app.parse(words[3:]) == train_command(cell, 1, grid.budget, folder)
