@@ -72,8 +72,8 @@ def main(args: Args, argv: list[str]) -> None:
             else RayTuneExecutor(args.address, args.cpus_per_trial, args.num_cpus)
         )
         results = run_grid(root, grid, executor)
-        for r in sorted(results, key=lambda r: (r.cell_id, r.seed)):
-            print(f"{r.cell_id} seed {r.seed}: {r.action} in {r.wall_s:.0f} s")
+        for r in sorted(results, key=lambda r: r.key):
+            print(f"{r.key}: {r.action} in {r.wall_s:.0f} s")
         print(f"grid {grid.name!r} done in {time.perf_counter() - start:.0f} s")
     out = Path(args.out) if args.out is not None else root / grid.name / "tables"
     command = shlex.join(["uv", "run", "apps/benchmark.py", *argv])

@@ -24,14 +24,9 @@ SMOKE = get_grid("smoke")
 
 
 def benchmark(*args: str, timeout: float = 400) -> subprocess.CompletedProcess[str]:
+    command = [sys.executable, str(APPS / "benchmark.py"), *args]
     return subprocess.run(
-        [sys.executable, str(APPS / "benchmark.py"), *args],
-        cwd=ROOT,
-        env=ENV,
-        capture_output=True,
-        text=True,
-        timeout=timeout,
-        check=False,
+        command, cwd=ROOT, env=ENV, capture_output=True, text=True, timeout=timeout
     )
 
 
@@ -92,7 +87,7 @@ def test_a_killed_smoke_trial_resumes_like_an_uninterrupted_one(
     assert 0 < steps < SMOKE.budget.total_env_steps, "the trial was not killed mid-way"
     resumed = benchmark("smoke", *only)
     assert resumed.returncode == 0, resumed.stderr[-3000:]
-    assert "seed 0: resumed" in resumed.stdout
+    assert "speis/seed0: resumed" in resumed.stdout
     reference = trial_dir(ray_smoke, SMOKE, cell, 0)
     assert (folder / "eval.csv").read_text() == (reference / "eval.csv").read_text()
     one = narrow(SMOKE, ["algo=speis", "seeds=0"])  # the same trial's table from the Ray run

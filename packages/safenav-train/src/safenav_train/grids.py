@@ -165,9 +165,9 @@ def check_grid(grid: Grid) -> Grid:
             check_env(e, flag=f"{where} field 'envs'")
         except ValueError as err:
             raise ValueError(str(err)) from None
-    for s in grid.seeds:
-        if isinstance(s, bool) or not isinstance(s, int) or not 0 <= s < 2**31:
-            raise fail(f"field 'seeds': {s!r} is not an integer in [0, 2**31)")
+    for seed in grid.seeds:
+        if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**31:
+            raise fail(f"field 'seeds': {seed!r} is not an integer in [0, 2**31)")
     b = grid.budget
     for name in ("total_env_steps", "eval_interval", "checkpoint_interval"):
         value = getattr(b, name)
@@ -203,6 +203,18 @@ _ABLATION = Setting(
     },
 )
 
+PAPER_SAFETY_GYM = Grid(
+    "paper-safety-gym",
+    "The paper's Safety Gym table: point, car, doggo and sweep; SPEIS, SPEIS-noSAFETY, "
+    "SAC-Lag, SAC (and CPO and Lyapunov-RRT once registered); each with its preset.",
+    methods=("speis", "speis-nosafety", "sac-lag", "sac", "cpo", "lyapunov-rrt"),
+    pending=("cpo", "lyapunov-rrt"),
+    envs=(POINT, CAR, DOGGO, SWEEP),
+    seeds=_PAPER_SEEDS,
+    budget=_GYM_BUDGET,
+    paper_table="safety-gym",
+)
+
 GRIDS: dict[str, Grid] = {
     g.name: check_grid(g)
     for g in (
@@ -213,35 +225,18 @@ GRIDS: dict[str, Grid] = {
             methods=("speis", "sac-lag"),
             envs=(SWEEP,),
             seeds=(0, 1),
-            budget=Budget(
-                total_env_steps=1_200,
-                eval_interval=600,
-                checkpoint_interval=400,
-                learning_starts=400,
-                eval_max_tasks=5,
-                num_envs=2,
-            ),
+            budget=Budget(1_200, 600, 400, learning_starts=400, eval_max_tasks=5, num_envs=2),
             paper_table="safety-gym",
         ),
-        Grid(
-            "paper-safety-gym",
-            "The paper's Safety Gym table: point, car, doggo and sweep; SPEIS, SPEIS-noSAFETY, "
-            "SAC-Lag, SAC (and CPO and Lyapunov-RRT once registered); each with its preset.",
-            methods=("speis", "speis-nosafety", "sac-lag", "sac", "cpo", "lyapunov-rrt"),
-            pending=("cpo", "lyapunov-rrt"),
-            envs=(POINT, CAR, DOGGO, SWEEP),
-            seeds=_PAPER_SEEDS,
-            budget=_GYM_BUDGET,
-            paper_table="safety-gym",
-        ),
-        Grid(
-            "paper-polamp",
-            "The paper's POLAMP tables: levels 1 and 2; SPEIS, SAC-Lag, SAC, RRT-Dubins (and "
-            "SAC-NCMP and Lyapunov-RRT once registered).",
+        PAPER_SAFETY_GYM,
+        dataclasses.replace(
+            PAPER_SAFETY_GYM,
+            name="paper-polamp",
+            description="The paper's POLAMP tables: levels 1 and 2; SPEIS, SAC-Lag, SAC, "
+            "RRT-Dubins (and SAC-NCMP and Lyapunov-RRT once registered).",
             methods=("speis", "sac-ncmp", "sac-lag", "sac", "rrt-dubins", "lyapunov-rrt"),
             pending=("sac-ncmp", "lyapunov-rrt"),
             envs=(LEVEL1, LEVEL2),
-            seeds=_PAPER_SEEDS,
             budget=dataclasses.replace(_GYM_BUDGET, learning_starts=20_000),
             paper_table="polamp",
         ),

@@ -10,6 +10,7 @@ checkpoint.
 from __future__ import annotations
 
 import os
+import shutil
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -29,7 +30,7 @@ Trial = tuple[Cell, int]
 
 
 def trial_key(cell: Cell, seed: int) -> str:
-    """``<cell_id>/seed<k>``: the trial's name (in Ray's trial table too)."""
+    """``<cell_id>/seed<k>``: the trial's name (in Ray's trial table too, and its result's)."""
     return f"{cell.cell_id}/seed{seed}"
 
 
@@ -88,18 +89,23 @@ class RayTuneExecutor:
             result = run_trial(root, grid, cell, seed, print_fn=lambda _: None)
             tune.report({"wall_s": result.wall_s, "action": result.action})
 
+        name = f"{grid.name}-{time.strftime('%Y%m%d-%H%M%S')}"
         tuner = tune.Tuner(
             tune.with_resources(trainable, {"cpu": self.cpus_per_trial}),
             param_space={"trial": tune.grid_search(list(lookup))},
             tune_config=tune.TuneConfig(reuse_actors=False),
             run_config=tune.RunConfig(
-                name=f"{grid.name}-{time.strftime('%Y%m%d-%H%M%S')}",
+                name=name,
                 storage_path=str(root / "_ray"),
                 failure_config=tune.FailureConfig(max_failures=self.max_failures),
                 verbose=1,
             ),
         )
-        grid_results = tuner.fit()
+        try:
+            fitted = tuner.fit()
+            grid_results = [fitted[i] for i in range(len(fitted))]
+        finally:  # Ray's experiment state (pickles) is never read: the run folders resume
+            shutil.rmtree(root / "_ray" / name, ignore_errors=True)
         failed = [
             f"{r.config['trial']}: {str(r.error).strip().splitlines()[-1][:300]}"
             for r in grid_results
@@ -108,13 +114,7 @@ class RayTuneExecutor:
         if failed:
             raise RuntimeError(f"{len(failed)} trial(s) failed: " + "; ".join(failed))
         results = [
-            TrialResult(
-                lookup[r.config["trial"]][0].cell_id,
-                lookup[r.config["trial"]][1],
-                str(trial_dir(root, grid, *lookup[r.config["trial"]])),
-                r.metrics["action"],
-                float(r.metrics["wall_s"]),
-            )
+            TrialResult(r.config["trial"], r.metrics["action"], float(r.metrics["wall_s"]))
             for r in grid_results
             if r.config and r.metrics and "action" in r.metrics
         ]

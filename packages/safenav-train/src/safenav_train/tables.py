@@ -14,7 +14,7 @@ import json
 import math
 import zlib
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -82,19 +82,14 @@ class TrialRecord:
     """One finished trial's final figures, read from its run folder."""
 
     seed: int
-    folder: str
     metrics: dict[str, float]
-    env_steps: int
+    """The final evaluation's figures by :data:`METRICS` name (NaN: not logged)."""
     budget: int
+    """The run's env-step budget (0 for a planner)."""
     wall_s: float
-    command: str
-    curve_steps: list[int] = field(default_factory=list)
-    curve_sr: list[float] = field(default_factory=list)
-    curve_cr: list[float] = field(default_factory=list)
-
-
-def _nan(value: float) -> float:
-    return value if math.isfinite(value) else math.nan
+    """Training (or planning) time, s."""
+    curve: tuple[tuple[int, float, float], ...] = ()
+    """(env steps, SR %, CR %) of every evaluation."""
 
 
 def read_learner_trial(folder: Path, cell: Cell, seed: int) -> TrialRecord:
@@ -112,27 +107,23 @@ def read_learner_trial(folder: Path, cell: Cell, seed: int) -> TrialRecord:
         raise ValueError(f"{where}: eval.csv has no evaluation")
     col = {k: csv_column(rows, f"eval/{k}", where) for k in ("success_rate", "collision_rate")}
     steps = csv_column(rows, "global_step", where)
-    last = rows[-1]
+    last = rows[-1:]  # the final evaluation; an empty cell (no success: no MTSC) reads NaN
     final = {
         "sr": 100.0 * col["success_rate"][-1],
         "cr": 100.0 * col["collision_rate"][-1],
-        "mtsc": _nan(csv_column([last], "eval/mtsc", where)[0]),
-        "ttr": _nan(csv_column([last], "eval/ttr", where)[0]) if "eval/ttr" in last else math.nan,
+        "mtsc": float(csv_column(last, "eval/mtsc", where)[0]),
+        "ttr": float(csv_column(last, "eval/ttr", where)[0]),
         "pt": math.nan,
     }
     progress = read_csv_log(folder / "progress.csv")
     wall = float(csv_column(progress, "time_s", where)[-1]) if progress else math.nan
+    curve = zip(steps, col["success_rate"], col["collision_rate"], strict=True)
     return TrialRecord(
-        seed=seed,
-        folder=str(folder),
-        metrics=final,
-        env_steps=int(steps[-1]),
-        budget=trainer.total_env_steps,
-        wall_s=wall,
-        command=meta.command or "",
-        curve_steps=[int(s) for s in steps],
-        curve_sr=[100.0 * v for v in col["success_rate"]],
-        curve_cr=[100.0 * v for v in col["collision_rate"]],
+        seed,
+        final,
+        trainer.total_env_steps,
+        wall,
+        tuple((int(step), 100.0 * sr, 100.0 * cr) for step, sr, cr in curve),
     )
 
 
@@ -156,21 +147,11 @@ def read_planner_trial(folder: Path, cell: Cell, seed: int) -> TrialRecord:
             return math.nan
         return float(safe_json.number(value, f"{where} field {key!r}", lo=-1e12, hi=1e12))
 
-    return TrialRecord(
-        seed=seed,
-        folder=str(folder),
-        metrics={
-            "sr": num("sr"),
-            "cr": num("cr"),
-            "mtsc": num("mtsc"),
-            "ttr": num("ttr"),
-            "pt": num("pt_median_s"),
-        },
-        env_steps=0,
-        budget=0,
-        wall_s=float(safe_json.number(settings.get("wall_time_s"), f"{where} wall", lo=0, hi=1e9)),
-        command=str(settings.get("command", "")),
+    metrics = {m: num(m) for m in ("sr", "cr", "mtsc", "ttr")} | {"pt": num("pt_median_s")}
+    wall = safe_json.number(
+        settings.get("wall_time_s"), f"{where} field 'settings.wall_time_s'", lo=0, hi=1e9
     )
+    return TrialRecord(seed, metrics, 0, float(wall))
 
 
 @dataclass(frozen=True)
@@ -220,7 +201,6 @@ def summary(cells: Sequence[CellRecord], seed: int = 0) -> list[dict[str, object
                 "setting": rec.cell.setting.name,
                 "seeds": [t.seed for t in rec.trials],
                 "budget": max((t.budget for t in rec.trials), default=0),
-                "env_steps_min": min((t.env_steps for t in rec.trials), default=0),
                 "wall_s_mean": float(np.mean([t.wall_s for t in rec.trials]))
                 if rec.trials
                 else math.nan,
@@ -293,24 +273,17 @@ def plot_curves(grid: Grid, cells: Sequence[CellRecord], out: Path, seed: int = 
     out.mkdir(parents=True, exist_ok=True)
     paths = []
     for env in grid.envs:
-        learners = [c for c in cells if c.cell.env == env and c.trials and c.trials[0].curve_steps]
+        learners = [c for c in cells if c.cell.env == env and c.trials and c.trials[0].curve]
         if not learners:
             continue
         fig = Figure(figsize=(9, 3.6), dpi=100)
         FigureCanvasAgg(fig)
         axes = fig.subplots(1, 2)
         for rec in learners:
-            common = sorted(set.intersection(*(set(t.curve_steps) for t in rec.trials)))
-            for ax, name in zip(axes, ("sr", "cr"), strict=True):
-                table = np.array(
-                    [
-                        [
-                            dict(zip(t.curve_steps, getattr(t, f"curve_{name}"), strict=True))[s]
-                            for s in common
-                        ]
-                        for t in rec.trials
-                    ]
-                )
+            by_step = [{step: (sr, cr) for step, sr, cr in t.curve} for t in rec.trials]
+            common = sorted(set.intersection(*(set(b) for b in by_step)))
+            for k, (ax, name) in enumerate(zip(axes, ("sr", "cr"), strict=True)):
+                table = np.array([[b[step][k] for step in common] for b in by_step])
                 mean, low, high = bootstrap_band(table, _rng(seed, f"{rec.cell.cell_id}/{name}"))
                 (line,) = ax.plot(common, mean, label=rec.cell.cell_id.split("__", 1)[1])
                 ax.fill_between(common, low, high, color=line.get_color(), alpha=0.2)

@@ -33,9 +33,8 @@ Printer = Callable[[str], None]
 class TrialResult:
     """What one trial call did."""
 
-    cell_id: str
-    seed: int
-    folder: str
+    key: str
+    """``<cell_id>/seed<k>``."""
     action: Literal["skipped", "trained", "resumed", "planned"]
     wall_s: float
 
@@ -215,4 +214,5 @@ def run_trial(
         action = _run_planner(cell, seed, grid.budget, folder)
     else:
         action = _run_learner(cell, seed, grid.budget, folder, print_fn)
-    return TrialResult(cell.cell_id, seed, str(folder), action, time.perf_counter() - start)  # type: ignore[arg-type]
+    key = f"{cell.cell_id}/seed{seed}"
+    return TrialResult(key, action, time.perf_counter() - start)  # type: ignore[arg-type]
