@@ -41,7 +41,9 @@ def ray_smoke(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 @pytest.mark.ray
-def test_the_smoke_grid_runs_on_a_local_ray_and_builds_its_tables(ray_smoke: Path) -> None:
+def test_the_smoke_grid_runs_on_a_local_ray_and_builds_its_tables(
+    ray_smoke: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     for cell, seed in SMOKE.trials():
         assert (
             trial_state(trial_dir(ray_smoke, SMOKE, cell, seed), cell, SMOKE.budget) == "finished"
@@ -52,20 +54,21 @@ def test_the_smoke_grid_runs_on_a_local_ray_and_builds_its_tables(ray_smoke: Pat
     md = (ray_smoke / "smoke/tables/tables.md").read_text()
     assert "## SafeNav/SweepGoal-v0" in md and "| speis | 0,1 | 1,200 |" in md
     assert (ray_smoke / "smoke/tables/curves/SafeNav-SweepGoal-v0.png").stat().st_size > 10_000
-    again = benchmark(
-        "smoke", "--root", str(ray_smoke), "--tables-only", "--out", str(ray_smoke / "t2")
+    app = load_app("benchmark")  # the rest in this process: no Ray needed
+    app.run(["smoke", "--root", str(ray_smoke), "--tables-only", "--out", str(ray_smoke / "t2")])
+    rebuilt, first = (
+        json.loads((p / "tables.json").read_text())
+        for p in (ray_smoke / "t2", ray_smoke / "smoke/tables")
     )
-    assert again.returncode == 0, again.stderr[-2000:]
-    assert (ray_smoke / "t2/tables.json").read_bytes() == (
-        ray_smoke / "smoke/tables/tables.json"
-    ).read_bytes()
-    rerun = benchmark("smoke", "--root", str(ray_smoke), "--executor", "in-process")
-    assert "4 finished, 0 to run" in rerun.stdout  # finished trials are never rerun
+    assert json.dumps(rebuilt["rows"]) == json.dumps(first["rows"])  # not the command
+    capsys.readouterr()
+    app.run(["smoke", "--root", str(ray_smoke), "--executor", "in-process"])
+    assert "4 finished, 0 to run" in capsys.readouterr().out  # finished trials are never rerun
 
 
 @pytest.mark.ray
 def test_a_killed_smoke_trial_resumes_like_an_uninterrupted_one(
-    ray_smoke: Path, tmp_path: Path
+    ray_smoke: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     cell = next(c for c in SMOKE.cells() if c.method == "speis")
     folder = trial_dir(tmp_path, SMOKE, cell, 0)
@@ -85,9 +88,9 @@ def test_a_killed_smoke_trial_resumes_like_an_uninterrupted_one(
     proc.wait()
     steps = json.loads((folder / "checkpoints/latest.json").read_text())["env_steps"]
     assert 0 < steps < SMOKE.budget.total_env_steps, "the trial was not killed mid-way"
-    resumed = benchmark("smoke", *only)
-    assert resumed.returncode == 0, resumed.stderr[-3000:]
-    assert "speis/seed0: resumed" in resumed.stdout
+    capsys.readouterr()
+    load_app("benchmark").run(["smoke", *only])
+    assert "speis/seed0: resumed" in capsys.readouterr().out
     reference = trial_dir(ray_smoke, SMOKE, cell, 0)
     assert (folder / "eval.csv").read_text() == (reference / "eval.csv").read_text()
     one = narrow(SMOKE, ["algo=speis", "seeds=0"])  # the same trial's table from the Ray run

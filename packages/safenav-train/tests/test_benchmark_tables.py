@@ -15,7 +15,19 @@ from hypothesis import strategies as st
 from safe_sac import SACLagConfig
 from safe_sac.trainer import TrainerConfig
 from safenav_train import ALGOS
-from safenav_train.grids import GRIDS, SWEEP, Budget, Grid, Setting, check_grid, get_grid, narrow
+from safenav_train.grids import (
+    GRIDS,
+    LEVEL1,
+    LEVEL2,
+    SWEEP,
+    Budget,
+    Grid,
+    Setting,
+    check_grid,
+    get_grid,
+    narrow,
+    planner_names,
+)
 from safenav_train.runmeta import FORMAT
 from safenav_train.tables import bootstrap_ci, collect, summary, write_tables
 from safenav_train.trials import train_command, trial_dir, trial_state
@@ -190,7 +202,9 @@ def test_shipped_grids_and_narrowing() -> None:
         ("SafeNav-PointGoal-v0__speis", 1),
     ]
     polamp = get_grid("paper-polamp")
-    assert {c.method for c in polamp.cells()} >= {"speis", "sac-lag", "sac", "rrt-dubins"}
+    planners = {"rrt-dubins"} if "rrt-dubins" in planner_names() else set()  # installed?
+    assert {c.method for c in polamp.cells()} == {"speis", "sac-lag", "sac", *planners}
+    assert all(c.env in (LEVEL1, LEVEL2) for c in polamp.cells())
     with pytest.raises(ValueError, match="unknown grid 'nope'; valid: smoke"):
         get_grid("nope")
     for terms, message in [

@@ -104,7 +104,8 @@ class Grid:
     budget: Budget
     settings: tuple[Setting, ...] = (Setting(),)
     pending: tuple[str, ...] = ()
-    """Methods the grid expects that may not be registered yet (left out until they are)."""
+    """Methods the grid expects that may not be registered (or installed: the planners) yet;
+    left out, with a note, until they are."""
     paper_table: str | None = None
     """The paper's table these cells fill (a key of :data:`safenav_train.paper.TABLES`)."""
 
@@ -235,7 +236,7 @@ GRIDS: dict[str, Grid] = {
             description="The paper's POLAMP tables: levels 1 and 2; SPEIS, SAC-Lag, SAC, "
             "RRT-Dubins (and SAC-NCMP and Lyapunov-RRT once registered).",
             methods=("speis", "sac-ncmp", "sac-lag", "sac", "rrt-dubins", "lyapunov-rrt"),
-            pending=("sac-ncmp", "lyapunov-rrt"),
+            pending=("sac-ncmp", "rrt-dubins", "lyapunov-rrt"),  # rrt-dubins: needs planners
             envs=(LEVEL1, LEVEL2),
             budget=dataclasses.replace(_GYM_BUDGET, learning_starts=20_000),
             paper_table="polamp",

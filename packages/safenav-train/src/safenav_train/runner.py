@@ -93,7 +93,7 @@ class RayTuneExecutor:
         tuner = tune.Tuner(
             tune.with_resources(trainable, {"cpu": self.cpus_per_trial}),
             param_space={"trial": tune.grid_search(list(lookup))},
-            tune_config=tune.TuneConfig(reuse_actors=False),
+            tune_config=tune.TuneConfig(reuse_actors=True),  # a worker's imports serve many trials
             run_config=tune.RunConfig(
                 name=name,
                 storage_path=str(root / "_ray"),
@@ -140,7 +140,7 @@ def run_grid(
 ) -> list[TrialResult]:
     """Run every unfinished trial of ``grid`` under ``root``; finished ones are not sent."""
     for method in grid.missing_methods():
-        print_fn(f"{method}: not registered yet, left out of grid {grid.name!r}")
+        print_fn(f"{method}: not registered (or installed) yet, left out of grid {grid.name!r}")
     todo = unfinished(root, grid)
     done = len(grid.trials()) - len(todo)
     print_fn(

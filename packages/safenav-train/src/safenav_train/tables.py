@@ -231,7 +231,10 @@ def markdown(grid: Grid, rows: Sequence[dict[str, object]], command: str) -> str
         + ". Budget: env steps per run; wall: mean training time per run, s.",
     ]
     if grid.missing_methods():
-        lines += ["", f"Not registered yet, left out: {', '.join(grid.missing_methods())}."]
+        lines += [
+            "",
+            f"Not registered (or installed) yet, left out: {', '.join(grid.missing_methods())}.",
+        ]
     for env in grid.envs:
         env_rows = [r for r in rows if r["env"] == env]
         if not env_rows:
