@@ -76,7 +76,10 @@ def main(args: Args, argv: list[str]) -> None:
             print(f"{r.key}: {r.action} in {r.wall_s:.0f} s")
         print(f"grid {grid.name!r} done in {time.perf_counter() - start:.0f} s")
     out = Path(args.out) if args.out is not None else root / grid.name / "tables"
-    command = shlex.join(["uv", "run", "apps/benchmark.py", *argv])
+    # the command that reproduces the tables: the grid's (it skips finished trials)
+    command = shlex.join(
+        ["uv", "run", "apps/benchmark.py", *(a for a in argv if a != "--tables-only")]
+    )
     paths = write_tables(root, grid, out, command, args.bootstrap_seed, args.partial)
     print((out / "tables.md").read_text())
     print("wrote:", ", ".join(str(p) for p in paths))

@@ -29,7 +29,7 @@ from safenav_train.grids import (
     planner_names,
 )
 from safenav_train.runmeta import FORMAT
-from safenav_train.tables import bootstrap_ci, collect, summary, write_tables
+from safenav_train.tables import bootstrap_ci, cell_curves, collect, summary, write_tables
 from safenav_train.trials import train_command, trial_dir, trial_state
 
 BUDGET = Budget(total_env_steps=2_000, eval_interval=1_000, checkpoint_interval=1_000)
@@ -63,7 +63,11 @@ def make_run(folder: Path, seed: int, env_steps: int = 2_000, algo: str = "sac-l
     (folder / "checkpoints" / "latest.json").write_text(json.dumps(latest))
     (folder / "results.md").write_text("# done\n")
     head = "global_step,updates,eval/success_rate,eval/collision_rate,eval/mtsc,eval/ttr\n"
-    rows = [f"1000,10,0.2,0.5,{seed + 1},50\n", f"2000,20,{FINAL_SR[seed]},{FINAL_CR[seed]},3,40\n"]
+    late = seed % 2  # seeds evaluate a vector step or two apart, as real runs do
+    rows = [
+        f"{1000 + late},10,0.2,0.5,{seed + 1},50\n",
+        f"{2000 + 2 * late},20,{FINAL_SR[seed]},{FINAL_CR[seed]},3,40\n",
+    ]
     (folder / "eval.csv").write_text(head + "".join(rows))
     (folder / "progress.csv").write_text(f"global_step,time_s\n1000,5\n2000,{10 * (seed + 1)}\n")
 
@@ -241,3 +245,13 @@ def test_a_trial_is_its_preset_then_its_setting_then_the_budget(tmp_path: Path) 
     assert sac_lag.trainer.runs_dir == str(tmp_path) and sac_lag.trainer.run_name == "seed2"
     speis = train_command(cells["speis"], 0, ablation.budget, tmp_path / "seed0")
     assert speis.run.preset == "safety-gym/paper" and speis.learner.alpha == 0.5
+
+
+def test_the_curves_pair_evaluations_a_step_apart(root: Path) -> None:
+    (rec,) = collect(root, GRID)
+    bands = cell_curves(rec, BUDGET.eval_interval)
+    steps, mean, low, high = bands["sr"]
+    assert steps == [1000, 2000]
+    assert mean.tolist() == pytest.approx([20.0, 70.0])
+    assert (low[1], high[1]) == pytest.approx((60.0, 80.0))  # three seeds: their range
+    assert bands["cr"][1].tolist() == pytest.approx([50.0, 20.0])

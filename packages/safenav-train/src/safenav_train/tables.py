@@ -267,13 +267,36 @@ def markdown(grid: Grid, rows: Sequence[dict[str, object]], command: str) -> str
     return "\n".join(lines) + "\n"
 
 
+def _nearest(step: int, every: int) -> int:
+    """``step`` filed under the nearest multiple of the evaluation interval (runs evaluate at
+    the first vector step past it, which differs by a step or two between seeds)."""
+    return step if every <= 0 else round(step / every) * every
+
+
+Band = tuple[list[int], np.ndarray, np.ndarray, np.ndarray]
+
+
+def cell_curves(rec: CellRecord, every: int, seed: int = 0) -> dict[str, Band]:
+    """``{"sr": band, "cr": band}``, a band being (env steps, mean, low, high) over the cell's
+    seeds at the evaluation steps (the nearest multiple of ``every``) every seed reached."""
+    by_step = [{_nearest(step, every): (sr, cr) for step, sr, cr in t.curve} for t in rec.trials]
+    common = sorted(set.intersection(*(set(b) for b in by_step)))
+    bands = {}
+    for k, name in enumerate(("sr", "cr")):
+        table = np.array([[b[step][k] for step in common] for b in by_step])
+        bands[name] = (common, *bootstrap_band(table, _rng(seed, f"{rec.cell.cell_id}/{name}")))
+    return bands
+
+
 def plot_curves(grid: Grid, cells: Sequence[CellRecord], out: Path, seed: int = 0) -> list[Path]:
     """Per env, SR and CR of the evaluations against env steps: each cell's mean over its
-    seeds with a 95% bootstrap band, at the steps every seed evaluated."""
+    seeds with a 95% bootstrap band, at the evaluation steps (the nearest multiple of the
+    grid's interval) that every seed reached."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     out.mkdir(parents=True, exist_ok=True)
+    every = grid.budget.eval_interval
     paths = []
     for env in grid.envs:
         learners = [c for c in cells if c.cell.env == env and c.trials and c.trials[0].curve]
@@ -283,13 +306,11 @@ def plot_curves(grid: Grid, cells: Sequence[CellRecord], out: Path, seed: int = 
         FigureCanvasAgg(fig)
         axes = fig.subplots(1, 2)
         for rec in learners:
-            by_step = [{step: (sr, cr) for step, sr, cr in t.curve} for t in rec.trials]
-            common = sorted(set.intersection(*(set(b) for b in by_step)))
-            for k, (ax, name) in enumerate(zip(axes, ("sr", "cr"), strict=True)):
-                table = np.array([[b[step][k] for step in common] for b in by_step])
-                mean, low, high = bootstrap_band(table, _rng(seed, f"{rec.cell.cell_id}/{name}"))
-                (line,) = ax.plot(common, mean, label=rec.cell.cell_id.split("__", 1)[1])
-                ax.fill_between(common, low, high, color=line.get_color(), alpha=0.2)
+            curves = cell_curves(rec, every, seed)
+            for ax, name in zip(axes, ("sr", "cr"), strict=True):
+                steps, mean, low, high = curves[name]
+                (line,) = ax.plot(steps, mean, label=rec.cell.cell_id.split("__", 1)[1])
+                ax.fill_between(steps, low, high, color=line.get_color(), alpha=0.2)
         for ax, head in zip(axes, ("SR, %", "CR, %"), strict=True):
             ax.set_xlabel("env steps")
             ax.set_ylabel(head)
