@@ -15,9 +15,9 @@ from pathlib import Path
 import pytest
 from script_modules import APPS, ROOT, load_app
 
-from safenav_train.grids import get_grid, narrow
+from safenav_train.grids import LEVEL1, Budget, Grid, get_grid, narrow
 from safenav_train.tables import write_tables
-from safenav_train.trials import train_cli, train_command, trial_dir, trial_state
+from safenav_train.trials import run_trial, train_cli, train_command, trial_dir, trial_state
 
 ENV = {**os.environ, "OMP_NUM_THREADS": "1"}
 SMOKE = get_grid("smoke")
@@ -128,3 +128,26 @@ def test_a_trial_command_is_the_train_app_command_of_the_same_training(tmp_path:
             words = shlex.split(train_cli(cell, 1, grid.budget, folder))
             assert words[:3] == ["uv", "run", "apps/train.py"]
             assert train_app.parse(words[3:]) == train_command(cell, 1, grid.budget, folder)
+
+
+def test_a_planner_cell_runs_as_apps_plan_does_and_fills_the_planner_columns(
+    tmp_path: Path,
+) -> None:
+    grid = Grid(
+        "plan-check",
+        "RRT-Dubins on two level-1 tasks.",
+        methods=("rrt-dubins",),
+        envs=(LEVEL1,),
+        seeds=(0,),
+        budget=Budget(1, 0, 0, planner_runs_tasks=2),
+        paper_table="polamp",
+    )
+    (cell,) = grid.cells()
+    assert cell.is_planner and run_trial(tmp_path, grid, cell, 0).action == "planned"
+    result = json.loads((trial_dir(tmp_path, grid, cell, 0) / "results.json").read_text())
+    assert result["tasks"] == 2 and result["settings"]["command"].startswith("uv run apps/plan.py")
+    assert run_trial(tmp_path, grid, cell, 0).action == "skipped"
+    write_tables(tmp_path, grid, tmp_path / "tables", "cmd")
+    md = (tmp_path / "tables/tables.md").read_text()
+    assert "| rrt-dubins | 0 | – | " in md and "| PT, s | paper |" in md and "| 18.3 |" in md
+    assert "Curves:" not in md

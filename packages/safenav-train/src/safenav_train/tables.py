@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 from safenav_core import safe_json
 
-from safenav_train.grids import Cell, Grid
+from safenav_train.grids import Cell, Grid, is_planner
 from safenav_train.paper import TABLES, paper_row
 from safenav_train.report import csv_column, read_csv_log
 from safenav_train.runmeta import read_run_config, read_run_meta
@@ -252,7 +252,8 @@ def markdown(grid: Grid, rows: Sequence[dict[str, object]], command: str) -> str
         lines.append("|" + "---|" * (len(head) + 1))
         for r in env_rows:
             label = str(r["method"]) + ("" if r["setting"] == "default" else f" ({r['setting']})")
-            cells = [label, ",".join(map(str, r["seeds"])) or "–", f"{r['budget']:,}"]  # type: ignore[call-overload]
+            budget = f"{r['budget']:,}" if r["budget"] else "–"
+            cells = [label, ",".join(map(str, r["seeds"])) or "–", budget]  # type: ignore[call-overload]
             for m in used:
                 p = (r["paper"] or {}).get(m)  # type: ignore[attr-defined]
                 digits = 1 if m in ("sr", "cr", "ttr") else 2
@@ -260,10 +261,9 @@ def markdown(grid: Grid, rows: Sequence[dict[str, object]], command: str) -> str
             wall = r["wall_s_mean"]
             cells.append("–" if not math.isfinite(wall) else f"{wall:.0f}")  # type: ignore[arg-type]
             lines.append("| " + " | ".join(cells) + " |")
-        lines += [
-            "",
-            f"Curves: [curves/{env.replace('/', '-')}.png](curves/{env.replace('/', '-')}.png)",
-        ]
+        if not all(is_planner(str(r["method"])) for r in env_rows):  # planners log no curve
+            png = f"curves/{env.replace('/', '-')}.png"
+            lines += ["", f"Curves: [{png}]({png})"]
     return "\n".join(lines) + "\n"
 
 
