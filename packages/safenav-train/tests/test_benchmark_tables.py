@@ -12,15 +12,16 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from safe_sac import SACLagConfig
 from safe_sac.trainer import TrainerConfig
 from safenav_train import ALGOS
+from safenav_train.bootstrap import bootstrap_ci
 from safenav_train.grids import (
     GRIDS,
     LEVEL1,
     LEVEL2,
     SWEEP,
     Budget,
+    Claim,
     Grid,
     Setting,
     check_grid,
@@ -29,7 +30,7 @@ from safenav_train.grids import (
     planner_names,
 )
 from safenav_train.runmeta import FORMAT
-from safenav_train.tables import bootstrap_ci, cell_curves, collect, summary, write_tables
+from safenav_train.tables import cell_curves, collect, paired, summary, write_tables
 from safenav_train.trials import train_command, trial_dir, trial_state
 
 BUDGET = Budget(total_env_steps=2_000, eval_interval=1_000, checkpoint_interval=1_000)
@@ -46,14 +47,17 @@ FINAL_SR = {0: 0.6, 1: 0.7, 2: 0.8}
 FINAL_CR = {0: 0.1, 1: 0.1, 2: 0.4}
 
 
-def make_run(folder: Path, seed: int, env_steps: int = 2_000, algo: str = "sac-lag") -> None:
-    """A finished run folder as apps/train.py leaves it, with hand-picked evaluations."""
+def make_run(
+    folder: Path, seed: int, env_steps: int = 2_000, algo: str = "sac-lag", cr_plus: float = 0.0
+) -> None:
+    """A finished run folder as apps/train.py leaves it, with hand-picked evaluations (the
+    final CR raised by ``cr_plus``)."""
     folder.mkdir(parents=True)
     trainer = TrainerConfig(total_env_steps=BUDGET.total_env_steps, seed=seed)
     doc = {
         "trainer": trainer.to_json(),
-        "algo": "sac_lag",
-        "learner": SACLagConfig().to_json(),
+        "algo": algo.replace("-", "_"),
+        "learner": ALGOS[algo].config_class().to_json(),
         "dims": {},
         "app": {"format": FORMAT, "env": SWEEP, "algo": algo, "preset": None, "num_envs": 2},
     }
@@ -66,7 +70,7 @@ def make_run(folder: Path, seed: int, env_steps: int = 2_000, algo: str = "sac-l
     late = seed % 2  # seeds evaluate a vector step or two apart, as real runs do
     rows = [
         f"{1000 + late},10,0.2,0.5,{seed + 1},50\n",
-        f"{2000 + 2 * late},20,{FINAL_SR[seed]},{FINAL_CR[seed]},3,40\n",
+        f"{2000 + 2 * late},20,{FINAL_SR[seed]},{FINAL_CR[seed] + cr_plus},3,40\n",
     ]
     (folder / "eval.csv").write_text(head + "".join(rows))
     (folder / "progress.csv").write_text(f"global_step,time_s\n1000,5\n2000,{10 * (seed + 1)}\n")
@@ -255,3 +259,25 @@ def test_the_curves_pair_evaluations_a_step_apart(root: Path) -> None:
     assert mean.tolist() == pytest.approx([20.0, 70.0])
     assert (low[1], high[1]) == pytest.approx((60.0, 80.0))  # three seeds: their range
     assert bands["cr"][1].tolist() == pytest.approx([50.0, 20.0])
+
+
+def test_a_claim_is_compared_on_paired_seeds(tmp_path: Path) -> None:
+    grid = dataclasses.replace(
+        GRID, methods=("sac-lag", "sac"), claims=(Claim("sac-lag", "sac", "cr", "the paper"),)
+    )
+    for cell, seed in grid.trials():
+        plus = {0: 0.1, 1: 0.2, 2: 0.3}[seed] if cell.method == "sac" else 0.0
+        make_run(trial_dir(tmp_path, grid, cell, seed), seed, algo=cell.method, cr_plus=plus)
+    (row,) = paired(grid, collect(tmp_path, grid))
+    adv = row["advantage"]  # sac's CR minus sac-lag's: 10, 20, 30 points
+    assert (adv["mean"], adv["low"], adv["high"], adv["n"]) == pytest.approx((20.0, 10.0, 30.0, 3))  # type: ignore[index]
+    assert row["verdict"] == "holds"
+    md = write_tables(tmp_path, grid, tmp_path / "out", "cmd")[0].read_text()
+    assert (
+        "| SafeNav/SweepGoal-v0 | sac-lag ahead of sac | CR, % | 3 | 20.0 [10.0, 30.0] | holds | the paper |"
+        in md
+    )
+    backwards = dataclasses.replace(grid, claims=(Claim("sac", "sac-lag", "cr"),))
+    assert paired(backwards, collect(tmp_path, backwards))[0]["verdict"] == "reversed"
+    with pytest.raises(ValueError, match="claim sac > sac-lag: metric 'speed'; valid: sr, cr"):
+        check_grid(dataclasses.replace(grid, claims=(Claim("sac", "sac-lag", "speed"),)))

@@ -73,6 +73,22 @@ class Setting:
     """RunOptions fields for every learner (``demo_episodes``, ``variant``, ...)."""
 
 
+HIGHER_IS_BETTER: dict[str, bool] = {"sr": True, "cr": False, "mtsc": False, "ttr": False}
+"""The metrics a :class:`Claim` can compare, and which way is better."""
+
+
+@dataclass(frozen=True)
+class Claim:
+    """A claim of the paper that "``ahead`` is ahead of ``behind`` on ``metric``", checked per
+    env on the seeds both cells share (a paired comparison)."""
+
+    ahead: str
+    behind: str
+    metric: str
+    source: str = ""
+    """Where the paper says it."""
+
+
 @dataclass(frozen=True)
 class Cell:
     """One (method, env, setting) of a grid: one row of its table."""
@@ -108,6 +124,8 @@ class Grid:
     left out, with a note, until they are."""
     paper_table: str | None = None
     """The paper's table these cells fill (a key of :data:`safenav_train.paper.TABLES`)."""
+    claims: tuple[Claim, ...] = ()
+    """The paper's "A ahead of B" claims, compared on paired seeds in the tables."""
 
     def available(self) -> tuple[str, ...]:
         """The methods that can run now (pending ones only once registered)."""
@@ -174,6 +192,15 @@ def check_grid(grid: Grid) -> Grid:
         value = getattr(b, name)
         if isinstance(value, bool) or not isinstance(value, int) or value < (name[0] == "t"):
             raise fail(f"budget field {name!r} is {value!r}: an integer >= 0 (total: >= 1)")
+    for claim in grid.claims:
+        for m in (claim.ahead, claim.behind):
+            if m not in grid.methods:
+                raise fail(f"claim {claim.ahead} > {claim.behind}: {m!r} is not a method")
+        if claim.metric not in HIGHER_IS_BETTER:
+            raise fail(
+                f"claim {claim.ahead} > {claim.behind}: metric {claim.metric!r}; valid: "
+                f"{', '.join(HIGHER_IS_BETTER)}"
+            )
     names = [s.name for s in grid.settings]
     if not names or len(set(names)) != len(names):
         raise fail(f"field 'settings' needs distinct names, got {names!r}")
@@ -214,6 +241,11 @@ PAPER_SAFETY_GYM = Grid(
     seeds=_PAPER_SEEDS,
     budget=_GYM_BUDGET,
     paper_table="safety-gym",
+    claims=(
+        Claim("speis", "sac-lag", "sr", "SPEIS ... one of the highest success rates"),
+        Claim("speis", "speis-nosafety", "cr", "SPEIS has the lowest collision rate"),
+        Claim("speis", "sac", "cr", "SPEIS has the lowest collision rate"),
+    ),
 )
 
 GRIDS: dict[str, Grid] = {
@@ -228,6 +260,7 @@ GRIDS: dict[str, Grid] = {
             seeds=(0, 1),
             budget=Budget(1_200, 600, 400, learning_starts=400, eval_max_tasks=5, num_envs=2),
             paper_table="safety-gym",
+            claims=(Claim("speis", "sac-lag", "sr", "not the paper: exercises the comparison"),),
         ),
         PAPER_SAFETY_GYM,
         dataclasses.replace(
@@ -240,6 +273,7 @@ GRIDS: dict[str, Grid] = {
             envs=(LEVEL1, LEVEL2),
             budget=dataclasses.replace(_GYM_BUDGET, learning_starts=20_000),
             paper_table="polamp",
+            claims=(Claim("speis", "sac-lag", "sr", "level 2: SAC-LAG ... zero performance"),),
         ),
         Grid(
             "ablation",
@@ -252,6 +286,11 @@ GRIDS: dict[str, Grid] = {
             budget=_GYM_BUDGET,
             settings=(_ABLATION,),
             paper_table="safety-gym",
+            claims=(
+                Claim("speis-nosafety", "sac", "sr", "subgoals increase the success rate"),
+                Claim("speis", "speis-nosafety", "cr", "safety constraints reduce collisions"),
+                Claim("sac-lag", "sac", "cr", "safety constraints reduce collisions"),
+            ),
         ),
     )
 }
@@ -322,5 +361,6 @@ def narrow(grid: Grid, terms: Sequence[str]) -> Grid:
         seeds=seeds,
         settings=settings,
         pending=tuple(p for p in grid.pending if p in methods),
+        claims=tuple(c for c in grid.claims if {c.ahead, c.behind} <= set(methods)),
     )
     return check_grid(narrowed)

@@ -1,26 +1,26 @@
-"""A grid's tables and curves from its run folders alone (no Ray, no torch).
+"""A grid's tables and curves from its run folders alone (no Ray needed).
 
 Each cell's SR / CR / MTSC (TTR where logged, PT for planners) is the mean over its seeds of
-each run's final evaluation, with a 95% percentile-bootstrap confidence interval over the
-seeds, next to the paper's figure; the curves are the evaluations' SR and CR against env steps,
-mean and bootstrap band over the seeds. The resamples come from generators seeded by ``seed``
-and the cell, so the same folders give the same bytes. With three seeds the 95% bootstrap
-interval is the seeds' range (each extreme has resampling probability 1/27 > 2.5%).
+each run's final evaluation, with a 95% bootstrap interval over the seeds
+(:mod:`safenav_train.bootstrap`), next to the paper's figure; the grid's claims "A ahead of B"
+are compared on paired seeds; the curves are the evaluations' SR and CR against env steps, mean
+and bootstrap band over the seeds. The same folders give the same bytes.
 """
 
 from __future__ import annotations
 
 import json
 import math
-import zlib
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from safenav_core import safe_json
 
-from safenav_train.grids import Cell, Grid, is_planner
+from safenav_train.bootstrap import bootstrap_band, bootstrap_ci, keyed_rng
+from safenav_train.grids import HIGHER_IS_BETTER, Cell, Grid, is_planner
 from safenav_train.paper import TABLES, paper_row
 from safenav_train.report import csv_column, read_csv_log
 from safenav_train.runmeta import read_run_config, read_run_meta
@@ -29,52 +29,6 @@ from safenav_train.trials import trial_dir, trial_state
 METRICS = ("sr", "cr", "mtsc", "ttr", "pt")
 """The table's metrics: SR, CR (percent), MTSC, TTR (steps), PT (planning time, s)."""
 HEADS = {"sr": "SR, %", "cr": "CR, %", "mtsc": "MTSC", "ttr": "TTR", "pt": "PT, s"}
-RESAMPLES = 10_000
-
-
-@dataclass(frozen=True)
-class Estimate:
-    """Mean over seeds with a bootstrap confidence interval (NaN: no seed has the value)."""
-
-    mean: float
-    low: float
-    high: float
-    n: int
-
-
-def bootstrap_band(
-    values: np.ndarray, rng: np.random.Generator, resamples: int = RESAMPLES, level: float = 0.95
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(mean, low, high) per column of ``values`` (seeds × points): the percentile bootstrap
-    of the mean over the rows, every column resampled with the same row draws."""
-    values = np.asarray(values, dtype=float)
-    if values.ndim != 2 or values.shape[0] == 0:
-        raise ValueError(
-            f"bootstrap needs a (seeds, points) array with seeds >= 1, got {values.shape}"
-        )
-    if not 0.0 < level < 1.0:
-        raise ValueError(f"level must be in (0, 1), got {level}")
-    n = values.shape[0]
-    draws = rng.integers(0, n, size=(resamples, n))
-    means = values[draws].mean(axis=1)  # (resamples, points)
-    tail = (1.0 - level) / 2.0
-    low, high = np.quantile(means, [tail, 1.0 - tail], axis=0)
-    return values.mean(axis=0), low, high
-
-
-def bootstrap_ci(
-    values: Sequence[float], rng: np.random.Generator, resamples: int = RESAMPLES
-) -> Estimate:
-    """The mean of the finite ``values`` and its 95% percentile-bootstrap interval."""
-    finite = np.array([v for v in values if v is not None and math.isfinite(v)], dtype=float)
-    if finite.size == 0:
-        return Estimate(math.nan, math.nan, math.nan, 0)
-    mean, low, high = bootstrap_band(finite[:, None], rng, resamples)
-    return Estimate(float(mean[0]), float(low[0]), float(high[0]), int(finite.size))
-
-
-def _rng(seed: int, key: str) -> np.random.Generator:
-    return np.random.default_rng([seed, zlib.crc32(key.encode())])
 
 
 @dataclass(frozen=True)
@@ -190,7 +144,9 @@ def summary(cells: Sequence[CellRecord], seed: int = 0) -> list[dict[str, object
     for rec in cells:
         key = rec.cell.cell_id
         estimates = {
-            m: asdict(bootstrap_ci([t.metrics[m] for t in rec.trials], _rng(seed, f"{key}/{m}")))
+            m: asdict(
+                bootstrap_ci([t.metrics[m] for t in rec.trials], keyed_rng(seed, f"{key}/{m}"))
+            )
             for m in METRICS
         }
         rows.append(
@@ -211,13 +167,80 @@ def summary(cells: Sequence[CellRecord], seed: int = 0) -> list[dict[str, object
     return rows
 
 
+def paired(grid: Grid, cells: Sequence[CellRecord], seed: int = 0) -> list[dict[str, object]]:
+    """Every claim of ``grid``, per env and setting: the mean advantage of ``ahead`` over
+    ``behind`` (positive: the claim holds; metric units) on the seeds both cells have, with its
+    95% bootstrap interval. Verdict: holds (interval above 0), reversed (below) or unresolved."""
+    by_key = {(c.cell.env, c.cell.method, c.cell.setting.name): c for c in cells}
+    rows: list[dict[str, object]] = []
+    for (env, method, setting), rec in by_key.items():
+        for claim in (c for c in grid.claims if c.ahead == method):
+            if (env, claim.behind, setting) not in by_key:
+                continue
+            behind = by_key[env, claim.behind, setting].trials
+            other = {t.seed: t.metrics[claim.metric] for t in behind}
+            sign = 1.0 if HIGHER_IS_BETTER[claim.metric] else -1.0
+            diffs = [
+                sign * (t.metrics[claim.metric] - other[t.seed])
+                for t in rec.trials
+                if t.seed in other
+            ]
+            key = f"{env}/{claim.ahead}>{claim.behind}/{claim.metric}/{setting}"
+            est = bootstrap_ci(diffs, keyed_rng(seed, key))
+            verdict = "unresolved"
+            if est.n and est.low > 0:
+                verdict = "holds"
+            elif est.n and est.high < 0:
+                verdict = "reversed"
+            rows.append(
+                {
+                    "env": env,
+                    "setting": setting,
+                    "claim": asdict(claim),
+                    "advantage": asdict(est),
+                    "verdict": verdict,
+                }
+            )
+    return rows
+
+
+def _paired_markdown(rows: Sequence[dict[str, object]]) -> list[str]:
+    if not rows:
+        return []
+    lines = [
+        "",
+        "## Paired comparisons",
+        "",
+        'The paper\'s claims "A ahead of B", on the seeds both ran: the mean advantage of A '
+        "(SR: A − B; CR, MTSC, TTR: B − A) [95% bootstrap CI]; *holds* where the whole "
+        "interval is above 0.",
+        "",
+        "| env | claim | metric | seeds | advantage | verdict | source |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        claim: Any = r["claim"]
+        est: Any = r["advantage"]
+        lines.append(
+            f"| {r['env']} | {claim['ahead']} ahead of {claim['behind']} | "
+            f"{HEADS[claim['metric']]} | {est['n']} | {_fmt(est, 1)} | {r['verdict']} | "
+            f"{claim['source']} |"
+        )
+    return lines
+
+
 def _fmt(e: dict[str, float], digits: int) -> str:
     if e["n"] == 0:
         return "–"
     return f"{e['mean']:.{digits}f} [{e['low']:.{digits}f}, {e['high']:.{digits}f}]"
 
 
-def markdown(grid: Grid, rows: Sequence[dict[str, object]], command: str) -> str:
+def markdown(
+    grid: Grid,
+    rows: Sequence[dict[str, object]],
+    command: str,
+    comparisons: Sequence[dict[str, object]] = (),
+) -> str:
     """The tables (one per env) as Markdown, the paper's figure after each of ours."""
     paper = TABLES.get(grid.paper_table or "", "")
     lines = [
@@ -264,6 +287,7 @@ def markdown(grid: Grid, rows: Sequence[dict[str, object]], command: str) -> str
         if not all(is_planner(str(r["method"])) for r in env_rows):  # planners log no curve
             png = f"curves/{env.replace('/', '-')}.png"
             lines += ["", f"Curves: [{png}]({png})"]
+    lines += _paired_markdown(comparisons)
     return "\n".join(lines) + "\n"
 
 
@@ -284,7 +308,10 @@ def cell_curves(rec: CellRecord, every: int, seed: int = 0) -> dict[str, Band]:
     bands = {}
     for k, name in enumerate(("sr", "cr")):
         table = np.array([[b[step][k] for step in common] for b in by_step])
-        bands[name] = (common, *bootstrap_band(table, _rng(seed, f"{rec.cell.cell_id}/{name}")))
+        bands[name] = (
+            common,
+            *bootstrap_band(table, keyed_rng(seed, f"{rec.cell.cell_id}/{name}")),
+        )
     return bands
 
 
@@ -331,10 +358,16 @@ def write_tables(
     """Write ``tables.md``, ``tables.json`` and ``curves/<env>.png`` for ``grid`` into
     ``out``; the same run folders give the same bytes."""
     cells = collect(root, grid, partial)
-    rows = summary(cells, seed)
+    rows, comparisons = summary(cells, seed), paired(grid, cells, seed)
     out.mkdir(parents=True, exist_ok=True)
     md, js = out / "tables.md", out / "tables.json"
-    md.write_text(markdown(grid, rows, command))
-    doc = {"grid": grid.name, "command": command, "bootstrap_seed": seed, "rows": rows}
+    md.write_text(markdown(grid, rows, command, comparisons))
+    doc = {
+        "grid": grid.name,
+        "command": command,
+        "bootstrap_seed": seed,
+        "rows": rows,
+        "paired": comparisons,
+    }
     js.write_text(json.dumps(doc, indent=1, sort_keys=True, allow_nan=True) + "\n")
     return [md, js, *plot_curves(grid, cells, out / "curves", seed)]
