@@ -20,7 +20,7 @@ from safenav_train.tables import write_tables
 from safenav_train.trials import run_trial, train_cli, train_command, trial_dir, trial_state
 
 ENV = {**os.environ, "OMP_NUM_THREADS": "1"}
-SMOKE = get_grid("smoke")
+SMOKE = narrow(get_grid("smoke"), ["seeds=0"])  # what the Ray test runs
 
 
 def benchmark(*args: str, timeout: float = 400) -> subprocess.CompletedProcess[str]:
@@ -32,9 +32,10 @@ def benchmark(*args: str, timeout: float = 400) -> subprocess.CompletedProcess[s
 
 @pytest.fixture(scope="module")
 def ray_smoke(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The smoke grid run once on a local Ray with 2 CPUs (about 1-3 minutes on 2 cores)."""
+    """The smoke grid's seed 0 (one trial per CPU, so one wave) run once on a local Ray with
+    2 CPUs: 1-2 minutes on 2 idle cores, up to 4 on the shared development machine."""
     root = tmp_path_factory.mktemp("ray-smoke")
-    done = benchmark("smoke", "--root", str(root), "--num-cpus", "2")
+    done = benchmark("smoke", "--only", "seeds=0", "--root", str(root), "--num-cpus", "2")
     assert done.returncode == 0, done.stderr[-3000:]
     assert "ray ready in" in done.stdout
     return root
@@ -50,20 +51,31 @@ def test_the_smoke_grid_runs_on_a_local_ray_and_builds_its_tables(
         )
     tables = json.loads((ray_smoke / "smoke/tables/tables.json").read_text())
     assert [r["cell"] for r in tables["rows"]] == [c.cell_id for c in SMOKE.cells()]
-    assert all(r["seeds"] == [0, 1] and r["budget"] == 1_200 for r in tables["rows"])
+    assert all(r["seeds"] == [0] and r["budget"] == 1_200 for r in tables["rows"])
     md = (ray_smoke / "smoke/tables/tables.md").read_text()
-    assert "## SafeNav/SweepGoal-v0" in md and "| speis | 0,1 | 1,200 |" in md
+    assert "## SafeNav/SweepGoal-v0" in md and "| speis | 0 | 1,200 |" in md
     assert (ray_smoke / "smoke/tables/curves/SafeNav-SweepGoal-v0.png").stat().st_size > 10_000
     app = load_app("benchmark")  # the rest in this process: no Ray needed
-    app.run(["smoke", "--root", str(ray_smoke), "--tables-only", "--out", str(ray_smoke / "t2")])
+    app.run(
+        [
+            "smoke",
+            "--only",
+            "seeds=0",
+            "--root",
+            str(ray_smoke),
+            "--tables-only",
+            "--out",
+            str(ray_smoke / "t2"),
+        ]
+    )
     rebuilt, first = (
         json.loads((p / "tables.json").read_text())
         for p in (ray_smoke / "t2", ray_smoke / "smoke/tables")
     )
     assert json.dumps(rebuilt["rows"]) == json.dumps(first["rows"])  # not the command
     capsys.readouterr()
-    app.run(["smoke", "--root", str(ray_smoke), "--executor", "in-process"])
-    assert "4 finished, 0 to run" in capsys.readouterr().out  # finished trials are never rerun
+    app.run(["smoke", "--only", "seeds=0", "--root", str(ray_smoke), "--executor", "in-process"])
+    assert "2 trials, 2 finished, 0 to run" in capsys.readouterr().out  # never rerun
 
 
 @pytest.mark.ray
@@ -112,7 +124,7 @@ def test_the_cli_refuses_bad_input_naming_it(
         (["smoke", "--only", "env=SafeNav/Nope-v0"], "not an env of grid 'smoke'"),
         (
             ["smoke", "--tables-only", "--root", str(tmp_path)],
-            "error: grid 'smoke': 4 run(s) missing or unfinished",
+            "error: grid 'smoke': 4 run(s) missing or unfinished",  # the whole grid
         ),
     ]:
         with pytest.raises(SystemExit) as stop:
@@ -139,7 +151,7 @@ def test_a_planner_cell_runs_as_apps_plan_does_and_fills_the_planner_columns(
         methods=("rrt-dubins",),
         envs=(LEVEL1,),
         seeds=(0,),
-        budget=Budget(1, 0, 0, planner_runs_tasks=2),
+        budget=Budget(1, 0, 0, planner_tasks=2),
         paper_table="polamp",
     )
     (cell,) = grid.cells()

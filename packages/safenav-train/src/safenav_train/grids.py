@@ -54,7 +54,7 @@ class Budget:
     """Evaluate on the first N validation tasks only (None: all)."""
     num_envs: int | None = None
     """Parallel envs per trial (None: the preset's)."""
-    planner_runs_tasks: int | None = None
+    planner_tasks: int | None = None
     """Planners: plan the first N validation tasks (None: all)."""
 
 

@@ -167,8 +167,8 @@ def plan_settings(cell: Cell, seed: int, budget: Budget) -> dict[str, Any]:
     """The ``settings`` a planner trial records in ``results.json`` (as ``apps/plan.py``)."""
     words = ["uv", "run", "apps/plan.py", "--env", cell.env, "--planner", cell.method]
     words += ["--runs", "1", "--seed", str(seed)]
-    if budget.planner_runs_tasks is not None:
-        words += ["--tasks", str(budget.planner_runs_tasks)]
+    if budget.planner_tasks is not None:
+        words += ["--tasks", str(budget.planner_tasks)]
     return {"env": cell.env, "seed": seed, "workers": 1, "command": shlex.join(words)}
 
 
@@ -185,7 +185,7 @@ def _run_planner(cell: Cell, seed: int, budget: Budget, folder: Path) -> str:
         cell.env,
         runs=1,
         seed=seed,
-        max_tasks=budget.planner_runs_tasks,
+        max_tasks=budget.planner_tasks,
         planner=planner,
         tracker=tracker,
     )
