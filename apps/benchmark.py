@@ -1,6 +1,6 @@
 """Run a named benchmark grid with Ray Tune and build its tables and curves from the run folders.
 
-    uv run apps/benchmark.py smoke                                  # 2 tiny trials, minutes
+    uv run apps/benchmark.py smoke                                  # 4 tiny trials, minutes
     uv run apps/benchmark.py paper-safety-gym --only algo=speis env=SafeNav/PointGoal-v0 seeds=0,1
     uv run apps/benchmark.py paper-polamp --address ray://HEAD:10001   # on a Ray cluster
     uv run apps/benchmark.py smoke --tables-only                    # rebuild the tables, no Ray
