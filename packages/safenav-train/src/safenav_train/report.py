@@ -58,16 +58,26 @@ def evaluate_learner(
     return result, policy.median_ms()
 
 
-def metrics_table(rows: list[tuple[str, EvalResult, float | None]]) -> str:
-    """Markdown table: SR / CR (in %), MTSC, TTR, mean cost, episodes, inference ms ("–" where
-    it was not measured: train.py's final table; ``apps/eval.py`` measures it)."""
-    head = "| run | SR % | CR % | MTSC | TTR | mean cost | episodes | inference ms/action |\n"
-    head += "|---|---|---|---|---|---|---|---|\n"
+def cost_budget(learner: Any) -> float | None:
+    """The episode cost budget d that ``learner`` enforces (None for one without a constraint:
+    SAC, SPEIS-noSAFETY)."""
+    return float(learner.config.cost_limit) if getattr(learner, "constraint", None) else None
+
+
+def metrics_table(
+    rows: list[tuple[str, EvalResult, float | None]], budget: float | None = None
+) -> str:
+    """Markdown table: SR / CR (in %), MTSC, TTR, mean cost next to the episode cost budget d
+    (``budget``; "–" for a learner without one), episodes, inference ms ("–" where it was not
+    measured: train.py's final table; ``apps/eval.py`` measures it)."""
+    head = "| run | SR % | CR % | MTSC | TTR | mean cost | budget d | episodes | inference ms/action |\n"
+    head += "|---|---|---|---|---|---|---|---|---|\n"
+    d = "–" if budget is None else f"{budget:g}"
     lines = []
     for name, r, ms in rows:
         lines.append(
             f"| {name} | {100 * r.success_rate:.1f} | {100 * r.collision_rate:.1f} | "
-            f"{r.mtsc:.2f} | {r.ttr:.1f} | {r.mean_cost:.2f} | {r.episodes} | "
+            f"{r.mtsc:.2f} | {r.ttr:.1f} | {r.mean_cost:.2f} | {d} | {r.episodes} | "
             f"{'–' if ms is None else f'{ms:.3f}'} |"
         )
     return head + "\n".join(lines) + "\n"
@@ -123,44 +133,74 @@ def plot_trajectory(
     return safenav_envs.plot_trajectory(env, states, subgoals, title=title, path=path)
 
 
-def plot_learning_curve(run_dir: Path, path: Path, title: str) -> Path | None:
+def read_csv_log(path: Path) -> list[dict[str, str]]:
+    """The rows of a run's CSV log (``eval.csv``, ``progress.csv``); [] if it does not exist,
+    ``ValueError`` naming the file if it cannot be read."""
+    if not path.is_file():
+        return []
+    try:
+        with path.open(newline="") as fh:
+            return list(csv.DictReader(fh))
+    except (csv.Error, UnicodeDecodeError) as err:
+        raise ValueError(f"{str(path)!r} is not a readable CSV log: {err}") from err
+
+
+def csv_column(rows: list[dict[str, str]], key: str, where: str) -> np.ndarray:
+    """Column ``key`` of CSV rows as floats (NaN where empty); ``ValueError`` naming ``where``."""
+    try:
+        return np.array([float(r[key]) if r.get(key) not in (None, "") else np.nan for r in rows])
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"{where}: column {key!r} of a CSV log: {err}") from err
+
+
+MIN_WINDOW_EPISODES = 10
+"""The training SR at a ``progress.csv`` row pools the rows back to this many episodes."""
+
+
+def pooled_rate(rates: np.ndarray, counts: np.ndarray) -> np.ndarray:
+    """At each row, the rate over the fewest latest rows (this one included) that hold
+    :data:`MIN_WINDOW_EPISODES` episodes, weighted by their episode ``counts``; NaN until
+    that many episodes exist (rows without episodes have a NaN rate and count 0)."""
+    n = np.nan_to_num(counts, nan=0.0)
+    weighted = np.cumsum(np.nan_to_num(rates, nan=0.0) * n)
+    total = np.cumsum(n)
+    out = np.full(len(rates), np.nan)
+    for i in range(len(rates)):
+        # the latest start j with total[i] - total[j - 1] >= MIN_WINDOW_EPISODES
+        before = total[i] - MIN_WINDOW_EPISODES
+        j = int(np.searchsorted(total, before, side="right"))  # rows < j hold <= before
+        if total[i] >= MIN_WINDOW_EPISODES:
+            start_w = weighted[j - 1] if j > 0 else 0.0
+            start_n = total[j - 1] if j > 0 else 0.0
+            out[i] = (weighted[i] - start_w) / (total[i] - start_n)
+    return out
+
+
+def plot_learning_curve(
+    run_dir: Path, path: Path, title: str, cost_limit: float | None = None
+) -> Path | None:
     """SR / CR / mean cost of the evaluations (eval.csv) and the training success rate
-    (progress.csv) against env steps; None if nothing was logged yet."""
+    (progress.csv, rows of at least :data:`MIN_WINDOW_EPISODES` episodes) against env steps,
+    with the episode cost budget ``cost_limit`` (d) as a line on the cost panel; None if
+    nothing was logged yet."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    def read(name: str) -> list[dict[str, str]]:
-        f = run_dir / name
-        if not f.is_file():
-            return []
-        try:
-            with f.open(newline="") as fh:
-                return list(csv.DictReader(fh))
-        except (csv.Error, UnicodeDecodeError) as err:
-            raise ValueError(f"{str(f)!r} is not a readable CSV log: {err}") from err
-
     def col(rows: list[dict[str, str]], key: str) -> np.ndarray:
-        try:
-            return np.array(
-                [float(r[key]) if r.get(key) not in (None, "") else np.nan for r in rows]
-            )
-        except (TypeError, ValueError) as err:
-            raise ValueError(f"{str(run_dir)!r}: column {key!r} of a CSV log: {err}") from err
+        return csv_column(rows, key, repr(str(run_dir)))
 
-    ev, pr = read("eval.csv"), read("progress.csv")
+    ev, pr = read_csv_log(run_dir / "eval.csv"), read_csv_log(run_dir / "progress.csv")
     if not ev and not pr:
         return None
     fig = Figure(figsize=(9, 3.6), dpi=100)
     FigureCanvasAgg(fig)
     ax1, ax2 = fig.subplots(1, 2)
     if pr:
-        ax1.plot(
-            col(pr, "global_step"),
-            col(pr, "charts/success_rate"),
-            color="0.6",
-            lw=1,
-            label="train SR (episodes)",
-        )
+        train_sr = col(pr, "charts/success_rate")
+        if "charts/window_episodes" in pr[0]:  # a rate of one or two episodes is noise
+            train_sr = pooled_rate(train_sr, col(pr, "charts/window_episodes"))
+        label = f"train SR (last ≥ {MIN_WINDOW_EPISODES} episodes)"
+        ax1.plot(col(pr, "global_step"), train_sr, color="0.6", lw=1, label=label)
     if ev:
         steps = col(ev, "global_step")
         ax1.plot(steps, col(ev, "eval/success_rate"), "o-", label="eval SR")
@@ -168,6 +208,8 @@ def plot_learning_curve(run_dir: Path, path: Path, title: str) -> Path | None:
         ax2.plot(steps, col(ev, "eval/mean_cost"), "o-", color="tab:red", label="eval cost/episode")
         if "eval/mtsc" in ev[0]:
             ax2.plot(steps, col(ev, "eval/mtsc"), "^-", color="tab:purple", label="MTSC")
+    if cost_limit is not None:
+        ax2.axhline(cost_limit, color="k", ls="--", lw=1, label=f"budget d = {cost_limit:g}")
     ax1.set(xlabel="env steps", ylabel="rate", ylim=(-0.02, 1.02), title=title)
     ax2.set(xlabel="env steps", ylabel="cost steps", title="cost")
     for ax in (ax1, ax2):

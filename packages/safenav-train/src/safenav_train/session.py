@@ -117,9 +117,10 @@ def _learner_factory(cls: type[AnyLearner], config: SACConfig) -> Callable[[Any,
     return make_learner
 
 
-def train(cmd: Train[Any], print_fn: Printer = print) -> TrainOutcome:
+def train(cmd: Train[Any], print_fn: Printer = print, command: str | None = None) -> TrainOutcome:
     """Train and write the run folder; ``ValueError`` on bad options (all of them before any
-    folder is created or any training runs)."""
+    folder is created or any training runs). ``command``: the command line recorded in the run
+    folder (default: this process's ``sys.argv``)."""
     t0 = time.perf_counter()
     check_train(cmd)
     run, config, algo = cmd.run, cmd.learner, algo_of(cmd.learner)
@@ -160,7 +161,13 @@ def train(cmd: Train[Any], print_fn: Printer = print) -> TrainOutcome:
             "in the replay buffer"
         )
     meta = RunMeta(
-        run.env, algo, run.preset, run.num_envs, demos, " ".join(sys.argv), variant=run.variant
+        run.env,
+        algo,
+        run.preset,
+        run.num_envs,
+        demos,
+        " ".join(sys.argv) if command is None else command,
+        variant=run.variant,
     )
     attach_run_meta(trainer, meta)
     return _finish(trainer, meta, run.plot_task, envs, eval_env, print_fn, t0)
@@ -223,14 +230,15 @@ def _finish(
         title=f"{algo} on {env_id}, validation task {plot_task}",
         path=run_dir / "trajectory.png",
     )
+    budget = report.cost_budget(learner)
     curve = report.plot_learning_curve(
-        run_dir, run_dir / "learning_curve.png", f"{algo} on {env_id}"
+        run_dir, run_dir / "learning_curve.png", f"{algo} on {env_id}", cost_limit=budget
     )
     eval_env.close()
     table = ""
     if result.final_eval is not None:
         table = report.metrics_table(
-            [(f"{algo} seed {trainer.config.seed}", result.final_eval, None)]
+            [(f"{algo} seed {trainer.config.seed}", result.final_eval, None)], budget
         )
     results = run_dir / "results.md"
     results.write_text(
@@ -309,7 +317,8 @@ def evaluate_run(opts: EvalOptions, print_fn: Printer = print) -> EvalOutcome:
     out.mkdir(parents=True, exist_ok=True)
     mode = "deterministic" if deterministic else "stochastic"
     name = f"{learner.algo} ({stem.parent.name}{', stochastic' if opts.stochastic else ''})"
-    table = report.metrics_table([(name, result, ms)])
+    budget = report.cost_budget(learner)
+    table = report.metrics_table([(name, result, ms)], budget)
     tasks = env.unwrapped.validation_tasks()  # type: ignore[attr-defined]
     plots = []
     for k in range(min(opts.plots, len(tasks))):
