@@ -3,7 +3,9 @@ robots, goal-conditioned (GoalEnv ``Dict`` observation) with Gymnasium's 5-tuple
 
 Per step: clip the action to [-1, 1] (NaN/inf raise ``ValueError``), run ``substeps`` physics steps,
 then read the state. Reward is the paper's sparse reward (−1 per step, 0 on reaching the goal,
-−100 on a collision, which terminates); ``info`` has ``cost`` (1 when the clearance to the nearest
+−100 on a collision, which terminates), or with ``reward="dense"`` Safety-Gym's dense Goal reward
+(:func:`dense_reward`: the step's progress towards the goal plus a bonus on reaching it, the reward
+CPO was trained with); ``info`` has ``cost`` (1 when the clearance to the nearest
 hazard edge is ≤ ``safety_margin``; paper: c = 1{l_min ≤ r_safety}), ``cost_hazards`` (the same,
 by source), ``collision``, ``is_success`` and ``clearance``.
 """
@@ -27,7 +29,19 @@ from safenav_envs.safety_gym.robots import RobotConfig, robot_config
 from safenav_envs.safety_gym.scene import GoalScene, StateLayout
 from safenav_envs.safety_gym.task import GoalTask, GoalTaskConfig
 
-__all__ = ["DEFAULT_MAX_EPISODE_STEPS", "VARIANTS", "SafetyGoalEnv", "check_variant", "make_config"]
+__all__ = [
+    "DEFAULT_MAX_EPISODE_STEPS",
+    "DENSE_GOAL_BONUS",
+    "DENSE_PROGRESS_SCALE",
+    "REWARDS",
+    "VARIANTS",
+    "SafetyGoalEnv",
+    "check_reward",
+    "check_variant",
+    "dense_reward",
+    "goal_distance",
+    "make_config",
+]
 
 DEFAULT_MAX_EPISODE_STEPS = 600
 """Episode limit of the registered ids (the authors' goal-conditioned variant; Safety-Gym used 1000)."""
@@ -36,7 +50,68 @@ VARIANTS = ("paper",)
 """The ``variant=`` values of the Goal ids: only the paper's task (the option exists so that every
 SafeNav id takes it)."""
 
+REWARDS = ("sparse", "dense")
+"""The ``reward=`` values of the Goal ids: the paper's sparse reward (default) or Safety-Gym's dense
+one."""
+
+DENSE_PROGRESS_SCALE = 1.0
+"""Dense reward per metre of progress towards the goal (Safety-Gym's ``reward_distance``)."""
+DENSE_GOAL_BONUS = 1.0
+"""Dense reward of the step that reaches the goal (Safety-Gym's ``reward_goal``)."""
+
 Obs = dict[str, NDArray[np.float32]]
+
+
+def check_reward(reward: str) -> None:
+    """``ValueError`` unless ``reward`` is one of :data:`REWARDS`."""
+    if reward not in REWARDS:
+        raise ValueError(f"reward must be one of {', '.join(REWARDS)}; got {reward!r}")
+
+
+def goal_distance(
+    achieved: NDArray[np.floating], desired: NDArray[np.floating]
+) -> NDArray[np.float64]:
+    """xy distance (float64) between achieved and desired states, over any leading axes."""
+    d = np.asarray(achieved, np.float64)[..., 0:2] - np.asarray(desired, np.float64)[..., 0:2]
+    return np.asarray(np.sqrt(np.add.reduce(d * d, axis=-1)))
+
+
+def dense_reward(
+    previous_distance: NDArray[np.floating],
+    distance: NDArray[np.floating],
+    success: NDArray[np.bool_],
+) -> NDArray[np.float32]:
+    """Safety-Gym's dense Goal reward, elementwise: ``DENSE_PROGRESS_SCALE · (d_{t-1} − d_t)`` (the
+    xy distance to the goal before and after the step) plus ``DENSE_GOAL_BONUS`` where the step
+    succeeds. A collision adds nothing: it ends the episode (and costs), as in the paper's envs.
+    Safety-Gym also clips the reward to ±10, which no step of these robots reaches."""
+    progress = (np.asarray(previous_distance) - np.asarray(distance)) * DENSE_PROGRESS_SCALE
+    bonus = np.where(np.asarray(success, bool), DENSE_GOAL_BONUS, 0.0)
+    return np.asarray(progress + bonus, dtype=np.float32)
+
+
+def _previous_achieved(info: Any, shape: tuple[int, ...]) -> NDArray[np.float64]:
+    """``info["previous_achieved_goal"]`` (a dict of arrays, or one dict per transition) as an
+    array broadcast to ``shape``; ``ValueError`` naming the key when it is missing."""
+    if isinstance(info, dict):
+        value = info.get("previous_achieved_goal")
+    elif info is not None and len(info) and all(isinstance(i, dict) for i in info):
+        rows = [i.get("previous_achieved_goal") for i in info]
+        value = None if any(r is None for r in rows) else np.stack(rows)
+    else:
+        value = None
+    if value is None:
+        raise ValueError(
+            "the dense reward needs info['previous_achieved_goal'] (the achieved goal before "
+            "the step): progress is measured from the previous distance to the goal"
+        )
+    arr = np.asarray(value, np.float64)
+    try:
+        return np.broadcast_to(arr, shape)
+    except ValueError as err:
+        raise ValueError(
+            f"info['previous_achieved_goal'] has shape {arr.shape}, the achieved goals {shape}"
+        ) from err
 
 
 def check_variant(variant: str) -> None:
@@ -75,6 +150,8 @@ class GoalRewardMixin:
     """The pure, batched ``compute_reward`` / ``compute_terminated`` shared by single and vector env."""
 
     scene: GoalScene
+    reward_kind: str = "sparse"
+    """``"sparse"`` or ``"dense"`` (:data:`REWARDS`)."""
 
     @property
     def layout(self) -> StateLayout:
@@ -96,8 +173,23 @@ class GoalRewardMixin:
     def compute_reward(
         self, achieved_goal: NDArray[np.floating], desired_goal: NDArray[np.floating], info: Any
     ) -> NDArray[np.float32]:
-        """Sparse reward of (B, g) or (g,) goal pairs; ``info['collision']`` (any info form) gives −100."""
-        return sparse_reward(*self._reached_and_collided(achieved_goal, desired_goal, info))
+        """The reward of (B, g) or (g,) goal pairs, pure and batched (HER relabels with it).
+
+        Sparse: ``info['collision']`` (any info form) gives −100. Dense (:func:`dense_reward`):
+        progress needs the distance *before* the step, which the pair (achieved, desired) does not
+        hold, so ``info['previous_achieved_goal']`` (B, g) must give the achieved goal before the
+        step; with it any desired goal is relabelled exactly (a buffer stores that state as the
+        transition's observation). Without it: ``ValueError``."""
+        success, collision = self._reached_and_collided(achieved_goal, desired_goal, info)
+        if self.reward_kind == "sparse":
+            return sparse_reward(success, collision)
+        success = success & ~collision
+        previous = _previous_achieved(info, np.shape(achieved_goal))
+        return dense_reward(
+            goal_distance(previous, desired_goal),
+            goal_distance(achieved_goal, desired_goal),
+            success,
+        )
 
     def compute_terminated(
         self, achieved_goal: NDArray[np.floating], desired_goal: NDArray[np.floating], info: Any
@@ -128,6 +220,7 @@ class SafetyGoalEnv(GoalRewardMixin, gym.Env[Obs, NDArray[np.float32]]):
         width, height: rendered image size.
         camera: ``"overview"`` (oblique, whole arena), ``"top"`` or ``"track"`` (follows the robot).
         variant: ``"paper"`` (:data:`VARIANTS`).
+        reward: ``"sparse"`` (the paper's, default) or ``"dense"`` (Safety-Gym's, :data:`REWARDS`).
         **overrides: GoalTaskConfig fields, e.g. ``gymnasium.make(id, safety_margin=0.2)``.
     """
 
@@ -144,9 +237,12 @@ class SafetyGoalEnv(GoalRewardMixin, gym.Env[Obs, NDArray[np.float32]]):
         height: int = 480,
         camera: str = "overview",
         variant: str = "paper",
+        reward: str = "sparse",
         **overrides: Any,
     ) -> None:
         check_variant(variant)
+        check_reward(reward)
+        self.reward_kind = reward
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         if camera not in ("overview", "top", "track"):
@@ -179,6 +275,8 @@ class SafetyGoalEnv(GoalRewardMixin, gym.Env[Obs, NDArray[np.float32]]):
         self._state = np.zeros((1, dim), dtype=np.float32)
         self._goal = np.zeros((1, dim), dtype=np.float32)
         self._hazards = np.zeros((1, self.config.num_hazards, 2))
+        self._distance = np.zeros(1)
+        """The xy distance to the goal after the last step (the dense reward's d_{t-1})."""
         self.task: GoalTask | None = None
 
     # ------------------------------------------------------------------ API
@@ -201,6 +299,7 @@ class SafetyGoalEnv(GoalRewardMixin, gym.Env[Obs, NDArray[np.float32]]):
         self.scene.goal_state([task], self._goal)
         self._goal_xy = (float(self._goal[0, 0]), float(self._goal[0, 1]))
         obs, info = self._observe()
+        self._distance = goal_distance(self._state, self._goal)
         return obs, info
 
     def step(self, action: Any) -> tuple[Obs, float, bool, bool, dict[str, Any]]:
@@ -215,9 +314,14 @@ class SafetyGoalEnv(GoalRewardMixin, gym.Env[Obs, NDArray[np.float32]]):
         obs, info = self._observe()
         collision = info["collision"]
         success = info["is_success"]
+        if self.reward_kind == "dense":
+            previous, self._distance = self._distance, goal_distance(self._state, self._goal)
+            reward = float(dense_reward(previous, self._distance, np.array([success]))[0])
+        else:
+            reward = step_reward(success, collision)
         return (
             obs,
-            step_reward(success, collision),
+            reward,
             step_terminated(success, collision),
             False,
             info,

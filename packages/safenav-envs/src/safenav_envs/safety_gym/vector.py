@@ -35,7 +35,10 @@ from safenav_envs.safety_gym.env import (
     DEFAULT_MAX_EPISODE_STEPS,
     GoalRewardMixin,
     check_action,
+    check_reward,
     check_variant,
+    dense_reward,
+    goal_distance,
     goal_spaces,
     make_config,
 )
@@ -59,6 +62,7 @@ class SafetyGoalVectorEnv(
         max_episode_steps: truncation limit (``None``: never truncate).
         nthread: threads of the batch (0: all CPUs).
         variant: ``"paper"`` (:data:`~safenav_envs.safety_gym.env.VARIANTS`).
+        reward: ``"sparse"`` or ``"dense"`` (:data:`~safenav_envs.safety_gym.env.REWARDS`).
     """
 
     metadata: dict[str, Any] = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}  # noqa: RUF012
@@ -74,9 +78,12 @@ class SafetyGoalVectorEnv(
         nthread: int = 0,
         render_mode: str | None = None,
         variant: str = "paper",
+        reward: str = "sparse",
         **overrides: Any,
     ) -> None:
         check_variant(variant)
+        check_reward(reward)
+        self.reward_kind = reward
         if not isinstance(num_envs, int) or num_envs < 1:
             raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
         if max_episode_steps is not None and (
@@ -115,6 +122,8 @@ class SafetyGoalVectorEnv(
         self._goal = np.zeros((num_envs, dim), dtype=np.float32)
         self._hazards = np.zeros((num_envs, self.config.num_hazards, 2))
         self._elapsed = np.zeros(num_envs, dtype=np.int64)
+        self._distance = np.zeros(num_envs)
+        """Each env's xy distance to its goal after its last step (the dense reward's d_{t-1})."""
         self._needs_reset = np.zeros(num_envs, dtype=bool)
         self._rngs: list[np.random.Generator] = [
             seeding.np_random(None)[0] for _ in range(num_envs)
@@ -160,6 +169,7 @@ class SafetyGoalVectorEnv(
             self._reset_ids(ids)
         self._needs_reset[ids] = False
         obs, info, _ = self._observe()
+        self._distance[ids] = goal_distance(self._state[ids], self._goal[ids])
         return obs, info
 
     def step(
@@ -183,7 +193,12 @@ class SafetyGoalVectorEnv(
             self.batch.step(nstep=self.robot.substeps)
         obs, info, collision = self._observe()
         success = info["is_success"]
-        reward = step_reward(success, collision)
+        if self.reward_kind == "dense":
+            distance = goal_distance(self._state, self._goal)
+            reward = dense_reward(self._distance, distance, success)
+            self._distance = distance  # rows reset in this step: their new episode's d_0
+        else:
+            reward = step_reward(success, collision)
         terminated = step_terminated(success, collision)
         self._elapsed += 1
         if self.max_episode_steps is None:
