@@ -36,7 +36,7 @@ import os
 import shutil
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple, Protocol
 
 from safenav_core import safe_json
 
@@ -49,7 +49,7 @@ from safe_sac.checkpoint import (
     save_checkpoint,
     set_numpy_rng_state,
 )
-from safe_sac.learner import Learner
+from safe_sac.learner import EnvDims
 from safe_sac.runfolder import STATE_FORMAT, STATE_VERSION, check_trainer_state, latest_checkpoint
 from safe_sac.runlog import RunLogger
 from safe_sac.trainer_config import TrainerConfig
@@ -60,6 +60,7 @@ if TYPE_CHECKING:
 __all__ = [
     "ATTACHMENTS",
     "CheckpointFolder",
+    "CheckpointedLearner",
     "OpenedCheckpoint",
     "open_run",
     "read_run_config",
@@ -69,6 +70,27 @@ __all__ = [
 
 ATTACHMENTS = ("buffer.npz", "trainer.json")
 """The files of an off-policy checkpoint besides the learner's."""
+
+
+class CheckpointedLearner(Protocol):
+    """What a checkpoint folder needs of a learner (off-policy or on-policy)."""
+
+    algo: str
+
+    def state_dict(self) -> tuple[dict[str, Any], dict[str, Any]]: ...
+
+    def load_state_dict(self, tensors: dict[str, Any], meta: dict[str, Any]) -> None: ...
+
+
+class RunOwner(Protocol):
+    """What :func:`open_run` needs of a training loop."""
+
+    run_dir: Path
+    config: TrainerConfig
+    learner: CheckpointedLearner
+    dims: EnvDims
+    env_steps: int
+    _resume_logs: dict[str, Any] | None
 
 
 class OpenedCheckpoint(NamedTuple):
@@ -90,7 +112,10 @@ class CheckpointFolder:
         self.keep = int(keep)
 
     def write(
-        self, env_steps: int, learner: Learner, files: Mapping[str, Callable[[Path], object]]
+        self,
+        env_steps: int,
+        learner: CheckpointedLearner,
+        files: Mapping[str, Callable[[Path], object]],
     ) -> Path:
         """Write checkpoint ``step_<env_steps>``: ``files[name](path)`` writes each attachment,
         then the learner's state with their SHA-256s. Returns the checkpoint folder."""
@@ -123,7 +148,7 @@ class CheckpointFolder:
             shutil.rmtree(old, ignore_errors=True)
         return final
 
-    def open_latest(self, learner: Learner, state_file: str) -> OpenedCheckpoint:
+    def open_latest(self, learner: CheckpointedLearner, state_file: str) -> OpenedCheckpoint:
         """The latest checkpoint, its ``state_file`` present and its learner files verified
         against their SHA-256s (with every attachment the learner's JSON records)."""
         folder = latest_checkpoint(self.path)
@@ -144,7 +169,7 @@ class CheckpointFolder:
             )
 
     @staticmethod
-    def load_learner(learner: Learner, opened: OpenedCheckpoint) -> None:
+    def load_learner(learner: CheckpointedLearner, opened: OpenedCheckpoint) -> None:
         """Load the checkpoint's learner state into ``learner``, refusing another learner
         config."""
         own_config = getattr(getattr(learner, "config", None), "to_json", None)
@@ -267,7 +292,7 @@ def read_run_config(run_dir: Path) -> TrainerConfig:
         raise ValueError(f"{where} field 'trainer': {err}") from err
 
 
-def open_run(trainer: OffPolicyTrainer) -> RunLogger:
+def open_run(trainer: RunOwner) -> RunLogger:
     """Start (or, after :func:`restore_trainer`, continue) ``trainer``'s run folder: a new run
     writes ``config.json`` and refuses a folder that already holds one. Returns the run's
     logger."""
@@ -276,7 +301,7 @@ def open_run(trainer: OffPolicyTrainer) -> RunLogger:
     if not resumed and (trainer.run_dir / "config.json").exists():
         raise ValueError(
             f"{str(trainer.run_dir)!r} already holds a run (config.json): resume it with "
-            "OffPolicyTrainer.resume or choose another run_dir / run_name"
+            "the trainer's resume or choose another run_dir / run_name"
         )
     trainer.run_dir.mkdir(parents=True, exist_ok=True)
     config_doc = {

@@ -14,7 +14,13 @@ from typing import Any
 
 from safenav_core import safe_json
 
-__all__ = ["STATE_FORMAT", "STATE_VERSION", "check_trainer_state", "latest_checkpoint"]
+__all__ = [
+    "STATE_FORMAT",
+    "STATE_VERSION",
+    "check_progress_state",
+    "check_trainer_state",
+    "latest_checkpoint",
+]
 
 STATE_FORMAT = "safe-sac-trainer-state"
 STATE_VERSION = 2
@@ -98,6 +104,14 @@ def check_trainer_state(state: Any, where: str) -> dict[str, Any]:
             raise ValueError(f"{where} field 'warm_action' must be a list of actions")
         warm = [_floats(r, f"{where} field 'warm_action'") for r in warm]
     out["warm_action"] = warm
+    out.update(check_progress_state(state, where))
+    return out
+
+
+def check_progress_state(state: Any, where: str) -> dict[str, Any]:
+    """The fields every training loop's state shares (the log windows, the last evaluation, the
+    CSV logs' row counts, env id and algorithm), checked by type and range."""
+    out: dict[str, Any] = {}
     window = safe_json.obj(safe_json.field(state, "window", where), f"{where} field 'window'")
     out["window"] = {str(k): _floats(v, f"{where} field 'window.{k}'") for k, v in window.items()}
     episodes = safe_json.field(state, "window_episodes", where)
