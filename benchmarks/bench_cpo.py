@@ -75,7 +75,7 @@ def main() -> None:
         trainer.collector.reset_all(epoch)
         collected = 0
         while collected < args.epoch_steps:
-            produced, finished = trainer.collector.step(learner.rollout_policy, trainer.store.add)
+            produced, _ = trainer.collector.step(learner.rollout_policy, trainer.store.add)
             collected += produced
         trainer.collector.cut_running(trainer.store.add)
         t1 = time.perf_counter()
