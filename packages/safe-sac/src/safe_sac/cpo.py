@@ -242,7 +242,7 @@ class CPO(PolicyActing):
             "train/nu_star": step.lagrange_cost,
             "train/reward_surrogate": reward_before,
             "train/cost_surrogate": cost_before,
-            "train/policy_std": float(torch.exp(self.policy.log_std).mean()),
+            "train/policy_std": float(torch.exp(self.policy.log_std.detach()).mean()),
             **critic_metrics,
         }
 
