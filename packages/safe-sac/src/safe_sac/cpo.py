@@ -72,12 +72,14 @@ class GaussianPolicy(nn.Module):
 
     def forward(self, x: Tensor) -> tuple[Tensor, Tensor]:
         """(μ (n, a), log σ (a,))."""
-        return self.mean(x), self.log_std
+        mu: Tensor = self.mean(x)
+        return mu, self.log_std
 
     def log_prob(self, x: Tensor, action: Tensor) -> Tensor:
         mu, log_std = self(x)
         z = (action - mu) * torch.exp(-log_std)
-        return (-0.5 * z * z - log_std - _HALF_LOG_2PI).sum(-1)
+        out: Tensor = (-0.5 * z * z - log_std - _HALF_LOG_2PI).sum(-1)
+        return out
 
 
 def gaussian_kl(mu_old: Tensor, log_std_old: Tensor, mu: Tensor, log_std: Tensor) -> Tensor:
@@ -120,7 +122,8 @@ class CPO(PolicyActing):
 
     # ------------------------------------------------------------------ acting
     def _inputs(self, x: Tensor) -> Tensor:
-        return self.normalizer(x) if self.config.normalize_obs else x
+        out: Tensor = self.normalizer(x) if self.config.normalize_obs else x
+        return out
 
     def action(self, x: Tensor, deterministic: bool, noise: np.ndarray | None) -> Tensor:
         """The mean, or a sample μ + σ ε (ε from the generator or ``noise``), clipped to [−1, 1]."""
@@ -129,14 +132,15 @@ class CPO(PolicyActing):
     @torch.no_grad()
     def sample(self, x: Tensor, deterministic: bool = False, noise: Any = None) -> Tensor:
         """An unclipped action for raw inputs ``x`` (what the rollout stores and scores)."""
-        mu, log_std = self.policy(self._inputs(x))
+        mu, log_std = self.policy.forward(self._inputs(x))
         if deterministic:
             return mu
         if noise is None:
             eps = torch.randn(mu.shape, generator=self.generator, device=self.device)
         else:
             eps = torch.as_tensor(np.asarray(noise, np.float32), device=self.device)
-        return mu + torch.exp(log_std) * eps
+        out: Tensor = mu + torch.exp(log_std) * eps
+        return out
 
     def rollout_policy(self, state: np.ndarray, goal: np.ndarray, noise: Any) -> np.ndarray:
         """The collector's policy callable: unclipped samples for (states, goals)."""

@@ -117,7 +117,9 @@ def _dual(q: float, r: float, s: float, c: float, delta: float) -> tuple[float, 
     B = 2.0 * delta - c * c / s
     lam_a = math.sqrt(max(A, 0.0) / B) if B > 0 else math.inf
     lam_b = math.sqrt(q / (2.0 * delta))
-    # Λ_a = {λ ≥ 0 : λc + r > 0}, Λ_b = its complement in λ ≥ 0
+    # Λ_a = {λ ≥ 0 : λc + r > 0}, Λ_b = its complement in λ ≥ 0 (None: empty)
+    a_interval: tuple[float, float] | None
+    b_interval: tuple[float, float] | None
     if c > 0:
         a_interval = (max(0.0, -r / c), math.inf)
         b_interval = (0.0, -r / c) if r <= 0 else None

@@ -216,7 +216,7 @@ class OnPolicyTrainer:
                 f"{where}: env_steps {counts['env_steps']} is past total_env_steps "
                 f"{self.config.total_env_steps}"
             )
-        self.checkpoints.load_learner(self.learner, opened)  # type: ignore[arg-type]
+        self.checkpoints.load_learner(self.learner, opened)
         self.env_steps, self.epochs = counts["env_steps"], counts["epochs"]
         self.episodes = counts["episodes"]
         self.elapsed = safe_json.number(
@@ -234,7 +234,7 @@ class OnPolicyTrainer:
         state = json.dumps(self._state())
         return self.checkpoints.write(
             self.env_steps,
-            self.learner,  # type: ignore[arg-type]
+            self.learner,
             {"trainer.json": lambda path: path.write_text(state)},
         )
 
