@@ -130,6 +130,29 @@ def test_every_algo_builds_its_learner(algo: str) -> None:
         assert cmd.learner.alpha == 0.2  # SAC's entropy weight
 
 
+def test_cpo_trains_resumes_and_evaluates_through_the_apps(tmp_path: Path) -> None:
+    tiny = [
+        "--env", "SafeNav/PointGoal-v0", "--total-env-steps", "400", "--epoch-env-steps", "200",
+        "--num-envs", "2", "--learner.hidden-sizes", "8", "--learner.critic-epochs", "1",
+        "--eval-interval", "400", "--eval-max-tasks", "2", "--checkpoint-interval", "200",
+        "--no-tensorboard", "--no-progress-bar", "--runs-dir", str(tmp_path),
+    ]  # fmt: skip
+    cmd = train_app.parse(["cpo", *tiny])
+    assert cmd.run.reward == "dense" and cmd.trainer.learning_starts == 0
+    outcome = safenav_train.train(cmd, print_fn=_quiet)
+    meta = json.loads((outcome.run_dir / "app.json").read_text())
+    assert (meta["algo"], meta["reward"]) == ("cpo", "dense")
+    resumed = safenav_train.resume(
+        Resume(str(outcome.run_dir), total_env_steps=600, progress_bar=False), print_fn=_quiet
+    )
+    assert int(resumed.checkpoint.name.removeprefix("step_")) >= 600
+    result = safenav_train.evaluate_run(
+        EvalOptions(path=str(outcome.run_dir), max_tasks=2, plots=1, out=str(tmp_path / "e")),
+        print_fn=_quiet,
+    )
+    assert "| cpo (step_" in result.table and len(result.plots) == 1
+
+
 def test_train_writes_the_run_folder_and_prints_table_and_paths(trained) -> None:  # type: ignore[no-untyped-def]
     outcome, printed = trained
     for path in (outcome.checkpoint, outcome.metrics_csv, outcome.trajectory, outcome.results):

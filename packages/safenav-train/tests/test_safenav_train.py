@@ -12,6 +12,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from safe_sac import SACConfig, SACLagConfig
+from safe_sac.cpo_config import CPOConfig
 from safenav_train import (
     ALGOS,
     DEFAULT_ENV,
@@ -24,8 +25,16 @@ from safenav_train import (
     train_defaults,
 )
 from safenav_train.checks import check_int, check_number
-from safenav_train.presets import CPU_SCALE, RECIPES, TRAINER
+from safenav_train.envs import check_reward
+from safenav_train.presets import (
+    CPU_SCALE,
+    ON_POLICY_NUM_ENVS,
+    ON_POLICY_TRAINER,
+    RECIPES,
+    TRAINER,
+)
 from safenav_train.runmeta import write_run_meta
+from safenav_train.session import check_train
 from speis import PRESETS, SPEISConfig
 
 
@@ -33,8 +42,28 @@ from speis import PRESETS, SPEISConfig
 def test_each_algorithm_builds_its_own_config_class(algo: str) -> None:
     config = learner_defaults(algo, DEFAULT_ENV, None)
     assert type(config) is ALGOS[algo].config_class and algo_of(config) == algo
+    if ALGOS[algo].on_policy:  # CPO keeps its own (OmniSafe's) defaults: 64×64, no batch
+        assert config == CPOConfig()
+        return
     for name, value in CPU_SCALE.items():  # the CPU scale is visible as the config's value
         assert getattr(config, name) == value
+
+
+def test_cpo_trains_on_policy_with_the_dense_goal_reward() -> None:
+    goal = train_defaults("cpo", "SafeNav/PointGoal-v0")
+    assert ALGOS["cpo"].on_policy and not ALGOS["sac"].on_policy
+    assert goal.run.reward == "dense" and goal.run.num_envs == ON_POLICY_NUM_ENVS
+    assert goal.trainer == dataclasses.replace(ON_POLICY_TRAINER, env_name="SafeNav-PointGoal-v0")
+    assert goal.trainer.learning_starts == 0
+    assert train_defaults("cpo", "SafeNav/PolampLevel1-v0").run.reward is None  # no dense reward
+    assert train_defaults("sac", "SafeNav/PointGoal-v0").run.reward is None  # default: sparse
+    assert check_reward("SafeNav/PointGoal-v0", "dense") == "dense"
+    with pytest.raises(ValueError, match="--reward 'dense': only the MuJoCo Goal tasks"):
+        check_reward("SafeNav/PolampLevel1-v0", "dense")
+    with pytest.raises(ValueError, match="--reward 'shaped' is not one of sparse, dense"):
+        check_reward("SafeNav/PointGoal-v0", "shaped")
+    with pytest.raises(ValueError, match="--demo-episodes 3: demonstrations go into a replay"):
+        check_train(dataclasses.replace(goal, run=dataclasses.replace(goal.run, demo_episodes=3)))
 
 
 def test_the_speis_presets_keep_their_values_but_the_cpu_scale() -> None:

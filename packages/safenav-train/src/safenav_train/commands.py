@@ -1,7 +1,7 @@
 """The options of one training, one resumed training and one evaluation, as frozen dataclasses.
 
 A training is the learner's own config (``speis.SPEISConfig``, ``safe_sac.SACLagConfig``,
-``safe_sac.SACConfig``), safe-sac's ``TrainerConfig`` and the :class:`RunOptions` that neither
+``safe_sac.SACConfig``, ``safe_sac.cpo_config.CPOConfig``), safe-sac's ``TrainerConfig`` and the :class:`RunOptions` that neither
 holds (the env and what is built around it). Their field docstrings are the CLI help; their
 defaults come from a named preset (:mod:`safenav_train.presets`).
 """
@@ -14,9 +14,10 @@ from typing import Annotated, Generic, TypeVar
 import tyro
 
 from safe_sac import SACConfig
+from safe_sac.cpo_config import CPOConfig
 from safe_sac.trainer import TrainerConfig
 
-C = TypeVar("C", bound=SACConfig)
+C = TypeVar("C", bound=SACConfig | CPOConfig)
 
 DEFAULT_ENV = "SafeNav/SweepGoal-v0"
 """The embedded default task (holonomic disc among 8 hazards: the cheapest SafeNav task)."""
@@ -33,6 +34,9 @@ class RunOptions:
     """A research variant of the env (``gymnasium.make(env, variant=...)``; None: the paper's
     set-up). POLAMP level 1: agile, authors, authors-speed-rule, authors-kinematics,
     authors-routes, authors-rewind; level 2: agile (packages/safenav-envs/README.md)."""
+    reward: str | None = None
+    """The reward of the MuJoCo Goal tasks: sparse (None, the paper's) or dense (Safety-Gym's
+    distance progress plus the goal bonus; cpo's default there). POLAMP has only its own."""
     preset: str | None = None
     """The named defaults of every option: for speis / speis-nosafety safety-gym/paper,
     safety-gym/authors-code, polamp/paper or polamp/authors-code, each at this repo's CPU scale

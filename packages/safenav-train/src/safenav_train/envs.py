@@ -23,6 +23,7 @@ from safenav_train.registry import AnyLearner
 __all__ = [
     "Family",
     "check_env_matches",
+    "check_reward",
     "check_variant",
     "env_family",
     "env_slug",
@@ -34,9 +35,24 @@ __all__ = [
 ]
 
 
-def _options(variant: str | None) -> dict[str, Any]:
-    """The env options of ``variant`` (None: the id's default variant, no option passed)."""
-    return {} if variant is None else {"variant": variant}
+def _options(variant: str | None, reward: str | None = None) -> dict[str, Any]:
+    """The env options of ``variant`` and ``reward`` (None: the id's default, no option passed)."""
+    out: dict[str, Any] = {} if variant is None else {"variant": variant}
+    return out if reward is None else {**out, "reward": reward}
+
+
+def check_reward(env_id: str, reward: str | None) -> str | None:
+    """``reward`` if ``env_id`` takes it (None always passes); ``ValueError`` naming ``--reward``
+    otherwise."""
+    if reward is None:
+        return None
+    if env_family(env_id) != "safety-gym":
+        raise ValueError(f"--reward {reward!r}: only the MuJoCo Goal tasks take it, not {env_id}")
+    from safenav_envs.safety_gym.env import REWARDS
+
+    if reward not in REWARDS:
+        raise ValueError(f"--reward {reward!r} is not one of {', '.join(REWARDS)}")
+    return reward
 
 
 def check_variant(env_id: str, variant: str | None) -> str | None:
@@ -66,16 +82,20 @@ def episode_limit(env_id: str, variant: str | None = None) -> int:
     return safenav_envs.episode_limit(env_id, **_options(variant))
 
 
-def make_env(env_id: str, variant: str | None = None) -> gym.Env[Any, Any]:
-    """The single env of ``env_id`` (in ``variant``): the one evaluations run on."""
-    return gym.make(env_id, **_options(variant))
+def make_env(
+    env_id: str, variant: str | None = None, reward: str | None = None
+) -> gym.Env[Any, Any]:
+    """The single env of ``env_id`` (in ``variant``, with ``reward``): the one evaluations run
+    on."""
+    return gym.make(env_id, **_options(variant, reward))
 
 
 def make_vector_env(
-    env_id: str, num_envs: int, variant: str | None = None
+    env_id: str, num_envs: int, variant: str | None = None, reward: str | None = None
 ) -> gym.vector.VectorEnv[Any, Any, Any]:
-    """The native vector env of ``env_id`` (in ``variant``) with ``num_envs`` envs."""
-    return safenav_envs.make_vector_env(env_id, num_envs, **_options(variant))
+    """The native vector env of ``env_id`` (in ``variant``, with ``reward``) with ``num_envs``
+    envs."""
+    return safenav_envs.make_vector_env(env_id, num_envs, **_options(variant, reward))
 
 
 def scripted_demonstrations(

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from safe_sac import SACConfig, SACLagConfig
+from safe_sac.cpo_config import CPOConfig
 from safe_sac.trainer import TrainerConfig
 from safenav_train.commands import RunOptions, Train
 from safenav_train.envs import (
@@ -25,7 +26,7 @@ from safenav_train.envs import (
     episode_limit,
     goal_frame_spec,
 )
-from safenav_train.registry import check_algo, check_env
+from safenav_train.registry import AnyConfig, check_algo, check_env
 from speis import PRESETS as SPEIS_PRESETS
 from speis import SPEISConfig
 
@@ -38,6 +39,19 @@ TRAINER = TrainerConfig(total_env_steps=70_000, learning_starts=5_000, updates_p
 ## speis for what it reaches and how long it takes on a 2-core CPU)."""
 NUM_ENVS = 4
 """Parallel envs of every preset."""
+ON_POLICY_TRAINER = TrainerConfig(
+    total_env_steps=1_000_000,
+    learning_starts=0,
+    epoch_env_steps=20_000,
+    log_interval=20_000,
+    eval_interval=100_000,
+    checkpoint_interval=100_000,
+)
+"""The trainer defaults of the on-policy algorithms (cpo): no warm-up, epochs of 20k env steps
+(OmniSafe's CPO), a budget this CPU runs in about 15 minutes."""
+ON_POLICY_NUM_ENVS = 32
+"""Parallel envs of the on-policy algorithms (an epoch is 625 steps of each, past the Goal
+tasks' 600-step limit, so episodes finish inside an epoch)."""
 DEFAULT_PRESET: dict[Family, str] = {
     "safety-gym": "safety-gym/authors-code",
     "polamp": "polamp/authors-code",
@@ -135,7 +149,7 @@ def preset_name(algo: str, env_id: str, preset: str | None) -> str | None:
 
 def learner_defaults(
     algo: str, env_id: str, preset: str | None, variant: str | None = None
-) -> SACConfig:
+) -> AnyConfig:
     """The learner config of ``algo`` on ``env_id`` (in ``variant``) under ``preset`` (see
     :func:`preset_name`)."""
     check_env(env_id)
@@ -153,6 +167,8 @@ def learner_defaults(
             safety=algo == "speis",
             **CPU_SCALE,
         )
+    if algo == "cpo":
+        return CPOConfig()
     if algo == "sac-lag":
         return SACLagConfig(limit_horizon=episode_limit(env_id, variant), **CPU_SCALE)
     return SACConfig(**CPU_SCALE)
@@ -165,9 +181,16 @@ def train_defaults(
     (a speis preset or a recipe)."""
     check_variant(env_id, variant)
     learner = learner_defaults(algo, env_id, preset, variant)
-    trainer = dataclasses.replace(TRAINER, env_name=env_slug(env_id))
+    on_policy = check_algo(algo).on_policy
+    trainer = dataclasses.replace(
+        ON_POLICY_TRAINER if on_policy else TRAINER, env_name=env_slug(env_id)
+    )
     run = RunOptions(
-        env=env_id, variant=variant, preset=preset_name(algo, env_id, preset), num_envs=NUM_ENVS
+        env=env_id,
+        variant=variant,
+        preset=preset_name(algo, env_id, preset),
+        num_envs=ON_POLICY_NUM_ENVS if on_policy else NUM_ENVS,
+        reward="dense" if on_policy and env_family(env_id) == "safety-gym" else None,
     )
     recipe = RECIPES.get(preset or "")
     if recipe is not None:
@@ -175,7 +198,7 @@ def train_defaults(
         if fields.pop("goal_frame", False):
             fields["goal_frame"] = goal_frame_spec(env_id, variant)
         if recipe.subgoal:
-            fields["subgoal"] = dataclasses.replace(learner.subgoal, **recipe.subgoal)  # type: ignore[attr-defined]
+            fields["subgoal"] = dataclasses.replace(learner.subgoal, **recipe.subgoal)  # type: ignore[union-attr]
         learner = dataclasses.replace(learner, **fields)
         trainer = dataclasses.replace(trainer, **recipe.trainer)
         run = dataclasses.replace(run, **recipe.run)

@@ -1,8 +1,9 @@
 """Algorithm names of the CLI and the learners behind them, and the registered env ids.
 
-Each CLI name (``speis``, ``speis-nosafety``, ``sac``, ``sac-lag``) is one :class:`Algo`: the
-learner class and its frozen config class (whose field docstrings are the CLI help).
-SPEIS-noSAFETY (= RIS) is the SPEIS learner with ``safety=False``.
+Each CLI name (``speis``, ``speis-nosafety``, ``sac``, ``sac-lag``, ``cpo``) is one :class:`Algo`:
+the learner class and its frozen config class (whose field docstrings are the CLI help).
+SPEIS-noSAFETY (= RIS) is the SPEIS learner with ``safety=False``. CPO is on-policy: it trains
+with safe-sac's ``OnPolicyTrainer`` instead of the off-policy trainer.
 """
 
 from __future__ import annotations
@@ -15,11 +16,15 @@ from safenav_core import safe_json
 
 from safe_sac import SAC, SACConfig, SACLag, SACLagConfig
 from safe_sac.checkpoint import LOAD_ERRORS, load_checkpoint
+from safe_sac.cpo import CPO
+from safe_sac.cpo_config import CPOConfig
 from safenav_envs.registration import deprecated_ids, registered_ids
 from speis import SPEIS, SPEISConfig
 
-AnyLearner = SAC | SPEIS
-"""A learner the apps train and evaluate (SAC and SAC-Lag, or SPEIS and SPEIS-noSAFETY)."""
+AnyLearner = SAC | SPEIS | CPO
+"""A learner the apps train and evaluate (SAC and SAC-Lag, SPEIS and SPEIS-noSAFETY, or CPO)."""
+AnyConfig = SACConfig | CPOConfig
+"""A learner config of the apps."""
 
 
 @dataclass(frozen=True)
@@ -28,9 +33,12 @@ class Algo:
 
     name: str
     learner: type[AnyLearner]
-    config_class: type[SACConfig]
+    config_class: type[SACConfig] | type[CPOConfig]
     uses_presets: bool
     """Whether ``--preset`` picks its defaults (the SPEIS family)."""
+    on_policy: bool = False
+    """Trained by ``safe_sac.onpolicy_trainer.OnPolicyTrainer`` (CPO) instead of the
+    off-policy trainer."""
 
 
 ALGOS: dict[str, Algo] = {
@@ -40,10 +48,16 @@ ALGOS: dict[str, Algo] = {
         Algo("speis-nosafety", SPEIS, SPEISConfig, uses_presets=True),
         Algo("sac", SAC, SACConfig, uses_presets=False),
         Algo("sac-lag", SACLag, SACLagConfig, uses_presets=False),
+        Algo("cpo", CPO, CPOConfig, uses_presets=False, on_policy=True),
     )
 }
 """Every CLI algorithm by name."""
-LEARNERS: dict[str, type[AnyLearner]] = {"speis": SPEIS, "sac": SAC, "sac_lag": SACLag}
+LEARNERS: dict[str, type[AnyLearner]] = {
+    "speis": SPEIS,
+    "sac": SAC,
+    "sac_lag": SACLag,
+    "cpo": CPO,
+}
 """Learner class by its ``algo`` tag (the checkpoint kind is ``learner/<algo>``)."""
 
 
@@ -54,8 +68,10 @@ def check_algo(name: str) -> Algo:
     return ALGOS[name]
 
 
-def algo_of(config: SACConfig) -> str:
+def algo_of(config: AnyConfig) -> str:
     """The CLI algorithm name a learner config belongs to."""
+    if isinstance(config, CPOConfig):
+        return "cpo"
     if isinstance(config, SPEISConfig):
         return "speis" if config.safety else "speis-nosafety"
     return "sac-lag" if isinstance(config, SACLagConfig) else "sac"
@@ -77,7 +93,7 @@ def check_env(env_id: str, flag: str = "--env") -> str:
     return env_id
 
 
-def learner_from_json(tag: Any, config: Any, where: str) -> tuple[type[AnyLearner], SACConfig]:
+def learner_from_json(tag: Any, config: Any, where: str) -> tuple[type[AnyLearner], AnyConfig]:
     """(learner class, config) from a learner tag and its config's JSON (``where``: the file)."""
     if not isinstance(tag, str) or tag not in LEARNERS:
         raise ValueError(f"{where}: learner {safe_json.short(tag)}; known: {sorted(LEARNERS)}")

@@ -16,11 +16,10 @@ from typing import Any
 
 from safenav_core import safe_json
 
-from safe_sac import SACConfig
 from safe_sac.runfolder import latest_checkpoint
 from safe_sac.trainer import TrainerConfig
-from safenav_train.envs import check_variant
-from safenav_train.registry import ALGOS, AnyLearner, learner_from_json, valid_env_ids
+from safenav_train.envs import check_reward, check_variant
+from safenav_train.registry import ALGOS, AnyConfig, AnyLearner, learner_from_json, valid_env_ids
 
 RUN_META = "app.json"
 """The app's file of a run folder."""
@@ -43,6 +42,8 @@ class RunMeta:
     command: str | None = None
     variant: str | None = None
     """The env's variant (None: the paper's set-up; absent in run folders of earlier releases)."""
+    reward: str | None = None
+    """The Goal tasks' reward option (None: the env's default, sparse)."""
 
 
 def write_run_meta(run_dir: Path, meta: RunMeta) -> Path:
@@ -82,6 +83,7 @@ def read_run_meta(run_dir: Path) -> RunMeta:
         ("command", (str,)),
         ("demonstrations", (dict,)),
         ("variant", (str,)),
+        ("reward", (str,)),
     ):
         value = doc.get(key)
         if value is not None and not isinstance(value, kinds):
@@ -94,7 +96,15 @@ def read_run_meta(run_dir: Path) -> RunMeta:
         demonstrations=doc.get("demonstrations"),
         command=doc.get("command"),
         variant=_variant(env_id, doc.get("variant"), where),
+        reward=_reward(env_id, doc.get("reward"), where),
     )
+
+
+def _reward(env_id: str, reward: str | None, where: str) -> str | None:
+    try:
+        return check_reward(env_id, reward)
+    except ValueError as err:
+        raise ValueError(f"{where}: field 'reward': {err}") from None
 
 
 def _variant(env_id: str, variant: str | None, where: str) -> str | None:
@@ -104,7 +114,7 @@ def _variant(env_id: str, variant: str | None, where: str) -> str | None:
         raise ValueError(f"{where}: field 'variant': {err}") from None
 
 
-def read_run_config(run_dir: Path) -> tuple[type[AnyLearner], SACConfig, TrainerConfig]:
+def read_run_config(run_dir: Path) -> tuple[type[AnyLearner], AnyConfig, TrainerConfig]:
     """(learner class, learner config, trainer config) from the run's ``config.json``."""
     path = run_dir / RUN_CONFIG
     if not path.is_file():

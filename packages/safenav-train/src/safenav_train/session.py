@@ -24,18 +24,20 @@ import gymnasium as gym
 import torch
 
 from safe_sac import SACConfig
+from safe_sac.onpolicy_trainer import OnPolicyTrainer
 from safe_sac.trainer import OffPolicyTrainer, TrainerConfig, TrainingInterrupted, TrainResult
 from safenav_train import report
 from safenav_train.checks import check_int, check_number, check_out_folder
 from safenav_train.commands import EvalOptions, Resume, Train
 from safenav_train.envs import (
     check_env_matches,
+    check_reward,
     check_variant,
     make_env,
     make_vector_env,
     scripted_demonstrations,
 )
-from safenav_train.registry import ALGOS, AnyLearner, algo_of, check_env, load_learner
+from safenav_train.registry import ALGOS, AnyConfig, AnyLearner, algo_of, check_env, load_learner
 from safenav_train.runmeta import (
     RUN_META,
     RunMeta,
@@ -46,6 +48,7 @@ from safenav_train.runmeta import (
 )
 
 Printer = Callable[[str], None]
+AnyTrainer = OffPolicyTrainer | OnPolicyTrainer
 
 
 @dataclass(frozen=True)
@@ -77,6 +80,7 @@ def check_train(cmd: Train[Any]) -> None:
     run, learner = cmd.run, cmd.learner
     check_env(run.env)
     check_variant(run.env, run.variant)
+    check_reward(run.env, run.reward)
     expected = ALGOS[algo_of(learner)].config_class
     if type(learner) is not expected:
         raise ValueError(f"learner config {type(learner).__name__} is not {expected.__name__}")
@@ -86,8 +90,14 @@ def check_train(cmd: Train[Any]) -> None:
     check_int("--num-envs", run.num_envs, minimum=1, maximum=4096)
     if cmd.trainer.eval_max_tasks is not None:
         check_int("--eval-max-tasks", cmd.trainer.eval_max_tasks, minimum=1)
-    capacity = cmd.trainer.buffer_capacity  # a batch larger would never be sampled
-    check_int("--learner.batch-size", learner.batch_size, minimum=1, maximum=capacity)
+    if isinstance(learner, SACConfig):
+        capacity = cmd.trainer.buffer_capacity  # a batch larger would never be sampled
+        check_int("--learner.batch-size", learner.batch_size, minimum=1, maximum=capacity)
+    elif run.demo_episodes != 0:
+        raise ValueError(
+            f"--demo-episodes {run.demo_episodes}: demonstrations go into a replay buffer, "
+            f"which the on-policy {algo_of(learner)} has not"
+        )
     for width in learner.hidden_sizes:
         check_int("--learner.hidden-sizes", width, minimum=1, maximum=65_536)
     subgoal = getattr(learner, "subgoal", None)
@@ -95,7 +105,7 @@ def check_train(cmd: Train[Any]) -> None:
         for width in subgoal.hidden_sizes:
             check_int("--learner.subgoal.hidden-sizes", width, minimum=1, maximum=65_536)
         check_int("--learner.subgoal.components", subgoal.components, minimum=1, maximum=1024)
-        check_int("--learner.prior-samples", learner.prior_samples, minimum=1, maximum=10_000)  # type: ignore[attr-defined]
+        check_int("--learner.prior-samples", learner.prior_samples, minimum=1, maximum=10_000)  # type: ignore[union-attr]
     check_int("--demo-episodes", run.demo_episodes, minimum=0)
     check_number("--demo-speed", run.demo_speed, minimum=0.0, strict=True)
 
@@ -106,7 +116,7 @@ def _plot_task_count(eval_env: gym.Env[Any, Any], plot_task: int) -> None:
         raise ValueError(f"--plot-task must be in [0, {n_tasks}), got {plot_task}")
 
 
-def _learner_factory(cls: type[AnyLearner], config: SACConfig) -> Callable[[Any, int], Any]:
+def _learner_factory(cls: type[AnyLearner], config: AnyConfig) -> Callable[[Any, int], Any]:
     """``make_learner(dims, seed)`` for the trainer (``config`` is ``cls.config_class``'s: the
     registry pairs them)."""
     build: Callable[..., AnyLearner] = cls
@@ -124,8 +134,8 @@ def train(cmd: Train[Any], print_fn: Printer = print) -> TrainOutcome:
     check_train(cmd)
     run, config, algo = cmd.run, cmd.learner, algo_of(cmd.learner)
     torch.set_num_threads(int(run.torch_threads))
-    envs = make_vector_env(run.env, run.num_envs, run.variant)
-    eval_env = make_env(run.env, run.variant)
+    envs = make_vector_env(run.env, run.num_envs, run.variant, run.reward)
+    eval_env = make_env(run.env, run.variant, run.reward)
     _plot_task_count(eval_env, run.plot_task)
     demo_episodes, demo_failed = (
         scripted_demonstrations(
@@ -140,11 +150,13 @@ def train(cmd: Train[Any], print_fn: Printer = print) -> TrainOutcome:
         else ([], 0)
     )
     make_learner = _learner_factory(ALGOS[algo].learner, config)
+    trainer_class = OnPolicyTrainer if ALGOS[algo].on_policy else OffPolicyTrainer
     try:  # the trainer claims the run folder once the learner is built
-        trainer = OffPolicyTrainer(envs, make_learner, cmd.trainer, eval_env=eval_env)
+        trainer = trainer_class(envs, make_learner, cmd.trainer, eval_env=eval_env)
     except (RuntimeError, MemoryError) as err:  # e.g. networks too large to allocate
         raise ValueError(f"cannot build the learner: {str(err)[:200]}") from err
     for ep in demo_episodes:
+        assert isinstance(trainer, OffPolicyTrainer)  # check_train: demonstrations are off-policy
         trainer.add_demonstration(
             ep.observations,
             ep.actions,
@@ -155,7 +167,7 @@ def train(cmd: Train[Any], print_fn: Printer = print) -> TrainOutcome:
             truncated=ep.truncated,
         )
     demos = None
-    if demo_episodes:
+    if demo_episodes and isinstance(trainer, OffPolicyTrainer):
         demos = {
             "episodes": trainer.demo_episodes,
             "transitions": trainer.demo_transitions,
@@ -168,7 +180,14 @@ def train(cmd: Train[Any], print_fn: Printer = print) -> TrainOutcome:
             "in the replay buffer"
         )
     meta = RunMeta(
-        run.env, algo, run.preset, run.num_envs, demos, " ".join(sys.argv), variant=run.variant
+        run.env,
+        algo,
+        run.preset,
+        run.num_envs,
+        demos,
+        " ".join(sys.argv),
+        variant=run.variant,
+        reward=run.reward,
     )
     write_run_meta(trainer.run_dir, meta)
     return _finish(trainer, meta, run.plot_task, envs, eval_env, print_fn, t0)
@@ -185,11 +204,12 @@ def resume(cmd: Resume, print_fn: Printer = print) -> TrainOutcome:
     run_dir = Path(cmd.run_dir)
     meta = read_run_meta(run_dir)
     cls, config, _ = read_run_config(run_dir)
-    envs = make_vector_env(meta.env, meta.num_envs, meta.variant)
-    eval_env = make_env(meta.env, meta.variant)
+    envs = make_vector_env(meta.env, meta.num_envs, meta.variant, meta.reward)
+    eval_env = make_env(meta.env, meta.variant, meta.reward)
     _plot_task_count(eval_env, cmd.plot_task)
+    trainer_class = OnPolicyTrainer if ALGOS[meta.algo].on_policy else OffPolicyTrainer
     try:
-        trainer = OffPolicyTrainer.resume(
+        trainer: AnyTrainer = trainer_class.resume(
             run_dir,
             envs,
             _learner_factory(cls, config),
@@ -206,7 +226,7 @@ def resume(cmd: Resume, print_fn: Printer = print) -> TrainOutcome:
 
 
 def _finish(
-    trainer: OffPolicyTrainer,
+    trainer: AnyTrainer,
     meta: RunMeta,
     plot_task: int,
     envs: Any,
@@ -277,10 +297,10 @@ def evaluate_run(opts: EvalOptions, print_fn: Printer = print) -> EvalOutcome:
     torch.set_num_threads(1)
     run_dir, stem = resolve_checkpoint(opts.path)
     learner = load_learner(stem)
-    run_env = run_variant = None
+    run_env = run_variant = run_reward = None
     if run_dir is not None:
         meta = read_run_meta(run_dir)
-        run_env, run_variant = meta.env, meta.variant
+        run_env, run_variant, run_reward = meta.env, meta.variant, meta.reward
         if (run_dir / "config.json").is_file():
             _, config, _ = read_run_config(run_dir)
             own = json.loads(json.dumps(learner.config.to_json()))
@@ -299,7 +319,7 @@ def evaluate_run(opts: EvalOptions, print_fn: Printer = print) -> EvalOutcome:
     if env_id is None:
         raise ValueError(f"{str(stem)!r} is not inside a run folder: pass --env <id>")
     variant = check_variant(env_id, opts.variant if opts.variant is not None else run_variant)
-    env = make_env(env_id, variant)
+    env = make_env(env_id, variant, run_reward if env_id == run_env else None)
     check_env_matches(learner, env, env_id)
     deterministic = not opts.stochastic
     if opts.stochastic:
