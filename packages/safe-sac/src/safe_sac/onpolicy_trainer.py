@@ -149,6 +149,9 @@ class OnPolicyTrainer:
         self.checkpoints = CheckpointFolder(self.checkpoint_dir, config.keep_checkpoints)
         self._logger: RunLogger | None = None
         self._resume_logs: dict[str, Any] | None = None
+        self.run_metadata: dict[str, Any] = {}
+        """JSON a new run's ``config.json`` records under ``"app"`` (as the off-policy
+        trainer's)."""
 
     @classmethod
     def resume(
@@ -271,7 +274,7 @@ class OnPolicyTrainer:
     def train(self, callback: Callable[[OnPolicyTrainer], None] | None = None) -> TrainResult:
         """Run epochs until ``total_env_steps``; ``callback(trainer)`` after every epoch."""
         cfg = self.config
-        self._logger = logger = open_run(self)  # type: ignore[arg-type]
+        self._logger = logger = open_run(self)
         final_eval: EvalResult | None = None
         stop = _StopOnInterrupt()
         try:

@@ -39,6 +39,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, NamedTuple, Protocol
 
 from safenav_core import safe_json
+from torch import Tensor
 
 from goal_her import HerReplayBuffer
 from safe_sac.checkpoint import (
@@ -77,9 +78,9 @@ class CheckpointedLearner(Protocol):
 
     algo: str
 
-    def state_dict(self) -> tuple[dict[str, Any], dict[str, Any]]: ...
+    def state_dict(self) -> tuple[dict[str, Tensor], dict[str, Any]]: ...
 
-    def load_state_dict(self, tensors: dict[str, Any], meta: dict[str, Any]) -> None: ...
+    def load_state_dict(self, tensors: dict[str, Tensor], meta: dict[str, Any]) -> None: ...
 
 
 class RunOwner(Protocol):
@@ -87,10 +88,13 @@ class RunOwner(Protocol):
 
     run_dir: Path
     config: TrainerConfig
-    learner: CheckpointedLearner
     dims: EnvDims
     env_steps: int
+    run_metadata: dict[str, Any]
     _resume_logs: dict[str, Any] | None
+
+    @property
+    def learner(self) -> CheckpointedLearner: ...
 
 
 class OpenedCheckpoint(NamedTuple):
@@ -310,6 +314,8 @@ def open_run(trainer: RunOwner) -> RunLogger:
         "learner": trainer.learner.state_dict()[1].get("config") if not resumed else None,
         "dims": dataclasses.asdict(trainer.dims),
     }
+    if trainer.run_metadata:
+        config_doc["app"] = trainer.run_metadata
     if not resumed:
         (trainer.run_dir / "config.json").write_text(json.dumps(config_doc, indent=1))
     logger = RunLogger(

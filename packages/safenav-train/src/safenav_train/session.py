@@ -25,6 +25,7 @@ import torch
 
 from safe_sac import SACConfig
 from safe_sac.onpolicy_trainer import OnPolicyTrainer
+from safe_sac.replay import Demonstration
 from safe_sac.trainer import OffPolicyTrainer, TrainerConfig, TrainingInterrupted, TrainResult
 from safenav_train import report
 from safenav_train.checks import check_int, check_number, check_out_folder
@@ -39,12 +40,11 @@ from safenav_train.envs import (
 )
 from safenav_train.registry import ALGOS, AnyConfig, AnyLearner, algo_of, check_env, load_learner
 from safenav_train.runmeta import (
-    RUN_META,
     RunMeta,
+    attach_run_meta,
     read_run_config,
     read_run_meta,
     resolve_checkpoint,
-    write_run_meta,
 )
 
 Printer = Callable[[str], None]
@@ -157,15 +157,7 @@ def train(cmd: Train[Any], print_fn: Printer = print) -> TrainOutcome:
         raise ValueError(f"cannot build the learner: {str(err)[:200]}") from err
     for ep in demo_episodes:
         assert isinstance(trainer, OffPolicyTrainer)  # check_train: demonstrations are off-policy
-        trainer.add_demonstration(
-            ep.observations,
-            ep.actions,
-            ep.rewards,
-            ep.costs,
-            ep.collisions,
-            terminated=ep.terminated,
-            truncated=ep.truncated,
-        )
+        trainer.add_demonstration(Demonstration.of(ep))
     demos = None
     if demo_episodes and isinstance(trainer, OffPolicyTrainer):
         demos = {
@@ -189,7 +181,7 @@ def train(cmd: Train[Any], print_fn: Printer = print) -> TrainOutcome:
         variant=run.variant,
         reward=run.reward,
     )
-    write_run_meta(trainer.run_dir, meta)
+    attach_run_meta(trainer, meta)
     return _finish(trainer, meta, run.plot_task, envs, eval_env, print_fn, t0)
 
 
@@ -251,14 +243,15 @@ def _finish(
         title=f"{algo} on {env_id}, validation task {plot_task}",
         path=run_dir / "trajectory.png",
     )
+    budget = report.cost_budget(learner)
     curve = report.plot_learning_curve(
-        run_dir, run_dir / "learning_curve.png", f"{algo} on {env_id}"
+        run_dir, run_dir / "learning_curve.png", f"{algo} on {env_id}", cost_limit=budget
     )
     eval_env.close()
     table = ""
     if result.final_eval is not None:
         table = report.metrics_table(
-            [(f"{algo} seed {trainer.config.seed}", result.final_eval, None)]
+            [(f"{algo} seed {trainer.config.seed}", result.final_eval, None)], budget
         )
     results = run_dir / "results.md"
     results.write_text(
@@ -337,7 +330,8 @@ def evaluate_run(opts: EvalOptions, print_fn: Printer = print) -> EvalOutcome:
     out.mkdir(parents=True, exist_ok=True)
     mode = "deterministic" if deterministic else "stochastic"
     name = f"{learner.algo} ({stem.parent.name}{', stochastic' if opts.stochastic else ''})"
-    table = report.metrics_table([(name, result, ms)])
+    budget = report.cost_budget(learner)
+    table = report.metrics_table([(name, result, ms)], budget)
     tasks = env.unwrapped.validation_tasks()  # type: ignore[attr-defined]
     plots = []
     for k in range(min(opts.plots, len(tasks))):
@@ -401,7 +395,6 @@ def run_cli(fn: Callable[[Any], Any], args: Any) -> None:
 
 
 __all__ = [
-    "RUN_META",
     "EvalOutcome",
     "TrainOutcome",
     "TrainerConfig",
