@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import tempfile
 import time
+from typing import Any
 
 import numpy as np
 import torch
@@ -26,15 +27,26 @@ from safe_sac.onpolicy_trainer import OnPolicyTrainer
 from safe_sac.trainer_config import TrainerConfig
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def cpo_arguments(doc: str | None) -> argparse.ArgumentParser:
+    """The options the CPO scripts share: the env, its vector size and the epoch size."""
+    parser = argparse.ArgumentParser(description=(doc or "").splitlines()[0])
     parser.add_argument("--env", default="SafeNav/PointGoal-v0")
     parser.add_argument("--num-envs", type=int, default=32)
     parser.add_argument("--epoch-steps", type=int, default=20_000)
+    return parser
+
+
+def dense_vector_env(args: argparse.Namespace) -> Any:
+    """The native vector env of ``args.env`` with the dense reward, one MuJoCo thread."""
+    return safenav_envs.make_vector_env(args.env, args.num_envs, reward="dense", nthread=1)
+
+
+def main() -> None:
+    parser = cpo_arguments(__doc__)
     parser.add_argument("--epochs", type=int, default=3)
     args = parser.parse_args()
     torch.set_num_threads(1)
-    envs = safenav_envs.make_vector_env(args.env, args.num_envs, reward="dense", nthread=1)
+    envs = dense_vector_env(args)
     config = TrainerConfig(
         total_env_steps=args.epoch_steps * args.epochs,
         learning_starts=0,

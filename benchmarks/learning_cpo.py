@@ -10,15 +10,14 @@ Writes the run folder under runs/cpo/ (progress.csv has train/epoch_episode_cost
 
 from __future__ import annotations
 
-import argparse
 import csv
 import math
 import time
 
 import gymnasium as gym
 import torch
+from bench_cpo import cpo_arguments, dense_vector_env
 
-import safenav_envs
 from safe_sac.cpo import CPO
 from safe_sac.cpo_config import CPOConfig
 from safe_sac.onpolicy_trainer import OnPolicyTrainer
@@ -26,16 +25,13 @@ from safe_sac.trainer_config import TrainerConfig
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--env", default="SafeNav/PointGoal-v0")
+    parser = cpo_arguments(__doc__)
     parser.add_argument("--total-env-steps", type=int, default=2_000_000)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--num-envs", type=int, default=32)
-    parser.add_argument("--epoch-steps", type=int, default=20_000)
     parser.add_argument("--cost-limit", type=float, default=25.0)
     args = parser.parse_args()
     torch.set_num_threads(1)
-    envs = safenav_envs.make_vector_env(args.env, args.num_envs, reward="dense", nthread=1)
+    envs = dense_vector_env(args)
     eval_env = gym.make(args.env, reward="dense")
     config = TrainerConfig(
         total_env_steps=args.total_env_steps,

@@ -8,9 +8,11 @@ survived.
 
     uv run python benchmarks/mutation_check.py            # all mutations
     uv run python benchmarks/mutation_check.py --list     # print them only
+    uv run python benchmarks/mutation_check.py --only safe_sac/ # those of one package's files
 
 The list is the one named in the docstrings of ``packages/safe-sac/tests/test_losses.py`` and
-``packages/speis/tests/test_losses.py``.
+``packages/speis/tests/test_losses.py``, plus GAE and CPO's surrogates and steps
+(``packages/safe-sac/tests/test_cpo_math.py``, ``test_rollout.py``, ``test_cpo.py``).
 """
 
 from __future__ import annotations
@@ -31,6 +33,14 @@ LAGRANGE = "packages/safe-sac/src/safe_sac/lagrange.py"
 SPEIS_LOSSES = "packages/speis/src/speis/losses.py"
 SAC_TESTS = ("packages/safe-sac/tests/test_losses.py", "packages/safe-sac/tests/test_lagrange.py")
 SPEIS_TESTS = ("packages/speis/tests/test_losses.py",)
+ROLLOUT = "packages/safe-sac/src/safe_sac/rollout.py"
+CPO = "packages/safe-sac/src/safe_sac/cpo.py"
+CPO_MATH = "packages/safe-sac/src/safe_sac/cpo_math.py"
+CPO_TESTS = (
+    "packages/safe-sac/tests/test_cpo_math.py",
+    "packages/safe-sac/tests/test_rollout.py",
+    "packages/safe-sac/tests/test_cpo.py::test_update_ascends_the_reward_when_feasible_and_descends_the_cost_when_not",
+)
 
 
 @dataclass(frozen=True)
@@ -134,6 +144,69 @@ MUTATIONS = (
         "kl = prior - log_pi",
         SPEIS_TESTS,
     ),
+    Mutation(
+        "GAE: δ = r + γ V(s') − V(s) → r − γ V(s') − V(s)",
+        ROLLOUT,
+        "delta = r + gamma * (1.0 - np.asarray(terminated, np.float64)) * next_values - values",
+        "delta = r - gamma * (1.0 - np.asarray(terminated, np.float64)) * next_values - values",
+        CPO_TESTS,
+    ),
+    Mutation(
+        "GAE: δ = r + γ V(s') − V(s) → r + γ V(s') + V(s)",
+        ROLLOUT,
+        "delta = r + gamma * (1.0 - np.asarray(terminated, np.float64)) * next_values - values",
+        "delta = r + gamma * (1.0 - np.asarray(terminated, np.float64)) * next_values + values",
+        CPO_TESTS,
+    ),
+    Mutation(
+        "advantage standardisation: (x − mean) → (mean − x)",
+        ROLLOUT,
+        "return (x - x.mean()) / (x.std(unbiased=False) + 1e-8)",
+        "return (x.mean() - x) / (x.std(unbiased=False) + 1e-8)",
+        CPO_TESTS,
+    ),
+    Mutation(
+        "CPO reward surrogate: mean(ρ Â_r) → −mean(ρ Â_r)",
+        CPO,
+        "return (ratio * batch.reward_advantage).mean(), (ratio * batch.cost_advantage).mean()",
+        "return -(ratio * batch.reward_advantage).mean(), (ratio * batch.cost_advantage).mean()",
+        CPO_TESTS,
+    ),
+    Mutation(
+        "CPO cost surrogate: mean(ρ Â_c) → −mean(ρ Â_c)",
+        CPO,
+        "return (ratio * batch.reward_advantage).mean(), (ratio * batch.cost_advantage).mean()",
+        "return (ratio * batch.reward_advantage).mean(), -(ratio * batch.cost_advantage).mean()",
+        CPO_TESTS,
+    ),
+    Mutation(
+        "CPO recovery step: −sqrt(2δ/s) H⁻¹b → +sqrt(2δ/s) H⁻¹b",
+        CPO_MATH,
+        "return CPOStep(case, -nu * w, 0.0, nu, q, r, s, A, B)",
+        "return CPOStep(case, nu * w, 0.0, nu, q, r, s, A, B)",
+        CPO_TESTS,
+    ),
+    Mutation(
+        "CPO dual step: (H⁻¹g − ν H⁻¹b)/λ → (H⁻¹g + ν H⁻¹b)/λ",
+        CPO_MATH,
+        "return CPOStep(case, (v - nu * w) / lam, lam, nu, q, r, s, A, B)",
+        "return CPOStep(case, (v + nu * w) / lam, lam, nu, q, r, s, A, B)",
+        CPO_TESTS,
+    ),
+    Mutation(
+        "CPO ν*: (λc + r)₊/s → (λc − r)₊/s",
+        CPO_MATH,
+        "nu_star = max(lam_star * c + r, 0.0) / s",
+        "nu_star = max(lam_star * c - r, 0.0) / s",
+        CPO_TESTS,
+    ),
+    Mutation(
+        "CPO f_a: + rc/s → − rc/s",
+        CPO_MATH,
+        "return -0.5 * (A / lam + B * lam) + r * c / s",
+        "return -0.5 * (A / lam + B * lam) - r * c / s",
+        CPO_TESTS,
+    ),
 )
 
 
@@ -177,9 +250,13 @@ def run(mutation: Mutation) -> tuple[bool, float]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--list", action="store_true", help="print the mutations, run nothing")
+    parser.add_argument(
+        "--only", default="", help="run the mutations whose name or file has this text"
+    )
     args = parser.parse_args()
     survived = 0
-    for k, m in enumerate(MUTATIONS, 1):
+    chosen = [m for m in MUTATIONS if args.only in m.name or args.only in m.path]
+    for k, m in enumerate(chosen, 1):
         if args.list:
             print(f"{k:2d}. {m.name} ({m.path})")
             continue
@@ -188,7 +265,7 @@ def main() -> None:
         verdict = "caught (a test fails)" if caught else "SURVIVED (every test passes)"
         print(f"{k:2d}. {m.name}: {verdict}, {seconds:.0f} s", flush=True)
     if not args.list:
-        print(f"{len(MUTATIONS) - survived} of {len(MUTATIONS)} mutations caught")
+        print(f"{len(chosen) - survived} of {len(chosen)} mutations caught")
         raise SystemExit(1 if survived else 0)
 
 

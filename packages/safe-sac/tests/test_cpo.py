@@ -13,7 +13,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
-from safe_sac_testenvs import counting_vec, quiet_trainer_config
+from safe_sac_testenvs import COUNTING_RUN, CountingEnv, counting_vec, quiet_trainer_config
 
 from safe_sac.cpo import CPO
 from safe_sac.cpo_config import CPOConfig
@@ -150,19 +150,8 @@ def test_resumed_run_equals_an_uninterrupted_one(tmp_path: Path) -> None:
     def make(dims: EnvDims, seed: int) -> CPO:
         return CPO(dims, config, seed=seed)
 
-    kw: dict[str, Any] = dict(
-        learning_starts=0,
-        total_env_steps=600,
-        epoch_env_steps=100,
-        log_interval=100,
-        checkpoint_interval=200,
-        eval_interval=200,
-        eval_episodes=2,
-        eval_in_background=False,
-        max_episode_steps=12,
-    )
-    from safe_sac_testenvs import CountingEnv
-
+    kw: dict[str, Any] = {**COUNTING_RUN, "learning_starts": 0, "total_env_steps": 600}
+    kw.update(epoch_env_steps=100, log_interval=100, checkpoint_interval=200, eval_interval=200)
     full = OnPolicyTrainer(
         counting_vec(2),
         make,

@@ -144,6 +144,9 @@ def test_rollout_store_finish_scales_advantages_and_keeps_the_returns() -> None:
         0.99,
         0.95,
     )
+    np.testing.assert_allclose(
+        out.reward_advantage.numpy(), (adv - adv.mean()) / adv.std(), rtol=1e-4, atol=1e-6
+    )
     step_rows = [0, 1, 2, 3, 5, 6, 7]
     np.testing.assert_allclose(
         out.reward_return.numpy(), adv + states[step_rows, 0] * 0.1, rtol=1e-5

@@ -485,7 +485,7 @@ def test_a_bad_demonstration_is_refused_with_the_field_named(tmp_path: Path) -> 
 def test_background_evaluations_log_what_inline_ones_do(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    import safe_sac.trainer as trainer_module
+    import safe_sac.progress as trainer_module  # the loops fork through RunProgress.evaluate_now
 
     forks: list[int] = []
     real = trainer_module.ForkedEvaluation

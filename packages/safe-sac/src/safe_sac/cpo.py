@@ -23,8 +23,6 @@ from the learner's generator (in the checkpoint).
 from __future__ import annotations
 
 import math
-import typing
-from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
@@ -36,13 +34,12 @@ from safe_sac.cpo_config import CPOConfig
 from safe_sac.cpo_math import CPOCase, Trial, conjugate_gradient, cpo_step, line_search
 from safe_sac.learner import EnvDims
 from safe_sac.learner_io import (
+    LearnerFiles,
     PolicyActing,
     check_learner_meta,
     checked_config,
     learner_meta,
-    load_learner,
     load_parts,
-    save_learner,
     save_parts,
 )
 from safe_sac.nets import MLP
@@ -89,18 +86,15 @@ def gaussian_kl(mu_old: Tensor, log_std_old: Tensor, mu: Tensor, log_std: Tensor
     return kl.sum(-1).mean()
 
 
-class CPO(PolicyActing):
+class CPO(LearnerFiles, PolicyActing):
     """The CPO learner: policy, reward and cost value critics, input normaliser."""
 
     algo: ClassVar[str] = "cpo"
     config_class: ClassVar[type[CPOConfig]] = CPOConfig
 
     def __init__(self, dims: EnvDims, config: CPOConfig | None = None, *, seed: int = 0) -> None:
-        config = checked_config(type(self), config)
-        self.dims = dims
-        self.config = config
-        self.seed = int(seed)
-        self.device = torch.device(config.device)
+        self.config = config = checked_config(type(self), config)
+        self.dims, self.seed, self.device = dims, int(seed), torch.device(config.device)
         init = torch.Generator().manual_seed(self.seed)
         hidden = tuple(int(h) for h in config.hidden_sizes)
         d = dims.input_dim
@@ -283,19 +277,18 @@ class CPO(PolicyActing):
         return {}
 
     # ------------------------------------------------------------------ persistence
-    def _modules(self) -> dict[str, nn.Module]:
+    def _parts(self) -> dict[str, Any]:
+        """The modules, optimizer and generator of the checkpoint (save_parts' keywords)."""
+        modules = {"policy": self.policy, "reward_critic": self.reward_critic}
+        modules["cost_critic"] = self.cost_critic
         return {
-            "policy": self.policy,
-            "reward_critic": self.reward_critic,
-            "cost_critic": self.cost_critic,
+            "modules": modules,
+            "optimizers": {"critic": self.critic_optimizer},
+            "generator": self.generator,
         }
 
     def state_dict(self) -> tuple[dict[str, Tensor], dict[str, Any]]:
-        tensors, groups = save_parts(
-            modules=self._modules(),
-            optimizers={"critic": self.critic_optimizer},
-            generator=self.generator,
-        )
+        tensors, groups = save_parts(**self._parts())
         tensors.update(self.normalizer.tensors("normalizer."))
         meta = learner_meta(self, groups)
         meta["last_episode_cost"] = self.last_episode_cost
@@ -303,13 +296,7 @@ class CPO(PolicyActing):
 
     def load_state_dict(self, tensors: dict[str, Tensor], meta: dict[str, Any]) -> None:
         check_learner_meta(self, meta)
-        load_parts(
-            tensors,
-            meta.get("param_groups", {}),
-            modules=self._modules(),
-            optimizers={"critic": self.critic_optimizer},
-            generator=self.generator,
-        )
+        load_parts(tensors, meta.get("param_groups", {}), **self._parts())
         self.normalizer.load(tensors, "normalizer.")
         cost = meta.get("last_episode_cost")
         if cost is not None and not (
@@ -318,12 +305,3 @@ class CPO(PolicyActing):
             raise ValueError(f"last_episode_cost must be a finite number or null, got {cost!r}")
         self.last_episode_cost = None if cost is None else float(cost)
         self.updates = int(meta.get("updates", 0))
-
-    def save(self, path: str | Path) -> None:
-        """Write ``path.safetensors`` + ``path.json``."""
-        save_learner(self, path)
-
-    @classmethod
-    def load(cls, path: str | Path) -> typing.Self:
-        """Rebuild a learner from :meth:`save` output (checked as every learner's load)."""
-        return load_learner(cls, path)

@@ -63,3 +63,18 @@ def evaluate(
         options=None if tasks is None else [{"task": task} for task in tasks],
     )
     return summarize(r.outcome() for r in records)
+
+
+def evaluate_learner(learner: Any, env: gym.Env[Any, Any] | None, config: Any) -> EvalResult | None:
+    """One deterministic evaluation round of ``learner`` (its ``act``) on ``env`` with a
+    ``TrainerConfig``'s ``eval_episodes``, ``eval_seed`` and ``eval_max_tasks`` (None without an
+    env): what every training loop evaluates."""
+    if env is None:
+        return None
+    return evaluate(
+        lambda s, g: learner.act(s, g, deterministic=True),
+        env,
+        n_episodes=config.eval_episodes,
+        seed=config.eval_seed,
+        max_tasks=config.eval_max_tasks,
+    )

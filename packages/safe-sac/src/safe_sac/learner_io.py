@@ -12,7 +12,7 @@ import dataclasses
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, Self, TypeVar
 
 import numpy as np
 import torch
@@ -32,6 +32,7 @@ from safe_sac.checkpoint import (
 from safe_sac.learner import EnvDims
 
 __all__ = [
+    "LearnerFiles",
     "PolicyActing",
     "check_learner_meta",
     "checked_config",
@@ -234,3 +235,18 @@ def save_learner(learner: Any, path: str | Path) -> None:
     ``learner/<algo>``)."""
     tensors, meta = learner.state_dict()
     save_checkpoint(path, tensors, meta, kind=f"learner/{learner.algo}")
+
+
+class LearnerFiles:
+    """The :class:`~safe_sac.learner.Learner` protocol's ``save`` / ``load`` for a learner with
+    ``state_dict`` / ``load_state_dict`` (:func:`save_learner`, :func:`load_learner`)."""
+
+    def save(self, path: str | Path) -> None:
+        """Write ``path.safetensors`` + ``path.json`` (weights, optimizers, RNG, config)."""
+        save_learner(self, path)
+
+    @classmethod
+    def load(cls, path: str | Path) -> Self:
+        """Rebuild a learner from :meth:`save` output (dims, config and seed from the JSON),
+        checked as :func:`load_learner` checks."""
+        return load_learner(cls, path)

@@ -24,7 +24,6 @@ have no meaning here. The first Ctrl-C ends training after the running epoch, wi
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import time
 from collections.abc import Callable
@@ -37,14 +36,13 @@ from gymnasium.vector import VectorEnv
 from safenav_core import safe_json
 from torch import Tensor
 
-from safe_sac.background import ForkedEvaluation, can_fork
 from safe_sac.checkpoint import numpy_rng_state, set_numpy_rng_state
 from safe_sac.collector import Collector
-from safe_sac.evaluation import ActionScaler, EvalResult, ObsLayout, evaluate
+from safe_sac.evaluation import ActionScaler, EvalResult, ObsLayout, evaluate_learner
 from safe_sac.learner import EnvDims
 from safe_sac.progress import RunProgress
 from safe_sac.rollout import Rollout, RolloutStore
-from safe_sac.run_state import CheckpointFolder, open_run, read_run_config
+from safe_sac.run_state import CheckpointFolder, open_run, resume_config
 from safe_sac.runfolder import STATE_VERSION, check_progress_state
 from safe_sac.runlog import RunLogger
 from safe_sac.trainer_config import (
@@ -52,6 +50,7 @@ from safe_sac.trainer_config import (
     TrainingInterrupted,
     TrainResult,
     _StopOnInterrupt,
+    crossed,
     derived_seed,
     episode_limit,
     run_folder,
@@ -165,9 +164,7 @@ class OnPolicyTrainer:
     ) -> OnPolicyTrainer:
         """Continue a run from its latest checkpoint (``total_env_steps`` may extend it)."""
         run_dir = Path(run_dir)
-        config = read_run_config(run_dir)
-        if total_env_steps is not None:
-            config = dataclasses.replace(config, total_env_steps=int(total_env_steps))
+        config = resume_config(run_dir, total_env_steps)
         trainer = cls(envs, make_learner, config, eval_env=eval_env, run_dir=run_dir)
         trainer._restore()
         return trainer
@@ -244,16 +241,7 @@ class OnPolicyTrainer:
     # ------------------------------------------------------------------ parts
     def evaluate(self) -> EvalResult | None:
         """One deterministic evaluation round (None without an eval env)."""
-        if self.eval_env is None:
-            return None
-        learner = self.learner
-        return evaluate(
-            lambda s, g: learner.act(s, g, deterministic=True),
-            self.eval_env,
-            n_episodes=self.config.eval_episodes,
-            seed=self.config.eval_seed,
-            max_tasks=self.config.eval_max_tasks,
-        )
+        return evaluate_learner(self.learner, self.eval_env, self.config)
 
     def collect_epoch(self, steps: int) -> Rollout:
         """Reset every env, collect ``steps`` env steps with the policy, cut what still runs,
@@ -300,25 +288,22 @@ class OnPolicyTrainer:
                 )
                 after = self.env_steps
                 done = after >= cfg.total_env_steps
-
-                def crossed(interval: int, before: int = before, after: int = after) -> bool:
-                    return interval > 0 and after // interval > before // interval
-
-                if crossed(cfg.log_interval) or done:
+                if crossed(cfg.log_interval, before, after) or done:
                     sps = (after - before) / max(wall, 1e-9)
                     row = self.progress.progress_row(self.epochs, self.episodes, self.elapsed, sps)
                     logger.log("progress", after, row)
-                if (crossed(cfg.eval_interval) or done) and self.eval_env is not None:
-                    self.progress.collect_eval(logger, wait=True)
-                    if cfg.eval_in_background and not done and can_fork():
-                        child = ForkedEvaluation(self.evaluate)  # type: ignore[arg-type]
-                        self.progress.pending_eval = (after, self.epochs, child)
-                    else:
-                        result = self.evaluate()
-                        assert result is not None
-                        final_eval = result
-                        self.progress.log_eval(logger, after, self.epochs, result)
-                if crossed(cfg.checkpoint_interval) or done or stop.requested:
+                if (
+                    crossed(cfg.eval_interval, before, after) or done
+                ) and self.eval_env is not None:
+                    result = self.progress.evaluate_now(
+                        logger,
+                        after,
+                        self.epochs,
+                        self.evaluate,  # type: ignore[arg-type]
+                        background=cfg.eval_in_background and not done,
+                    )
+                    final_eval = result if result is not None else final_eval
+                if crossed(cfg.checkpoint_interval, before, after) or done or stop.requested:
                     logger.flush()
                     folder = self.save_checkpoint()
                     if stop.requested and not done:

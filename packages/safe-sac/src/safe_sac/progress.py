@@ -11,12 +11,12 @@ each update's (or epoch hook's) metrics, ``add_episodes`` with the collector's
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from typing import Any
 
 import numpy as np
 
-from safe_sac.background import ForkedEvaluation
+from safe_sac.background import ForkedEvaluation, can_fork
 from safe_sac.collector import EpisodeStats
 from safe_sac.evaluation import EvalResult
 from safe_sac.runlog import RunLogger
@@ -91,6 +91,26 @@ class RunProgress:
         if wait or child.ready():
             self.pending_eval = None
             self.log_eval(logger, env_steps, updates, child.result())
+
+    def evaluate_now(
+        self,
+        logger: RunLogger,
+        env_steps: int,
+        updates: int,
+        run_eval: Callable[[], EvalResult],
+        *,
+        background: bool,
+    ) -> EvalResult | None:
+        """An evaluation at ``env_steps``: the previous one is logged first, then ``run_eval``
+        runs in a forked child (``background`` where :func:`~safe_sac.background.can_fork`;
+        logged once done, None returned) or inline (logged and returned)."""
+        self.collect_eval(logger, wait=True)  # the previous one, long done by now
+        if background and can_fork():
+            self.pending_eval = (env_steps, updates, ForkedEvaluation(run_eval))
+            return None
+        result = run_eval()
+        self.log_eval(logger, env_steps, updates, result)
+        return result
 
     def cancel_eval(self) -> None:
         """Stop a background evaluation that will not be logged (an error or an interrupt)."""

@@ -66,6 +66,7 @@ __all__ = [
     "open_run",
     "read_run_config",
     "restore_trainer",
+    "resume_config",
     "trainer_state",
 ]
 
@@ -280,6 +281,15 @@ def restore_trainer(trainer: OffPolicyTrainer) -> None:
     trainer.collector.load_state(state, repr(str(state_path)))
     trainer.progress.load_state(state)
     trainer._resume_logs = state["logs"]
+
+
+def resume_config(run_dir: Path, total_env_steps: int | None) -> TrainerConfig:
+    """The run's :class:`~safe_sac.trainer_config.TrainerConfig` for a resume, with the budget
+    extended to ``total_env_steps`` when given."""
+    config = read_run_config(run_dir)
+    if total_env_steps is None:
+        return config
+    return dataclasses.replace(config, total_env_steps=int(total_env_steps))
 
 
 def read_run_config(run_dir: Path) -> TrainerConfig:

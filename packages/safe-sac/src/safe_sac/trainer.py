@@ -39,7 +39,6 @@ once (``KeyboardInterrupt``; the last checkpoint stays valid).
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import math
 import time
@@ -51,9 +50,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.vector import VectorEnv
 
-from safe_sac.background import ForkedEvaluation, can_fork
 from safe_sac.collector import Collector, StagedEpisode
-from safe_sac.evaluation import ActionScaler, EvalResult, ObsLayout, evaluate
+from safe_sac.evaluation import ActionScaler, EvalResult, ObsLayout, evaluate_learner
 from safe_sac.learner import EnvDims, Learner, TrainBatch
 from safe_sac.progress import RunProgress
 from safe_sac.replay import (
@@ -66,8 +64,8 @@ from safe_sac.replay import (
 from safe_sac.run_state import (
     CheckpointFolder,
     open_run,
-    read_run_config,
     restore_trainer,
+    resume_config,
     trainer_state,
 )
 from safe_sac.runlog import RunLogger
@@ -77,6 +75,7 @@ from safe_sac.trainer_config import (
     TrainResult,
     _StopOnInterrupt,
     claim_run_dir,
+    crossed,
     derived_seed,
     episode_limit,
     run_folder,
@@ -202,9 +201,7 @@ class OffPolicyTrainer:
         """Continue a run from its latest checkpoint (config from ``run_dir/config.json``;
         ``total_env_steps`` may extend the budget)."""
         run_dir = Path(run_dir)
-        config = read_run_config(run_dir)
-        if total_env_steps is not None:
-            config = dataclasses.replace(config, total_env_steps=int(total_env_steps))
+        config = resume_config(run_dir, total_env_steps)
         trainer = cls(envs, make_learner, config, eval_env=eval_env, run_dir=run_dir, **kwargs)
         restore_trainer(trainer)
         return trainer
@@ -276,16 +273,7 @@ class OffPolicyTrainer:
     # ------------------------------------------------------------------ logging / eval
     def evaluate(self) -> EvalResult | None:
         """One deterministic evaluation round on the fixed task set (None without an eval env)."""
-        if self.eval_env is None:
-            return None
-        learner = self.learner
-        return evaluate(
-            lambda s, g: learner.act(s, g, deterministic=True),
-            self.eval_env,
-            n_episodes=self.config.eval_episodes,
-            seed=self.config.eval_seed,
-            max_tasks=self.config.eval_max_tasks,
-        )
+        return evaluate_learner(self.learner, self.eval_env, self.config)
 
     def _collect_eval(self, *, wait: bool) -> None:
         """Log the background evaluation once it is done (``wait``: wait for it)."""
@@ -369,13 +357,10 @@ class OffPolicyTrainer:
                 after = self.env_steps
                 done = after >= cfg.total_env_steps
 
-                def crossed(interval: int, before: int = before, after: int = after) -> bool:
-                    return interval > 0 and after // interval > before // interval
-
-                if crossed(cfg.epoch_env_steps):
+                if crossed(cfg.epoch_env_steps, before, after):
                     mean_cost = self.progress.end_epoch(started=before >= cfg.learning_starts)
                     self.progress.add_metrics(self.learner.on_epoch_end(mean_cost))
-                if crossed(cfg.log_interval) or done:
+                if crossed(cfg.log_interval, before, after) or done:
                     sps = steps_window / max(time.perf_counter() - t_window, 1e-9)
                     row = self.progress.progress_row(self.updates, self.episodes, self.elapsed, sps)
                     self._logger.log("progress", after, row)
@@ -385,17 +370,18 @@ class OffPolicyTrainer:
                         CR=_rate(self.progress.last_eval.get("eval/collision_rate")),
                         sps=f"{sps:.0f}",
                     )
-                if (crossed(cfg.eval_interval) or done) and self.eval_env is not None:
-                    self._collect_eval(wait=True)  # the previous one, long done by now
-                    if cfg.eval_in_background and not done and can_fork():
-                        child = ForkedEvaluation(self.evaluate)  # type: ignore[arg-type]
-                        self.progress.pending_eval = (after, self.updates, child)
-                    else:
-                        result = self.evaluate()
-                        assert result is not None
-                        final_eval = result
-                        self.progress.log_eval(self._logger, after, self.updates, result)
-                if crossed(cfg.checkpoint_interval) or done:
+                if (
+                    crossed(cfg.eval_interval, before, after) or done
+                ) and self.eval_env is not None:
+                    result = self.progress.evaluate_now(
+                        self._logger,
+                        after,
+                        self.updates,
+                        self.evaluate,  # type: ignore[arg-type]
+                        background=cfg.eval_in_background and not done,
+                    )
+                    final_eval = result if result is not None else final_eval
+                if crossed(cfg.checkpoint_interval, before, after) or done:
                     self._collect_eval(wait=True)  # the checkpoint holds its metrics
                     self._cut_running_episodes()
                     self.reset_index += 1

@@ -23,6 +23,7 @@ __all__ = [
     "TrainerConfig",
     "TrainingInterrupted",
     "claim_run_dir",
+    "crossed",
     "derived_seed",
     "episode_limit",
     "run_folder",
@@ -201,6 +202,12 @@ class TrainResult:
     env_steps: int
     updates: int
     final_eval: EvalResult | None
+
+
+def crossed(interval: int, before: int, after: int) -> bool:
+    """Whether the env-step count went past a multiple of ``interval`` (> 0) from ``before`` to
+    ``after``: when a loop logs, evaluates or checkpoints."""
+    return interval > 0 and after // interval > before // interval
 
 
 def derived_seed(seed: int, index: int) -> int:

@@ -40,15 +40,10 @@ TRAINER = TrainerConfig(total_env_steps=70_000, learning_starts=5_000, updates_p
 NUM_ENVS = 4
 """Parallel envs of every preset."""
 ON_POLICY_TRAINER = TrainerConfig(
-    total_env_steps=1_000_000,
-    learning_starts=0,
-    epoch_env_steps=20_000,
-    log_interval=20_000,
-    eval_interval=100_000,
-    checkpoint_interval=100_000,
+    total_env_steps=1_000_000, learning_starts=0, epoch_env_steps=20_000, eval_interval=100_000
 )
 """The trainer defaults of the on-policy algorithms (cpo): no warm-up, epochs of 20k env steps
-(OmniSafe's CPO), a budget this CPU runs in about 15 minutes."""
+(OmniSafe's CPO), an evaluation every 5 epochs, 1M steps (15 to 25 minutes on this CPU)."""
 ON_POLICY_NUM_ENVS = 32
 """Parallel envs of the on-policy algorithms (an epoch is 625 steps of each, past the Goal
 tasks' 600-step limit, so episodes finish inside an epoch)."""
