@@ -263,6 +263,14 @@ class OnPolicyTrainer:
         """Run epochs until ``total_env_steps``; ``callback(trainer)`` after every epoch."""
         cfg = self.config
         self._logger = logger = open_run(self)
+        from tqdm.auto import tqdm  # type: ignore[import-untyped]
+
+        bar = tqdm(
+            total=cfg.total_env_steps,
+            initial=self.env_steps,
+            disable=not cfg.progress_bar,
+            unit="step",
+        )
         final_eval: EvalResult | None = None
         stop = _StopOnInterrupt()
         try:
@@ -288,6 +296,8 @@ class OnPolicyTrainer:
                 )
                 after = self.env_steps
                 done = after >= cfg.total_env_steps
+                bar.update(after - before)
+                bar.set_postfix(J_C="-" if cost is None else f"{cost:.1f}")
                 if crossed(cfg.log_interval, before, after) or done:
                     sps = (after - before) / max(wall, 1e-9)
                     row = self.progress.progress_row(self.epochs, self.episodes, self.elapsed, sps)
@@ -315,5 +325,6 @@ class OnPolicyTrainer:
         finally:
             stop.__exit__()
             self.progress.cancel_eval()
+            bar.close()
             logger.close()
         return TrainResult(self.run_dir, self.env_steps, self.epochs, final_eval)
