@@ -116,9 +116,8 @@ class OnPolicyTrainer:
         envs: VectorEnv[Any, Any, Any],
         make_learner: MakeOnPolicyLearner,
         config: TrainerConfig,
-        *,
-        eval_env: gym.Env[Any, Any] | None = None,
         run_dir: str | Path | None = None,
+        eval_env: gym.Env[Any, Any] | None = None,
     ) -> None:
         _check_config(config)
         self.envs = envs
@@ -136,9 +135,7 @@ class OnPolicyTrainer:
         self.action_rng = np.random.default_rng(np.random.SeedSequence(int(config.seed)))
         self.run_dir = run_folder(config, self.learner.algo, run_dir)
         self.checkpoint_dir = self.run_dir / "checkpoints"
-        self.env_steps = 0
-        self.epochs = 0
-        self.episodes = 0
+        self.env_steps = self.epochs = self.episodes = 0
         self.elapsed = 0.0
         self.progress = RunProgress()
         self.store = RolloutStore(self.dims.goal_dim)
@@ -154,18 +151,15 @@ class OnPolicyTrainer:
 
     @classmethod
     def resume(
-        cls,
-        run_dir: str | Path,
-        envs: VectorEnv[Any, Any, Any],
-        make_learner: MakeOnPolicyLearner,
-        *,
-        eval_env: gym.Env[Any, Any] | None = None,
-        total_env_steps: int | None = None,
+        cls, run_dir: str | Path, envs: Any, make: MakeOnPolicyLearner, **options: Any
     ) -> OnPolicyTrainer:
-        """Continue a run from its latest checkpoint (``total_env_steps`` may extend it)."""
-        run_dir = Path(run_dir)
-        config = resume_config(run_dir, total_env_steps)
-        trainer = cls(envs, make_learner, config, eval_env=eval_env, run_dir=run_dir)
+        """Continue a run from its latest checkpoint. ``options``: ``eval_env`` (the evaluation
+        env) and ``total_env_steps`` (a new budget; default: the run's own)."""
+        unknown = sorted(set(options) - {"eval_env", "total_env_steps"})
+        if unknown:
+            raise ValueError(f"unknown resume options {unknown}; valid: eval_env, total_env_steps")
+        config = resume_config(Path(run_dir), options.get("total_env_steps"))
+        trainer = cls(envs, make, config, eval_env=options.get("eval_env"), run_dir=run_dir)
         trainer._restore()
         return trainer
 

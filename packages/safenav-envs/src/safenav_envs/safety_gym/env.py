@@ -36,6 +36,7 @@ __all__ = [
     "REWARDS",
     "VARIANTS",
     "SafetyGoalEnv",
+    "check_options",
     "check_reward",
     "check_variant",
     "dense_reward",
@@ -112,6 +113,14 @@ def _previous_achieved(info: Any, shape: tuple[int, ...]) -> NDArray[np.float64]
         raise ValueError(
             f"info['previous_achieved_goal'] has shape {arr.shape}, the achieved goals {shape}"
         ) from err
+
+
+def check_options(variant: str, reward: str) -> str:
+    """``reward`` once ``variant`` and ``reward`` are checked (:func:`check_variant`,
+    :func:`check_reward`): the env options every Goal env takes."""
+    check_variant(variant)
+    check_reward(reward)
+    return reward
 
 
 def check_variant(variant: str) -> None:
@@ -240,9 +249,7 @@ class SafetyGoalEnv(GoalRewardMixin, gym.Env[Obs, NDArray[np.float32]]):
         reward: str = "sparse",
         **overrides: Any,
     ) -> None:
-        check_variant(variant)
-        check_reward(reward)
-        self.reward_kind = reward
+        self.reward_kind = check_options(variant, reward)
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         if camera not in ("overview", "top", "track"):

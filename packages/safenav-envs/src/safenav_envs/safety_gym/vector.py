@@ -35,8 +35,7 @@ from safenav_envs.safety_gym.env import (
     DEFAULT_MAX_EPISODE_STEPS,
     GoalRewardMixin,
     check_action,
-    check_reward,
-    check_variant,
+    check_options,
     dense_reward,
     goal_distance,
     goal_spaces,
@@ -81,9 +80,7 @@ class SafetyGoalVectorEnv(
         reward: str = "sparse",
         **overrides: Any,
     ) -> None:
-        check_variant(variant)
-        check_reward(reward)
-        self.reward_kind = reward
+        self.reward_kind = check_options(variant, reward)
         if not isinstance(num_envs, int) or num_envs < 1:
             raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
         if max_episode_steps is not None and (
