@@ -151,6 +151,7 @@ def test_cpo_trains_resumes_and_evaluates_through_the_apps(tmp_path: Path) -> No
         print_fn=_quiet,
     )
     assert "| cpo (step_" in result.table and len(result.plots) == 1
+    assert "| 25 |" in result.table  # CPO's cost limit d, next to the mean cost
 
 
 def test_train_writes_the_run_folder_and_prints_table_and_paths(trained) -> None:  # type: ignore[no-untyped-def]

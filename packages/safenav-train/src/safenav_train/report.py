@@ -20,6 +20,7 @@ import torch
 from safenav_core.episodes import run_episode
 
 import safenav_envs
+from safe_sac.cpo import CPO
 from safe_sac.evaluation import ActionScaler, EvalResult, ObsLayout, evaluate
 from safenav_train.registry import AnyLearner
 from speis import SPEIS
@@ -60,8 +61,9 @@ def evaluate_learner(
 
 def cost_budget(learner: Any) -> float | None:
     """The episode cost budget d that ``learner`` enforces (None for one without a constraint:
-    SAC, SPEIS-noSAFETY)."""
-    return float(learner.config.cost_limit) if getattr(learner, "constraint", None) else None
+    SAC, SPEIS-noSAFETY; CPO's is its trust region's cost constraint)."""
+    constrained = getattr(learner, "constraint", None) or isinstance(learner, CPO)
+    return float(learner.config.cost_limit) if constrained else None
 
 
 def metrics_table(
