@@ -36,9 +36,10 @@ import os
 import shutil
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple, Protocol
 
 from safenav_core import safe_json
+from torch import Tensor
 
 from goal_her import HerReplayBuffer
 from safe_sac.checkpoint import (
@@ -49,7 +50,7 @@ from safe_sac.checkpoint import (
     save_checkpoint,
     set_numpy_rng_state,
 )
-from safe_sac.learner import Learner
+from safe_sac.learner import EnvDims
 from safe_sac.runfolder import STATE_FORMAT, STATE_VERSION, check_trainer_state, latest_checkpoint
 from safe_sac.runlog import RunLogger
 from safe_sac.trainer_config import TrainerConfig
@@ -60,15 +61,41 @@ if TYPE_CHECKING:
 __all__ = [
     "ATTACHMENTS",
     "CheckpointFolder",
+    "CheckpointedLearner",
     "OpenedCheckpoint",
     "open_run",
     "read_run_config",
     "restore_trainer",
+    "resume_config",
     "trainer_state",
 ]
 
 ATTACHMENTS = ("buffer.npz", "trainer.json")
 """The files of an off-policy checkpoint besides the learner's."""
+
+
+class CheckpointedLearner(Protocol):
+    """What a checkpoint folder needs of a learner (off-policy or on-policy)."""
+
+    algo: str
+
+    def state_dict(self) -> tuple[dict[str, Tensor], dict[str, Any]]: ...
+
+    def load_state_dict(self, tensors: dict[str, Tensor], meta: dict[str, Any]) -> None: ...
+
+
+class RunOwner(Protocol):
+    """What :func:`open_run` needs of a training loop."""
+
+    run_dir: Path
+    config: TrainerConfig
+    dims: EnvDims
+    env_steps: int
+    run_metadata: dict[str, Any]
+    _resume_logs: dict[str, Any] | None
+
+    @property
+    def learner(self) -> CheckpointedLearner: ...
 
 
 class OpenedCheckpoint(NamedTuple):
@@ -90,7 +117,10 @@ class CheckpointFolder:
         self.keep = int(keep)
 
     def write(
-        self, env_steps: int, learner: Learner, files: Mapping[str, Callable[[Path], object]]
+        self,
+        env_steps: int,
+        learner: CheckpointedLearner,
+        files: Mapping[str, Callable[[Path], object]],
     ) -> Path:
         """Write checkpoint ``step_<env_steps>``: ``files[name](path)`` writes each attachment,
         then the learner's state with their SHA-256s. Returns the checkpoint folder."""
@@ -123,7 +153,7 @@ class CheckpointFolder:
             shutil.rmtree(old, ignore_errors=True)
         return final
 
-    def open_latest(self, learner: Learner, state_file: str) -> OpenedCheckpoint:
+    def open_latest(self, learner: CheckpointedLearner, state_file: str) -> OpenedCheckpoint:
         """The latest checkpoint, its ``state_file`` present and its learner files verified
         against their SHA-256s (with every attachment the learner's JSON records)."""
         folder = latest_checkpoint(self.path)
@@ -144,7 +174,7 @@ class CheckpointFolder:
             )
 
     @staticmethod
-    def load_learner(learner: Learner, opened: OpenedCheckpoint) -> None:
+    def load_learner(learner: CheckpointedLearner, opened: OpenedCheckpoint) -> None:
         """Load the checkpoint's learner state into ``learner``, refusing another learner
         config."""
         own_config = getattr(getattr(learner, "config", None), "to_json", None)
@@ -253,6 +283,15 @@ def restore_trainer(trainer: OffPolicyTrainer) -> None:
     trainer._resume_logs = state["logs"]
 
 
+def resume_config(run_dir: Path, total_env_steps: int | None) -> TrainerConfig:
+    """The run's :class:`~safe_sac.trainer_config.TrainerConfig` for a resume, with the budget
+    extended to ``total_env_steps`` when given."""
+    config = read_run_config(run_dir)
+    if total_env_steps is None:
+        return config
+    return dataclasses.replace(config, total_env_steps=int(total_env_steps))
+
+
 def read_run_config(run_dir: Path) -> TrainerConfig:
     """The :class:`~safe_sac.trainer_config.TrainerConfig` a run folder's ``config.json``
     records (``ValueError`` naming the file for anything else)."""
@@ -267,7 +306,7 @@ def read_run_config(run_dir: Path) -> TrainerConfig:
         raise ValueError(f"{where} field 'trainer': {err}") from err
 
 
-def open_run(trainer: OffPolicyTrainer) -> RunLogger:
+def open_run(trainer: RunOwner) -> RunLogger:
     """Start (or, after :func:`restore_trainer`, continue) ``trainer``'s run folder: a new run
     writes ``config.json`` and refuses a folder that already holds one. Returns the run's
     logger."""
@@ -276,7 +315,7 @@ def open_run(trainer: OffPolicyTrainer) -> RunLogger:
     if not resumed and (trainer.run_dir / "config.json").exists():
         raise ValueError(
             f"{str(trainer.run_dir)!r} already holds a run (config.json): resume it with "
-            "OffPolicyTrainer.resume or choose another run_dir / run_name"
+            "the trainer's resume or choose another run_dir / run_name"
         )
     trainer.run_dir.mkdir(parents=True, exist_ok=True)
     config_doc = {
