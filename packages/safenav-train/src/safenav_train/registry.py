@@ -1,8 +1,10 @@
 """Algorithm names of the CLI and the learners behind them, and the registered env ids.
 
-Each CLI name (``speis``, ``speis-nosafety``, ``sac``, ``sac-lag``, ``sac-ncmp``) is one :class:`Algo`: the
-learner class and its frozen config class (whose field docstrings are the CLI help).
-SPEIS-noSAFETY (= RIS) is the SPEIS learner with ``safety=False``.
+Each CLI name (``speis``, ``speis-nosafety``, ``sac``, ``sac-lag``, ``sac-ncmp``, ``cpo``) is one
+:class:`Algo`: the learner class and its frozen config class (whose field docstrings are the CLI
+help).
+SPEIS-noSAFETY (= RIS) is the SPEIS learner with ``safety=False``. CPO is on-policy: it trains
+with safe-sac's ``OnPolicyTrainer`` instead of the off-policy trainer.
 """
 
 from __future__ import annotations
@@ -15,11 +17,16 @@ from safenav_core import safe_json
 
 from safe_sac import SAC, SACNCMP, SACConfig, SACLag, SACLagConfig, SACNCMPConfig
 from safe_sac.checkpoint import LOAD_ERRORS, load_checkpoint
+from safe_sac.cpo import CPO
+from safe_sac.cpo_config import CPOConfig
 from safenav_envs.registration import deprecated_ids, registered_ids
 from speis import SPEIS, SPEISConfig
 
-AnyLearner = SAC | SPEIS | SACNCMP
-"""A learner the apps train and evaluate (SAC and SAC-Lag, SPEIS and SPEIS-noSAFETY, SAC-NCMP)."""
+AnyLearner = SAC | SPEIS | SACNCMP | CPO
+"""A learner the apps train and evaluate (SAC and SAC-Lag, SPEIS and SPEIS-noSAFETY, SAC-NCMP,
+or CPO)."""
+AnyConfig = SACConfig | CPOConfig
+"""A learner config of the apps."""
 
 
 @dataclass(frozen=True)
@@ -28,9 +35,12 @@ class Algo:
 
     name: str
     learner: type[AnyLearner]
-    config_class: type[SACConfig]
+    config_class: type[SACConfig] | type[CPOConfig]
     uses_presets: bool
     """Whether ``--preset`` picks its defaults (the SPEIS family)."""
+    on_policy: bool = False
+    """Trained by ``safe_sac.onpolicy_trainer.OnPolicyTrainer`` (CPO) instead of the
+    off-policy trainer."""
 
 
 ALGOS: dict[str, Algo] = {
@@ -41,6 +51,7 @@ ALGOS: dict[str, Algo] = {
         Algo("sac", SAC, SACConfig, uses_presets=False),
         Algo("sac-lag", SACLag, SACLagConfig, uses_presets=False),
         Algo("sac-ncmp", SACNCMP, SACNCMPConfig, uses_presets=False),
+        Algo("cpo", CPO, CPOConfig, uses_presets=False, on_policy=True),
     )
 }
 """Every CLI algorithm by name."""
@@ -49,6 +60,7 @@ LEARNERS: dict[str, type[AnyLearner]] = {
     "sac": SAC,
     "sac_lag": SACLag,
     "sac_ncmp": SACNCMP,
+    "cpo": CPO,
 }
 """Learner class by its ``algo`` tag (the checkpoint kind is ``learner/<algo>``)."""
 
@@ -60,8 +72,10 @@ def check_algo(name: str) -> Algo:
     return ALGOS[name]
 
 
-def algo_of(config: SACConfig) -> str:
+def algo_of(config: AnyConfig) -> str:
     """The CLI algorithm name a learner config belongs to."""
+    if isinstance(config, CPOConfig):
+        return "cpo"
     if isinstance(config, SPEISConfig):
         return "speis" if config.safety else "speis-nosafety"
     if isinstance(config, SACNCMPConfig):
@@ -85,7 +99,7 @@ def check_env(env_id: str, flag: str = "--env") -> str:
     return env_id
 
 
-def learner_from_json(tag: Any, config: Any, where: str) -> tuple[type[AnyLearner], SACConfig]:
+def learner_from_json(tag: Any, config: Any, where: str) -> tuple[type[AnyLearner], AnyConfig]:
     """(learner class, config) from a learner tag and its config's JSON (``where``: the file)."""
     if not isinstance(tag, str) or tag not in LEARNERS:
         raise ValueError(f"{where}: learner {safe_json.short(tag)}; known: {sorted(LEARNERS)}")
