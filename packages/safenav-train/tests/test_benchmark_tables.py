@@ -211,7 +211,7 @@ def test_shipped_grids_and_narrowing() -> None:
     ]
     polamp = get_grid("paper-polamp")
     planners = {"rrt-dubins"} if "rrt-dubins" in planner_names() else set()  # installed?
-    assert {c.method for c in polamp.cells()} == {"speis", "sac-lag", "sac", *planners}
+    assert {c.method for c in polamp.cells()} == {"speis", "sac-ncmp", "sac-lag", "sac", *planners}
     assert all(c.env in (LEVEL1, LEVEL2) for c in polamp.cells())
     with pytest.raises(ValueError, match="unknown grid 'nope'; valid: smoke"):
         get_grid("nope")
