@@ -272,42 +272,33 @@ class KilledError(Exception):
 
 
 def test_killed_run_resumes_exactly(tmp_path: Path) -> None:
+    kw: dict[str, Any] = {"total_env_steps": 400, "learning_starts": 60, "eval_interval": 100}
+    kw |= {"checkpoint_interval": 150, "epoch_env_steps": 60, "env_name": "counting"}
+    config = dataclasses.replace(TINY, risk_signal="env_cost")
+
+    def make(dims: EnvDims, seed: int) -> SACNCMP:
+        return SACNCMP(dims, config, seed=seed)
+
+    def trainer(name: str) -> OffPolicyTrainer:
+        run = counting_config(tmp_path, run_name=name, **kw)
+        return OffPolicyTrainer(counting_vec(2), make, run, eval_env=CountingEnv())
+
+    def kill(t: OffPolicyTrainer) -> None:
+        if t.env_steps >= 330:
+            raise KilledError
+
     torch.use_deterministic_algorithms(True)
     try:
-        kw: dict[str, Any] = {"total_env_steps": 400, "learning_starts": 60, "eval_interval": 100}
-        kw |= {"checkpoint_interval": 150, "epoch_env_steps": 60, "env_name": "counting"}
-
-        def make(dims: EnvDims, seed: int) -> SACNCMP:
-            return SACNCMP(dims, dataclasses.replace(TINY, risk_signal="env_cost"), seed=seed)
-
-        full = OffPolicyTrainer(
-            counting_vec(2),
-            make,
-            counting_config(tmp_path, run_name="full", **kw),
-            eval_env=CountingEnv(),
-        )
+        full, part = trainer("full"), trainer("part")
         full.train()
-
-        def kill(trainer: OffPolicyTrainer) -> None:
-            if trainer.env_steps >= 330:
-                raise KilledError
-
-        part = OffPolicyTrainer(
-            counting_vec(2),
-            make,
-            counting_config(tmp_path, run_name="part", **kw),
-            eval_env=CountingEnv(),
-        )
         with pytest.raises(KilledError):
             part.train(callback=kill)
         resumed = OffPolicyTrainer.resume(
             part.run_dir, counting_vec(2), make, eval_env=CountingEnv()
         )
         resumed.train()
-        a, _ = full.learner.state_dict()
-        b, _ = resumed.learner.state_dict()
-        assert sorted(a) == sorted(b)
-        for k in a:
-            assert torch.equal(a[k], b[k]), k
     finally:
         torch.use_deterministic_algorithms(False)
+    a, _ = full.learner.state_dict()
+    b, _ = resumed.learner.state_dict()
+    assert sorted(a) == sorted(b) and all(torch.equal(a[k], b[k]) for k in a)
