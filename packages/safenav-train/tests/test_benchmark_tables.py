@@ -229,14 +229,18 @@ def test_shipped_grids_and_narrowing() -> None:
 
 
 def test_a_pending_algorithm_joins_by_name_once_registered(monkeypatch: pytest.MonkeyPatch) -> None:
-    grid = get_grid("paper-safety-gym")
-    assert "cpo" in grid.missing_methods() and "cpo" not in {c.method for c in grid.cells()}
+    paper = get_grid("paper-safety-gym")
+    assert "cpo" in {c.method for c in paper.cells()}  # registered since the grid was written
+    grid = dataclasses.replace(
+        paper, methods=(*paper.methods, "new-algo"), pending=(*paper.pending, "new-algo")
+    )
+    assert "new-algo" in grid.missing_methods()
+    assert "new-algo" not in {c.method for c in grid.cells()}
     with pytest.raises(ValueError, match="pending: not registered yet"):
-        narrow(grid, ["algo=cpo"])
-    if "cpo" not in ALGOS:
-        monkeypatch.setitem(ALGOS, "cpo", ALGOS["sac-lag"])
-    assert "cpo" in {c.method for c in grid.cells()}
-    assert len(narrow(grid, ["algo=cpo"]).trials()) == 4 * 3
+        narrow(grid, ["algo=new-algo"])
+    monkeypatch.setitem(ALGOS, "new-algo", ALGOS["sac-lag"])
+    assert "new-algo" in {c.method for c in grid.cells()}
+    assert len(narrow(grid, ["algo=new-algo"]).trials()) == 4 * 3
 
 
 def test_a_trial_is_its_preset_then_its_setting_then_the_budget(tmp_path: Path) -> None:

@@ -234,9 +234,9 @@ _ABLATION = Setting(
 PAPER_SAFETY_GYM = Grid(
     "paper-safety-gym",
     "The paper's Safety Gym table: point, car, doggo and sweep; SPEIS, SPEIS-noSAFETY, "
-    "SAC-Lag, SAC (and CPO and Lyapunov-RRT once registered); each with its preset.",
+    "SAC-Lag, SAC, CPO (and Lyapunov-RRT once registered); each with its preset.",
     methods=("speis", "speis-nosafety", "sac-lag", "sac", "cpo", "lyapunov-rrt"),
-    pending=("cpo", "lyapunov-rrt"),
+    pending=("lyapunov-rrt",),
     envs=(POINT, CAR, DOGGO, SWEEP),
     seeds=_PAPER_SEEDS,
     budget=_GYM_BUDGET,
@@ -267,9 +267,9 @@ GRIDS: dict[str, Grid] = {
             PAPER_SAFETY_GYM,
             name="paper-polamp",
             description="The paper's POLAMP tables: levels 1 and 2; SPEIS, SAC-Lag, SAC, "
-            "RRT-Dubins (and SAC-NCMP and Lyapunov-RRT once registered).",
+            "SAC-NCMP, RRT-Dubins (and Lyapunov-RRT once registered).",
             methods=("speis", "sac-ncmp", "sac-lag", "sac", "rrt-dubins", "lyapunov-rrt"),
-            pending=("sac-ncmp", "rrt-dubins", "lyapunov-rrt"),  # rrt-dubins: needs planners
+            pending=("rrt-dubins", "lyapunov-rrt"),  # rrt-dubins: needs planners
             envs=(LEVEL1, LEVEL2),
             budget=dataclasses.replace(_GYM_BUDGET, learning_starts=20_000),
             paper_table="polamp",
