@@ -889,12 +889,13 @@ def test_second_ctrl_c_stops_at_once() -> None:
 
     from safe_sac.trainer import _StopOnInterrupt
 
+    before = signal.getsignal(signal.SIGINT)  # SIG_IGN under a shell's background job
     with _StopOnInterrupt() as stop:
         signal.raise_signal(signal.SIGINT)
         assert stop.requested  # the first: only noted
         with pytest.raises(KeyboardInterrupt):
             signal.raise_signal(signal.SIGINT)
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert signal.getsignal(signal.SIGINT) is before  # the handler is put back
 
 
 def test_resume_refuses_a_buffer_of_another_env_with_the_same_shapes(run_folder, tmp_path) -> None:  # type: ignore[no-untyped-def]

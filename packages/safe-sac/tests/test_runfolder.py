@@ -92,12 +92,13 @@ def test_first_ctrl_c_checkpoints_where_it_stopped(tmp_path: Path) -> None:
             signal.raise_signal(signal.SIGINT)
 
     trainer = OffPolicyTrainer(counting_vec(2), sac, _config(tmp_path), eval_env=CountingEnv())
+    before = signal.getsignal(signal.SIGINT)  # SIG_IGN under a shell's background job
     with pytest.raises(TrainingInterrupted) as stop:
         trainer.train(callback=interrupt)
     assert (stop.value.env_steps, stop.value.total_env_steps) == (150, 300)
     assert stop.value.checkpoint == latest_checkpoint(trainer.run_dir / "checkpoints")
     assert stop.value.checkpoint.name == "step_0000000150"
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert signal.getsignal(signal.SIGINT) is before  # the handler is put back
     resumed = _resume(trainer.run_dir)
     assert resumed.env_steps == 150
     resumed.train()
