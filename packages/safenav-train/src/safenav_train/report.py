@@ -164,18 +164,14 @@ def pooled_rate(rates: np.ndarray, counts: np.ndarray) -> np.ndarray:
     :data:`MIN_WINDOW_EPISODES` episodes, weighted by their episode ``counts``; NaN until
     that many episodes exist (rows without episodes have a NaN rate and count 0)."""
     n = np.nan_to_num(counts, nan=0.0)
-    weighted = np.cumsum(np.nan_to_num(rates, nan=0.0) * n)
-    total = np.cumsum(n)
-    out = np.full(len(rates), np.nan)
-    for i in range(len(rates)):
-        # the latest start j with total[i] - total[j - 1] >= MIN_WINDOW_EPISODES
-        before = total[i] - MIN_WINDOW_EPISODES
-        j = int(np.searchsorted(total, before, side="right"))  # rows < j hold <= before
-        if total[i] >= MIN_WINDOW_EPISODES:
-            start_w = weighted[j - 1] if j > 0 else 0.0
-            start_n = total[j - 1] if j > 0 else 0.0
-            out[i] = (weighted[i] - start_w) / (total[i] - start_n)
-    return out
+    weighted = np.concatenate(([0.0], np.cumsum(np.nan_to_num(rates, nan=0.0) * n)))
+    total = np.concatenate(([0.0], np.cumsum(n)))
+    # rows j..i hold total[i + 1] - total[j] episodes: the latest j with enough of them
+    start = np.searchsorted(total, total[1:] - MIN_WINDOW_EPISODES, side="right") - 1
+    enough = total[1:] >= MIN_WINDOW_EPISODES
+    start = np.clip(start, 0, None)
+    pooled = (weighted[1:] - weighted[start]) / np.maximum(total[1:] - total[start], 1.0)
+    return np.where(enough, pooled, np.nan)
 
 
 def plot_learning_curve(

@@ -116,6 +116,11 @@ def _plot_task_count(eval_env: gym.Env[Any, Any], plot_task: int) -> None:
         raise ValueError(f"--plot-task must be in [0, {n_tasks}), got {plot_task}")
 
 
+def _trainer_class(algo: str) -> type[OffPolicyTrainer] | type[OnPolicyTrainer]:
+    """The training loop of a CLI algorithm: on-policy (CPO) or off-policy (the others)."""
+    return OnPolicyTrainer if ALGOS[algo].on_policy else OffPolicyTrainer
+
+
 def _learner_factory(cls: type[AnyLearner], config: AnyConfig) -> Callable[[Any, int], Any]:
     """``make_learner(dims, seed)`` for the trainer (``config`` is ``cls.config_class``'s: the
     registry pairs them)."""
@@ -151,7 +156,7 @@ def train(cmd: Train[Any], print_fn: Printer = print, command: str | None = None
         else ([], 0)
     )
     make_learner = _learner_factory(ALGOS[algo].learner, config)
-    trainer_class = OnPolicyTrainer if ALGOS[algo].on_policy else OffPolicyTrainer
+    trainer_class = _trainer_class(algo)
     try:  # the trainer claims the run folder once the learner is built
         trainer = trainer_class(envs, make_learner, cmd.trainer, eval_env=eval_env)
     except (RuntimeError, MemoryError) as err:  # e.g. networks too large to allocate
@@ -200,7 +205,7 @@ def resume(cmd: Resume, print_fn: Printer = print) -> TrainOutcome:
     envs = make_train_envs(meta.env, meta.num_envs, meta.variant, config, meta.reward)
     eval_env = make_env(meta.env, meta.variant, meta.reward)
     _plot_task_count(eval_env, cmd.plot_task)
-    trainer_class = OnPolicyTrainer if ALGOS[meta.algo].on_policy else OffPolicyTrainer
+    trainer_class = _trainer_class(meta.algo)
     try:
         trainer: AnyTrainer = trainer_class.resume(
             run_dir,
