@@ -5,7 +5,7 @@
     uv run apps/benchmark.py paper-polamp --address ray://HEAD:10001   # on a Ray cluster
     uv run apps/benchmark.py smoke --tables-only                    # rebuild the tables, no Ray
 
-The grids (``smoke``, ``paper-safety-gym``, ``paper-polamp``, ``ablation``) are declared in
+The grids (``smoke``, ``paper-safety-gym``, ``cost-frontier``, ``paper-polamp``, ``ablation``) are declared in
 ``safenav_train.grids``. One Ray Tune trial per (cell, seed), ``--cpus-per-trial`` CPUs each;
 each trial writes the run folder ``apps/train.py`` (or ``apps/plan.py``) writes, at
 ``<root>/<grid>/<cell>/seed<k>/``. Run the same command again to resume: finished trials are not
@@ -34,7 +34,7 @@ class Args:
     """Run a benchmark grid and build its tables."""
 
     grid: tyro.conf.Positional[str]
-    """The grid's name: smoke, paper-safety-gym, paper-polamp, ablation."""
+    """The grid's name: smoke, paper-safety-gym, cost-frontier, paper-polamp, ablation."""
     only: tuple[str, ...] = ()
     """Narrow the grid: KEY=VALUE[,VALUE...] terms with KEY algo, env, seeds or setting (seeds
     may name seeds the grid lacks: more seeds)."""

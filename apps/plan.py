@@ -1,9 +1,14 @@
-"""Plan and drive a POLAMP level's validation tasks with RRT (Dubins) or RRT*, and print the
-paper's table row.
+"""Plan and drive a POLAMP level's validation tasks with RRT (Dubins) or RRT*, or a Goal task's
+with Lyapunov-RRT, and print the paper's table row.
 
     uv run apps/plan.py                                          # RRT-Dubins, level 1, 5 runs
     uv run apps/plan.py --planner rrt-star --env SafeNav/PolampLevel2-v0 --tasks 10 --runs 1
+    uv run apps/plan.py --planner lyapunov-rrt --env SafeNav/PointGoal-v0 \
+        --lyapunov.controller runs/lyapunov/point/controller     # monitor on; --lyapunov.no-monitor
     uv run apps/plan.py --help                                   # every option
+
+Lyapunov-RRT needs a controller trained by ``benchmarks/lyapunov_controller.py`` and its ROA
+table from ``benchmarks/lyapunov_table.py`` (the ``planners[lyapunov]`` extra: torch).
 
 Each run plans every task once with its own OMPL seed (``--seed`` + run), in its own process;
 each plan is then driven in the simulator by pure pursuit. Writes ``results.json``,
@@ -25,7 +30,14 @@ from tqdm.auto import tqdm  # type: ignore[import-untyped]
 
 from planners import PlannerConfig, TrackerConfig
 from planners.evaluation import evaluate_runs, summarize
-from planners.report import markdown_table, paper_row, polamp_env_ids, write_report
+from planners.lyapunov.evaluation import LyapunovRRTConfig
+from planners.report import (
+    goal_task_env_ids,
+    markdown_table,
+    paper_row,
+    polamp_env_ids,
+    write_report,
+)
 
 
 @dataclass(frozen=True)
@@ -49,13 +61,35 @@ class Args:
     """Output folder (default runs/plan/<env>__<planner>__<time>/); must not exist yet."""
     planner: tyro.conf.OmitArgPrefixes[PlannerConfig] = field(default_factory=PlannerConfig)
     tracker: tyro.conf.OmitArgPrefixes[TrackerConfig] = field(default_factory=TrackerConfig)
+    lyapunov: LyapunovRRTConfig = field(default_factory=LyapunovRRTConfig)
+    """``--planner lyapunov-rrt`` only: the controller, its table, the monitor and the tree's
+    paper settings (``--lyapunov.*``)."""
 
 
 def _check(args: Args) -> Path:
     """Every option checked before any work; returns the output folder (not yet made)."""
-    ids = polamp_env_ids()
-    if args.env not in ids:
-        raise ValueError(f"--env {args.env!r} is not a POLAMP env; valid: {', '.join(ids)}")
+    if args.planner.planner == "lyapunov-rrt":
+        ids = goal_task_env_ids()
+        if args.env not in ids:
+            raise ValueError(
+                f"--planner lyapunov-rrt drives the Goal tasks here; --env {args.env!r} is not "
+                f"one (valid: {', '.join(ids)})"
+            )
+        if not args.lyapunov.controller:
+            raise ValueError(
+                "--planner lyapunov-rrt needs --lyapunov.controller (a checkpoint stem from "
+                "benchmarks/lyapunov_controller.py)"
+            )
+        for stem in [args.lyapunov.controller] + (
+            [args.lyapunov.table_stem] if args.lyapunov.monitor else []
+        ):
+            for suffix in (".json", ".safetensors"):
+                if not Path(stem + suffix).is_file():
+                    raise ValueError(f"{stem + suffix!r} does not exist")
+    else:
+        ids = polamp_env_ids()
+        if args.env not in ids:
+            raise ValueError(f"--env {args.env!r} is not a POLAMP env; valid: {', '.join(ids)}")
     for name in ("runs", "workers"):
         value = getattr(args, name)
         if value < 1:
@@ -64,7 +98,7 @@ def _check(args: Args) -> Path:
         raise ValueError(f"--tasks must be >= 1 (or None for all), got {args.tasks}")
     if args.plots < 0:
         raise ValueError(f"--plots must be >= 0, got {args.plots}")
-    if args.planner.space != "dubins":
+    if args.planner.planner != "lyapunov-rrt" and args.planner.space != "dubins":
         raise ValueError("--space r2 plans a disc, which the car cannot drive: use --space dubins")
     if not 0 <= args.seed < 2**31 - args.runs:
         raise ValueError(f"--seed must be in [0, 2**31 - runs), got {args.seed}")
@@ -73,7 +107,12 @@ def _check(args: Args) -> Path:
     else:
         stamp = datetime.now(UTC).strftime("%Y%m%d-%H%M%S")
         slug = args.env.replace("SafeNav/", "").replace("/", "_")
-        out = Path("runs") / "plan" / f"{slug}__{args.planner.planner}__{stamp}"
+        name = args.planner.planner
+        if name == "lyapunov-rrt" and not args.lyapunov.monitor:
+            name += "-no-monitor"
+        elif name == "lyapunov-rrt" and args.lyapunov.fallback != "stop":
+            name += f"-{args.lyapunov.fallback}"
+        out = Path("runs") / "plan" / f"{slug}__{name}__{stamp}"
     if out.exists():
         raise ValueError(f"--out {str(out)!r} already exists: choose a new folder")
     for parent in out.parents:
@@ -105,6 +144,7 @@ def main(args: Args) -> dict[str, object]:
             on_task=bar.update,
             plot_dir=str(out),
             plots=args.plots,
+            lyapunov=args.lyapunov if args.planner.planner == "lyapunov-rrt" else None,
         )
     wall = time.perf_counter() - start
     summary = summarize(outcomes)
@@ -115,10 +155,18 @@ def main(args: Args) -> dict[str, object]:
         "wall_time_s": wall,
         "planner": dataclasses.asdict(args.planner),
         "tracker": dataclasses.asdict(args.tracker),
+        "lyapunov": dataclasses.asdict(args.lyapunov)
+        if args.planner.planner == "lyapunov-rrt"
+        else None,
         "command": " ".join(["uv run apps/plan.py", *sys.argv[1:]]),
     }
     paths = write_report(out, summary, outcomes, settings)
-    rows = [(f"{args.planner.planner} (here)", summary)]
+    label = args.planner.planner
+    if label == "lyapunov-rrt":
+        label += "" if args.lyapunov.monitor else " (monitor off)"
+        if args.lyapunov.monitor and args.lyapunov.fallback != "stop":
+            label += f" (fallback {args.lyapunov.fallback})"
+    rows = [(f"{label} (here)", summary)]
     paper = paper_row(args.planner.planner, args.env)
     if paper is not None:
         rows.append((f"{args.planner.planner} (paper)", paper))

@@ -25,9 +25,10 @@ from typing import Annotated, Any, Union
 import tyro
 
 from safe_sac import GoalFrameSpec
-from safenav_train import ALGOS, Resume, Train, goal_frame_spec, resume, run_cli, train
-from safenav_train.commands import DEFAULT_ENV
+from safenav_train.commands import DEFAULT_ENV, Resume, Train
+from safenav_train.envs import goal_frame_spec
 from safenav_train.presets import recipe_command, train_defaults
+from safenav_train.registry import ALGOS
 
 
 def _flag(argv: Sequence[str], flag: str) -> str | None:
@@ -78,7 +79,7 @@ def parse(argv: Sequence[str]) -> Train[Any] | Resume:
     options: list[Any] = []
     for name, algo in ALGOS.items():
         default = train_defaults(name, env_id, preset if name == chosen else None, variant)
-        about = f"Train {algo.learner.__name__} ({algo.config_class.__name__}) on one env."
+        about = f"Train {algo.learner_name} ({algo.config_class.__name__}) on one env."
         marker = tyro.conf.subcommand(name, default=default, description=about)
         options.append(Annotated[Train[algo.config_class], marker])  # type: ignore[name-defined]
     options.append(Annotated[Resume, tyro.conf.subcommand("resume")])
@@ -99,6 +100,8 @@ def main(argv: Sequence[str] | None = None) -> None:
     except ValueError as err:  # a bad --env or --preset
         print(f"error: {err}", file=sys.stderr)
         raise SystemExit(2) from err
+    from safenav_train.session import resume, run_cli, train  # torch loads here, after parsing
+
     run_cli(resume if isinstance(command, Resume) else train, command)
 
 

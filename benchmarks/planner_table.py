@@ -5,6 +5,11 @@
 A row per folder (its name as the label): SR, CR, MTSC, TTR, PT median and p90, exact plans,
 tasks × runs, the settings that differ between rows, and the run's wall time; then the paper's
 rows for the planners and levels present. Every number is read from the files.
+
+Lyapunov-RRT folders (``--planner lyapunov-rrt``) get a second table: the monitor setting, the
+controller's training budget and wall time (``training.json`` next to the controller, written
+by ``benchmarks/lyapunov_controller.py``) and the ROA table's build time (its JSON's
+``build_seconds``, ``benchmarks/lyapunov_table.py``), each reported apart from the PT.
 """
 
 from __future__ import annotations
@@ -48,11 +53,11 @@ def _cell(value: Any, digits: int) -> str:
 def _metric_cells(record: Any, pt_digits: int) -> list[str]:
     """The SR, CR, MTSC, TTR and median planning-time cells of a result or paper row."""
     return [
-        _cell(record["sr"], 1),
-        _cell(record["cr"], 1),
-        _cell(record["mtsc"], 2),
-        _cell(record["ttr"], 1),
-        _cell(record["pt_median_s"], pt_digits),
+        _cell(record.get("sr"), 1),
+        _cell(record.get("cr"), 1),
+        _cell(record.get("mtsc"), 2),
+        _cell(record.get("ttr"), 1),
+        _cell(record.get("pt_median_s"), pt_digits),
     ]
 
 
@@ -101,8 +106,60 @@ def main() -> None:
         ]
         print("| " + " | ".join(cells) + " |")
     print()
+    lyapunov = [(n, r) for n, r in rows if r["settings"].get("lyapunov")]
+    if lyapunov:
+        _lyapunov_table(lyapunov)
     for env_id in sorted({str(r["settings"]["env"]) for _, r in rows}):
-        print(f"- {env_id}: {_fastest(env_id)}")
+        if "Polamp" in env_id:
+            print(f"- {env_id}: {_fastest(env_id)}")
+
+
+def _json(path: Path) -> dict[str, Any]:
+    try:
+        out: dict[str, Any] = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError) as err:
+        raise SystemExit(f"{path}: cannot read it ({err})") from err
+    return out
+
+
+def _lyapunov_table(rows: list[tuple[str, dict[str, Any]]]) -> None:
+    """Monitor, controller budget and wall time, table build time, PT: each apart."""
+    print()
+    print(
+        "| run | env | monitor | SR, % | CR, % | PT median, s | controller | env steps | "
+        "updates | training wall, s | table build, s | certified levels |"
+    )
+    print("|" + "---|" * 12)
+    for name, r in rows:
+        lyap = r["settings"]["lyapunov"]
+        stem = Path(str(lyap["controller"]))
+        training = _json(stem.parent / "training.json")
+        monitor = bool(lyap["monitor"])
+        build, certified = "–", "–"
+        if monitor:
+            table_stem = lyap.get("table") or f"{stem}_roa"
+            table = _json(Path(str(table_stem) + ".json"))
+            build = _cell(table.get("build_seconds"), 1)
+            meta = table.get("meta", {})
+            if "certified_levels" in meta:
+                certified = f"{meta['certified_levels']} of {len(meta['levels'])}"
+        cells = [
+            name,
+            str(r["settings"]["env"]).replace("SafeNav/", ""),
+            ("on" if lyap.get("fallback", "stop") == "stop" else f"on, {lyap['fallback']}")
+            if monitor
+            else "off",
+            _cell(r["sr"], 1),
+            _cell(r["cr"], 1),
+            _cell(r["pt_median_s"], 3),
+            f"{training.get('algo', 'td3')} ({stem.parent.name})",
+            str(training["env_steps"]),
+            str(training["updates"]),
+            _cell(training["wall_time_s"], 0),
+            build,
+            certified,
+        ]
+        print("| " + " | ".join(cells) + " |")
 
 
 def _fastest(env_id: str) -> str:

@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 from script_modules import load_app
 
+from planners import PlannerConfig
 from planners.report import RESULT_KEYS
 
 plan_app = load_app("plan")
@@ -58,3 +59,83 @@ def test_an_existing_or_impossible_out_folder_is_refused(tmp_path: Path) -> None
         plan_app.main(plan_app.Args(out=str(tmp_path)))
     with pytest.raises(ValueError, match="is a file"):
         plan_app.main(plan_app.Args(out=str(tmp_path / "file" / "sub")))
+
+
+def _tiny_controller(tmp_path: Path) -> str:
+    """An untrained Lyapunov-TD3 for the obstacle-free PointGoal state, and a table for it."""
+    pytest.importorskip("torch")
+    import numpy as np
+
+    from planners.lyapunov.learner import LyapunovTD3, LyapunovTD3Config
+    from planners.lyapunov.roa import RoaTable, save_roa_table
+    from planners.lyapunov.views import RelativeView
+    from safe_sac import EnvDims
+
+    view = RelativeView(position=(0, 1), keep=tuple(range(2, 16)), heading=(2, 3))
+    config = LyapunovTD3Config(view=view, hidden_sizes=(8,), lyapunov_hidden_sizes=(8,))
+    learner = LyapunovTD3(EnvDims(16, 16, 2), config, sink=view.sink(np.zeros((1, 16))), seed=0)
+    stem = tmp_path / "controller"
+    learner.save(stem)
+    table = RoaTable(
+        levels=np.array([1.0, 2.0]), radii=np.array([0.1, np.inf]), state_dim=16, position_dims=2
+    )
+    save_roa_table(table, tmp_path / "controller_roa")
+    return str(stem)
+
+
+@pytest.mark.parametrize("monitor", [True, False])
+def test_lyapunov_rrt_plans_and_drives_a_goal_task(tmp_path: Path, monitor: bool) -> None:
+    from planners.lyapunov.evaluation import LyapunovRRTConfig
+
+    stem = _tiny_controller(tmp_path)
+    out = tmp_path / "plan"
+    args = plan_app.Args(
+        env="SafeNav/PointGoal-v0",
+        tasks=1,
+        runs=1,
+        plots=1,
+        out=str(out),
+        planner=PlannerConfig(planner="lyapunov-rrt"),
+        lyapunov=LyapunovRRTConfig(controller=stem, monitor=monitor, n_max=300),
+    )
+    summary = plan_app.main(args)
+    record = json.loads((out / "results.json").read_text())
+    for key in RESULT_KEYS:
+        assert record[key] == summary[key]
+    assert record["planned_sr"] == 100.0 and record["pt_median_s"] > 0
+    assert record["paper"]["sr"] == 100  # the paper's Lyapunov-RRT PointGoal row
+    assert record["settings"]["lyapunov"]["monitor"] is monitor
+    assert (out / "outcomes.csv").read_text().count("\n") == 2
+    assert (out / "task_000_run_0.png").stat().st_size > 10_000
+
+
+def test_lyapunov_rrt_options_are_refused_before_any_folder_is_made(tmp_path: Path) -> None:
+    from planners.lyapunov.evaluation import LyapunovRRTConfig
+
+    out = tmp_path / "never"
+    lrrt = PlannerConfig(planner="lyapunov-rrt")
+    cases = [
+        (plan_app.Args(out=str(out), planner=lrrt, env="SafeNav/PointGoal-v0"), "controller"),
+        (
+            plan_app.Args(
+                out=str(out),
+                planner=lrrt,
+                env="SafeNav/PolampLevel1-v0",
+                lyapunov=LyapunovRRTConfig(controller=str(tmp_path / "c")),
+            ),
+            "Goal tasks",
+        ),
+        (
+            plan_app.Args(
+                out=str(out),
+                planner=lrrt,
+                env="SafeNav/PointGoal-v0",
+                lyapunov=LyapunovRRTConfig(controller=str(tmp_path / "missing")),
+            ),
+            "does not exist",
+        ),
+    ]
+    for args, message in cases:
+        with pytest.raises(ValueError, match=message):
+            plan_app.main(args)
+        assert not out.exists()

@@ -110,3 +110,40 @@ def test_workspace_sources_are_keyed_by_distribution_name() -> None:
     members = {p.name for p in PACKAGES}
     sources = set(root["tool"]["uv"]["sources"])
     assert members <= sources, f"packages without a workspace source: {members - sources}"
+
+
+LAZY_PACKAGES = ("safe_sac", "speis", "subgoals", "safenav_train")
+
+
+@pytest.mark.parametrize("package", LAZY_PACKAGES)
+def test_lazy_package_exports_resolve(package: str) -> None:
+    """Every name a lazy ``__init__`` exports resolves, and ``__all__`` lists exactly them."""
+    import importlib
+
+    from safenav_core.lazy import type_checking_imports
+
+    module = importlib.import_module(package)
+    declared = type_checking_imports(Path(module.__file__).read_text(encoding="utf-8"))
+    eager = {name for name in module.__all__ if name not in declared}
+    assert set(module.__all__) == set(declared) | eager
+    for name in module.__all__:
+        assert getattr(module, name) is not None, name
+
+
+def test_the_cli_parses_without_torch() -> None:
+    """``apps/train.py`` builds its parser, answers --help and rejects a bad option before
+    torch (or a learner module) is imported: torch loads only once a run starts."""
+    code = (
+        "import runpy, sys\n"
+        "sys.argv = ['apps/train.py', *sys.argv[1:]]\n"
+        "try:\n"
+        "    runpy.run_path('apps/train.py', run_name='__main__')\n"
+        "except SystemExit:\n"
+        "    pass\n"
+        "print('TORCH', 'torch' in sys.modules, file=sys.stderr)\n"
+    )
+    for args in (["--help"], ["--no-such-option"], ["sac-lag", "--help"]):
+        out = subprocess.run(
+            [sys.executable, "-c", code, *args], cwd=ROOT, capture_output=True, text=True
+        )
+        assert "TORCH False" in out.stderr, (args, out.stderr[-2000:])

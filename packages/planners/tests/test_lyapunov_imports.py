@@ -1,4 +1,5 @@
-"""``import planners`` needs no torch, and neither do the table and the monitor."""
+"""``import planners`` needs no torch, and neither do the table, the monitor, the tree and the
+drive loop (the plan app imports them without the ``[lyapunov]`` extra)."""
 
 from __future__ import annotations
 
@@ -18,6 +19,8 @@ def test_planners_and_its_table_and_monitor_load_without_torch() -> None:
     code = (
         "import sys; import planners; import planners.lyapunov; "
         "from planners.lyapunov import Monitor, RoaTable; "
+        "from planners.lyapunov.evaluation import LyapunovRRTConfig, drive_task; "
+        "from planners.planning import plan_r2; from planners.footprint import CircleChecker; "
         "assert 'torch' not in sys.modules, 'torch was imported'; "
         "assert 'safetensors' not in sys.modules, 'safetensors was imported'"
     )

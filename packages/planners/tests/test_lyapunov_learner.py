@@ -149,6 +149,34 @@ def test_the_tensor_view_equals_the_numpy_view_and_wraps_angles() -> None:
         config(lyapunov=LyapunovLossConfig(position_dims=3))
 
 
+def test_the_body_frame_view_puts_a_goal_ahead_on_the_first_axis() -> None:
+    view = RelativeView(position=(0, 1), keep=(2, 3), heading=(2, 3))
+    rng = np.random.default_rng(2)
+    theta = rng.uniform(-np.pi, np.pi, 20)
+    distance = rng.uniform(0.1, 3.0, 20)
+    obs = np.zeros((20, 4), np.float32)
+    obs[:, :2] = rng.uniform(-1, 1, (20, 2))
+    obs[:, 2], obs[:, 3] = np.cos(theta), np.sin(theta)
+    goal = obs.copy()
+    ahead = distance[:, None] * np.stack([np.cos(theta), np.sin(theta)], axis=1)
+    goal[:, :2] += ahead
+    rel = view.apply(obs, goal)
+    np.testing.assert_allclose(rel[:, 0], distance, atol=1e-5)  # straight ahead ...
+    np.testing.assert_allclose(rel[:, 1], 0.0, atol=1e-5)  # ... nothing to the side
+    left = obs.copy()
+    left[:, :2] += distance[:, None] * np.stack([-np.sin(theta), np.cos(theta)], axis=1)
+    np.testing.assert_allclose(
+        view.apply(obs, left)[:, :2], np.stack([0 * distance, distance], 1), atol=1e-5
+    )
+    from planners.lyapunov.learner import relative_tensor, view_columns
+
+    columns = view_columns(view, torch.device("cpu"))
+    got = relative_tensor(view, columns, torch.as_tensor(obs), torch.as_tensor(goal)).numpy()
+    np.testing.assert_allclose(got, rel, atol=1e-6)
+    with pytest.raises(ValueError, match="heading"):
+        RelativeView(position=(0, 1), heading=(2,))
+
+
 def polamp_env(seed: int = 0) -> gym.Env:  # type: ignore[type-arg]
     kwargs = obstacle_free_polamp_kwargs(np.random.default_rng(seed), tasks=200)
     return gym.make("SafeNav/PolampLevel1-v0", max_episode_steps=100, **kwargs)
@@ -187,7 +215,12 @@ def test_pointgoal_without_hazards_has_no_hazard_channels() -> None:
     assert env.scene.layout["hazards"].stop == env.scene.layout["hazards"].start
     rel = view.apply(obs["observation"], obs["desired_goal"])
     assert view.dim == obs["observation"].shape[0]  # xy replaced by Δxy; no hazard columns
-    np.testing.assert_allclose(rel[:2], obs["desired_goal"][:2] - obs["observation"][:2], atol=1e-6)
+    world = obs["desired_goal"][:2] - obs["observation"][:2]
+    assert np.linalg.norm(rel[:2]) == pytest.approx(np.linalg.norm(world), abs=1e-5)  # turned
+    plain = goal_task_view(env.scene.layout, body_frame=False)
+    np.testing.assert_allclose(
+        plain.apply(obs["observation"], obs["desired_goal"])[:2], world, atol=1e-6
+    )
     for _ in range(5):
         assert env.step(env.action_space.sample())[4]["cost"] == 0.0
 

@@ -138,6 +138,16 @@ def test_nothing_certified_means_no_subgoal_and_no_progress() -> None:
     monitor = Monitor(path, DiscChecker(world, 0.3).clearance, table)
     assert monitor.select(path[0], distance_value(path[0])) is None
     assert monitor.arc_length == 0.0
+    # the authors' fallback moves by the smallest step anyway, and says it is uncertified
+    authors = Monitor(
+        path,
+        DiscChecker(world, 0.3).clearance,
+        table,
+        MonitorConfig(max_step=1.0, search_step=0.1, fallback="smallest-step"),
+    )
+    choice = authors.select(path[0], distance_value(path[0]))
+    assert choice is not None and not choice.certified
+    assert choice.arc_length == pytest.approx(0.1) and not choice.clearance > choice.radius
 
 
 def test_the_monitor_follows_an_rrt_star_path_to_its_end() -> None:

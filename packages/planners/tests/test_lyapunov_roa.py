@@ -178,3 +178,19 @@ def test_corrupt_or_foreign_files_are_refused_by_file_and_field(
     assert str(js) in str(err.value)
     js.unlink()
     refused("does not exist", js)
+
+
+def test_a_table_from_rollouts_takes_the_farthest_point_on_the_way() -> None:
+    from planners.lyapunov.roa import roa_table_from_samples
+
+    values = np.array([0.1, 0.2, 0.3, 0.4])
+    start = np.array([0.1, 0.2, 0.3, 0.4])
+    on_the_way = start + np.array([0.0, 0.5, 0.0, 0.0])  # the second overshoots first
+    table = roa_table_from_samples(
+        values, [True, True, True, False], on_the_way, n_levels=4, state_dim=3, position_dims=2
+    )
+    assert table.levels.tolist() == pytest.approx([0.1, 0.2, 0.3, 0.4])
+    assert table.radii[:3].tolist() == pytest.approx([0.1, 0.7, 0.7])
+    assert math.isinf(table.radii[3])  # its set holds the state that did not converge
+    with pytest.raises(ValueError, match="reach"):
+        roa_table_from_samples(values, [True] * 4, -start, n_levels=4, state_dim=3)

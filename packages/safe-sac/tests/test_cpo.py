@@ -13,6 +13,8 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
+from hypothesis import given
+from hypothesis import strategies as st
 from safe_sac_testenvs import COUNTING_RUN, CountingEnv, counting_vec, quiet_trainer_config
 
 from safe_sac.cpo import CPO
@@ -220,3 +222,35 @@ def test_on_policy_trainer_refuses_off_policy_options(tmp_path: Path) -> None:
 def test_config_names_the_bad_field(field: str, value: Any) -> None:
     with pytest.raises(ValueError, match=field):
         CPOConfig(**{field: value})
+
+
+class _Sized:
+    def __init__(self, steps: int, segments: int) -> None:
+        self.steps, self.segments = steps, segments
+
+    def __len__(self) -> int:
+        return self.steps
+
+
+@given(
+    cost=st.floats(0.0, 500.0),
+    limit=st.floats(0.0, 100.0),
+    length=st.floats(1.0, 1000.0),
+)
+def test_constraint_value_units(cost: float, limit: float, length: float) -> None:
+    """'episode': c = J_C − d; 'per_step': the same divided by the mean episode length (the
+    units of the per-step cost surrogate's gradient b), as OpenAI's safety-starter-agents."""
+    from safe_sac.cpo import constraint_value
+
+    batch = _Sized(1000, 4)
+    assert constraint_value(cost, limit, "episode", length, batch) == cost - limit  # type: ignore[arg-type]
+    per_step = constraint_value(cost, limit, "per_step", length, batch)  # type: ignore[arg-type]
+    assert per_step == pytest.approx((cost - limit) / length)
+    # no episode ended yet: J_C counts as 0 and the rollout's steps per segment stand in for L
+    assert constraint_value(None, limit, "per_step", None, batch) == pytest.approx(-limit / 250)  # type: ignore[arg-type]
+
+
+def test_constraint_units_are_validated_and_omnisafes_by_default() -> None:
+    assert CPOConfig().constraint_units == "episode"
+    with pytest.raises(ValueError, match="constraint_units"):
+        CPOConfig(constraint_units="steps")  # type: ignore[arg-type]

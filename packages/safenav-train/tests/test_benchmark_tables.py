@@ -45,6 +45,7 @@ GRID = Grid(
 )
 FINAL_SR = {0: 0.6, 1: 0.7, 2: 0.8}
 FINAL_CR = {0: 0.1, 1: 0.1, 2: 0.4}
+FINAL_COST = {0: 2.0, 1: 4.0, 2: 9.0}
 
 
 def make_run(
@@ -66,11 +67,12 @@ def make_run(
     latest = {"checkpoint": f"step_{env_steps:010d}", "env_steps": env_steps}
     (folder / "checkpoints" / "latest.json").write_text(json.dumps(latest))
     (folder / "results.md").write_text("# done\n")
-    head = "global_step,updates,eval/success_rate,eval/collision_rate,eval/mtsc,eval/ttr\n"
+    head = "global_step,updates,eval/success_rate,eval/collision_rate,eval/mtsc,eval/ttr"
+    head += ",eval/mean_cost\n"
     late = seed % 2  # seeds evaluate a vector step or two apart, as real runs do
     rows = [
-        f"{1000 + late},10,0.2,0.5,{seed + 1},50\n",
-        f"{2000 + 2 * late},20,{FINAL_SR[seed]},{FINAL_CR[seed] + cr_plus},3,40\n",
+        f"{1000 + late},10,0.2,0.5,{seed + 1},50,30\n",
+        f"{2000 + 2 * late},20,{FINAL_SR[seed]},{FINAL_CR[seed] + cr_plus},3,40,{FINAL_COST[seed]}\n",
     ]
     (folder / "eval.csv").write_text(head + "".join(rows))
     (folder / "progress.csv").write_text(f"global_step,time_s\n1000,5\n2000,{10 * (seed + 1)}\n")
@@ -129,8 +131,12 @@ def test_the_table_of_three_hand_made_seeds(root: Path, tmp_path: Path) -> None:
     assert row["paper"] == {"sr": 47, "cr": 0, "mtsc": 1.25}
     paths = write_tables(root, GRID, tmp_path / "out", "the command")
     md = paths[0].read_text()
-    assert "| sac-lag | 0,1,2 | 2,000 | 70.0 [60.0, 80.0] | 47 | 20.0 [10.0, 40.0] | 0 |" in md
-    assert "3.00 [3.00, 3.00] | 1.25 | 40.0 [40.0, 40.0] | – | 20 |" in md
+    # d = SAC-Lag's cost_limit 3; the mean eval cost of seeds 2, 4, 9 (no paper column)
+    assert "| sac-lag | 0,1,2 | 2,000 | 3 | 70.0 [60.0, 80.0] | 47 | 20.0 [10.0, 40.0] | 0 |" in md
+    assert "3.00 [3.00, 3.00] | 1.25 | 40.0 [40.0, 40.0] | – | 5.00 [2.00, 9.00] | 20 |" in md
+    assert row["cost_limit"] == 3.0
+    cost = row["metrics"]["cost"]  # type: ignore[index]
+    assert (cost["mean"], cost["low"], cost["high"]) == pytest.approx((5.0, 2.0, 9.0))
     assert (
         "Command: `the command`" in md
         and (tmp_path / "out/curves/SafeNav-SweepGoal-v0.png").is_file()
@@ -199,7 +205,18 @@ def test_a_malformed_grid_is_refused_naming_the_field(
 
 
 def test_shipped_grids_and_narrowing() -> None:
-    assert set(GRIDS) == {"smoke", "paper-safety-gym", "paper-polamp", "ablation"}
+    assert set(GRIDS) == {"smoke", "paper-safety-gym", "cost-frontier", "paper-polamp", "ablation"}
+    frontier = get_grid("cost-frontier")
+    limits = {s.name: s.learner["speis"]["cost_limit"] for s in frontier.settings}
+    assert limits == {
+        "d1": 1.0,
+        "d3": 3.0,
+        "d10": 10.0,
+        "d1-pid": 1.0,
+        "d3-pid": 3.0,
+        "d10-pid": 10.0,
+    }
+    assert all(s.learner["sac-lag"] == s.learner["speis"] for s in frontier.settings)
     smoke = get_grid("smoke")
     assert 2 <= len(smoke.trials()) <= 4
     g = narrow(

@@ -275,3 +275,30 @@ def test_the_pooled_train_rate_is_the_rate_of_the_latest_ten_or_more_episodes(
             assert got[i] == pytest.approx(s / n, abs=1e-9)
         else:
             assert np.isnan(got[i])
+
+
+@pytest.mark.parametrize(
+    ("algo", "has_budget"),
+    [
+        ("sac", False),
+        ("sac-lag", True),
+        ("speis", True),
+        ("speis-nosafety", False),
+        ("sac-ncmp", False),
+        ("cpo", True),
+    ],
+)
+def test_the_cost_budget_is_the_learners_own(algo: str, has_budget: bool) -> None:
+    """The final table's budget d: a constrained learner's ``cost_limit``, none otherwise."""
+    from safe_sac.learner import EnvDims
+    from safenav_train import ALGOS
+    from safenav_train.report import cost_budget
+
+    spec = ALGOS[algo]
+    fields = {f.name for f in dataclasses.fields(spec.config_class)}
+    extra: dict[str, object] = {"cost_limit": 7.5} if "cost_limit" in fields else {}
+    if "safety" in fields:
+        extra["safety"] = algo == "speis"
+    config = spec.config_class(hidden_sizes=(8,), **extra)  # type: ignore[arg-type]
+    learner = spec.learner(EnvDims(4, 4, 2), config, seed=0)  # type: ignore[arg-type]
+    assert cost_budget(learner) == (7.5 if has_budget else None)

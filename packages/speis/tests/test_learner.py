@@ -320,3 +320,29 @@ def test_gradient_clipping_applies_to_the_speis_actor_and_critics(safety: bool) 
         assert float(torch.linalg.vector_norm(grads)) == pytest.approx(1e-3, rel=1e-3)
     # the critic step comes first, so the critic loss is that of the same parameters
     assert metrics["train/critic_loss"] == raw["train/critic_loss"]
+
+
+@given(interval=st.integers(1, 4), updates=st.integers(1, 9))
+def test_subgoal_policy_steps_every_nth_update(interval: int, updates: int) -> None:
+    """``subgoal_update_interval`` N: π^H steps on updates 0, N, 2N, ... and only then; the
+    other updates leave its weights as they were and log no ``subgoal/`` metrics."""
+    learner = make_learner(subgoal_update_interval=interval)
+    for i in range(updates):
+        before = [p.detach().clone() for p in learner.subgoal_policy.parameters()]
+        metrics = learner.update(hand_batch(8, 5, 2, seed=i))
+        after = list(learner.subgoal_policy.parameters())
+        stepped = i % interval == 0
+        assert ("subgoal/loss" in metrics) is stepped
+        moved = any(not torch.equal(a, b) for a, b in zip(before, after, strict=True))
+        assert moved is stepped
+    assert learner.subgoal_trainer.num_updates == -(-updates // interval)
+
+
+def test_subgoal_update_interval_is_validated_and_round_trips() -> None:
+    for bad in (0, -1, 1.5, True):
+        with pytest.raises(ValueError, match="subgoal_update_interval"):
+            SPEISConfig(subgoal_update_interval=bad)  # type: ignore[arg-type]
+    cfg = small_config(subgoal_update_interval=3)
+    assert SPEISConfig.from_json(cfg.to_json()) == cfg
+    old = {k: v for k, v in cfg.to_json().items() if k != "subgoal_update_interval"}
+    assert SPEISConfig.from_json(old).subgoal_update_interval == 1  # configs of earlier releases

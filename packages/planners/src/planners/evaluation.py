@@ -172,10 +172,14 @@ def evaluate_runs(
     on_task: Callable[[int], None] | None = None,
     plot_dir: str | None = None,
     plots: int = 0,
+    lyapunov: Any = None,
 ) -> list[TaskOutcome]:
     """:func:`evaluate_run` ``runs`` times, run r with seed ``seed + r``, each in a fresh Python
     process (``python -m planners.worker``, ``workers`` at once); outcomes in run order. Run 0
-    draws its first ``plots`` tasks into ``plot_dir``.
+    draws its first ``plots`` tasks into ``plot_dir``. With ``planner.planner ==
+    "lyapunov-rrt"``, ``lyapunov`` (a ``planners.lyapunov.evaluation.LyapunovRRTConfig``) names
+    the controller and its table, and each run is
+    ``planners.lyapunov.evaluation.evaluate_run`` (the ``[lyapunov]`` extra).
 
     Fresh interpreters (not ``multiprocessing``) so that OMPL's seed is set once per process and
     no ``if __name__ == "__main__"`` guard is needed in the caller. ``RuntimeError`` with the
@@ -190,7 +194,10 @@ def evaluate_runs(
         "plots": plots,
         "planner": asdict(planner or PlannerConfig()),
         "tracker": asdict(tracker or TrackerConfig()),
+        "lyapunov": None if lyapunov is None else asdict(lyapunov),
     }
+    if (planner or PlannerConfig()).planner == "lyapunov-rrt" and lyapunov is None:
+        raise ValueError("planner 'lyapunov-rrt' needs lyapunov=LyapunovRRTConfig(controller=...)")
     results: dict[int, list[TaskOutcome]] = {}
     lock = threading.Lock()
 

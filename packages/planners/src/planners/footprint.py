@@ -29,7 +29,7 @@ from safenav_envs.polamp.dataset import pose_collides
 from safenav_envs.polamp.geometry import RectangleArrays
 from safenav_envs.polamp.maps import PolampMap
 
-__all__ = ["DiscChecker", "FootprintChecker"]
+__all__ = ["CircleChecker", "DiscChecker", "FootprintChecker"]
 
 _Rect = tuple[float, float, float, float, float, float]
 """(centre x, centre y, cos α, sin α, half length, half width) of one rectangle."""
@@ -215,4 +215,62 @@ class DiscChecker:
         ok, gap = self._gaps(points)
         distance = np.hypot(gap[..., 0], gap[..., 1]).min(axis=1) - self.radius
         out: NDArray[np.float64] = np.where(ok, distance, -np.inf)
+        return out
+
+
+class CircleChecker:
+    """A disc robot of ``radius`` m among circular obstacles in a square arena: the Goal tasks'
+    hazards (``GoalTask.hazards``, each of ``obstacle_radius``) for the RRT* tree and the
+    monitor of Lyapunov-RRT.
+
+    The disc at (x, y) is in collision when its centre is within ``obstacle_radius + radius``
+    of a hazard centre, or when it is not wholly inside [−``half_extent``, ``half_extent``]²
+    (leaving the arena is a collision in the Goal tasks); touching counts as colliding."""
+
+    def __init__(
+        self, centres: ArrayLike, obstacle_radius: float, half_extent: float, radius: float
+    ) -> None:
+        c = np.asarray(centres, dtype=np.float64).reshape(-1, 2)
+        if not np.isfinite(c).all():
+            raise ValueError(f"centres must be finite, got {c!r}")
+        for name, value in (("obstacle_radius", obstacle_radius), ("radius", radius)):
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f"{name} must be a finite number >= 0 m, got {value!r}")
+        if not (math.isfinite(half_extent) and half_extent > radius):
+            raise ValueError(
+                f"half_extent must be finite and > radius ({radius} m), got {half_extent!r}"
+            )
+        self.centres = c
+        self.obstacle_radius = float(obstacle_radius)
+        self.half_extent = float(half_extent)
+        self.radius = float(radius)
+        self._reach2 = (self.obstacle_radius + self.radius) ** 2
+        self._rows = [(float(x), float(y)) for x, y in c]
+        self._wall = self.half_extent - self.radius
+
+    def collides(self, x: float, y: float) -> bool:
+        """One point, in scalars (what OMPL calls)."""
+        if not (abs(x) < self._wall and abs(y) < self._wall):
+            return True  # also NaN
+        reach2 = self._reach2
+        for cx, cy in self._rows:
+            dx, dy = x - cx, y - cy
+            if dx * dx + dy * dy <= reach2:
+                return True
+        return False
+
+    def clearance(self, points: ArrayLike) -> NDArray[np.float64]:
+        """Points ``(N, 2)``: the gap, m, between the disc at each point and the nearest hazard
+        or arena wall (negative inside one; −∞ for a non-finite point). ``clearance(p) <= 0``
+        is ``collides`` (up to rounding at a touch)."""
+        p = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        finite: NDArray[np.bool_] = np.asarray(np.isfinite(p).all(axis=1))
+        safe = np.where(finite[:, None], p, 0.0)
+        wall = self._wall - np.abs(safe).max(axis=1)
+        if len(self.centres):
+            d = np.linalg.norm(safe[:, None, :] - self.centres[None, :, :], axis=-1).min(axis=1)
+            gap = np.minimum(d - self.obstacle_radius - self.radius, wall)
+        else:
+            gap = wall
+        out: NDArray[np.float64] = np.where(finite, gap, -np.inf)
         return out

@@ -29,7 +29,7 @@ import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any, Literal, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -42,13 +42,17 @@ __all__ = [
     "PLANNERS",
     "PlanResult",
     "PlannerConfig",
+    "PointChecker",
     "plan",
+    "plan_r2",
     "process_seed",
     "seed_process",
 ]
 
-PLANNERS = ("rrt-dubins", "rrt-star")
-"""The planner names :class:`PlannerConfig` accepts."""
+PLANNERS = ("rrt-dubins", "rrt-star", "lyapunov-rrt")
+"""The planner names :class:`PlannerConfig` accepts. ``"lyapunov-rrt"`` is evaluated by
+:mod:`planners.lyapunov.evaluation` (its tree is RRT* in R², a learned controller drives it);
+:func:`plan` given it plans that tree."""
 
 PlanStatus = Literal["exact", "approximate", "timeout", "infeasible"]
 
@@ -105,8 +109,9 @@ def process_seed() -> int | None:
 class PlannerConfig:
     """How to plan. The defaults are RRT on the Dubins car, stopping at the first exact path."""
 
-    planner: Literal["rrt-dubins", "rrt-star"] = "rrt-dubins"
-    """``"rrt-dubins"`` (OMPL's geometric RRT) or ``"rrt-star"`` (OMPL's RRT*)."""
+    planner: Literal["rrt-dubins", "rrt-star", "lyapunov-rrt"] = "rrt-dubins"
+    """``"rrt-dubins"`` (OMPL's geometric RRT), ``"rrt-star"`` (OMPL's RRT*) or
+    ``"lyapunov-rrt"`` (RRT* in R² under a learned controller: ``planners.lyapunov``)."""
     space: Literal["dubins", "r2"] = "dubins"
     """``"dubins"``: (x, y, θ) of the rear axle, forward-only Dubins curves; ``"r2"``: (x, y) of
     a disc robot with straight edges (RRT* only)."""
@@ -153,7 +158,7 @@ class PlannerConfig:
             )
         if self.space not in ("dubins", "r2"):
             raise ValueError(f"PlannerConfig.space must be 'dubins' or 'r2', got {self.space!r}")
-        if self.space == "r2" and self.planner != "rrt-star":
+        if self.space == "r2" and self.planner == "rrt-dubins":
             raise ValueError("PlannerConfig.space='r2' is for planner='rrt-star' only")
         _positive(self, "time_limit", "resolution", "interpolation_step", "simplify_time")
         _positive(self, "turning_radius", "disc_radius", "planner_range", optional=True)
@@ -235,7 +240,6 @@ def plan(
     in collision or outside the map. Never blocks longer than ``config.time_limit`` plus the
     simplification budget."""
     cfg = config or PlannerConfig()
-    ob, og, _ = _ompl()
     dims = 2 if cfg.space == "r2" else 3
     p0, p1 = _pose(start, "start", dims), _pose(goal, "goal", dims)
     if cfg.space == "r2":
@@ -266,44 +270,134 @@ def plan(
                 f"the map {world.name!r}",
             )
 
-    x_min, y_min, x_max, y_max = world.bounds
-    bounds = ob.RealVectorBounds(2)
-    bounds.setLow(0, x_min)
-    bounds.setHigh(0, x_max)
-    bounds.setLow(1, y_min)
-    bounds.setHigh(1, y_max)
     if cfg.space == "r2":
-        space = ob.RealVectorStateSpace(2)
-        space.setBounds(bounds)
+        return _search_r2(disc, world.bounds, p0, p1, cfg, keep_tree)
+    return _search_dubins(car, vehicle, world.bounds, p0, p1, cfg, keep_tree)
 
-        def valid(state: Any) -> bool:
-            return not disc.collides(state[0], state[1])
 
-        def to_state(pose: tuple[float, ...]) -> Any:
-            s = space.allocState()
-            s[0], s[1] = pose[0], pose[1]
-            return s
+class PointChecker(Protocol):
+    """What the R² tree asks of an obstacle set: is a disc robot centred at (x, y) in
+    collision (or outside the space)?"""
 
-        def read(state: Any) -> tuple[float, ...]:
-            return (state[0], state[1])
-    else:
-        radius = cfg.turning_radius or vehicle.min_turning_radius
-        space = ob.DubinsStateSpace(radius)
-        space.setBounds(bounds)
+    def collides(self, x: float, y: float) -> bool: ...
 
-        def valid(state: Any) -> bool:
-            return not car.collides(state.getX(), state.getY(), state.getYaw())
 
-        def to_state(pose: tuple[float, ...]) -> Any:
-            s = space.allocState()
-            s.setX(pose[0])
-            s.setY(pose[1])
-            s.setYaw(pose[2])
-            return s
+def plan_r2(
+    checker: PointChecker,
+    bounds: tuple[float, float, float, float],
+    start: Sequence[float],
+    goal: Sequence[float],
+    config: PlannerConfig | None = None,
+    *,
+    keep_tree: bool = False,
+) -> PlanResult:
+    """RRT* (or RRT) in plain R² on any obstacle set: ``checker.collides(x, y)`` is the disc
+    robot's validity (e.g. :class:`~planners.footprint.CircleChecker` for the Goal tasks'
+    hazards), ``bounds`` = (x_min, y_min, x_max, y_max) the sampling box. The tree of
+    Lyapunov-RRT; the same budget, statuses and rules as :func:`plan` (``config.space`` and
+    the car fields are not read)."""
+    cfg = config or PlannerConfig(planner="rrt-star", space="r2")
+    x_min, y_min, x_max, y_max = (float(b) for b in bounds)
+    if not (
+        all(math.isfinite(b) for b in (x_min, y_min, x_max, y_max))
+        and x_min < x_max
+        and y_min < y_max
+    ):
+        raise ValueError(f"bounds must be finite (x_min, y_min, x_max, y_max), got {bounds!r}")
+    p0, p1 = _pose(start, "start", 2), _pose(goal, "goal", 2)
+    for name, pose in (("start", p0), ("goal", p1)):
+        if checker.collides(pose[0], pose[1]):
+            return PlanResult(
+                "infeasible",
+                np.zeros((0, 2)),
+                0.0,
+                0,
+                math.nan,
+                f"the {name} {tuple(round(v, 3) for v in pose)} is in collision or outside "
+                "the space",
+            )
+    return _search_r2(checker, (x_min, y_min, x_max, y_max), p0, p1, cfg, keep_tree)
 
-        def read(state: Any) -> tuple[float, ...]:
-            return (state.getX(), state.getY(), state.getYaw())
 
+def _bounds(ob: Any, bounds: tuple[float, float, float, float]) -> Any:
+    x_min, y_min, x_max, y_max = bounds
+    out = ob.RealVectorBounds(2)
+    out.setLow(0, x_min)
+    out.setHigh(0, x_max)
+    out.setLow(1, y_min)
+    out.setHigh(1, y_max)
+    return out
+
+
+def _search_r2(
+    checker: PointChecker,
+    bounds: tuple[float, float, float, float],
+    p0: tuple[float, ...],
+    p1: tuple[float, ...],
+    cfg: PlannerConfig,
+    keep_tree: bool,
+) -> PlanResult:
+    ob, _, _ = _ompl()
+    space = ob.RealVectorStateSpace(2)
+    space.setBounds(_bounds(ob, bounds))
+
+    def valid(state: Any) -> bool:
+        return not checker.collides(state[0], state[1])
+
+    def to_state(pose: tuple[float, ...]) -> Any:
+        s = space.allocState()
+        s[0], s[1] = pose[0], pose[1]
+        return s
+
+    def read(state: Any) -> tuple[float, ...]:
+        return (state[0], state[1])
+
+    return _search(space, valid, to_state, read, p0, p1, cfg, keep_tree)
+
+
+def _search_dubins(
+    car: FootprintChecker,
+    vehicle: VehicleConfig,
+    bounds: tuple[float, float, float, float],
+    p0: tuple[float, ...],
+    p1: tuple[float, ...],
+    cfg: PlannerConfig,
+    keep_tree: bool,
+) -> PlanResult:
+    ob, _, _ = _ompl()
+    radius = cfg.turning_radius or vehicle.min_turning_radius
+    space = ob.DubinsStateSpace(radius)
+    space.setBounds(_bounds(ob, bounds))
+
+    def valid(state: Any) -> bool:
+        return not car.collides(state.getX(), state.getY(), state.getYaw())
+
+    def to_state(pose: tuple[float, ...]) -> Any:
+        s = space.allocState()
+        s.setX(pose[0])
+        s.setY(pose[1])
+        s.setYaw(pose[2])
+        return s
+
+    def read(state: Any) -> tuple[float, ...]:
+        return (state.getX(), state.getY(), state.getYaw())
+
+    return _search(space, valid, to_state, read, p0, p1, cfg, keep_tree)
+
+
+def _search(
+    space: Any,
+    valid: Any,
+    to_state: Any,
+    read: Any,
+    p0: tuple[float, ...],
+    p1: tuple[float, ...],
+    cfg: PlannerConfig,
+    keep_tree: bool,
+) -> PlanResult:
+    """OMPL's search from ``p0`` to ``p1`` on ``space`` (both checked valid by the caller)."""
+    ob, og, _ = _ompl()
+    empty = np.zeros((0, space.getDimension()))
     setup = og.SimpleSetup(space)
     setup.setStateValidityChecker(valid)
     si = setup.getSpaceInformation()
@@ -326,7 +420,7 @@ def plan(
     _PLANNED.append(True)
     deadline = time.perf_counter() + cfg.time_limit
     iterations = [0]
-    limit = cfg.max_iterations if cfg.planner == "rrt-star" else None
+    limit = cfg.max_iterations if cfg.planner != "rrt-dubins" else None
 
     def stop() -> bool:
         iterations[0] += 1

@@ -23,6 +23,7 @@ from planners.evaluation import TaskOutcome
 __all__ = [
     "PAPER_ROWS",
     "RESULT_KEYS",
+    "goal_task_env_ids",
     "markdown_table",
     "paper_row",
     "polamp_env_ids",
@@ -42,6 +43,23 @@ alone has no row in the paper: it is the tree inside Lyapunov-RRT."""
 
 _PAPER_ENVS = {"SafeNav/PolampLevel1-v0": 1, "SafeNav/PolampLevel2-v0": 2}
 
+LYAPUNOV_PAPER_ROWS: dict[str, dict[str, float]] = {
+    "SafeNav/PointGoal-v0": {"sr": 100, "cr": 0, "mtsc": 42.2},
+    "SafeNav/CarGoal-v0": {"sr": 95, "cr": 5, "mtsc": 37.6},
+    "SafeNav/DoggoGoal-v0": {"sr": 92.5, "cr": 7.5, "mtsc": 17.1},
+    "SafeNav/SweepGoal-v0": {"sr": 100, "cr": 0, "mtsc": 9.0},
+    "SafeNav/PolampLevel1-v0": {"sr": 60, "cr": 24, "mtsc": 1.3, "ttr": 104.2, "pt_median_s": 10.4},
+    "SafeNav/PolampLevel2-v0": {
+        "sr": 16,
+        "cr": 78,
+        "mtsc": 15.1,
+        "ttr": 170.1,
+        "pt_median_s": 30.2,
+    },
+}
+"""The SPEIS paper's Lyapunov-RRT rows (its two comparison tables, as issue #33 quotes them;
+the Goal rows have no TTR or PT there)."""
+
 
 def polamp_env_ids() -> list[str]:
     """The registered SafeNav ids of POLAMP envs (the ones the planners drive; the deprecated
@@ -53,8 +71,17 @@ def polamp_env_ids() -> list[str]:
 
 def paper_row(planner: str, env_id: str) -> dict[str, float] | None:
     """The paper's row for ``planner`` on ``env_id`` (None: the paper has none)."""
+    if planner == "lyapunov-rrt":
+        return LYAPUNOV_PAPER_ROWS.get(env_id)
     level = _PAPER_ENVS.get(env_id)
     return None if level is None else PAPER_ROWS.get((planner, level))
+
+
+def goal_task_env_ids() -> list[str]:
+    """The registered SafeNav ids of the Goal tasks (what Lyapunov-RRT drives here)."""
+    from safenav_envs import env_family, registered_ids
+
+    return [i for i in registered_ids() if env_family(i) == "safety-gym"]
 
 
 def _cell(value: Any, digits: int) -> str:

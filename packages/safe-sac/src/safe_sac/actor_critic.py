@@ -20,6 +20,7 @@ from torch import Tensor, nn
 from safe_sac.learner import BatchRequest, EnvDims
 from safe_sac.learner_io import PolicyActing, load_parts, save_parts
 from safe_sac.nets import polyak_update
+from safe_sac.optim import Adam, AnyOptimizer
 from safe_sac.sac_config import SACConfig
 from safe_sac.sac_nets import SACNets
 from safe_sac.steps import ClipSpec, gradient_step
@@ -66,13 +67,9 @@ class ActorCritic(PolicyActing):
             if config.target_entropy is None
             else float(config.target_entropy)
         )
-        self.actor_optimizer = torch.optim.Adam(
-            self.nets.actor.parameters(), lr=config.actor_lr, fused=True
-        )
-        self.critic_optimizer = torch.optim.Adam(
-            self.nets.critic.parameters(), lr=config.critic_lr, fused=True
-        )
-        self.alpha_optimizer = torch.optim.Adam([self.log_alpha], lr=config.alpha_lr, fused=True)
+        self.actor_optimizer = Adam(self.nets.actor.parameters(), lr=config.actor_lr, fused=True)
+        self.critic_optimizer = Adam(self.nets.critic.parameters(), lr=config.critic_lr, fused=True)
+        self.alpha_optimizer = Adam([self.log_alpha], lr=config.alpha_lr, fused=True)
         self._fixed_alpha = torch.tensor(float(config.alpha), device=self.device)
 
     @property
@@ -124,7 +121,7 @@ class ActorCritic(PolicyActing):
             "target_critic": self.nets.target_critic,
         }
 
-    def optimizers(self) -> dict[str, torch.optim.Optimizer]:
+    def optimizers(self) -> dict[str, AnyOptimizer]:
         """The optimizers by checkpoint name (``optim.<name>.*``)."""
         return {
             "actor": self.actor_optimizer,
@@ -133,7 +130,7 @@ class ActorCritic(PolicyActing):
         }
 
     def state_dict(
-        self, extra_optimizers: Mapping[str, torch.optim.Optimizer] | None = None
+        self, extra_optimizers: Mapping[str, AnyOptimizer] | None = None
     ) -> tuple[dict[str, Tensor], dict[str, Any]]:
         """(tensors, param groups): the networks, ``log_alpha``, ``rng.policy`` and the optimizers
         (with a learner's ``extra_optimizers`` after them)."""
@@ -148,7 +145,7 @@ class ActorCritic(PolicyActing):
         self,
         tensors: Mapping[str, Tensor],
         groups: Mapping[str, Any],
-        extra_optimizers: Mapping[str, torch.optim.Optimizer] | None = None,
+        extra_optimizers: Mapping[str, AnyOptimizer] | None = None,
     ) -> None:
         """Restore :meth:`state_dict` output in place."""
         load_parts(

@@ -19,16 +19,16 @@ from typing import Any
 
 import torch
 from safenav_core import safe_json
+from safenav_core.config_json import LOAD_ERRORS as LOAD_ERRORS
 from safenav_core.tagged_files import check_recorded_sha256, file_sha256, read_tagged_json
 from safetensors import SafetensorError
 from safetensors.torch import load_file, save_file
 from torch import Tensor, nn
 
+from safe_sac.optim import AnyOptimizer
+
 FORMAT = "safe-sac-checkpoint"
 VERSION = 1
-LOAD_ERRORS = (KeyError, TypeError, AttributeError, IndexError, OverflowError, RecursionError)
-"""What restoring a malformed (but well-formed JSON) learner state can raise; the loaders turn
-them into ``ValueError`` naming the file."""
 
 
 def _atomic_write_text(path: Path, text: str) -> None:
@@ -162,7 +162,7 @@ def load_module_tensors(module: nn.Module, tensors: Mapping[str, Tensor], prefix
 
 
 def optimizer_tensors(
-    optimizer: torch.optim.Optimizer, prefix: str
+    optimizer: AnyOptimizer, prefix: str
 ) -> tuple[dict[str, Tensor], list[dict[str, Any]]]:
     """An optimizer's state as tensors (``prefix + '<param index>.<key>'``) plus JSON param groups."""
     sd = optimizer.state_dict()
@@ -177,7 +177,7 @@ def optimizer_tensors(
 
 
 def load_optimizer_tensors(
-    optimizer: torch.optim.Optimizer,
+    optimizer: AnyOptimizer,
     tensors: Mapping[str, Tensor],
     groups: list[dict[str, Any]],
     prefix: str,

@@ -177,6 +177,13 @@ class ConstraintHooks:
 
     constraint: LagrangeConstraint | None
     updates: int
+    config: Any
+
+    @property
+    def cost_budget(self) -> float | None:
+        """The episode cost budget d the learner enforces (its config's ``cost_limit``); None
+        without a constraint (SAC, SPEIS-noSAFETY)."""
+        return None if self.constraint is None else float(self.config.cost_limit)
 
     def on_env_steps(self, total_env_steps: int) -> None:
         """The constraint's every-K-env-steps schedule (nothing without a constraint)."""

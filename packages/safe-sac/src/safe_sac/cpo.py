@@ -7,7 +7,9 @@ Each epoch (:meth:`CPO.update` on a :class:`~safe_sac.rollout.Rollout`):
 2. v ≈ H⁻¹g and w ≈ H⁻¹b by conjugate gradient on Fisher-vector products (the Hessian of the mean
    KL(π_k ‖ π_θ) at θ_k, plus ``cg_damping``·I);
 3. the step of one of the five cases for c = J_C(π_k) − d (:func:`~safe_sac.cpo_math.cpo_step`),
-   with J_C the mean cost of the epoch's finished episodes;
+   with J_C the mean cost of the epoch's finished episodes (``constraint_units='episode'``, the
+   default, OmniSafe's), or that divided by their mean length (``'per_step'``, the units of b,
+   the gradient of a per-step mean; safety-starter-agents');
 4. the backtracking line search (:func:`~safe_sac.cpo_math.line_search`) that accepts a fraction
    only with KL ≤ δ, the cost surrogate's increase ≤ max(−c, 0) and, in the feasible cases, no
    loss of reward surrogate;
@@ -43,10 +45,11 @@ from safe_sac.learner_io import (
     save_parts,
 )
 from safe_sac.nets import MLP
+from safe_sac.optim import Adam
 from safe_sac.rollout import Rollout, RolloutStore, RunningNormalizer
 from safe_sac.steps import gradient_step
 
-__all__ = ["CPO", "GaussianPolicy", "gaussian_kl"]
+__all__ = ["CPO", "GaussianPolicy", "constraint_value", "gaussian_kl"]
 
 _HALF_LOG_2PI = 0.5 * math.log(2.0 * math.pi)
 
@@ -86,6 +89,23 @@ def gaussian_kl(mu_old: Tensor, log_std_old: Tensor, mu: Tensor, log_std: Tensor
     return kl.sum(-1).mean()
 
 
+def constraint_value(
+    episode_cost: float | None,
+    cost_limit: float,
+    units: str,
+    episode_length: float | None,
+    batch: Rollout,
+) -> float:
+    """c of the linearised constraint: J_C − d (0 − d before any episode ended), divided by the
+    mean episode length for ``units='per_step'`` (see ``CPOConfig.constraint_units``). Before any
+    episode ended the length is the rollout's mean segment length (its steps per piece)."""
+    c = (0.0 if episode_cost is None else episode_cost) - cost_limit
+    if units == "episode":
+        return c
+    length = episode_length if episode_length is not None else len(batch) / max(batch.segments, 1)
+    return c / max(length, 1.0)
+
+
 class CPO(LearnerFiles, PolicyActing):
     """The CPO learner: policy, reward and cost value critics, input normaliser."""
 
@@ -103,7 +123,7 @@ class CPO(LearnerFiles, PolicyActing):
         ).to(self.device)
         self.reward_critic = MLP(d, hidden, 1, generator=init).to(self.device)
         self.cost_critic = MLP(d, hidden, 1, generator=init).to(self.device)
-        self.critic_optimizer = torch.optim.Adam(
+        self.critic_optimizer = Adam(
             [*self.reward_critic.parameters(), *self.cost_critic.parameters()],
             lr=config.critic_lr,
         )
@@ -112,9 +132,16 @@ class CPO(LearnerFiles, PolicyActing):
         self.normalizer = RunningNormalizer(d)
         self.updates = 0
         self.last_episode_cost: float | None = None
+        self.last_episode_length: float | None = None
+        """The mean length of the episodes of the last epoch in which any ended."""
         """J_C of the last epoch that finished an episode (used when an epoch finishes none)."""
 
     # ------------------------------------------------------------------ acting
+    @property
+    def cost_budget(self) -> float:
+        """The episode cost budget d of CPO's trust-region cost constraint (``cost_limit``)."""
+        return float(self.config.cost_limit)
+
     def _inputs(self, x: Tensor) -> Tensor:
         out: Tensor = self.normalizer(x) if self.config.normalize_obs else x
         return out
@@ -150,7 +177,12 @@ class CPO(LearnerFiles, PolicyActing):
         z = self._inputs(x)
         return self.reward_critic(z).squeeze(-1), self.cost_critic(z).squeeze(-1)
 
-    def finish_rollout(self, store: RolloutStore, mean_episode_cost: float | None) -> Rollout:
+    def finish_rollout(
+        self,
+        store: RolloutStore,
+        mean_episode_cost: float | None,
+        mean_episode_length: float | None = None,
+    ) -> Rollout:
         """The epoch's rollout: behaviour log-probabilities, values and GAE (this config's γ, λ)."""
         cfg = self.config
         return store.finish(
@@ -162,6 +194,7 @@ class CPO(LearnerFiles, PolicyActing):
             cost_lam=cfg.cost_lam,
             mean_episode_cost=mean_episode_cost,
             device=self.device,
+            mean_episode_length=mean_episode_length,
         )
 
     # ------------------------------------------------------------------ learning
@@ -199,8 +232,12 @@ class CPO(LearnerFiles, PolicyActing):
         episode_cost = batch.mean_episode_cost
         if episode_cost is not None:
             self.last_episode_cost = float(episode_cost)
+        if batch.mean_episode_length is not None:
+            self.last_episode_length = float(batch.mean_episode_length)
         known = self.last_episode_cost
-        c = (0.0 if known is None else known) - cfg.cost_limit
+        c = constraint_value(
+            known, cfg.cost_limit, cfg.constraint_units, self.last_episode_length, batch
+        )
         step = cpo_step(g, b, v, w, q, c, cfg.target_kl)
         reward_before, cost_before = float(reward_sur.detach()), float(cost_sur.detach())
 
@@ -292,6 +329,7 @@ class CPO(LearnerFiles, PolicyActing):
         tensors.update(self.normalizer.tensors("normalizer."))
         meta = learner_meta(self, groups)
         meta["last_episode_cost"] = self.last_episode_cost
+        meta["last_episode_length"] = self.last_episode_length
         return tensors, meta
 
     def load_state_dict(self, tensors: dict[str, Tensor], meta: dict[str, Any]) -> None:
@@ -304,4 +342,15 @@ class CPO(LearnerFiles, PolicyActing):
         ):
             raise ValueError(f"last_episode_cost must be a finite number or null, got {cost!r}")
         self.last_episode_cost = None if cost is None else float(cost)
+        length = meta.get("last_episode_length")  # absent in checkpoints of earlier releases
+        if length is not None and not (
+            isinstance(length, int | float)
+            and not isinstance(length, bool)
+            and math.isfinite(length)
+            and length > 0
+        ):
+            raise ValueError(
+                f"last_episode_length must be a finite number > 0 or null, got {length!r}"
+            )
+        self.last_episode_length = None if length is None else float(length)
         self.updates = int(meta.get("updates", 0))

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Literal
 
 from safenav_core.config_json import JsonConfig
 
@@ -19,6 +20,14 @@ class CPOConfig(JsonConfig):
     cost_limit: float = 25.0
     """Episode cost limit d: the constraint is J_C(π) = E[Σ_t c_t] ≤ d (OmniSafe and Safety-Gym's
     benchmarks: 25)."""
+    constraint_units: Literal["episode", "per_step"] = "episode"
+    """The units of the constraint value c in the linearised constraint c + bᵀ(θ − θ_k) ≤ 0.
+    'episode' (the default, OmniSafe 0.5's): c = J_C − d in episode-cost units against b, the
+    gradient of the per-step cost surrogate E_t[ratio_t A_C,t]; then c²/(bᵀH⁻¹b) ≫ 2δ for any
+    |c| above ≈ 0.05, so nearly every epoch is a pure cost step or a pure reward step.
+    'per_step' (OpenAI's safety-starter-agents, the reference CPO of Safety-Gym) divides c by the
+    epoch's mean episode length, the surrogate's units: all five cases occur, but on PointGoal
+    (one seed, 1M steps) it held the limit no better (docs/journal/2026-12-25-cpo-units.md)."""
     target_kl: float = 0.01
     """KL trust region δ of each policy step."""
     cg_iters: int = 15
@@ -55,6 +64,10 @@ class CPOConfig(JsonConfig):
         if not self.hidden_sizes or any(int(h) < 1 for h in self.hidden_sizes):
             raise ValueError(
                 f"hidden_sizes must be non-empty positive integers, got {self.hidden_sizes!r}"
+            )
+        if self.constraint_units not in ("per_step", "episode"):
+            raise ValueError(
+                f"constraint_units must be 'per_step' or 'episode', got {self.constraint_units!r}"
             )
         for name in ("cost_limit",):
             value = getattr(self, name)

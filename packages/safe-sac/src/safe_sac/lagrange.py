@@ -9,7 +9,7 @@ where C is a measured cost and d its limit: λ grows while C > d and shrinks (to
 C < d. *What* C is and *when* a step is taken is the update rule, chosen by the learner:
 
 * ``"per_step"`` (authors' code): C = mean Q_c(s, π(s)) over a training batch, against the
-  per-step limit d(1-γ^T)/((1-γ)T) (see :func:`per_step_cost_limit`), one Adam step every K env
+  per-step limit d(1-γ^T)/((1-γ)T) (see :func:`safe_sac.budget.per_step_cost_limit`), one Adam step every K env
   steps (authors: K = 1000, lr 5e-4, λ0 = 0.5, d = 3).
 * ``"per_epoch"`` (OmniSafe style): C = mean undiscounted episode cost of the epoch's training
   episodes, against d itself, one step per epoch.
@@ -31,20 +31,7 @@ import torch
 from torch import Tensor, nn
 
 from safe_sac.checkpoint import load_optimizer_tensors, optimizer_tensors
-
-
-def per_step_cost_limit(cost_limit: float, gamma: float, horizon: int) -> float:
-    """Limit for Q_c that corresponds to an episode cost budget ``cost_limit`` (d) spread evenly
-    over a horizon of T steps: Σ_{t<T} γ^t · d/T = d (1-γ^T) / ((1-γ) T)."""
-    if cost_limit < 0.0 or not math.isfinite(cost_limit):
-        raise ValueError(f"cost_limit must be finite and >= 0, got {cost_limit!r}")
-    if not 0.0 < gamma <= 1.0:
-        raise ValueError(f"gamma must be in (0, 1], got {gamma!r}")
-    if horizon < 1:
-        raise ValueError(f"horizon must be >= 1, got {horizon!r}")
-    if gamma == 1.0:
-        return float(cost_limit)
-    return float(cost_limit * (1.0 - gamma**horizon) / ((1.0 - gamma) * horizon))
+from safe_sac.optim import Adam
 
 
 def inverse_softplus(value: float) -> float:
@@ -82,7 +69,7 @@ class Lagrange:
         self.limit = float(limit)
         self.max_value = None if max_value is None else float(max_value)
         self.raw = nn.Parameter(torch.tensor(inverse_softplus(self.init)))
-        self.optimizer = torch.optim.Adam([self.raw], lr=self.lr)
+        self.optimizer = Adam([self.raw], lr=self.lr)
 
     @property
     def value(self) -> Tensor:

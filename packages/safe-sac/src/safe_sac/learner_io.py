@@ -30,6 +30,7 @@ from safe_sac.checkpoint import (
     set_generator_state,
 )
 from safe_sac.learner import EnvDims
+from safe_sac.optim import AnyOptimizer
 
 __all__ = [
     "LearnerFiles",
@@ -156,7 +157,7 @@ def load_learner(cls: type[L], path: str | Path) -> L:
 def save_parts(
     *,
     modules: Mapping[str, nn.Module],
-    optimizers: Mapping[str, torch.optim.Optimizer],
+    optimizers: Mapping[str, AnyOptimizer],
     generator: torch.Generator,
     scalars: Mapping[str, Tensor] | None = None,
 ) -> tuple[dict[str, Tensor], dict[str, Any]]:
@@ -183,7 +184,7 @@ def load_parts(
     groups: Mapping[str, Any],
     *,
     modules: Mapping[str, nn.Module],
-    optimizers: Mapping[str, torch.optim.Optimizer],
+    optimizers: Mapping[str, AnyOptimizer],
     generator: torch.Generator,
     scalars: Mapping[str, Tensor] | None = None,
 ) -> None:

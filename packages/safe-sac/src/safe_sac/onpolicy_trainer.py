@@ -80,8 +80,14 @@ class OnPolicyLearner(Protocol):
 
     def values(self, x: Tensor) -> tuple[Tensor, Tensor]: ...
 
-    def finish_rollout(self, store: RolloutStore, mean_episode_cost: float | None) -> Rollout:
-        """The epoch's rollout from the store, with the learner's GAE settings."""
+    def finish_rollout(
+        self,
+        store: RolloutStore,
+        mean_episode_cost: float | None,
+        mean_episode_length: float | None = None,
+    ) -> Rollout:
+        """The epoch's rollout from the store, with the learner's GAE settings and the mean cost
+        and length of the episodes that ended in it."""
         ...
 
     def update(self, batch: Rollout) -> dict[str, float]: ...
@@ -242,15 +248,18 @@ class OnPolicyTrainer:
         and return the epoch's rollout."""
         self.collector.reset_all(derived_seed(self.config.seed, self.epochs))
         collected = 0
+        lengths: list[float] = []
         while collected < steps:
             produced, finished = self.collector.step(self.learner.rollout_policy, self.store.add)
             collected += produced
             self.progress.add_episodes(finished)
+            lengths.extend(stats.length for stats in finished)
             self.episodes += len(finished)
         self.collector.cut_running(self.store.add)
         self.env_steps += collected
         mean_cost = self.progress.end_epoch(started=True)
-        return self.learner.finish_rollout(self.store, mean_cost)
+        mean_length = float(np.mean(lengths)) if lengths else None
+        return self.learner.finish_rollout(self.store, mean_cost, mean_length)
 
     # ------------------------------------------------------------------ main loop
     def train(self, callback: Callable[[OnPolicyTrainer], None] | None = None) -> TrainResult:

@@ -193,6 +193,9 @@ class Rollout:
     """The mean cost of the episodes that ended in the epoch (None: none ended)."""
     segments: int
     """Episodes and episode pieces (cut at the epoch's end) in it."""
+    mean_episode_length: float | None = None
+    """The mean length of the episodes that ended in the epoch (None: none ended, or not
+    given)."""
 
     def __len__(self) -> int:
         return int(self.obs.shape[0])
@@ -245,6 +248,7 @@ class RolloutStore:
         cost_lam: float,
         mean_episode_cost: float | None,
         device: torch.device | str = "cpu",
+        mean_episode_length: float | None = None,
     ) -> Rollout:
         """The epoch's :class:`Rollout` (then the store is empty): the behaviour log-probabilities
         and the values of every stored state in one batched call each (under no grad), GAE for
@@ -288,6 +292,7 @@ class RolloutStore:
             cost_return=t(ret_c),
             mean_episode_cost=mean_episode_cost,
             segments=n_seg,
+            mean_episode_length=mean_episode_length,
         )
         self.clear()
         return rollout

@@ -22,8 +22,8 @@ from dataclasses import dataclass
 from typing import Literal
 
 from safe_sac.base_config import ActorCriticConfig
-from safe_sac.features import GoalFrameSpec
-from safe_sac.lagrange import per_step_cost_limit
+from safe_sac.budget import per_step_cost_limit
+from safe_sac.goal_frame import GoalFrameSpec
 
 __all__ = ["Aggregation", "LambdaRule", "SACConfig", "SACLagConfig"]
 

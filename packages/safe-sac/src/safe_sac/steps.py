@@ -8,6 +8,8 @@ from collections.abc import Iterable, Mapping, Sequence
 import torch
 from torch import Tensor, nn
 
+from safe_sac.optim import AnyOptimizer
+
 __all__ = ["ClipSpec", "clip_grad_norms", "gradient_step", "scalar_metrics"]
 
 ClipSpec = tuple[str, nn.Module, float | None]
@@ -26,7 +28,7 @@ def clip_grad_norms(clips: Iterable[ClipSpec]) -> dict[str, float]:
 
 
 def gradient_step(
-    loss: Tensor, optimizers: Sequence[torch.optim.Optimizer], clips: Iterable[ClipSpec] = ()
+    loss: Tensor, optimizers: Sequence[AnyOptimizer], clips: Iterable[ClipSpec] = ()
 ) -> dict[str, float]:
     """Zero the optimizers' gradients, backpropagate ``loss``, clip (:func:`clip_grad_norms`),
     then step the optimizers in the given order; returns the clipped gradients' norms."""

@@ -43,6 +43,7 @@ import json
 import math
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -84,6 +85,7 @@ from safe_sac.trainer_config import (
 __all__ = [
     "MakeLearner",
     "OffPolicyTrainer",
+    "TrainLoop",
     "TrainResult",
     "TrainerConfig",
     "TrainingInterrupted",
@@ -186,6 +188,9 @@ class OffPolicyTrainer:
             noise_beta=config.exploration_noise_beta,
         )
         self.checkpoints = CheckpointFolder(self.checkpoint_dir, config.keep_checkpoints)
+        self.before_checkpoint: list[Callable[[], None]] = []
+        """Called before each checkpoint is written (a seed batch writes the learner's
+        optimizer state back into it: :mod:`safe_sac.seed_trainer`)."""
 
     @classmethod
     def resume(
@@ -243,30 +248,38 @@ class OffPolicyTrainer:
         return produced
 
     # ------------------------------------------------------------------ updates
-    def _run_updates(self) -> None:
+    def _due_updates(self) -> int:
+        """How many updates the update-to-data schedule owes after this vector step."""
         cfg = self.config
         if self.env_steps < cfg.learning_starts:
-            return
-        request = self.learner.batch_request
+            return 0
         if self._update_origin is None:
             # Only whole episodes are sampleable: if none is stored at learning_starts, count
             # the update budget from the moment there is one (no burst of owed updates).
-            if len(self.buffer) < request.batch_size:
+            if len(self.buffer) < self.learner.batch_request.batch_size:
                 self._waited_for_data = True
-                return
+                return 0
             self._update_origin = self.env_steps if self._waited_for_data else cfg.learning_starts
         target = math.floor(cfg.updates_per_step * (self.env_steps - self._update_origin))
-        while self.updates < target:
-            batch = self.buffer.sample(
-                request.batch_size, self.sample_rng, n_step=request.n_step, gamma=request.gamma
-            )
-            states = (
-                self.buffer.sample_states(request.state_samples, self.sample_rng)
-                if request.state_samples
-                else None
-            )
-            device = getattr(self.learner, "device", "cpu")
-            metrics = self.learner.update(TrainBatch.from_numpy(batch, states, device=device))
+        return max(0, target - self.updates)
+
+    def _sample_batch(self) -> TrainBatch:
+        """One update's batch (and state samples), drawn with the trainer's sample stream."""
+        request = self.learner.batch_request
+        batch = self.buffer.sample(
+            request.batch_size, self.sample_rng, n_step=request.n_step, gamma=request.gamma
+        )
+        states = (
+            self.buffer.sample_states(request.state_samples, self.sample_rng)
+            if request.state_samples
+            else None
+        )
+        device = getattr(self.learner, "device", "cpu")
+        return TrainBatch.from_numpy(batch, states, device=device)
+
+    def _run_updates(self) -> None:
+        for _ in range(self._due_updates()):
+            metrics = self.learner.update(self._sample_batch())
             self.updates += 1
             self.progress.add_metrics(metrics)
 
@@ -288,6 +301,8 @@ class OffPolicyTrainer:
     def save_checkpoint(self) -> Path:
         """Write a complete checkpoint atomically and point ``checkpoints/latest.json`` at it."""
         self._collect_eval(wait=True)  # a background evaluation's metrics belong in it
+        for hook in self.before_checkpoint:
+            hook()
         return self.checkpoints.write(
             self.env_steps,
             self.learner,
@@ -322,77 +337,108 @@ class OffPolicyTrainer:
     # ------------------------------------------------------------------ main loop
     def train(self, callback: Callable[[OffPolicyTrainer], None] | None = None) -> TrainResult:
         """Run until ``total_env_steps``; ``callback(trainer)`` is called after every vector step."""
-        cfg = self.config
-        self._logger = open_run(self)
-        from tqdm.auto import tqdm  # type: ignore[import-untyped]
-
-        bar = tqdm(
-            total=cfg.total_env_steps,
-            initial=self.env_steps,
-            disable=not cfg.progress_bar,
-            unit="step",
-        )
-        self._reset_all()
-        final_eval: EvalResult | None = None
-        t_window = time.perf_counter()
-        steps_window = 0
-        t_last = time.perf_counter()
+        loop = self.start_loop()
         stop = _StopOnInterrupt()
         try:
             stop.__enter__()
-            while self.env_steps < cfg.total_env_steps:
+            while not self.finished:
                 if stop.requested:
                     raise self._stop_with_checkpoint()
-                before = self.env_steps
-                self._collect_eval(wait=False)
-                produced = self._collect_step()
-                self.env_steps += produced
-                steps_window += produced
-                self.learner.on_env_steps(self.env_steps)
+                before, produced = self.collect_phase(loop)
                 self._run_updates()
-                now = time.perf_counter()
-                self.elapsed += now - t_last
-                t_last = now
-                bar.update(produced)
-                after = self.env_steps
-                done = after >= cfg.total_env_steps
-
-                if crossed(cfg.epoch_env_steps, before, after):
-                    mean_cost = self.progress.end_epoch(started=before >= cfg.learning_starts)
-                    self.progress.add_metrics(self.learner.on_epoch_end(mean_cost))
-                if crossed(cfg.log_interval, before, after) or done:
-                    sps = steps_window / max(time.perf_counter() - t_window, 1e-9)
-                    row = self.progress.progress_row(self.updates, self.episodes, self.elapsed, sps)
-                    self._logger.log("progress", after, row)
-                    t_window, steps_window = time.perf_counter(), 0
-                    bar.set_postfix(
-                        SR=_rate(self.progress.last_eval.get("eval/success_rate")),
-                        CR=_rate(self.progress.last_eval.get("eval/collision_rate")),
-                        sps=f"{sps:.0f}",
-                    )
-                if (
-                    crossed(cfg.eval_interval, before, after) or done
-                ) and self.eval_env is not None:
-                    result = self.progress.evaluate_now(
-                        self._logger,
-                        after,
-                        self.updates,
-                        self.evaluate,  # type: ignore[arg-type]
-                        background=cfg.eval_in_background and not done,
-                    )
-                    final_eval = result if result is not None else final_eval
-                if crossed(cfg.checkpoint_interval, before, after) or done:
-                    self._collect_eval(wait=True)  # the checkpoint holds its metrics
-                    self._cut_running_episodes()
-                    self.reset_index += 1
-                    self._reset_all()
-                    self._logger.flush()
-                    self.save_checkpoint()
+                self.finish_step(loop, before, produced)
                 if callback is not None:
                     callback(self)
         finally:
             stop.__exit__()
-            self.progress.cancel_eval()  # stopped by an error or an interrupt
-            bar.close()
+            self.end_loop(loop)
+        return TrainResult(self.run_dir, self.env_steps, self.updates, loop.final_eval)
+
+    # The phases of one vector step of :meth:`train`, also driven by a loop over several
+    # trainers that updates their learners together (:mod:`safe_sac.seed_trainer`).
+    @property
+    def finished(self) -> bool:
+        """Whether the env-step budget is spent."""
+        return self.env_steps >= self.config.total_env_steps
+
+    def start_loop(self, *, progress_bar: bool | None = None) -> TrainLoop:
+        """Open the logs and the progress bar (``progress_bar``: override the config's) and
+        reset the envs: what :meth:`train` does before its first step."""
+        cfg = self.config
+        self._logger = open_run(self)
+        from tqdm.auto import tqdm  # type: ignore[import-untyped]
+
+        show = cfg.progress_bar if progress_bar is None else progress_bar
+        bar = tqdm(total=cfg.total_env_steps, initial=self.env_steps, disable=not show, unit="step")
+        self._reset_all()
+        now = time.perf_counter()
+        return TrainLoop(bar=bar, t_window=now, t_last=now)
+
+    def collect_phase(self, loop: TrainLoop) -> tuple[int, int]:
+        """One vector step of collection and the env-step hooks; (env steps before, produced)."""
+        before = self.env_steps
+        self._collect_eval(wait=False)
+        produced = self._collect_step()
+        self.env_steps += produced
+        loop.steps_window += produced
+        self.learner.on_env_steps(self.env_steps)
+        return before, produced
+
+    def finish_step(self, loop: TrainLoop, before: int, produced: int) -> None:
+        """After the step's updates: timing, epoch end, logs, evaluation and checkpoint."""
+        cfg = self.config
+        assert self._logger is not None
+        now = time.perf_counter()
+        self.elapsed += now - loop.t_last
+        loop.t_last = now
+        loop.bar.update(produced)
+        after = self.env_steps
+        done = after >= cfg.total_env_steps
+
+        if crossed(cfg.epoch_env_steps, before, after):
+            mean_cost = self.progress.end_epoch(started=before >= cfg.learning_starts)
+            self.progress.add_metrics(self.learner.on_epoch_end(mean_cost))
+        if crossed(cfg.log_interval, before, after) or done:
+            sps = loop.steps_window / max(time.perf_counter() - loop.t_window, 1e-9)
+            row = self.progress.progress_row(self.updates, self.episodes, self.elapsed, sps)
+            self._logger.log("progress", after, row)
+            loop.t_window, loop.steps_window = time.perf_counter(), 0
+            loop.bar.set_postfix(
+                SR=_rate(self.progress.last_eval.get("eval/success_rate")),
+                CR=_rate(self.progress.last_eval.get("eval/collision_rate")),
+                sps=f"{sps:.0f}",
+            )
+        if (crossed(cfg.eval_interval, before, after) or done) and self.eval_env is not None:
+            result = self.progress.evaluate_now(
+                self._logger,
+                after,
+                self.updates,
+                self.evaluate,  # type: ignore[arg-type]
+                background=cfg.eval_in_background and not done,
+            )
+            loop.final_eval = result if result is not None else loop.final_eval
+        if crossed(cfg.checkpoint_interval, before, after) or done:
+            self._collect_eval(wait=True)  # the checkpoint holds its metrics
+            self._cut_running_episodes()
+            self.reset_index += 1
+            self._reset_all()
+            self._logger.flush()
+            self.save_checkpoint()
+
+    def end_loop(self, loop: TrainLoop) -> None:
+        """What :meth:`train` does on its way out (also after an error or an interrupt)."""
+        self.progress.cancel_eval()  # stopped by an error or an interrupt
+        loop.bar.close()
+        if self._logger is not None:
             self._logger.close()
-        return TrainResult(self.run_dir, self.env_steps, self.updates, final_eval)
+
+
+@dataclass
+class TrainLoop:
+    """The running state of one :meth:`OffPolicyTrainer.train` call (progress bar, timers)."""
+
+    bar: Any
+    t_window: float
+    t_last: float
+    steps_window: int = 0
+    final_eval: EvalResult | None = None

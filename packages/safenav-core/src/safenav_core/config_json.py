@@ -19,9 +19,13 @@ import typing
 from collections.abc import Mapping
 from typing import Any, Self, TypeVar
 
-__all__ = ["JsonConfig", "config_from_json", "config_to_json"]
+__all__ = ["LOAD_ERRORS", "JsonConfig", "config_from_json", "config_to_json"]
 
 T = TypeVar("T")
+
+LOAD_ERRORS = (KeyError, TypeError, AttributeError, IndexError, OverflowError, RecursionError)
+"""What restoring a malformed (but well-formed JSON) config or learner state can raise; the
+loaders turn them into ``ValueError`` naming the file."""
 
 
 def config_to_json(config: Any) -> dict[str, Any]:

@@ -62,10 +62,9 @@ def episode_limit(env_id: str, **env_options: Any) -> int:
     if reg.replaced_by is not None or reg.family == "safety-gym":
         if reg.replaced_by is not None and "variant" in env_options:
             raise ValueError(f"{env_id} is deprecated and takes no variant; use {reg.replaced_by}")
-        if reg.family == "safety-gym":
-            from safenav_envs.safety_gym.env import check_variant
-
-            check_variant(variant)
+        if reg.family == "safety-gym" and variant not in reg.variants:
+            # the registered variants (not safety_gym.env's, which would import mujoco)
+            raise ValueError(f"variant must be one of {', '.join(reg.variants)}; got {variant!r}")
         assert reg.max_episode_steps is not None
         return reg.max_episode_steps
     from safenav_envs.polamp.variants import variant_max_episode_steps

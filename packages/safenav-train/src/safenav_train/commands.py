@@ -13,9 +13,9 @@ from typing import Annotated, Generic, TypeVar
 
 import tyro
 
-from safe_sac import SACConfig
 from safe_sac.cpo_config import CPOConfig
-from safe_sac.trainer import TrainerConfig
+from safe_sac.sac_config import SACConfig
+from safe_sac.trainer_config import TrainerConfig
 
 C = TypeVar("C", bound=SACConfig | CPOConfig)
 
@@ -56,6 +56,10 @@ class RunOptions:
     """Validation task index drawn in trajectory.png."""
     torch_threads: int = 1
     """torch intra-op threads (1 is fastest for small nets on a shared 2-core CPU)."""
+    seeds: tuple[int, ...] | None = None
+    """sac / sac-lag: train these seeds in one process, their networks stacked so that one
+    batched update serves all of them (safe_sac.seed_trainer); one ordinary run folder per
+    seed, and --seed is not used. None: one run with --seed."""
 
 
 @dataclass(frozen=True)
@@ -81,6 +85,9 @@ class Resume:
     """Show a progress bar."""
     torch_threads: int = 1
     """torch intra-op threads."""
+    seed_runs: tuple[str, ...] = ()
+    """The run folders of the other seeds of a seed-batched training (``--seeds``), resumed
+    with ``run_dir`` in one process; each folder also resumes alone."""
 
 
 @dataclass(frozen=True)

@@ -16,7 +16,6 @@ import gymnasium as gym
 import safenav_envs
 from safe_sac import GoalFrameSpec, SACNCMPConfig
 from safe_sac.evaluation import ActionScaler, ObsLayout
-from safe_sac.learner import EnvDims
 from safenav_envs import Family
 from safenav_train.registry import AnyLearner
 
@@ -158,6 +157,8 @@ def goal_frame_spec(env_id: str, variant: str | None = None) -> GoalFrameSpec:
 
 def check_env_matches(learner: AnyLearner, env: gym.Env[Any, Any], env_id: str) -> None:
     """``ValueError`` unless ``env``'s dims are those the learner was built for."""
+    from safe_sac.learner import EnvDims  # torch: only a run that has a learner gets here
+
     layout = ObsLayout.from_space(env.observation_space)
     dims = EnvDims(layout.obs_dim, layout.goal_dim, ActionScaler.from_space(env.action_space).dim)
     if dims != learner.dims:

@@ -40,6 +40,17 @@ def is_planner(method: str) -> bool:
     return method not in ALGOS and method in planner_names()
 
 
+GRID_PLANNER_ENVS: dict[str, tuple[str, ...]] = {"lyapunov-rrt": ()}
+"""The envs on which a grid can run a planner, where not both POLAMP levels (the RRT planners').
+Lyapunov-RRT needs a controller trained for each robot first (``--lyapunov.controller``), and
+its drive loop runs the Goal tasks only, so the grids do not run it yet."""
+
+
+def planner_envs(method: str) -> tuple[str, ...]:
+    """The envs on which a grid runs the planner ``method``."""
+    return GRID_PLANNER_ENVS.get(method, (LEVEL1, LEVEL2))
+
+
 @dataclass(frozen=True)
 class Budget:
     """How long each trial runs and how often it evaluates and checkpoints (env steps)."""
@@ -142,7 +153,7 @@ class Grid:
             for e in self.envs
             for m in self.available()
             for s in self.settings
-            if not is_planner(m) or e in (LEVEL1, LEVEL2)
+            if not is_planner(m) or e in planner_envs(m)
         ]
 
     def trials(self) -> list[tuple[Cell, int]]:
@@ -231,6 +242,42 @@ _ABLATION = Setting(
     },
 )
 
+_FRONTIER_BUDGETS = (1.0, 3.0, 10.0)
+_FRONTIER_PID = {"lambda_rule": "pid", "lambda_pid": (0.1, 0.02, 0.0)}
+"""The PID rule's gains and epoch of the first #30 measurement (docs/journal/2026-12-24-cost-limit-30.md)."""
+
+
+def _frontier_settings() -> tuple[Setting, ...]:
+    """d ∈ {1, 3, 10} with the presets' λ rule, then the same with the PID rule."""
+    plain = tuple(
+        Setting(f"d{d:g}", learner={m: {"cost_limit": d} for m in ("speis", "sac-lag")})
+        for d in _FRONTIER_BUDGETS
+    )
+    pid = tuple(
+        Setting(
+            f"d{d:g}-pid",
+            learner={m: {"cost_limit": d, **_FRONTIER_PID} for m in ("speis", "sac-lag")},
+            trainer={"epoch_env_steps": 2_000},
+        )
+        for d in _FRONTIER_BUDGETS
+    )
+    return plain + pid
+
+
+COST_FRONTIER = Grid(
+    "cost-frontier",
+    "The cost–return frontier (#30): SPEIS and SAC-Lag on SweepGoal and PointGoal at the budgets "
+    "d = 1, 3 and 10, with the presets' λ rule (settings d1, d3, d10) and with the PID rule "
+    "(d1-pid, d3-pid, d10-pid); the embedded default's budget of 70k env steps. "
+    "`benchmarks/plot_frontier.py` draws the final mean episode cost and SR against d.",
+    methods=("speis", "sac-lag"),
+    envs=(SWEEP, POINT),
+    seeds=(0, 1),
+    budget=Budget(total_env_steps=70_000, eval_interval=10_000, checkpoint_interval=10_000),
+    settings=_frontier_settings(),
+)
+
+
 PAPER_SAFETY_GYM = Grid(
     "paper-safety-gym",
     "The paper's Safety Gym table: point, car, doggo and sweep; SPEIS, SPEIS-noSAFETY, "
@@ -263,6 +310,7 @@ GRIDS: dict[str, Grid] = {
             claims=(Claim("speis", "sac-lag", "sr", "not the paper: exercises the comparison"),),
         ),
         PAPER_SAFETY_GYM,
+        COST_FRONTIER,
         dataclasses.replace(
             PAPER_SAFETY_GYM,
             name="paper-polamp",

@@ -14,9 +14,10 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from safe_sac import SACConfig, SACLagConfig, SACNCMPConfig
 from safe_sac.cpo_config import CPOConfig
-from safe_sac.trainer import TrainerConfig
+from safe_sac.sac_config import SACConfig, SACLagConfig
+from safe_sac.sac_ncmp_config import SACNCMPConfig
+from safe_sac.trainer_config import TrainerConfig
 from safenav_train.commands import RunOptions, Train
 from safenav_train.envs import (
     Family,
@@ -27,8 +28,8 @@ from safenav_train.envs import (
     goal_frame_spec,
 )
 from safenav_train.registry import AnyConfig, check_algo, check_env
-from speis import PRESETS as SPEIS_PRESETS
-from speis import SPEISConfig
+from speis.config import PRESETS as SPEIS_PRESETS
+from speis.config import SPEISConfig
 
 CPU_SCALE: dict[str, Any] = {"hidden_sizes": (64, 64), "batch_size": 256, "actor_lr": 3e-4}
 """This repo's CPU scale for every learner: 64×64 networks (SPEIS' subgoal policy too; authors:

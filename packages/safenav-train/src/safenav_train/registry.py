@@ -9,32 +9,60 @@ with safe-sac's ``OnPolicyTrainer`` instead of the off-policy trainer.
 
 from __future__ import annotations
 
+import importlib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, TypeAlias
 
 from safenav_core import safe_json
+from safenav_core.config_json import LOAD_ERRORS
 
-from safe_sac import SAC, SACNCMP, SACConfig, SACLag, SACLagConfig, SACNCMPConfig
-from safe_sac.checkpoint import LOAD_ERRORS, load_checkpoint
-from safe_sac.cpo import CPO
 from safe_sac.cpo_config import CPOConfig
+from safe_sac.sac_config import SACConfig, SACLagConfig
+from safe_sac.sac_ncmp_config import SACNCMPConfig
 from safenav_envs.registration import deprecated_ids, registered_ids
-from speis import SPEIS, SPEISConfig
+from speis.config import SPEISConfig
 
-AnyLearner = SAC | SPEIS | SACNCMP | CPO
+if TYPE_CHECKING:
+    from safe_sac.cpo import CPO
+    from safe_sac.sac import SAC
+    from safe_sac.sac_ncmp import SACNCMP
+    from speis.learner import SPEIS
+
+AnyLearner: TypeAlias = "SAC | SPEIS | SACNCMP | CPO"
 """A learner the apps train and evaluate (SAC and SAC-Lag, SPEIS and SPEIS-noSAFETY, SAC-NCMP,
 or CPO)."""
 AnyConfig = SACConfig | CPOConfig
 """A learner config of the apps."""
 
+LEARNER_CLASSES: dict[str, str] = {
+    "speis": "speis.learner:SPEIS",
+    "sac": "safe_sac.sac:SAC",
+    "sac_lag": "safe_sac.sac_lag:SACLag",
+    "sac_ncmp": "safe_sac.sac_ncmp:SACNCMP",
+    "cpo": "safe_sac.cpo:CPO",
+}
+"""Where the learner class of each ``algo`` tag lives (the checkpoint kind is
+``learner/<algo>``). The classes, and torch with them, are imported only when a run needs one,
+so that the CLI parses its arguments and answers ``--help`` without torch."""
+
+
+def learner_class(tag: str) -> type[AnyLearner]:
+    """The learner class of the ``algo`` tag ``tag`` (``ValueError`` listing the known tags)."""
+    if tag not in LEARNER_CLASSES:
+        raise ValueError(f"unknown learner {tag!r}; known: {sorted(LEARNER_CLASSES)}")
+    module, name = LEARNER_CLASSES[tag].split(":")
+    cls: type[AnyLearner] = getattr(importlib.import_module(module), name)
+    return cls
+
 
 @dataclass(frozen=True)
 class Algo:
-    """One CLI algorithm: its name, learner class and config class."""
+    """One CLI algorithm: its name, learner (by ``algo`` tag) and config class."""
 
     name: str
-    learner: type[AnyLearner]
+    tag: str
+    """The learner's ``algo`` tag, a key of :data:`LEARNER_CLASSES`."""
     config_class: type[SACConfig] | type[CPOConfig]
     uses_presets: bool
     """Whether ``--preset`` picks its defaults (the SPEIS family)."""
@@ -42,27 +70,29 @@ class Algo:
     """Trained by ``safe_sac.onpolicy_trainer.OnPolicyTrainer`` (CPO) instead of the
     off-policy trainer."""
 
+    @property
+    def learner(self) -> type[AnyLearner]:
+        """The learner class (imported on first use, with torch)."""
+        return learner_class(self.tag)
+
+    @property
+    def learner_name(self) -> str:
+        """The learner class's name, without importing it."""
+        return LEARNER_CLASSES[self.tag].split(":")[1]
+
 
 ALGOS: dict[str, Algo] = {
     a.name: a
     for a in (
-        Algo("speis", SPEIS, SPEISConfig, uses_presets=True),
-        Algo("speis-nosafety", SPEIS, SPEISConfig, uses_presets=True),
-        Algo("sac", SAC, SACConfig, uses_presets=False),
-        Algo("sac-lag", SACLag, SACLagConfig, uses_presets=False),
-        Algo("sac-ncmp", SACNCMP, SACNCMPConfig, uses_presets=False),
-        Algo("cpo", CPO, CPOConfig, uses_presets=False, on_policy=True),
+        Algo("speis", "speis", SPEISConfig, uses_presets=True),
+        Algo("speis-nosafety", "speis", SPEISConfig, uses_presets=True),
+        Algo("sac", "sac", SACConfig, uses_presets=False),
+        Algo("sac-lag", "sac_lag", SACLagConfig, uses_presets=False),
+        Algo("sac-ncmp", "sac_ncmp", SACNCMPConfig, uses_presets=False),
+        Algo("cpo", "cpo", CPOConfig, uses_presets=False, on_policy=True),
     )
 }
 """Every CLI algorithm by name."""
-LEARNERS: dict[str, type[AnyLearner]] = {
-    "speis": SPEIS,
-    "sac": SAC,
-    "sac_lag": SACLag,
-    "sac_ncmp": SACNCMP,
-    "cpo": CPO,
-}
-"""Learner class by its ``algo`` tag (the checkpoint kind is ``learner/<algo>``)."""
 
 
 def check_algo(name: str) -> Algo:
@@ -101,9 +131,11 @@ def check_env(env_id: str, flag: str = "--env") -> str:
 
 def learner_from_json(tag: Any, config: Any, where: str) -> tuple[type[AnyLearner], AnyConfig]:
     """(learner class, config) from a learner tag and its config's JSON (``where``: the file)."""
-    if not isinstance(tag, str) or tag not in LEARNERS:
-        raise ValueError(f"{where}: learner {safe_json.short(tag)}; known: {sorted(LEARNERS)}")
-    cls = LEARNERS[tag]
+    if not isinstance(tag, str) or tag not in LEARNER_CLASSES:
+        raise ValueError(
+            f"{where}: learner {safe_json.short(tag)}; known: {sorted(LEARNER_CLASSES)}"
+        )
+    cls = learner_class(tag)
     try:
         return cls, cls.config_class.from_json(safe_json.obj(config, f"{where} learner config"))
     except LOAD_ERRORS as err:
@@ -123,9 +155,12 @@ def load_learner(stem: Path) -> AnyLearner:
         raise ValueError(f"{str(json_path)!r} is not a learner checkpoint: {err}") from err
     kind = doc.get("kind", "") if isinstance(doc, dict) else ""
     tag = str(kind).removeprefix("learner/")
-    if not str(kind).startswith("learner/") or tag not in LEARNERS:
+    if not str(kind).startswith("learner/") or tag not in LEARNER_CLASSES:
         raise ValueError(
-            f"{str(json_path)!r} is not a learner checkpoint of {sorted(LEARNERS)} (kind {kind!r})"
+            f"{str(json_path)!r} is not a learner checkpoint of {sorted(LEARNER_CLASSES)} "
+            f"(kind {kind!r})"
         )
+    from safe_sac.checkpoint import load_checkpoint  # torch, only when a checkpoint is read
+
     load_checkpoint(stem, kind=str(kind))  # checks format, digest and shapes with clear errors
-    return LEARNERS[tag].load(stem)
+    return learner_class(tag).load(stem)

@@ -20,7 +20,6 @@ import torch
 from safenav_core.episodes import run_episode
 
 import safenav_envs
-from safe_sac.cpo import CPO
 from safe_sac.evaluation import ActionScaler, EvalResult, ObsLayout, evaluate
 from safenav_train.registry import AnyLearner
 from speis import SPEIS
@@ -60,10 +59,10 @@ def evaluate_learner(
 
 
 def cost_budget(learner: Any) -> float | None:
-    """The episode cost budget d that ``learner`` enforces (None for one without a constraint:
-    SAC, SPEIS-noSAFETY; CPO's is its trust region's cost constraint)."""
-    constrained = getattr(learner, "constraint", None) or isinstance(learner, CPO)
-    return float(learner.config.cost_limit) if constrained else None
+    """The episode cost budget d that ``learner`` enforces: its ``cost_budget`` (None for one
+    without a constraint: SAC, SPEIS-noSAFETY, SAC-NCMP, whose risk bound is not a budget)."""
+    budget = getattr(learner, "cost_budget", None)
+    return None if budget is None else float(budget)
 
 
 def metrics_table(

@@ -26,6 +26,7 @@ import torch
 from safe_sac import SACConfig
 from safe_sac.onpolicy_trainer import OnPolicyTrainer
 from safe_sac.replay import Demonstration
+from safe_sac.seed_trainer import SeedBatchTrainer, SeedsInterrupted, check_seeds
 from safe_sac.trainer import OffPolicyTrainer, TrainerConfig, TrainingInterrupted, TrainResult
 from safenav_train import report
 from safenav_train.checks import check_int, check_number, check_out_folder
@@ -135,9 +136,82 @@ def _learner_factory(cls: type[AnyLearner], config: AnyConfig) -> Callable[[Any,
 def train(cmd: Train[Any], print_fn: Printer = print, command: str | None = None) -> TrainOutcome:
     """Train and write the run folder; ``ValueError`` on bad options (all of them before any
     folder is created or any training runs). ``command``: the command line recorded in the run
-    folder (default: this process's ``sys.argv``)."""
+    folder (default: this process's ``sys.argv``). With ``--seeds`` naming several seeds this is
+    :func:`train_seeds`, and the outcome is the first seed's."""
     t0 = time.perf_counter()
     check_train(cmd)
+    seeds = _seeds(cmd)
+    if len(seeds) > 1:
+        return train_seeds(cmd, print_fn, command)[0]
+    if cmd.run.seeds is not None:
+        cmd = dataclasses.replace(cmd, trainer=dataclasses.replace(cmd.trainer, seed=seeds[0]))
+    trainer, meta, envs, eval_env = _build(cmd, print_fn, command)
+    return _finish(trainer, meta, cmd.run.plot_task, envs, eval_env, print_fn, t0)
+
+
+SEED_BATCHED = ("sac", "sac-lag")
+"""The CLI algorithms ``--seeds`` can batch (safe_sac.seed_batch)."""
+
+
+def _seeds(cmd: Train[Any]) -> tuple[int, ...]:
+    """The checked ``--seeds`` (``(--seed,)`` without it)."""
+    if cmd.run.seeds is None:
+        return (int(cmd.trainer.seed),)
+    seeds = check_seeds(cmd.run.seeds, "--seeds")
+    algo = algo_of(cmd.learner)
+    if len(seeds) > 1 and algo not in SEED_BATCHED:
+        raise ValueError(
+            f"--seeds {' '.join(map(str, seeds))}: seed-batched training supports "
+            f"{', '.join(SEED_BATCHED)}, not {algo} (train its seeds one by one with --seed)"
+        )
+    return seeds
+
+
+def train_seeds(
+    cmd: Train[Any], print_fn: Printer = print, command: str | None = None
+) -> list[TrainOutcome]:
+    """Train every seed of ``--seeds`` in one process with batched updates
+    (:class:`~safe_sac.seed_trainer.SeedBatchTrainer`); one ordinary run folder per seed."""
+    t0 = time.perf_counter()
+    check_train(cmd)
+    built = []
+    for seed in _seeds(cmd):
+        name = cmd.trainer.run_name
+        trainer_config = dataclasses.replace(
+            cmd.trainer, seed=seed, run_name=None if name is None else f"{name}__seed{seed}"
+        )
+        built.append(_build(dataclasses.replace(cmd, trainer=trainer_config), print_fn, command))
+    return _train_together(built, cmd.run.plot_task, print_fn, t0, field="--seeds")
+
+
+def _train_together(
+    built: list[tuple[Any, RunMeta, Any, gym.Env[Any, Any]]],
+    plot_task: int,
+    print_fn: Printer,
+    t0: float,
+    *,
+    field: str,
+) -> list[TrainOutcome]:
+    """Train built (trainer, meta, envs, eval env) of several seeds together, then report each;
+    a seed batch that cannot be built is a ``ValueError`` naming ``field``."""
+    try:
+        group = SeedBatchTrainer([b[0] for b in built])
+    except (ValueError, RuntimeError, MemoryError) as err:
+        raise ValueError(f"{field}: cannot train these seeds together: {str(err)[:300]}") from err
+    for trainer, meta, _, _ in built:
+        print_fn(f"training {meta.algo} on {meta.env} -> {trainer.run_dir}")
+    results = group.train()
+    return [
+        _report(trainer, result, meta, plot_task, envs, eval_env, print_fn, t0)
+        for (trainer, meta, envs, eval_env), result in zip(built, results, strict=True)
+    ]
+
+
+def _build(
+    cmd: Train[Any], print_fn: Printer, command: str | None
+) -> tuple[AnyTrainer, RunMeta, Any, gym.Env[Any, Any]]:
+    """The envs, the trainer (with its learner and run folder) and the run metadata of one
+    checked training command."""
     run, config, algo = cmd.run, cmd.learner, algo_of(cmd.learner)
     torch.set_num_threads(int(run.torch_threads))
     envs = make_train_envs(run.env, run.num_envs, run.variant, config, run.reward)
@@ -188,18 +262,47 @@ def train(cmd: Train[Any], print_fn: Printer = print, command: str | None = None
         reward=run.reward,
     )
     attach_run_meta(trainer, meta)
-    return _finish(trainer, meta, run.plot_task, envs, eval_env, print_fn, t0)
+    return trainer, meta, envs, eval_env
 
 
 def resume(cmd: Resume, print_fn: Printer = print) -> TrainOutcome:
-    """Continue a run from its latest checkpoint, rebuilt from its run folder."""
+    """Continue a run from its latest checkpoint, rebuilt from its run folder (with
+    ``--seed-runs``: the seeds' runs together, :func:`resume_seeds`; the outcome is the first's)."""
+    if cmd.seed_runs:
+        return resume_seeds(cmd, print_fn)[0]
     t0 = time.perf_counter()
+    _check_resume(cmd)
+    trainer, meta, envs, eval_env = _rebuild(cmd, Path(cmd.run_dir))
+    return _finish(trainer, meta, cmd.plot_task, envs, eval_env, print_fn, t0)
+
+
+def resume_seeds(cmd: Resume, print_fn: Printer = print) -> list[TrainOutcome]:
+    """Continue the runs of a seed-batched training (``run_dir`` and ``--seed-runs``) together."""
+    t0 = time.perf_counter()
+    _check_resume(cmd)
+    folders = [cmd.run_dir, *cmd.seed_runs]
+    if len({str(Path(f).resolve()) for f in folders}) != len(folders):
+        raise ValueError(f"--seed-runs: every run folder must be named once, got {folders}")
+    algos = {read_run_meta(Path(f)).algo for f in folders}
+    if not algos <= set(SEED_BATCHED):
+        raise ValueError(
+            f"--seed-runs: seed-batched training supports {', '.join(SEED_BATCHED)}, "
+            f"these runs are {', '.join(sorted(algos))}"
+        )
+    built = [_rebuild(cmd, Path(f)) for f in folders]
+    return _train_together(built, cmd.plot_task, print_fn, t0, field="--seed-runs")
+
+
+def _check_resume(cmd: Resume) -> None:
     check_int("--torch-threads", cmd.torch_threads, minimum=1, maximum=1024)
     if cmd.total_env_steps is not None:
         check_int("--total-env-steps", cmd.total_env_steps, minimum=1)
     check_int("--plot-task", cmd.plot_task, minimum=0)
+
+
+def _rebuild(cmd: Resume, run_dir: Path) -> tuple[AnyTrainer, RunMeta, Any, gym.Env[Any, Any]]:
+    """The trainer of one run folder at its latest checkpoint, with its envs and metadata."""
     torch.set_num_threads(int(cmd.torch_threads))
-    run_dir = Path(cmd.run_dir)
     meta = read_run_meta(run_dir)
     cls, config, _ = read_run_config(run_dir)
     envs = make_train_envs(meta.env, meta.num_envs, meta.variant, config, meta.reward)
@@ -220,7 +323,7 @@ def resume(cmd: Resume, print_fn: Printer = print) -> TrainOutcome:
             f"{str(err)[:200]}"
         ) from err
     trainer.config = dataclasses.replace(trainer.config, progress_bar=cmd.progress_bar)
-    return _finish(trainer, meta, cmd.plot_task, envs, eval_env, print_fn, t0)
+    return trainer, meta, envs, eval_env
 
 
 def _finish(
@@ -233,11 +336,25 @@ def _finish(
     t0: float,
 ) -> TrainOutcome:
     """Train, then write the pictures and ``results.md``."""
-    run_dir, algo, env_id = trainer.run_dir, meta.algo, meta.env
-    print_fn(f"training {algo} on {env_id} -> {run_dir}")
+    print_fn(f"training {meta.algo} on {meta.env} -> {trainer.run_dir}")
     result: TrainResult = (
         trainer.train()
     )  # the first Ctrl-C: a checkpoint, then TrainingInterrupted
+    return _report(trainer, result, meta, plot_task, envs, eval_env, print_fn, t0)
+
+
+def _report(
+    trainer: AnyTrainer,
+    result: TrainResult,
+    meta: RunMeta,
+    plot_task: int,
+    envs: Any,
+    eval_env: gym.Env[Any, Any],
+    print_fn: Printer,
+    t0: float,
+) -> TrainOutcome:
+    """After training: the pictures and ``results.md`` of one run folder."""
+    run_dir, algo, env_id = trainer.run_dir, meta.algo, meta.env
     envs.close()
     learner: Any = trainer.learner
     tasks = eval_env.unwrapped.validation_tasks()  # type: ignore[attr-defined]
@@ -378,6 +495,9 @@ def interrupted_line(stop: TrainingInterrupted) -> str:
         f"uv run apps/train.py resume {shlex.quote(str(stop.run_dir))} "
         f"--total-env-steps {stop.total_env_steps}"
     )
+    if isinstance(stop, SeedsInterrupted) and len(stop.stops) > 1:
+        others = " ".join(shlex.quote(str(s.run_dir)) for s in stop.stops[1:])
+        command += f" --seed-runs {others}"
     return (
         f"interrupted at env step {stop.env_steps} of {stop.total_env_steps}, checkpoint "
         f"{stop.checkpoint}; resume with: {command}"
@@ -408,6 +528,8 @@ __all__ = [
     "evaluate_run",
     "interrupted_line",
     "resume",
+    "resume_seeds",
     "run_cli",
     "train",
+    "train_seeds",
 ]

@@ -26,9 +26,12 @@ from safenav_train.report import csv_column, read_csv_log
 from safenav_train.runmeta import read_run_config, read_run_meta
 from safenav_train.trials import trial_dir, trial_state
 
-METRICS = ("sr", "cr", "mtsc", "ttr", "pt")
-"""The table's metrics: SR, CR (percent), MTSC, TTR (steps), PT (planning time, s)."""
-HEADS = {"sr": "SR, %", "cr": "CR, %", "mtsc": "MTSC", "ttr": "TTR", "pt": "PT, s"}
+METRICS = ("sr", "cr", "mtsc", "ttr", "pt", "cost")
+"""The table's metrics: SR, CR (percent), MTSC, TTR (steps), PT (planning time, s), and the
+mean episode cost of the final evaluation (all its episodes; compare with the budget d)."""
+PAPER_METRICS = ("sr", "cr", "mtsc", "ttr", "pt")
+"""The metrics the paper reports (each gets a paper column)."""
+HEADS = {"sr": "SR, %", "cr": "CR, %", "mtsc": "MTSC", "ttr": "TTR", "pt": "PT, s", "cost": "cost"}
 
 
 @dataclass(frozen=True)
@@ -44,13 +47,15 @@ class TrialRecord:
     """Training (or planning) time, s."""
     curve: tuple[tuple[int, float, float], ...] = ()
     """(env steps, SR %, CR %) of every evaluation."""
+    cost_limit: float = math.nan
+    """The learner's episode-cost budget d (NaN: a learner or planner without one)."""
 
 
 def read_learner_trial(folder: Path, cell: Cell, seed: int) -> TrialRecord:
     """A learner trial's record; ``ValueError`` if the folder belongs to another cell."""
     where = repr(str(folder))
     meta = read_run_meta(folder)
-    _, _, trainer = read_run_config(folder)
+    _, learner, trainer = read_run_config(folder)
     if (meta.env, meta.algo, trainer.seed) != (cell.env, cell.method, seed):
         raise ValueError(
             f"{where} holds {meta.algo} on {meta.env} seed {trainer.seed}, not the cell "
@@ -68,6 +73,7 @@ def read_learner_trial(folder: Path, cell: Cell, seed: int) -> TrialRecord:
         "mtsc": float(csv_column(last, "eval/mtsc", where)[0]),
         "ttr": float(csv_column(last, "eval/ttr", where)[0]),
         "pt": math.nan,
+        "cost": float(csv_column(last, "eval/mean_cost", where)[0]),
     }
     progress = read_csv_log(folder / "progress.csv")
     wall = float(csv_column(progress, "time_s", where)[-1]) if progress else math.nan
@@ -78,6 +84,7 @@ def read_learner_trial(folder: Path, cell: Cell, seed: int) -> TrialRecord:
         trainer.total_env_steps,
         wall,
         tuple((int(step), 100.0 * sr, 100.0 * cr) for step, sr, cr in curve),
+        float(getattr(learner, "cost_limit", math.nan)),
     )
 
 
@@ -102,6 +109,7 @@ def read_planner_trial(folder: Path, cell: Cell, seed: int) -> TrialRecord:
         return float(safe_json.number(value, f"{where} field {key!r}", lo=-1e12, hi=1e12))
 
     metrics = {m: num(m) for m in ("sr", "cr", "mtsc", "ttr")} | {"pt": num("pt_median_s")}
+    metrics["cost"] = num("mean_cost")
     wall = safe_json.number(
         settings.get("wall_time_s"), f"{where} field 'settings.wall_time_s'", lo=0, hi=1e9
     )
@@ -138,6 +146,14 @@ def collect(root: Path, grid: Grid, partial: bool = False) -> list[CellRecord]:
     return cells
 
 
+def _cost_limit(rec: CellRecord) -> float | None:
+    """The cell's budget d (None: none; ``ValueError`` if its seeds ran with different ones)."""
+    limits = {t.cost_limit for t in rec.trials if math.isfinite(t.cost_limit)}
+    if len(limits) > 1:
+        raise ValueError(f"cell {rec.cell.cell_id}: its runs have different budgets d {limits}")
+    return limits.pop() if limits else None
+
+
 def summary(cells: Sequence[CellRecord], seed: int = 0) -> list[dict[str, object]]:
     """One row per cell: estimates per metric, seeds, budget, wall time, paper's figures."""
     rows: list[dict[str, object]] = []
@@ -157,6 +173,7 @@ def summary(cells: Sequence[CellRecord], seed: int = 0) -> list[dict[str, object
                 "setting": rec.cell.setting.name,
                 "seeds": [t.seed for t in rec.trials],
                 "budget": max((t.budget for t in rec.trials), default=0),
+                "cost_limit": _cost_limit(rec),
                 "wall_s_mean": float(np.mean([t.wall_s for t in rec.trials]))
                 if rec.trials
                 else math.nan,
@@ -251,7 +268,8 @@ def markdown(
         f"Command: `{command}`. Each figure: mean over the seeds of the final evaluation "
         "[95% percentile-bootstrap CI over the seeds]; *paper*: the paper's figure"
         + (f" ({paper})" if paper else "")
-        + ". Budget: env steps per run; wall: mean training time per run, s.",
+        + ". Budget: env steps per run; d: the learner's episode-cost budget, next to the final "
+        "evaluation's mean episode cost; wall: mean training time per run, s.",
     ]
     if grid.missing_methods():
         lines += [
@@ -268,19 +286,24 @@ def markdown(
             if any(r["metrics"][m]["n"] for r in env_rows)  # type: ignore[index]
             or any((r["paper"] or {}).get(m) is not None for r in env_rows)  # type: ignore[attr-defined]
         ]
-        head = ["method", "seeds", "budget"]
+        with_d = any(r.get("cost_limit") is not None for r in env_rows)
+        head = ["method", "seeds", "budget", *(["d"] if with_d else [])]
         for m in used:
-            head += [HEADS[m], "paper"]
+            head += [HEADS[m], *(["paper"] if m in PAPER_METRICS else [])]
         lines += ["", f"## {env}", "", "| " + " | ".join([*head, "wall, s"]) + " |"]
         lines.append("|" + "---|" * (len(head) + 1))
         for r in env_rows:
             label = str(r["method"]) + ("" if r["setting"] == "default" else f" ({r['setting']})")
             budget = f"{r['budget']:,}" if r["budget"] else "–"
             cells = [label, ",".join(map(str, r["seeds"])) or "–", budget]  # type: ignore[call-overload]
+            if with_d:
+                cells.append("–" if r.get("cost_limit") is None else f"{r['cost_limit']:g}")
             for m in used:
                 p = (r["paper"] or {}).get(m)  # type: ignore[attr-defined]
                 digits = 1 if m in ("sr", "cr", "ttr") else 2
-                cells += [_fmt(r["metrics"][m], digits), "–" if p is None else f"{p:g}"]  # type: ignore[index]
+                cells.append(_fmt(r["metrics"][m], digits))  # type: ignore[index]
+                if m in PAPER_METRICS:
+                    cells.append("–" if p is None else f"{p:g}")
             wall = r["wall_s_mean"]
             cells.append("–" if not math.isfinite(wall) else f"{wall:.0f}")  # type: ignore[arg-type]
             lines.append("| " + " | ".join(cells) + " |")

@@ -6,31 +6,38 @@ by α·KL(π(·|s,g) ‖ π_prior(·|s,g)) with a subgoal prior from a polyak-av
 ``SPEISConfig(safety=False)`` is SPEIS-noSAFETY (= RIS).
 """
 
-from speis.config import (
-    ALPHA_CODE_POLAMP,
-    ALPHA_CODE_SAFETY_GYM,
-    ALPHA_PAPER,
-    FAMILIES,
-    PRESETS,
-    PRIOR_SAMPLES_POLAMP,
-    PRIOR_SAMPLES_SAFETY_GYM,
-    Preset,
-    SPEISConfig,
-    get_preset,
-    preset_for,
-)
-from speis.learner import SPEIS
-from speis.losses import (
-    LagrangianPolicyValue,
-    PolicyValue,
-    SPEISActorLoss,
-    SPEISLosses,
-    compute_actor_loss,
-    compute_critic_losses,
-    compute_losses,
-    sample_subgoals,
-    subgoal_prior_log_prob,
-)
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from speis.config import (
+        ALPHA_CODE_POLAMP,
+        ALPHA_CODE_SAFETY_GYM,
+        ALPHA_PAPER,
+        FAMILIES,
+        PRESETS,
+        PRIOR_SAMPLES_POLAMP,
+        PRIOR_SAMPLES_SAFETY_GYM,
+        Preset,
+        SPEISConfig,
+        get_preset,
+        preset_for,
+    )
+    from speis.learner import SPEIS
+    from speis.losses import (
+        LagrangianPolicyValue,
+        PolicyValue,
+        SPEISActorLoss,
+        SPEISLosses,
+        compute_actor_loss,
+        compute_critic_losses,
+        compute_losses,
+        sample_subgoals,
+        subgoal_prior_log_prob,
+    )
+else:
+    from safenav_core.lazy import lazy_exports
+
+    __getattr__, __dir__ = lazy_exports(__name__, __file__)
 
 __all__ = [
     "ALPHA_CODE_POLAMP",

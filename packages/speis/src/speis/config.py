@@ -95,6 +95,10 @@ class SPEISConfig(SACLagConfig):
     (authors and RIS: the critics' τ)."""
     subgoal: SubgoalConfig = field(default_factory=SubgoalConfig)
     """The subgoal policy π^H and its AWR update (temperature, V clip, lr, widths)."""
+    subgoal_update_interval: int = 1
+    """π^H takes its AWR step on every N-th update only (1: every update, Algorithm 1 and the
+    authors' code). The step is about a quarter of an update's cost
+    (``benchmarks/bench_update_cost.py``); the prior still samples the current π^H every update."""
     subgoal_value: SubgoalValue = "reward"
     """The value the subgoal policy's cost ψ reads. 'reward' (paper, authors): V(s, g) from the
     reward critics only, so subgoals ignore hazards. 'lagrangian' (this repo's extension):
@@ -125,6 +129,14 @@ class SPEISConfig(SACLagConfig):
             or self.prior_samples < 1
         ):
             raise ValueError(f"prior_samples must be an int >= 1, got {self.prior_samples!r}")
+        if (
+            isinstance(self.subgoal_update_interval, bool)
+            or not isinstance(self.subgoal_update_interval, int)
+            or self.subgoal_update_interval < 1
+        ):
+            raise ValueError(
+                f"subgoal_update_interval must be an int >= 1, got {self.subgoal_update_interval!r}"
+            )
         if self.prior_tau is not None and not (
             math.isfinite(self.prior_tau) and 0.0 <= self.prior_tau <= 1.0
         ):

@@ -37,6 +37,7 @@ from safe_sac.learner_io import (
     load_learner,
     save_learner,
 )
+from safe_sac.optim import Adam, AnyOptimizer
 from speis.config import SPEISConfig
 from speis.losses import (
     LagrangianPolicyValue,
@@ -96,7 +97,7 @@ class SPEIS(ConstraintHooks):
         self.target_actor: SquashedGaussianActor = freeze(copy.deepcopy(self.nets.actor))  # type: ignore[assignment]
         sub_seed = int(torch.randint(0, 2**62, (), generator=self.generator))
         self.subgoal_trainer = SubgoalTrainer.create(
-            dims.obs_dim, cfg.subgoal, seed=sub_seed, device=self.device
+            dims.obs_dim, cfg.subgoal, seed=sub_seed, device=self.device, optimizer_class=Adam
         )
         self.value_function: PolicyValue
         if cfg.subgoal_value == "lagrangian":
@@ -117,12 +118,12 @@ class SPEIS(ConstraintHooks):
         # Entropy floor (this repo's extension; off by default): log β and its optimizer exist
         # only when configured, so default checkpoints keep their layout.
         self.log_entropy_coef: torch.nn.Parameter | None = None
-        self.entropy_optimizer: torch.optim.Optimizer | None = None
+        self.entropy_optimizer: AnyOptimizer | None = None
         if cfg.entropy_target is not None:
             self.log_entropy_coef = torch.nn.Parameter(
                 torch.tensor(math.log(cfg.entropy_coef_init), device=self.device)
             )
-            self.entropy_optimizer = torch.optim.Adam([self.log_entropy_coef], lr=cfg.entropy_lr)
+            self.entropy_optimizer = Adam([self.log_entropy_coef], lr=cfg.entropy_lr)
 
     @property
     def entropy_coef(self) -> Tensor | None:
@@ -167,10 +168,12 @@ class SPEIS(ConstraintHooks):
         # 2. multiplier optimisation (per_step rule, when due)
         if constraint is not None:
             constraint.on_update(critic.q_cost)
-        # 3. subgoal policy improvement (V from the updated reward critics)
-        metrics = self.subgoal_trainer.update(
-            self.value_function, batch.obs, batch.goal, batch.state_samples
-        )
+        # 3. subgoal policy improvement (V from the updated reward critics), every N-th update
+        metrics: dict[str, float] = {}
+        if self.updates % cfg.subgoal_update_interval == 0:
+            metrics = self.subgoal_trainer.update(
+                self.value_function, batch.obs, batch.goal, batch.state_samples
+            )
         # 4. safe policy improvement with subgoals
         subgoals = sample_subgoals(
             self.subgoal_trainer.policy, batch.obs, batch.goal, cfg.prior_samples, core.generator
@@ -190,7 +193,7 @@ class SPEIS(ConstraintHooks):
         grad_norms.update(gradient_step(actor.actor, [core.actor_optimizer], [core.actor_clip()]))
         if self.log_entropy_coef is not None and self.entropy_optimizer is not None:
             # SAC's temperature rule: β grows while the entropy −E[log π] is under the target.
-            target = float(cfg.entropy_target)  # type: ignore[arg-type]
+            target = float(cfg.entropy_target)
             coef_loss = -self.log_entropy_coef * (actor.log_prob + target)
             gradient_step(coef_loss, [self.entropy_optimizer])
         core.update_target_critic()
@@ -220,7 +223,7 @@ class SPEIS(ConstraintHooks):
         return metrics
 
     # ------------------------------------------------------------------ persistence
-    def _optimizers(self) -> dict[str, torch.optim.Optimizer]:
+    def _optimizers(self) -> dict[str, AnyOptimizer]:
         """The optimizers besides the :class:`~safe_sac.ActorCritic`'s (the entropy floor's)."""
         return {} if self.entropy_optimizer is None else {"entropy": self.entropy_optimizer}
 

@@ -9,6 +9,7 @@ import json
 import math
 import os
 import warnings
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -36,8 +37,17 @@ class SubgoalTrainer:
     """
 
     def __init__(
-        self, policy: LaplaceSubgoalPolicy, config: SubgoalConfig, *, seed: int = 0
+        self,
+        policy: LaplaceSubgoalPolicy,
+        config: SubgoalConfig,
+        *,
+        seed: int = 0,
+        optimizer_class: Callable[..., Any] = torch.optim.Adam,
     ) -> None:
+        """``optimizer_class(params, lr=, betas=, eps=)`` builds the Adam optimizer: torch's by
+        default; SPEIS passes ``safe_sac.optim.Adam`` (the same arithmetic without importing
+        ``torch._dynamo``). It needs ``zero_grad``, ``step``, ``state_dict`` and
+        ``load_state_dict`` in torch's layout."""
         if not isinstance(policy, LaplaceSubgoalPolicy):
             raise TypeError(f"policy must be a LaplaceSubgoalPolicy, got {type(policy).__name__}")
         mismatched = [
@@ -50,7 +60,7 @@ class SubgoalTrainer:
             raise ValueError(f"policy does not match config ({details})")
         self.policy = policy
         self.config = config
-        self.optimizer = torch.optim.Adam(
+        self.optimizer = optimizer_class(
             policy.parameters(),
             lr=config.learning_rate,
             betas=config.adam_betas,
@@ -68,11 +78,12 @@ class SubgoalTrainer:
         *,
         seed: int = 0,
         device: torch.device | str = "cpu",
+        optimizer_class: Callable[..., Any] = torch.optim.Adam,
     ) -> SubgoalTrainer:
         """A fresh policy of ``config``'s sizes (initialised from ``seed``) and its trainer."""
         config = SubgoalConfig() if config is None else config
         policy = LaplaceSubgoalPolicy.from_config(state_dim, config, seed=seed).to(device)
-        return cls(policy, config, seed=seed)
+        return cls(policy, config, seed=seed, optimizer_class=optimizer_class)
 
     @property
     def device(self) -> torch.device:

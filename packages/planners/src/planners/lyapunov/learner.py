@@ -42,7 +42,32 @@ from safe_sac.learner import EnvDims, TrainBatch
 from safe_sac.nets import freeze, polyak_update
 from safe_sac.td3 import TD3, TD3Config
 
-__all__ = ["LyapunovTD3", "LyapunovTD3Config"]
+__all__ = ["LyapunovTD3", "LyapunovTD3Config", "relative_tensor", "view_columns"]
+
+
+def view_columns(view: RelativeView, device: torch.device) -> dict[str, Tensor]:
+    """The view's column indices as long tensors (for :func:`relative_tensor`)."""
+    return {
+        name: torch.tensor(getattr(view, name), dtype=torch.long, device=device)
+        for name in ("position", "angles", "keep", "heading")
+    }
+
+
+def relative_tensor(
+    view: RelativeView, columns: dict[str, Tensor], obs: Tensor, goal: Tensor
+) -> Tensor:
+    """:meth:`RelativeView.apply` on (B, d) tensors (the same columns and wrapping)."""
+    c = columns
+    period = view.angle_period
+    turn = torch.remainder(goal[:, c["angles"]] - obs[:, c["angles"]] + 0.5 * period, period) - (
+        0.5 * period
+    )
+    delta = goal[:, c["position"]] - obs[:, c["position"]]
+    if view.heading:
+        cos, sin = obs[:, view.heading[0]], obs[:, view.heading[1]]
+        dx, dy = delta[:, 0], delta[:, 1]
+        delta = torch.stack((cos * dx + sin * dy, cos * dy - sin * dx), dim=-1)
+    return torch.cat((delta, turn, obs[:, c["keep"]]), dim=-1)
 
 
 @dataclass(frozen=True)
@@ -128,22 +153,12 @@ class LyapunovTD3(TD3):
         self.target_twin: TwinLyapunov = copy.deepcopy(self.twin)
         freeze(self.target_twin)
         self.twin_optimizer = torch.optim.Adam(self.twin.parameters(), lr=config.lyapunov_lr)
-        self._columns = {
-            name: torch.tensor(getattr(view, name), dtype=torch.long, device=self.device)
-            for name in ("position", "angles", "keep")
-        }
+        self._columns = view_columns(view, self.device)
 
     # ------------------------------------------------------------------ the relative view
     def relative(self, obs: Tensor, goal: Tensor) -> Tensor:
         """:meth:`RelativeView.apply` on tensors (the same columns and wrapping)."""
-        c = self._columns
-        period = self.view.angle_period
-        turn = torch.remainder(
-            goal[:, c["angles"]] - obs[:, c["angles"]] + 0.5 * period, period
-        ) - (0.5 * period)
-        return torch.cat(
-            (goal[:, c["position"]] - obs[:, c["position"]], turn, obs[:, c["keep"]]), dim=-1
-        )
+        return relative_tensor(self.view, self._columns, obs, goal)
 
     def relative_batch(self, batch: TrainBatch) -> TrainBatch:
         """The batch as the controller sees it: relative obs and next obs, no goal columns."""

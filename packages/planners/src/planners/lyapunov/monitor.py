@@ -26,6 +26,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -54,8 +55,17 @@ class MonitorConfig:
     """The step shrinks by this much per try, m (paper: step_search 0.1; authors 0.01)."""
     arrive_radius: float = 0.5
     """``enabled=False`` only: the robot within this distance of its waypoint moves it on, m."""
+    fallback: Literal["stop", "smallest-step"] = "stop"
+    """When no candidate passes: ``"stop"`` hands out nothing (the method's guarantee);
+    ``"smallest-step"`` is the authors' ``choose_step_size``: the subgoal moves by
+    ``search_step`` anyway, *uncertified* (``SubgoalChoice.certified`` False). For comparison
+    only: it breaks the guarantee."""
 
     def __post_init__(self) -> None:
+        if self.fallback not in ("stop", "smallest-step"):
+            raise ValueError(
+                f"MonitorConfig.fallback must be 'stop' or 'smallest-step', got {self.fallback!r}"
+            )
         for name in ("max_step", "search_step", "arrive_radius"):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
@@ -78,6 +88,8 @@ class SubgoalChoice:
     """r(g) it was checked against, m (NaN with the monitor disabled)."""
     clearance: float
     """Its distance to the nearest obstacle, m."""
+    certified: bool = True
+    """False only for the ``"smallest-step"`` fallback's subgoals (clearance not above radius)."""
 
 
 class Monitor:
@@ -151,7 +163,13 @@ class Monitor:
         radius = np.maximum(self.table.radius(values), np.linalg.norm(candidates - robot, axis=1))
         safe = np.flatnonzero(clear > radius)  # NaN clearance or radius is never safe
         if safe.size == 0:
-            return None
+            if cfg.fallback == "stop":
+                return None
+            k = len(arcs) - 2 if len(arcs) > 1 else 0  # the smallest non-zero step
+            self.arc_length = float(arcs[k])
+            return SubgoalChoice(
+                candidates[k], self.arc_length, float(radius[k]), float(clear[k]), False
+            )
         k = int(safe[0])  # the longest step that passes
         self.arc_length = float(arcs[k])
         return SubgoalChoice(candidates[k], self.arc_length, float(radius[k]), float(clear[k]))

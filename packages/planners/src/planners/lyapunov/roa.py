@@ -47,6 +47,7 @@ __all__ = [
     "build_roa_table",
     "converges_by_rollout",
     "load_roa_table",
+    "roa_table_from_samples",
     "save_roa_table",
 ]
 
@@ -198,13 +199,58 @@ def build_roa_table(
         raise ValueError(
             f"value and converges must return one entry per state ({samples}), got {v.shape}, {ok.shape}"
         )
+    distance = np.linalg.norm(states[:, :position_dims], axis=1)
+    return roa_table_from_samples(
+        v,
+        ok,
+        distance,
+        n_levels=n_levels,
+        state_dim=int(lo.size),
+        position_dims=int(position_dims),
+        top=top,
+        meta=meta,
+        started=t0,
+    )
+
+
+def roa_table_from_samples(
+    values: ArrayLike,
+    converged: ArrayLike,
+    reach: ArrayLike,
+    *,
+    n_levels: int = 10,
+    state_dim: int,
+    position_dims: int = 2,
+    top: float | None = None,
+    meta: Mapping[str, Any] | None = None,
+    started: float | None = None,
+) -> RoaTable:
+    """The table from sampled states already judged: their V (``values``), whether the
+    controller reached the subgoal from each (``converged``), and how far from the subgoal each
+    one is or gets (``reach``, m: its initial distance, or, from a rollout, the largest distance
+    on the way, which makes the radius a bound on where the robot goes, not only where it
+    starts). Levels, certification and radii as :func:`build_roa_table` says; ``started``
+    (``time.perf_counter()`` at the start of the sampling) makes ``build_seconds`` cover it."""
+    t0 = time.perf_counter() if started is None else float(started)
+    if isinstance(n_levels, bool) or not isinstance(n_levels, int) or n_levels < 1:
+        raise ValueError(f"n_levels must be an int >= 1, got {n_levels!r}")
+    v = np.asarray(values, dtype=np.float64).reshape(-1)
+    ok = np.asarray(converged, dtype=np.bool_).reshape(-1)
+    distance = np.asarray(reach, dtype=np.float64).reshape(-1)
+    samples = int(v.size)
+    if samples < 1 or ok.shape != (samples,) or distance.shape != (samples,):
+        raise ValueError(
+            "values, converged and reach must be non-empty with one entry per state, got "
+            f"{v.shape}, {ok.shape}, {distance.shape}"
+        )
     if not np.isfinite(v).all():
         raise ValueError("value returned a non-finite V for a sampled state")
+    if not (np.isfinite(distance).all() and (distance >= 0).all()):
+        raise ValueError("reach must be finite and >= 0 for every state")
     peak = float(v.max()) if top is None else float(top)
     if not (math.isfinite(peak) and peak > 0):
         raise ValueError(f"the top level must be finite and > 0, got {peak!r}")
     levels = peak * np.arange(1, n_levels + 1, dtype=np.float64) / n_levels
-    distance = np.linalg.norm(states[:, :position_dims], axis=1)
 
     # sort by V once: the sublevel set of c is a prefix of the sorted samples
     order = np.argsort(v, kind="stable")
@@ -224,7 +270,7 @@ def build_roa_table(
     return RoaTable(
         levels=levels,
         radii=radii,
-        state_dim=int(lo.size),
+        state_dim=int(state_dim),
         position_dims=int(position_dims),
         build_seconds=time.perf_counter() - t0,
         samples=samples,

@@ -38,6 +38,7 @@ __all__ = [
     "RelativeView",
     "goal_task_view",
     "obstacle_free_goal_task_kwargs",
+    "obstacle_free_goal_tasks",
     "obstacle_free_polamp_kwargs",
     "polamp_view",
 ]
@@ -66,12 +67,21 @@ class RelativeView:
     """Period of the ``angles`` columns in their units (POLAMP's θ/π: 2)."""
     keep: tuple[int, ...] = ()
     """Columns of the robot's own state kept as they are (speeds, headings, sensors)."""
+    heading: tuple[int, ...] = ()
+    """Empty, or the two columns (cos θ, sin θ) of the robot's heading: the position
+    difference is then turned into the robot's frame, R(−θ)(g − s) (2-D positions only), so
+    "ahead" and "to the left" are inputs, not products the networks must learn."""
 
     def __post_init__(self) -> None:
-        for name in ("position", "angles", "keep"):
+        for name in ("position", "angles", "keep", "heading"):
             object.__setattr__(self, name, _indices(name, getattr(self, name)))
         if not self.position:
             raise ValueError("RelativeView.position must name at least one column")
+        if self.heading and (len(self.heading) != 2 or len(self.position) != 2):
+            raise ValueError(
+                "RelativeView.heading must name 2 columns (cos, sin) for a 2-D position, got "
+                f"heading {self.heading!r} and position {self.position!r}"
+            )
         columns = (*self.position, *self.angles, *self.keep)
         if len(set(columns)) != len(columns):
             raise ValueError(f"RelativeView columns must be distinct, got {columns}")
@@ -86,7 +96,7 @@ class RelativeView:
     @property
     def width(self) -> int:
         """The smallest observation width the view fits."""
-        return 1 + max((*self.position, *self.angles, *self.keep))
+        return 1 + max((*self.position, *self.angles, *self.keep, *self.heading))
 
     def apply(self, obs: NDArray[Any], goal: NDArray[Any]) -> NDArray[np.float32]:
         """The relative states (..., dim) of observations and goals (..., obs_dim)."""
@@ -99,7 +109,12 @@ class RelativeView:
         pos, ang = list(self.position), list(self.angles)
         half = 0.5 * self.angle_period
         turn = np.mod(goal[..., ang] - obs[..., ang] + half, self.angle_period) - half
-        parts = [goal[..., pos] - obs[..., pos], turn, obs[..., list(self.keep)]]
+        delta = goal[..., pos] - obs[..., pos]
+        if self.heading:
+            c, s = obs[..., self.heading[0]], obs[..., self.heading[1]]
+            dx, dy = delta[..., 0], delta[..., 1]
+            delta = np.stack([c * dx + s * dy, c * dy - s * dx], axis=-1)
+        parts = [delta, turn, obs[..., list(self.keep)]]
         return np.concatenate(parts, axis=-1).astype(np.float32)
 
     def sink(self, goals: NDArray[Any]) -> NDArray[np.float32]:
@@ -114,9 +129,10 @@ def polamp_view(config: PolampConfig | None = None) -> RelativeView:
     return RelativeView(position=(n, n + 1), angles=(n + 2,), angle_period=2.0, keep=(n + 3, n + 4))
 
 
-def goal_task_view(layout: StateLayout) -> RelativeView:
-    """A Goal robot's view: Δx, Δy (world frame), then every robot channel but ``xy`` and the
-    hazard vectors (heading, accelerometer, velocimeter, gyro, magnetometer, joints)."""
+def goal_task_view(layout: StateLayout, *, body_frame: bool = True) -> RelativeView:
+    """A Goal robot's view: Δx, Δy (in the robot's frame when ``body_frame`` and the robot has
+    a heading, else the world's), then every robot channel but ``xy`` and the hazard vectors
+    (heading, accelerometer, velocimeter, gyro, magnetometer, joints)."""
     own = [
         i
         for name, columns in layout.fields.items()
@@ -124,13 +140,53 @@ def goal_task_view(layout: StateLayout) -> RelativeView:
         for i in range(columns.start, columns.stop)
     ]
     xy = layout["xy"]
-    return RelativeView(position=(xy.start, xy.start + 1), keep=tuple(own))
+    heading: tuple[int, ...] = ()
+    if body_frame and "heading" in layout.fields:
+        h = layout["heading"]
+        heading = (h.start, h.start + 1)
+    return RelativeView(position=(xy.start, xy.start + 1), keep=tuple(own), heading=heading)
 
 
 def obstacle_free_goal_task_kwargs() -> dict[str, Any]:
     """``SafetyGoalEnv`` / ``gymnasium.make("SafeNav/PointGoal-v0", ...)`` overrides for an
     arena without hazards (the hazard channels then have width 0)."""
     return {"num_hazards": 0, "num_observed_hazards": 0}
+
+
+def obstacle_free_goal_tasks(
+    rng: np.random.Generator,
+    n: int,
+    *,
+    half_extent: float,
+    min_distance: float = 0.3,
+    max_distance: float = 1.5,
+) -> list[Any]:
+    """``n`` hazard-free Goal tasks whose goal lies ``min_distance``–``max_distance`` m from the
+    start in a uniform direction, both inside [−``half_extent``, ``half_extent``]², uniform start
+    heading: the short-range subgoals the monitor hands out, as a held-out set for the
+    controller (the env's own validation set is for the full-range task, and with
+    ``num_hazards=0`` it cannot be built: ``safety_gym.task._placement_key`` puts the default
+    ``num_observed_hazards`` 4 back into a 0-hazard config)."""
+    from safenav_envs.safety_gym.task import GoalTask
+
+    if not 0.0 < min_distance <= max_distance:
+        raise ValueError(
+            f"need 0 < min_distance <= max_distance, got {min_distance!r}, {max_distance!r}"
+        )
+    if not (math.isfinite(half_extent) and half_extent > 0):
+        raise ValueError(f"half_extent must be finite and > 0, got {half_extent!r}")
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise ValueError(f"n must be an int >= 1, got {n!r}")
+    out: list[Any] = []
+    while len(out) < n:
+        start = rng.uniform(-half_extent, half_extent, 2)
+        bearing = rng.uniform(-math.pi, math.pi)
+        distance = rng.uniform(min_distance, max_distance)
+        goal = start + distance * np.array([math.cos(bearing), math.sin(bearing)])
+        if np.abs(goal).max() > half_extent:
+            continue  # redraw: clipping would shorten the task
+        out.append(GoalTask.make(np.zeros((0, 2)), start, rng.uniform(-math.pi, math.pi), goal))
+    return out
 
 
 def obstacle_free_polamp_kwargs(

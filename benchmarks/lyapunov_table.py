@@ -1,0 +1,154 @@
+"""Build a Lyapunov-RRT controller's ROA table (issue #33), offline and timed apart from
+planning: sampled states of the obstacle-free Goal robot, V of each, and a closed-loop rollout
+of the controller from each, then ``planners.lyapunov.roa.roa_table_from_samples``.
+
+    OMP_NUM_THREADS=1 nice -n 5 uv run python benchmarks/lyapunov_table.py \
+        runs/lyapunov/point/controller --samples 1000
+
+A sample is a hazard-free task (start in the arena's centre square, uniform heading, the
+subgoal 0–``--max-distance`` m away in a uniform direction), driven first by ``--preroll``
+(uniform in 0…N) random actions so that the state has speed too; its V is taken there, then
+the deterministic controller drives it for ``--steps`` steps. It *converges* when the env
+reports the goal reached without a collision; its *reach* is the largest distance to the
+subgoal on the way (so a certified level's radius bounds where the robot goes). Writes
+``<controller>_roa.{safetensors,json}`` and prints the levels, radii and build time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import time
+
+import gymnasium as gym
+import numpy as np
+import torch
+
+import safenav_envs  # noqa: F401
+from planners.lyapunov.controllers import load_lyapunov_controller
+from planners.lyapunov.roa import roa_table_from_samples, save_roa_table
+from planners.lyapunov.views import obstacle_free_goal_task_kwargs
+from safenav_envs.safety_gym.task import GoalTask
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("controller", help="controller checkpoint stem")
+    parser.add_argument("--env", default="SafeNav/PointGoal-v0")
+    parser.add_argument("--samples", type=int, default=1000)
+    parser.add_argument("--levels", type=int, default=10)
+    parser.add_argument(
+        "--top",
+        type=float,
+        default=None,
+        help="the top level of V (default: the largest V sampled); the levels are k/levels × top",
+    )
+    parser.add_argument("--max-distance", type=float, default=1.5, help="subgoal distance, m")
+    parser.add_argument("--preroll", type=int, default=20, help="random steps before V, at most")
+    parser.add_argument("--steps", type=int, default=300, help="rollout length")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", default=None, help="table stem (default <controller>_roa)")
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    rng = np.random.default_rng(args.seed)
+    learner = load_lyapunov_controller(args.controller)
+    t0 = time.perf_counter()
+
+    env = gym.make(
+        args.env, max_episode_steps=args.preroll + args.steps, **obstacle_free_goal_task_kwargs()
+    )
+    inner = env.unwrapped
+    xy = inner.layout["xy"]  # type: ignore[attr-defined]
+    half = inner.scene.half_extent  # type: ignore[attr-defined]
+    centre = 0.5 * (half - args.max_distance)
+    if centre <= 0:
+        raise SystemExit(f"--max-distance {args.max_distance} leaves no room in the arena")
+    n = args.samples
+    values, converged, reach = np.zeros(n), np.zeros(n, bool), np.zeros(n)
+    start_distance, ending = np.zeros(n), np.empty(n, dtype=object)
+    kept = 0
+    while kept < n:
+        start = rng.uniform(-centre, centre, 2)
+        bearing = rng.uniform(-math.pi, math.pi)
+        distance = args.max_distance * math.sqrt(rng.uniform())  # uniform over the disc
+        goal = start + distance * np.array([math.cos(bearing), math.sin(bearing)])
+        task = GoalTask.make(np.zeros((0, 2)), start, rng.uniform(-math.pi, math.pi), goal)
+        obs, info = env.reset(seed=int(rng.integers(2**31)), options={"task": task})
+        done = False
+        for _ in range(int(rng.integers(0, args.preroll + 1))):
+            obs, _, term, trunc, info = env.step(rng.uniform(-1, 1, env.action_space.shape))
+            if term or trunc:
+                done = True
+                break
+        if done:
+            continue  # the random steps already ended it: not a sample of the controller
+        state, sub = obs["observation"][None, :], obs["desired_goal"][None, :]
+        values[kept] = float(learner.value(state, sub)[0])
+        far = float(np.linalg.norm(state[0, xy] - sub[0, xy]))
+        start_distance[kept] = far
+        ok, ending[kept] = False, "timeout"
+        for _ in range(args.steps):
+            with torch.no_grad():
+                action = learner.act(obs["observation"][None, :], sub, deterministic=True)[0]
+            obs, _, term, trunc, info = env.step(action)
+            far = max(far, float(np.linalg.norm(obs["observation"][xy] - sub[0, xy])))
+            if term or trunc:
+                ok = bool(info.get("is_success", False)) and not bool(info.get("collision"))
+                ending[kept] = (
+                    "success" if ok else ("collision" if info.get("collision") else "timeout")
+                )
+                break
+        converged[kept], reach[kept] = ok, far
+        kept += 1
+    table = roa_table_from_samples(
+        values,
+        converged,
+        reach,
+        n_levels=args.levels,
+        state_dim=learner.view.dim,
+        position_dims=len(learner.view.position),
+        top=args.top,
+        meta={
+            "env": args.env,
+            "controller": str(args.controller),
+            "max_distance": args.max_distance,
+            "preroll": args.preroll,
+            "steps": args.steps,
+            "seed": args.seed,
+            "top": args.top,
+            "converged_fraction": float(converged.mean()),
+        },
+        started=t0,
+    )
+    stem = args.out or f"{args.controller}_roa"
+    # a summary in the JSON too, so a results table can be read without the tensor file
+    finite = [float(r) for r in table.radii if math.isfinite(r)]
+    table = dataclasses.replace(
+        table,
+        meta={
+            **table.meta,
+            "certified_levels": len(finite),
+            "levels": [float(c) for c in table.levels],
+            "certified_radii": finite,
+        },
+    )
+    save_roa_table(table, stem)
+    print(f"{n} samples, {converged.mean():.3f} converged, build {table.build_seconds:.1f} s")
+    print("| level c | radius, m | samples with V ≤ c | of them converged |")
+    print("|---|---|---|---|")
+    for c, r in zip(table.levels, table.radii, strict=True):
+        inside = values <= c
+        print(f"| {c:.3f} | {r:.3f} | {int(inside.sum())} | {int(converged[inside].sum())} |")
+    print(f"wrote {stem}.safetensors and {stem}.json")
+    failed = np.flatnonzero(~converged)
+    print(f"the {len(failed)} states that did not converge, lowest V first:")
+    for i in failed[np.argsort(values[failed])]:
+        print(
+            f"  V {values[i]:.3f}, {start_distance[i]:.2f} m from the subgoal at the start, "
+            f"{reach[i]:.2f} m at most, {ending[i]}"
+        )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,105 @@
+"""``apps/train.py --seeds``: several seeds in one process, one ordinary run folder per seed."""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import pytest
+from script_modules import load_app
+
+pytest.importorskip("tyro")
+pytest.importorskip("safenav_envs")
+
+import safenav_train
+from safenav_train import Resume
+
+train_app = load_app("train")
+TINY = [
+    "--env", "SafeNav/SweepGoal-v0", "--total-env-steps", "600", "--learning-starts", "200",
+    "--num-envs", "2", "--learner.hidden-sizes", "16", "16", "--learner.batch-size", "16",
+    "--eval-interval", "400", "--eval-max-tasks", "2", "--checkpoint-interval", "400",
+    "--no-tensorboard", "--no-progress-bar",
+]  # fmt: skip
+
+
+def _quiet(_: str) -> None:
+    pass
+
+
+@pytest.mark.parametrize(
+    ("seeds", "needles"),
+    [
+        ([], ["--seeds needs at least one seed"]),
+        (["1", "2", "1"], ["--seeds", "distinct", "got 1 more than once"]),
+        (["0", "-3"], ["--seeds", "got -3"]),
+    ],
+)
+def test_bad_seeds_are_refused_naming_the_field_and_value(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], seeds: list[str], needles: list[str]
+) -> None:
+    argv = ["sac-lag", *TINY, "--runs-dir", str(tmp_path), "--seeds", *seeds]
+    with pytest.raises(SystemExit) as stop:
+        train_app.main(argv)
+    assert stop.value.code == 2
+    err = capsys.readouterr().err
+    for needle in needles:
+        assert needle in err, err
+    assert not any(tmp_path.iterdir())  # refused before any folder was made
+
+
+def test_seeds_of_an_algorithm_without_seed_batching_are_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    with pytest.raises(SystemExit):
+        train_app.main(["sac-ncmp", *TINY, "--runs-dir", str(tmp_path), "--seeds", "0", "1"])
+    assert "--seeds 0 1: seed-batched training supports sac, sac-lag, not sac-ncmp" in (
+        capsys.readouterr().err
+    )
+
+
+def _files(run: Path) -> set[str]:
+    """The run folder's file names, with the checkpoints' step numbers left out."""
+    return {re.sub(r"step_\d+", "step_N", str(p.relative_to(run))) for p in run.rglob("*")}
+
+
+def test_seeds_write_ordinary_run_folders_that_resume_together(tmp_path: Path) -> None:
+    single = safenav_train.train(
+        train_app.parse(["sac-lag", *TINY, "--runs-dir", str(tmp_path / "one"), "--seeds", "7"]),
+        print_fn=_quiet,
+    )
+    assert json.loads((single.run_dir / "config.json").read_text())["trainer"]["seed"] == 7
+    cmd = train_app.parse(
+        ["sac-lag", *TINY, "--runs-dir", str(tmp_path / "many"), "--seeds", "3", "4"]
+    )
+    outcomes = safenav_train.train_seeds(cmd, print_fn=_quiet)
+    assert [
+        json.loads((o.run_dir / "config.json").read_text())["trainer"]["seed"] for o in outcomes
+    ] == [3, 4]
+    for outcome in outcomes:
+        assert _files(outcome.run_dir) == _files(single.run_dir)
+    first, second = (o.run_dir for o in outcomes)
+    resumed = safenav_train.resume_seeds(
+        Resume(str(first), total_env_steps=1000, progress_bar=False, seed_runs=(str(second),)),
+        print_fn=_quiet,
+    )
+    assert [r.run_dir for r in resumed] == [first, second]
+    assert all(int(r.checkpoint.name.removeprefix("step_")) >= 1000 for r in resumed)
+    with pytest.raises(ValueError, match="--seed-runs: every run folder must be named once"):
+        safenav_train.resume_seeds(Resume(str(first), seed_runs=(str(first),)), print_fn=_quiet)
+
+
+def test_the_ctrl_c_line_of_several_seeds_resumes_them_together(tmp_path: Path) -> None:
+    from safe_sac.seed_trainer import SeedsInterrupted
+    from safe_sac.trainer import TrainingInterrupted
+
+    stops = [
+        TrainingInterrupted(tmp_path / f"run{s}", 100 + s, 600, tmp_path / f"run{s}" / "ck")
+        for s in range(3)
+    ]
+    line = safenav_train.interrupted_line(SeedsInterrupted(stops))
+    assert line.endswith(
+        f"resume {tmp_path / 'run0'} --total-env-steps 600 --seed-runs "
+        f"{tmp_path / 'run1'} {tmp_path / 'run2'}"
+    )
