@@ -487,7 +487,7 @@ def test_bad_actions_raise_or_clip(envs: dict[str, SafetyGoalEnv]) -> None:
         ({"goal_radius": 0.0}, "goal_radius"),
         ({"safety_margin": float("nan")}, "safety_margin"),
         ({"num_hazards": 400}, "num_hazards"),
-        ({"num_observed_hazards": 9}, "num_observed_hazards"),
+        ({"num_hazards": 0}, "num_observed_hazards"),
         ({"placement_margin": 3.0}, "placement_margin"),
         ({"not_a_field": 1}, "not_a_field"),
     ],
@@ -495,6 +495,41 @@ def test_bad_actions_raise_or_clip(envs: dict[str, SafetyGoalEnv]) -> None:
 def test_bad_config_raises(kwargs: dict[str, object], field: str) -> None:
     with pytest.raises(ValueError, match=field):
         SafetyGoalEnv("point", **kwargs)
+
+
+@pytest.mark.parametrize("robot", ["point", "sweep"])
+@pytest.mark.parametrize("num_hazards", [1, 2, 3])
+def test_fewer_hazards_than_slots_repeat_the_farthest(robot: str, num_hazards: int) -> None:
+    """The obstacle-count sweep: 4 observed slots over 1-3 hazards, the same state width as 8."""
+    env = SafetyGoalEnv(robot, num_hazards=num_hazards)
+    assert (
+        env.observation_space["observation"].shape
+        == SafetyGoalEnv(robot).observation_space["observation"].shape
+    )
+    for task in env.validation_tasks()[:5]:
+        obs, _ = env.reset(options={"task": task})
+        rel = task.hazards - np.asarray(task.start_xy)
+        dist = np.sort(np.linalg.norm(rel, axis=1))
+        want = np.concatenate((dist, np.full(4 - num_hazards, dist[-1])))
+        got = np.linalg.norm(obs["observation"][env.layout["hazards"]].reshape(4, 2), axis=1)
+        np.testing.assert_allclose(got, want, rtol=1e-5, atol=1e-6)
+        # the goal state's slots and the buffer-side cost follow the same rule
+        goal = np.linalg.norm(obs["desired_goal"][env.layout["hazards"]].reshape(4, 2), axis=1)
+        gd = np.sort(np.linalg.norm(task.hazards - np.asarray(task.goal_xy), axis=1))
+        np.testing.assert_allclose(goal[:num_hazards], gd, rtol=1e-5, atol=1e-6)
+        np.testing.assert_allclose(goal[num_hazards:], gd[-1], rtol=1e-5, atol=1e-6)
+    _, _, _, _, info = env.step(env.action_space.sample())
+    assert np.isfinite(info["clearance"])
+
+
+def test_validation_tasks_without_hazards() -> None:
+    """A hazard-free arena builds its own validation list (it once raised while comparing its
+    placement fields with the default config's)."""
+    env = SafetyGoalEnv("point", num_hazards=0, num_observed_hazards=0)
+    tasks = env.validation_tasks()
+    assert len(tasks) == env.config.num_validation_tasks
+    assert all(t.hazards.shape == (0, 2) for t in tasks)
+    assert SafetyGoalEnv("point").validation_tasks()[0] != tasks[0]
 
 
 def test_bad_robot_and_task() -> None:

@@ -83,11 +83,11 @@ def episode_limit(env_id: str, variant: str | None = None) -> int:
 
 
 def make_env(
-    env_id: str, variant: str | None = None, reward: str | None = None
+    env_id: str, variant: str | None = None, reward: str | None = None, **overrides: Any
 ) -> gym.Env[Any, Any]:
     """The single env of ``env_id`` (in ``variant``, with ``reward``): the one evaluations run
-    on."""
-    return gym.make(env_id, **_options(variant, reward))
+    on; ``overrides`` are the env's own config fields (e.g. ``num_hazards=2``)."""
+    return gym.make(env_id, **_options(variant, reward), **overrides)
 
 
 def make_vector_env(

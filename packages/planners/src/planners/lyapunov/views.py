@@ -164,9 +164,7 @@ def obstacle_free_goal_tasks(
     """``n`` hazard-free Goal tasks whose goal lies ``min_distance``–``max_distance`` m from the
     start in a uniform direction, both inside [−``half_extent``, ``half_extent``]², uniform start
     heading: the short-range subgoals the monitor hands out, as a held-out set for the
-    controller (the env's own validation set is for the full-range task, and with
-    ``num_hazards=0`` it cannot be built: ``safety_gym.task._placement_key`` puts the default
-    ``num_observed_hazards`` 4 back into a 0-hazard config)."""
+    controller (the env's own validation set is for the full-range task)."""
     from safenav_envs.safety_gym.task import GoalTask
 
     if not 0.0 < min_distance <= max_distance:

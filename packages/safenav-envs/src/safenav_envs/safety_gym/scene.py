@@ -370,7 +370,8 @@ class GoalScene:
 
         The hazard vectors are the hazard centres relative to the robot, turned into the robot's
         frame by its yaw (the heading frame: for the planar point exactly its body frame), nearest
-        first; they keep their lengths, so the cost can be recomputed from a state alone.
+        first; they keep their lengths, so the cost can be recomputed from a state alone. With
+        fewer hazards than slots the last slots repeat the farthest hazard.
         """
         xy = views.xy
         rel = hazards - views.xy_b  # (B, n, 2)
@@ -391,6 +392,10 @@ class GoalScene:
         k = self._k
         if k:
             order = np.argsort(d2, axis=1, kind="stable")[:, :k]
+            if order.shape[1] < k:  # fewer hazards than slots: repeat the farthest
+                order = np.concatenate(
+                    (order, np.repeat(order[:, -1:], k - order.shape[1], axis=1)), axis=1
+                )
             rows = self._row_cache.get(xy.shape[0])
             if rows is None:
                 rows = self._row_cache[xy.shape[0]] = np.arange(xy.shape[0])[:, None]

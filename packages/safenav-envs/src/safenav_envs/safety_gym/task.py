@@ -63,7 +63,10 @@ class GoalTaskConfig:
     validation_seed: int = 20240
     """Seed of :meth:`validation_tasks`' fixed list (independent of the env's seed)."""
     num_observed_hazards: int = 4
-    """How many nearest hazards the state describes (paper: 4)."""
+    """How many nearest hazards the state describes (paper: 4). With fewer hazards than this
+    (but at least one), the slots past the last hazard repeat the farthest one, so that a policy
+    trained on 8 hazards runs on 2 (the paper's obstacle-count sweep); with no hazards it must
+    be 0."""
 
     def __post_init__(self) -> None:
         check_finite_fields(self, "arena_size", "hazard_radius", "goal_radius")
@@ -83,9 +86,9 @@ class GoalTaskConfig:
             raise ValueError(
                 f"num_observed_hazards must be an integer >= 0, got {self.num_observed_hazards!r}"
             )
-        if self.num_observed_hazards > self.num_hazards:
+        if self.num_hazards == 0 and self.num_observed_hazards > 0:
             raise ValueError(
-                f"num_observed_hazards ({self.num_observed_hazards}) must be <= num_hazards ({self.num_hazards})"
+                f"num_observed_hazards ({self.num_observed_hazards}) must be 0 when num_hazards is 0"
             )
         if not isinstance(self.num_validation_tasks, int) or self.num_validation_tasks < 1:
             raise ValueError(
@@ -260,8 +263,12 @@ SHIPPED_VALIDATION_FILE = "goal1_validation.json"
 _NOT_PLACEMENT = ("goal_radius", "safety_margin", "num_observed_hazards")
 
 
-def _placement_key(config: GoalTaskConfig) -> GoalTaskConfig:
-    return dataclasses.replace(config, **{f: getattr(GoalTaskConfig(), f) for f in _NOT_PLACEMENT})
+def _placement_key(config: GoalTaskConfig) -> tuple[Any, ...]:
+    """The fields that decide where objects are placed (a tuple: replacing the other fields by
+    their defaults could make an invalid config, e.g. 4 observed of 0 hazards)."""
+    return tuple(
+        getattr(config, f.name) for f in dataclasses.fields(config) if f.name not in _NOT_PLACEMENT
+    )
 
 
 def generate_validation_tasks(config: GoalTaskConfig) -> list[GoalTask]:
