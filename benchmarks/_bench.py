@@ -73,3 +73,29 @@ def median_rows(
     for name, v in values.items():
         median = statistics.median(v)
         yield name, median, min(v), max(v), median / base
+
+
+def warm_trainer(app: Any, make_learner: Callable[[Any, int], Any]) -> Any:
+    """An ``OffPolicyTrainer`` of the train app config ``app`` (``safenav_train.train_defaults``)
+    run through its warm-up only (``learning_starts`` env steps of random actions, no update),
+    in a temporary run folder: its ``buffer`` holds what the first update would sample from.
+    ``make_learner(dims, seed)`` builds the learner."""
+    import tempfile
+
+    from safe_sac.trainer import OffPolicyTrainer, TrainerConfig
+    from safenav_train.envs import make_vector_env
+
+    with tempfile.TemporaryDirectory() as tmp:
+        trainer = OffPolicyTrainer(
+            make_vector_env(app.run.env, app.run.num_envs),
+            make_learner,
+            TrainerConfig(
+                total_env_steps=app.trainer.learning_starts,
+                learning_starts=app.trainer.learning_starts,
+                runs_dir=tmp,
+                progress_bar=False,
+                tensorboard=False,
+            ),
+        )
+        trainer.train()
+    return trainer

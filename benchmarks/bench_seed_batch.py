@@ -29,6 +29,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import _bench
 import numpy as np
 import torch
 from torch.func import functional_call, stack_module_state, vmap
@@ -37,7 +38,7 @@ from safe_sac import SACLag, TrainBatch
 from safe_sac.learner import EnvDims
 from safe_sac.seed_batch import SeedBatch
 from safe_sac.seed_trainer import SeedBatchTrainer
-from safe_sac.trainer import OffPolicyTrainer, TrainerConfig
+from safe_sac.trainer import OffPolicyTrainer
 from safenav_train import DEFAULT_ENV, train_defaults
 from safenav_train.envs import make_vector_env
 
@@ -51,19 +52,7 @@ def _app() -> Any:
 def _batches(app: Any, count: int) -> tuple[EnvDims, list[TrainBatch]]:
     """Batches from a replay buffer after the default warm-up (random actions)."""
     config = app.learner
-    with tempfile.TemporaryDirectory() as tmp:
-        trainer = OffPolicyTrainer(
-            make_vector_env(app.run.env, app.run.num_envs),
-            lambda dims, seed: SACLag(dims, config, seed=seed),
-            TrainerConfig(
-                total_env_steps=app.trainer.learning_starts,
-                learning_starts=app.trainer.learning_starts,
-                runs_dir=tmp,
-                progress_bar=False,
-                tensorboard=False,
-            ),
-        )
-        trainer.train()
+    trainer = _bench.warm_trainer(app, lambda dims, seed: SACLag(dims, config, seed=seed))
     rng = np.random.default_rng(0)
     batches = [
         TrainBatch.from_numpy(trainer.buffer.sample(config.batch_size, rng)) for _ in range(count)

@@ -17,18 +17,16 @@ from __future__ import annotations
 import argparse
 import copy
 import statistics
-import tempfile
 import time
 from typing import Any
 
+import _bench
 import numpy as np
 import torch
 
 import speis.learner as speis_learner
 from safe_sac import TrainBatch
-from safe_sac.trainer import OffPolicyTrainer, TrainerConfig
 from safenav_train import ALGOS, DEFAULT_ENV, train_defaults
-from safenav_train.envs import make_vector_env
 
 
 def _params(learner: Any) -> list[torch.Tensor]:
@@ -44,19 +42,7 @@ def main() -> None:
     torch.set_num_threads(1)
     app = train_defaults("speis", DEFAULT_ENV)  # what `uv run apps/train.py` trains
     cls, config = ALGOS["speis"].learner, app.learner
-    with tempfile.TemporaryDirectory() as tmp:
-        trainer = OffPolicyTrainer(
-            make_vector_env(app.run.env, app.run.num_envs),
-            lambda dims, seed: cls(dims, config, seed=seed),
-            TrainerConfig(
-                total_env_steps=app.trainer.learning_starts,
-                learning_starts=app.trainer.learning_starts,
-                runs_dir=tmp,
-                progress_bar=False,
-                tensorboard=False,
-            ),
-        )
-        trainer.train()
+    trainer = _bench.warm_trainer(app, lambda dims, seed: cls(dims, config, seed=seed))
     request = trainer.learner.batch_request
     rng = np.random.default_rng(0)
     batches = [
@@ -67,7 +53,7 @@ def main() -> None:
         for _ in range(16)
     ]
     print(
-        f"torch {torch.__version__}, 1 thread; {app.env}, {config.hidden_sizes} nets, batch "
+        f"torch {torch.__version__}, 1 thread; {app.run.env}, {config.hidden_sizes} nets, batch "
         f"{config.batch_size}, K {config.prior_samples}; {args.rounds} rounds x {args.updates} "
         "updates"
     )
