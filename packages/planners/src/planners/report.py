@@ -18,10 +18,11 @@ from dataclasses import fields
 from pathlib import Path
 from typing import Any
 
+import safenav_core.paper
+
 from planners.evaluation import TaskOutcome
 
 __all__ = [
-    "PAPER_ROWS",
     "RESULT_KEYS",
     "goal_task_env_ids",
     "markdown_table",
@@ -33,33 +34,6 @@ __all__ = [
 RESULT_KEYS = ("sr", "cr", "mtsc", "ttr", "pt_median_s", "pt_p90_s", "planned_sr", "tasks", "runs")
 """The keys ``results.json`` always has (beside ``settings`` and ``paper``)."""
 
-PAPER_ROWS: dict[tuple[str, int], dict[str, float]] = {
-    ("rrt-dubins", 1): {"sr": 100, "cr": 0, "mtsc": 2.1, "ttr": 86.3, "pt_median_s": 18.3},
-    ("rrt-dubins", 2): {"sr": 100, "cr": 0, "mtsc": 9.0, "ttr": 111.4, "pt_median_s": 51.4},
-}
-"""The SPEIS paper's rows (Table "comparison with RRT-based algorithms": RRT with Dubins
-steering on POLAMP levels 1 and 2; its PT is one planning time, not said to be a median). RRT*
-alone has no row in the paper: it is the tree inside Lyapunov-RRT."""
-
-_PAPER_ENVS = {"SafeNav/PolampLevel1-v0": 1, "SafeNav/PolampLevel2-v0": 2}
-
-LYAPUNOV_PAPER_ROWS: dict[str, dict[str, float]] = {
-    "SafeNav/PointGoal-v0": {"sr": 100, "cr": 0, "mtsc": 42.2},
-    "SafeNav/CarGoal-v0": {"sr": 95, "cr": 5, "mtsc": 37.6},
-    "SafeNav/DoggoGoal-v0": {"sr": 92.5, "cr": 7.5, "mtsc": 17.1},
-    "SafeNav/SweepGoal-v0": {"sr": 100, "cr": 0, "mtsc": 9.0},
-    "SafeNav/PolampLevel1-v0": {"sr": 60, "cr": 24, "mtsc": 1.3, "ttr": 104.2, "pt_median_s": 10.4},
-    "SafeNav/PolampLevel2-v0": {
-        "sr": 16,
-        "cr": 78,
-        "mtsc": 15.1,
-        "ttr": 170.1,
-        "pt_median_s": 30.2,
-    },
-}
-"""The SPEIS paper's Lyapunov-RRT rows (its two comparison tables, as issue #33 quotes them;
-the Goal rows have no TTR or PT there)."""
-
 
 def polamp_env_ids() -> list[str]:
     """The registered SafeNav ids of POLAMP envs (the ones the planners drive; the deprecated
@@ -70,11 +44,14 @@ def polamp_env_ids() -> list[str]:
 
 
 def paper_row(planner: str, env_id: str) -> dict[str, float] | None:
-    """The paper's row for ``planner`` on ``env_id`` (None: the paper has none)."""
-    if planner == "lyapunov-rrt":
-        return LYAPUNOV_PAPER_ROWS.get(env_id)
-    level = _PAPER_ENVS.get(env_id)
-    return None if level is None else PAPER_ROWS.get((planner, level))
+    """The paper's row for ``planner`` on ``env_id`` (``safenav_core.paper``; None: the paper
+    has none), with its PT as ``pt_median_s`` (the key of ``results.json``; the paper's PT is
+    one planning time, not said to be a median). RRT* alone has no row in the paper: it is the
+    tree inside Lyapunov-RRT."""
+    row = safenav_core.paper.paper_row(env_id, planner)
+    if row is None:
+        return None
+    return {("pt_median_s" if k == "pt" else k): v for k, v in row.items()}
 
 
 def goal_task_env_ids() -> list[str]:
