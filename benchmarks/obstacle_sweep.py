@@ -14,7 +14,12 @@ and off (``--lyapunov-settings``). The validation tasks of each N are the env's 
 N (drawn from its fixed validation seed), so every method sees the same tasks.
 
 Writes ``sweep.csv`` (one row per method and N), ``sweep.md`` and ``sweep.png`` (SR and CR
-against N, one line per method) to ``--out``.
+against N, one line per method) to ``--out``. ``sweep.csv`` gains each row as soon as it is
+measured, so a killed sweep loses one cell at most: run the same command again and the rows
+already there (same env, ``--max-tasks`` and ``--seed``) are kept, not measured again. Rows of
+other methods in that file stay too, so two commands can fill one sweep (say the controller's
+rows while a policy still trains, then ``--runs``); a file of another env, task count or seed is
+refused.
 """
 
 from __future__ import annotations
@@ -28,7 +33,12 @@ from typing import Any, Literal
 import tyro
 from tqdm import tqdm
 
-COLUMNS = ("method", "label", "num_hazards", "tasks", "sr", "cr", "mtsc", "mean_cost", "wall_s")
+COLUMNS = (
+    "env", "max_tasks", "seed", "method", "label", "num_hazards", "tasks", "sr", "cr", "mtsc",
+    "mean_cost", "wall_s",
+)  # fmt: skip
+_NUMBERS = {"num_hazards": int, "tasks": int, "sr": float, "cr": float, "mtsc": float}
+_NUMBERS |= {"mean_cost": float, "wall_s": float, "seed": int}
 
 
 @dataclass(frozen=True)
@@ -72,7 +82,59 @@ def _check(args: Args) -> None:
         )
 
 
-def _learner_rows(args: Args, bar: tqdm[Any]) -> list[dict[str, Any]]:
+class _Rows:
+    """The sweep's rows by (label, N): those of ``sweep.csv`` kept from an earlier command, and
+    each new one appended to the file as it is measured."""
+
+    def __init__(self, args: Args) -> None:
+        self.path = Path(args.out) / "sweep.csv"
+        self.ident = {
+            "env": args.env,
+            "max_tasks": "all" if args.max_tasks is None else str(args.max_tasks),
+            "seed": args.seed,
+        }
+        self.rows: dict[tuple[str, int], dict[str, Any]] = {}
+        if self.path.is_file():
+            self._read()
+        self.kept = len(self.rows)
+
+    def _read(self) -> None:
+        with open(self.path, newline="") as f:
+            reader = csv.DictReader(f)
+            if tuple(reader.fieldnames or ()) != COLUMNS:
+                raise SystemExit(
+                    f"error: {str(self.path)!r} has columns {reader.fieldnames}, not {COLUMNS}: "
+                    "not a sweep of this script; use another --out"
+                )
+            for i, raw in enumerate(reader, start=2):
+                try:
+                    row = {k: _NUMBERS[k](v) if k in _NUMBERS else v for k, v in raw.items()}
+                except (TypeError, ValueError) as err:
+                    raise SystemExit(f"error: {str(self.path)!r} line {i}: {err}") from err
+                for key, want in self.ident.items():
+                    if row[key] != want:
+                        raise SystemExit(
+                            f"error: {str(self.path)!r} holds a sweep with {key} {row[key]!r}, "
+                            f"this command asks for {want!r}; use another --out"
+                        )
+                self.rows[(row["label"], row["num_hazards"])] = row
+
+    def has(self, label: str, n: int) -> bool:
+        return (label, n) in self.rows
+
+    def add(self, row: dict[str, Any]) -> None:
+        row = {**self.ident, **row}
+        new = not self.path.is_file()
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        with open(self.path, "a", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=COLUMNS)
+            if new:
+                writer.writeheader()
+            writer.writerow(row)
+        self.rows[(row["label"], row["num_hazards"])] = row
+
+
+def _learner_rows(args: Args, bar: tqdm[Any], rows: _Rows) -> None:
     import torch
 
     from safenav_train import report
@@ -81,7 +143,6 @@ def _learner_rows(args: Args, bar: tqdm[Any]) -> list[dict[str, Any]]:
     from safenav_train.runmeta import read_run_meta, resolve_checkpoint
 
     torch.set_num_threads(1)
-    rows = []
     for run in args.runs:
         run_dir, stem = resolve_checkpoint(run)
         learner = load_learner(stem)
@@ -92,11 +153,14 @@ def _learner_rows(args: Args, bar: tqdm[Any]) -> list[dict[str, Any]]:
             raise SystemExit(f"error: --runs: {run!r} was trained on {meta.env}, not {args.env}")
         label = f"{learner.algo} ({Path(run).name})"
         for n in args.counts:
+            if rows.has(label, n):
+                bar.update()
+                continue
             start = time.perf_counter()
             env = make_env(args.env, meta.variant, meta.reward, num_hazards=n)
             result, _ = report.evaluate_learner(learner, env, max_tasks=args.max_tasks)
             sr, cr = result.percent()
-            rows.append(
+            rows.add(
                 {
                     "method": learner.algo,
                     "label": label,
@@ -110,19 +174,20 @@ def _learner_rows(args: Args, bar: tqdm[Any]) -> list[dict[str, Any]]:
                 }
             )
             bar.update()
-    return rows
 
 
-def _lyapunov_rows(args: Args, bar: tqdm[Any]) -> list[dict[str, Any]]:
+def _lyapunov_rows(args: Args, bar: tqdm[Any], rows: _Rows) -> None:
     from planners.evaluation import summarize
     from planners.lyapunov.evaluation import LyapunovRRTConfig, evaluate_run
 
     assert args.controller is not None
-    rows = []
     for setting in args.lyapunov_settings:
         config = LyapunovRRTConfig(controller=args.controller, monitor=setting == "monitor")
         label = f"lyapunov-rrt ({'monitor on' if config.monitor else 'monitor off'})"
         for n in args.counts:
+            if rows.has(label, n):
+                bar.update()
+                continue
             start = time.perf_counter()
             outcomes = evaluate_run(
                 args.env,
@@ -132,7 +197,7 @@ def _lyapunov_rows(args: Args, bar: tqdm[Any]) -> list[dict[str, Any]]:
                 env_kwargs={"num_hazards": n},
             )
             s = summarize(outcomes)
-            rows.append(
+            rows.add(
                 {
                     "method": "lyapunov-rrt" if config.monitor else "lyapunov-rrt-no-monitor",
                     "label": label,
@@ -146,7 +211,6 @@ def _lyapunov_rows(args: Args, bar: tqdm[Any]) -> list[dict[str, Any]]:
                 }
             )
             bar.update()
-    return rows
 
 
 def _fmt(value: Any) -> str:
@@ -155,20 +219,23 @@ def _fmt(value: Any) -> str:
     return str(value)
 
 
-def write(rows: list[dict[str, Any]], out: Path, command: str) -> list[Path]:
-    """sweep.csv, sweep.md and sweep.png of ``rows`` in ``out``."""
+def write(rows: list[dict[str, Any]], out: Path, command: str, kept: int = 0) -> list[Path]:
+    """sweep.csv, sweep.md and sweep.png of ``rows`` in ``out`` (``kept``: how many of them an
+    earlier command measured)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     out.mkdir(parents=True, exist_ok=True)
+    rows = sorted(rows, key=lambda r: (r["label"], r["num_hazards"]))
     with open(out / "sweep.csv", "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=COLUMNS)
         writer.writeheader()
         writer.writerows(rows)
+    earlier = f" ({kept} of the rows kept from an earlier command on this folder)" if kept else ""
     lines = [
-        f"`{command}`",
+        f"`{command}`{earlier}",
         "",
         "| method | hazards | tasks | SR, % | CR, % | MTSC | mean cost | wall, s |",
         "|---|---|---|---|---|---|---|---|",
@@ -199,18 +266,21 @@ def write(rows: list[dict[str, Any]], out: Path, command: str) -> list[Path]:
 
 
 def main(args: Args, command: str) -> list[dict[str, Any]]:
+    """Measure the rows ``args`` asks for that ``--out`` lacks, write the files, and return every
+    row of the sweep (sorted by label, then N)."""
     _check(args)
     total = len(args.counts) * (
         len(args.runs) + (len(args.lyapunov_settings) if args.controller else 0)
     )
+    rows = _Rows(args)
     with tqdm(total=total, desc="obstacle sweep (method × N)") as bar:
-        rows = _learner_rows(args, bar)
+        _learner_rows(args, bar, rows)
         if args.controller is not None:
-            rows += _lyapunov_rows(args, bar)
-    paths = write(rows, Path(args.out), command)
+            _lyapunov_rows(args, bar, rows)
+    paths = write(list(rows.rows.values()), Path(args.out), command, rows.kept)
     print((Path(args.out) / "sweep.md").read_text())
     print("wrote:", ", ".join(map(str, paths)))
-    return rows
+    return sorted(rows.rows.values(), key=lambda r: (r["label"], r["num_hazards"]))
 
 
 if __name__ == "__main__":

@@ -83,3 +83,29 @@ def test_bad_input_is_refused_by_name(kwargs: dict[str, object], needle: str) ->
 def test_a_run_of_another_env_is_refused(sweep_run: Path) -> None:
     with pytest.raises(SystemExit, match="was trained on SafeNav/SweepGoal-v0, not SafeNav/Point"):
         sweep.main(sweep.Args(runs=(str(sweep_run),)), "cmd")
+
+
+def test_a_second_command_keeps_the_rows_and_measures_only_the_new_ones(
+    sweep_run: Path, tmp_path: Path
+) -> None:
+    out = str(tmp_path / "out")
+    kw: dict[str, object] = {"runs": (str(sweep_run),), "env": "SafeNav/SweepGoal-v0", "out": out}
+    (first,) = sweep.main(sweep.Args(counts=(1,), max_tasks=2, **kw), "first")  # type: ignore[arg-type]
+    rows = sweep.main(sweep.Args(counts=(1, 2), max_tasks=2, **kw), "second")  # type: ignore[arg-type]
+    assert [r["num_hazards"] for r in rows] == [1, 2]
+    assert (rows[0]["wall_s"], rows[0]["sr"]) == (
+        first["wall_s"],
+        first["sr"],
+    )  # not measured again
+    assert (
+        "(1 of the rows kept from an earlier command" in (tmp_path / "out" / "sweep.md").read_text()
+    )
+    with pytest.raises(SystemExit, match="max_tasks '2', this command asks for '3'"):
+        sweep.main(sweep.Args(counts=(1,), max_tasks=3, **kw), "third")  # type: ignore[arg-type]
+
+
+def test_a_foreign_csv_in_out_is_refused(tmp_path: Path) -> None:
+    (tmp_path / "sweep.csv").write_text("a,b\n1,2\n")
+    args = sweep.Args(controller=str(CONTROLLER), out=str(tmp_path))
+    with pytest.raises(SystemExit, match="not a sweep of this script"):
+        sweep.main(args, "cmd")
