@@ -51,9 +51,18 @@ def test_every_paper_row_and_every_measured_row_is_in_the_document() -> None:
     assert text.count("| **here** |") == len(ours)
     for row in ours:
         assert f"`{row.command}`" in text
-    # the Safety-Gym rows never run here say so: CarGoal and DoggoGoal have no SPEIS run
+    # every method of the paper's DoggoGoal rows that has no measured row here says "not run"
     doggo = text.split("#### `SafeNav/DoggoGoal-v0`")[1].split("####")[0]
-    assert doggo.count("not run") == 6 and "**here**" not in doggo
+    paper = {m for (env, m) in _paper_keys("safety-gym") if env == "SafeNav/DoggoGoal-v0"}
+    measured = {r.method for r in ours if r.env == "SafeNav/DoggoGoal-v0"}
+    assert paper - measured, "a DoggoGoal method without a run is needed for this check"
+    assert doggo.count("| here | – | – | – | not run |") == len(paper - measured)
+    assert doggo.count("| **here** |") == sum(r.env == "SafeNav/DoggoGoal-v0" for r in ours)
+
+
+def _paper_keys(table: str) -> list[tuple[str, str]]:
+    (t,) = [t for t in rd.PAPER_TABLES if t.key == table]
+    return [(env, method) for env, method, _ in t.rows]
 
 
 def _old_document() -> str:
