@@ -37,8 +37,10 @@ COLUMNS = (
     "env", "max_tasks", "seed", "method", "label", "num_hazards", "tasks", "sr", "cr", "mtsc",
     "mean_cost", "wall_s",
 )  # fmt: skip
-_NUMBERS = {"num_hazards": int, "tasks": int, "sr": float, "cr": float, "mtsc": float}
-_NUMBERS |= {"mean_cost": float, "wall_s": float, "seed": int}
+_NUMBERS = {"seed": int, "num_hazards": int, "tasks": int} | dict.fromkeys(
+    ("sr", "cr", "mtsc", "mean_cost", "wall_s"), float
+)
+"""How the numeric columns read back from ``sweep.csv``."""
 
 
 @dataclass(frozen=True)
@@ -66,6 +68,11 @@ class Args:
 def _check(args: Args) -> None:
     if not args.runs and args.controller is None:
         raise SystemExit("error: nothing to evaluate: give --runs and/or --controller")
+    from safenav_envs import env_family, registered_ids
+
+    goal_tasks = [i for i in registered_ids() if env_family(i) == "safety-gym"]
+    if args.env not in goal_tasks:
+        raise SystemExit(f"error: --env: {args.env!r} is not a Goal task (one of {goal_tasks})")
     if not args.counts:
         raise SystemExit("error: --counts names no hazard count")
     for n in args.counts:

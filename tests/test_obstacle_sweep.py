@@ -68,6 +68,10 @@ def test_lyapunov_rrt_rows_with_the_monitor_off(tmp_path: Path) -> None:
     ("kwargs", "needle"),
     [
         ({}, "nothing to evaluate"),
+        (
+            {"controller": str(CONTROLLER), "env": "SafeNav/PolampLevel1-v0"},
+            "--env: 'SafeNav/PolampLevel1-v0' is not a Goal task",
+        ),
         ({"runs": ("/no/such/run",)}, "'/no/such/run' is not a run folder"),
         ({"controller": "/no/ctl"}, "'/no/ctl.safetensors' does not exist"),
         ({"controller": str(CONTROLLER), "counts": (2, 0)}, "every count must be >= 1, got 0"),
