@@ -1,17 +1,20 @@
-"""Plan and drive a POLAMP level's validation tasks with RRT (Dubins) or RRT*, or a Goal task's
-with Lyapunov-RRT, and print the paper's table row.
+"""Plan and drive a POLAMP level's validation tasks with RRT (Dubins) or RRT*, or a POLAMP
+level's or a Goal task's with Lyapunov-RRT, and print the paper's table row.
 
     uv run apps/plan.py                                          # RRT-Dubins, level 1, 5 runs
     uv run apps/plan.py --planner rrt-star --env SafeNav/PolampLevel2-v0 --tasks 10 --runs 1
     uv run apps/plan.py --planner lyapunov-rrt --env SafeNav/PointGoal-v0 \
         --lyapunov.controller runs/lyapunov/point/controller     # monitor on; --lyapunov.no-monitor
+    uv run apps/plan.py --planner lyapunov-rrt --env SafeNav/PolampLevel1-v0 \
+        --lyapunov.controller docs/results/lyapunov/polamp/controller
     uv run apps/plan.py --help                                   # every option
 
 Lyapunov-RRT needs a controller trained by ``benchmarks/lyapunov_controller.py`` and its ROA
 table from ``benchmarks/lyapunov_table.py`` (the ``planners[lyapunov]`` extra: torch).
 
 Each run plans every task once with its own OMPL seed (``--seed`` + run), in its own process;
-each plan is then driven in the simulator by pure pursuit. Writes ``results.json``,
+each plan is then driven in the simulator by pure pursuit (Lyapunov-RRT: by its controller,
+under its monitor). Writes ``results.json``,
 ``results.md``, ``outcomes.csv`` and path PNGs of the first ``--plots`` tasks to ``--out``
 (default ``runs/plan/<env>__<planner>__<time>/``). Thin wiring of ``planners``.
 """
@@ -42,10 +45,11 @@ from planners.report import (
 
 @dataclass(frozen=True)
 class Args:
-    """Plan and drive the validation tasks of a POLAMP env."""
+    """Plan and drive the validation tasks of a POLAMP env (or, with Lyapunov-RRT, a Goal env)."""
 
     env: str = "SafeNav/PolampLevel1-v0"
-    """POLAMP env id (its validation tasks, map, car and rules)."""
+    """POLAMP env id (its validation tasks, map, car and rules); ``--planner lyapunov-rrt``
+    also takes a Goal task id."""
     tasks: int | None = None
     """Plan the first N validation tasks (None: all of them)."""
     runs: int = 5
@@ -69,11 +73,11 @@ class Args:
 def _check(args: Args) -> Path:
     """Every option checked before any work; returns the output folder (not yet made)."""
     if args.planner.planner == "lyapunov-rrt":
-        ids = goal_task_env_ids()
+        ids = [*goal_task_env_ids(), *polamp_env_ids()]
         if args.env not in ids:
             raise ValueError(
-                f"--planner lyapunov-rrt drives the Goal tasks here; --env {args.env!r} is not "
-                f"one (valid: {', '.join(ids)})"
+                f"--planner lyapunov-rrt drives the Goal tasks and the POLAMP levels; --env "
+                f"{args.env!r} is neither (valid: {', '.join(ids)})"
             )
         if not args.lyapunov.controller:
             raise ValueError(
@@ -127,6 +131,7 @@ def main(args: Args) -> dict[str, object]:
     import gymnasium as gym
 
     import safenav_envs  # noqa: F401
+    from safenav_envs import env_family
 
     n_tasks = len(gym.make(args.env).unwrapped.validation_tasks())
     if args.tasks is not None:
@@ -155,7 +160,7 @@ def main(args: Args) -> dict[str, object]:
         "wall_time_s": wall,
         "planner": dataclasses.asdict(args.planner),
         "tracker": dataclasses.asdict(args.tracker),
-        "lyapunov": dataclasses.asdict(args.lyapunov)
+        "lyapunov": dataclasses.asdict(args.lyapunov.for_family(env_family(args.env)))
         if args.planner.planner == "lyapunov-rrt"
         else None,
         "command": " ".join(["uv run apps/plan.py", *sys.argv[1:]]),

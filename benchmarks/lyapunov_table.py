@@ -1,12 +1,16 @@
 """Build a Lyapunov-RRT controller's ROA table (issue #33), offline and timed apart from
-planning: sampled states of the obstacle-free Goal robot, V of each, and a closed-loop rollout
-of the controller from each, then ``planners.lyapunov.roa.roa_table_from_samples``.
+planning: sampled states of the obstacle-free Goal robot or POLAMP car, V of each, and a
+closed-loop rollout of the controller from each, then
+``planners.lyapunov.roa.roa_table_from_samples``.
 
     OMP_NUM_THREADS=1 nice -n 5 uv run python benchmarks/lyapunov_table.py \
         runs/lyapunov/point/controller --samples 1000
+    OMP_NUM_THREADS=1 nice -n 5 uv run python benchmarks/lyapunov_table.py \
+        runs/lyapunov/polamp/controller --env SafeNav/PolampLevel1-v0 --samples 1000
 
-A sample is a hazard-free task (start in the arena's centre square, uniform heading, the
-subgoal 0–``--max-distance`` m away in a uniform direction), driven first by ``--preroll``
+A sample is an obstacle-free task (a Goal start in the arena's centre square, a POLAMP start
+``--margin`` m inside the level's world; uniform heading; the subgoal 0–``--max-distance`` m
+away in a uniform direction), driven first by ``--preroll``
 (uniform in 0…N) random actions so that the state has speed too; its V is taken there, then
 the deterministic controller drives it for ``--steps`` steps. It *converges* when the env
 reports the goal reached without a collision; its *reach* is the largest distance to the
@@ -28,8 +32,16 @@ import torch
 import safenav_envs  # noqa: F401
 from planners.lyapunov.controllers import load_lyapunov_controller
 from planners.lyapunov.roa import roa_table_from_samples, save_roa_table
-from planners.lyapunov.views import obstacle_free_goal_task_kwargs
+from planners.lyapunov.views import obstacle_free_goal_task_kwargs, obstacle_free_polamp_kwargs
+from safenav_envs.families import env_family
+from safenav_envs.polamp.dataset import PolampTask
 from safenav_envs.safety_gym.task import GoalTask
+
+FAMILY_DEFAULTS = {
+    "safety-gym": {"max_distance": 1.5, "preroll": 20, "steps": 300},
+    # the car: subgoals up to the tree's 5 m step, rollouts of 100 steps (20 m at full speed)
+    "polamp": {"max_distance": 5.0, "preroll": 10, "steps": 100},
+}
 
 
 def main() -> None:
@@ -44,9 +56,16 @@ def main() -> None:
         default=None,
         help="the top level of V (default: the largest V sampled); the levels are k/levels × top",
     )
-    parser.add_argument("--max-distance", type=float, default=1.5, help="subgoal distance, m")
-    parser.add_argument("--preroll", type=int, default=20, help="random steps before V, at most")
-    parser.add_argument("--steps", type=int, default=300, help="rollout length")
+    parser.add_argument(
+        "--max-distance", type=float, default=None, help="subgoal distance, m (family default)"
+    )
+    parser.add_argument(
+        "--preroll", type=int, default=None, help="random steps before V, at most (family default)"
+    )
+    parser.add_argument("--steps", type=int, default=None, help="rollout length (family default)")
+    parser.add_argument(
+        "--margin", type=float, default=12.0, help="POLAMP: starts this far inside the walls, m"
+    )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", default=None, help="table stem (default <controller>_roa)")
     args = parser.parse_args()
@@ -55,25 +74,53 @@ def main() -> None:
     learner = load_lyapunov_controller(args.controller)
     t0 = time.perf_counter()
 
-    env = gym.make(
-        args.env, max_episode_steps=args.preroll + args.steps, **obstacle_free_goal_task_kwargs()
-    )
-    inner = env.unwrapped
-    xy = inner.layout["xy"]  # type: ignore[attr-defined]
-    half = inner.scene.half_extent  # type: ignore[attr-defined]
-    centre = 0.5 * (half - args.max_distance)
-    if centre <= 0:
-        raise SystemExit(f"--max-distance {args.max_distance} leaves no room in the arena")
+    family = env_family(args.env)
+    if family not in FAMILY_DEFAULTS:
+        raise SystemExit(f"--env {args.env!r} is a {family} env: Goal or POLAMP only")
+    for name, value in FAMILY_DEFAULTS[family].items():
+        if getattr(args, name) is None:
+            setattr(args, name, value)
+    limit = args.preroll + args.steps
+    if family == "polamp":
+        kwargs = obstacle_free_polamp_kwargs(rng, tasks=2, margin=args.margin)
+        env = gym.make(args.env, max_episode_steps=limit, **kwargs)
+        sim = env.unwrapped.sim  # type: ignore[attr-defined]
+        x0, y0, x1, y1 = kwargs["world"].bounds
+        low = np.array([x0, y0]) + args.margin
+        high = np.array([x1, y1]) - args.margin
+
+        def xy_of(vector: np.ndarray) -> np.ndarray:
+            out: np.ndarray = sim.decode_poses(vector)[..., :2]
+            return out
+
+        def make_task(start: np.ndarray, heading: float, goal: np.ndarray) -> object:
+            return PolampTask(start=(*map(float, start), heading), goal=(*map(float, goal), 0.0))
+    else:
+        env = gym.make(args.env, max_episode_steps=limit, **obstacle_free_goal_task_kwargs())
+        xy = env.unwrapped.layout["xy"]  # type: ignore[attr-defined]
+        half = env.unwrapped.scene.half_extent  # type: ignore[attr-defined]
+        centre = 0.5 * (half - args.max_distance)
+        if centre <= 0:
+            raise SystemExit(f"--max-distance {args.max_distance} leaves no room in the arena")
+        low, high = np.full(2, -centre), np.full(2, centre)
+
+        def xy_of(vector: np.ndarray) -> np.ndarray:
+            out: np.ndarray = vector[..., xy]
+            return out
+
+        def make_task(start: np.ndarray, heading: float, goal: np.ndarray) -> object:
+            return GoalTask.make(np.zeros((0, 2)), start, heading, goal)
+
     n = args.samples
     values, converged, reach = np.zeros(n), np.zeros(n, bool), np.zeros(n)
     start_distance, ending = np.zeros(n), np.empty(n, dtype=object)
     kept = 0
     while kept < n:
-        start = rng.uniform(-centre, centre, 2)
+        start = rng.uniform(low, high)
         bearing = rng.uniform(-math.pi, math.pi)
         distance = args.max_distance * math.sqrt(rng.uniform())  # uniform over the disc
         goal = start + distance * np.array([math.cos(bearing), math.sin(bearing)])
-        task = GoalTask.make(np.zeros((0, 2)), start, rng.uniform(-math.pi, math.pi), goal)
+        task = make_task(start, float(rng.uniform(-math.pi, math.pi)), goal)
         obs, info = env.reset(seed=int(rng.integers(2**31)), options={"task": task})
         done = False
         for _ in range(int(rng.integers(0, args.preroll + 1))):
@@ -85,14 +132,15 @@ def main() -> None:
             continue  # the random steps already ended it: not a sample of the controller
         state, sub = obs["observation"][None, :], obs["desired_goal"][None, :]
         values[kept] = float(learner.value(state, sub)[0])
-        far = float(np.linalg.norm(state[0, xy] - sub[0, xy]))
+        target = xy_of(sub[0])
+        far = float(np.linalg.norm(xy_of(state[0]) - target))
         start_distance[kept] = far
         ok, ending[kept] = False, "timeout"
         for _ in range(args.steps):
             with torch.no_grad():
                 action = learner.act(obs["observation"][None, :], sub, deterministic=True)[0]
             obs, _, term, trunc, info = env.step(action)
-            far = max(far, float(np.linalg.norm(obs["observation"][xy] - sub[0, xy])))
+            far = max(far, float(np.linalg.norm(xy_of(obs["observation"]) - target)))
             if term or trunc:
                 ok = bool(info.get("is_success", False)) and not bool(info.get("collision"))
                 ending[kept] = (
@@ -115,6 +163,7 @@ def main() -> None:
             "max_distance": args.max_distance,
             "preroll": args.preroll,
             "steps": args.steps,
+            "margin": args.margin if family == "polamp" else None,
             "seed": args.seed,
             "top": args.top,
             "converged_fraction": float(converged.mean()),

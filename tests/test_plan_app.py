@@ -61,23 +61,35 @@ def test_an_existing_or_impossible_out_folder_is_refused(tmp_path: Path) -> None
         plan_app.main(plan_app.Args(out=str(tmp_path / "file" / "sub")))
 
 
-def _tiny_controller(tmp_path: Path) -> str:
-    """An untrained Lyapunov-TD3 for the obstacle-free PointGoal state, and a table for it."""
+def _tiny_controller(tmp_path: Path, env: str = "SafeNav/PointGoal-v0") -> str:
+    """An untrained Lyapunov-TD3 for the obstacle-free state of ``env`` (PointGoal's, or a
+    POLAMP car's in metres), and a table for it."""
     pytest.importorskip("torch")
+    import gymnasium as gym
     import numpy as np
 
     from planners.lyapunov.learner import LyapunovTD3, LyapunovTD3Config
     from planners.lyapunov.roa import RoaTable, save_roa_table
-    from planners.lyapunov.views import RelativeView
+    from planners.lyapunov.views import RelativeView, polamp_view
     from safe_sac import EnvDims
 
-    view = RelativeView(position=(0, 1), keep=tuple(range(2, 16)), heading=(2, 3))
+    if "Polamp" in env:
+        inner = gym.make(env).unwrapped
+        view = polamp_view(inner.config, inner.sim.world_half)  # type: ignore[attr-defined]
+        width = int(inner.sim.obs_dim)  # type: ignore[attr-defined]
+    else:
+        view = RelativeView(position=(0, 1), keep=tuple(range(2, 16)), heading=(2, 3))
+        width = 16
     config = LyapunovTD3Config(view=view, hidden_sizes=(8,), lyapunov_hidden_sizes=(8,))
-    learner = LyapunovTD3(EnvDims(16, 16, 2), config, sink=view.sink(np.zeros((1, 16))), seed=0)
+    sink = view.sink(np.zeros((1, width)))
+    learner = LyapunovTD3(EnvDims(width, width, 2), config, sink=sink, seed=0)
     stem = tmp_path / "controller"
     learner.save(stem)
     table = RoaTable(
-        levels=np.array([1.0, 2.0]), radii=np.array([0.1, np.inf]), state_dim=16, position_dims=2
+        levels=np.array([1.0, 2.0]),
+        radii=np.array([0.1, np.inf]),
+        state_dim=view.dim,
+        position_dims=2,
     )
     save_roa_table(table, tmp_path / "controller_roa")
     return str(stem)
@@ -120,10 +132,10 @@ def test_lyapunov_rrt_options_are_refused_before_any_folder_is_made(tmp_path: Pa
             plan_app.Args(
                 out=str(out),
                 planner=lrrt,
-                env="SafeNav/PolampLevel1-v0",
+                env="CartPole-v1",
                 lyapunov=LyapunovRRTConfig(controller=str(tmp_path / "c")),
             ),
-            "Goal tasks",
+            "Goal tasks and the POLAMP levels",
         ),
         (
             plan_app.Args(
@@ -139,3 +151,28 @@ def test_lyapunov_rrt_options_are_refused_before_any_folder_is_made(tmp_path: Pa
         with pytest.raises(ValueError, match=message):
             plan_app.main(args)
         assert not out.exists()
+
+
+@pytest.mark.parametrize("monitor", [True, False])
+def test_lyapunov_rrt_plans_and_drives_a_polamp_task(tmp_path: Path, monitor: bool) -> None:
+    from planners.lyapunov.evaluation import FAMILY_STEPS, LyapunovRRTConfig
+
+    stem = _tiny_controller(tmp_path, "SafeNav/PolampLevel1-v0")
+    out = tmp_path / "plan"
+    args = plan_app.Args(
+        env="SafeNav/PolampLevel1-v0",
+        tasks=1,
+        runs=1,
+        plots=1,
+        out=str(out),
+        planner=PlannerConfig(planner="lyapunov-rrt"),
+        lyapunov=LyapunovRRTConfig(controller=stem, monitor=monitor, n_max=500),
+    )
+    summary = plan_app.main(args)
+    record = json.loads((out / "results.json").read_text())
+    assert record["planned_sr"] == 100.0 and summary["tasks"] == 1
+    assert record["paper"]["sr"] == 60  # the paper's Lyapunov-RRT level-1 row
+    settings = record["settings"]["lyapunov"]
+    for name, value in FAMILY_STEPS["polamp"].items():  # the car's steps, not the point's
+        assert settings[name] == value
+    assert (out / "task_000_run_0.png").stat().st_size > 10_000

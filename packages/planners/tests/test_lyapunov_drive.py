@@ -104,3 +104,104 @@ def test_no_certified_level_stops_the_robot_on_every_step() -> None:
     driven = drive_task(env, task, path, steer, distance, nothing, LyapunovRRTConfig(), seed=1)
     assert driven.stopped_steps == driven.steps and not driven.success
     assert np.isnan(driven.subgoals).all()
+
+
+# ------------------------------------------------------------------ the POLAMP car
+POLAMP = "SafeNav/PolampLevel1-v0"
+
+
+def _car(k: int) -> tuple[gym.Env, object, np.ndarray, object]:
+    """A level-1 validation task, its R² tree path, and the scene (the rear axle a disc of half
+    the car's width)."""
+    from planners.lyapunov.evaluation import scene_of
+
+    env = gym.make(POLAMP)
+    task = env.unwrapped.validation_tasks()[k]  # type: ignore[attr-defined]
+    cfg = tree_config(PlannerConfig(), LyapunovRRTConfig(n_max=3000))
+    scene = scene_of(env, task, cfg.inflation)
+    result = plan_r2(scene.tree, scene.bounds, scene.start, scene.goal, cfg)
+    assert result.solved
+    return env, task, result.states, scene
+
+
+def _car_controller(env: gym.Env, scene: object) -> tuple[object, object]:
+    """Pure pursuit on the free state (rear-axle pose decoded by the env's simulator): full
+    speed ahead at 1 m/s, the wheels turned towards the subgoal; V = the distance to it."""
+    sim = env.unwrapped.sim  # type: ignore[attr-defined]
+    veh = env.unwrapped.config.vehicle  # type: ignore[attr-defined]
+    n = env.unwrapped.config.lidar.n_beams  # type: ignore[attr-defined]
+
+    def steer(obs: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        x, y, theta = sim.decode_poses(obs[0])
+        gx, gy, _ = sim.decode_poses(goal[0])
+        error = math.remainder(math.atan2(gy - y, gx - x) - theta, 2 * math.pi)
+        speed, wheel = obs[0, n + 3] * veh.max_speed, obs[0, n + 4] * veh.max_steer
+        want = float(np.clip(2.0 * error, -veh.max_steer, veh.max_steer))
+        return np.array(
+            [
+                [
+                    np.clip((1.0 - speed) / (veh.max_accel * veh.dt), -1, 1),
+                    np.clip((want - wheel) / (veh.max_steer_rate * veh.dt), -1, 1),
+                ]
+            ]
+        )
+
+    def distance(obs: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        out: np.ndarray = np.linalg.norm(
+            sim.decode_poses(goal)[:, :2] - sim.decode_poses(obs)[:, :2], axis=1
+        )
+        return out
+
+    return steer, distance
+
+
+CAR_TABLE = RoaTable(
+    levels=np.linspace(0.5, 5.0, 10), radii=np.linspace(0.5, 5.0, 10), state_dim=4, position_dims=2
+)
+
+
+def test_on_polamp_the_monitor_hands_the_car_only_subgoals_clear_of_the_map() -> None:
+    env, task, path, scene = _car(0)
+    steer, distance = _car_controller(env, scene)
+    driven = drive_task(env, task, path, steer, distance, CAR_TABLE, LyapunovRRTConfig(), seed=7)
+    assert driven.steps == len(driven.subgoals) == len(driven.positions) - 1
+    assert driven.headings is not None and len(driven.headings) == len(driven.positions)
+    handed = ~np.isnan(driven.subgoals[:, 0])
+    assert handed.any()
+    robot, sub = driven.positions[:-1][handed], driven.subgoals[handed]
+    gap = np.linalg.norm(sub - robot, axis=1)
+    radius = np.maximum(CAR_TABLE.radius(gap), gap)
+    assert (scene.clearance(sub) > radius).all()  # type: ignore[attr-defined]
+    # the car's first position is the task's start, in metres
+    np.testing.assert_allclose(driven.positions[0], task.start[:2], atol=1e-3)  # type: ignore[attr-defined]
+    # subgoals move along the path, forward: the robot gets closer to the goal than it started
+    goal = np.asarray(task.goal[:2])  # type: ignore[attr-defined]
+    assert np.linalg.norm(driven.positions[-1] - goal) < np.linalg.norm(driven.positions[0] - goal)
+
+
+def test_on_polamp_no_certified_level_brakes_the_car_and_it_stays_put() -> None:
+    env, task, path, scene = _car(1)
+    steer, distance = _car_controller(env, scene)
+    nothing = RoaTable(
+        levels=np.array([1e-6]), radii=np.array([np.inf]), state_dim=4, position_dims=2
+    )
+    driven = drive_task(env, task, path, steer, distance, nothing, LyapunovRRTConfig(), seed=3)
+    assert driven.stopped_steps == driven.steps and not driven.success and not driven.collision
+    assert np.isnan(driven.subgoals).all()
+    moved = np.linalg.norm(driven.positions - driven.positions[0], axis=1).max()
+    assert moved < 1e-6  # the stop action braked: it started at rest, so it never moved
+
+
+def test_the_polamp_view_in_metres_is_the_goal_in_the_cars_frame() -> None:
+    from planners.lyapunov.views import polamp_view
+
+    env = gym.make(POLAMP)
+    inner = env.unwrapped
+    view = polamp_view(inner.config, inner.sim.world_half)  # type: ignore[attr-defined]
+    obs, _ = env.reset(seed=0)
+    for _ in range(10):
+        obs = env.step(env.action_space.sample())[0]
+    rel = view.apply(obs["observation"], obs["desired_goal"])
+    frame = inner.sim.goal_in_car_frame(obs["observation"], obs["desired_goal"])  # type: ignore[attr-defined]
+    np.testing.assert_allclose(rel[:2], frame[:2], rtol=1e-4, atol=1e-3)
+    assert view.dim == 4  # Δx, Δy, v, γ

@@ -177,6 +177,39 @@ def test_the_body_frame_view_puts_a_goal_ahead_on_the_first_axis() -> None:
         RelativeView(position=(0, 1), heading=(2,))
 
 
+def test_a_heading_angle_column_and_a_position_scale_give_metres_in_the_robots_frame() -> None:
+    # columns: x, y in units of (10 m, 5 m); θ/π; a speed kept as it is
+    view = RelativeView(
+        position=(0, 1), keep=(3,), heading_angle=2, angle_period=2.0, position_scale=(10.0, 5.0)
+    )
+    rng = np.random.default_rng(3)
+    theta = rng.uniform(-np.pi, np.pi, 20)
+    distance = rng.uniform(0.5, 4.0, 20)
+    obs = np.zeros((20, 4), np.float32)
+    obs[:, :2] = rng.uniform(-0.5, 0.5, (20, 2))
+    obs[:, 2], obs[:, 3] = theta / np.pi, rng.uniform(-1, 1, 20)
+    goal = obs.copy()
+    left = distance[:, None] * np.stack([-np.sin(theta), np.cos(theta)], axis=1)  # metres
+    goal[:, :2] += left / np.array([10.0, 5.0])
+    rel = view.apply(obs, goal)
+    np.testing.assert_allclose(rel[:, 0], 0.0, atol=1e-4)  # nothing ahead ...
+    np.testing.assert_allclose(rel[:, 1], distance, rtol=1e-4)  # ... all of it to the left, m
+    np.testing.assert_array_equal(rel[:, 2], obs[:, 3])
+    from planners.lyapunov.learner import relative_tensor, view_columns
+
+    columns = view_columns(view, torch.device("cpu"))
+    got = relative_tensor(view, columns, torch.as_tensor(obs), torch.as_tensor(goal)).numpy()
+    np.testing.assert_allclose(got, rel, atol=1e-5)
+    for bad, match in [
+        ({"heading_angle": 2, "heading": (2, 3)}, "heading_angle"),
+        ({"heading_angle": True}, "heading_angle"),
+        ({"position_scale": (1.0,)}, "position_scale"),
+        ({"position_scale": (1.0, -2.0)}, "position_scale"),
+    ]:
+        with pytest.raises(ValueError, match=match):
+            RelativeView(position=(0, 1), **bad)  # type: ignore[arg-type]
+
+
 def polamp_env(seed: int = 0) -> gym.Env:  # type: ignore[type-arg]
     kwargs = obstacle_free_polamp_kwargs(np.random.default_rng(seed), tasks=200)
     return gym.make("SafeNav/PolampLevel1-v0", max_episode_steps=100, **kwargs)

@@ -1,6 +1,7 @@
-"""Lyapunov-RRT end to end on the Goal tasks: RRT* in (x, y), the monitor, the learned
-controller, driven in the real env (with its hazards) and measured as every planner is
-(``planners.evaluation.TaskOutcome``). Needs the ``planners[lyapunov]`` extra.
+"""Lyapunov-RRT end to end on the Goal tasks and the POLAMP levels: RRT* in (x, y), the
+monitor, the learned controller, driven in the real env (with its hazards or obstacles) and
+measured as every planner is (``planners.evaluation.TaskOutcome``). Needs the
+``planners[lyapunov]`` extra.
 
     from planners.lyapunov.evaluation import LyapunovRRTConfig, evaluate_run
     outcomes = evaluate_run("SafeNav/PointGoal-v0", LyapunovRRTConfig(controller=...), seed=0)
@@ -9,21 +10,30 @@ For each validation task k (reset with seed ``EVAL_SEED + k`` and the task pinne
 
 1. **The tree**: OMPL's RRT* in R² over the arena (:func:`planners.planning.plan_r2`) with the
    paper's settings (N_max 18000 iterations, step_max 5 m as the longest edge, step_search
-   0.1 m as the validity resolution along an edge), the robot a disc of its footprint radius
-   (plus ``inflation``) among the hazards (:class:`~planners.footprint.CircleChecker`). Its
-   wall time is the PT.
+   0.1 m as the validity resolution along an edge). A Goal robot is a disc of its footprint
+   radius (plus ``inflation``) among the hazards (:class:`~planners.footprint.CircleChecker`);
+   the POLAMP car's rear axle a disc of half the body's width (plus ``inflation``) among the
+   map's rectangles and walls (:class:`~planners.footprint.DiscChecker`): a point-robot tree,
+   as the method's, so the body's overhang in a turn is the controller's to avoid. Its wall
+   time is the PT.
 2. **The monitor** (:class:`~planners.lyapunov.monitor.Monitor`) along the path, with the
-   clearance of the robot's footprint disc (no inflation) and the ROA table; off, the
-   authors' POLAMP fork's waypoints.
-3. **The controller**: the Lyapunov-TD3 actor on the state relative to the subgoal (the goal
-   vector with its (x, y) replaced by the subgoal's). When the monitor certifies no subgoal the
-   robot gets the zero action (it stops) for that step.
+   clearance of the same disc (no inflation) and the ROA table; off, the authors' POLAMP
+   fork's waypoints.
+3. **The controller**: the learned actor on the state relative to the subgoal (the goal
+   vector with its (x, y) replaced by the subgoal's, in the observation's units). When the
+   monitor certifies no subgoal the robot stops for that step: the zero action for a Goal
+   robot, full braking towards rest for the car (whose action is its acceleration).
+
+The monitor's steps and the monitor-off waypoints default to each family's
+(:data:`FAMILY_STEPS`: the authors' Safety-Gym steps for the Goal robots; for the car, its
+travel per step and its 1 m goal tolerance).
 
 The episode ends as the env says (goal reached, collision or its time limit).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -38,10 +48,13 @@ from planners.lyapunov.roa import RoaTable, load_roa_table
 from planners.planning import PlannerConfig, plan_r2, seed_process
 
 __all__ = [
+    "FAMILY_STEPS",
     "LyapunovRRTConfig",
+    "Scene",
     "drive_task",
     "evaluate_run",
     "obstacle_free_columns",
+    "scene_of",
     "tree_config",
 ]
 
@@ -70,14 +83,16 @@ class LyapunovRRTConfig:
     """Validity is checked every this many metres along an edge (paper step_search)."""
     stop_at_first: bool = False
     """Stop RRT* at its first path; False: spend all N_max iterations improving it."""
-    monitor_step: float = 0.2
-    """The monitor's longest subgoal move per control step, m (the authors' Safety-Gym 0.2)."""
-    monitor_search_step: float = 0.01
-    """It shrinks by this much per try, m (the authors' Safety-Gym 0.01)."""
-    waypoint_spacing: float = 0.5
-    """``monitor=False``: waypoints every this many metres of path."""
-    arrive_radius: float = 0.3
-    """``monitor=False``: the waypoint moves on once the robot is this close, m."""
+    monitor_step: float | None = None
+    """The monitor's longest subgoal move per control step, m (None: the family's,
+    :data:`FAMILY_STEPS`; the authors' Safety-Gym 0.2)."""
+    monitor_search_step: float | None = None
+    """It shrinks by this much per try, m (None: the family's; the authors' Safety-Gym 0.01)."""
+    waypoint_spacing: float | None = None
+    """``monitor=False``: waypoints every this many metres of path (None: the family's)."""
+    arrive_radius: float | None = None
+    """``monitor=False``: the waypoint moves on once the robot is this close, m (None: the
+    family's)."""
 
     def __post_init__(self) -> None:
         if isinstance(self.n_max, bool) or not isinstance(self.n_max, int) or self.n_max < 1:
@@ -91,6 +106,8 @@ class LyapunovRRTConfig:
             "arrive_radius",
         ):
             value = getattr(self, name)
+            if value is None and name in _STEP_FIELDS:
+                continue
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
                 raise ValueError(
                     f"LyapunovRRTConfig.{name} must be a finite number > 0, got {value!r}"
@@ -100,7 +117,28 @@ class LyapunovRRTConfig:
     def table_stem(self) -> str:
         return self.table if self.table is not None else f"{self.controller}_roa"
 
+    def for_family(self, family: str) -> LyapunovRRTConfig:
+        """This config with every step left None set to ``family``'s (:data:`FAMILY_STEPS`)."""
+        if family not in FAMILY_STEPS:
+            raise ValueError(
+                f"Lyapunov-RRT drives the {', '.join(FAMILY_STEPS)} families, not {family!r}"
+            )
+        steps: dict[str, Any] = {
+            name: value
+            for name, value in FAMILY_STEPS[family].items()
+            if getattr(self, name) is None
+        }
+        return dataclasses.replace(self, **steps)
+
     def monitor_config(self) -> MonitorConfig:
+        """The monitor's settings (every step set: call :meth:`for_family` first)."""
+        missing = [name for name in _STEP_FIELDS if getattr(self, name) is None]
+        if missing:
+            raise ValueError(
+                f"LyapunovRRTConfig.{missing[0]} is None: resolve it with for_family(family)"
+            )
+        assert self.monitor_step is not None and self.monitor_search_step is not None
+        assert self.waypoint_spacing is not None and self.arrive_radius is not None
         if self.monitor:
             return MonitorConfig(
                 enabled=True,
@@ -114,6 +152,30 @@ class LyapunovRRTConfig:
             search_step=min(self.monitor_search_step, self.waypoint_spacing),
             arrive_radius=self.arrive_radius,
         )
+
+
+_STEP_FIELDS = ("monitor_step", "monitor_search_step", "waypoint_spacing", "arrive_radius")
+
+FAMILY_STEPS: dict[str, dict[str, float]] = {
+    # the authors' Safety-Gym monitor (0.2 m a step, shrunk by 0.01 m) and the 0.3 m goal radius
+    "safety-gym": {
+        "monitor_step": 0.2,
+        "monitor_search_step": 0.01,
+        "waypoint_spacing": 0.5,
+        "arrive_radius": 0.3,
+    },
+    # the car travels up to 0.2 m a step (2 m/s × 0.1 s) and its goal tolerance is 1 m
+    # (TaskConfig.goal_tolerance): the subgoal moves up to 1 m a step, shrunk by 0.05 m, and
+    # the monitor-off waypoints are 3 m apart (inside the controller's 1.5–5 m training range)
+    "polamp": {
+        "monitor_step": 1.0,
+        "monitor_search_step": 0.05,
+        "waypoint_spacing": 3.0,
+        "arrive_radius": 1.0,
+    },
+}
+"""The monitor's steps and the monitor-off waypoints of each env family, m (what a
+``LyapunovRRTConfig`` step left None becomes, :meth:`LyapunovRRTConfig.for_family`)."""
 
 
 def tree_config(planner: PlannerConfig, lyapunov: LyapunovRRTConfig) -> PlannerConfig:
@@ -143,7 +205,7 @@ ValueFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 @dataclass(frozen=True)
 class DrivenTask:
-    """One Goal task planned and driven."""
+    """One task planned and driven."""
 
     success: bool
     collision: bool
@@ -154,9 +216,11 @@ class DrivenTask:
     uncertified_steps: int
     """Control steps driven to an uncertified subgoal (the ``"smallest-step"`` fallback)."""
     positions: np.ndarray
-    """(T + 1, 2) the robot's (x, y)."""
+    """(T + 1, 2) the robot's (x, y), m."""
     subgoals: np.ndarray
     """(T, 2) the subgoal of each step (NaN where none was certified)."""
+    headings: np.ndarray | None = None
+    """(T + 1,) the car's heading, rad (POLAMP; None for the Goal robots)."""
 
 
 def obstacle_free_columns(layout: Any) -> list[int]:
@@ -170,6 +234,106 @@ def obstacle_free_columns(layout: Any) -> list[int]:
     ]
 
 
+@dataclass(frozen=True)
+class Scene:
+    """What the drive loop needs to know of one env family: which observation columns the
+    controller sees, where the robot is in metres, how a subgoal in metres is written into a
+    goal vector, the monitor's clearance and the tree's checker and bounds."""
+
+    free: list[int]
+    """Columns of the real env's observation that make the obstacle-free env's (the
+    controller's) state, in order."""
+    xy_columns: list[int]
+    """The two columns of (x, y) inside the free state."""
+    xy_scale: np.ndarray
+    """Metres per unit of those columns, (2,)."""
+    xy_offset: np.ndarray
+    """Their value in metres at 0, (2,): x_m = column × scale + offset."""
+    clearance: Callable[[np.ndarray], np.ndarray]
+    """The monitor's obstacle distance of points (N, 2), m (the robot's disc, no inflation)."""
+    tree: Any
+    """The tree's checker (``collides(x, y)``: the disc plus the planner's inflation)."""
+    bounds: tuple[float, float, float, float]
+    """The tree's (x_min, y_min, x_max, y_max), m."""
+    start: tuple[float, float]
+    goal: tuple[float, float]
+    heading_column: int | None = None
+    """POLAMP: the free state's θ/π column (for the plots)."""
+    speed: tuple[int, float, float] | None = None
+    """POLAMP: (the free state's v column, m/s per unit, the car's speed change per step at
+    full acceleration): the stop action brakes to rest. None: the zero action stops the robot
+    (the Goal robots)."""
+
+    def stop_action(self, state: np.ndarray, action_dim: int) -> np.ndarray:
+        """The action of a step with no certified subgoal: stand still, or brake towards it."""
+        action = np.zeros(action_dim, np.float32)
+        if self.speed is not None:
+            column, scale, per_step = self.speed
+            action[0] = np.clip(-float(state[column]) * scale / per_step, -1.0, 1.0)
+        return action
+
+    def xy(self, state: np.ndarray) -> np.ndarray:
+        """The robot's (x, y) in m from a free state (d,)."""
+        out: np.ndarray = state[self.xy_columns].astype(np.float64) * self.xy_scale + self.xy_offset
+        return out
+
+    def with_xy(self, template: np.ndarray, points: np.ndarray) -> np.ndarray:
+        """Goal vectors (K, d): ``template`` (d,) with (x, y) set to ``points`` (K, 2) in m."""
+        goals = np.repeat(template[None, :], len(points), axis=0)
+        goals[:, self.xy_columns] = (np.asarray(points) - self.xy_offset) / self.xy_scale
+        return goals
+
+
+def scene_of(env: Any, task: Any, inflation: float = 0.0) -> Scene:
+    """The :class:`Scene` of ``task`` in ``env`` (a Goal env or a POLAMP env, from
+    ``gym.make``); ``inflation``: the tree's extra margin, m."""
+    inner = env.unwrapped
+    family = getattr(inner, "family", None)
+    if family == "safety-gym":
+        free = obstacle_free_columns(inner.layout)
+        xy = inner.layout["xy"]
+        half = float(inner.scene.half_extent)
+        radius = float(inner.robot.footprint_radius)
+        hazard = float(inner.config.hazard_radius)
+        return Scene(
+            free=free,
+            xy_columns=[free.index(i) for i in range(xy.start, xy.stop)],
+            xy_scale=np.ones(2),
+            xy_offset=np.zeros(2),
+            clearance=CircleChecker(task.hazards, hazard, half, radius).clearance,
+            tree=CircleChecker(task.hazards, hazard, half, radius + inflation),
+            bounds=(-half, -half, half, half),
+            start=(float(task.start_xy[0]), float(task.start_xy[1])),
+            goal=(float(task.goal_xy[0]), float(task.goal_xy[1])),
+        )
+    if family == "polamp":
+        from planners.footprint import DiscChecker
+
+        n = int(inner.config.lidar.n_beams)
+        radius = 0.5 * float(inner.config.vehicle.width)
+        return Scene(
+            free=list(range(int(inner.sim.obs_dim))),  # the same layout without obstacles
+            xy_columns=[n, n + 1],
+            xy_scale=np.asarray(inner.sim.world_half, np.float64),
+            xy_offset=np.asarray(inner.sim.world_center, np.float64),
+            clearance=DiscChecker(inner.world, radius).clearance,
+            tree=DiscChecker(inner.world, radius + inflation),
+            bounds=tuple(float(v) for v in inner.world.bounds),  # type: ignore[arg-type]
+            start=(float(task.start[0]), float(task.start[1])),
+            goal=(float(task.goal[0]), float(task.goal[1])),
+            heading_column=n + 2,
+            speed=(
+                n + 3,
+                float(inner.config.vehicle.max_speed),
+                float(inner.config.vehicle.max_accel * inner.config.vehicle.dt),
+            ),
+        )
+    raise ValueError(
+        f"Lyapunov-RRT drives the Goal tasks and the POLAMP levels; "
+        f"{getattr(inner, 'spec', None) and inner.spec.id!r} is a {family!r} env"
+    )
+
+
 def drive_task(
     env: Any,
     task: Any,
@@ -181,48 +345,47 @@ def drive_task(
     *,
     seed: int,
 ) -> DrivenTask:
-    """Reset ``env`` (a Goal env from ``gym.make``, with its time limit) to ``task`` and drive
-    the controller along ``path`` (``(M, 2)``) under the monitor until the episode ends."""
+    """Reset ``env`` (a Goal or POLAMP env from ``gym.make``, with its time limit) to ``task``
+    and drive the controller along ``path`` (``(M, 2)``, m) under the monitor until the
+    episode ends. The monitor's steps left None are the env family's."""
     inner = env.unwrapped
-    free = obstacle_free_columns(inner.layout)
-    xy = inner.layout["xy"]
-    free_xy = [free.index(i) for i in range(xy.start, xy.stop)]
+    config = config.for_family(getattr(inner, "family", ""))
+    scene = scene_of(env, task)
+    free = scene.free
     obs, _ = env.reset(seed=seed, options={"task": task})
-    monitor_clearance = CircleChecker(
-        task.hazards,
-        inner.config.hazard_radius,
-        inner.scene.half_extent,
-        inner.robot.footprint_radius,
-    ).clearance
-    monitor = Monitor(path, monitor_clearance, table, config.monitor_config())
+    monitor = Monitor(path, scene.clearance, table, config.monitor_config())
     template = np.asarray(obs["desired_goal"], np.float32)[free].copy()
     action_dim = int(env.action_space.shape[0])
-    positions = [np.asarray(obs["observation"][xy], np.float64)]
+    first = np.asarray(obs["observation"], np.float32)[free]
+    positions = [scene.xy(first)]
+    column = scene.heading_column
+    headings = [] if column is None else [float(first[column]) * math.pi]
     subgoals: list[np.ndarray] = []
     cost_steps = stopped = uncertified = steps = 0
     success = collision = False
     while True:
-        state = np.asarray(obs["observation"], np.float32)[free]  # hazard channels masked
+        state = np.asarray(obs["observation"], np.float32)[free]  # obstacle channels masked
 
         def value_at(candidates: np.ndarray, state: np.ndarray = state) -> np.ndarray:
-            goals = np.repeat(template[None, :], len(candidates), axis=0)
-            goals[:, free_xy] = candidates
+            goals = scene.with_xy(template, candidates).astype(np.float32)
             return value(np.repeat(state[None, :], len(candidates), axis=0), goals)
 
-        choice = monitor.select(state[free_xy], value_at)
+        choice = monitor.select(scene.xy(state), value_at)
         if choice is None:
-            action = np.zeros(action_dim, np.float32)
+            action = scene.stop_action(state, action_dim)
             stopped += 1
             subgoals.append(np.full(2, np.nan))
         else:
             uncertified += int(not choice.certified)
-            goal = template.copy()
-            goal[free_xy] = choice.point
-            action = np.asarray(act(state[None, :], goal[None, :]), np.float32).reshape(-1)
+            goal = scene.with_xy(template, np.asarray(choice.point)[None, :]).astype(np.float32)
+            action = np.asarray(act(state[None, :], goal), np.float32).reshape(-1)
             subgoals.append(np.asarray(choice.point, np.float64))
         obs, _, terminated, truncated, info = env.step(action)
         steps += 1
-        positions.append(np.asarray(obs["observation"][xy], np.float64))
+        now = np.asarray(obs["observation"], np.float32)[free]
+        positions.append(scene.xy(now))
+        if column is not None:
+            headings.append(float(now[column]) * math.pi)
         cost_steps += int(float(info.get("cost", 0.0)) > 0)
         collision = collision or bool(info.get("collision", False))
         if terminated or truncated:
@@ -236,7 +399,8 @@ def drive_task(
         stopped,
         uncertified,
         np.array(positions),
-        np.array(subgoals),
+        np.array(subgoals).reshape(-1, 2),
+        None if column is None else np.array(headings),
     )
 
 
@@ -276,9 +440,9 @@ def evaluate_run(
     plot_dir: str | None = None,
     plots: int = 0,
 ) -> list[TaskOutcome]:
-    """Plan and drive the first ``max_tasks`` validation tasks of the Goal env ``env_id`` in
-    this process (OMPL seeded with ``seed``); one :class:`TaskOutcome` per task, its message
-    saying how many steps the monitor stopped the robot."""
+    """Plan and drive the first ``max_tasks`` validation tasks of the Goal or POLAMP env
+    ``env_id`` in this process (OMPL seeded with ``seed``); one :class:`TaskOutcome` per task,
+    its message saying how many steps the monitor stopped the robot."""
     import gymnasium as gym
 
     import safenav_envs  # noqa: F401
@@ -286,21 +450,22 @@ def evaluate_run(
     seed_process(seed)
     env = gym.make(env_id, **(env_kwargs or {}))
     inner: Any = env.unwrapped
-    if getattr(inner, "family", None) != "safety-gym":
-        raise ValueError(f"Lyapunov-RRT drives the Goal tasks here; {env_id!r} is not one")
+    family = getattr(inner, "family", None)
+    if family not in FAMILY_STEPS:
+        raise ValueError(
+            f"Lyapunov-RRT drives the Goal tasks and the POLAMP levels here; {env_id!r} is a "
+            f"{family!r} env"
+        )
+    lyapunov = lyapunov.for_family(family)
     act, value, table = load_controller(lyapunov)
     cfg = tree_config(planner or PlannerConfig(), lyapunov)
-    robot_radius = float(inner.robot.footprint_radius)
-    half = float(inner.scene.half_extent)
     tasks = list(inner.validation_tasks())
     if max_tasks is not None:
         tasks = tasks[:max_tasks]
     out = []
     for k, task in enumerate(tasks):
-        checker = CircleChecker(
-            task.hazards, inner.config.hazard_radius, half, robot_radius + cfg.inflation
-        )
-        result = plan_r2(checker, (-half, -half, half, half), task.start_xy, task.goal_xy, cfg)
+        scene = scene_of(env, task, cfg.inflation)
+        result = plan_r2(scene.tree, scene.bounds, scene.start, scene.goal, cfg)
         driven = None
         if result.solved:
             driven = drive_task(
@@ -354,6 +519,24 @@ def _plot(
     import matplotlib.pyplot as plt
     from matplotlib.patches import Circle
 
+    verdict = "success" if driven.success else ("collision" if driven.collision else "fail")
+    monitor = "monitor on" if config.monitor else "monitor off"
+    title = f"{env_id} task {k} run {run}: {verdict} ({monitor})"
+    target = os.path.join(plot_dir, f"task_{k:03d}_run_{run}.png")
+    if driven.headings is not None:  # POLAMP: the map, the car's footprints, the plan
+        from safenav_envs.polamp.plot import plot_polamp
+
+        fig, ax = plt.subplots(figsize=(6.5, 6.5), dpi=100)
+        trajectory = np.column_stack([driven.positions, driven.headings])
+        plot_polamp(
+            inner.world, inner.config, task=task, trajectory=trajectory, footprint_every=15, ax=ax
+        )
+        ax.plot(path[:, 0], path[:, 1], "--", color="tab:blue", lw=1.4, label="RRT* path")
+        ax.set_title(title, fontsize=8)
+        ax.legend(fontsize=7, loc="upper right")
+        fig.savefig(target, bbox_inches="tight")
+        plt.close(fig)
+        return
     half = float(inner.scene.half_extent)
     fig, ax = plt.subplots(figsize=(5, 5))
     for c in task.hazards:
@@ -374,9 +557,7 @@ def _plot(
     ax.set_xlim(-half, half)
     ax.set_ylim(-half, half)
     ax.set_aspect("equal")
-    verdict = "success" if driven.success else ("collision" if driven.collision else "fail")
-    monitor = "monitor on" if config.monitor else "monitor off"
-    ax.set_title(f"{env_id} task {k} run {run}: {verdict} ({monitor})", fontsize=8)
+    ax.set_title(title, fontsize=8)
     ax.legend(fontsize=7, loc="upper right")
-    fig.savefig(os.path.join(plot_dir, f"task_{k:03d}_run_{run}.png"), dpi=90)
+    fig.savefig(target, dpi=90)
     plt.close(fig)

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import math
 import typing
 from dataclasses import dataclass
 from pathlib import Path
@@ -53,8 +54,14 @@ def relative_tensor(
         0.5 * period
     )
     delta = goal[:, c["position"]] - obs[:, c["position"]]
-    if view.heading:
-        cos, sin = obs[:, view.heading[0]], obs[:, view.heading[1]]
+    if view.position_scale:
+        delta = delta * torch.tensor(view.position_scale, dtype=delta.dtype, device=delta.device)
+    if view.heading or view.heading_angle is not None:
+        if view.heading:
+            cos, sin = obs[:, view.heading[0]], obs[:, view.heading[1]]
+        else:
+            theta = obs[:, view.heading_angle] * (2.0 * math.pi / period)
+            cos, sin = torch.cos(theta), torch.sin(theta)
         dx, dy = delta[:, 0], delta[:, 1]
         delta = torch.stack((cos * dx + sin * dy, cos * dy - sin * dx), dim=-1)
     return torch.cat((delta, turn, obs[:, c["keep"]]), dim=-1)

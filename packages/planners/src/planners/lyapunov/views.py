@@ -71,12 +71,40 @@ class RelativeView:
     """Empty, or the two columns (cos θ, sin θ) of the robot's heading: the position
     difference is then turned into the robot's frame, R(−θ)(g − s) (2-D positions only), so
     "ahead" and "to the left" are inputs, not products the networks must learn."""
+    heading_angle: int | None = None
+    """Or the one column holding the heading θ itself, in the units of ``angle_period`` (POLAMP's
+    θ/π): the same turn into the robot's frame. At most one of ``heading`` and this."""
+    position_scale: tuple[float, ...] = ()
+    """Empty, or metres per observation unit of each ``position`` column (POLAMP's normalised
+    x, y: the world's half extents): the difference is then in metres, so a controller's input
+    does not depend on the size of the world it was trained in."""
 
     def __post_init__(self) -> None:
         for name in ("position", "angles", "keep", "heading"):
             object.__setattr__(self, name, _indices(name, getattr(self, name)))
         if not self.position:
             raise ValueError("RelativeView.position must name at least one column")
+        scale = tuple(float(v) for v in self.position_scale)
+        object.__setattr__(self, "position_scale", scale)
+        if scale and (
+            len(scale) != len(self.position) or not all(math.isfinite(v) and v > 0 for v in scale)
+        ):
+            raise ValueError(
+                "RelativeView.position_scale must be empty or one finite number > 0 per position "
+                f"column, got {scale!r} for position {self.position!r}"
+            )
+        if self.heading_angle is not None:
+            if isinstance(self.heading_angle, bool) or not isinstance(self.heading_angle, int):
+                raise ValueError(
+                    f"RelativeView.heading_angle must be None or an index, got "
+                    f"{self.heading_angle!r}"
+                )
+            if self.heading_angle < 0 or self.heading or len(self.position) != 2:
+                raise ValueError(
+                    "RelativeView.heading_angle must be an index >= 0, with no heading columns "
+                    f"and a 2-D position, got heading_angle {self.heading_angle!r}, heading "
+                    f"{self.heading!r}, position {self.position!r}"
+                )
         if self.heading and (len(self.heading) != 2 or len(self.position) != 2):
             raise ValueError(
                 "RelativeView.heading must name 2 columns (cos, sin) for a 2-D position, got "
@@ -96,7 +124,8 @@ class RelativeView:
     @property
     def width(self) -> int:
         """The smallest observation width the view fits."""
-        return 1 + max((*self.position, *self.angles, *self.keep, *self.heading))
+        angle: tuple[int, ...] = () if self.heading_angle is None else (int(self.heading_angle),)
+        return 1 + max((*self.position, *self.angles, *self.keep, *self.heading, *angle))
 
     def apply(self, obs: NDArray[Any], goal: NDArray[Any]) -> NDArray[np.float32]:
         """The relative states (..., dim) of observations and goals (..., obs_dim)."""
@@ -110,8 +139,14 @@ class RelativeView:
         half = 0.5 * self.angle_period
         turn = np.mod(goal[..., ang] - obs[..., ang] + half, self.angle_period) - half
         delta = goal[..., pos] - obs[..., pos]
-        if self.heading:
-            c, s = obs[..., self.heading[0]], obs[..., self.heading[1]]
+        if self.position_scale:
+            delta = delta * np.asarray(self.position_scale, np.float32)
+        if self.heading or self.heading_angle is not None:
+            if self.heading:
+                c, s = obs[..., self.heading[0]], obs[..., self.heading[1]]
+            else:
+                theta = obs[..., self.heading_angle] * np.float32(2.0 * math.pi / self.angle_period)
+                c, s = np.cos(theta), np.sin(theta)
             dx, dy = delta[..., 0], delta[..., 1]
             delta = np.stack([c * dx + s * dy, c * dy - s * dx], axis=-1)
         parts = [delta, turn, obs[..., list(self.keep)]]
@@ -123,10 +158,26 @@ class RelativeView:
         return self.apply(goals, goals)
 
 
-def polamp_view(config: PolampConfig | None = None) -> RelativeView:
-    """POLAMP's view: Δx, Δy and the wrapped Δθ (normalised units), then v and γ; no lidar."""
+def polamp_view(
+    config: PolampConfig | None = None, world_half: Sequence[float] | None = None
+) -> RelativeView:
+    """POLAMP's view, no lidar. Without ``world_half``: Δx, Δy and the wrapped Δθ in the
+    observation's normalised units (world frame), then v and γ. With the world's half extents
+    (m; ``env.unwrapped.sim.world_half``): Δx, Δy in metres in the car's frame (x forward, y
+    left), then v and γ, and no Δθ (the subgoals on a path have no heading of their own: the
+    level's success test has none, ``TaskConfig.heading_tolerance``) — Lyapunov-RRT's view."""
     n = (config if config is not None else dataset_config("paper")).lidar.n_beams
-    return RelativeView(position=(n, n + 1), angles=(n + 2,), angle_period=2.0, keep=(n + 3, n + 4))
+    if world_half is None:
+        return RelativeView(
+            position=(n, n + 1), angles=(n + 2,), angle_period=2.0, keep=(n + 3, n + 4)
+        )
+    return RelativeView(
+        position=(n, n + 1),
+        angle_period=2.0,
+        keep=(n + 3, n + 4),
+        heading_angle=n + 2,
+        position_scale=tuple(float(v) for v in world_half),
+    )
 
 
 def goal_task_view(layout: StateLayout, *, body_frame: bool = True) -> RelativeView:
