@@ -138,7 +138,10 @@ def main() -> None:
     if out.exists():
         raise SystemExit(f"--out {str(out)!r} already exists: choose a new folder")
 
-    family = env_family(args.env)
+    try:
+        family = env_family(args.env)
+    except ValueError as err:
+        raise SystemExit(f"--env {args.env!r}: {err}") from err
     if family not in FAMILY_DEFAULTS:
         raise SystemExit(f"--env {args.env!r} is a {family} env: Goal or POLAMP only")
     for name, value in FAMILY_DEFAULTS[family].items():

@@ -1,0 +1,59 @@
+"""benchmarks/lyapunov_controller.py and benchmarks/lyapunov_table.py on the POLAMP car, in
+process and tiny: the controller learns in the obstacle-free level with the car's view in
+metres, its training record is written, and the table is built from it and loads."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import pytest
+from script_modules import BENCHMARKS, load_script
+
+pytest.importorskip("torch")
+pytest.importorskip("safe_sac")
+
+controller = load_script(BENCHMARKS / "lyapunov_controller.py", "safenav_lyapunov_controller")
+table = load_script(BENCHMARKS / "lyapunov_table.py", "safenav_lyapunov_table")
+
+
+def _run(module: object, argv: list[str], monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(sys, "argv", ["script", *argv])
+    module.main()  # type: ignore[attr-defined]
+
+
+def test_the_polamp_controller_and_its_table(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from planners.lyapunov.controllers import load_lyapunov_controller
+    from planners.lyapunov.roa import load_roa_table
+
+    out = tmp_path / "polamp"
+    argv = ["--env", "SafeNav/PolampLevel1-v0", "--steps", "400", "--learning-starts", "200"]
+    _run(controller, [*argv, "--envs", "2", "--hidden", "16", "--out", str(out)], monkeypatch)
+    record = json.loads((out / "training.json").read_text())
+    # the family's defaults: the car's subgoal range, episode limit, ε and ub
+    assert record["held_out"] == {"min_distance": 1.5, "max_distance": 5.0}
+    assert record["episode_steps"] == 60 and record["lie_upper"] == 0.2
+    assert record["upper_bound"] == 15.0 and record["env_steps"] == 400
+    learner = load_lyapunov_controller(out / "controller")
+    assert learner.view.position_scale == (20.0, 20.0)  # level 1's 40 m world, in metres
+    assert learner.view.dim == 4  # Δx, Δy in the car's frame, v, γ
+    with pytest.raises(SystemExit, match="already exists"):
+        _run(controller, [*argv, "--out", str(out)], monkeypatch)
+
+    stem = out / "controller"
+    _run(table, [str(stem), "--env", "SafeNav/PolampLevel1-v0", "--samples", "12"], monkeypatch)
+    roa = load_roa_table(f"{stem}_roa", state_dim=4)
+    assert len(roa.levels) == 10
+    meta = json.loads(Path(f"{stem}_roa.json").read_text())["meta"]
+    assert meta["max_distance"] == 5.0 and meta["steps"] == 100 and meta["margin"] == 12.0
+    assert "12 samples" in capsys.readouterr().out
+
+
+def test_a_family_without_a_robot_is_refused(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    with pytest.raises(SystemExit, match="unknown env id 'CartPole-v1'"):
+        _run(controller, ["--env", "CartPole-v1", "--out", str(tmp_path / "x")], monkeypatch)
