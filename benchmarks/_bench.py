@@ -99,3 +99,20 @@ def warm_trainer(app: Any, make_learner: Callable[[Any, int], Any]) -> Any:
         )
         trainer.train()
     return trainer
+
+
+def family_defaults(args: Any, defaults: dict[str, dict[str, Any]]) -> str:
+    """The env family of ``args.env`` (``SystemExit`` naming an unknown id, or a family not in
+    ``defaults``); every option of ``args`` left None is set to that family's default."""
+    from safenav_envs.families import env_family
+
+    try:
+        family: str = env_family(args.env)
+    except ValueError as err:
+        raise SystemExit(f"--env {args.env!r}: {err}") from err
+    if family not in defaults:
+        raise SystemExit(f"--env {args.env!r} is a {family} env: {' or '.join(defaults)} envs only")
+    for name, value in defaults[family].items():
+        if getattr(args, name) is None:
+            setattr(args, name, value)
+    return family

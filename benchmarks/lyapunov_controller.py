@@ -33,6 +33,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import torch
+from _bench import family_defaults
 
 import safenav_envs  # noqa: F401
 from planners.lyapunov.learner import LyapunovTD3, LyapunovTD3Config
@@ -47,7 +48,6 @@ from planners.lyapunov.views import (
 )
 from safe_sac import EnvDims
 from safe_sac.trainer import OffPolicyTrainer, TrainerConfig
-from safenav_envs.families import env_family
 
 FAMILY_DEFAULTS = {
     # Goal robots: the monitor's short subgoals (0.3 m goal radius), 300-step episodes, ε the
@@ -138,15 +138,7 @@ def main() -> None:
     if out.exists():
         raise SystemExit(f"--out {str(out)!r} already exists: choose a new folder")
 
-    try:
-        family = env_family(args.env)
-    except ValueError as err:
-        raise SystemExit(f"--env {args.env!r}: {err}") from err
-    if family not in FAMILY_DEFAULTS:
-        raise SystemExit(f"--env {args.env!r} is a {family} env: Goal or POLAMP only")
-    for name, value in FAMILY_DEFAULTS[family].items():
-        if getattr(args, name) is None:
-            setattr(args, name, value)
+    family = family_defaults(args, FAMILY_DEFAULTS)
     rng = np.random.default_rng(args.seed + 7)
     if family == "polamp":
         kwargs = obstacle_free_polamp_kwargs(

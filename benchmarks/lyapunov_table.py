@@ -28,12 +28,12 @@ import time
 import gymnasium as gym
 import numpy as np
 import torch
+from _bench import family_defaults
 
 import safenav_envs  # noqa: F401
 from planners.lyapunov.controllers import load_lyapunov_controller
 from planners.lyapunov.roa import roa_table_from_samples, save_roa_table
 from planners.lyapunov.views import obstacle_free_goal_task_kwargs, obstacle_free_polamp_kwargs
-from safenav_envs.families import env_family
 from safenav_envs.polamp.dataset import PolampTask
 from safenav_envs.safety_gym.task import GoalTask
 
@@ -74,15 +74,7 @@ def main() -> None:
     learner = load_lyapunov_controller(args.controller)
     t0 = time.perf_counter()
 
-    try:
-        family = env_family(args.env)
-    except ValueError as err:
-        raise SystemExit(f"--env {args.env!r}: {err}") from err
-    if family not in FAMILY_DEFAULTS:
-        raise SystemExit(f"--env {args.env!r} is a {family} env: Goal or POLAMP only")
-    for name, value in FAMILY_DEFAULTS[family].items():
-        if getattr(args, name) is None:
-            setattr(args, name, value)
+    family = family_defaults(args, FAMILY_DEFAULTS)
     limit = args.preroll + args.steps
     if family == "polamp":
         kwargs = obstacle_free_polamp_kwargs(rng, tasks=2, margin=args.margin)

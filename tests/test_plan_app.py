@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 from pathlib import Path
 
 import pytest
@@ -96,27 +97,36 @@ def _tiny_controller(tmp_path: Path, env: str = "SafeNav/PointGoal-v0") -> str:
 
 
 @pytest.mark.parametrize("monitor", [True, False])
-def test_lyapunov_rrt_plans_and_drives_a_goal_task(tmp_path: Path, monitor: bool) -> None:
-    from planners.lyapunov.evaluation import LyapunovRRTConfig
+@pytest.mark.parametrize(
+    ("env", "family", "paper_sr"),
+    [("SafeNav/PointGoal-v0", "safety-gym", 100), ("SafeNav/PolampLevel1-v0", "polamp", 60)],
+)
+def test_lyapunov_rrt_plans_and_drives_a_task(
+    tmp_path: Path, monitor: bool, env: str, family: str, paper_sr: float
+) -> None:
+    from planners.lyapunov.evaluation import FAMILY_STEPS, LyapunovRRTConfig
 
-    stem = _tiny_controller(tmp_path)
+    stem = _tiny_controller(tmp_path, env)
     out = tmp_path / "plan"
     args = plan_app.Args(
-        env="SafeNav/PointGoal-v0",
+        env=env,
         tasks=1,
         runs=1,
         plots=1,
         out=str(out),
         planner=PlannerConfig(planner="lyapunov-rrt"),
-        lyapunov=LyapunovRRTConfig(controller=stem, monitor=monitor, n_max=300),
+        lyapunov=LyapunovRRTConfig(controller=stem, monitor=monitor, n_max=400),
     )
     summary = plan_app.main(args)
     record = json.loads((out / "results.json").read_text())
-    for key in RESULT_KEYS:
-        assert record[key] == summary[key]
+    for key in RESULT_KEYS:  # NaN (no success: no MTSC) written as NaN
+        assert record[key] == summary[key] or (math.isnan(record[key]) and math.isnan(summary[key]))
     assert record["planned_sr"] == 100.0 and record["pt_median_s"] > 0
-    assert record["paper"]["sr"] == 100  # the paper's Lyapunov-RRT PointGoal row
-    assert record["settings"]["lyapunov"]["monitor"] is monitor
+    assert record["paper"]["sr"] == paper_sr  # the paper's Lyapunov-RRT row of this env
+    settings = record["settings"]["lyapunov"]
+    assert settings["monitor"] is monitor
+    for name, value in FAMILY_STEPS[family].items():  # the family's steps, resolved
+        assert settings[name] == value
     assert (out / "outcomes.csv").read_text().count("\n") == 2
     assert (out / "task_000_run_0.png").stat().st_size > 10_000
 
@@ -151,28 +161,3 @@ def test_lyapunov_rrt_options_are_refused_before_any_folder_is_made(tmp_path: Pa
         with pytest.raises(ValueError, match=message):
             plan_app.main(args)
         assert not out.exists()
-
-
-@pytest.mark.parametrize("monitor", [True, False])
-def test_lyapunov_rrt_plans_and_drives_a_polamp_task(tmp_path: Path, monitor: bool) -> None:
-    from planners.lyapunov.evaluation import FAMILY_STEPS, LyapunovRRTConfig
-
-    stem = _tiny_controller(tmp_path, "SafeNav/PolampLevel1-v0")
-    out = tmp_path / "plan"
-    args = plan_app.Args(
-        env="SafeNav/PolampLevel1-v0",
-        tasks=1,
-        runs=1,
-        plots=1,
-        out=str(out),
-        planner=PlannerConfig(planner="lyapunov-rrt"),
-        lyapunov=LyapunovRRTConfig(controller=stem, monitor=monitor, n_max=500),
-    )
-    summary = plan_app.main(args)
-    record = json.loads((out / "results.json").read_text())
-    assert record["planned_sr"] == 100.0 and summary["tasks"] == 1
-    assert record["paper"]["sr"] == 60  # the paper's Lyapunov-RRT level-1 row
-    settings = record["settings"]["lyapunov"]
-    for name, value in FAMILY_STEPS["polamp"].items():  # the car's steps, not the point's
-        assert settings[name] == value
-    assert (out / "task_000_run_0.png").stat().st_size > 10_000
