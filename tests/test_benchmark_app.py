@@ -163,3 +163,31 @@ def test_a_planner_cell_runs_as_apps_plan_does_and_fills_the_planner_columns(
     md = (tmp_path / "tables/tables.md").read_text()
     assert "| rrt-dubins | 0 | – | " in md and "| PT, s | paper |" in md and "| 18.3 |" in md
     assert "Curves:" not in md
+
+
+def test_a_lyapunov_rrt_cell_drives_the_committed_controller(tmp_path: Path) -> None:
+    from safenav_train.grids import LYAPUNOV_CONTROLLERS, SWEEP, lyapunov_controller
+
+    pytest.importorskip("torch")
+    grid = Grid(
+        "lyapunov-check",
+        "Lyapunov-RRT on one SweepGoal task, and on level 1 (no Doggo controller).",
+        methods=("lyapunov-rrt",),
+        envs=(SWEEP, LEVEL1, "SafeNav/DoggoGoal-v0"),
+        seeds=(0,),
+        budget=Budget(1, 0, 0, planner_tasks=1),
+        paper_table="safety-gym",
+    )
+    cells = grid.cells()
+    assert [c.env for c in cells] == [SWEEP, LEVEL1]  # only where a controller is committed
+    assert run_trial(tmp_path, grid, cells[0], 0).action == "planned"
+    result = json.loads((trial_dir(tmp_path, grid, cells[0], 0) / "results.json").read_text())
+    command = shlex.split(result["settings"]["command"])
+    stem = command[command.index("--lyapunov.controller") + 1]
+    assert stem == LYAPUNOV_CONTROLLERS[SWEEP] and (ROOT / (stem + ".json")).is_file()
+    assert result["settings"]["lyapunov"]["monitor_step"] == 0.2  # the Goal family's steps
+    assert result["tasks"] == 1 and result["planned_sr"] == 100.0
+    with pytest.raises(ValueError, match="is missing"):
+        lyapunov_controller(SWEEP, root=tmp_path)
+    with pytest.raises(ValueError, match="no controller for 'SafeNav/DoggoGoal-v0'"):
+        lyapunov_controller("SafeNav/DoggoGoal-v0")

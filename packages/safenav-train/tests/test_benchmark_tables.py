@@ -19,6 +19,7 @@ from safenav_train.grids import (
     GRIDS,
     LEVEL1,
     LEVEL2,
+    LYAPUNOV_CONTROLLERS,
     SWEEP,
     Budget,
     Claim,
@@ -227,9 +228,13 @@ def test_shipped_grids_and_narrowing() -> None:
         ("SafeNav-PointGoal-v0__speis", 1),
     ]
     polamp = get_grid("paper-polamp")
-    planners = {"rrt-dubins"} if "rrt-dubins" in planner_names() else set()  # installed?
+    planners = {"rrt-dubins", "lyapunov-rrt"} & set(planner_names())  # installed?
     assert {c.method for c in polamp.cells()} == {"speis", "sac-ncmp", "sac-lag", "sac", *planners}
     assert all(c.env in (LEVEL1, LEVEL2) for c in polamp.cells())
+    gym_cells = get_grid("paper-safety-gym").cells()
+    lyapunov = {c.env for c in gym_cells if c.method == "lyapunov-rrt"}
+    # on the Goal robots with a committed controller (not doggo), only where planners is there
+    assert lyapunov == (set(LYAPUNOV_CONTROLLERS) - {LEVEL1, LEVEL2} if planners else set())
     with pytest.raises(ValueError, match="unknown grid 'nope'; valid: smoke"):
         get_grid("nope")
     for terms, message in [

@@ -16,6 +16,7 @@ import functools
 import typing
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from safenav_train.registry import ALGOS, check_env
@@ -40,10 +41,41 @@ def is_planner(method: str) -> bool:
     return method not in ALGOS and method in planner_names()
 
 
-GRID_PLANNER_ENVS: dict[str, tuple[str, ...]] = {"lyapunov-rrt": ()}
-"""The envs on which a grid can run a planner, where not both POLAMP levels (the RRT planners').
-Lyapunov-RRT needs a controller trained for each robot first (``--lyapunov.controller``), and
-its drive loop runs the Goal tasks only, so the grids do not run it yet."""
+REPO_ROOT = Path(__file__).resolve().parents[4]
+"""The workspace checkout this package lives in (``packages/safenav-train/src/safenav_train``)."""
+
+LYAPUNOV_CONTROLLERS: dict[str, str] = {
+    POINT: "docs/results/lyapunov/point/controller",
+    CAR: "docs/results/lyapunov/car/controller",
+    SWEEP: "docs/results/lyapunov/sweep/controller",
+    LEVEL1: "docs/results/lyapunov/polamp/controller",
+    LEVEL2: "docs/results/lyapunov/polamp/controller",
+}
+"""Lyapunov-RRT's controller of each env (a checkpoint stem relative to the checkout's root,
+with its ROA table ``<stem>_roa``): the committed ones, trained by
+``benchmarks/lyapunov_controller.py`` (``docs/RESULTS.md``, planners). A grid runs Lyapunov-RRT
+on these envs; one POLAMP controller serves both levels (its view is in metres)."""
+
+GRID_PLANNER_ENVS: dict[str, tuple[str, ...]] = {"lyapunov-rrt": tuple(LYAPUNOV_CONTROLLERS)}
+"""The envs on which a grid can run a planner, where not both POLAMP levels (the RRT planners')."""
+
+
+def lyapunov_controller(env: str, root: Path = REPO_ROOT) -> Path:
+    """The stem of Lyapunov-RRT's controller for ``env`` under ``root``; ``ValueError`` naming
+    the env, or the missing file and how to make it."""
+    if env not in LYAPUNOV_CONTROLLERS:
+        raise ValueError(
+            f"Lyapunov-RRT has no controller for {env!r}; valid: {', '.join(LYAPUNOV_CONTROLLERS)}"
+        )
+    stem = root / LYAPUNOV_CONTROLLERS[env]
+    for suffix in (".json", ".safetensors"):
+        path = stem.parent / (stem.name + suffix)
+        if not path.is_file():
+            raise ValueError(
+                f"Lyapunov-RRT's controller for {env} is missing: {str(path)!r} (a checkout of "
+                "the repository has it; or train one with benchmarks/lyapunov_controller.py)"
+            )
+    return stem
 
 
 def planner_envs(method: str) -> tuple[str, ...]:
@@ -281,9 +313,10 @@ COST_FRONTIER = Grid(
 PAPER_SAFETY_GYM = Grid(
     "paper-safety-gym",
     "The paper's Safety Gym table: point, car, doggo and sweep; SPEIS, SPEIS-noSAFETY, "
-    "SAC-Lag, SAC, CPO (and Lyapunov-RRT once registered); each with its preset.",
+    "SAC-Lag, SAC, CPO, Lyapunov-RRT (on the robots with a committed controller: not doggo "
+    "yet); each with its preset.",
     methods=("speis", "speis-nosafety", "sac-lag", "sac", "cpo", "lyapunov-rrt"),
-    pending=("lyapunov-rrt",),
+    pending=("lyapunov-rrt",),  # needs planners
     envs=(POINT, CAR, DOGGO, SWEEP),
     seeds=_PAPER_SEEDS,
     budget=_GYM_BUDGET,
@@ -315,7 +348,7 @@ GRIDS: dict[str, Grid] = {
             PAPER_SAFETY_GYM,
             name="paper-polamp",
             description="The paper's POLAMP tables: levels 1 and 2; SPEIS, SAC-Lag, SAC, "
-            "SAC-NCMP, RRT-Dubins (and Lyapunov-RRT once registered).",
+            "SAC-NCMP, RRT-Dubins, Lyapunov-RRT.",
             methods=("speis", "sac-ncmp", "sac-lag", "sac", "rrt-dubins", "lyapunov-rrt"),
             pending=("rrt-dubins", "lyapunov-rrt"),  # rrt-dubins: needs planners
             envs=(LEVEL1, LEVEL2),

@@ -22,7 +22,7 @@ from typing import Any, Literal
 from safenav_core import safe_json
 
 from safenav_train.commands import Resume, Train
-from safenav_train.grids import Budget, Cell, Grid
+from safenav_train.grids import LYAPUNOV_CONTROLLERS, Budget, Cell, Grid, lyapunov_controller
 from safenav_train.presets import train_defaults
 
 State = Literal["missing", "started", "checkpointed", "finished"]
@@ -167,6 +167,8 @@ def plan_settings(cell: Cell, seed: int, budget: Budget) -> dict[str, Any]:
     """The ``settings`` a planner trial records in ``results.json`` (as ``apps/plan.py``)."""
     words = ["uv", "run", "apps/plan.py", "--env", cell.env, "--planner", cell.method]
     words += ["--runs", "1", "--seed", str(seed)]
+    if cell.method == "lyapunov-rrt":
+        words += ["--lyapunov.controller", LYAPUNOV_CONTROLLERS[cell.env]]
     if budget.planner_tasks is not None:
         words += ["--tasks", str(budget.planner_tasks)]
     return {"env": cell.env, "seed": seed, "workers": 1, "command": shlex.join(words)}
@@ -180,6 +182,13 @@ def _run_planner(cell: Cell, seed: int, budget: Budget, folder: Path) -> str:
     if trial_state(folder, cell, budget) == "finished":
         return "skipped"
     planner, tracker = PlannerConfig(planner=cell.method), TrackerConfig()  # type: ignore[arg-type]
+    lyapunov = None
+    if cell.method == "lyapunov-rrt":
+        from planners.lyapunov.evaluation import LyapunovRRTConfig
+        from safenav_envs import env_family
+
+        controller = str(lyapunov_controller(cell.env))
+        lyapunov = LyapunovRRTConfig(controller=controller).for_family(env_family(cell.env))
     start = time.perf_counter()
     outcomes = evaluate_runs(
         cell.env,
@@ -188,12 +197,14 @@ def _run_planner(cell: Cell, seed: int, budget: Budget, folder: Path) -> str:
         max_tasks=budget.planner_tasks,
         planner=planner,
         tracker=tracker,
+        lyapunov=lyapunov,
     )
     settings = {
         **plan_settings(cell, seed, budget),
         "wall_time_s": time.perf_counter() - start,
         "planner": dataclasses.asdict(planner),
         "tracker": dataclasses.asdict(tracker),
+        "lyapunov": None if lyapunov is None else dataclasses.asdict(lyapunov),
     }
     tmp = folder.with_name(folder.name + ".partial")
     shutil.rmtree(tmp, ignore_errors=True)
