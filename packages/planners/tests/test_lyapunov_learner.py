@@ -13,6 +13,8 @@ torch = pytest.importorskip("torch")
 pytest.importorskip("safe_sac")
 torch.set_num_threads(1)  # small nets: threads only add contention (as safe-sac's conftest)
 
+from lyapunov_batches import DIMS, VIEW, batch, flat  # noqa: E402
+
 from planners.lyapunov.learner import LyapunovTD3, LyapunovTD3Config  # noqa: E402
 from planners.lyapunov.networks import LyapunovLossConfig  # noqa: E402
 from planners.lyapunov.views import (  # noqa: E402
@@ -21,11 +23,8 @@ from planners.lyapunov.views import (  # noqa: E402
     obstacle_free_polamp_kwargs,
     polamp_view,
 )
-from safe_sac import EnvDims, Learner, TrainBatch  # noqa: E402
+from safe_sac import EnvDims, Learner  # noqa: E402
 from safe_sac.trainer import OffPolicyTrainer, TrainerConfig  # noqa: E402
-
-VIEW = RelativeView(position=(0, 1), angles=(2,), angle_period=2.0, keep=(3, 4))
-DIMS = EnvDims(6, 6, 2)
 
 
 def config(**kw: object) -> LyapunovTD3Config:
@@ -41,28 +40,6 @@ def config(**kw: object) -> LyapunovTD3Config:
 
 def learner(seed: int = 0, **kw: object) -> LyapunovTD3:
     return LyapunovTD3(DIMS, config(**kw), sink=VIEW.sink(np.zeros((1, 6))), seed=seed)
-
-
-def batch(seed: int, n: int = 32) -> TrainBatch:
-    rng = np.random.default_rng(seed)
-
-    def f(*shape: int) -> torch.Tensor:
-        return torch.as_tensor(rng.uniform(-1, 1, shape).astype(np.float32))
-
-    return TrainBatch(
-        obs=f(n, 6),
-        action=f(n, 2),
-        reward=-torch.ones(n),
-        cost=torch.zeros(n),
-        next_obs=f(n, 6),
-        goal=f(n, 6),
-        terminated=torch.zeros(n),
-        truncated=torch.zeros(n),
-    )
-
-
-def flat(module: torch.nn.Module) -> torch.Tensor:
-    return torch.cat([p.detach().reshape(-1) for p in module.parameters()])
 
 
 def test_an_update_pair_changes_the_controller_and_both_twins() -> None:

@@ -12,12 +12,10 @@ torch = pytest.importorskip("torch")
 pytest.importorskip("safe_sac")
 torch.set_num_threads(1)
 
-from planners.lyapunov.sac_learner import LyapunovSAC, LyapunovSACConfig  # noqa: E402
-from planners.lyapunov.views import RelativeView  # noqa: E402
-from safe_sac import EnvDims, Learner, TrainBatch  # noqa: E402
+from lyapunov_batches import DIMS, VIEW, batch, flat  # noqa: E402
 
-VIEW = RelativeView(position=(0, 1), angles=(2,), angle_period=2.0, keep=(3, 4))
-DIMS = EnvDims(6, 6, 2)
+from planners.lyapunov.sac_learner import LyapunovSAC, LyapunovSACConfig  # noqa: E402
+from safe_sac import Learner  # noqa: E402
 
 
 def learner(seed: int = 0, **kw: object) -> LyapunovSAC:
@@ -31,28 +29,6 @@ def learner(seed: int = 0, **kw: object) -> LyapunovSAC:
     base.update(kw)
     config = LyapunovSACConfig(**base)  # type: ignore[arg-type]
     return LyapunovSAC(DIMS, config, sink=VIEW.sink(np.zeros((1, 6))), seed=seed)
-
-
-def batch(seed: int, n: int = 32) -> TrainBatch:
-    rng = np.random.default_rng(seed)
-
-    def f(*shape: int) -> torch.Tensor:
-        return torch.as_tensor(rng.uniform(-1, 1, shape).astype(np.float32))
-
-    return TrainBatch(
-        obs=f(n, 6),
-        action=f(n, 2),
-        reward=-torch.ones(n),
-        cost=torch.zeros(n),
-        next_obs=f(n, 6),
-        goal=f(n, 6),
-        terminated=torch.zeros(n),
-        truncated=torch.zeros(n),
-    )
-
-
-def flat(module: torch.nn.Module) -> torch.Tensor:
-    return torch.cat([p.detach().reshape(-1) for p in module.parameters()])
 
 
 def test_an_update_steps_the_controller_and_both_twins_and_logs_the_terms() -> None:
