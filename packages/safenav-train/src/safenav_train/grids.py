@@ -54,7 +54,9 @@ LYAPUNOV_CONTROLLERS: dict[str, str] = {
 """Lyapunov-RRT's controller of each env (a checkpoint stem relative to the checkout's root,
 with its ROA table ``<stem>_roa``): the committed ones, trained by
 ``benchmarks/lyapunov_controller.py`` (``docs/RESULTS.md``, planners). A grid runs Lyapunov-RRT
-on these envs; one POLAMP controller serves both levels (its view is in metres)."""
+on these envs; one POLAMP controller serves both levels (its view is in metres). DoggoGoal's
+controller is committed but left out: its tree needs ``--inflation 0`` (the quadruped's disc
+plus the default 0.15 m overlaps the start keep-out), which a grid's planner trial does not set."""
 
 GRID_PLANNER_ENVS: dict[str, tuple[str, ...]] = {"lyapunov-rrt": tuple(LYAPUNOV_CONTROLLERS)}
 """The envs on which a grid can run a planner, where not both POLAMP levels (the RRT planners')."""
@@ -313,8 +315,8 @@ COST_FRONTIER = Grid(
 PAPER_SAFETY_GYM = Grid(
     "paper-safety-gym",
     "The paper's Safety Gym table: point, car, doggo and sweep; SPEIS, SPEIS-noSAFETY, "
-    "SAC-Lag, SAC, CPO, Lyapunov-RRT (on the robots with a committed controller: not doggo "
-    "yet); each with its preset.",
+    "SAC-Lag, SAC, CPO, Lyapunov-RRT (point, car, sweep: grids.LYAPUNOV_CONTROLLERS); each "
+    "with its preset.",
     methods=("speis", "speis-nosafety", "sac-lag", "sac", "cpo", "lyapunov-rrt"),
     pending=("lyapunov-rrt",),  # needs planners
     envs=(POINT, CAR, DOGGO, SWEEP),
