@@ -72,6 +72,37 @@ class TaskOutcome:
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
 
+    @classmethod
+    def of_plan(
+        cls,
+        k: int,
+        run: int,
+        seed: int,
+        result: Any,
+        *,
+        success: bool = False,
+        collision: bool = False,
+        steps: int = 0,
+        cost_steps: int = 0,
+        message: str | None = None,
+    ) -> TaskOutcome:
+        """Task ``k``'s outcome from its plan ``result`` (a :class:`~planners.planning.PlanResult`)
+        and what driving it gave (the defaults: not driven); ``message`` defaults to the plan's."""
+        return cls(
+            task=k,
+            run=run,
+            seed=seed,
+            status=result.status,
+            planning_time=result.planning_time,
+            tree_size=result.tree_size,
+            path_length=result.path_length,
+            success=success,
+            collision=collision,
+            steps=steps,
+            cost_steps=cost_steps,
+            message=result.message if message is None else message,
+        )
+
 
 def _tasks(env: Any, max_tasks: int | None) -> list[Any]:
     tasks = list(env.unwrapped.validation_tasks())
@@ -118,22 +149,21 @@ def evaluate_run(
         )
         episode = track(env, task, result, tracker, seed=EVAL_SEED + k) if result.solved else None
         collided = episode is not None and bool(episode.collisions.any())
-        out.append(
-            TaskOutcome(
-                task=k,
-                run=run,
-                seed=seed,
-                status=result.status,
-                planning_time=result.planning_time,
-                tree_size=result.tree_size,
-                path_length=result.path_length,
-                success=episode is not None and episode.success and not collided,
-                collision=collided,
-                steps=0 if episode is None else len(episode.actions),
-                cost_steps=0 if episode is None else int((episode.costs > 0).sum()),
-                message=result.message,
+        if episode is None:
+            out.append(TaskOutcome.of_plan(k, run, seed, result))
+        else:
+            out.append(
+                TaskOutcome.of_plan(
+                    k,
+                    run,
+                    seed,
+                    result,
+                    success=episode.success and not collided,
+                    collision=collided,
+                    steps=len(episode.actions),
+                    cost_steps=int((episode.costs > 0).sum()),
+                )
             )
-        )
         if draw:
             import matplotlib.pyplot as plt
 

@@ -476,22 +476,22 @@ def evaluate_run(
             message = f"monitor stopped the robot on {driven.stopped_steps} steps"
         if driven is not None and driven.uncertified_steps:
             message = f"uncertified subgoals on {driven.uncertified_steps} steps"
-        out.append(
-            TaskOutcome(
-                task=k,
-                run=run,
-                seed=seed,
-                status=result.status,
-                planning_time=result.planning_time,
-                tree_size=result.tree_size,
-                path_length=result.path_length,
-                success=driven is not None and driven.success,
-                collision=driven is not None and driven.collision,
-                steps=0 if driven is None else driven.steps,
-                cost_steps=0 if driven is None else driven.cost_steps,
-                message=message,
+        if driven is None:
+            out.append(TaskOutcome.of_plan(k, run, seed, result))
+        else:
+            out.append(
+                TaskOutcome.of_plan(
+                    k,
+                    run,
+                    seed,
+                    result,
+                    success=driven.success,
+                    collision=driven.collision,
+                    steps=driven.steps,
+                    cost_steps=driven.cost_steps,
+                    message=message,
+                )
             )
-        )
         if plot_dir is not None and k < plots and driven is not None:
             _plot(plot_dir, env_id, k, run, task, inner, result.states, driven, lyapunov)
         if on_task is not None:
