@@ -48,6 +48,7 @@ from planners.lyapunov.views import (
 )
 from safe_sac import EnvDims
 from safe_sac.trainer import OffPolicyTrainer, TrainerConfig
+from safenav_envs.polamp.config import PolampConfig, TaskConfig
 
 FAMILY_DEFAULTS = {
     # Goal robots: the monitor's short subgoals (0.3 m goal radius), 300-step episodes, ε the
@@ -118,6 +119,13 @@ def main() -> None:
         "--margin", type=float, default=12.0, help="POLAMP: tasks keep this far from the walls, m"
     )
     parser.add_argument(
+        "--goal-tolerance",
+        type=float,
+        default=None,
+        help="POLAMP: the obstacle-free env's success radius, m (default: the env's 1 m; the "
+        "paper's 0.3 m makes a subgoal 1 m ahead a target, not an arrival)",
+    )
+    parser.add_argument(
         "--ahead",
         type=float,
         default=90.0,
@@ -151,13 +159,20 @@ def main() -> None:
         for key in ("tasks", "validation_tasks"):
             kwargs[key] = [t for t in kwargs[key] if _ahead(t, args.ahead)]
         kwargs["validation_tasks"] = kwargs["validation_tasks"][:100]
+        if args.goal_tolerance is not None:
+            kwargs["config"] = PolampConfig(task=TaskConfig(goal_tolerance=args.goal_tolerance))
         described: dict[str, object] = {
             "world": "the level's bounds, no obstacles (obstacle_free_polamp_kwargs)",
             "tasks": len(kwargs["tasks"]),
             "margin": args.margin,
             "ahead_degrees": args.ahead,
+            "goal_tolerance": args.goal_tolerance,
         }
     else:
+        if args.goal_tolerance is not None:
+            raise SystemExit(
+                "--goal-tolerance is a POLAMP option (the Goal tasks' radius is fixed)"
+            )
         kwargs = obstacle_free_goal_task_kwargs()
         described = dict(kwargs)
 

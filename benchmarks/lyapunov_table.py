@@ -22,8 +22,10 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import math
 import time
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -34,6 +36,7 @@ import safenav_envs  # noqa: F401
 from planners.lyapunov.controllers import load_lyapunov_controller
 from planners.lyapunov.roa import roa_table_from_samples, save_roa_table
 from planners.lyapunov.views import obstacle_free_goal_task_kwargs, obstacle_free_polamp_kwargs
+from safenav_envs.polamp.config import PolampConfig, TaskConfig
 from safenav_envs.polamp.dataset import PolampTask
 from safenav_envs.safety_gym.task import GoalTask
 
@@ -66,6 +69,13 @@ def main() -> None:
     parser.add_argument(
         "--margin", type=float, default=12.0, help="POLAMP: starts this far inside the walls, m"
     )
+    parser.add_argument(
+        "--goal-tolerance",
+        type=float,
+        default=None,
+        help="POLAMP: the success radius of a rollout, m (default: the controller's training "
+        "radius, from the training.json beside it, else the env's 1 m)",
+    )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", default=None, help="table stem (default <controller>_roa)")
     args = parser.parse_args()
@@ -78,6 +88,13 @@ def main() -> None:
     limit = args.preroll + args.steps
     if family == "polamp":
         kwargs = obstacle_free_polamp_kwargs(rng, tasks=2, margin=args.margin)
+        if args.goal_tolerance is None:
+            record = Path(args.controller).parent / "training.json"
+            if record.is_file():
+                trained = json.loads(record.read_text()).get("env_kwargs", {})
+                args.goal_tolerance = trained.get("goal_tolerance")
+        if args.goal_tolerance is not None:
+            kwargs["config"] = PolampConfig(task=TaskConfig(goal_tolerance=args.goal_tolerance))
         env = gym.make(args.env, max_episode_steps=limit, **kwargs)
         sim = env.unwrapped.sim  # type: ignore[attr-defined]
         x0, y0, x1, y1 = kwargs["world"].bounds
@@ -159,6 +176,7 @@ def main() -> None:
             "preroll": args.preroll,
             "steps": args.steps,
             "margin": args.margin if family == "polamp" else None,
+            "goal_tolerance": args.goal_tolerance,
             "seed": args.seed,
             "top": args.top,
             "converged_fraction": float(converged.mean()),

@@ -31,12 +31,16 @@ def test_the_polamp_controller_and_its_table(
 
     out = tmp_path / "polamp"
     argv = ["--env", "SafeNav/PolampLevel1-v0", "--steps", "400", "--learning-starts", "200"]
-    _run(controller, [*argv, "--envs", "2", "--hidden", "16", "--out", str(out)], monkeypatch)
+    tight = ["--goal-tolerance", "0.5"]
+    _run(
+        controller, [*argv, *tight, "--envs", "2", "--hidden", "16", "--out", str(out)], monkeypatch
+    )
     record = json.loads((out / "training.json").read_text())
     # the family's defaults: the car's subgoal range, episode limit, ε and ub
     assert record["held_out"] == {"min_distance": 1.5, "max_distance": 5.0}
     assert record["episode_steps"] == 60 and record["lie_upper"] == 0.2
     assert record["upper_bound"] == 15.0 and record["env_steps"] == 400
+    assert record["env_kwargs"]["goal_tolerance"] == 0.5
     learner = load_lyapunov_controller(out / "controller")
     assert learner.view.position_scale == (20.0, 20.0)  # level 1's 40 m world, in metres
     assert learner.view.dim == 4  # Δx, Δy in the car's frame, v, γ
@@ -49,6 +53,7 @@ def test_the_polamp_controller_and_its_table(
     assert len(roa.levels) == 10
     meta = json.loads(Path(f"{stem}_roa.json").read_text())["meta"]
     assert meta["max_distance"] == 5.0 and meta["steps"] == 100 and meta["margin"] == 12.0
+    assert meta["goal_tolerance"] == 0.5  # the controller's, read from its training.json
     assert "12 samples" in capsys.readouterr().out
 
 
@@ -57,3 +62,13 @@ def test_a_family_without_a_robot_is_refused(
 ) -> None:
     with pytest.raises(SystemExit, match="unknown env id 'CartPole-v1'"):
         _run(controller, ["--env", "CartPole-v1", "--out", str(tmp_path / "x")], monkeypatch)
+    goal = [
+        "--env",
+        "SafeNav/PointGoal-v0",
+        "--goal-tolerance",
+        "0.3",
+        "--out",
+        str(tmp_path / "y"),
+    ]
+    with pytest.raises(SystemExit, match="--goal-tolerance is a POLAMP option"):
+        _run(controller, goal, monkeypatch)
