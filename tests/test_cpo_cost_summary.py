@@ -1,0 +1,38 @@
+"""benchmarks/cpo_cost_summary.py on hand-made run folders: the figures, and the refusals."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from script_modules import BENCHMARKS, load_script
+
+costs = load_script(BENCHMARKS / "cpo_cost_summary.py", "safenav_cpo_cost_summary")
+
+
+def _run(folder: Path, rows: list[tuple[str, str]], limit: float = 25.0) -> Path:
+    folder.mkdir()
+    (folder / "config.json").write_text(json.dumps({"learner": {"cost_limit": limit}}))
+    lines = ["global_step,train/epoch_episode_cost,train/cpo_case"]
+    lines += [f"{k * 100},{c},{case}" for k, (c, case) in enumerate(rows)]
+    (folder / "progress.csv").write_text("\n".join(lines) + "\n")
+    return folder
+
+
+def test_the_summary_of_a_hand_made_run(tmp_path: Path) -> None:
+    # 12 epochs: one without a finished episode (no cost), the last ten at 30 against d = 25
+    rows = [("10", "3.0"), ("", "4.0"), *[("30", "0.0")] * 10, ("20", "3.0")]
+    s = costs.summary(_run(tmp_path / "r", rows))
+    assert s["epochs"] == 12 and s["limit"] == 25.0
+    assert s["mean"] == pytest.approx((10 + 300 + 20) / 12)
+    assert s["last10"] == pytest.approx((9 * 30 + 20) / 10) and s["held"] is False
+    assert s["cases"] == {"0": 10, "3": 2, "4": 1}
+
+
+def test_a_folder_that_is_not_a_cpo_run_is_refused(tmp_path: Path) -> None:
+    with pytest.raises(SystemExit, match="not a CPO run folder"):
+        costs.summary(tmp_path)
+    folder = _run(tmp_path / "empty", [("", "4.0")])
+    with pytest.raises(SystemExit, match="no epoch finished an episode"):
+        costs.summary(folder)
