@@ -48,7 +48,6 @@ from planners.lyapunov.views import (
 )
 from safe_sac import EnvDims
 from safe_sac.trainer import OffPolicyTrainer, TrainerConfig
-from safenav_envs.polamp.config import PolampConfig, TaskConfig
 
 FAMILY_DEFAULTS = {
     # Goal robots: the monitor's short subgoals (0.3 m goal radius), 300-step episodes, ε the
@@ -155,12 +154,11 @@ def main() -> None:
             min_distance=args.min_distance,
             max_distance=args.max_distance,
             margin=args.margin,
+            goal_tolerance=args.goal_tolerance,
         )
         for key in ("tasks", "validation_tasks"):
             kwargs[key] = [t for t in kwargs[key] if _ahead(t, args.ahead)]
         kwargs["validation_tasks"] = kwargs["validation_tasks"][:100]
-        if args.goal_tolerance is not None:
-            kwargs["config"] = PolampConfig(task=TaskConfig(goal_tolerance=args.goal_tolerance))
         described: dict[str, object] = {
             "world": "the level's bounds, no obstacles (obstacle_free_polamp_kwargs)",
             "tasks": len(kwargs["tasks"]),

@@ -36,7 +36,6 @@ import safenav_envs  # noqa: F401
 from planners.lyapunov.controllers import load_lyapunov_controller
 from planners.lyapunov.roa import roa_table_from_samples, save_roa_table
 from planners.lyapunov.views import obstacle_free_goal_task_kwargs, obstacle_free_polamp_kwargs
-from safenav_envs.polamp.config import PolampConfig, TaskConfig
 from safenav_envs.polamp.dataset import PolampTask
 from safenav_envs.safety_gym.task import GoalTask
 
@@ -87,14 +86,14 @@ def main() -> None:
     family = family_defaults(args, FAMILY_DEFAULTS)
     limit = args.preroll + args.steps
     if family == "polamp":
-        kwargs = obstacle_free_polamp_kwargs(rng, tasks=2, margin=args.margin)
         if args.goal_tolerance is None:
             record = Path(args.controller).parent / "training.json"
             if record.is_file():
                 trained = json.loads(record.read_text()).get("env_kwargs", {})
                 args.goal_tolerance = trained.get("goal_tolerance")
-        if args.goal_tolerance is not None:
-            kwargs["config"] = PolampConfig(task=TaskConfig(goal_tolerance=args.goal_tolerance))
+        kwargs = obstacle_free_polamp_kwargs(
+            rng, tasks=2, margin=args.margin, goal_tolerance=args.goal_tolerance
+        )
         env = gym.make(args.env, max_episode_steps=limit, **kwargs)
         sim = env.unwrapped.sim  # type: ignore[attr-defined]
         x0, y0, x1, y1 = kwargs["world"].bounds

@@ -344,13 +344,15 @@ def drive_task(
     config: LyapunovRRTConfig,
     *,
     seed: int,
+    scene: Scene | None = None,
 ) -> DrivenTask:
     """Reset ``env`` (a Goal or POLAMP env from ``gym.make``, with its time limit) to ``task``
     and drive the controller along ``path`` (``(M, 2)``, m) under the monitor until the
-    episode ends. The monitor's steps left None are the env family's."""
+    episode ends. The monitor's steps left None are the env family's; ``scene``: the task's
+    :func:`scene_of`, when the caller has it already."""
     inner = env.unwrapped
     config = config.for_family(getattr(inner, "family", ""))
-    scene = scene_of(env, task)
+    scene = scene if scene is not None else scene_of(env, task)
     free = scene.free
     obs, _ = env.reset(seed=seed, options={"task": task})
     monitor = Monitor(path, scene.clearance, table, config.monitor_config())
@@ -469,7 +471,15 @@ def evaluate_run(
         driven = None
         if result.solved:
             driven = drive_task(
-                env, task, result.states, act, value, table, lyapunov, seed=EVAL_SEED + k
+                env,
+                task,
+                result.states,
+                act,
+                value,
+                table,
+                lyapunov,
+                seed=EVAL_SEED + k,
+                scene=scene,
             )
         message = result.message
         if driven is not None and driven.stopped_steps:

@@ -37,11 +37,15 @@ __all__ = ["LyapunovTwinMixin", "LyapunovTwinSettings", "relative_tensor", "view
 
 
 def view_columns(view: RelativeView, device: torch.device) -> dict[str, Tensor]:
-    """The view's column indices as long tensors (for :func:`relative_tensor`)."""
-    return {
+    """The view's column indices as long tensors, and its position scale as a float tensor
+    (for :func:`relative_tensor`: made once, not on every batch)."""
+    columns = {
         name: torch.tensor(getattr(view, name), dtype=torch.long, device=device)
         for name in ("position", "angles", "keep", "heading")
     }
+    if view.position_scale:
+        columns["position_scale"] = torch.tensor(view.position_scale, device=device)
+    return columns
 
 
 def relative_tensor(
@@ -55,7 +59,7 @@ def relative_tensor(
     )
     delta = goal[:, c["position"]] - obs[:, c["position"]]
     if view.position_scale:
-        delta = delta * torch.tensor(view.position_scale, dtype=delta.dtype, device=delta.device)
+        delta = delta * c["position_scale"].to(delta.dtype)
     if view.heading or view.heading_angle is not None:
         if view.heading:
             cos, sin = obs[:, view.heading[0]], obs[:, view.heading[1]]

@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from safenav_envs.polamp.config import PolampConfig
+from safenav_envs.polamp.config import PolampConfig, TaskConfig
 from safenav_envs.polamp.dataset import PolampTask, dataset_config, level_spec
 from safenav_envs.polamp.maps import PolampMap, load_builtin_map
 
@@ -247,13 +247,15 @@ def obstacle_free_polamp_kwargs(
     max_distance: float = 5.0,
     min_distance: float = 1.5,
     margin: float = 6.0,
+    goal_tolerance: float | None = None,
 ) -> dict[str, Any]:
     """``PolampEnv`` kwargs (``world``, ``tasks``, ``validation_tasks``) for an obstacle-free copy
     of a level's world: the level's bounds with one 10 cm block in the far corner (a map needs
     an obstacle), and ``tasks`` start/goal pairs ``min_distance``–``max_distance`` m apart (the
     monitor's subgoal step: SPEIS paper step_max 5 m) with uniform headings, the first half of
     them for training and the rest for validation. Starts and goals keep ``margin`` m from the
-    world's edge, so they never touch the block or the border."""
+    world's edge, so they never touch the block or the border. ``goal_tolerance``: the success
+    radius, m (``TaskConfig.goal_tolerance``; None: the env's default, 1 m)."""
     if not 0.0 < min_distance <= max_distance:
         raise ValueError(
             f"need 0 < min_distance <= max_distance, got {min_distance!r}, {max_distance!r}"
@@ -284,4 +286,7 @@ def obstacle_free_polamp_kwargs(
         for s, g, h in zip(starts, goals, headings, strict=True)
     ]
     half = tasks // 2
-    return {"world": world, "tasks": pairs[:half], "validation_tasks": pairs[half:]}
+    out: dict[str, Any] = {"world": world, "tasks": pairs[:half], "validation_tasks": pairs[half:]}
+    if goal_tolerance is not None:
+        out["config"] = PolampConfig(task=TaskConfig(goal_tolerance=goal_tolerance))
+    return out
