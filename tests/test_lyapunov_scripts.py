@@ -72,3 +72,18 @@ def test_a_family_without_a_robot_is_refused(
     ]
     with pytest.raises(SystemExit, match="--goal-tolerance is a POLAMP option"):
         _run(controller, goal, monkeypatch)
+
+
+def test_the_trace_of_a_committed_polamp_task(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from script_modules import ROOT
+
+    trace = load_script(BENCHMARKS / "lyapunov_trace.py", "safenav_lyapunov_trace")
+    stem = str(ROOT / "docs" / "results" / "lyapunov" / "polamp" / "controller")
+    _run(trace, [stem, "--task", "0"], monkeypatch)
+    out = capsys.readouterr().out
+    # the committed PolampLevel1-monitor run's task 0: a collision at step 23
+    assert "task 0: collision after 23 steps" in out and "| 0 | yes |" in out
+    with pytest.raises(SystemExit, match="--task 99: the env has tasks 0..49"):
+        _run(trace, [stem, "--task", "99"], monkeypatch)
