@@ -22,6 +22,7 @@ under its monitor). Writes ``results.json``,
 from __future__ import annotations
 
 import dataclasses
+import shutil
 import sys
 import time
 from dataclasses import dataclass, field
@@ -33,7 +34,9 @@ from tqdm.auto import tqdm  # type: ignore[import-untyped]
 
 from planners import PlannerConfig, TrackerConfig
 from planners.evaluation import evaluate_runs, summarize
+from planners.lyapunov.controllers import controller_kind
 from planners.lyapunov.evaluation import LyapunovRRTConfig
+from planners.lyapunov.roa import load_roa_table
 from planners.report import (
     goal_task_env_ids,
     markdown_table,
@@ -90,6 +93,9 @@ def _check(args: Args) -> Path:
             for suffix in (".json", ".safetensors"):
                 if not Path(stem + suffix).is_file():
                     raise ValueError(f"{stem + suffix!r} does not exist")
+        controller_kind(args.lyapunov.controller)  # a foreign or corrupt JSON, before any work
+        if args.lyapunov.monitor:
+            load_roa_table(args.lyapunov.table_stem)
     else:
         ids = polamp_env_ids()
         if args.env not in ids:
@@ -128,6 +134,15 @@ def _check(args: Args) -> Path:
 def main(args: Args) -> dict[str, object]:
     out = _check(args)
     out.mkdir(parents=True)
+    try:
+        return _run(args, out)
+    except BaseException:
+        if not (out / "results.json").exists():  # a failed run leaves no half-written folder
+            shutil.rmtree(out, ignore_errors=True)
+        raise
+
+
+def _run(args: Args, out: Path) -> dict[str, object]:
     import gymnasium as gym
 
     import safenav_envs  # noqa: F401

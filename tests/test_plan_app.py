@@ -157,6 +157,20 @@ def test_lyapunov_rrt_options_are_refused_before_any_folder_is_made(tmp_path: Pa
             "does not exist",
         ),
     ]
+    foreign = tmp_path / "foreign"
+    (tmp_path / "foreign.json").write_text("{}")
+    (tmp_path / "foreign.safetensors").write_bytes(b"")
+    cases.append(
+        (
+            plan_app.Args(
+                out=str(out),
+                planner=lrrt,
+                env="SafeNav/PolampLevel1-v0",
+                lyapunov=LyapunovRRTConfig(controller=str(foreign), monitor=False),
+            ),
+            "field 'kind' is None, not a Lyapunov-RRT controller",
+        )
+    )
     for args, message in cases:
         with pytest.raises(ValueError, match=message):
             plan_app.main(args)
