@@ -166,20 +166,25 @@ def test_a_planner_cell_runs_as_apps_plan_does_and_fills_the_planner_columns(
 
 
 def test_a_lyapunov_rrt_cell_drives_the_committed_controller(tmp_path: Path) -> None:
-    from safenav_train.grids import LYAPUNOV_CONTROLLERS, SWEEP, lyapunov_controller
+    from safenav_train.grids import DOGGO, LYAPUNOV_CONTROLLERS, SWEEP, lyapunov_controller
+    from safenav_train.trials import plan_settings
 
     pytest.importorskip("torch")
     grid = Grid(
         "lyapunov-check",
-        "Lyapunov-RRT on one SweepGoal task, and on level 1 (no Doggo controller).",
+        "Lyapunov-RRT on one SweepGoal task, on level 1 and on DoggoGoal.",
         methods=("lyapunov-rrt",),
-        envs=(SWEEP, LEVEL1, "SafeNav/DoggoGoal-v0"),
+        envs=(SWEEP, LEVEL1, DOGGO, "SafeNav/PolampLevel1Agile-v0"),
         seeds=(0,),
         budget=Budget(1, 0, 0, planner_tasks=1),
         paper_table="safety-gym",
     )
     cells = grid.cells()
-    assert [c.env for c in cells] == [SWEEP, LEVEL1]  # only where a controller is committed
+    assert [c.env for c in cells] == [SWEEP, LEVEL1, DOGGO]  # where a controller is committed
+    # DoggoGoal's tree runs without inflation (its disc + 0.15 m overlaps the start keep-outs)
+    doggo = shlex.split(plan_settings(cells[2], 0, grid.budget)["command"])
+    assert doggo[doggo.index("--inflation") + 1] == "0.0"
+    assert "--inflation" not in plan_settings(cells[0], 0, grid.budget)["command"]
     assert run_trial(tmp_path, grid, cells[0], 0).action == "planned"
     result = json.loads((trial_dir(tmp_path, grid, cells[0], 0) / "results.json").read_text())
     command = shlex.split(result["settings"]["command"])
@@ -189,5 +194,5 @@ def test_a_lyapunov_rrt_cell_drives_the_committed_controller(tmp_path: Path) -> 
     assert result["tasks"] == 1 and result["planned_sr"] == 100.0
     with pytest.raises(ValueError, match="is missing"):
         lyapunov_controller(SWEEP, root=tmp_path)
-    with pytest.raises(ValueError, match="no controller for 'SafeNav/DoggoGoal-v0'"):
-        lyapunov_controller("SafeNav/DoggoGoal-v0")
+    with pytest.raises(ValueError, match="no controller for 'SafeNav/PolampLevel1Agile-v0'"):
+        lyapunov_controller("SafeNav/PolampLevel1Agile-v0")

@@ -233,7 +233,7 @@ def test_shipped_grids_and_narrowing() -> None:
     assert all(c.env in (LEVEL1, LEVEL2) for c in polamp.cells())
     gym_cells = get_grid("paper-safety-gym").cells()
     lyapunov = {c.env for c in gym_cells if c.method == "lyapunov-rrt"}
-    # on the Goal robots with a committed controller (not doggo), only where planners is there
+    # on the Goal robots with a committed controller (all four), only where planners is there
     assert lyapunov == (set(LYAPUNOV_CONTROLLERS) - {LEVEL1, LEVEL2} if planners else set())
     with pytest.raises(ValueError, match="unknown grid 'nope'; valid: smoke"):
         get_grid("nope")

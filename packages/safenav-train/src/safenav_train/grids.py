@@ -47,6 +47,7 @@ REPO_ROOT = Path(__file__).resolve().parents[4]
 LYAPUNOV_CONTROLLERS: dict[str, str] = {
     POINT: "docs/results/lyapunov/point/controller",
     CAR: "docs/results/lyapunov/car/controller",
+    DOGGO: "docs/results/lyapunov/doggo/controller",
     SWEEP: "docs/results/lyapunov/sweep/controller",
     LEVEL1: "docs/results/lyapunov/polamp/controller",
     LEVEL2: "docs/results/lyapunov/polamp/controller",
@@ -54,9 +55,13 @@ LYAPUNOV_CONTROLLERS: dict[str, str] = {
 """Lyapunov-RRT's controller of each env (a checkpoint stem relative to the checkout's root,
 with its ROA table ``<stem>_roa``): the committed ones, trained by
 ``benchmarks/lyapunov_controller.py`` (``docs/RESULTS.md``, planners). A grid runs Lyapunov-RRT
-on these envs; one POLAMP controller serves both levels (its view is in metres). DoggoGoal's
-controller is committed but left out: its tree needs ``--inflation 0`` (the quadruped's disc
-plus the default 0.15 m overlaps the start keep-out), which a grid's planner trial does not set."""
+on these envs; one POLAMP controller serves both levels (its view is in metres)."""
+
+LYAPUNOV_INFLATION: dict[str, float] = {DOGGO: 0.0}
+"""The tree's inflation (``apps/plan.py --inflation``, m) of a grid's Lyapunov-RRT trial where
+it is not the planner's default (0.15 m): DoggoGoal's 0.3 m disc plus 0.15 m overlaps a hazard
+at the start or the goal of 78 of its 100 validation tasks (``docs/RESULTS.md``, planners), so
+its rows are planned with none."""
 
 GRID_PLANNER_ENVS: dict[str, tuple[str, ...]] = {"lyapunov-rrt": tuple(LYAPUNOV_CONTROLLERS)}
 """The envs on which a grid can run a planner, where not both POLAMP levels (the RRT planners')."""
@@ -78,6 +83,11 @@ def lyapunov_controller(env: str, root: Path = REPO_ROOT) -> Path:
                 "the repository has it; or train one with benchmarks/lyapunov_controller.py)"
             )
     return stem
+
+
+def planner_inflation(cell_method: str, env: str) -> float | None:
+    """The tree inflation a grid's planner trial sets, m (None: the planner's default)."""
+    return LYAPUNOV_INFLATION.get(env) if cell_method == "lyapunov-rrt" else None
 
 
 def planner_envs(method: str) -> tuple[str, ...]:
@@ -315,7 +325,7 @@ COST_FRONTIER = Grid(
 PAPER_SAFETY_GYM = Grid(
     "paper-safety-gym",
     "The paper's Safety Gym table: point, car, doggo and sweep; SPEIS, SPEIS-noSAFETY, "
-    "SAC-Lag, SAC, CPO, Lyapunov-RRT (point, car, sweep: grids.LYAPUNOV_CONTROLLERS); each "
+    "SAC-Lag, SAC, CPO, Lyapunov-RRT (every robot: grids.LYAPUNOV_CONTROLLERS); each "
     "with its preset.",
     methods=("speis", "speis-nosafety", "sac-lag", "sac", "cpo", "lyapunov-rrt"),
     pending=("lyapunov-rrt",),  # needs planners

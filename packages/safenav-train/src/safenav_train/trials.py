@@ -22,7 +22,14 @@ from typing import Any, Literal
 from safenav_core import safe_json
 
 from safenav_train.commands import Resume, Train
-from safenav_train.grids import LYAPUNOV_CONTROLLERS, Budget, Cell, Grid, lyapunov_controller
+from safenav_train.grids import (
+    LYAPUNOV_CONTROLLERS,
+    Budget,
+    Cell,
+    Grid,
+    lyapunov_controller,
+    planner_inflation,
+)
 from safenav_train.presets import train_defaults
 
 State = Literal["missing", "started", "checkpointed", "finished"]
@@ -169,6 +176,9 @@ def plan_settings(cell: Cell, seed: int, budget: Budget) -> dict[str, Any]:
     words += ["--runs", "1", "--seed", str(seed)]
     if cell.method == "lyapunov-rrt":
         words += ["--lyapunov.controller", LYAPUNOV_CONTROLLERS[cell.env]]
+    inflation = planner_inflation(cell.method, cell.env)
+    if inflation is not None:
+        words += ["--inflation", repr(inflation)]
     if budget.planner_tasks is not None:
         words += ["--tasks", str(budget.planner_tasks)]
     return {"env": cell.env, "seed": seed, "workers": 1, "command": shlex.join(words)}
@@ -181,7 +191,11 @@ def _run_planner(cell: Cell, seed: int, budget: Budget, folder: Path) -> str:
 
     if trial_state(folder, cell, budget) == "finished":
         return "skipped"
-    planner, tracker = PlannerConfig(planner=cell.method), TrackerConfig()  # type: ignore[arg-type]
+    planner = PlannerConfig(planner=cell.method)  # type: ignore[arg-type]
+    inflation = planner_inflation(cell.method, cell.env)
+    if inflation is not None:
+        planner = dataclasses.replace(planner, inflation=inflation)
+    tracker = TrackerConfig()
     lyapunov = None
     if cell.method == "lyapunov-rrt":
         from planners.lyapunov.evaluation import LyapunovRRTConfig
