@@ -6,6 +6,8 @@ script's folder is on ``sys.path``; under pytest, ``benchmarks`` is on its ``pyt
 
 from __future__ import annotations
 
+import argparse
+import math
 import statistics
 import time
 from collections.abc import Callable, Iterator
@@ -116,3 +118,27 @@ def family_defaults(args: Any, defaults: dict[str, dict[str, Any]]) -> str:
         if getattr(args, name) is None:
             setattr(args, name, value)
     return family
+
+
+def positive_int(text: str) -> int:
+    """An argparse ``type``: an int > 0 (argparse names the option and the value otherwise)."""
+    value = int(text)
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"must be an int > 0, got {text!r}")
+    return value
+
+
+def positive_float(text: str) -> float:
+    """An argparse ``type``: a finite float > 0."""
+    value = float(text)
+    if not (math.isfinite(value) and value > 0.0):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
+    return value
+
+
+def non_negative_float(text: str) -> float:
+    """An argparse ``type``: a finite float >= 0."""
+    value = float(text)
+    if not (math.isfinite(value) and value >= 0.0):
+        raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text!r}")
+    return value

@@ -33,7 +33,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import torch
-from _bench import family_defaults
+from _bench import family_defaults, non_negative_float, positive_float, positive_int
 
 import safenav_envs  # noqa: F401
 from planners.lyapunov.learner import LyapunovTD3, LyapunovTD3Config
@@ -82,29 +82,29 @@ def _ahead(task: object, degrees: float) -> bool:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--env", default="SafeNav/PointGoal-v0", help="a Goal or POLAMP env id")
-    parser.add_argument("--steps", type=int, default=60_000, help="env steps")
+    parser.add_argument("--steps", type=positive_int, default=60_000, help="env steps")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--envs", type=int, default=4)
+    parser.add_argument("--envs", type=positive_int, default=4)
     parser.add_argument(
-        "--episode-steps", type=int, default=None, help="episode limit (default: the family's)"
+        "--episode-steps", type=positive_int, default=None, help="episode limit (default: the family's)"
     )
     parser.add_argument(
         "--algo", choices=("sac", "td3"), default="sac", help="the controller's learner"
     )
-    parser.add_argument("--kappa", type=float, default=1.0, help="κ of the actor's Lyapunov term")
+    parser.add_argument("--kappa", type=non_negative_float, default=1.0, help="κ of the actor's Lyapunov term")
     parser.add_argument(
         "--lie-upper",
-        type=float,
+        type=positive_float,
         default=None,
         help="ε of the Lie-derivative term: the largest decrease of V asked per step (about "
         "the robot's travel per step: 1 m/s × 0.02 s for the point, the default on the Goal "
         "robots; the authors' 0.2 makes V saturate at ub within 25 steps of the goal there)",
     )
-    parser.add_argument("--upper-bound", type=float, default=None, help="ub of V")
-    parser.add_argument("--hidden", type=int, nargs="+", default=[64, 64])
-    parser.add_argument("--batch", type=int, default=256)
+    parser.add_argument("--upper-bound", type=positive_float, default=None, help="ub of V")
+    parser.add_argument("--hidden", type=positive_int, nargs="+", default=[64, 64])
+    parser.add_argument("--batch", type=positive_int, default=256)
     parser.add_argument("--learning-starts", type=int, default=2_000)
-    parser.add_argument("--noise", type=float, default=0.2, help="exploration σ")
+    parser.add_argument("--noise", type=non_negative_float, default=0.2, help="exploration σ")
     parser.add_argument(
         "--her",
         type=float,
@@ -112,14 +112,14 @@ def main() -> None:
         default=[0.2, 0.0, 0.8],
         help="HER fractions (original, random, future): short-range subgoals come from future",
     )
-    parser.add_argument("--min-distance", type=float, default=None, help="held-out tasks, m")
-    parser.add_argument("--max-distance", type=float, default=None, help="held-out tasks, m")
+    parser.add_argument("--min-distance", type=positive_float, default=None, help="held-out tasks, m")
+    parser.add_argument("--max-distance", type=positive_float, default=None, help="held-out tasks, m")
     parser.add_argument(
-        "--margin", type=float, default=12.0, help="POLAMP: tasks keep this far from the walls, m"
+        "--margin", type=non_negative_float, default=12.0, help="POLAMP: tasks keep this far from the walls, m"
     )
     parser.add_argument(
         "--goal-tolerance",
-        type=float,
+        type=positive_float,
         default=None,
         help="POLAMP: the obstacle-free env's success radius, m (default: the env's 1 m; the "
         "paper's 0.3 m makes a subgoal 1 m ahead a target, not an arrival)",

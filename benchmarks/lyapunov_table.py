@@ -30,13 +30,14 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import torch
-from _bench import family_defaults
+from _bench import family_defaults, non_negative_float, positive_float, positive_int
 
 import safenav_envs  # noqa: F401
 from planners.lyapunov.controllers import load_lyapunov_controller
 from planners.lyapunov.roa import roa_table_from_samples, save_roa_table
 from planners.lyapunov.views import obstacle_free_goal_task_kwargs, obstacle_free_polamp_kwargs
 from safenav_envs.polamp.dataset import PolampTask
+from safenav_core.tagged_files import file_sha256
 from safenav_envs.safety_gym.task import GoalTask
 
 FAMILY_DEFAULTS = {
@@ -50,27 +51,27 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("controller", help="controller checkpoint stem")
     parser.add_argument("--env", default="SafeNav/PointGoal-v0")
-    parser.add_argument("--samples", type=int, default=1000)
-    parser.add_argument("--levels", type=int, default=10)
+    parser.add_argument("--samples", type=positive_int, default=1000)
+    parser.add_argument("--levels", type=positive_int, default=10)
     parser.add_argument(
         "--top",
-        type=float,
+        type=positive_float,
         default=None,
         help="the top level of V (default: the largest V sampled); the levels are k/levels × top",
     )
     parser.add_argument(
-        "--max-distance", type=float, default=None, help="subgoal distance, m (family default)"
+        "--max-distance", type=positive_float, default=None, help="subgoal distance, m (family default)"
     )
     parser.add_argument(
         "--preroll", type=int, default=None, help="random steps before V, at most (family default)"
     )
-    parser.add_argument("--steps", type=int, default=None, help="rollout length (family default)")
+    parser.add_argument("--steps", type=positive_int, default=None, help="rollout length (family default)")
     parser.add_argument(
-        "--margin", type=float, default=12.0, help="POLAMP: starts this far inside the walls, m"
+        "--margin", type=non_negative_float, default=12.0, help="POLAMP: starts this far inside the walls, m"
     )
     parser.add_argument(
         "--goal-tolerance",
-        type=float,
+        type=positive_float,
         default=None,
         help="POLAMP: the success radius of a rollout, m (default: the controller's training "
         "radius, from the training.json beside it, else the env's 1 m)",
@@ -170,7 +171,9 @@ def main() -> None:
         top=args.top,
         meta={
             "env": args.env,
-            "controller": str(args.controller),
+            # the controller's file name and hash, not the path it was read from (a machine's)
+            "controller": Path(args.controller).name,
+            "controller_sha256": file_sha256(Path(f"{args.controller}.safetensors")),
             "max_distance": args.max_distance,
             "preroll": args.preroll,
             "steps": args.steps,

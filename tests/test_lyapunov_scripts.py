@@ -28,6 +28,7 @@ def test_the_polamp_controller_and_its_table(
 ) -> None:
     from planners.lyapunov.controllers import load_lyapunov_controller
     from planners.lyapunov.roa import load_roa_table
+    from safenav_core.tagged_files import file_sha256
 
     out = tmp_path / "polamp"
     argv = ["--env", "SafeNav/PolampLevel1-v0", "--steps", "400", "--learning-starts", "200"]
@@ -54,6 +55,9 @@ def test_the_polamp_controller_and_its_table(
     meta = json.loads(Path(f"{stem}_roa.json").read_text())["meta"]
     assert meta["max_distance"] == 5.0 and meta["steps"] == 100 and meta["margin"] == 12.0
     assert meta["goal_tolerance"] == 0.5  # the controller's, read from its training.json
+    # the controller by name and hash, not by the path it was read from
+    assert meta["controller"] == stem.name
+    assert meta["controller_sha256"] == file_sha256(Path(f"{stem}.safetensors"))
     assert "12 samples" in capsys.readouterr().out
 
 
@@ -72,6 +76,28 @@ def test_a_family_without_a_robot_is_refused(
     ]
     with pytest.raises(SystemExit, match="--goal-tolerance is a POLAMP option"):
         _run(controller, goal, monkeypatch)
+
+
+@pytest.mark.parametrize(
+    ("script", "argv", "message"),
+    [
+        ("controller", ["--goal-tolerance", "-1"], "argument --goal-tolerance: must be a finite"),
+        ("controller", ["--goal-tolerance", "nan"], "argument --goal-tolerance: must be a finite"),
+        ("controller", ["--steps", "0"], "argument --steps: must be an int > 0, got '0'"),
+        ("table", ["stem", "--levels", "0"], "argument --levels: must be an int > 0, got '0'"),
+        ("table", ["stem", "--top", "inf"], "argument --top: must be a finite number > 0"),
+    ],
+)
+def test_a_bad_number_is_refused_in_one_line(
+    script: str,
+    argv: list[str],
+    message: str,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    with pytest.raises(SystemExit):
+        _run({"controller": controller, "table": table}[script], argv, monkeypatch)
+    assert message in capsys.readouterr().err
 
 
 def test_the_trace_of_a_committed_polamp_task(
