@@ -86,12 +86,17 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--envs", type=positive_int, default=4)
     parser.add_argument(
-        "--episode-steps", type=positive_int, default=None, help="episode limit (default: the family's)"
+        "--episode-steps",
+        type=positive_int,
+        default=None,
+        help="episode limit (default: the family's)",
     )
     parser.add_argument(
         "--algo", choices=("sac", "td3"), default="sac", help="the controller's learner"
     )
-    parser.add_argument("--kappa", type=non_negative_float, default=1.0, help="κ of the actor's Lyapunov term")
+    parser.add_argument(
+        "--kappa", type=non_negative_float, default=1.0, help="κ of the actor's Lyapunov term"
+    )
     parser.add_argument(
         "--lie-upper",
         type=positive_float,
@@ -112,10 +117,17 @@ def main() -> None:
         default=[0.2, 0.0, 0.8],
         help="HER fractions (original, random, future): short-range subgoals come from future",
     )
-    parser.add_argument("--min-distance", type=positive_float, default=None, help="held-out tasks, m")
-    parser.add_argument("--max-distance", type=positive_float, default=None, help="held-out tasks, m")
     parser.add_argument(
-        "--margin", type=non_negative_float, default=12.0, help="POLAMP: tasks keep this far from the walls, m"
+        "--min-distance", type=positive_float, default=None, help="held-out tasks, m"
+    )
+    parser.add_argument(
+        "--max-distance", type=positive_float, default=None, help="held-out tasks, m"
+    )
+    parser.add_argument(
+        "--margin",
+        type=non_negative_float,
+        default=12.0,
+        help="POLAMP: tasks keep this far from the walls, m",
     )
     parser.add_argument(
         "--goal-tolerance",

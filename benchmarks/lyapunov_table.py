@@ -31,13 +31,13 @@ import gymnasium as gym
 import numpy as np
 import torch
 from _bench import family_defaults, non_negative_float, positive_float, positive_int
+from safenav_core.tagged_files import file_sha256
 
 import safenav_envs  # noqa: F401
 from planners.lyapunov.controllers import load_lyapunov_controller
 from planners.lyapunov.roa import roa_table_from_samples, save_roa_table
 from planners.lyapunov.views import obstacle_free_goal_task_kwargs, obstacle_free_polamp_kwargs
 from safenav_envs.polamp.dataset import PolampTask
-from safenav_core.tagged_files import file_sha256
 from safenav_envs.safety_gym.task import GoalTask
 
 FAMILY_DEFAULTS = {
@@ -60,14 +60,22 @@ def main() -> None:
         help="the top level of V (default: the largest V sampled); the levels are k/levels × top",
     )
     parser.add_argument(
-        "--max-distance", type=positive_float, default=None, help="subgoal distance, m (family default)"
+        "--max-distance",
+        type=positive_float,
+        default=None,
+        help="subgoal distance, m (family default)",
     )
     parser.add_argument(
         "--preroll", type=int, default=None, help="random steps before V, at most (family default)"
     )
-    parser.add_argument("--steps", type=positive_int, default=None, help="rollout length (family default)")
     parser.add_argument(
-        "--margin", type=non_negative_float, default=12.0, help="POLAMP: starts this far inside the walls, m"
+        "--steps", type=positive_int, default=None, help="rollout length (family default)"
+    )
+    parser.add_argument(
+        "--margin",
+        type=non_negative_float,
+        default=12.0,
+        help="POLAMP: starts this far inside the walls, m",
     )
     parser.add_argument(
         "--goal-tolerance",

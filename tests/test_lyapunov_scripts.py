@@ -26,9 +26,10 @@ def _run(module: object, argv: list[str], monkeypatch: pytest.MonkeyPatch) -> No
 def test_the_polamp_controller_and_its_table(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
+    from safenav_core.tagged_files import file_sha256
+
     from planners.lyapunov.controllers import load_lyapunov_controller
     from planners.lyapunov.roa import load_roa_table
-    from safenav_core.tagged_files import file_sha256
 
     out = tmp_path / "polamp"
     argv = ["--env", "SafeNav/PolampLevel1-v0", "--steps", "400", "--learning-starts", "200"]
