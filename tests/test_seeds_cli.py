@@ -54,7 +54,7 @@ def test_seeds_of_an_algorithm_without_seed_batching_are_refused(
 ) -> None:
     with pytest.raises(SystemExit):
         train_app.main(["sac-ncmp", *TINY, "--runs-dir", str(tmp_path), "--seeds", "0", "1"])
-    assert "--seeds 0 1: seed-batched training supports sac, sac-lag, not sac-ncmp" in (
+    assert "--seeds 0 1: seed-batched training supports sac, sac-lag, speis, speis-nosafety, " in (
         capsys.readouterr().err
     )
 
@@ -88,6 +88,31 @@ def test_seeds_write_ordinary_run_folders_that_resume_together(tmp_path: Path) -
     assert all(int(r.checkpoint.name.removeprefix("step_")) >= 1000 for r in resumed)
     with pytest.raises(ValueError, match="--seed-runs: every run folder must be named once"):
         safenav_train.resume_seeds(Resume(str(first), seed_runs=(str(first),)), print_fn=_quiet)
+
+
+@pytest.mark.parametrize("algo", ["speis", "speis-nosafety"])
+def test_speis_seeds_train_in_one_process_into_ordinary_run_folders(
+    tmp_path: Path, algo: str
+) -> None:
+    cmd = train_app.parse([algo, *TINY, "--runs-dir", str(tmp_path / "many"), "--seeds", "3", "4"])
+    outcomes = safenav_train.train_seeds(cmd, print_fn=_quiet)
+    single = safenav_train.train(
+        train_app.parse([algo, *TINY, "--runs-dir", str(tmp_path / "one"), "--seed", "3"]),
+        print_fn=_quiet,
+    )
+    for outcome in outcomes:
+        assert _files(outcome.run_dir) == _files(single.run_dir)
+        config = json.loads((outcome.run_dir / "config.json").read_text())
+        assert config["algo"] == "speis" and config["learner"]["safety"] == (algo == "speis")
+    # seed 3 trained beside seed 4 is seed 3 trained alone, up to float rounding
+    together = (outcomes[0].run_dir / "eval.csv").read_text().splitlines()
+    alone = (single.run_dir / "eval.csv").read_text().splitlines()
+    assert together == alone  # the same evaluations: SR, CR, return, cost
+    resumed = safenav_train.resume(
+        Resume(str(outcomes[1].run_dir), total_env_steps=800, progress_bar=False),
+        print_fn=_quiet,
+    )
+    assert int(resumed.checkpoint.name.removeprefix("step_")) >= 800
 
 
 def test_the_ctrl_c_line_of_several_seeds_resumes_them_together(tmp_path: Path) -> None:

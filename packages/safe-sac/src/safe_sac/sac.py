@@ -60,6 +60,14 @@ class SAC(ConstraintHooks):
     config_class: ClassVar[type[SACConfig]] = SACConfig
     constrained: ClassVar[bool] = False
 
+    @classmethod
+    def seed_batch(cls, learners: typing.Sequence[SAC]) -> Any:
+        """The :class:`~safe_sac.seed_batch.SeedBatch` that updates these learners together (the
+        hook :class:`~safe_sac.seed_trainer.SeedBatchTrainer` looks for on a learner class)."""
+        from safe_sac.seed_batch import SeedBatch
+
+        return SeedBatch(learners)
+
     def __init__(self, dims: EnvDims, config: SACConfig | None = None, *, seed: int = 0) -> None:
         config = checked_config(type(self), config)
         self.dims = dims

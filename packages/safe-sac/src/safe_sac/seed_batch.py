@@ -18,6 +18,7 @@ it was: its noise is not drawn and its Adam step is masked out.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any, ClassVar
 
 import torch
 from torch import Tensor, nn
@@ -159,12 +160,17 @@ class StackedAdam:
             }
 
 
-def stack_batches(batches: Sequence[TrainBatch | None]) -> TrainBatch:
+def stack_batches(batches: Sequence[TrainBatch | None], state_samples: bool = False) -> TrainBatch:
     """One :class:`TrainBatch` with a leading seed axis (S, B, ...); a None (a seed whose update
-    is not due) is a batch of zeros of the same shapes."""
+    is not due) is a batch of zeros of the same shapes. ``state_samples``: the batches carry
+    them (SPEIS' subgoal candidates) and they are stacked too; else a batch with them is refused."""
     first = next(b for b in batches if b is not None)
-    if first.state_samples is not None:
-        raise ValueError("seed-batched SAC updates take no state_samples")
+    if (first.state_samples is not None) != state_samples:
+        raise ValueError(
+            "these seed-batched updates take state_samples"
+            if state_samples
+            else "seed-batched SAC updates take no state_samples"
+        )
 
     def field(name: str) -> Tensor:
         ref: Tensor = getattr(first, name)
@@ -183,6 +189,7 @@ def stack_batches(batches: Sequence[TrainBatch | None]) -> TrainBatch:
         terminated=field("terminated"),
         truncated=field("truncated"),
         discount=discount,
+        state_samples=field("state_samples") if state_samples else None,
     )
 
 
@@ -196,15 +203,19 @@ class SeedBatch:
     learner's own optimizers; :class:`~safe_sac.seed_trainer.SeedBatchTrainer` does so before
     every checkpoint)."""
 
-    def __init__(self, learners: Sequence[SAC]) -> None:
+    learner_types: ClassVar[tuple[type, ...]] = (SAC, SACLag)
+    """The learner classes this batch stacks (a subclass for another learner names its own)."""
+
+    def __init__(self, learners: Sequence[Any]) -> None:
         learners = list(learners)
         if not learners:
             raise ValueError("SeedBatch needs at least one learner, got none")
         first = learners[0]
         for learner in learners:
-            if type(learner) not in (SAC, SACLag):
+            if type(learner) not in self.learner_types:
+                names = " and ".join(t.__name__ for t in self.learner_types)
                 raise ValueError(
-                    f"seed batching supports SAC and SAC-Lag learners, got {type(learner).__name__}"
+                    f"{type(self).__name__} batches {names} learners, got {type(learner).__name__}"
                 )
             if type(learner) is not type(first) or learner.config != first.config:
                 raise ValueError("seed-batched learners must share one algorithm and one config")

@@ -1,4 +1,4 @@
-"""S seeds of one SAC / SAC-Lag run trained in one process, their updates batched.
+"""S seeds of one SAC / SAC-Lag / SPEIS run trained in one process, their updates batched.
 
 :class:`SeedBatchTrainer` drives S ordinary :class:`~safe_sac.trainer.OffPolicyTrainer` s, one
 per seed, step by step: each collects from its own envs into its own replay buffer with its own
@@ -18,7 +18,6 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from safe_sac.sac import SAC
 from safe_sac.seed_batch import SeedBatch
 from safe_sac.trainer import OffPolicyTrainer, TrainLoop
 from safe_sac.trainer_config import TrainingInterrupted, TrainResult, _StopOnInterrupt
@@ -53,8 +52,9 @@ class SeedsInterrupted(TrainingInterrupted):
 class SeedBatchTrainer:
     """Trains the learners of several trainers (one per seed) with batched updates.
 
-    The trainers' seeds must be distinct and their learners SAC or SAC-Lag learners of one config
-    (:class:`~safe_sac.seed_batch.SeedBatch`). Their other settings may differ: each keeps its
+    The trainers' seeds must be distinct and their learners of one class and one config, a class
+    with a ``seed_batch`` hook (SAC and SAC-Lag: :class:`~safe_sac.seed_batch.SeedBatch`; SPEIS:
+    ``speis.seed_batch.SPEISSeedBatch``). Their other settings may differ: each keeps its
     own update schedule, budget, evaluations and checkpoints, and one whose budget is spent sits
     out until the others are done."""
 
@@ -63,14 +63,18 @@ class SeedBatchTrainer:
         if not self.trainers:
             raise ValueError("SeedBatchTrainer needs at least one trainer, got none")
         check_seeds([t.config.seed for t in self.trainers], "trainer seeds")
-        learners: list[SAC] = []
-        for t in self.trainers:
-            if not isinstance(t.learner, SAC):
-                raise ValueError(
-                    f"seed batching supports SAC and SAC-Lag, got {type(t.learner).__name__}"
-                )
-            learners.append(t.learner)
-        self.batch = SeedBatch(learners)
+        learners = [t.learner for t in self.trainers]
+        kinds = {type(learner) for learner in learners}
+        if len(kinds) > 1:
+            names = sorted(k.__name__ for k in kinds)
+            raise ValueError(f"seed-batched learners must share one algorithm, got {names}")
+        make_batch = getattr(type(learners[0]), "seed_batch", None)
+        if make_batch is None:
+            raise ValueError(
+                "seed batching supports learners with a seed_batch hook (SAC, SAC-Lag, SPEIS, "
+                f"SPEIS-noSAFETY), got {type(learners[0]).__name__}"
+            )
+        self.batch: SeedBatch = make_batch(learners)
         for t in self.trainers:
             t.before_checkpoint.append(self.batch.sync_learners)
 

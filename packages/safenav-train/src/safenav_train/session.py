@@ -149,7 +149,7 @@ def train(cmd: Train[Any], print_fn: Printer = print, command: str | None = None
     return _finish(trainer, meta, cmd.run.plot_task, envs, eval_env, print_fn, t0)
 
 
-SEED_BATCHED = ("sac", "sac-lag")
+SEED_BATCHED = ("sac", "sac-lag", "speis", "speis-nosafety")
 """The CLI algorithms ``--seeds`` can batch (safe_sac.seed_batch)."""
 
 

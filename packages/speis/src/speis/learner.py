@@ -73,6 +73,14 @@ class SPEIS(ConstraintHooks):
     algo: ClassVar[str] = "speis"
     config_class: ClassVar[type[SPEISConfig]] = SPEISConfig
 
+    @classmethod
+    def seed_batch(cls, learners: typing.Sequence[SPEIS]) -> Any:
+        """The :class:`~speis.seed_batch.SPEISSeedBatch` that updates these learners together
+        (the hook :class:`~safe_sac.seed_trainer.SeedBatchTrainer` looks for)."""
+        from speis.seed_batch import SPEISSeedBatch
+
+        return SPEISSeedBatch(learners)
+
     def __init__(self, dims: EnvDims, config: SPEISConfig | None = None, *, seed: int = 0) -> None:
         if dims.goal_dim != dims.obs_dim:
             raise ValueError(
