@@ -1,12 +1,14 @@
-"""Seed-batched SAC-Lag (``apps/train.py sac-lag --seeds ...``) against one seed, side by side.
+"""Seed-batched SAC-Lag or SPEIS (``apps/train.py sac-lag|speis --seeds ...``) against one seed.
 
-Three measurements, all at the sac-lag defaults of the embedded env (SweepGoal: (64, 64) nets,
-batch 256, 2 reward + 2 cost critics, 4 envs, 0.5 updates per env step), 1 torch thread:
+Three measurements, all at the ``--algo``'s defaults of the embedded env (sac-lag on SweepGoal:
+(64, 64) nets, batch 256, 2 reward + 2 cost critics, 4 envs, 0.5 updates per env step; speis:
+the embedded default, ``uv run apps/train.py``), 1 torch thread:
 
-* ``updates``: one update of a single ``SACLag`` against one :class:`SeedBatch` update of S
-  seeds (each seed its own batch), for S = 1, 4, 8, in interleaved rounds on batches from a
-  replay buffer filled by the default warm-up; medians and median per-round ratios.
-* ``critic``: how to batch: the forward and backward of S critic ensembles as S modules, as
+* ``updates``: one update of a single learner against one seed-batch update of S seeds (each
+  seed its own batch; :class:`SeedBatch`, for SPEIS ``speis.seed_batch.SPEISSeedBatch``), for
+  S = 1, 4, 8, in interleaved rounds on batches from a replay buffer filled by the default
+  warm-up; medians and median per-round ratios.
+* ``critic`` (sac-lag only): how to batch: the forward and backward of S critic ensembles as S modules, as
   ``torch.func.vmap`` over ``functional_call`` with ``stack_module_state``, and as the stacked
   ``baddbmm`` of :class:`SeedBatch`.
 * ``wall``: the training loop (collection, updates, logging, checkpoints; no evaluation) of one
@@ -14,8 +16,9 @@ batch 256, 2 reward + 2 cost critics, 4 envs, 0.5 updates per env step), 1 torch
   which ``--learning-starts`` are warm-up, S = 1, 4, 8 in turn, ``--repeats`` times; median
   wall times and median per-repeat ratios.
 
-    uv run python benchmarks/bench_seed_batch.py [--rounds 7] [--updates 30] [--steps 3000]
-        [--learning-starts 1000] [--repeats 3] [--only updates|critic|wall]
+    uv run python benchmarks/bench_seed_batch.py [--algo sac-lag|speis] [--rounds 7]
+        [--updates 30] [--steps 3000] [--learning-starts 1000] [--repeats 3]
+        [--only updates|critic|wall]
 """
 
 from __future__ import annotations
@@ -30,7 +33,6 @@ from pathlib import Path
 from typing import Any
 
 import _bench
-import numpy as np
 import torch
 from torch.func import functional_call, stack_module_state, vmap
 
@@ -45,19 +47,25 @@ from safenav_train.envs import make_vector_env
 SIZES = (1, 4, 8)
 
 
-def _app() -> Any:
-    return train_defaults("sac-lag", DEFAULT_ENV)
+def _app(algo: str) -> Any:
+    return train_defaults(algo, DEFAULT_ENV)
+
+
+def _learner_class(app: Any) -> Any:
+    """SACLag, or SPEIS for a SPEIS config."""
+    if type(app.learner).__name__ == "SPEISConfig":
+        from speis import SPEIS
+
+        return SPEIS
+    return SACLag
 
 
 def _batches(app: Any, count: int) -> tuple[EnvDims, list[TrainBatch]]:
-    """Batches from a replay buffer after the default warm-up (random actions)."""
-    config = app.learner
-    trainer = _bench.warm_trainer(app, lambda dims, seed: SACLag(dims, config, seed=seed))
-    rng = np.random.default_rng(0)
-    batches = [
-        TrainBatch.from_numpy(trainer.buffer.sample(config.batch_size, rng)) for _ in range(count)
-    ]
-    return trainer.dims, batches
+    """Batches (with the learner's state samples) from a replay buffer after the default
+    warm-up (random actions), drawn as the trainer draws them."""
+    config, cls = app.learner, _learner_class(app)
+    trainer = _bench.warm_trainer(app, lambda dims, seed: cls(dims, config, seed=seed))
+    return trainer.dims, [trainer._sample_batch() for _ in range(count)]
 
 
 def _rounds(
@@ -85,10 +93,11 @@ def _report(times: dict[str, list[float]], base: str, unit: str) -> None:
 
 
 def bench_updates(app: Any, rounds: int, updates: int) -> None:
-    config = app.learner
+    config, cls = app.learner, _learner_class(app)
     dims, batches = _batches(app, 16)
-    single = SACLag(dims, config, seed=0)
-    groups = {S: SeedBatch([SACLag(dims, config, seed=s) for s in range(S)]) for S in SIZES}
+    single = cls(dims, config, seed=0)
+    groups = {S: cls.seed_batch([cls(dims, config, seed=s) for s in range(S)]) for S in SIZES}
+    name = cls.__name__
 
     def one(i: int) -> None:
         single.update(batches[i % 16])
@@ -99,12 +108,12 @@ def bench_updates(app: Any, rounds: int, updates: int) -> None:
 
         return job
 
-    jobs = {"single SACLag.update": one} | {f"SeedBatch.update, S = {S}": batched(S) for S in SIZES}
+    jobs = {f"single {name}.update": one} | {f"seed batch, S = {S}": batched(S) for S in SIZES}
     print(
         f"per update (ms; one update of every seed), {config.hidden_sizes} nets, batch "
         f"{config.batch_size}, {rounds} rounds x {updates} updates:"
     )
-    _report(_rounds(jobs, rounds, updates), "single SACLag.update", "ms")
+    _report(_rounds(jobs, rounds, updates), f"single {name}.update", "ms")
 
 
 def _critic_jobs(S: int, dims: EnvDims, config: Any, batches: list[TrainBatch]) -> dict[str, Any]:
@@ -144,7 +153,7 @@ def bench_critic(app: Any, rounds: int, updates: int) -> None:
 
 
 def bench_wall(app: Any, steps: int, learning_starts: int, repeats: int) -> None:
-    config = app.learner
+    config, cls = app.learner, _learner_class(app)
 
     def trainer(tmp: str, seed: int) -> OffPolicyTrainer:
         cfg = dataclasses.replace(
@@ -160,7 +169,7 @@ def bench_wall(app: Any, steps: int, learning_starts: int, repeats: int) -> None
         )
         return OffPolicyTrainer(
             make_vector_env(app.run.env, app.run.num_envs),
-            lambda dims, s: SACLag(dims, config, seed=s),
+            lambda dims, s: cls(dims, config, seed=s),
             cfg,
         )
 
@@ -202,13 +211,14 @@ def main() -> None:
     parser.add_argument("--learning-starts", type=int, default=1000)
     parser.add_argument("--repeats", type=int, default=3, help="wall: repeats of S = 1, 4, 8")
     parser.add_argument("--only", choices=("updates", "critic", "wall"), default=None)
+    parser.add_argument("--algo", choices=("sac-lag", "speis"), default="sac-lag")
     args = parser.parse_args()
     torch.set_num_threads(1)
-    app = _app()
-    print(f"torch {torch.__version__}, 1 thread; sac-lag on {app.run.env}")
+    app = _app(args.algo)
+    print(f"torch {torch.__version__}, 1 thread; {args.algo} on {app.run.env}")
     if args.only in (None, "updates"):
         bench_updates(app, args.rounds, args.updates)
-    if args.only in (None, "critic"):
+    if args.only in (None, "critic") and args.algo == "sac-lag":
         bench_critic(app, args.rounds, args.updates)
     if args.only in (None, "wall"):
         bench_wall(app, args.steps, args.learning_starts, args.repeats)
