@@ -6,7 +6,8 @@
     uv run apps/benchmark.py smoke --tables-only                    # rebuild the tables, no Ray
 
 The grids (``smoke``, ``paper-safety-gym``, ``cost-frontier``, ``paper-polamp``, ``ablation``) are declared in
-``safenav_train.grids``. One Ray Tune trial per (cell, seed), ``--cpus-per-trial`` CPUs each;
+``safenav_train.grids``. One Ray Tune trial per (cell, seed), ``--cpus-per-trial`` CPUs each
+(``--seeds-per-trial N``: N seeds of a cell per trial, trained together with batched updates);
 each trial writes the run folder ``apps/train.py`` (or ``apps/plan.py``) writes, at
 ``<root>/<grid>/<cell>/seed<k>/``. Run the same command again to resume: finished trials are not
 rerun, a killed one continues from its last checkpoint. The tables (``tables.md``,
@@ -45,6 +46,10 @@ class Args:
     """A running Ray cluster (ray://HOST:PORT, or auto); None: start a local Ray."""
     cpus_per_trial: float = 1.0
     """CPUs Ray reserves for each trial."""
+    seeds_per_trial: int = 1
+    """Train up to this many seeds of a cell in one trial, their updates batched in one
+    process (apps/train.py --seeds; SAC, SAC-Lag, SPEIS, SPEIS-noSAFETY): each seed still gets
+    its own run folder. Other methods keep one seed per trial."""
     num_cpus: int | None = None
     """CPUs of the local Ray (None: all of this machine's)."""
     executor: Literal["ray", "in-process"] = "ray"
@@ -60,6 +65,8 @@ class Args:
 
 
 def main(args: Args, argv: list[str]) -> None:
+    if args.seeds_per_trial < 1:
+        raise ValueError(f"--seeds-per-trial must be an int >= 1, got {args.seeds_per_trial}")
     grid = get_grid(args.grid)
     if args.only:
         grid = narrow(grid, args.only)
@@ -71,7 +78,7 @@ def main(args: Args, argv: list[str]) -> None:
             if args.executor == "in-process"
             else RayTuneExecutor(args.address, args.cpus_per_trial, args.num_cpus)
         )
-        results = run_grid(root, grid, executor)
+        results = run_grid(root, grid, executor, seeds_per_trial=args.seeds_per_trial)
         for r in sorted(results, key=lambda r: r.key):
             print(f"{r.key}: {r.action} in {r.wall_s:.0f} s")
         print(f"grid {grid.name!r} done in {time.perf_counter() - start:.0f} s")

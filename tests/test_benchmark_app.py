@@ -17,7 +17,14 @@ from script_modules import APPS, ROOT, load_app
 
 from safenav_train.grids import LEVEL1, Budget, Grid, get_grid, narrow
 from safenav_train.tables import write_tables
-from safenav_train.trials import run_trial, train_cli, train_command, trial_dir, trial_state
+from safenav_train.trials import (
+    run_trial,
+    run_trial_group,
+    train_cli,
+    train_command,
+    trial_dir,
+    trial_state,
+)
 
 ENV = {**os.environ, "OMP_NUM_THREADS": "1"}
 SMOKE = narrow(get_grid("smoke"), ["seeds=0"])  # what the Ray test runs
@@ -123,6 +130,10 @@ def test_the_cli_refuses_bad_input_naming_it(
         (["smoke", "--only", "algo=cpo"], "error: --only algo=cpo: not a method of grid 'smoke'"),
         (["smoke", "--only", "env=SafeNav/Nope-v0"], "not an env of grid 'smoke'"),
         (
+            ["smoke", "--seeds-per-trial", "0"],
+            "error: --seeds-per-trial must be an int >= 1, got 0",
+        ),
+        (
             ["smoke", "--tables-only", "--root", str(tmp_path)],
             "error: grid 'smoke': 4 run(s) missing or unfinished",  # the whole grid
         ),
@@ -130,6 +141,57 @@ def test_the_cli_refuses_bad_input_naming_it(
         with pytest.raises(SystemExit) as stop:
             app.run(args)
         assert stop.value.code == 2 and message in capsys.readouterr().err, args
+
+
+def test_seeds_group_into_trials_only_where_their_method_batches_seeds() -> None:
+    from safenav_train.runner import group_trials, trial_key
+
+    grid = narrow(get_grid("paper-polamp"), ["env=SafeNav/PolampLevel1-v0", "seeds=0,1,2"])
+    groups = group_trials(grid.trials(), 2)
+    by_method: dict[str, list[tuple[int, ...]]] = {}
+    for cell, seeds in groups:
+        by_method.setdefault(cell.method, []).append(seeds)
+    assert by_method["speis"] == [(0, 1), (2,)] and by_method["sac-lag"] == [(0, 1), (2,)]
+    assert by_method["sac-ncmp"] == [(0,), (1,), (2,)]  # no seed batching: one seed per trial
+    for planner in {"rrt-dubins", "lyapunov-rrt"} & set(by_method):
+        assert by_method[planner] == [(0,), (1,), (2,)]
+    assert group_trials(grid.trials(), 1) == [(c, (s,)) for c, s in grid.trials()]
+    cell = groups[0][0]
+    assert trial_key(cell, (0, 1)) == f"{cell.cell_id}/seed0+seed1"
+    assert trial_key(cell, 3) == f"{cell.cell_id}/seed3"
+    for bad in (0, -1, True, 1.5):
+        with pytest.raises(ValueError, match="seeds_per_trial must be"):
+            group_trials(grid.trials(), bad)  # type: ignore[arg-type]
+
+
+def test_a_seed_group_trains_each_seed_as_it_trains_alone(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    grid = narrow(SMOKE, ["algo=speis", "seeds=0,1,2"])
+    cell = grid.cells()[0]
+    app = load_app("benchmark")
+    common = ["smoke", "--root", str(tmp_path / "g"), "--executor", "in-process"]
+    app.run([*common, "--only", "algo=speis", "seeds=0,1", "--seeds-per-trial", "2"])
+    out = capsys.readouterr().out
+    assert "2 trials in 1 seed groups of up to 2" in out
+    assert "speis/seed0: trained" in out and "speis/seed1: trained" in out
+    # a third seed joins: the finished two are skipped, the new one trains alone
+    app.run([*common, "--only", "algo=speis", "seeds=0,1,2", "--seeds-per-trial", "3"])
+    out = capsys.readouterr().out
+    assert "3 trials, 2 finished, 1 to run" in out and "speis/seed2: trained" in out
+    done = run_trial_group(tmp_path / "g", grid, cell, (0, 1, 2))
+    assert [r.action for r in done] == ["skipped"] * 3
+    alone = run_trial(tmp_path / "one", grid, cell, 0)
+    assert alone.action == "trained"
+    together = trial_dir(tmp_path / "g", grid, cell, 0)
+    apart = trial_dir(tmp_path / "one", grid, cell, 0)
+    config = (together / "config.json").read_text().replace(str(tmp_path / "g"), "ROOT")
+    assert config == (apart / "config.json").read_text().replace(str(tmp_path / "one"), "ROOT")
+    # the same evaluations; the batched arithmetic rounds differently, so after many updates
+    # the figures may drift apart (the first evaluation is still the same)
+    rows = [(f / "eval.csv").read_text().splitlines() for f in (together, apart)]
+    assert [r.split(",")[0] for r in rows[0]] == [r.split(",")[0] for r in rows[1]]
+    assert rows[0][:2] == rows[1][:2]
 
 
 def test_a_trial_command_is_the_train_app_command_of_the_same_training(tmp_path: Path) -> None:

@@ -94,6 +94,10 @@ ALGOS: dict[str, Algo] = {
 }
 """Every CLI algorithm by name."""
 
+SEED_BATCHED = ("sac", "sac-lag", "speis", "speis-nosafety")
+"""The CLI algorithms whose seeds train together in one process (``apps/train.py --seeds``,
+``apps/benchmark.py --seeds-per-trial``): their learners have a ``seed_batch`` hook."""
+
 
 def check_algo(name: str) -> Algo:
     """The algorithm called ``name``; ``ValueError`` listing the valid names otherwise."""

@@ -39,7 +39,15 @@ from safenav_train.envs import (
     make_train_envs,
     scripted_demonstrations,
 )
-from safenav_train.registry import ALGOS, AnyConfig, AnyLearner, algo_of, check_env, load_learner
+from safenav_train.registry import (
+    ALGOS,
+    SEED_BATCHED,
+    AnyConfig,
+    AnyLearner,
+    algo_of,
+    check_env,
+    load_learner,
+)
 from safenav_train.runmeta import (
     RunMeta,
     attach_run_meta,
@@ -149,10 +157,6 @@ def train(cmd: Train[Any], print_fn: Printer = print, command: str | None = None
     return _finish(trainer, meta, cmd.run.plot_task, envs, eval_env, print_fn, t0)
 
 
-SEED_BATCHED = ("sac", "sac-lag", "speis", "speis-nosafety")
-"""The CLI algorithms ``--seeds`` can batch (safe_sac.seed_batch)."""
-
-
 def _seeds(cmd: Train[Any]) -> tuple[int, ...]:
     """The checked ``--seeds`` (``(--seed,)`` without it)."""
     if cmd.run.seeds is None:
@@ -182,6 +186,26 @@ def train_seeds(
         )
         built.append(_build(dataclasses.replace(cmd, trainer=trainer_config), print_fn, command))
     return _train_together(built, cmd.run.plot_task, print_fn, t0, field="--seeds")
+
+
+def train_together(
+    cmds: list[Train[Any]], commands: list[str], print_fn: Printer = print
+) -> list[TrainOutcome]:
+    """Train several checked commands of one algorithm and config that differ in their seed
+    and run folder (a benchmark grid's seed group) in one process with batched updates; one
+    ordinary run folder each, ``commands[i]`` recorded as the i-th's command."""
+    t0 = time.perf_counter()
+    if len(cmds) != len(commands):
+        raise ValueError(f"train_together: {len(cmds)} commands but {len(commands)} command lines")
+    check_seeds([c.trainer.seed for c in cmds], "seed group")
+    for cmd in cmds:
+        check_train(cmd)
+        if algo_of(cmd.learner) not in SEED_BATCHED or cmd.learner != cmds[0].learner:
+            raise ValueError(
+                f"seed group: the commands must share one config of {', '.join(SEED_BATCHED)}"
+            )
+    built = [_build(cmd, print_fn, line) for cmd, line in zip(cmds, commands, strict=True)]
+    return _train_together(built, cmds[0].run.plot_task, print_fn, t0, field="seed group")
 
 
 def _train_together(
@@ -532,4 +556,5 @@ __all__ = [
     "run_cli",
     "train",
     "train_seeds",
+    "train_together",
 ]

@@ -44,6 +44,7 @@ class TrialResult:
     """``<cell_id>/seed<k>``."""
     action: Literal["skipped", "trained", "resumed", "planned"]
     wall_s: float
+    """The trial's wall time; for a seed group's trial, the whole group's."""
 
 
 def trial_dir(root: Path, grid: Grid, cell: Cell, seed: int) -> Path:
@@ -241,3 +242,45 @@ def run_trial(
         action = _run_learner(cell, seed, grid.budget, folder, print_fn)
     key = f"{cell.cell_id}/seed{seed}"
     return TrialResult(key, action, time.perf_counter() - start)  # type: ignore[arg-type]
+
+
+def run_trial_group(
+    root: Path, grid: Grid, cell: Cell, seeds: tuple[int, ...], print_fn: Printer = print
+) -> list[TrialResult]:
+    """Run, continue or skip the trials (cell, seed) of ``seeds`` with their updates batched in
+    this process (``apps/train.py --seeds``): the fresh ones trained together, the
+    checkpointed ones resumed together, each into its own ordinary run folder; one result per
+    seed. A lone seed, a planner or a method without seed batching is :func:`run_trial`'s."""
+    from safenav_train.registry import SEED_BATCHED
+
+    if len(seeds) == 1 or cell.is_planner or cell.method not in SEED_BATCHED:
+        return [run_trial(root, grid, cell, s, print_fn) for s in seeds]
+    from safenav_train import session  # torch and the envs: only in the trial's process
+
+    start = time.perf_counter()
+    folders = {s: trial_dir(root, grid, cell, s) for s in seeds}
+    states = {s: trial_state(folders[s], cell, grid.budget) for s in seeds}
+    actions: dict[int, Literal["skipped", "trained", "resumed", "planned"]] = {
+        s: "skipped" for s in seeds if states[s] == "finished"
+    }
+    resumable = [s for s in seeds if states[s] == "checkpointed"]
+    fresh = [s for s in seeds if states[s] in ("missing", "started")]
+    if len(resumable) > 1:
+        first, *rest = (str(folders[s]) for s in resumable)
+        cmd = Resume(run_dir=first, progress_bar=False, seed_runs=tuple(rest))
+        session.resume_seeds(cmd, print_fn=print_fn)
+        actions.update({s: "resumed" for s in resumable})
+    elif resumable:
+        actions[resumable[0]] = run_trial(root, grid, cell, resumable[0], print_fn).action
+    if len(fresh) > 1:
+        for s in fresh:
+            if folders[s].exists():  # killed before its first checkpoint
+                shutil.rmtree(folders[s])
+        cmds = [train_command(cell, s, grid.budget, folders[s]) for s in fresh]
+        lines = [train_cli(cell, s, grid.budget, folders[s]) for s in fresh]
+        session.train_together(cmds, lines, print_fn=print_fn)
+        actions.update({s: "trained" for s in fresh})
+    elif fresh:
+        actions[fresh[0]] = run_trial(root, grid, cell, fresh[0], print_fn).action
+    wall = time.perf_counter() - start
+    return [TrialResult(f"{cell.cell_id}/seed{s}", actions[s], wall) for s in seeds]
