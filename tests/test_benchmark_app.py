@@ -151,11 +151,13 @@ def test_seeds_group_into_trials_only_where_their_method_batches_seeds() -> None
     by_method: dict[str, list[tuple[int, ...]]] = {}
     for cell, seeds in groups:
         by_method.setdefault(cell.method, []).append(seeds)
-    assert by_method["speis"] == [(0, 1), (2,)] and by_method["sac-lag"] == [(0, 1), (2,)]
-    assert by_method["sac-ncmp"] == [(0,), (1,), (2,)]  # no seed batching: one seed per trial
+    for method in ("speis", "sac-lag", "sac", "sac-ncmp"):
+        assert by_method[method] == [(0, 1), (2,)], method
     for planner in {"rrt-dubins", "lyapunov-rrt"} & set(by_method):
         assert by_method[planner] == [(0,), (1,), (2,)]
     assert group_trials(grid.trials(), 1) == [(c, (s,)) for c, s in grid.trials()]
+    cpo = narrow(get_grid("paper-safety-gym"), ["algo=cpo", "seeds=0,1"])
+    assert [seeds for _, seeds in group_trials(cpo.trials(), 4)] == [(0,), (1,)] * 4  # on-policy
     cell = groups[0][0]
     assert trial_key(cell, (0, 1)) == f"{cell.cell_id}/seed0+seed1"
     assert trial_key(cell, 3) == f"{cell.cell_id}/seed3"

@@ -52,11 +52,30 @@ def test_bad_seeds_are_refused_naming_the_field_and_value(
 def test_seeds_of_an_algorithm_without_seed_batching_are_refused(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
+    argv = ["cpo", "--env", "SafeNav/SweepGoal-v0", "--total-env-steps", "600"]
     with pytest.raises(SystemExit):
-        train_app.main(["sac-ncmp", *TINY, "--runs-dir", str(tmp_path), "--seeds", "0", "1"])
-    assert "--seeds 0 1: seed-batched training supports sac, sac-lag, speis, speis-nosafety, " in (
-        capsys.readouterr().err
-    )
+        train_app.main([*argv, "--runs-dir", str(tmp_path), "--seeds", "0", "1"])
+    assert (
+        "--seeds 0 1: seed-batched training supports sac, sac-lag, sac-ncmp, speis, "
+        "speis-nosafety, not cpo"
+    ) in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())
+
+
+def test_sac_ncmp_seeds_train_in_one_process(tmp_path: Path) -> None:
+    argv = [
+        "sac-ncmp", "--env", "SafeNav/PolampLevel1-v0", "--total-env-steps", "400",
+        "--learning-starts", "200", "--num-envs", "2", "--learner.hidden-sizes", "16", "16",
+        "--learner.batch-size", "16", "--learner.check-samples", "4", "--eval-interval", "400",
+        "--eval-max-tasks", "2", "--checkpoint-interval", "400", "--no-tensorboard",
+        "--no-progress-bar", "--runs-dir", str(tmp_path), "--seeds", "5", "6",
+    ]  # fmt: skip
+    outcomes = safenav_train.train_seeds(train_app.parse(argv), print_fn=_quiet)
+    for outcome, seed in zip(outcomes, (5, 6), strict=True):
+        config = json.loads((outcome.run_dir / "config.json").read_text())
+        assert config["algo"] == "sac_ncmp" and config["trainer"]["seed"] == seed
+        progress = (outcome.run_dir / "progress.csv").read_text().splitlines()
+        assert "train/hinge_active" in progress[0] and len(progress) > 1
 
 
 def _files(run: Path) -> set[str]:

@@ -15,6 +15,7 @@ from hypothesis import strategies as st
 from safe_sac_testenvs import CountingEnv, counting_config, counting_vec
 
 from safe_sac import SAC, EnvDims, GoalFrameSpec, SACConfig, SACLag, SACLagConfig, TrainBatch
+from safe_sac.sac_ncmp import SACNCMP, SACNCMPConfig
 from safe_sac.seed_batch import SeedBatch
 from safe_sac.seed_trainer import SeedBatchTrainer, SeedsInterrupted, check_seeds
 from safe_sac.trainer import OffPolicyTrainer
@@ -30,7 +31,23 @@ LAG_CFG = SACLagConfig(
     critic_max_grad_norm=1.0,
     goal_frame=GoalFrameSpec(xy=(0, 1), heading=(2,)),
 )
-CASES = [(SAC, SAC_CFG), (SACLag, LAG_CFG)]
+NCMP_CFG = SACNCMPConfig(
+    hidden_sizes=(16, 16), batch_size=32, learn_alpha=True, critic_max_grad_norm=1.0, n_step=2
+)
+NCMP_CLAMPED = SACNCMPConfig(
+    hidden_sizes=(16, 16),
+    batch_size=32,
+    risk_target="clamped",
+    condition_on_bound=False,
+    risk_aggregation="max",
+    goal_frame=GoalFrameSpec(xy=(0, 1), heading=(2,)),
+)
+CASES = [
+    (SAC, SAC_CFG),
+    (SACLag, LAG_CFG),
+    (SACNCMP, NCMP_CFG),  # the chance target, Δ in the actor's input, learned α
+    (SACNCMP, NCMP_CLAMPED),
+]
 
 
 def _batch(rng: np.random.Generator, cfg: SACConfig, scale: float = 1.0) -> TrainBatch:
@@ -76,7 +93,7 @@ def test_each_seed_equals_a_single_learner_fed_the_same_batches(cls: Any, cfg: A
     seeds = (0, 1, 2)
     singles = [cls(DIMS, cfg, seed=s) for s in seeds]
     batched = [cls(DIMS, cfg, seed=s) for s in seeds]
-    group = SeedBatch(batched)
+    group = cls.seed_batch(batched)
     rng = np.random.default_rng(0)
     for u in range(50):
         batches: list[TrainBatch | None] = [_batch(rng, cfg) for _ in seeds]
@@ -102,7 +119,7 @@ def test_one_batched_update_of_all_seeds_equals_single_updates(cls: Any, cfg: An
     seeds = (3, 4, 5, 6)
     singles = [cls(DIMS, cfg, seed=s) for s in seeds]
     batched = [cls(DIMS, cfg, seed=s) for s in seeds]
-    group = SeedBatch(batched)
+    group = cls.seed_batch(batched)
     rng = np.random.default_rng(1)
     for u in range(50):
         batches = [_batch(rng, cfg) for _ in seeds]

@@ -79,6 +79,14 @@ class SACNCMP(ConstraintHooks, PolicyActing):
     config_class: ClassVar[type[SACNCMPConfig]] = SACNCMPConfig
     constraint: None = None
 
+    @classmethod
+    def seed_batch(cls, learners: typing.Sequence[SACNCMP]) -> Any:
+        """The :class:`~safe_sac.seed_batch.SACNCMPSeedBatch` that updates these learners
+        together (the hook :class:`~safe_sac.seed_trainer.SeedBatchTrainer` looks for)."""
+        from safe_sac.seed_batch import SACNCMPSeedBatch
+
+        return SACNCMPSeedBatch(learners)
+
     def __init__(
         self, dims: EnvDims, config: SACNCMPConfig | None = None, *, seed: int = 0
     ) -> None:

@@ -31,8 +31,10 @@ from safe_sac.optim import Adam, AnyOptimizer
 from safe_sac.sac import SAC
 from safe_sac.sac_config import Aggregation
 from safe_sac.sac_lag import SACLag
+from safe_sac.sac_ncmp import SACNCMP, risk_hinge
+from safe_sac.sac_ncmp_config import SACNCMPConfig
 
-__all__ = ["SeedBatch", "StackedAdam", "stack_batches"]
+__all__ = ["SACNCMPSeedBatch", "SeedBatch", "StackedAdam", "stack_batches"]
 
 
 def _aggregate(values: Tensor, how: Aggregation, dim: int) -> Tensor:
@@ -355,7 +357,7 @@ class SeedBatch:
         x = torch.cat((batch.obs, batch.goal), dim=-1)
         next_x = torch.cat((batch.next_obs, batch.goal), dim=-1)
         with torch.no_grad():
-            next_action, next_log_pi = self._actor(next_x, eps_next)
+            next_action, next_log_pi = self._actor(self._actor_input(next_x), eps_next)
             q_next = self._critic(
                 self._projection(next_x, self.target_w, self.target_b),
                 next_action,
@@ -369,8 +371,10 @@ class SeedBatch:
             )
             if K:
                 q_next_cost = _aggregate(q_next[:, R:], self._cost_aggregation(), dim=1)
-                y_cost = (batch.cost + bootstrap * q_next_cost).clamp_min(0.0)
-        pi_action, log_pi = self._actor(x, eps_pi)
+                y_cost = self._cost_target(
+                    batch.cost, bootstrap, q_next_cost, alpha[:, None] * next_log_pi
+                )
+        pi_action, log_pi = self._actor(self._actor_input(x), eps_pi)
         projection = self._projection(x, self.critic_w, self.critic_b)
         q = self._critic(projection, batch.action, self.critic_w, self.critic_b)
         out: dict[str, Tensor] = {}
@@ -386,8 +390,7 @@ class SeedBatch:
             total = total + out["cost_critic"]
             q_cost_pi = _aggregate(q_pi[:, R:], self._cost_aggregation(), dim=1)
             out["q_cost"] = q_cost_pi.detach().mean(dim=1)
-            lam = torch.stack([c.value for c in self._constraints()]).to(self.device)
-            objective = objective + lam[:, None] * q_cost_pi
+            objective = objective + self._cost_objective(q_cost_pi)
         out["actor"] = objective.mean(dim=1)
         total = total + out["actor"]
         if cfg.learn_alpha:
@@ -399,6 +402,22 @@ class SeedBatch:
         out["q_reward"] = q_reward_pi.detach().mean(dim=1)
         out["total"] = total.sum()
         return out
+
+    # the hooks a learner with other cost terms overrides (SACNCMPSeedBatch)
+    def _actor_input(self, x: Tensor) -> Tensor:
+        """The actor's input from s ‖ g, (S, B, ·): s ‖ g itself."""
+        return x
+
+    def _cost_target(
+        self, cost: Tensor, bootstrap: Tensor, q_next_cost: Tensor, next_entropy: Tensor
+    ) -> Tensor:
+        """y_c (S, B): max(0, c + γ(1 − term) agg Q_c^tgt(s', a'))."""
+        return (cost + bootstrap * q_next_cost).clamp_min(0.0)
+
+    def _cost_objective(self, q_cost_pi: Tensor) -> Tensor:
+        """The actor objective's cost term per sample (S, B): λ agg Q_c(s, π(s))."""
+        lam = torch.stack([c.value for c in self._constraints()]).to(self.device)
+        return lam[:, None] * q_cost_pi
 
     def _constraints(self) -> list[LagrangeConstraint]:
         out = [lr.constraint for lr in self.learners]
@@ -513,3 +532,93 @@ def _rebind_core(core: ActorCritic, log_alpha: nn.Parameter) -> None:
     core.actor_optimizer = Adam(core.nets.actor.parameters(), lr=cfg.actor_lr, fused=True)
     core.critic_optimizer = Adam(core.nets.critic.parameters(), lr=cfg.critic_lr, fused=True)
     core.alpha_optimizer = Adam([core.log_alpha], lr=cfg.alpha_lr, fused=True)
+
+
+class SACNCMPSeedBatch(SeedBatch):
+    """S single-seed :class:`~safe_sac.sac_ncmp.SACNCMP` learners updated together: SAC with
+    risk critics in place of cost critics, the actor conditioned on Δ and the hinge
+    κ relu(R − Δ) in place of λ Q_c (:meth:`SACNCMP.compute_losses`, per seed).
+
+    ``risk_target_polyak = False`` (the reward heads' targets alone) is refused."""
+
+    learner_types: ClassVar[tuple[type, ...]] = (SACNCMP,)
+
+    def __init__(self, learners: Sequence[Any]) -> None:
+        learners = list(learners)
+        for learner in learners:
+            if isinstance(learner, SACNCMP) and not learner.config.risk_target_polyak:
+                raise ValueError(
+                    "seed-batched SAC-NCMP supports risk_target_polyak = True only, got False "
+                    "(train these seeds one by one with --seed)"
+                )
+        super().__init__(learners)
+        cfg: SACNCMPConfig = self.config
+        self.ncmp: SACNCMPConfig = cfg
+        self._hinge_active = torch.zeros(self.seeds)
+
+    def _cost_aggregation(self) -> Aggregation:
+        return self.ncmp.risk_aggregation
+
+    def _actor_input(self, x: Tensor) -> Tensor:
+        if not self.ncmp.condition_on_bound:
+            return x
+        bound = torch.full((*x.shape[:-1], 1), float(self.ncmp.risk_bound), device=x.device)
+        return torch.cat((x, bound), dim=-1)
+
+    def _cost_target(
+        self, cost: Tensor, bootstrap: Tensor, q_next_cost: Tensor, next_entropy: Tensor
+    ) -> Tensor:
+        how = self.ncmp.risk_target
+        if how == "clamped":
+            return (cost + bootstrap * q_next_cost).clamp_min(0.0)
+        if how == "chance":
+            return cost + (1.0 - cost) * bootstrap * q_next_cost
+        return cost + bootstrap * (q_next_cost - next_entropy)  # "additive_entropy"
+
+    def _cost_objective(self, q_cost_pi: Tensor) -> Tensor:
+        cfg = self.ncmp
+        probability = cfg.risk_target == "chance"
+        hinge = risk_hinge(q_cost_pi, cfg.risk_bound, cfg.risk_coeff, probability=probability)
+        self._hinge_active = (hinge > 0.0).float().mean(dim=1).detach()
+        return hinge
+
+    def losses(self, batch: TrainBatch, active: Sequence[bool]) -> dict[str, Tensor]:
+        out = super().losses(batch, active)
+        out["step_risk"] = batch.cost.mean(dim=1)
+        out["hinge_active"] = self._hinge_active
+        return out
+
+    def _metrics(
+        self,
+        losses: dict[str, Tensor],
+        active: Sequence[bool],
+        actor_norm: Tensor | None,
+        critic_norm: Tensor | None,
+    ) -> list[dict[str, float] | None]:
+        """:meth:`SACNCMP.update`'s metrics per seed."""
+        names = {
+            "train/critic_loss": losses["critic"],
+            "train/actor_loss": losses["actor"],
+            "train/entropy": -losses["log_prob"],
+            "train/q_reward": losses["q_reward"],
+            "train/alpha": self._alpha(),
+        }
+        if "alpha" in losses:
+            names["train/alpha_loss"] = losses["alpha"]
+        names["train/risk_critic_loss"] = losses["cost_critic"]
+        names["train/risk"] = losses["q_cost"]
+        names["train/step_risk"] = losses["step_risk"]
+        names["train/hinge_active"] = losses["hinge_active"]
+        if actor_norm is not None:
+            names["train/actor_grad_norm"] = actor_norm
+        if critic_norm is not None:
+            names["train/critic_grad_norm"] = critic_norm
+        table = torch.stack([v.detach().float().cpu() for v in names.values()], dim=1).tolist()
+        out: list[dict[str, float] | None] = []
+        for s, (learner, on) in enumerate(zip(self.learners, active, strict=True)):
+            if not on:
+                out.append(None)
+                continue
+            learner.updates += 1
+            out.append(dict(zip(names, table[s], strict=True)))
+        return out

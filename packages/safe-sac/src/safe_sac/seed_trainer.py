@@ -71,7 +71,7 @@ class SeedBatchTrainer:
         make_batch = getattr(type(learners[0]), "seed_batch", None)
         if make_batch is None:
             raise ValueError(
-                "seed batching supports learners with a seed_batch hook (SAC, SAC-Lag, SPEIS, "
+                "seed batching supports learners with a seed_batch hook (SAC, SAC-Lag, SAC-NCMP, SPEIS, "
                 f"SPEIS-noSAFETY), got {type(learners[0]).__name__}"
             )
         self.batch: SeedBatch = make_batch(learners)

@@ -94,7 +94,7 @@ ALGOS: dict[str, Algo] = {
 }
 """Every CLI algorithm by name."""
 
-SEED_BATCHED = ("sac", "sac-lag", "speis", "speis-nosafety")
+SEED_BATCHED = ("sac", "sac-lag", "sac-ncmp", "speis", "speis-nosafety")
 """The CLI algorithms whose seeds train together in one process (``apps/train.py --seeds``,
 ``apps/benchmark.py --seeds-per-trial``): their learners have a ``seed_batch`` hook."""
 
