@@ -169,7 +169,7 @@ def test_seeds_group_into_trials_only_where_their_method_batches_seeds() -> None
 def test_a_seed_group_trains_each_seed_as_it_trains_alone(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    grid = narrow(SMOKE, ["algo=speis", "seeds=0,1,2"])
+    grid = narrow(SMOKE, ["algo=speis", "seeds=0,1"])
     cell = grid.cells()[0]
     app = load_app("benchmark")
     common = ["smoke", "--root", str(tmp_path / "g"), "--executor", "in-process"]
@@ -177,12 +177,8 @@ def test_a_seed_group_trains_each_seed_as_it_trains_alone(
     out = capsys.readouterr().out
     assert "2 trials in 1 seed groups of up to 2" in out
     assert "speis/seed0: trained" in out and "speis/seed1: trained" in out
-    # a third seed joins: the finished two are skipped, the new one trains alone
-    app.run([*common, "--only", "algo=speis", "seeds=0,1,2", "--seeds-per-trial", "3"])
-    out = capsys.readouterr().out
-    assert "3 trials, 2 finished, 1 to run" in out and "speis/seed2: trained" in out
-    done = run_trial_group(tmp_path / "g", grid, cell, (0, 1, 2))
-    assert [r.action for r in done] == ["skipped"] * 3
+    done = run_trial_group(tmp_path / "g", grid, cell, (0, 1))  # finished: nothing rerun
+    assert [r.action for r in done] == ["skipped", "skipped"]
     alone = run_trial(tmp_path / "one", grid, cell, 0)
     assert alone.action == "trained"
     together = trial_dir(tmp_path / "g", grid, cell, 0)

@@ -109,10 +109,8 @@ def test_seeds_write_ordinary_run_folders_that_resume_together(tmp_path: Path) -
         safenav_train.resume_seeds(Resume(str(first), seed_runs=(str(first),)), print_fn=_quiet)
 
 
-@pytest.mark.parametrize("algo", ["speis", "speis-nosafety"])
-def test_speis_seeds_train_in_one_process_into_ordinary_run_folders(
-    tmp_path: Path, algo: str
-) -> None:
+def test_speis_seeds_train_in_one_process_into_ordinary_run_folders(tmp_path: Path) -> None:
+    algo = "speis"  # SPEIS-noSAFETY's batch: packages/speis/tests/test_seed_batch.py
     cmd = train_app.parse([algo, *TINY, "--runs-dir", str(tmp_path / "many"), "--seeds", "3", "4"])
     outcomes = safenav_train.train_seeds(cmd, print_fn=_quiet)
     single = safenav_train.train(

@@ -46,7 +46,7 @@ REPO_ROOT = Path(__file__).resolve().parents[4]
 
 LYAPUNOV_CONTROLLERS: dict[str, str] = {
     POINT: "docs/results/lyapunov/point/controller",
-    CAR: "docs/results/lyapunov/car/controller",
+    CAR: "docs/results/lyapunov/car-150k/controller",
     DOGGO: "docs/results/lyapunov/doggo/controller",
     SWEEP: "docs/results/lyapunov/sweep/controller",
     LEVEL1: "docs/results/lyapunov/polamp/controller",
