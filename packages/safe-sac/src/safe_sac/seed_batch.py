@@ -347,14 +347,13 @@ class SeedBatch:
                 second.append(zeros)
         return torch.stack(first), torch.stack(second)
 
-    def losses(self, batch: TrainBatch, active: Sequence[bool]) -> dict[str, Tensor]:
-        """Every seed's SAC / SAC-Lag losses (:func:`safe_sac.sac_losses.compute_losses`, per
-        seed: each entry (S,)); ``total`` sums them over the seeds (one backward for all)."""
+    def critic_targets(
+        self, batch: TrainBatch, eps_next: Tensor, alpha: Tensor
+    ) -> tuple[Tensor, Tensor | None]:
+        """Every seed's critic targets y_r and y_c (S, B; y_c None without cost heads) at
+        a' ~ π(s') drawn with ``eps_next``, entropy bonus ``alpha`` (S,), without gradient."""
         cfg = self.config
-        R, K = self.reward_heads, self.cost_heads
-        eps_next, eps_pi = self._noise(active, batch.obs.shape[1])
-        alpha = self._alpha()
-        x = torch.cat((batch.obs, batch.goal), dim=-1)
+        R = self.reward_heads
         next_x = torch.cat((batch.next_obs, batch.goal), dim=-1)
         with torch.no_grad():
             next_action, next_log_pi = self._actor(self._actor_input(next_x), eps_next)
@@ -366,14 +365,21 @@ class SeedBatch:
             )
             discount = cfg.gamma if batch.discount is None else batch.discount
             bootstrap = discount * (1.0 - batch.terminated)
-            y_reward = batch.reward + bootstrap * (
-                q_next[:, :R].amin(dim=1) - alpha[:, None] * next_log_pi
-            )
-            if K:
-                q_next_cost = _aggregate(q_next[:, R:], self._cost_aggregation(), dim=1)
-                y_cost = self._cost_target(
-                    batch.cost, bootstrap, q_next_cost, alpha[:, None] * next_log_pi
-                )
+            entropy = alpha[:, None] * next_log_pi
+            y_reward = batch.reward + bootstrap * (q_next[:, :R].amin(dim=1) - entropy)
+            if not self.cost_heads:
+                return y_reward, None
+            q_next_cost = _aggregate(q_next[:, R:], self._cost_aggregation(), dim=1)
+            return y_reward, self._cost_target(batch.cost, bootstrap, q_next_cost, entropy)
+
+    def losses(self, batch: TrainBatch, active: Sequence[bool]) -> dict[str, Tensor]:
+        """Every seed's SAC / SAC-Lag losses (:func:`safe_sac.sac_losses.compute_losses`, per
+        seed: each entry (S,)); ``total`` sums them over the seeds (one backward for all)."""
+        R, K = self.reward_heads, self.cost_heads
+        eps_next, eps_pi = self._noise(active, batch.obs.shape[1])
+        alpha = self._alpha()
+        x = torch.cat((batch.obs, batch.goal), dim=-1)
+        y_reward, y_cost = self.critic_targets(batch, eps_next, alpha)
         pi_action, log_pi = self._actor(self._actor_input(x), eps_pi)
         projection = self._projection(x, self.critic_w, self.critic_b)
         q = self._critic(projection, batch.action, self.critic_w, self.critic_b)
@@ -386,6 +392,7 @@ class SeedBatch:
         q_reward_pi = q_pi[:, :R].amin(dim=1)
         objective = alpha[:, None] * log_pi - q_reward_pi
         if K:
+            assert y_cost is not None
             out["cost_critic"] = 0.5 * (q[:, R:] - y_cost[:, None]).square().mean(dim=2).sum(1)
             total = total + out["cost_critic"]
             q_cost_pi = _aggregate(q_pi[:, R:], self._cost_aggregation(), dim=1)
@@ -393,7 +400,7 @@ class SeedBatch:
             objective = objective + self._cost_objective(q_cost_pi)
         out["actor"] = objective.mean(dim=1)
         total = total + out["actor"]
-        if cfg.learn_alpha:
+        if self.config.learn_alpha:
             out["alpha"] = -(
                 self.log_alpha[:, None] * (log_pi.detach() + self.target_entropy)
             ).mean(dim=1)
@@ -489,9 +496,7 @@ class SeedBatch:
         }
         if "alpha" in losses:
             names["train/alpha_loss"] = losses["alpha"]
-        if "cost_critic" in losses:
-            names["train/cost_critic_loss"] = losses["cost_critic"]
-            names["train/q_cost"] = losses["q_cost"]
+        names.update(self._cost_metrics(losses))
         if actor_norm is not None:
             names["train/actor_grad_norm"] = actor_norm
         if critic_norm is not None:
@@ -511,6 +516,12 @@ class SeedBatch:
                 metrics.update(learner.constraint.metrics())
             out.append(metrics)
         return out
+
+    def _cost_metrics(self, losses: dict[str, Tensor]) -> dict[str, Tensor]:
+        """The cost critics' ``train/...`` metrics per seed (S,) each (none without them)."""
+        if "cost_critic" not in losses:
+            return {}
+        return {"train/cost_critic_loss": losses["cost_critic"], "train/q_cost": losses["q_cost"]}
 
     # ------------------------------------------------------------------ checkpoints
     def sync_learners(self) -> None:
@@ -588,37 +599,11 @@ class SACNCMPSeedBatch(SeedBatch):
         out["hinge_active"] = self._hinge_active
         return out
 
-    def _metrics(
-        self,
-        losses: dict[str, Tensor],
-        active: Sequence[bool],
-        actor_norm: Tensor | None,
-        critic_norm: Tensor | None,
-    ) -> list[dict[str, float] | None]:
-        """:meth:`SACNCMP.update`'s metrics per seed."""
-        names = {
-            "train/critic_loss": losses["critic"],
-            "train/actor_loss": losses["actor"],
-            "train/entropy": -losses["log_prob"],
-            "train/q_reward": losses["q_reward"],
-            "train/alpha": self._alpha(),
+    def _cost_metrics(self, losses: dict[str, Tensor]) -> dict[str, Tensor]:
+        """:meth:`SACNCMP.update`'s risk metrics (its learners hold no constraint)."""
+        return {
+            "train/risk_critic_loss": losses["cost_critic"],
+            "train/risk": losses["q_cost"],
+            "train/step_risk": losses["step_risk"],
+            "train/hinge_active": losses["hinge_active"],
         }
-        if "alpha" in losses:
-            names["train/alpha_loss"] = losses["alpha"]
-        names["train/risk_critic_loss"] = losses["cost_critic"]
-        names["train/risk"] = losses["q_cost"]
-        names["train/step_risk"] = losses["step_risk"]
-        names["train/hinge_active"] = losses["hinge_active"]
-        if actor_norm is not None:
-            names["train/actor_grad_norm"] = actor_norm
-        if critic_norm is not None:
-            names["train/critic_grad_norm"] = critic_norm
-        table = torch.stack([v.detach().float().cpu() for v in names.values()], dim=1).tolist()
-        out: list[dict[str, float] | None] = []
-        for s, (learner, on) in enumerate(zip(self.learners, active, strict=True)):
-            if not on:
-                out.append(None)
-                continue
-            learner.updates += 1
-            out.append(dict(zip(names, table[s], strict=True)))
-        return out

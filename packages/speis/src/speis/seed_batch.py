@@ -227,30 +227,16 @@ class SPEISSeedBatch(SeedBatch):
         B = batch.obs.shape[1]
         eps_next, eps_pi, uniform, eps_actor = self._speis_noise(active, B)
         x = torch.cat((batch.obs, batch.goal), dim=-1)
-        next_x = torch.cat((batch.next_obs, batch.goal), dim=-1)
         constraints = self._constraints() if self.cost_heads else []
 
-        # 1. policy evaluation
-        with torch.no_grad():
-            next_action, _ = self._actor(next_x, eps_next)
-            q_next = self._critic(
-                self._projection(next_x, self.target_w, self.target_b),
-                next_action,
-                self.target_w,
-                self.target_b,
-            )
-            discount = cfg.gamma if batch.discount is None else batch.discount
-            bootstrap = discount * (1.0 - batch.terminated)
-            y_reward = batch.reward + bootstrap * q_next[:, :R].amin(dim=1)
-            if self.cost_heads:
-                q_next_cost = aggregate(q_next[:, R:].transpose(0, 1), self._cost_aggregation())
-                y_cost = (batch.cost + bootstrap * q_next_cost).clamp_min(0.0)
+        # 1. policy evaluation (no entropy bonus in the targets)
+        y_reward, y_cost = self.critic_targets(batch, eps_next, torch.zeros(S, device=self.device))
         projection = self._projection(x, self.critic_w, self.critic_b)
         q = self._critic(projection, batch.action, self.critic_w, self.critic_b)
         critic_loss = 0.5 * (q[:, :R] - y_reward[:, None]).square().mean(dim=2).sum(dim=1)
         critic_total = critic_loss
         cost_loss = None
-        if self.cost_heads:
+        if y_cost is not None:
             cost_loss = 0.5 * (q[:, R:] - y_cost[:, None]).square().mean(dim=2).sum(dim=1)
             critic_total = critic_total + cost_loss
         q_cost_step: Tensor | None = None
