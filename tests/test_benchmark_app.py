@@ -18,6 +18,7 @@ from script_modules import APPS, ROOT, load_app
 from safenav_train.grids import LEVEL1, Budget, Grid, get_grid, narrow
 from safenav_train.tables import write_tables
 from safenav_train.trials import (
+    TrialResult,
     run_trial,
     run_trial_group,
     train_cli,
@@ -164,6 +165,34 @@ def test_seeds_group_into_trials_only_where_their_method_batches_seeds() -> None
     for bad in (0, -1, True, 1.5):
         with pytest.raises(ValueError, match="seeds_per_trial must be"):
             group_trials(grid.trials(), bad)  # type: ignore[arg-type]
+
+
+def test_a_groups_report_becomes_one_result_per_seed() -> None:
+    from safenav_train.runner import group_trials, split_reports, trial_key
+
+    grid = narrow(SMOKE, ["seeds=0,1,2"])
+    groups = group_trials(grid.trials(), 2)
+    lookup = {trial_key(c, seeds): (c, seeds) for c, seeds in groups}
+    first, second = list(lookup)[:2]
+    reports = [
+        (first, {"actions": "trained,resumed", "wall_s": 12.5}),
+        (second, {"actions": "skipped", "wall_s": 0.1}),
+    ]
+    with pytest.raises(RuntimeError, match=f"stopped with {len(lookup) - 2} of {len(lookup)}"):
+        split_reports(grid, lookup, reports)
+    everything = reports + [
+        (k, {"actions": ",".join(["trained"] * len(lookup[k][1])), "wall_s": 1.0})
+        for k in list(lookup)[2:]
+    ]
+    results = split_reports(grid, lookup, everything)
+    cell = lookup[first][0]
+    assert results[:3] == [
+        TrialResult(trial_key(cell, 0), "trained", 12.5),
+        TrialResult(trial_key(cell, 1), "resumed", 12.5),
+        TrialResult(trial_key(cell, 2), "skipped", 0.1),
+    ]
+    with pytest.raises(RuntimeError, match="does not fit"):
+        split_reports(grid, lookup, [(first, {"actions": "trained", "wall_s": 1.0})])
 
 
 def test_a_seed_group_trains_each_seed_as_it_trains_alone(

@@ -146,24 +146,41 @@ class RayTuneExecutor:
         ]
         if failed:
             raise RuntimeError(f"{len(failed)} trial(s) failed: " + "; ".join(failed))
-        results = []
-        reported = 0
-        for r in grid_results:
-            if not (r.config and r.metrics and "actions" in r.metrics):
-                continue
-            reported += 1
-            cell, seeds = lookup[r.config["trial"]]
-            actions = str(r.metrics["actions"]).split(",")
-            results += [
-                TrialResult(trial_key(cell, s), a, float(r.metrics["wall_s"]))  # type: ignore[arg-type]
-                for s, a in zip(seeds, actions, strict=True)
-            ]
-        if reported < len(lookup):
-            raise RuntimeError(
-                f"grid {grid.name!r} stopped with {len(lookup) - reported} of {len(lookup)} "
-                "trials unfinished: run the same command again to resume them"
-            )
-        return results
+        reports = [
+            (r.config["trial"], r.metrics)
+            for r in grid_results
+            if r.config and r.metrics and "actions" in r.metrics
+        ]
+        return split_reports(grid, lookup, reports)
+
+
+_ACTIONS = ("skipped", "trained", "resumed", "planned")
+
+
+def split_reports(
+    grid: Grid,
+    lookup: dict[str, TrialGroup],
+    reports: Sequence[tuple[str, dict[str, Any]]],
+) -> list[TrialResult]:
+    """One :class:`TrialResult` per seed from the trial groups' reports ((group key, {"actions":
+    "a,b,...", "wall_s": t}), one per group that finished); ``RuntimeError`` naming how many
+    groups did not report, or a report that does not fit its group."""
+    results = []
+    for key, metrics in reports:
+        cell, seeds = lookup[key]
+        actions = str(metrics["actions"]).split(",")
+        if len(actions) != len(seeds) or not set(actions) <= set(_ACTIONS):
+            raise RuntimeError(f"trial {key}: its report {metrics['actions']!r} does not fit")
+        results += [
+            TrialResult(trial_key(cell, s), a, float(metrics["wall_s"]))  # type: ignore[arg-type]
+            for s, a in zip(seeds, actions, strict=True)
+        ]
+    if len(reports) < len(lookup):
+        raise RuntimeError(
+            f"grid {grid.name!r} stopped with {len(lookup) - len(reports)} of {len(lookup)} "
+            "trials unfinished: run the same command again to resume them"
+        )
+    return results
 
 
 def unfinished(root: Path, grid: Grid) -> list[Trial]:
