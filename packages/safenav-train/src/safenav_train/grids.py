@@ -49,19 +49,20 @@ LYAPUNOV_CONTROLLERS: dict[str, str] = {
     CAR: "docs/results/lyapunov/car-150k/controller",
     DOGGO: "docs/results/lyapunov/doggo/controller",
     SWEEP: "docs/results/lyapunov/sweep/controller",
-    LEVEL1: "docs/results/lyapunov/polamp/controller",
-    LEVEL2: "docs/results/lyapunov/polamp/controller",
+    LEVEL1: "docs/results/lyapunov/polamp-tol0.3-120k/controller",
+    LEVEL2: "docs/results/lyapunov/polamp-tol0.3-120k/controller",
 }
 """Lyapunov-RRT's controller of each env (a checkpoint stem relative to the checkout's root,
 with its ROA table ``<stem>_roa``): the committed ones, trained by
 ``benchmarks/lyapunov_controller.py`` (``docs/RESULTS.md``, planners). A grid runs Lyapunov-RRT
 on these envs; one POLAMP controller serves both levels (its view is in metres)."""
 
-LYAPUNOV_INFLATION: dict[str, float] = {DOGGO: 0.0}
+LYAPUNOV_INFLATION: dict[str, float] = {DOGGO: 0.0, LEVEL1: 0.8, LEVEL2: 0.8}
 """The tree's inflation (``apps/plan.py --inflation``, m) of a grid's Lyapunov-RRT trial where
-it is not the planner's default (0.15 m): DoggoGoal's 0.3 m disc plus 0.15 m overlaps a hazard
-at the start or the goal of 78 of its 100 validation tasks (``docs/RESULTS.md``, planners), so
-its rows are planned with none."""
+it is not the planner's default (0.15 m), as the results document's best rows ran
+(``docs/RESULTS.md``, planners): DoggoGoal's 0.3 m disc plus 0.15 m overlaps a hazard at the
+start or the goal of 78 of its 100 validation tasks, so it runs with none; on POLAMP 0.8 m keeps
+the R² path off the walls that the car's body cuts at corners (and the tree under 1 s)."""
 
 GRID_PLANNER_ENVS: dict[str, tuple[str, ...]] = {"lyapunov-rrt": tuple(LYAPUNOV_CONTROLLERS)}
 """The envs on which a grid can run a planner, where not both POLAMP levels (the RRT planners')."""
