@@ -34,7 +34,15 @@ from safe_sac.sac_lag import SACLag
 from safe_sac.sac_ncmp import SACNCMP, risk_hinge
 from safe_sac.sac_ncmp_config import SACNCMPConfig
 
-__all__ = ["SACNCMPSeedBatch", "SeedBatch", "StackedAdam", "stack_batches"]
+__all__ = [
+    "SACNCMPSeedBatch",
+    "SeedBatch",
+    "StackedAdam",
+    "clip_per_seed",
+    "seed_views",
+    "stack_batches",
+    "stack_lists",
+]
 
 
 def _aggregate(values: Tensor, how: Aggregation, dim: int) -> Tensor:
@@ -53,18 +61,30 @@ def _stack_params(params: Sequence[nn.Parameter], requires_grad: bool) -> nn.Par
     )
 
 
-def _stack_lists(lists: Sequence[nn.ParameterList], requires_grad: bool) -> list[nn.Parameter]:
+def stack_lists(lists: Sequence[nn.ParameterList], requires_grad: bool) -> list[nn.Parameter]:
     """Parameter i of every seed's list, stacked along a new leading seed axis, for each i."""
     return [_stack_params(group, requires_grad) for group in zip(*lists, strict=True)]
 
 
-def _seed_views(
+def seed_views(
     lists: Sequence[nn.ParameterList], stacked: Sequence[nn.Parameter], requires_grad: bool
 ) -> None:
     """Replace parameter i of every seed's list by a view of slice [s] of ``stacked[i]``."""
     for s, plist in enumerate(lists):
         for i, big in enumerate(stacked):
             plist[i] = nn.Parameter(big.detach()[s], requires_grad=requires_grad)
+
+
+def clip_per_seed(params: Sequence[Tensor], seeds: int, limit: float | None) -> Tensor:
+    """Each seed's gradient norm over stacked ``params`` (S,), and with a ``limit`` each seed's
+    gradients clipped to it in place (:func:`torch.nn.utils.clip_grad_norm_`'s rule, per seed)."""
+    grads = [p.grad for p in params if p.grad is not None]
+    norms = torch.stack([g.reshape(seeds, -1).square().sum(dim=1) for g in grads]).sum(0).sqrt()
+    if limit is not None:
+        coef = (float(limit) / (norms + 1e-6)).clamp(max=1.0)
+        for g in grads:
+            g.mul_(coef.view((seeds,) + (1,) * (g.dim() - 1)))
+    return norms
 
 
 class StackedAdam:
@@ -241,12 +261,12 @@ class SeedBatch:
         actors = [lr.nets.actor.net for lr in learners]
         critics = [lr.nets.critic for lr in learners]
         targets = [lr.nets.target_critic for lr in learners]
-        self.actor_w = _stack_lists([m.weights for m in actors], True)
-        self.actor_b = _stack_lists([m.biases for m in actors], True)
-        self.critic_w = _stack_lists([m.weights for m in critics], True)
-        self.critic_b = _stack_lists([m.biases for m in critics], True)
-        self.target_w = _stack_lists([m.weights for m in targets], False)
-        self.target_b = _stack_lists([m.biases for m in targets], False)
+        self.actor_w = stack_lists([m.weights for m in actors], True)
+        self.actor_b = stack_lists([m.biases for m in actors], True)
+        self.critic_w = stack_lists([m.weights for m in critics], True)
+        self.critic_b = stack_lists([m.biases for m in critics], True)
+        self.target_w = stack_lists([m.weights for m in targets], False)
+        self.target_b = stack_lists([m.biases for m in targets], False)
         self.log_alpha = _stack_params([lr.core.log_alpha for lr in learners], True)
         self.fixed_alpha = torch.stack([lr.core._fixed_alpha for lr in learners])
         self.target_entropy = first.core.target_entropy
@@ -261,12 +281,12 @@ class SeedBatch:
             self.critic_opt.load_seed(s, core.critic_optimizer)
             self.alpha_opt.load_seed(s, core.alpha_optimizer)
         # the learners' own tensors become views of their slices
-        _seed_views([m.weights for m in actors], self.actor_w, True)
-        _seed_views([m.biases for m in actors], self.actor_b, True)
-        _seed_views([m.weights for m in critics], self.critic_w, True)
-        _seed_views([m.biases for m in critics], self.critic_b, True)
-        _seed_views([m.weights for m in targets], self.target_w, False)
-        _seed_views([m.biases for m in targets], self.target_b, False)
+        seed_views([m.weights for m in actors], self.actor_w, True)
+        seed_views([m.biases for m in actors], self.actor_b, True)
+        seed_views([m.weights for m in critics], self.critic_w, True)
+        seed_views([m.biases for m in critics], self.critic_b, True)
+        seed_views([m.weights for m in targets], self.target_w, False)
+        seed_views([m.biases for m in targets], self.target_b, False)
         for s, learner in enumerate(learners):
             _rebind_core(learner.core, nn.Parameter(self.log_alpha.detach()[s]))
         self.sync_learners()  # the rebuilt optimizers hold the state the learners came with
@@ -437,16 +457,9 @@ class SeedBatch:
         return agg
 
     def _clip(self, params: Sequence[Tensor], limit: float | None) -> Tensor | None:
-        """Per-seed :func:`torch.nn.utils.clip_grad_norm_`: the (S,) norms before clipping."""
-        if limit is None:
-            return None
-        grads = [p.grad for p in params if p.grad is not None]
-        S = self.seeds
-        norms = torch.stack([g.reshape(S, -1).square().sum(dim=1) for g in grads]).sum(0).sqrt()
-        coef = (float(limit) / (norms + 1e-6)).clamp(max=1.0)
-        for g in grads:
-            g.mul_(coef.view((S,) + (1,) * (g.dim() - 1)))
-        return norms
+        """Per-seed :func:`torch.nn.utils.clip_grad_norm_`: the (S,) norms before clipping
+        (None, and no clipping, without a limit)."""
+        return None if limit is None else clip_per_seed(params, self.seeds, limit)
 
     def update(self, batches: Sequence[TrainBatch | None]) -> list[dict[str, float] | None]:
         """One update of every seed whose batch is given (None: that seed is left as it was);

@@ -32,7 +32,14 @@ from torch import Tensor, nn
 from safe_sac import aggregate, squashed_log_prob
 from safe_sac.learner import TrainBatch
 from safe_sac.optim import Adam
-from safe_sac.seed_batch import SeedBatch, StackedAdam, stack_batches
+from safe_sac.seed_batch import (
+    SeedBatch,
+    StackedAdam,
+    clip_per_seed,
+    seed_views,
+    stack_batches,
+    stack_lists,
+)
 from speis.learner import SPEIS
 from subgoals.loss import METRIC_PREFIX
 from subgoals.policy import laplace_log_prob
@@ -42,18 +49,6 @@ __all__ = ["SPEISSeedBatch"]
 
 def _linears(module: nn.Module) -> list[nn.Linear]:
     return [m for m in module.modules() if isinstance(m, nn.Linear)]
-
-
-def _per_seed_norms(params: Sequence[Tensor], seeds: int, limit: float | None) -> Tensor:
-    """Each seed's gradient norm over ``params`` (S,), clipped to ``limit`` per seed in place
-    (:func:`torch.nn.utils.clip_grad_norm_`'s rule) when one is given."""
-    grads = [p.grad for p in params if p.grad is not None]
-    norms = torch.stack([g.reshape(seeds, -1).square().sum(dim=1) for g in grads]).sum(0).sqrt()
-    if limit is not None:
-        coef = (float(limit) / (norms + 1e-6)).clamp(max=1.0)
-        for g in grads:
-            g.mul_(coef.view((seeds,) + (1,) * (g.dim() - 1)))
-    return norms
 
 
 class SPEISSeedBatch(SeedBatch):
@@ -95,12 +90,10 @@ class SPEISSeedBatch(SeedBatch):
 
         # the target actors of the prior: stacked, no gradient
         targets = [lr.target_actor.net for lr in learners]
-        self.prior_w = _stack_lists_of([m.weights for m in targets], False)
-        self.prior_b = _stack_lists_of([m.biases for m in targets], False)
-        for s, net in enumerate(targets):
-            for i in range(len(self.prior_w)):
-                net.weights[i] = nn.Parameter(self.prior_w[i].detach()[s], requires_grad=False)
-                net.biases[i] = nn.Parameter(self.prior_b[i].detach()[s], requires_grad=False)
+        self.prior_w = stack_lists([m.weights for m in targets], False)
+        self.prior_b = stack_lists([m.biases for m in targets], False)
+        seed_views([m.weights for m in targets], self.prior_w, False)
+        seed_views([m.biases for m in targets], self.prior_b, False)
 
         # π^H: every nn.Linear's weight (out, in) and bias, stacked in parameters() order
         policies = [lr.subgoal_trainer.policy for lr in learners]
@@ -385,7 +378,7 @@ class SPEISSeedBatch(SeedBatch):
             loss = loss / B
         self.subgoal_opt.zero_grad()
         loss.sum().backward()  # type: ignore[no-untyped-call]
-        norms = _per_seed_norms(self.sub_params, S, sub.max_grad_norm)
+        norms = clip_per_seed(self.sub_params, S, sub.max_grad_norm)
         finite = torch.isfinite(values).all(dim=1) & torch.isfinite(loss) & torch.isfinite(norms)
         for s, on in enumerate(due):
             if on and not bool(finite[s]):
@@ -422,12 +415,3 @@ class SPEISSeedBatch(SeedBatch):
         if hasattr(self, "subgoal_opt"):  # not yet during SeedBatch.__init__
             for s, learner in enumerate(self.learners):
                 self.subgoal_opt.store_seed(s, learner.subgoal_trainer.optimizer)
-
-
-def _stack_lists_of(lists: Sequence[nn.ParameterList], requires_grad: bool) -> list[nn.Parameter]:
-    return [
-        nn.Parameter(
-            torch.stack([p.detach() for p in group]).contiguous(), requires_grad=requires_grad
-        )
-        for group in zip(*lists, strict=True)
-    ]
