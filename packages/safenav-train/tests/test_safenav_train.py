@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -253,6 +254,10 @@ def test_the_metrics_table_puts_the_budget_next_to_the_mean_cost() -> None:
     assert "| mean cost | budget d |" in with_d[0]
     assert "| 2.75 | 3 | 100 | – |" in with_d[2]
     assert "| 2.75 | – | 100 | 0.500 |" in report.metrics_table([("b", result, 0.5)])
+    # no successful episode: MTSC and TTR are "–", not nan
+    none = EvalResult(0.0, 0.0, math.nan, math.nan, -3.0, 0.0, 50.0, 100)
+    row = report.metrics_table([("c", none, None)]).splitlines()[2]
+    assert "nan" not in row and "| 0.0 | 0.0 | – | – | 0.00 |" in row
 
 
 @given(rows=st.lists(st.tuples(st.floats(0.0, 1.0), st.integers(0, 15)), min_size=1, max_size=30))

@@ -70,7 +70,8 @@ def metrics_table(
 ) -> str:
     """Markdown table: SR / CR (in %), MTSC, TTR, mean cost next to the episode cost budget d
     (``budget``; "–" for a learner without one), episodes, inference ms ("–" where it was not
-    measured: train.py's final table; ``apps/eval.py`` measures it)."""
+    measured: train.py's final table; ``apps/eval.py`` measures it). MTSC and TTR are means
+    over the successful episodes: "–" when there were none, never ``nan``."""
     head = "| run | SR % | CR % | MTSC | TTR | mean cost | budget d | episodes | inference ms/action |\n"
     head += "|---|---|---|---|---|---|---|---|---|\n"
     d = "–" if budget is None else f"{budget:g}"
@@ -78,10 +79,16 @@ def metrics_table(
     for name, r, ms in rows:
         lines.append(
             f"| {name} | {100 * r.success_rate:.1f} | {100 * r.collision_rate:.1f} | "
-            f"{r.mtsc:.2f} | {r.ttr:.1f} | {r.mean_cost:.2f} | {d} | {r.episodes} | "
+            f"{_figure(r.mtsc, '.2f')} | {_figure(r.ttr, '.1f')} | {r.mean_cost:.2f} | {d} | "
+            f"{r.episodes} | "
             f"{'–' if ms is None else f'{ms:.3f}'} |"
         )
     return head + "\n".join(lines) + "\n"
+
+
+def _figure(value: float, spec: str) -> str:
+    """``value`` formatted by ``spec``; "–" for a mean over no episodes (NaN)."""
+    return "–" if math.isnan(value) else format(value, spec)
 
 
 def rollout(
