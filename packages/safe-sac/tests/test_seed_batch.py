@@ -18,6 +18,7 @@ from safe_sac import SAC, EnvDims, GoalFrameSpec, SACConfig, SACLag, SACLagConfi
 from safe_sac.sac_ncmp import SACNCMP, SACNCMPConfig
 from safe_sac.seed_batch import SeedBatch
 from safe_sac.seed_trainer import SeedBatchTrainer, SeedsInterrupted, check_seeds
+from safe_sac.testing import check_seed_isolation
 from safe_sac.trainer import OffPolicyTrainer
 
 DIMS = EnvDims(5, 5, 2)
@@ -135,31 +136,11 @@ def test_one_batched_update_of_all_seeds_equals_single_updates(cls: Any, cfg: An
         _close(single, seed_learner, atol=1e-5)
 
 
-def test_zeroing_one_seeds_batch_leaves_the_others_unchanged() -> None:
-    seeds = (0, 1, 2)
-    plain = [SACLag(DIMS, LAG_CFG, seed=s) for s in seeds]
-    zeroed = [SACLag(DIMS, LAG_CFG, seed=s) for s in seeds]
-    a, b = SeedBatch(plain), SeedBatch(zeroed)
+@pytest.mark.parametrize(("cls", "cfg"), CASES[1:3], ids=["sac-lag", "sac-ncmp"])
+def test_zeroing_one_seeds_batch_leaves_the_others_unchanged(cls: Any, cfg: Any) -> None:
     rng = np.random.default_rng(2)
-    for _ in range(20):
-        batches = [_batch(rng, LAG_CFG) for _ in seeds]
-        zeros = TrainBatch(
-            **{
-                f.name: None
-                if getattr(batches[1], f.name) is None
-                else getattr(batches[1], f.name) * 0
-                for f in dataclasses.fields(TrainBatch)
-            }
-        )
-        a.update(batches)
-        b.update([batches[0], zeros, batches[2]])
-    a.sync_learners()
-    b.sync_learners()
-    for s in (0, 2):
-        ta, tb = _state(plain[s]), _state(zeroed[s])
-        assert all(torch.equal(ta[k], tb[k]) for k in ta), f"seed {s} changed"
-    assert not torch.equal(
-        _state(plain[1])["actor.net.weights.0"], _state(zeroed[1])["actor.net.weights.0"]
+    check_seed_isolation(
+        lambda s: cls(DIMS, cfg, seed=s), lambda u, s: _batch(rng, cfg), updates=20
     )
 
 

@@ -12,6 +12,7 @@ from speis_strategies import hand_batch, make_learner
 from safe_sac import GoalFrameSpec
 from safe_sac.learner import TrainBatch
 from safe_sac.seed_batch import SeedBatch
+from safe_sac.testing import check_seed_isolation
 from speis import SPEIS
 from speis.seed_batch import SPEISSeedBatch
 from subgoals import SubgoalConfig
@@ -120,28 +121,8 @@ def test_a_saved_seed_loads_as_an_ordinary_speis_learner(tmp_path: Any) -> None:
 
 
 def test_zeroing_one_seeds_batch_leaves_the_others_unchanged() -> None:
-    plain = [make_learner(OBS, ACT, seed=s) for s in (0, 1, 2)]
-    zeroed = [make_learner(OBS, ACT, seed=s) for s in (0, 1, 2)]
-    a, b = SPEIS.seed_batch(plain), SPEIS.seed_batch(zeroed)
-    for u in range(10):
-        batches = [_batch(10 * u + s, False) for s in range(3)]
-        zeros = TrainBatch(
-            **{
-                f.name: None
-                if getattr(batches[1], f.name) is None
-                else getattr(batches[1], f.name) * 0
-                for f in dataclasses.fields(TrainBatch)
-            }
-        )
-        a.update(batches)
-        b.update([batches[0], zeros, batches[2]])
-    a.sync_learners()
-    b.sync_learners()
-    for s in (0, 2):
-        ta, tb = _state(plain[s]), _state(zeroed[s])
-        assert all(torch.equal(ta[k], tb[k]) for k in ta), f"seed {s} changed"
-    assert not torch.equal(
-        _state(plain[1])["actor.net.weights.0"], _state(zeroed[1])["actor.net.weights.0"]
+    check_seed_isolation(
+        lambda s: make_learner(OBS, ACT, seed=s), lambda u, s: _batch(10 * u + s, False)
     )
 
 
