@@ -28,6 +28,16 @@ def test_the_summary_of_a_hand_made_run(tmp_path: Path) -> None:
     assert s["mean"] == pytest.approx((10 + 300 + 20) / 12)
     assert s["last10"] == pytest.approx((9 * 30 + 20) / 10) and s["held"] is False
     assert s["cases"] == {"0": 10, "3": 2, "4": 1}
+    assert s["first"] == 10.0
+    # the epoch after the first case-3 epoch (no cost) is skipped: its pair is (10 → 30)
+    # case 0 epochs: nine are followed by 30 (0), the last by 20 (−10); the case-3 pair: +20
+    assert s["after"] == {"0": pytest.approx(-1.0), "3": pytest.approx(20.0)}
+
+
+def test_the_plot_draws_every_run(tmp_path: Path) -> None:
+    runs = [_run(tmp_path / f"r{i}", [("10", "3.0"), ("40", "0.0"), ("20", "3.0")]) for i in (0, 1)]
+    out = costs.plot(runs, tmp_path / "cost.png")
+    assert out.stat().st_size > 5_000
 
 
 def test_a_folder_that_is_not_a_cpo_run_is_refused(tmp_path: Path) -> None:
