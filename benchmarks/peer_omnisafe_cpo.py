@@ -5,11 +5,13 @@ thread, one env (OmniSafe's default vector_env_nums). Run it with the peer's int
     uv venv -p "$(pyenv root)/versions/3.10.13/bin/python" /work/peer-omnisafe
     uv pip install --python /work/peer-omnisafe omnisafe "numpy<2"
     OMP_NUM_THREADS=1 /work/peer-omnisafe/bin/python benchmarks/peer_omnisafe_cpo.py \
-        [--epochs 2] [--epoch-steps 20000] [--envs 1]
+        [--epochs 2] [--epoch-steps 20000] [--envs 1] [--log-dir DIR]
 
 (numpy<2: the pandas that omnisafe 0.5.0 pins is built against numpy 1). Prints OmniSafe's own
 per-epoch timings (Time/Rollout, Time/Update, Time/Epoch from its progress.csv) and the cost and
-return it logged; compare with ``benchmarks/bench_cpo.py`` run in the same session.
+return it logged; compare with ``benchmarks/bench_cpo.py`` run in the same session. OmniSafe
+writes its progress.csv under ``--log-dir`` after every epoch, so a run stopped early keeps the
+epochs it finished; ``benchmarks/peer_cpo_curves.py`` draws them beside a safe-sac CPO run.
 """
 
 from __future__ import annotations
@@ -27,12 +29,15 @@ def main() -> None:
     parser.add_argument("--epoch-steps", type=int, default=20_000)
     parser.add_argument("--envs", type=int, default=1)
     parser.add_argument("--env", default="SafetyPointGoal1-v0")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--log-dir", default=None, help="OmniSafe's log folder (default: a temp)")
     args = parser.parse_args()
     import omnisafe  # the peer's venv only
 
-    log_dir = tempfile.mkdtemp(prefix="omnisafe_cpo_")
+    log_dir = args.log_dir or tempfile.mkdtemp(prefix="omnisafe_cpo_")
+    print(f"omnisafe logs to {log_dir}", flush=True)
     cfgs = {
-        "seed": 0,
+        "seed": args.seed,
         "train_cfgs": {
             "total_steps": args.epochs * args.epoch_steps,
             "vector_env_nums": args.envs,
