@@ -5,8 +5,8 @@
     uv run apps/benchmark.py paper-polamp --address ray://HEAD:10001   # on a Ray cluster
     uv run apps/benchmark.py smoke --tables-only                    # rebuild the tables, no Ray
 
-The grids (``smoke``, ``paper-safety-gym``, ``cost-frontier``, ``paper-polamp``, ``ablation``) are declared in
-``safenav_train.grids``. One Ray Tune trial per (cell, seed), ``--cpus-per-trial`` CPUs each
+The grids (``smoke``, ``paper-safety-gym``, ``cost-frontier``, ``paper-polamp``, ``ablation``)
+are declared in ``safenav_train.grids``. One Ray Tune trial per (cell, seed), ``--cpus-per-trial`` CPUs each
 (``--seeds-per-trial N``: N seeds of a cell per trial, trained together with batched updates);
 each trial writes the run folder ``apps/train.py`` (or ``apps/plan.py``) writes, at
 ``<root>/<grid>/<cell>/seed<k>/``. Run the same command again to resume: finished trials are not
@@ -48,8 +48,9 @@ class Args:
     """CPUs Ray reserves for each trial."""
     seeds_per_trial: int = 1
     """Train up to this many seeds of a cell in one trial, their updates batched in one
-    process (apps/train.py --seeds; SAC, SAC-Lag, SPEIS, SPEIS-noSAFETY): each seed still gets
-    its own run folder. Other methods keep one seed per trial."""
+    process (apps/train.py --seeds; the algorithms of safenav_train.registry.SEED_BATCHED:
+    SAC, SAC-Lag, SAC-NCMP, SPEIS, SPEIS-noSAFETY): each seed still gets its own run folder.
+    Other methods (CPO, the planners) keep one seed per trial."""
     num_cpus: int | None = None
     """CPUs of the local Ray (None: all of this machine's)."""
     executor: Literal["ray", "in-process"] = "ray"
