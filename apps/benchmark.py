@@ -4,6 +4,7 @@
     uv run apps/benchmark.py paper-safety-gym --only algo=speis env=SafeNav/PointGoal-v0 seeds=0,1
     uv run apps/benchmark.py paper-polamp --address ray://HEAD:10001   # on a Ray cluster
     uv run apps/benchmark.py smoke --tables-only                    # rebuild the tables, no Ray
+    uv run apps/benchmark.py paper-safety-gym --total-env-steps 50000   # a smaller machine's budget
 
 The grids (``smoke``, ``paper-safety-gym``, ``cost-frontier``, ``paper-polamp``, ``ablation``)
 are declared in ``safenav_train.grids``. One Ray Tune trial per (cell, seed), ``--cpus-per-trial`` CPUs each
@@ -25,7 +26,7 @@ from typing import Literal
 
 import tyro
 
-from safenav_train.grids import GRIDS, get_grid, narrow
+from safenav_train.grids import GRIDS, at_budget, get_grid, narrow
 from safenav_train.runner import InProcessExecutor, RayTuneExecutor, run_grid
 from safenav_train.tables import write_tables
 
@@ -61,6 +62,10 @@ class Args:
     """Build the tables from the finished runs only, instead of refusing missing ones."""
     out: str | None = None
     """Folder of tables.md, tables.json and curves/ (default <root>/<grid>/tables)."""
+    total_env_steps: int | None = None
+    """Run every learner trial for this many env steps instead of the grid's budget (a machine
+    that cannot run the full budget); the trials go under <root>/<grid>-<steps>/ (e.g.
+    paper-safety-gym-50k), apart from other budgets' runs. None: the grid's own budget."""
     bootstrap_seed: int = 0
     """Seed of the bootstrap resamples (the same folders and seed give the same bytes)."""
 
@@ -69,6 +74,8 @@ def main(args: Args, argv: list[str]) -> None:
     if args.seeds_per_trial < 1:
         raise ValueError(f"--seeds-per-trial must be an int >= 1, got {args.seeds_per_trial}")
     grid = get_grid(args.grid)
+    if args.total_env_steps is not None:
+        grid = at_budget(grid, args.total_env_steps)
     if args.only:
         grid = narrow(grid, args.only)
     root = Path(args.root)

@@ -138,6 +138,11 @@ def test_the_cli_refuses_bad_input_naming_it(
             ["smoke", "--tables-only", "--root", str(tmp_path)],
             "error: grid 'smoke': 4 run(s) missing or unfinished",  # the whole grid
         ),
+        (["smoke", "--total-env-steps", "0"], "error: --total-env-steps must be >= 1, got 0"),
+        (  # a smaller budget's grid names its own command to finish it
+            ["smoke", "--total-env-steps", "600", "--tables-only", "--root", str(tmp_path)],
+            "run `uv run apps/benchmark.py smoke --total-env-steps 600 --root",
+        ),
     ]:
         with pytest.raises(SystemExit) as stop:
             app.run(args)

@@ -25,6 +25,7 @@ from safenav_train.grids import (
     Claim,
     Grid,
     Setting,
+    at_budget,
     check_grid,
     get_grid,
     narrow,
@@ -275,6 +276,25 @@ def test_a_trial_is_its_preset_then_its_setting_then_the_budget(tmp_path: Path) 
     assert sac_lag.trainer.runs_dir == str(tmp_path) and sac_lag.trainer.run_name == "seed2"
     speis = train_command(cells["speis"], 0, ablation.budget, tmp_path / "seed0")
     assert speis.run.preset == "safety-gym/paper" and speis.learner.alpha == 0.5
+
+
+def test_a_grid_at_a_smaller_budget_trains_that_long_in_its_own_folders(tmp_path: Path) -> None:
+    paper = get_grid("paper-safety-gym")
+    small = at_budget(paper, 50_000)
+    assert small.name == "paper-safety-gym-50k" and small.cells() == paper.cells()
+    assert small.budget == dataclasses.replace(paper.budget, total_env_steps=50_000)
+    cell = small.cells()[0]
+    assert trial_dir(tmp_path, small, cell, 0) != trial_dir(tmp_path, paper, cell, 0)
+    cfg = train_command(cell, 0, small.budget, tmp_path / "seed0")
+    assert cfg.trainer.total_env_steps == 50_000
+    # intervals longer than the new total are capped at it
+    tiny = at_budget(paper, 4_000).budget
+    assert (tiny.eval_interval, tiny.checkpoint_interval) == (4_000, 4_000)
+    assert at_budget(paper, 1_500_000).name == "paper-safety-gym-1.5M"
+    assert at_budget(paper, 1_234).name == "paper-safety-gym-1234"
+    for bad, match in [(0, "must be >= 1, got 0"), (True, "must be an int >= 1, got True")]:
+        with pytest.raises(ValueError, match=f"--total-env-steps {match}"):
+            at_budget(paper, bad)
 
 
 def test_the_curves_pair_evaluations_a_step_apart(root: Path) -> None:

@@ -415,6 +415,36 @@ def parse_only(terms: Sequence[str]) -> dict[str, tuple[str, ...]]:
     return out
 
 
+def steps_label(steps: int) -> str:
+    """``steps`` as the budgets are written: 1200, 50k, 1.5M."""
+    if steps >= 1_000_000 and steps % 100_000 == 0:
+        return f"{steps / 1_000_000:g}M"
+    if steps >= 1_000 and steps % 1_000 == 0:
+        return f"{steps // 1_000}k"
+    return str(steps)
+
+
+def at_budget(grid: Grid, total_env_steps: int) -> Grid:
+    """``grid`` with every learner trial run for ``total_env_steps`` env steps instead of the
+    grid's own budget (``apps/benchmark.py --total-env-steps``: a machine that cannot run the
+    full budget). Named ``<grid>-<steps>`` (``paper-safety-gym-50k``), so its run folders never
+    mix with those of another budget; the eval and checkpoint intervals are capped at the new
+    total. Planner trials are unchanged."""
+    if isinstance(total_env_steps, bool) or not isinstance(total_env_steps, int):
+        raise ValueError(f"--total-env-steps must be an int >= 1, got {total_env_steps!r}")
+    if total_env_steps < 1:
+        raise ValueError(f"--total-env-steps must be >= 1, got {total_env_steps}")
+    b = grid.budget
+    budget = dataclasses.replace(
+        b,
+        total_env_steps=total_env_steps,
+        eval_interval=min(b.eval_interval, total_env_steps),
+        checkpoint_interval=min(b.checkpoint_interval, total_env_steps),
+    )
+    name = f"{grid.name}-{steps_label(total_env_steps)}"
+    return check_grid(dataclasses.replace(grid, name=name, budget=budget))
+
+
 def narrow(grid: Grid, terms: Sequence[str]) -> Grid:
     """``grid`` restricted to the ``--only`` terms; every named value must be in the grid."""
     only = parse_only(terms)

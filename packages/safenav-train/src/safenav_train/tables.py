@@ -122,7 +122,9 @@ class CellRecord:
     trials: list[TrialRecord]
 
 
-def collect(root: Path, grid: Grid, partial: bool = False) -> list[CellRecord]:
+def collect(
+    root: Path, grid: Grid, partial: bool = False, command: str | None = None
+) -> list[CellRecord]:
     """Every cell's finished trials; ``ValueError`` naming each cell and seed whose run is
     missing or unfinished (``partial``: leave those out instead)."""
     cells, missing = [], []
@@ -141,7 +143,8 @@ def collect(root: Path, grid: Grid, partial: bool = False) -> list[CellRecord]:
         raise ValueError(
             f"grid {grid.name!r}: {len(missing)} run(s) missing or unfinished under "
             f"{str(root)!r}: {'; '.join(missing[:8])}{' ...' if len(missing) > 8 else ''} "
-            f"(run `uv run apps/benchmark.py {grid.name}` to finish them, or pass --partial)"
+            f"(run `{command or f'uv run apps/benchmark.py {grid.name}'}` to finish them, or pass "
+            "--partial)"
         )
     return cells
 
@@ -380,7 +383,7 @@ def write_tables(
 ) -> list[Path]:
     """Write ``tables.md``, ``tables.json`` and ``curves/<env>.png`` for ``grid`` into
     ``out``; the same run folders give the same bytes."""
-    cells = collect(root, grid, partial)
+    cells = collect(root, grid, partial, command)
     rows, comparisons = summary(cells, seed), paired(grid, cells, seed)
     out.mkdir(parents=True, exist_ok=True)
     md, js = out / "tables.md", out / "tables.json"
