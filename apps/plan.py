@@ -3,10 +3,10 @@ level's or a Goal task's with Lyapunov-RRT, and print the paper's table row.
 
     uv run apps/plan.py                                          # RRT-Dubins, level 1, 5 runs
     uv run apps/plan.py --planner rrt-star --env SafeNav/PolampLevel2-v0 --tasks 10 --runs 1
-    uv run apps/plan.py --planner lyapunov-rrt --env SafeNav/PointGoal-v0 \
-        --lyapunov.controller runs/lyapunov/point/controller     # monitor on; --lyapunov.no-monitor
-    uv run apps/plan.py --planner lyapunov-rrt --env SafeNav/PolampLevel1-v0 \
-        --lyapunov.controller docs/results/lyapunov/polamp/controller
+    uv run apps/plan.py --planner lyapunov-rrt --env SafeNav/PointGoal-v0 \\
+        --lyapunov.controller docs/results/lyapunov/point/controller  # monitor on; --lyapunov.no-monitor
+    uv run apps/plan.py --planner lyapunov-rrt --env SafeNav/PolampLevel1-v0 \\
+        --lyapunov.controller docs/results/lyapunov/polamp-tol0.3-120k/controller
     uv run apps/plan.py --help                                   # every option
 
 Lyapunov-RRT needs a controller trained by ``benchmarks/lyapunov_controller.py`` and its ROA

@@ -1,4 +1,4 @@
-"""Train SPEIS, SPEIS-noSAFETY (= RIS), SAC-Lag, SAC or SAC-NCMP on a SafeNav env.
+"""Train SPEIS, SPEIS-noSAFETY (= RIS), SAC-Lag, SAC, SAC-NCMP or CPO on a SafeNav env.
 
     uv run apps/train.py                                   # the embedded default: speis on SweepGoal
     uv run apps/train.py sac-lag --env SafeNav/PolampLevel1-v0 --total-env-steps 500000
