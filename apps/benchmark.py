@@ -6,13 +6,14 @@
     uv run apps/benchmark.py smoke --tables-only                    # rebuild the tables, no Ray
     uv run apps/benchmark.py paper-safety-gym --total-env-steps 50000   # a smaller machine's budget
 
-The grids (``smoke``, ``paper-safety-gym``, ``cost-frontier``, ``paper-polamp``, ``ablation``)
-are declared in ``safenav_train.grids``. One Ray Tune trial per (cell, seed), ``--cpus-per-trial`` CPUs each
-(``--seeds-per-trial N``: N seeds of a cell per trial, trained together with batched updates);
-each trial writes the run folder ``apps/train.py`` (or ``apps/plan.py``) writes, at
-``<root>/<grid>/<cell>/seed<k>/``. Run the same command again to resume: finished trials are not
-rerun, a killed one continues from its last checkpoint. The tables (``tables.md``,
-``tables.json``, ``curves/*.png``) go to ``--out`` (default ``<root>/<grid>/tables``).
+The grids (``smoke``, ``paper-safety-gym``, ``cost-frontier``, ``paper-polamp``, ``ablation``) are
+declared in ``safenav_train.grids``. One Ray Tune trial per (cell, seed),
+with ``--cpus-per-trial`` CPUs each (with ``--seeds-per-trial N``: N seeds of a cell per trial,
+trained together with batched updates). Each trial writes the run folder
+that ``apps/train.py`` (or ``apps/plan.py``) writes, at ``<root>/<grid>/<cell>/seed<k>/``. Run the
+same command again to resume: finished trials are not rerun, a killed one continues from its last
+checkpoint. The tables (``tables.md``, ``tables.json``, ``curves/*.png``) go
+to ``--out`` (default ``<root>/<grid>/tables``).
 """
 
 from __future__ import annotations

@@ -5,8 +5,8 @@
     uv run apps/eval.py path/to/learner.json --env SafeNav/SweepGoal-v0
 
 Prints and writes (``<run>/eval/<time>/`` or ``--out``) a Markdown table with SR, CR, MTSC, TTR,
-mean cost and the median per-action inference time, and trajectory PNGs of the first
-``--plots`` validation tasks (with SPEIS' predicted subgoals and their spread along the path).
+mean cost and the median per-action inference time, and trajectory PNGs of the first ``--plots``
+validation tasks (with SPEIS' predicted subgoals and their spread along the path).
 """
 
 from __future__ import annotations

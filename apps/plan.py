@@ -9,14 +9,14 @@ level's or a Goal task's with Lyapunov-RRT, and print the paper's table row.
         --lyapunov.controller docs/results/lyapunov/polamp-tol0.3-120k/controller
     uv run apps/plan.py --help                                   # every option
 
-Lyapunov-RRT needs a controller trained by ``benchmarks/lyapunov_controller.py`` and its ROA
-table from ``benchmarks/lyapunov_table.py`` (the ``planners[lyapunov]`` extra: torch).
+Lyapunov-RRT needs a controller trained by ``benchmarks/lyapunov_controller.py`` and its ROA table
+from ``benchmarks/lyapunov_table.py`` (the ``planners[lyapunov]`` extra: torch).
 
-Each run plans every task once with its own OMPL seed (``--seed`` + run), in its own process;
-each plan is then driven in the simulator by pure pursuit (Lyapunov-RRT: by its controller,
-under its monitor). Writes ``results.json``,
-``results.md``, ``outcomes.csv`` and path PNGs of the first ``--plots`` tasks to ``--out``
-(default ``runs/plan/<env>__<planner>__<time>/``). Thin wiring of ``planners``.
+Each run plans every task once with its own OMPL seed (``--seed`` + run), in its own process; each
+plan is then driven in the simulator by pure pursuit (Lyapunov-RRT: by its controller, under its
+monitor). Writes ``results.json``, ``results.md``, ``outcomes.csv`` and path PNGs of the
+first ``--plots`` tasks to ``--out`` (default ``runs/plan/<env>__<planner>__<time>/``). Thin
+wiring of ``planners``.
 """
 
 from __future__ import annotations

@@ -9,11 +9,11 @@
     uv run apps/train.py speis --env SafeNav/PointGoal-v0 --help   # every option, its preset value
 
 One subcommand per algorithm, over the learner's own config (``--learner.*``), safe-sac's
-TrainerConfig and the run options; their defaults are the preset the env family picks
-(``--preset``; safenav_train.presets). Writes ``<runs-dir>/<env>__<learner>__seed<seed>__<time>/``
-with ``config.json`` (trainer, learner, and the env, algorithm and preset),
-``progress.csv``, ``eval.csv``, TensorBoard scalars, ``checkpoints/``, ``learning_curve.png``,
-``trajectory.png`` and ``results.md``.
+TrainerConfig and the run options; their defaults are the preset the env family
+picks (see ``--preset`` and safenav_train.presets). Writes the run
+folder ``<runs-dir>/<env>__<learner>__seed<seed>__<time>/`` with ``config.json`` (trainer,
+learner, and the env, algorithm and preset), ``progress.csv``, ``eval.csv``, TensorBoard
+scalars, ``checkpoints/``, ``learning_curve.png``, ``trajectory.png`` and ``results.md``.
 """
 
 from __future__ import annotations
