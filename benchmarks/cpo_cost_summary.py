@@ -9,7 +9,8 @@ episode finished have no cost and are left out. Prints one Markdown row per run,
 epoch's cost (the initial policy's: above d, CPO starts infeasible) and, per CPO case, the mean
 change of the next epoch's cost after an epoch that took it (a recovery step, case 0, should
 lower it; whether the steps inside the constraint give it back is what keeps the cost at d or
-above).
+above); also the mean episode return of the last ten epochs and the policy's mean action std at
+the first and the last epoch (``charts/episode_return``, ``train/policy_std``).
 
     uv run python benchmarks/cpo_cost_summary.py RUN... --plot cost.png
 
@@ -27,6 +28,18 @@ import math
 import statistics
 from collections import Counter
 from pathlib import Path
+
+
+def _value(row: dict[str, str], key: str) -> float:
+    """``row[key]`` as a float; NaN where the column is missing or empty."""
+    value = row.get(key)
+    return math.nan if value in (None, "") else float(value)
+
+
+def _last_mean(rows: list[dict[str, str]], key: str, n: int = 10) -> float:
+    """The mean of ``key`` over the last ``n`` rows that have it (NaN: none)."""
+    values = [v for v in (_value(r, key) for r in rows) if not math.isnan(v)][-n:]
+    return statistics.mean(values) if values else math.nan
 
 
 def summary(run: Path) -> dict[str, object]:
@@ -70,6 +83,8 @@ def summary(run: Path) -> dict[str, object]:
         "held": statistics.mean(last) <= limit,
         "cases": dict(sorted(cases.items())),
         "first": costs[0],
+        "return10": _last_mean(rows, "charts/episode_return"),
+        "std": (_value(rows[0], "train/policy_std"), _value(rows[-1], "train/policy_std")),
         "after": {k: statistics.mean(v) for k, v in sorted(changes.items())},
     }
 
@@ -138,9 +153,10 @@ def main() -> None:
     args = parser.parse_args()
     print(
         "| run | d | epochs | episode cost per epoch, mean ± SD | first epoch | last 10 | held "
-        "| cases | next epoch's cost change after each case |"
+        "| cases | next epoch's cost change after each case | return, last 10 | policy std, "
+        "first → last |"
     )
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for run in args.runs:
         s = summary(run)
         cases = ", ".join(f"{k}: {v}" for k, v in s["cases"].items())  # type: ignore[attr-defined]
@@ -148,7 +164,7 @@ def main() -> None:
         print(
             f"| {run.name} | {s['limit']:g} | {s['epochs']} | {s['mean']:.1f} ± {s['sd']:.1f} "
             f"| {s['first']:.1f} | {s['last10']:.1f} | {'yes' if s['held'] else 'no'} | {cases} "
-            f"| {after} |"
+            f"| {after} | {s['return10']:.2f} | {s['std'][0]:.2f} → {s['std'][1]:.2f} |"  # type: ignore[index]
         )
     if args.plot is not None:
         print(f"plot: {plot(args.runs, args.plot)}")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import pytest
@@ -32,6 +33,20 @@ def test_the_summary_of_a_hand_made_run(tmp_path: Path) -> None:
     # the epoch after the first case-3 epoch (no cost) is skipped: its pair is (10 → 30)
     # case 0 epochs: nine are followed by 30 (0), the last by 20 (−10); the case-3 pair: +20
     assert s["after"] == {"0": pytest.approx(-1.0), "3": pytest.approx(20.0)}
+    # no return or std columns in this progress.csv: NaN, not an error
+    assert math.isnan(s["return10"]) and all(math.isnan(x) for x in s["std"])
+
+
+def test_the_return_and_the_policy_std(tmp_path: Path) -> None:
+    folder = _run(tmp_path / "r", [("10", "3.0")] * 12)
+    lines = (folder / "progress.csv").read_text().splitlines()
+    lines = [lines[0] + ",charts/episode_return,train/policy_std"] + [
+        f"{line},{k},{0.6 - k / 100}" for k, line in enumerate(lines[1:])
+    ]
+    (folder / "progress.csv").write_text("\n".join(lines) + "\n")
+    s = costs.summary(folder)
+    assert s["return10"] == pytest.approx(sum(range(2, 12)) / 10)
+    assert s["std"] == (pytest.approx(0.6), pytest.approx(0.49))
 
 
 def test_the_plot_draws_every_run(tmp_path: Path) -> None:
