@@ -102,15 +102,15 @@ def plot(
     limit: float,
     path: Path,
 ) -> Path:
-    """Two panels over env steps: the episode cost of each epoch (both, and d), and the
-    episode return (each on its own axis: the tasks' returns differ in scale)."""
+    """Two panels over env steps, for the epochs both runs have: the episode cost of each epoch
+    (both, and d), and the episode return (each on its own axis: the tasks' returns differ in
+    scale)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    horizon = max(p[0] for p in peer)
-    mine = [p for p in ours if p[0] <= horizon]
+    mine = ours[: len(peer)]  # the epochs both have, as in the table
     fig, (cost, ret) = plt.subplots(1, 2, figsize=(10, 3.6))
     cost.plot([p[0] for p in mine], [p[1] for p in mine], label="safe-sac CPO (PointGoal)")
     cost.plot([p[0] for p in peer], [p[1] for p in peer], label="OmniSafe CPO (SafetyPointGoal1)")
