@@ -29,11 +29,19 @@ import statistics
 from collections import Counter
 from pathlib import Path
 
+COST, CASE = "train/epoch_episode_cost", "train/cpo_case"
 
-def _value(row: dict[str, str], key: str) -> float:
-    """``row[key]`` as a float; NaN where the column is missing or empty."""
+
+def _value(row: dict[str, str], key: str, where: Path | None = None) -> float:
+    """``row[key]`` as a float; NaN where the column is missing or empty; ``SystemExit``
+    naming the file, the column and the value where it is not a number."""
     value = row.get(key)
-    return math.nan if value in (None, "") else float(value)
+    if value in (None, ""):
+        return math.nan
+    try:
+        return float(value)
+    except ValueError:
+        raise SystemExit(f"{where}: column {key!r} holds {value!r}, not a number") from None
 
 
 def _last_mean(rows: list[dict[str, str]], key: str, n: int = 10) -> float:
@@ -42,37 +50,51 @@ def _last_mean(rows: list[dict[str, str]], key: str, n: int = 10) -> float:
     return statistics.mean(values) if values else math.nan
 
 
-def summary(run: Path) -> dict[str, object]:
-    """The cost limit, the epochs with a cost, their mean ± SD, the last ten's mean, whether the
-    last ten held the limit, and the case counts of one run folder."""
+def read_run(run: Path) -> tuple[float, list[dict[str, str]]]:
+    """A CPO run folder's cost limit (``config.json``) and ``progress.csv`` rows; ``SystemExit``
+    naming the folder when either is missing or malformed."""
     try:
         limit = float(json.loads((run / "config.json").read_text())["learner"]["cost_limit"])
         with (run / "progress.csv").open() as f:
             rows = list(csv.DictReader(f))
     except (OSError, KeyError, TypeError, ValueError) as err:
         raise SystemExit(f"{run}: not a CPO run folder ({err})") from err
-    if not rows or "train/epoch_episode_cost" not in rows[0]:
-        raise SystemExit(f"{run}: progress.csv has no train/epoch_episode_cost column")
-    costs = []
-    for row in rows:
-        value = row["train/epoch_episode_cost"]
-        if value not in ("", None) and not math.isnan(float(value)):
-            costs.append(float(value))
-    if not costs:
-        raise SystemExit(f"{run}: no epoch finished an episode")
-    cases = Counter(
-        str(int(float(row["train/cpo_case"]))) for row in rows if row.get("train/cpo_case")
-    )
-    by_step = [
-        (int(float(row["global_step"])), float(row["train/epoch_episode_cost"]), row)
+    if not rows or COST not in rows[0]:
+        raise SystemExit(f"{run}: progress.csv has no {COST} column")
+    return limit, rows
+
+
+def epochs(run: Path, rows: list[dict[str, str]]) -> list[tuple[int, float, dict[str, str]]]:
+    """(env steps, the epoch's mean episode cost, the row) of every epoch that finished an
+    episode; ``SystemExit`` if none did."""
+    where = run / "progress.csv"
+    out = [
+        (int(_value(row, "global_step", where)), cost, row)
         for row in rows
-        if row["train/epoch_episode_cost"] not in ("", None)
-        and not math.isnan(float(row["train/epoch_episode_cost"]))
+        if not math.isnan(cost := _value(row, COST, where))
     ]
+    if not out:
+        raise SystemExit(f"{run}: no epoch finished an episode")
+    return out
+
+
+def _case(row: dict[str, str], where: Path) -> str | None:
+    value = _value(row, CASE, where)
+    return None if math.isnan(value) else str(int(value))
+
+
+def summary(run: Path) -> dict[str, object]:
+    """The cost limit, the epochs with a cost, their mean ± SD, the last ten's mean, whether the
+    last ten held the limit, and the case counts of one run folder."""
+    limit, rows = read_run(run)
+    by_step = epochs(run, rows)
+    where = run / "progress.csv"
+    costs = [cost for _, cost, _ in by_step]
+    cases = Counter(c for c in (_case(row, where) for row in rows) if c is not None)
     changes: dict[str, list[float]] = {}
     for (_, cost, row), (_, after, _) in itertools.pairwise(by_step):
-        if row.get("train/cpo_case"):
-            changes.setdefault(str(int(float(row["train/cpo_case"]))), []).append(after - cost)
+        if (case := _case(row, where)) is not None:
+            changes.setdefault(case, []).append(after - cost)
     last = costs[-10:]
     return {
         "limit": limit,
@@ -89,6 +111,13 @@ def summary(run: Path) -> dict[str, object]:
     }
 
 
+def _series(rows: list[dict[str, str]], key: str, where: Path) -> tuple[list[float], list[float]]:
+    """(env steps, values) of the rows that have a ``key``."""
+    pts = [(_value(r, "global_step", where), _value(r, key, where)) for r in rows]
+    kept = [p for p in pts if not math.isnan(p[1])]
+    return [p[0] for p in kept], [p[1] for p in kept]
+
+
 def plot(runs: list[Path], path: Path) -> Path:
     """Per run (one column): the episode cost of each epoch against d with the recovery epochs
     (case 0) marked, the episode return, and the policy's mean action std, over env steps."""
@@ -97,30 +126,16 @@ def plot(runs: list[Path], path: Path) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    path.parent.mkdir(parents=True, exist_ok=True)
     fig, axes = plt.subplots(3, len(runs), figsize=(4 * len(runs), 7), squeeze=False, sharex="col")
     for col, run in enumerate(runs):
-        limit = summary(run)["limit"]
-        with (run / "progress.csv").open() as f:
-            rows = list(csv.DictReader(f))
-
-        def series(rows: list[dict[str, str]], key: str) -> tuple[list[float], list[float]]:
-            pts = [
-                (float(r["global_step"]), float(r[key]))
-                for r in rows
-                if r.get(key) not in ("", None) and not math.isnan(float(r[key]))
-            ]
-            return [p[0] for p in pts], [p[1] for p in pts]
+        limit, rows = read_run(run)
+        where = run / "progress.csv"
+        by_step = epochs(run, rows)
 
         ax = axes[0][col]
-        x, y = series(rows, "train/epoch_episode_cost")
-        ax.plot(x, y, lw=1, label="episode cost")
-        rec = [
-            (float(r["global_step"]), float(r["train/epoch_episode_cost"]))
-            for r in rows
-            if r.get("train/cpo_case")
-            and int(float(r["train/cpo_case"])) == 0
-            and r["train/epoch_episode_cost"] not in ("", None)
-        ]
+        ax.plot([e[0] for e in by_step], [e[1] for e in by_step], lw=1, label="episode cost")
+        rec = [(step, cost) for step, cost, r in by_step if _case(r, where) == "0"]
         ax.scatter(
             [p[0] for p in rec],
             [p[1] for p in rec],
@@ -135,7 +150,7 @@ def plot(runs: list[Path], path: Path) -> Path:
         for row_i, (key, label) in enumerate(
             [("charts/episode_return", "episode return"), ("train/policy_std", "policy std")], 1
         ):
-            x, y = series(rows, key) if rows and key in rows[0] else ([], [])
+            x, y = _series(rows, key, where)
             axes[row_i][col].plot(x, y, lw=1)
             axes[row_i][col].set_ylabel(label)
         axes[2][col].set_xlabel("env steps")

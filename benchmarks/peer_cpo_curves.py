@@ -17,11 +17,11 @@ from __future__ import annotations
 
 import argparse
 import csv
-import json
-import math
 from pathlib import Path
 
-OURS_COST, OURS_RETURN = "train/epoch_episode_cost", "charts/episode_return"
+import cpo_cost_summary  # benchmarks/: the scripts import each other by name
+
+OURS_RETURN = "charts/episode_return"
 PEER_COST, PEER_RETURN, PEER_STEPS = "Metrics/EpCost", "Metrics/EpRet", "TotalEnvSteps"
 
 
@@ -56,26 +56,15 @@ def peer_curve(progress: Path, epoch_steps: int) -> list[tuple[int, float, float
 
 def our_curve(run: Path) -> tuple[list[tuple[int, float, float]], float]:
     """(env steps, the epoch's mean episode cost, the windowed mean return) per epoch of a
-    safe-sac CPO run folder, epochs without a finished episode left out; and its cost limit."""
-    try:
-        limit = float(json.loads((run / "config.json").read_text())["learner"]["cost_limit"])
-    except (OSError, KeyError, TypeError, ValueError) as err:
-        raise SystemExit(f"{run}: not a CPO run folder ({err})") from err
+    safe-sac CPO run folder, epochs without a finished episode left out; and its cost limit
+    (read by ``cpo_cost_summary``, which names a folder it cannot read)."""
+    limit, rows = cpo_cost_summary.read_run(run)
     progress = run / "progress.csv"
-    out = []
-    for row in _rows(progress):
-        if row.get(OURS_COST) in (None, "") or math.isnan(float(row[OURS_COST])):
-            continue
-        out.append(
-            (
-                int(float(row["global_step"])),
-                _number(row, OURS_COST, progress),
-                _number(row, OURS_RETURN, progress),
-            )
-        )
-    if not out:
-        raise SystemExit(f"{progress}: no epoch finished an episode")
-    return out, limit
+    curve = [
+        (step, cost, _number(row, OURS_RETURN, progress))
+        for step, cost, row in cpo_cost_summary.epochs(run, rows)
+    ]
+    return curve, limit
 
 
 def table(

@@ -61,3 +61,6 @@ def test_a_folder_that_is_not_a_cpo_run_is_refused(tmp_path: Path) -> None:
     folder = _run(tmp_path / "empty", [("", "4.0")])
     with pytest.raises(SystemExit, match="no epoch finished an episode"):
         costs.summary(folder)
+    corrupt = _run(tmp_path / "corrupt", [("12", "3.0"), ("abc", "0.0")])
+    with pytest.raises(SystemExit, match="column 'train/epoch_episode_cost' holds 'abc'"):
+        costs.summary(corrupt)
