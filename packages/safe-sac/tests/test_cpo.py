@@ -217,6 +217,7 @@ def test_on_policy_trainer_refuses_off_policy_options(tmp_path: Path) -> None:
         ("hidden_sizes", ()),
         ("init_log_std", 5.0),
         ("critic_batch_size", True),
+        ("activation", "gelu"),
     ],
 )
 def test_config_names_the_bad_field(field: str, value: Any) -> None:
@@ -254,3 +255,20 @@ def test_constraint_units_are_validated_and_omnisafes_by_default() -> None:
     assert CPOConfig().constraint_units == "episode"
     with pytest.raises(ValueError, match="constraint_units"):
         CPOConfig(constraint_units="steps")  # type: ignore[arg-type]
+
+
+def test_tanh_activation_reaches_every_network() -> None:
+    """With ``activation='tanh'`` the policy mean and both critics are tanh MLPs: their outputs
+    equal a hand-written tanh forward pass of their own weights (and differ from ReLU's)."""
+    learner = CPO(EnvDims(3, 0, 2), CPOConfig(hidden_sizes=(8, 8), activation="tanh"), seed=1)
+    x = torch.randn(16, 3, generator=torch.Generator().manual_seed(0))
+    for net in (learner.policy.mean, learner.reward_critic, learner.cost_critic):
+        h, relu_h = x, x
+        pairs = list(zip(net.weights, net.biases, strict=True))
+        for i, (w, b) in enumerate(pairs):
+            h, relu_h = h @ w + b, relu_h @ w + b
+            if i < len(pairs) - 1:
+                h, relu_h = torch.tanh(h), torch.relu(relu_h)
+        out = net(x)
+        torch.testing.assert_close(out, h)
+        assert not torch.allclose(out, relu_h)

@@ -13,6 +13,9 @@ from hypothesis import strategies as st
 from safe_sac_strategies import random_batch
 
 from safe_sac import SAC, EnvDims, GoalFrameFeatures, GoalFrameSpec, SACConfig, SACLag, SACLagConfig
+from safe_sac.cpo import CPO
+from safe_sac.cpo_config import CPOConfig
+from safe_sac.rollout import Rollout
 
 # two layouts of a 6-entry state: (pad, x, y, θ/π, pad, pad) and (x, y, cos θ, sin θ, pad, pad)
 ANGLE = GoalFrameSpec(xy=(1, 2), heading=(3,), heading_scale=math.pi, relative_heading=True)
@@ -149,3 +152,36 @@ def test_learner_with_features_round_trips(tmp_path: Path, cls: type[SAC]) -> No
     plain = cls(EnvDims(6, 6, 2), cfg_cls(hidden_sizes=(8,)), seed=3)
     with pytest.raises(ValueError, match="shape"):
         plain.load_state_dict(*learner.state_dict())
+
+
+def test_cpo_with_features_normalises_them_and_round_trips(tmp_path: Path) -> None:
+    cfg = CPOConfig(hidden_sizes=(8,), goal_frame=ANGLE, critic_epochs=1)
+    assert CPOConfig.from_json(cfg.to_json()) == cfg
+    learner = CPO(EnvDims(6, 6, 2), cfg, seed=3)
+    width = 12 + ANGLE.extra_dim
+    assert learner.policy.mean.weights[0].shape[0] == width
+    assert learner.normalizer.mean.shape == (width,)
+    gen = torch.Generator().manual_seed(0)
+    x = torch.randn(64, 12, generator=gen)
+    with torch.no_grad():
+        a = learner.sample(x)
+        logp = learner.log_prob(x, a)
+    adv = torch.randn(64, generator=gen)
+    batch = Rollout(x, a, logp, adv, adv - adv.mean(), torch.zeros(64), torch.zeros(64), 0.0, 1)
+    learner.update(batch)
+    # the normaliser folded in the features of the epoch's inputs, not the raw inputs alone
+    expected = GoalFrameFeatures(ANGLE, 6)(x).to(torch.float64).mean(0)
+    torch.testing.assert_close(learner.normalizer.mean, expected)
+    learner.save(tmp_path / "cpo")
+    loaded = CPO.load(tmp_path / "cpo")
+    assert loaded.config == cfg
+    obs = np.random.default_rng(0).normal(size=(5, 6)).astype(np.float32)
+    goal = np.random.default_rng(1).normal(size=(5, 6)).astype(np.float32)
+    np.testing.assert_array_equal(learner.act(obs, goal, True), loaded.act(obs, goal, True))
+    plain = CPO(EnvDims(6, 6, 2), CPOConfig(hidden_sizes=(8,)), seed=3)
+    with pytest.raises(ValueError, match="shape"):
+        plain.load_state_dict(*learner.state_dict())
+    with pytest.raises(ValueError, match=r"goal_dim == obs_dim"):
+        CPO(EnvDims(6, 2, 2), cfg)
+    with pytest.raises(ValueError, match="goal_frame must be a GoalFrameSpec"):
+        CPOConfig(goal_frame={"xy": [0, 1]})  # type: ignore[arg-type]

@@ -16,7 +16,8 @@ Each epoch (:meth:`CPO.update` on a :class:`~safe_sac.rollout.Rollout`):
 5. ``critic_epochs`` passes of minibatch regression of V_r and V_c on their λ-returns;
 6. the running input normaliser folds in the epoch's inputs.
 
-The policy is a Gaussian with a state-dependent mean (an MLP of the normalised x = s ‖ g) and a
+The policy is a Gaussian with a state-dependent mean (an MLP of the normalised x = s ‖ g, with
+``goal_frame`` the goal-frame features appended to x before the normaliser) and a
 state-independent log σ; it acts unsquashed (the env clips its actions to [−1, 1]; :meth:`act`
 returns them clipped). Randomness: weight init from ``seed``, action noise and minibatch order
 from the learner's generator (in the checkpoint).
@@ -34,6 +35,7 @@ from torch.nn.utils import parameters_to_vector, vector_to_parameters
 
 from safe_sac.cpo_config import CPOConfig
 from safe_sac.cpo_math import CPOCase, Trial, conjugate_gradient, cpo_step, line_search
+from safe_sac.features import goal_frame_features
 from safe_sac.learner import EnvDims
 from safe_sac.learner_io import (
     LearnerFiles,
@@ -65,9 +67,12 @@ class GaussianPolicy(nn.Module):
         init_log_std: float,
         *,
         generator: torch.Generator,
+        activation: str = "relu",
     ) -> None:
         super().__init__()
-        self.mean = MLP(in_dim, hidden_sizes, action_dim, generator=generator)
+        self.mean = MLP(
+            in_dim, hidden_sizes, action_dim, generator=generator, activation=activation
+        )
         self.log_std = nn.Parameter(torch.full((action_dim,), float(init_log_std)))
 
     def forward(self, x: Tensor) -> tuple[Tensor, Tensor]:
@@ -117,12 +122,14 @@ class CPO(LearnerFiles, PolicyActing):
         self.dims, self.seed, self.device = dims, int(seed), torch.device(config.device)
         init = torch.Generator().manual_seed(self.seed)
         hidden = tuple(int(h) for h in config.hidden_sizes)
-        d = dims.input_dim
+        self.features = goal_frame_features(config.goal_frame, dims.obs_dim, dims.goal_dim)
+        d = dims.input_dim + (0 if self.features is None else self.features.extra_dim)
+        act = config.activation
         self.policy = GaussianPolicy(
-            d, hidden, dims.action_dim, config.init_log_std, generator=init
+            d, hidden, dims.action_dim, config.init_log_std, generator=init, activation=act
         ).to(self.device)
-        self.reward_critic = MLP(d, hidden, 1, generator=init).to(self.device)
-        self.cost_critic = MLP(d, hidden, 1, generator=init).to(self.device)
+        self.reward_critic = MLP(d, hidden, 1, generator=init, activation=act).to(self.device)
+        self.cost_critic = MLP(d, hidden, 1, generator=init, activation=act).to(self.device)
         self.critic_optimizer = Adam(
             [*self.reward_critic.parameters(), *self.cost_critic.parameters()],
             lr=config.critic_lr,
@@ -142,8 +149,14 @@ class CPO(LearnerFiles, PolicyActing):
         """The episode cost budget d of CPO's trust-region cost constraint (``cost_limit``)."""
         return float(self.config.cost_limit)
 
+    def _features(self, x: Tensor) -> Tensor:
+        """x with the goal-frame features appended (x itself without ``goal_frame``)."""
+        return x if self.features is None else self.features(x)
+
     def _inputs(self, x: Tensor) -> Tensor:
-        out: Tensor = self.normalizer(x) if self.config.normalize_obs else x
+        """The networks' input: the features of raw x, normalised (``normalize_obs``)."""
+        z = self._features(x)
+        out: Tensor = self.normalizer(z) if self.config.normalize_obs else z
         return out
 
     def action(self, x: Tensor, deterministic: bool, noise: np.ndarray | None) -> Tensor:
@@ -262,7 +275,7 @@ class CPO(LearnerFiles, PolicyActing):
             vector_to_parameters(theta_old + search.fraction * step.direction, params)
         critic_metrics = self._update_critics(batch, z)
         if cfg.normalize_obs:
-            self.normalizer.update(batch.obs)
+            self.normalizer.update(self._features(batch.obs))
         self.updates += 1
         last = search.last
         return {

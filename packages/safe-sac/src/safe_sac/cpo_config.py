@@ -8,6 +8,8 @@ from typing import Literal
 
 from safenav_core.config_json import JsonConfig
 
+from safe_sac.goal_frame import GoalFrameSpec
+
 __all__ = ["CPOConfig"]
 
 
@@ -17,6 +19,9 @@ class CPOConfig(JsonConfig):
 
     hidden_sizes: tuple[int, ...] = (64, 64)
     """Hidden layer widths of the policy mean and of both value critics (OmniSafe: 64×64)."""
+    activation: Literal["relu", "tanh"] = "relu"
+    """Nonlinearity between the hidden layers of the policy mean and the critics (OmniSafe's
+    CPO: tanh)."""
     cost_limit: float = 25.0
     """Episode cost limit d: the constraint is J_C(π) = E[Σ_t c_t] ≤ d (OmniSafe and Safety-Gym's
     benchmarks: 25)."""
@@ -57,6 +62,10 @@ class CPOConfig(JsonConfig):
     normalize_obs: bool = True
     """Normalise the policy and critic inputs with running statistics (updated after each
     epoch's update, saved in the checkpoint)."""
+    goal_frame: GoalFrameSpec | None = None
+    """Append goal-frame features (the goal seen from the agent, :mod:`safe_sac.features`) to
+    x = s ‖ g before the normaliser, so that the policy and both critics see them; None (the
+    default): the plain x = s ‖ g, in the world frame."""
     device: str = "cpu"
     """Torch device of the networks."""
 
@@ -65,6 +74,8 @@ class CPOConfig(JsonConfig):
             raise ValueError(
                 f"hidden_sizes must be non-empty positive integers, got {self.hidden_sizes!r}"
             )
+        if self.activation not in ("relu", "tanh"):
+            raise ValueError(f"activation must be 'relu' or 'tanh', got {self.activation!r}")
         if self.constraint_units not in ("per_step", "episode"):
             raise ValueError(
                 f"constraint_units must be 'per_step' or 'episode', got {self.constraint_units!r}"
@@ -87,5 +98,9 @@ class CPOConfig(JsonConfig):
             value = getattr(self, name)
             if not 0.0 <= value <= 1.0:
                 raise ValueError(f"{name} must be in [0, 1], got {value!r}")
+        if self.goal_frame is not None and not isinstance(self.goal_frame, GoalFrameSpec):
+            raise ValueError(
+                f"goal_frame must be a GoalFrameSpec or None, got {type(self.goal_frame).__name__}"
+            )
         if not (math.isfinite(self.init_log_std) and -10.0 <= self.init_log_std <= 2.0):
             raise ValueError(f"init_log_std must be in [-10, 2], got {self.init_log_std!r}")

@@ -24,7 +24,7 @@ from torch import Tensor, nn
 
 from safe_sac.goal_frame import GoalFrameSpec
 
-__all__ = ["GoalFrameFeatures", "GoalFrameSpec"]
+__all__ = ["GoalFrameFeatures", "GoalFrameSpec", "goal_frame_features"]
 
 
 def _norm(a: Tensor, b: Tensor) -> Tensor:
@@ -70,3 +70,18 @@ class GoalFrameFeatures(nn.Module):
             gc, gs = self._cos_sin(g)
             feats += [gc * c + gs * sn, gs * c - gc * sn]  # cos, sin of θ_g − θ
         return torch.cat([x, torch.stack(feats, dim=-1)], dim=-1)
+
+
+def goal_frame_features(
+    spec: GoalFrameSpec | None, obs_dim: int, goal_dim: int
+) -> GoalFrameFeatures | None:
+    """The features of ``spec`` for a learner's inputs x = s ‖ g (None without a spec);
+    ``ValueError`` unless the goal has the state's layout (goal_dim == obs_dim)."""
+    if spec is None:
+        return None
+    if goal_dim != obs_dim:
+        raise ValueError(
+            "goal_frame features need goals with the state's layout "
+            f"(goal_dim == obs_dim), got goal_dim {goal_dim} and obs_dim {obs_dim}"
+        )
+    return GoalFrameFeatures(spec, obs_dim)

@@ -37,13 +37,28 @@ def _uniform_(tensor: Tensor, bound: float, generator: torch.Generator) -> Tenso
         return tensor.uniform_(-bound, bound, generator=generator)
 
 
+_ACTIVATIONS = {"relu": torch.relu, "tanh": torch.tanh}
+
+
 class MLP(nn.Module):
-    """Plain ReLU multilayer perceptron with explicit parameters (``F.linear``/``addmm``)."""
+    """Plain multilayer perceptron with explicit parameters (``F.linear``/``addmm``); ReLU (the
+    default) or tanh between its layers."""
 
     def __init__(
-        self, in_dim: int, hidden_sizes: Sequence[int], out_dim: int, *, generator: torch.Generator
+        self,
+        in_dim: int,
+        hidden_sizes: Sequence[int],
+        out_dim: int,
+        *,
+        generator: torch.Generator,
+        activation: str = "relu",
     ) -> None:
         super().__init__()
+        if activation not in _ACTIVATIONS:
+            raise ValueError(
+                f"activation must be one of {sorted(_ACTIVATIONS)}, got {activation!r}"
+            )
+        self.activation = _ACTIVATIONS[activation]
         sizes = (
             _check_sizes("in_dim", [in_dim])
             + _check_sizes("hidden_sizes", hidden_sizes)
@@ -63,7 +78,7 @@ class MLP(nn.Module):
         for i, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
             x = torch.addmm(b, x, w)
             if i < n - 1:
-                x = torch.relu(x)
+                x = self.activation(x)
         return x
 
 

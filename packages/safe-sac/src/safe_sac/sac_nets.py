@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import torch
 
-from safe_sac.features import GoalFrameFeatures, GoalFrameSpec
+from safe_sac.features import GoalFrameSpec, goal_frame_features
 from safe_sac.learner import EnvDims
 from safe_sac.nets import EnsembleCritic, SquashedGaussianActor, freeze
 
@@ -41,14 +41,7 @@ class SACNets:
     ) -> SACNets:
         """The bundle; ``actor_extra_inputs`` widens the actor's input past x = s ‖ g (inputs
         only the actor sees, appended after g: SAC-NCMP's risk bound)."""
-        features = None
-        if goal_frame is not None:
-            if dims.goal_dim != dims.obs_dim:
-                raise ValueError(
-                    "goal_frame features need goals with the state's layout "
-                    f"(goal_dim == obs_dim), got goal_dim {dims.goal_dim} and obs_dim {dims.obs_dim}"
-                )
-            features = GoalFrameFeatures(goal_frame, dims.obs_dim)
+        features = goal_frame_features(goal_frame, dims.obs_dim, dims.goal_dim)
         actor = SquashedGaussianActor(
             dims.input_dim + int(actor_extra_inputs),
             dims.action_dim,
