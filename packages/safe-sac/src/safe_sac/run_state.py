@@ -74,6 +74,11 @@ ATTACHMENTS = ("buffer.npz", "trainer.json")
 """The files of an off-policy checkpoint besides the learner's."""
 
 
+def _json_form(config: Any) -> Any:
+    """A config's ``to_json`` as JSON would read it back (tuples as lists)."""
+    return json.loads(json.dumps(config.to_json()))
+
+
 class CheckpointedLearner(Protocol):
     """What a checkpoint folder needs of a learner (off-policy or on-policy)."""
 
@@ -176,15 +181,25 @@ class CheckpointFolder:
     @staticmethod
     def load_learner(learner: CheckpointedLearner, opened: OpenedCheckpoint) -> None:
         """Load the checkpoint's learner state into ``learner``, refusing another learner
-        config."""
-        own_config = getattr(getattr(learner, "config", None), "to_json", None)
-        if callable(own_config) and opened.meta.get("config") != json.loads(
-            json.dumps(own_config())
+        config. The recorded config is compared once parsed, so a checkpoint written before a
+        config field existed matches a run whose field holds its default."""
+        config = getattr(learner, "config", None)
+        if callable(getattr(config, "to_json", None)) and callable(
+            getattr(type(config), "from_json", None)
         ):
-            raise ValueError(
-                f"{str(opened.stem) + '.json'!r}: the learner config differs from this run's "
-                "(a checkpoint of another run?)"
-            )
+            name = str(opened.stem) + ".json"
+            data = opened.meta.get("config")
+            if not isinstance(data, Mapping):
+                raise ValueError(f"{name!r}: its learner config is not a JSON object: {data!r}")
+            try:
+                recorded = type(config).from_json(data)
+            except (TypeError, ValueError) as err:
+                raise ValueError(f"{name!r}: malformed learner config ({err})") from err
+            if _json_form(recorded) != _json_form(config):
+                raise ValueError(
+                    f"{name!r}: the learner config differs from this run's "
+                    "(a checkpoint of another run?)"
+                )
         try:
             learner.load_state_dict(opened.tensors, opened.meta)
         except (*LOAD_ERRORS, ValueError) as err:

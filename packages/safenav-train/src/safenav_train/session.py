@@ -317,6 +317,23 @@ def resume_seeds(cmd: Resume, print_fn: Printer = print) -> list[TrainOutcome]:
     return _train_together(built, cmd.plot_task, print_fn, t0, field="--seed-runs")
 
 
+def open_trainer(
+    run_dir: str | Path, total_env_steps: int | None = None, torch_threads: int = 1
+) -> AnyTrainer:
+    """The trainer of a run folder at its latest checkpoint, as ``resume`` rebuilds it (with a
+    new ``total_env_steps``: a finished run's budget is spent), without training. For
+    diagnostics that collect with the run's policy; what it writes goes into ``run_dir``, so
+    pass a copy of a folder that must stay as it is."""
+    cmd = Resume(
+        run_dir=str(run_dir),
+        total_env_steps=total_env_steps,
+        progress_bar=False,
+        torch_threads=torch_threads,
+    )
+    _check_resume(cmd)
+    return _rebuild(cmd, Path(run_dir))[0]
+
+
 def _check_resume(cmd: Resume) -> None:
     check_int("--torch-threads", cmd.torch_threads, minimum=1, maximum=1024)
     if cmd.total_env_steps is not None:
@@ -551,6 +568,7 @@ __all__ = [
     "check_train",
     "evaluate_run",
     "interrupted_line",
+    "open_trainer",
     "resume",
     "resume_seeds",
     "run_cli",
