@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import json
 from pathlib import Path
 from typing import Any
 
@@ -190,6 +191,18 @@ def test_resumed_run_equals_an_uninterrupted_one(tmp_path: Path) -> None:
             counting_vec(2),
             lambda d, s: CPO(d, dataclasses.replace(config, cost_limit=9.0), seed=s),
         )
+    # a checkpoint written before a config field existed (no "activation") still resumes with
+    # the field at its default; a config that is not a JSON object is refused
+    stem = sorted((part.run_dir / "checkpoints").glob("step_*"))[-1] / "learner.json"
+    record = json.loads(stem.read_text())
+    del record["meta"]["config"]["activation"]
+    stem.write_text(json.dumps(record))
+    again = OnPolicyTrainer.resume(part.run_dir, counting_vec(2), make)
+    assert again.learner.config == config
+    record["meta"]["config"] = "tampered"
+    stem.write_text(json.dumps(record))
+    with pytest.raises(ValueError, match="not a JSON object"):
+        OnPolicyTrainer.resume(part.run_dir, counting_vec(2), make)
 
 
 def test_on_policy_trainer_refuses_off_policy_options(tmp_path: Path) -> None:
