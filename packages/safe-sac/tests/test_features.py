@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -132,6 +133,19 @@ def test_spec_must_fit_the_dims() -> None:
         SACConfig.from_json({"goal_frame": {"xy": [0, 1], "z": 1}})
 
 
+def _check_round_trip(tmp_path: Path, learner: Any, plain: Any) -> None:
+    """``learner`` (with goal-frame features) saves and loads to the same config and actions;
+    its weights do not fit ``plain``, the same learner without the features."""
+    learner.save(tmp_path / "ckpt")
+    loaded = type(learner).load(tmp_path / "ckpt")
+    assert loaded.config == learner.config
+    obs = np.random.default_rng(0).normal(size=(5, 6)).astype(np.float32)
+    goal = np.random.default_rng(1).normal(size=(5, 6)).astype(np.float32)
+    np.testing.assert_array_equal(learner.act(obs, goal, True), loaded.act(obs, goal, True))
+    with pytest.raises(ValueError, match="shape"):
+        plain.load_state_dict(*learner.state_dict())
+
+
 @pytest.mark.parametrize("cls", [SAC, SACLag])
 def test_learner_with_features_round_trips(tmp_path: Path, cls: type[SAC]) -> None:
     cfg_cls = SACConfig if cls is SAC else SACLagConfig
@@ -142,16 +156,7 @@ def test_learner_with_features_round_trips(tmp_path: Path, cls: type[SAC]) -> No
     for i in range(3):
         learner.on_env_steps(1000 * (i + 1))
         learner.update(random_batch(16, 6, 6, 2, seed=i))
-    learner.save(tmp_path / "ckpt")
-    loaded = cls.load(tmp_path / "ckpt")
-    assert loaded.config == cfg
-    obs = np.random.default_rng(0).normal(size=(5, 6)).astype(np.float32)
-    goal = np.random.default_rng(1).normal(size=(5, 6)).astype(np.float32)
-    np.testing.assert_array_equal(learner.act(obs, goal, True), loaded.act(obs, goal, True))
-    # weights trained with the features do not fit a learner without them
-    plain = cls(EnvDims(6, 6, 2), cfg_cls(hidden_sizes=(8,)), seed=3)
-    with pytest.raises(ValueError, match="shape"):
-        plain.load_state_dict(*learner.state_dict())
+    _check_round_trip(tmp_path, learner, cls(EnvDims(6, 6, 2), cfg_cls(hidden_sizes=(8,)), seed=3))
 
 
 def test_cpo_with_features_normalises_them_and_round_trips(tmp_path: Path) -> None:
@@ -172,15 +177,9 @@ def test_cpo_with_features_normalises_them_and_round_trips(tmp_path: Path) -> No
     # the normaliser folded in the features of the epoch's inputs, not the raw inputs alone
     expected = GoalFrameFeatures(ANGLE, 6)(x).to(torch.float64).mean(0)
     torch.testing.assert_close(learner.normalizer.mean, expected)
-    learner.save(tmp_path / "cpo")
-    loaded = CPO.load(tmp_path / "cpo")
-    assert loaded.config == cfg
-    obs = np.random.default_rng(0).normal(size=(5, 6)).astype(np.float32)
-    goal = np.random.default_rng(1).normal(size=(5, 6)).astype(np.float32)
-    np.testing.assert_array_equal(learner.act(obs, goal, True), loaded.act(obs, goal, True))
-    plain = CPO(EnvDims(6, 6, 2), CPOConfig(hidden_sizes=(8,)), seed=3)
-    with pytest.raises(ValueError, match="shape"):
-        plain.load_state_dict(*learner.state_dict())
+    _check_round_trip(
+        tmp_path, learner, CPO(EnvDims(6, 6, 2), CPOConfig(hidden_sizes=(8,)), seed=3)
+    )
     with pytest.raises(ValueError, match=r"goal_dim == obs_dim"):
         CPO(EnvDims(6, 2, 2), cfg)
     with pytest.raises(ValueError, match="goal_frame must be a GoalFrameSpec"):
