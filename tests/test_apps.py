@@ -23,7 +23,7 @@ pytest.importorskip("safenav_envs")
 pytest.importorskip("speis")
 
 import safenav_train
-from safenav_train import EvalOptions, Resume
+from safenav_train import EvalOptions, Resume, goal_frame_spec
 
 train_app = load_app("train")
 ENV = "SafeNav/SweepGoal-v0"
@@ -192,6 +192,14 @@ def test_cpo_trains_resumes_and_evaluates_through_the_apps(tmp_path: Path) -> No
     )
     assert "| cpo (step_" in result.table and len(result.plots) == 1
     assert "| 25 |" in result.table  # CPO's cost limit d, next to the mean cost
+
+
+def test_cpo_takes_the_envs_goal_frame_and_tanh_from_the_command_line() -> None:
+    cmd = train_app.parse(["cpo", "--env", "SafeNav/CarGoal-v0", "--learner.goal-frame", "env"])
+    assert cmd.learner.goal_frame == goal_frame_spec("SafeNav/CarGoal-v0")
+    assert cmd.learner.activation == "relu"  # the default: ReLU (OmniSafe: tanh)
+    cmd = train_app.parse(["cpo", "--learner.activation", "tanh"])
+    assert cmd.learner.activation == "tanh" and cmd.learner.goal_frame is None
 
 
 def test_train_writes_the_run_folder_and_prints_table_and_paths(trained) -> None:  # type: ignore[no-untyped-def]
