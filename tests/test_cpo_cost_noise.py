@@ -8,8 +8,9 @@ import math
 from pathlib import Path
 
 import pytest
-import safenav_train
 from script_modules import BENCHMARKS, load_app, load_script
+
+import safenav_train
 
 noise = load_script(BENCHMARKS / "cpo_cost_noise.py", "safenav_cpo_cost_noise")
 train_app = load_app("train")

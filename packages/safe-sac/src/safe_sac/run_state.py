@@ -184,15 +184,14 @@ class CheckpointFolder:
         config. The recorded config is compared once parsed, so a checkpoint written before a
         config field existed matches a run whose field holds its default."""
         config = getattr(learner, "config", None)
-        if callable(getattr(config, "to_json", None)) and callable(
-            getattr(type(config), "from_json", None)
-        ):
+        from_json = getattr(type(config), "from_json", None)
+        if callable(getattr(config, "to_json", None)) and callable(from_json):
             name = str(opened.stem) + ".json"
             data = opened.meta.get("config")
             if not isinstance(data, Mapping):
                 raise ValueError(f"{name!r}: its learner config is not a JSON object: {data!r}")
             try:
-                recorded = type(config).from_json(data)
+                recorded = from_json(data)
             except (TypeError, ValueError) as err:
                 raise ValueError(f"{name!r}: malformed learner config ({err})") from err
             if _json_form(recorded) != _json_form(config):
