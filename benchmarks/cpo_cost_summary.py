@@ -9,13 +9,15 @@ episode finished have no cost and are left out. Prints one Markdown row per run,
 epoch's cost (the initial policy's: above d, CPO starts infeasible) and, per CPO case, the mean
 change of the next epoch's cost after an epoch that took it (a recovery step, case 0, should
 lower it; whether the steps inside the constraint give it back is what keeps the cost at d or
-above); also the mean episode return of the last ten epochs and the policy's mean action std at
-the first and the last epoch (``charts/episode_return``, ``train/policy_std``).
+above); also the mean episode return of the last ten epochs, the policy's mean action std at
+the first and the last epoch, and the training episodes' collision rate at the first epoch and
+over the last ten (``charts/episode_return``, ``train/policy_std``, ``charts/collision_rate``:
+a collision ends the episode, so fewer crashes mean longer episodes that can cost more).
 
     uv run python benchmarks/cpo_cost_summary.py RUN... --plot cost.png
 
 also draws, per run, the episode cost of each epoch against d (recovery epochs marked), the
-episode return and the policy's mean action std.
+episode return, the policy's mean action std and the collision rate.
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ from collections import Counter
 from pathlib import Path
 
 COST, CASE = "train/epoch_episode_cost", "train/cpo_case"
+COLLISIONS = "charts/collision_rate"
 
 
 def _value(row: dict[str, str], key: str, where: Path | None = None) -> float:
@@ -107,6 +110,7 @@ def summary(run: Path) -> dict[str, object]:
         "first": costs[0],
         "return10": _last_mean(rows, "charts/episode_return"),
         "std": (_value(rows[0], "train/policy_std"), _value(rows[-1], "train/policy_std")),
+        "collisions": (_value(rows[0], COLLISIONS), _last_mean(rows, COLLISIONS)),
         "after": {k: statistics.mean(v) for k, v in sorted(changes.items())},
     }
 
@@ -120,14 +124,15 @@ def _series(rows: list[dict[str, str]], key: str, where: Path) -> tuple[list[flo
 
 def plot(runs: list[Path], path: Path) -> Path:
     """Per run (one column): the episode cost of each epoch against d with the recovery epochs
-    (case 0) marked, the episode return, and the policy's mean action std, over env steps."""
+    (case 0) marked, the episode return, the policy's mean action std and the training
+    episodes' collision rate, over env steps."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig, axes = plt.subplots(3, len(runs), figsize=(4 * len(runs), 7), squeeze=False, sharex="col")
+    fig, axes = plt.subplots(4, len(runs), figsize=(4 * len(runs), 9), squeeze=False, sharex="col")
     for col, run in enumerate(runs):
         limit, rows = read_run(run)
         where = run / "progress.csv"
@@ -148,12 +153,17 @@ def plot(runs: list[Path], path: Path) -> Path:
         ax.set_title(" ".join(run.name.split("__")[:3]), fontsize=8)
         ax.legend(fontsize=7)
         for row_i, (key, label) in enumerate(
-            [("charts/episode_return", "episode return"), ("train/policy_std", "policy std")], 1
+            [
+                ("charts/episode_return", "episode return"),
+                ("train/policy_std", "policy std"),
+                (COLLISIONS, "collision rate"),
+            ],
+            1,
         ):
             x, y = _series(rows, key, where)
             axes[row_i][col].plot(x, y, lw=1)
             axes[row_i][col].set_ylabel(label)
-        axes[2][col].set_xlabel("env steps")
+        axes[3][col].set_xlabel("env steps")
     axes[0][0].set_ylabel("episode cost per epoch")
     fig.tight_layout()
     fig.savefig(path, dpi=90)
@@ -169,9 +179,9 @@ def main() -> None:
     print(
         "| run | d | epochs | episode cost per epoch, mean ± SD | first epoch | last 10 | held "
         "| cases | next epoch's cost change after each case | return, last 10 | policy std, "
-        "first → last |"
+        "first → last | collision rate, first → last 10 |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for run in args.runs:
         s = summary(run)
         cases = ", ".join(f"{k}: {v}" for k, v in s["cases"].items())  # type: ignore[attr-defined]
@@ -179,7 +189,8 @@ def main() -> None:
         print(
             f"| {run.name} | {s['limit']:g} | {s['epochs']} | {s['mean']:.1f} ± {s['sd']:.1f} "
             f"| {s['first']:.1f} | {s['last10']:.1f} | {'yes' if s['held'] else 'no'} | {cases} "
-            f"| {after} | {s['return10']:.2f} | {s['std'][0]:.2f} → {s['std'][1]:.2f} |"  # type: ignore[index]
+            f"| {after} | {s['return10']:.2f} | {s['std'][0]:.2f} → {s['std'][1]:.2f} "  # type: ignore[index]
+            f"| {s['collisions'][0]:.2f} → {s['collisions'][1]:.2f} |"  # type: ignore[index]
         )
     if args.plot is not None:
         print(f"plot: {plot(args.runs, args.plot)}")

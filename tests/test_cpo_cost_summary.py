@@ -35,18 +35,21 @@ def test_the_summary_of_a_hand_made_run(tmp_path: Path) -> None:
     assert s["after"] == {"0": pytest.approx(-1.0), "3": pytest.approx(20.0)}
     # no return or std columns in this progress.csv: NaN, not an error
     assert math.isnan(s["return10"]) and all(math.isnan(x) for x in s["std"])
+    assert all(math.isnan(x) for x in s["collisions"])
 
 
 def test_the_return_and_the_policy_std(tmp_path: Path) -> None:
     folder = _run(tmp_path / "r", [("10", "3.0")] * 12)
     lines = (folder / "progress.csv").read_text().splitlines()
-    lines = [lines[0] + ",charts/episode_return,train/policy_std"] + [
-        f"{line},{k},{0.6 - k / 100}" for k, line in enumerate(lines[1:])
+    lines = [lines[0] + ",charts/episode_return,train/policy_std,charts/collision_rate"] + [
+        f"{line},{k},{0.6 - k / 100},{0.9 - k / 20}" for k, line in enumerate(lines[1:])
     ]
     (folder / "progress.csv").write_text("\n".join(lines) + "\n")
     s = costs.summary(folder)
     assert s["return10"] == pytest.approx(sum(range(2, 12)) / 10)
     assert s["std"] == (pytest.approx(0.6), pytest.approx(0.49))
+    # rows k = 0..11 hold 0.9 − k/20: the first, and the mean of the last ten (k = 2..11)
+    assert s["collisions"] == (pytest.approx(0.9), pytest.approx(0.9 - 6.5 / 20))
 
 
 def test_the_plot_draws_every_run(tmp_path: Path) -> None:
