@@ -26,12 +26,8 @@ import statistics
 import tempfile
 from pathlib import Path
 
+from _bench import positive_int
 from tqdm import tqdm
-
-
-def _check_positive(name: str, value: int | None) -> None:
-    if value is not None and value < 1:
-        raise SystemExit(f"{name} must be >= 1, got {value}")
 
 
 def frozen_costs(
@@ -42,6 +38,8 @@ def frozen_costs(
     from safe_sac.onpolicy_trainer import OnPolicyTrainer
     from safenav_train.session import open_trainer
 
+    if not run.is_dir():
+        raise SystemExit(f"{run}: not a run folder (no such directory)")
     with tempfile.TemporaryDirectory() as tmp:
         copy = Path(tmp) / run.name
         shutil.copytree(run, copy, ignore=shutil.ignore_patterns("tensorboard"))
@@ -87,14 +85,15 @@ HEADER = (
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("runs", nargs="+", type=Path, help="CPO run folders")
-    parser.add_argument("--epochs", type=int, default=10, help="frozen epochs per run")
+    parser.add_argument("--epochs", type=positive_int, default=10, help="frozen epochs per run")
     parser.add_argument(
-        "--epoch-steps", type=int, default=None, help="env steps per epoch (default: the run's)"
+        "--epoch-steps",
+        type=positive_int,
+        default=None,
+        help="env steps per epoch (default: the run's)",
     )
     parser.add_argument("--out", type=Path, default=None, help="also write a Markdown file")
     args = parser.parse_args()
-    _check_positive("--epochs", args.epochs)
-    _check_positive("--epoch-steps", args.epoch_steps)
     if args.epochs < 2:
         raise SystemExit(f"--epochs must be >= 2 for an SD, got {args.epochs}")
     lines, details = [HEADER], []

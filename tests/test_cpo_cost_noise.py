@@ -57,3 +57,5 @@ def test_a_folder_that_is_not_a_run_is_refused(tmp_path: Path) -> None:
     (tmp_path / "empty").mkdir()
     with pytest.raises(SystemExit, match="cannot rebuild the run"):
         noise.frozen_costs(tmp_path / "empty", epochs=2, epoch_steps=None)
+    with pytest.raises(SystemExit, match="no such directory"):
+        noise.frozen_costs(tmp_path / "missing", epochs=2, epoch_steps=None)

@@ -153,11 +153,13 @@ class CPO(LearnerFiles, PolicyActing):
         """x with the goal-frame features appended (x itself without ``goal_frame``)."""
         return x if self.features is None else self.features(x)
 
+    def _normalised(self, features: Tensor) -> Tensor:
+        out: Tensor = self.normalizer(features) if self.config.normalize_obs else features
+        return out
+
     def _inputs(self, x: Tensor) -> Tensor:
         """The networks' input: the features of raw x, normalised (``normalize_obs``)."""
-        z = self._features(x)
-        out: Tensor = self.normalizer(z) if self.config.normalize_obs else z
-        return out
+        return self._normalised(self._features(x))
 
     def action(self, x: Tensor, deterministic: bool, noise: np.ndarray | None) -> Tensor:
         """The mean, or a sample μ + σ ε (ε from the generator or ``noise``), clipped to [−1, 1]."""
@@ -224,7 +226,8 @@ class CPO(LearnerFiles, PolicyActing):
     def update(self, batch: Rollout) -> dict[str, float]:
         """One CPO epoch update (module docstring); returns ``train/...`` metrics."""
         cfg = self.config
-        z = self._inputs(batch.obs)
+        features = self._features(batch.obs)  # once: the update and the normaliser
+        z = self._normalised(features)
         params = list(self.policy.parameters())
         theta_old = parameters_to_vector(params).detach()
         with torch.no_grad():
@@ -275,7 +278,7 @@ class CPO(LearnerFiles, PolicyActing):
             vector_to_parameters(theta_old + search.fraction * step.direction, params)
         critic_metrics = self._update_critics(batch, z)
         if cfg.normalize_obs:
-            self.normalizer.update(self._features(batch.obs))
+            self.normalizer.update(features)
         self.updates += 1
         last = search.last
         return {
